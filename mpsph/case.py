@@ -1,0 +1,308 @@
+"""Case files: TOML in, a frozen `Case` with every derived number out.
+
+Cases are specified by dimensionless groups (DESIGN §4); the code derives the
+dimensional inputs in units where the reference length, temperature
+difference, density and heat capacity are one.  Validation (pydantic) rejects
+unknown keys, wrong types, out-of-range and non-physical values with a single
+line naming the key; `CaseError` carries that line.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Optional, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from . import kernels
+
+FLOWS = ("natural-convection", "taylor-green", "channel", "conduction", "hydrostatic")
+FACES = ("x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi")
+
+
+class CaseError(ValueError):
+    """Bad case input; the message is one line naming the key and what is allowed."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=False, frozen=True)
+
+
+class CaseSection(_Strict):
+    name: str = Field(min_length=1, description="name written into summary.json")
+    dim: Literal[2, 3] = Field(description="spatial dimension")
+
+
+class Geometry(_Strict):
+    size: list[float] = Field(description="domain extent per axis (length dim), each > 0")
+    resolution: int = Field(ge=8, le=4000, description="particles per unit length (dx = 1/resolution)")
+
+
+class Face(_Strict):
+    type: Literal["wall", "periodic"] = "wall"
+    temperature: Union[float, Literal["adiabatic"]] = Field(
+        "adiabatic", description="Dirichlet wall temperature, or 'adiabatic'")
+    velocity: Optional[list[float]] = Field(None, description="wall velocity (length dim); default at rest")
+
+
+class Boundary(_Strict):
+    x_lo: Face = Face()
+    x_hi: Face = Face()
+    y_lo: Face = Face()
+    y_hi: Face = Face()
+    z_lo: Face = Face()
+    z_hi: Face = Face()
+
+
+class Physics(_Strict):
+    flow: Literal[FLOWS] = Field(description="which model: " + ", ".join(FLOWS))
+    Ra: Optional[float] = Field(None, gt=0, le=1e9, description="Rayleigh number (natural-convection)")
+    Pr: Optional[float] = Field(None, gt=0, le=1e4, description="Prandtl number (natural-convection, conduction)")
+    Re: Optional[float] = Field(None, gt=0, le=1e5, description="Reynolds number (taylor-green, channel, hydrostatic)")
+    T_ref: float = Field(0.5, description="Boussinesq reference temperature T0")
+
+    @model_validator(mode="after")
+    def _groups(self):
+        need = {"natural-convection": ("Ra", "Pr"), "taylor-green": ("Re",), "channel": ("Re",),
+                "conduction": (), "hydrostatic": ("Re",)}[self.flow]
+        for key in need:
+            if getattr(self, key) is None:
+                raise ValueError(f"flow '{self.flow}' needs {key}")
+        return self
+
+
+class Initial(_Strict):
+    T: Optional[float] = Field(None, description="initial temperature (default: T_ref)")
+
+
+class Numerics(_Strict):
+    kernel: Literal[tuple(kernels.KERNELS)] = "quintic"
+    h_factor: Optional[float] = Field(None, gt=0.9, le=3.0, description="h/dx (default 4/3 quintic, 1.5 Wendland)")
+    viscosity: Literal["hu-adams", "paper"] = Field(
+        "hu-adams", description="viscous operator: Hu & Adams (default) or the paper's eq. (3) form")
+    background: float = Field(1.0, ge=0.0, le=2.0, description="background pressure in the momentum equation, in units of P0 (eq. 3: 1)")
+    cfl: float = Field(0.25, gt=0, le=0.5, description="acoustic CFL number")
+    mach: float = Field(0.1, gt=0, le=0.3, description="target Mach number of the expected velocity scale")
+    delta_rho: float = Field(0.05, gt=0, le=0.1, description="allowed density variation from body forces")
+    skin: float = Field(0.25, ge=0.0, le=2.0, description="neighbour-list skin in units of dx")
+
+
+class Run(_Strict):
+    max_steps: Optional[int] = Field(None, ge=1, description="stop after this many steps")
+    end_time: Optional[float] = Field(None, gt=0, description="stop at this simulated time")
+    steady_tol: float = Field(0.0, ge=0, lt=1, description="stop when the monitored quantity varies less (relative) over the window; 0 = off")
+    steady_window: int = Field(5, ge=2, le=1000, description="number of checks in the steady-state window")
+    check_every: int = Field(200, ge=1, description="steps between diagnostics checks")
+    log_every: int = Field(500, ge=1, description="steps between progress lines in a log")
+
+    @model_validator(mode="after")
+    def _some_stop(self):
+        if self.max_steps is None and self.end_time is None:
+            raise ValueError("set max_steps or end_time so the run ends")
+        return self
+
+
+class CaseModel(_Strict):
+    case: CaseSection
+    geometry: Geometry
+    boundary: Boundary = Boundary()
+    physics: Physics
+    initial: Initial = Initial()
+    numerics: Numerics = Numerics()
+    run: Run
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        d = self.case.dim
+        if len(self.geometry.size) != d:
+            raise ValueError(f"geometry.size: needs {d} entries for dim = {d}, got {len(self.geometry.size)}")
+        if min(self.geometry.size) <= 0:
+            raise ValueError("geometry.size: every entry must be > 0")
+        for a, ax in enumerate("xyz"[:d]):
+            lo, hi = getattr(self.boundary, f"{ax}_lo"), getattr(self.boundary, f"{ax}_hi")
+            if (lo.type == "periodic") != (hi.type == "periodic"):
+                raise ValueError(f"boundary.{ax}_lo/{ax}_hi: periodic on one side needs periodic on the other")
+            for name, face in ((f"{ax}_lo", lo), (f"{ax}_hi", hi)):
+                if face.velocity is not None and len(face.velocity) != d:
+                    raise ValueError(f"boundary.{name}.velocity: needs {d} entries")
+        return self
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validated case with all derived, dimensional numbers (DESIGN §4)."""
+
+    model: CaseModel
+    source: str
+    dim: int
+    size: tuple
+    dx: float
+    h: float
+    kernel_id: int
+    support: float
+    n_layers: int
+    rho0: float
+    cp: float
+    nu: float
+    alpha: float
+    c: float
+    P0: float
+    gravity: tuple          # constant body acceleration
+    buoyancy: tuple         # acceleration per unit (T - T_ref): -beta * g0
+    T_ref: float
+    T_init: float
+    periodic: tuple         # per axis
+    v_ref: float            # expected velocity scale (for the sound speed and units)
+    do_flow: bool
+    do_energy: bool
+    overrides: dict = field(default_factory=dict)
+
+    @property
+    def name(self):
+        return self.model.case.name
+
+    @property
+    def mu(self):
+        return self.rho0 * self.nu
+
+    @property
+    def kappa(self):
+        return self.rho0 * self.cp * self.alpha
+
+    def face(self, name) -> Face:
+        return getattr(self.model.boundary, name)
+
+    def as_dict(self):
+        return self.model.model_dump(mode="json")
+
+
+def _parse_value(text):
+    """A --set value: TOML syntax when it parses (numbers, booleans, lists), else a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(raw: dict, sets) -> dict:
+    """Apply `key.sub=value` overrides to the raw TOML tree; unknown keys are caught by validation."""
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in raw.items()}
+    for item in sets or ():
+        if "=" not in item:
+            raise CaseError(f"--set {item!r}: expected key=value, e.g. physics.Ra=1e5")
+        key, value = item.split("=", 1)
+        parts = key.strip().split(".")
+        if not all(parts):
+            raise CaseError(f"--set {item!r}: empty key part")
+        node = out
+        for p in parts[:-1]:
+            nxt = node.get(p)
+            if nxt is None:
+                nxt = node[p] = {}
+            elif not isinstance(nxt, dict):
+                raise CaseError(f"--set {key}: '{p}' is a value, not a table")
+            else:
+                nxt = node[p] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in nxt.items()}
+            node = nxt
+        node[parts[-1]] = _parse_value(value.strip())
+    return out
+
+
+def _format_error(err: ValidationError) -> str:
+    e = err.errors()[0]
+    loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith("function-after"))
+    msg = e["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    got = e.get("input")
+    where = f"{loc}: " if loc else ""
+    if e["type"] == "extra_forbidden":
+        return f"{where}unknown key (see the case-file reference in README.md)"
+    if isinstance(got, (dict, list)) or e["type"].startswith("value_error") or e["type"] == "missing":
+        return f"{where}{msg}"
+    return f"{where}{msg} (got {got!r})"
+
+
+def load(path, sets=()) -> Case:
+    """Read, override, validate and derive.  Raises CaseError with a one-line message."""
+    p = Path(path)
+    if not p.is_file():
+        raise CaseError(f"case file {str(path)!r} not found")
+    try:
+        raw = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{path}: not valid TOML: {exc}") from None
+    return from_dict(apply_overrides(raw, sets), source=str(p), sets=sets)
+
+
+def from_dict(raw: dict, source="<dict>", sets=()) -> Case:
+    try:
+        model = CaseModel.model_validate(raw)
+    except ValidationError as exc:
+        raise CaseError(_format_error(exc)) from None
+    return derive(model, source, {s.split("=", 1)[0]: s.split("=", 1)[1] for s in sets or ()})
+
+
+def derive(m: CaseModel, source="<dict>", overrides=None) -> Case:
+    d = m.case.dim
+    ph, nm = m.physics, m.numerics
+    dx = 1.0 / m.geometry.resolution
+    kid = kernels.KERNELS[nm.kernel]
+    h = (nm.h_factor or kernels.H_FACTOR[kid]) * dx
+    support = kernels.SUPPORT[kid] * h
+    n_layers = int(math.ceil(support / dx - 1e-9))
+    periodic = tuple(getattr(m.boundary, f"{ax}_lo").type == "periodic" for ax in "xyz"[:d])
+    size = tuple(m.geometry.size)
+    for a in range(d):
+        if periodic[a] and size[a] < 2.0 * (support + nm.skin * dx):
+            raise CaseError(f"geometry.size[{a}]: a periodic extent must be at least two kernel supports "
+                            f"({2 * (support + nm.skin * dx):.4g}), got {size[a]}")
+        n = size[a] / dx
+        if abs(n - round(n)) > 1e-6:
+            raise CaseError(f"geometry.size[{a}]: must be a whole number of dx = 1/resolution, got {size[a]} "
+                            f"with resolution {m.geometry.resolution}")
+
+    up = np.zeros(d)
+    up[1] = 1.0  # y is up: gravity points to -y
+    rho0, cp = 1.0, 1.0
+    gravity = np.zeros(d)
+    buoyancy = np.zeros(d)
+    do_flow, do_energy = True, False
+    body = 0.0  # magnitude of the body acceleration that pressure must balance
+    if ph.flow == "natural-convection":
+        # free-fall units: L = dT = 1 and g*beta*dT = 1, so U_ff = 1
+        nu = math.sqrt(ph.Pr / ph.Ra)
+        alpha = nu / ph.Pr
+        buoyancy = up * 1.0            # a = -beta (T - T0) g_vec = +g beta (T - T0) e_y
+        v_ref = 0.25                   # de Vahl Davis v_max / sqrt(Ra Pr): 0.14 (1e3) .. 0.26 (1e6)
+        body = 0.5                     # g beta |T - T0|_max
+        do_energy = True
+    elif ph.flow == "taylor-green":
+        nu, alpha, v_ref = 1.0 / ph.Re, 0.0, 1.0
+    elif ph.flow == "channel":
+        # walls at y = 0 and y = H (= size[1]); u_max = 1 at the centre
+        H = size[1]
+        nu, alpha, v_ref = H / ph.Re, 0.0, 1.0
+        gravity = np.zeros(d)
+        gravity[0] = 8.0 * nu / H**2
+    elif ph.flow == "hydrostatic":
+        # g = 1, column height H: velocity scale sqrt(g H), damping set by Re
+        H = size[1]
+        nu, alpha, v_ref = math.sqrt(H) * H / ph.Re, 0.0, math.sqrt(H)
+        gravity = -up * 1.0
+        body = 1.0
+    else:  # conduction: particles held in place, unit diffusivity
+        nu, alpha, v_ref = 0.0, 1.0, 0.0
+        do_flow, do_energy = False, True
+    Lmax = max(size)
+    c = max(v_ref / nm.mach, math.sqrt(body * Lmax / nm.delta_rho)) if do_flow else 0.0
+    P0 = rho0 * c * c / 7.0
+    T_init = m.initial.T if m.initial.T is not None else ph.T_ref
+    return Case(model=m, source=source, dim=d, size=size, dx=dx, h=h, kernel_id=kid, support=support,
+                n_layers=n_layers, rho0=rho0, cp=cp, nu=nu, alpha=alpha, c=c, P0=P0,
+                gravity=tuple(gravity), buoyancy=tuple(buoyancy), T_ref=ph.T_ref, T_init=T_init,
+                periodic=periodic, v_ref=v_ref, do_flow=do_flow, do_energy=do_energy,
+                overrides=dict(overrides or {}))

@@ -1,0 +1,116 @@
+"""The `mpsph` command: run a case, or report what this installation has."""
+import argparse
+import os
+import sys
+
+EXIT_BAD_INPUT = 2
+EXIT_UNSTABLE = 3
+
+
+def _parser():
+    ap = argparse.ArgumentParser(prog="mpsph", description="MPI-parallel SPH for thermal and bi-phase flows.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a case file", description="Run a case file (TOML).")
+    r.add_argument("case", help="path to the case file, e.g. cases/cavity2d.toml")
+    r.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a case key with a dotted name, e.g. --set physics.Ra=1e5 (repeatable)")
+    r.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder for summary.json (default: runs/<case name>)")
+    r.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="numba threads (default: all cores, or NUMBA_NUM_THREADS)")
+    r.add_argument("--quiet", action="store_true", help="no progress output")
+    sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads")
+    return ap
+
+
+def _fail(msg, code):
+    print(f"mpsph: error: {msg}", file=sys.stderr)
+    return code
+
+
+def _prepare_out(path):
+    """Create the output folder and prove it is writable, before any step runs."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        probe = os.path.join(path, f".write-test-{os.getpid()}")
+        with open(probe, "w"):
+            pass
+        os.remove(probe)
+    except OSError as exc:
+        raise OSError(f"output folder {path!r} is not writable: {exc.strerror}") from None
+
+
+def cmd_run(args):
+    from .case import CaseError, load
+    try:
+        case = load(args.case, args.sets)
+    except CaseError as exc:
+        return _fail(str(exc), EXIT_BAD_INPUT)
+    if args.threads is not None and args.threads < 1:
+        return _fail(f"--threads: must be >= 1, got {args.threads}", EXIT_BAD_INPUT)
+    from mpi4py import MPI
+    if MPI.COMM_WORLD.size > 1:
+        return _fail(f"{MPI.COMM_WORLD.size} ranks requested, but this build runs on one rank only "
+                     "(domain decomposition is not in yet)", EXIT_BAD_INPUT)
+    out = args.out or os.path.join("runs", case.name)
+    try:
+        _prepare_out(out)
+    except OSError as exc:
+        return _fail(str(exc), EXIT_BAD_INPUT)
+    import numba
+    if args.threads is not None:
+        numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    from .runner import run
+    from .solver import Unstable
+    try:
+        s = run(case, out, progress=not args.quiet)
+    except Unstable as exc:
+        return _fail(f"run unstable: {exc}", EXIT_UNSTABLE)
+    line = (f"{s['case']}: {s['steps']} steps to t = {s['t_end']:.5g} in {s['wall_time_s']:.1f} s "
+            f"({s['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s)")
+    if s["nu_mean"] is not None:
+        line += (f"; Nu_mean {s['nu_mean']:.4f}, Nu_hot {s['nu_hot']:.4f}, Nu_cold {s['nu_cold']:.4f}, "
+                 f"u_max {s['u_max']:.3f} @ y={s['u_max_y']:.3f}, v_max {s['v_max']:.3f} @ x={s['v_max_x']:.3f}"
+                 f", steady {s['steady']}")
+    print(line)
+    print(f"summary: {os.path.join(out, 'summary.json')}")
+    return 0
+
+
+def cmd_info(_args):
+    import platform
+
+    import numba
+    import numpy
+    from . import __version__
+    print(f"mpsph {__version__}")
+    print(f"python {platform.python_version()} ({sys.executable})")
+    print(f"numpy {numpy.__version__}, numba {numba.__version__}")
+    try:
+        import mpi4py
+        from mpi4py import MPI
+        lib = MPI.Get_library_version().strip().splitlines()[0]
+        print(f"mpi4py {mpi4py.__version__}; MPI library: {lib}; ranks in this job: {MPI.COMM_WORLD.size}")
+    except ImportError as exc:
+        print(f"mpi4py: not importable ({exc})")
+    try:
+        import h5py
+        print(f"h5py {h5py.__version__}, HDF5 {h5py.version.hdf5_version}, "
+              f"parallel HDF5 (mpio): {'yes' if h5py.get_config().mpi else 'no'}")
+    except ImportError as exc:
+        print(f"h5py: not importable ({exc})")
+    print(f"numba threads: {numba.get_num_threads()} of {numba.config.NUMBA_NUM_THREADS} "
+          f"(layer {numba.config.THREADING_LAYER}); cores: {os.cpu_count()}")
+    print(f"numba cache: {os.environ.get('NUMBA_CACHE_DIR')}")
+    return 0
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    if args.command == "run":
+        return cmd_run(args)
+    return cmd_info(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,198 @@
+"""Diagnostics of the heated cavity (DESIGN §4) and generic flow measures.
+
+- Nu-bar, the whole-cavity Nusselt number: volume average over fluid particles of the
+  horizontal heat flux (u (T - T0) / alpha - dT/dx) in units of alpha dT / L, with dT/dx
+  from a kernel-gradient-corrected SPH gradient (walls carry their extrapolated T).
+- Nu(y) on the hot and cold walls from a weighted least-squares fit of T across the first
+  particle layers, T - T_wall = s (a + b s + c (y - y_k) [+ e (z - z_k)]), s the distance
+  from the wall, so Nu = -dT/dx at the wall without differencing the wall and its neighbour.
+- u_max on x = 0.5 and v_max on y = 0.5 (mid-plane z = 0.5 in 3D), interpolated with a
+  Shepard-normalised kernel sum at the line, in alpha/L units, with their positions.
+"""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .kernels import Kernel
+from .kernels import f as kf
+from .particles import FLUID
+
+
+@njit(cache=True)
+def _solve(M, b):
+    """Gaussian elimination with partial pivoting for the small (d x d) correction systems."""
+    n = b.shape[0]
+    A = M.copy()
+    x = b.copy()
+    for c in range(n):
+        piv = c
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > abs(A[piv, c]):
+                piv = r
+        if A[piv, c] == 0.0:
+            return b  # singular: fall back to the uncorrected gradient
+        if piv != c:
+            for k in range(n):
+                A[c, k], A[piv, k] = A[piv, k], A[c, k]
+            x[c], x[piv] = x[piv], x[c]
+        for r in range(c + 1, n):
+            fct = A[r, c] / A[c, c]
+            for k in range(c, n):
+                A[r, k] -= fct * A[c, k]
+            x[r] -= fct * x[c]
+    for c in range(n - 1, -1, -1):
+        s = x[c]
+        for k in range(c + 1, n):
+            s -= A[c, k] * x[k]
+        x[c] = s / A[c, c]
+    return x
+
+
+@njit(parallel=True, cache=True)
+def corrected_gradient(x, phi, V, kind, start, nbr, n_own, kid, h, s, r2max):
+    """grad phi_i = L_i sum_j V_j (phi_j - phi_i) grad W_ij with L_i = (sum_j V_j (x_j - x_i) (x) grad W_ij)^-1."""
+    d = x.shape[1]
+    out = np.zeros((n_own, d))
+    for i in prange(n_own):
+        if kind[i] != FLUID:
+            continue
+        M = np.zeros((d, d))
+        g = np.zeros(d)
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            rr = 0.0
+            for a in range(d):
+                t = x[i, a] - x[j, a]
+                rr += t * t
+            if rr >= r2max:
+                continue
+            fij = kf(kid, np.sqrt(rr) / h, s, h)
+            for a in range(d):
+                ga = fij * (x[i, a] - x[j, a]) * V[j]
+                g[a] += (phi[j] - phi[i]) * ga
+                for b in range(d):
+                    M[b, a] += (x[j, b] - x[i, b]) * ga
+        out[i] = _solve(M, g)
+    return out
+
+
+def _fluid(sim):
+    p = sim.p
+    f = sim.fluid
+    return p.x[f], p.v[f], p.T[f], p.V[f]
+
+
+def nusselt_mean(sim):
+    c, p, nl = sim.case, sim.p, sim.nl
+    grad = corrected_gradient(p.x, p.T, p.V, p.kind, nl.start, nl.nbr, p.n_own, c.kernel_id, c.h,
+                              sim.sigma, sim.r2max)
+    f = sim.fluid
+    flux = p.v[f, 0] * (p.T[f] - c.T_ref) / c.alpha - grad[f, 0]
+    dT = _delta_T(c)
+    return float(np.sum(p.V[f] * flux) / np.sum(p.V[f])) * c.size[0] / dT
+
+
+def _delta_T(c):
+    return abs(float(c.face("x_lo").temperature) - float(c.face("x_hi").temperature))
+
+
+def wall_nusselt(sim, side):
+    """Local Nu at the wall points (midpoints of a dx-spaced grid on the wall) and their average."""
+    c = sim.case
+    d, dx = c.dim, c.dx
+    x, _, T, _ = _fluid(sim)
+    if side == "hot":
+        s = x[:, 0] - 0.0
+        Tw = float(c.face("x_lo").temperature)
+    else:
+        s = c.size[0] - x[:, 0]
+        Tw = float(c.face("x_hi").temperature)
+    radius = c.support
+    near = s < radius
+    s, xt, Tt = s[near], x[near], T[near] - Tw
+    kern = Kernel(c.model.numerics.kernel, d, c.h)
+    tang = list(range(1, d))
+    ns = [int(round(c.size[a] / dx)) for a in tang]
+    grids = np.meshgrid(*[(np.arange(n) + 0.5) * dx for n in ns], indexing="ij")
+    targets = np.stack([g.ravel() for g in grids], axis=1)
+    nu = np.empty(len(targets))
+    sign = -1.0 if side == "hot" else 1.0
+    sgn_dt = 1.0 if float(c.face("x_lo").temperature) >= float(c.face("x_hi").temperature) else -1.0
+    for k, yk in enumerate(targets):
+        dy = xt[:, tang] - yk
+        r = np.sqrt(s**2 + np.sum(dy**2, axis=1))
+        sel = r < radius
+        wgt = np.sqrt(kern.w(r[sel]))
+        ss = s[sel]
+        A = np.column_stack([ss, ss * ss] + [ss * dy[sel, q] for q in range(d - 1)])
+        coef = np.linalg.lstsq(A * wgt[:, None], Tt[sel] * wgt, rcond=None)[0]
+        nu[k] = sign * sgn_dt * coef[0] * c.size[0] / _delta_T(c)
+    return nu, float(np.mean(nu))
+
+
+def line_profile(sim, axis_along, comp, n=201):
+    """Shepard-interpolated velocity component `comp` along the line through the cavity centre
+    parallel to axis `axis_along`; returns (coordinates, values)."""
+    c = sim.case
+    d = c.dim
+    x, v, _, V = _fluid(sim)
+    kern = Kernel(c.model.numerics.kernel, d, c.h)
+    centre = 0.5 * np.asarray(c.size)
+    others = [a for a in range(d) if a != axis_along]
+    near = np.all(np.abs(x[:, others] - centre[others]) < c.support, axis=1)
+    xn, vn, Vn = x[near], v[near, comp], V[near]
+    L = c.size[axis_along]
+    coords = np.linspace(0.0, L, n)
+    vals = np.empty(n)
+    for k, q in enumerate(coords):
+        pt = centre.copy()
+        pt[axis_along] = q
+        wk = kern.w(np.linalg.norm(xn - pt, axis=1)) * Vn
+        sw = wk.sum()
+        vals[k] = float(wk @ vn / sw) if sw > 0 else 0.0
+    return coords, vals
+
+
+def _peak(coords, vals):
+    k = int(np.argmax(vals))
+    if 0 < k < len(vals) - 1:
+        y0, y1, y2 = vals[k - 1], vals[k], vals[k + 1]
+        den = y0 - 2 * y1 + y2
+        if den < 0:
+            off = 0.5 * (y0 - y2) / den
+            dxs = coords[1] - coords[0]
+            return y1 - 0.25 * (y0 - y2) * off, coords[k] + off * dxs
+    return vals[k], coords[k]
+
+
+def cavity(sim):
+    """Nusselt numbers and midline velocity maxima of the heated cavity."""
+    c = sim.case
+    sim.refresh()
+    out = {"nu_mean": nusselt_mean(sim)}
+    out["nu_hot"] = wall_nusselt(sim, "hot")[1]
+    out["nu_cold"] = wall_nusselt(sim, "cold")[1]
+    unit = c.alpha / c.size[0]
+    y, u = line_profile(sim, 1, 0)
+    umax, yu = _peak(y, u)
+    x, v = line_profile(sim, 0, 1)
+    vmax, xv = _peak(x, v)
+    out.update(u_max=umax / unit, u_max_y=yu, v_max=vmax / unit, v_max_x=xv)
+    return out
+
+
+def is_cavity(case):
+    return (case.model.physics.flow == "natural-convection"
+            and case.face("x_lo").temperature != "adiabatic"
+            and case.face("x_hi").temperature != "adiabatic")
+
+
+def kinetic_energy(sim):
+    p, f = sim.p, sim.fluid
+    return float(0.5 * np.sum(p.m[f] * np.einsum("ij,ij->i", p.v[f], p.v[f])))
+
+
+def max_speed(sim):
+    p, f = sim.p, sim.fluid
+    return math.sqrt(float(np.max(np.einsum("ij,ij->i", p.v[f], p.v[f]), initial=0.0)))

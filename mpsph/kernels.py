@@ -1,0 +1,103 @@
+"""Smoothing kernels: quintic spline (support 3h) and Wendland C2 (support 2h), 2D and 3D.
+
+One jitted definition per kernel serves every dimension: the normalisation
+constant is the only dimension-dependent number and is passed in.  Pair loops
+call `w` and `f`; `f` returns (1/r) dW/dr so that grad_i W_ij = f * r_ij.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+QUINTIC = 0
+WENDLAND = 1
+KERNELS = {"quintic": QUINTIC, "wendland": WENDLAND}
+# support radius in units of h
+SUPPORT = {QUINTIC: 3.0, WENDLAND: 2.0}
+# default smoothing length in units of dx: the paper's h = 4dx/3 for the
+# quintic; 1.5dx for Wendland C2, which gives a 3dx support (about 28
+# neighbours in 2D against 50 for the quintic).
+H_FACTOR = {QUINTIC: 4.0 / 3.0, WENDLAND: 1.5}
+
+
+def sigma(kernel, dim, h):
+    """Normalisation constant so that the kernel integrates to one."""
+    if kernel == QUINTIC:
+        c = {1: 1.0 / 120.0, 2: 7.0 / (478.0 * math.pi), 3: 1.0 / (120.0 * math.pi)}[dim]
+    elif kernel == WENDLAND:
+        c = {2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)}[dim]
+    else:
+        raise ValueError(f"unknown kernel id {kernel}")
+    return c / h**dim
+
+
+@njit(inline="always", cache=True)
+def w(kernel, q, s):
+    """W at q = r/h; s is the normalisation sigma(kernel, dim, h)."""
+    if kernel == QUINTIC:
+        if q >= 3.0:
+            return 0.0
+        a = (3.0 - q) ** 5
+        if q < 2.0:
+            a -= 6.0 * (2.0 - q) ** 5
+            if q < 1.0:
+                a += 15.0 * (1.0 - q) ** 5
+        return s * a
+    if q >= 2.0:
+        return 0.0
+    t = 1.0 - 0.5 * q
+    return s * t * t * t * t * (2.0 * q + 1.0)
+
+
+@njit(inline="always", cache=True)
+def f(kernel, q, s, h):
+    """(1/r) dW/dr at q = r/h > 0, so that grad_i W_ij = f * (x_i - x_j)."""
+    if kernel == QUINTIC:
+        if q >= 3.0:
+            return 0.0
+        a = -5.0 * (3.0 - q) ** 4
+        if q < 2.0:
+            a += 30.0 * (2.0 - q) ** 4
+            if q < 1.0:
+                a -= 75.0 * (1.0 - q) ** 4
+        return s * a / (q * h * h)
+    if q >= 2.0:
+        return 0.0
+    t = 1.0 - 0.5 * q
+    return -5.0 * s * t * t * t / (h * h)
+
+
+@njit(cache=True)
+def _w_array(kernel, q, s):
+    out = np.empty_like(q)
+    for i in range(q.size):
+        out.flat[i] = w(kernel, q.flat[i], s)
+    return out
+
+
+@njit(cache=True)
+def _f_array(kernel, q, s, h):
+    out = np.empty_like(q)
+    for i in range(q.size):
+        out.flat[i] = f(kernel, q.flat[i], s, h)
+    return out
+
+
+class Kernel:
+    """A kernel bound to a dimension and smoothing length (for set-up, tests, diagnostics)."""
+
+    def __init__(self, name, dim, h):
+        if name not in KERNELS:
+            raise ValueError(f"kernel must be one of {sorted(KERNELS)}, got {name!r}")
+        self.name = name
+        self.id = KERNELS[name]
+        self.dim = dim
+        self.h = h
+        self.support = SUPPORT[self.id] * h
+        self.sigma = sigma(self.id, dim, h)
+
+    def w(self, r):
+        return _w_array(self.id, np.asarray(r, dtype=np.float64) / self.h, self.sigma)
+
+    def f(self, r):
+        return _f_array(self.id, np.asarray(r, dtype=np.float64) / self.h, self.sigma, self.h)

@@ -1,0 +1,31 @@
+"""Published reference numbers the validation compares against (DESIGN §8).
+
+de Vahl Davis, G. (1983) Natural convection of air in a square cavity: a bench
+mark numerical solution. Int. J. Numer. Meth. Fluids 3, 249-264 (Pr = 0.71).
+Patino-Narino et al., the paper mpsph implements, Table 1 (SPH, dx = 1/50,
+1/100, 1/200) and the FEM values of Wan, Patnaik & Wei (2001) it quotes.
+"""
+
+DE_VAHL_DAVIS = {
+    # Ra: Nu-bar (whole cavity), Nu0 (hot wall), u_max on x=0.5 (alpha/L) @ y, v_max on y=0.5 @ x
+    1e3: dict(nu_mean=1.118, nu_hot=1.117, u_max=3.649, u_max_y=0.813, v_max=3.697, v_max_x=0.178),
+    1e4: dict(nu_mean=2.243, nu_hot=2.238, u_max=16.178, u_max_y=0.823, v_max=19.617, v_max_x=0.119),
+    1e5: dict(nu_mean=4.519, nu_hot=4.509, u_max=34.73, u_max_y=0.855, v_max=68.59, v_max_x=0.066),
+    1e6: dict(nu_mean=8.800, nu_hot=8.817, u_max=64.63, u_max_y=0.850, v_max=219.36, v_max_x=0.038),
+}
+
+PAPER_TABLE1 = {
+    # Ra: Nu-bar of the paper's SPH at dx = 1/50, 1/100, 1/200, and FEM (Wan et al. 2001)
+    1e3: dict(sph50=1.075, sph100=1.099, sph200=1.127, fem=1.117),
+    1e4: dict(sph50=2.247, sph100=2.248, sph200=2.266, fem=2.254),
+    1e5: dict(sph50=4.346, sph100=4.518, sph200=4.481, fem=4.598),
+    1e6: dict(sph50=8.283, sph100=8.734, sph200=9.207, fem=8.976),
+}
+
+
+def nearest_ra(ra):
+    """The tabulated Ra that `ra` rounds to, or None."""
+    for key in DE_VAHL_DAVIS:
+        if abs(ra / key - 1.0) < 1e-9:
+            return key
+    return None

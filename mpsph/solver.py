@@ -1,0 +1,177 @@
+"""The time loop: halo updates, the stages of `scheme`, predictor-corrector, dt control.
+
+One step (DESIGN §3): rebuild ghosts and neighbours when particles have moved
+more than half the skin, evaluate the rates at t_n, predict to t_n + dt/2,
+evaluate again, correct to t_n + dt.  dt is the minimum of the acoustic CFL,
+viscous, thermal-diffusion and body-force limits.
+"""
+import math
+
+import numpy as np
+
+from . import geometry, neighbours, scheme
+from .kernels import sigma
+from .particles import FLUID
+from mpsph.decomposition.halo import Halo
+
+# dt limits (Morris et al. 1997; Cleary & Monaghan 1999)
+VISCOUS_NUMBER = 0.125
+DIFFUSION_NUMBER = 0.125
+FORCE_NUMBER = 0.25
+# cap on the wall extrapolation ratio d_wall / d_fluid (Morris et al. 1997 use 1.5; 3 keeps the
+# linear extrapolation exact for the first three dummy layers: Poiseuille 0.25% against 1.1% at dx = 1/30)
+WALL_RATIO_CAP = 3.0
+
+
+class Unstable(RuntimeError):
+    """The run broke a stability limit; the message names step, time, particle and limit."""
+
+
+class Simulation:
+    def __init__(self, case, particles=None):
+        self.case = case
+        self.p = particles if particles is not None else geometry.build(case)
+        d = case.dim
+        self.dim = d
+        nm = case.model.numerics
+        self.skin = nm.skin * case.dx
+        self.radius = case.support + self.skin
+        self.sigma = sigma(case.kernel_id, d, case.h)
+        self.r2max = case.support**2
+        self.visc_form = scheme.VISCOSITY_FORMS[nm.viscosity]
+        self.lo = np.zeros(d)
+        self.hi = np.asarray(case.size, dtype=np.float64)
+        self.halo = Halo(self.lo, case.size, case.periodic, self.radius)
+        pad = (case.n_layers + 2) * case.dx + self.radius
+        self.grid = neighbours.Grid(self.lo - pad, self.hi - self.lo + 2 * pad, self.radius)
+        self.gravity = np.asarray(case.gravity, dtype=np.float64)
+        self.buoyancy = np.asarray(case.buoyancy, dtype=np.float64)
+        self.t = 0.0
+        self.step_count = 0
+        self.dt = 0.0
+        self.rebuilds = 0
+        self.nl = None
+        self.fluid = None
+        self._alloc_rates()
+        self.rebuild()
+
+    # -- set-up -----------------------------------------------------------------
+    def _alloc_rates(self):
+        n_own, d = self.p.n_own, self.dim
+        self.drho = np.zeros(n_own)
+        self.dv = np.zeros((n_own, d))
+        self.dT = np.zeros(n_own)
+
+    def rebuild(self):
+        self.halo.rebuild(self.p)
+        p = self.p
+        self.nl = neighbours.build(p.x, p.gid, p.n_own, self.grid, self.radius)
+        self.fluid = np.flatnonzero(p.kind[: p.n_own] == FLUID)
+        self.rebuilds += 1
+
+    def _needs_rebuild(self):
+        if not self.case.do_flow:
+            return False
+        disp = self.p.x[: self.p.n_own] - self.nl.x_ref
+        return float(np.max(np.einsum("ij,ij->i", disp, disp), initial=0.0)) > (0.5 * self.skin) ** 2
+
+    # -- one evaluation of the rates ----------------------------------------------
+    def _args(self):
+        p, nl = self.p, self.nl
+        return (nl.start, nl.nbr, p.n_own, self.case.kernel_id, self.case.h, self.sigma, self.r2max)
+
+    def refresh(self):
+        """Stages A and B: ghosts, volumes, pressure and wall fields current for the state held."""
+        c, p = self.case, self.p
+        args = self._args()
+        self.halo.update(p, ("x", "v", "rho", "T"))
+        scheme.number_density(p.x, p.kind, p.rho, *args, c.rho0, c.P0, p.V, p.p)
+        scheme.walls(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m,
+                     *args, self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, WALL_RATIO_CAP,
+                     c.do_flow, c.do_energy)
+        self.halo.update(p, ("V", "p", "rho", "v", "T"))
+
+    def evaluate(self):
+        """The rates of the state held (stages A, B and D)."""
+        c, p = self.case, self.p
+        self.refresh()
+        scheme.rates(p.x, p.v, p.vw, p.kind, p.rho, p.p, p.T, p.V, p.m,
+                     *self._args(), c.P0 * c.model.numerics.background, c.mu, c.kappa, c.cp, self.gravity, self.buoyancy, c.T_ref, self.visc_form,
+                     c.do_flow, c.do_energy, self.drho, self.dv, self.dT)
+
+    # -- time step ---------------------------------------------------------------
+    def time_step(self):
+        c = self.case
+        cfl = c.model.numerics.cfl
+        limits = {}
+        if c.do_flow:
+            f = self.fluid
+            vmax = math.sqrt(float(np.max(np.einsum("ij,ij->i", self.p.v[f], self.p.v[f]), initial=0.0)))
+            amax = math.sqrt(float(np.max(np.einsum("ij,ij->i", self.dv[f], self.dv[f]), initial=0.0)))
+            limits["acoustic"] = cfl * c.h / (c.c + vmax)
+            if c.nu > 0:
+                limits["viscous"] = VISCOUS_NUMBER * c.h**2 / c.nu
+            if amax > 0:
+                limits["force"] = FORCE_NUMBER * math.sqrt(c.h / amax)
+        if c.do_energy and c.alpha > 0:
+            limits["diffusion"] = DIFFUSION_NUMBER * c.h**2 / c.alpha
+        self.dt_limits = limits
+        return min(limits.values())
+
+    def step(self, dt_max=math.inf):
+        c, p = self.case, self.p
+        if self._needs_rebuild():
+            self.rebuild()
+        self.evaluate()
+        dt = min(self.time_step(), dt_max)
+        f = self.fluid
+        x0, v0, rho0, T0 = p.x[f].copy(), p.v[f].copy(), p.rho[f].copy(), p.T[f].copy()
+        h = 0.5 * dt
+        if c.do_flow:
+            p.x[f] = x0 + h * v0
+            p.v[f] = v0 + h * self.dv[f]
+            p.rho[f] = rho0 + h * self.drho[f]
+        if c.do_energy:
+            p.T[f] = T0 + h * self.dT[f]
+        self.evaluate()
+        if c.do_flow:
+            v1 = v0 + dt * self.dv[f]
+            p.x[f] = x0 + (0.5 * dt) * (v0 + v1)
+            p.v[f] = v1
+            p.rho[f] = rho0 + dt * self.drho[f]
+        if c.do_energy:
+            p.T[f] = T0 + dt * self.dT[f]
+        self.t += dt
+        self.dt = dt
+        self.step_count += 1
+        self.check()
+        return dt
+
+    # -- stability ---------------------------------------------------------------
+    def check(self):
+        """Stop with a diagnosis when a field is not finite, a particle outruns the sound speed or leaves the box."""
+        p, c, f = self.p, self.case, self.fluid
+        where = f"step {self.step_count}, t = {self.t:.6g}"
+        for name in ("x", "v", "rho", "T"):
+            a = getattr(p, name)[f]
+            bad = ~np.isfinite(a if a.ndim == 1 else a.sum(axis=1))
+            if bad.any():
+                i = f[np.flatnonzero(bad)[0]]
+                raise Unstable(f"{where}: {name} is not finite at particle gid {p.gid[i]}, "
+                               f"x = {p.x[i].tolist()} (limit: finite fields)")
+        if c.do_flow:
+            speed2 = np.einsum("ij,ij->i", p.v[f], p.v[f])
+            k = int(np.argmax(speed2))
+            if speed2[k] > c.c**2:
+                i = f[k]
+                raise Unstable(f"{where}: |v| = {math.sqrt(speed2[k]):.4g} exceeds the sound speed "
+                               f"c = {c.c:.4g} at particle gid {p.gid[i]}, x = {p.x[i].tolist()}")
+            for a in range(self.dim):
+                if c.periodic[a]:
+                    continue
+                xa = p.x[f, a]
+                out = (xa < self.lo[a]) | (xa > self.hi[a])
+                if out.any():
+                    i = f[np.flatnonzero(out)[0]]
+                    raise Unstable(f"{where}: particle gid {p.gid[i]} left the domain through axis "
+                                   f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: inside the walls)")

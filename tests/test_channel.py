@@ -1,0 +1,20 @@
+"""Body-force-driven channel flow against the parabolic (Poiseuille) profile."""
+import numpy as np
+
+from mpsph.case import load
+from mpsph.runner import run
+from mpsph.solver import Simulation
+
+
+def test_poiseuille_profile_within_2_percent(case_path):
+    case = load(case_path("channel2d"))
+    sim = Simulation(case)
+    run(case, None, progress=False, sim=sim)
+    f = sim.fluid
+    y, u = sim.p.x[f, 1], sim.p.v[f, 0]
+    H = case.size[1]
+    exact = 4.0 * y * (H - y) / H**2          # u_max = 1 by construction of the case
+    err = np.abs(u - exact).max()
+    assert err < 0.02, f"max error {err:.4f} of u_max"
+    # the cross-stream velocity stays negligible
+    assert np.abs(sim.p.v[f, 1]).max() < 0.01
