@@ -1,7 +1,7 @@
 # mpsph -- developer entry points.
 #
 #   make test              build the venv if needed, then run pytest   (PYTEST_ARGS=...)
-#   make run               run the lid-driven cavity case and compare  (ARGS=..., LAUNCH="mpirun -n 4")
+#   make run               run the heated cavity (cases/cavity2d.toml) and compare with de Vahl Davis  (ARGS=..., LAUNCH="mpirun -n 4")
 #   make info              print `mpsph info`
 #   make clean             remove .venv/ and runs/
 #

@@ -76,6 +76,7 @@ class Physics(_Strict):
 
 class Initial(_Strict):
     T: Optional[float] = Field(None, description="initial temperature (default: T_ref)")
+    perturb: float = Field(0.0, ge=0.0, le=0.5, description="random displacement of the initial lattice, in units of dx (seeded by global id)")
 
 
 class Numerics(_Strict):
@@ -83,7 +84,9 @@ class Numerics(_Strict):
     h_factor: Optional[float] = Field(None, gt=0.9, le=3.0, description="h/dx (default 4/3 quintic, 1.5 Wendland)")
     viscosity: Literal["hu-adams", "paper"] = Field(
         "hu-adams", description="viscous operator: Hu & Adams (default) or the paper's eq. (3) form")
-    background: float = Field(1.0, ge=0.0, le=2.0, description="background pressure in the momentum equation, in units of P0 (eq. 3: 1)")
+    transport: bool = Field(True, description="background pressure on the particle transport velocity (Adami et al. 2013); false: in the momentum equation as eq. (3)")
+    background: Optional[float] = Field(None, ge=0.0, le=50.0, description="background pressure in units of P0 = rho0 c^2/7 (default 15 with transport, 1 without, as eq. 3)")
+    density: Literal["continuity", "summation"] = Field("continuity", description="density from eq. (1) or from m sum W")
     cfl: float = Field(0.25, gt=0, le=0.5, description="acoustic CFL number")
     mach: float = Field(0.1, gt=0, le=0.3, description="target Mach number of the expected velocity scale")
     delta_rho: float = Field(0.05, gt=0, le=0.1, description="allowed density variation from body forces")

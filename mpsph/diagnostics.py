@@ -3,9 +3,12 @@
 - Nu-bar, the whole-cavity Nusselt number: volume average over fluid particles of the
   horizontal heat flux (u (T - T0) / alpha - dT/dx) in units of alpha dT / L, with dT/dx
   from a kernel-gradient-corrected SPH gradient (walls carry their extrapolated T).
-- Nu(y) on the hot and cold walls from a weighted least-squares fit of T across the first
-  particle layers, T - T_wall = s (a + b s + c (y - y_k) [+ e (z - z_k)]), s the distance
-  from the wall, so Nu = -dT/dx at the wall without differencing the wall and its neighbour.
+- Nu(y) on the hot and cold walls from a kernel-weighted least-squares fit of T across the
+  first particle layers, T = T0 + a s + b s^2 + (c + e s) (y - y_k) [+ (c' + e' s)(z - z_k)],
+  s the distance from the wall, so Nu = -dT/dx at the wall without differencing the wall and
+  its neighbour.  T0 is fitted, not pinned to the wall value: a small temperature slip next to
+  the dummy particles (5e-5 in steady conduction at dx = 1/50) would otherwise read as a 0.5%
+  error in the gradient.
 - u_max on x = 0.5 and v_max on y = 0.5 (mid-plane z = 0.5 in 3D), interpolated with a
   Shepard-normalised kernel sum at the line, in alpha/L units, with their positions.
 """
@@ -125,7 +128,8 @@ def wall_nusselt(sim, side):
         sel = r < radius
         wgt = np.sqrt(kern.w(r[sel]))
         ss = s[sel]
-        A = np.column_stack([ss, ss * ss] + [ss * dy[sel, q] for q in range(d - 1)])
+        A = np.column_stack([ss, ss * ss] + [ss * dy[sel, q] for q in range(d - 1)]
+                            + [np.ones_like(ss)] + [dy[sel, q] for q in range(d - 1)])
         coef = np.linalg.lstsq(A * wgt[:, None], Tt[sel] * wgt, rcond=None)[0]
         nu[k] = sign * sgn_dt * coef[0] * c.size[0] / _delta_T(c)
     return nu, float(np.mean(nu))

@@ -68,6 +68,11 @@ def build(case) -> Particles:
                 "T": np.where(tbc == T_DIRICHLET, Tw, T0)}
     p = Particles.concatenate(d, [fluid_blk, wall_blk])
     p.gid[:] = np.arange(p.n_own, dtype=np.int64)
+    amp = case.model.initial.perturb
+    if amp > 0:
+        # seeded once for the whole lattice, in gid order: the same on any rank count
+        rng = np.random.default_rng(12345)
+        p.x[:n_f] += amp * dx * (rng.random((n_f, d)) - 0.5)
     _initial_flow(case, p, n_f)
     return p
 

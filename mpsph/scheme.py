@@ -44,8 +44,9 @@ def eos_inverse(p, rho0, P0):
 
 
 @njit(parallel=True, cache=True)
-def number_density(x, kind, rho, start, nbr, n_own, kid, h, s, r2max, rho0, P0, V, p):
-    """Stage A: V_i = 1/sum_j W_ij over all neighbours (self included) and p_i from the EOS, fluid only."""
+def number_density(x, kind, rho, m, start, nbr, n_own, kid, h, s, r2max, rho0, P0, summation, V, p):
+    """Stage A: V_i = 1/sum_j W_ij over all neighbours (self included) and p_i from the EOS, fluid only;
+    with `summation` the density is m_i / V_i instead of the integrated continuity equation."""
     d = x.shape[1]
     w0 = kw(kid, 0.0, s)
     for i in prange(n_own):
@@ -61,6 +62,8 @@ def number_density(x, kind, rho, start, nbr, n_own, kid, h, s, r2max, rho0, P0, 
             if rr < r2max:
                 acc += kw(kid, np.sqrt(rr) / h, s)
         V[i] = 1.0 / acc
+        if summation:
+            rho[i] = m[i] * acc
         p[i] = eos(rho[i], rho0, P0)
 
 
@@ -137,7 +140,7 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, n_own, k
 
 @njit(parallel=True, cache=True)
 def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, n_own, kid, h, s, r2max,
-          pb, mu, kappa, cp, gravity, buoyancy, T_ref, visc_form, do_flow, do_energy, drho, dv, dT):
+          pb, mu, kappa, cp, gravity, buoyancy, T_ref, visc_form, do_flow, do_energy, drho, dv, dT, dshift):
     """Stage D: d(rho)/dt (eq. 1), dv/dt (eq. 3) and dT/dt (eq. 5) of every owned fluid particle.
 
     visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris 1997);
@@ -154,6 +157,7 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, n_own, kid, h, s, r2max,
         acc_rho = 0.0
         acc_T = 0.0
         acc = np.zeros(d)
+        accb = np.zeros(d)
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             rr = 0.0
@@ -183,12 +187,14 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, n_own, kid, h, s, r2max,
                     cvel = visc * vt * fij * rr / (rr + eps2)
                 for a in range(d):
                     acc[a] += coef * (x[i, a] - x[j, a]) + cvel * (v[i, a] - v[j, a])
+                    accb[a] += vt * fij * (x[i, a] - x[j, a])
             if do_energy:
                 acc_T += (T[i] - T[j]) * vt * rr * fij / (rr + eps2)
         if do_flow:
             drho[i] = rho[i] * acc_rho
             for a in range(d):
                 dv[i, a] = acc[a] / m[i] + gravity[a] + buoyancy[a] * (T[i] - T_ref)
+                dshift[i, a] = -accb[a] / m[i]
         if do_energy:
             # harmonic mean of equal conductivities is the conductivity itself
             dT[i] = kappa * acc_T / (m[i] * cp)

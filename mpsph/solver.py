@@ -23,6 +23,11 @@ FORCE_NUMBER = 0.25
 WALL_RATIO_CAP = 3.0
 
 
+# default background pressure of the transport velocity, in units of P0 = rho0 c^2 / 7 (about 2 rho0 c^2):
+# Taylor-Green at dx = 1/50 decays within 3.4% of exact with it, 7.7% with 7 P0 (docs/validation)
+TRANSPORT_BACKGROUND = 15.0
+
+
 class Unstable(RuntimeError):
     """The run broke a stability limit; the message names step, time, particle and limit."""
 
@@ -39,6 +44,13 @@ class Simulation:
         self.sigma = sigma(case.kernel_id, d, case.h)
         self.r2max = case.support**2
         self.visc_form = scheme.VISCOSITY_FORMS[nm.viscosity]
+        # background pressure: the paper's P0 in the momentum equation (eq. 3), or a stronger one
+        # on the transport velocity only (Adami et al. 2013), which keeps the particles ordered
+        pb = case.P0 * (nm.background if nm.background is not None else (TRANSPORT_BACKGROUND if nm.transport else 1.0))
+        self.transport = nm.transport
+        self.summation = nm.density == "summation"
+        self.pb_momentum = 0.0 if self.transport else pb
+        self.pb_shift = pb if self.transport else 0.0
         self.lo = np.zeros(d)
         self.hi = np.asarray(case.size, dtype=np.float64)
         self.halo = Halo(self.lo, case.size, case.periodic, self.radius)
@@ -61,6 +73,7 @@ class Simulation:
         self.drho = np.zeros(n_own)
         self.dv = np.zeros((n_own, d))
         self.dT = np.zeros(n_own)
+        self.dshift = np.zeros((n_own, d))
 
     def rebuild(self):
         self.halo.rebuild(self.p)
@@ -85,7 +98,7 @@ class Simulation:
         c, p = self.case, self.p
         args = self._args()
         self.halo.update(p, ("x", "v", "rho", "T"))
-        scheme.number_density(p.x, p.kind, p.rho, *args, c.rho0, c.P0, p.V, p.p)
+        scheme.number_density(p.x, p.kind, p.rho, p.m, *args, c.rho0, c.P0, self.summation, p.V, p.p)
         scheme.walls(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m,
                      *args, self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, WALL_RATIO_CAP,
                      c.do_flow, c.do_energy)
@@ -96,8 +109,8 @@ class Simulation:
         c, p = self.case, self.p
         self.refresh()
         scheme.rates(p.x, p.v, p.vw, p.kind, p.rho, p.p, p.T, p.V, p.m,
-                     *self._args(), c.P0 * c.model.numerics.background, c.mu, c.kappa, c.cp, self.gravity, self.buoyancy, c.T_ref, self.visc_form,
-                     c.do_flow, c.do_energy, self.drho, self.dv, self.dT)
+                     *self._args(), self.pb_momentum, c.mu, c.kappa, c.cp, self.gravity, self.buoyancy, c.T_ref, self.visc_form,
+                     c.do_flow, c.do_energy, self.drho, self.dv, self.dT, self.dshift)
 
     # -- time step ---------------------------------------------------------------
     def time_step(self):
@@ -137,6 +150,8 @@ class Simulation:
         if c.do_flow:
             v1 = v0 + dt * self.dv[f]
             p.x[f] = x0 + (0.5 * dt) * (v0 + v1)
+            if self.transport:
+                p.x[f] += (0.5 * dt * dt * self.pb_shift) * self.dshift[f]
             p.v[f] = v1
             p.rho[f] = rho0 + dt * self.drho[f]
         if c.do_energy:

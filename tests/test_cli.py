@@ -1,0 +1,100 @@
+"""Bad input: one line naming the key and what is allowed, exit 2, nothing written.
+An unstable run stops with step, time, particle and the limit broken."""
+import json
+import os
+import stat
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from mpsph.case import CaseError, load
+from mpsph.solver import Simulation, Unstable
+
+BAD = [
+    (["--set", "physics.Rb=1e4"], "physics.Rb: unknown key"),
+    (["--set", "physics.Ra=hot"], "physics.Ra"),
+    (["--set", "physics.Ra=-1e4"], "physics.Ra: Input should be greater than 0"),
+    (["--set", "geometry.resolution=3"], "geometry.resolution: Input should be greater than or equal to 8"),
+    (["--set", "numerics.kernel=cubic"], "numerics.kernel"),
+    (["--set", "physics.flow=convection"], "physics.flow"),
+    (["--set", "geometry.size=[1.0]"], "geometry.size: needs 2 entries"),
+    (["--set", "boundary.x_hi.type=periodic"], "periodic on one side needs periodic on the other"),
+    (["--set", "numerics.cfl=0.9"], "numerics.cfl: Input should be less than or equal to 0.5"),
+    (["--set", "physics.Pr=0"], "physics.Pr: Input should be greater than 0"),
+    (["--set", "run.max_steps=0"], "run.max_steps"),
+    (["--set", "geometry.size=[1.01, 1.0]"], "whole number of dx"),
+    (["--set", "novalue"], "expected key=value"),
+]
+
+
+@pytest.mark.parametrize("extra,expect", BAD)
+def test_bad_input_one_line_exit_2_nothing_written(extra, expect, tmp_path, case_path):
+    out = tmp_path / "out"
+    r = run_cli(["run", case_path("cavity2d"), "--out", str(out), *extra], timeout=120)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert expect in lines[0], lines[0]
+    assert lines[0].startswith("mpsph: error: ")
+    assert not out.exists()
+
+
+def test_missing_case_file(tmp_path):
+    r = run_cli(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")], timeout=60)
+    assert r.returncode == 2 and "not found" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_flow_needs_its_groups(case_path):
+    with pytest.raises(CaseError, match="flow 'taylor-green' needs Re"):
+        load(case_path("cavity2d"), ["physics.flow=taylor-green"])
+
+
+def test_unwritable_output_folder(tmp_path, case_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    if os.access(ro, os.W_OK):  # root ignores permission bits: use a path below a file instead
+        target = tmp_path / "afile" / "out"
+        (tmp_path / "afile").write_text("")
+    else:
+        target = ro / "out"
+    r = run_cli(["run", case_path("cavity2d"), "--out", str(target), "--set", "run.max_steps=1"], timeout=120)
+    assert r.returncode == 2 and "not writable" in r.stderr, r.stderr
+
+
+def test_unstable_run_names_step_time_particle_and_limit(case_path):
+    sim = Simulation(load(case_path("tgv2d")))
+    k = int(sim.fluid[7])
+    sim.p.v[k] = [50.0, 0.0]              # far above the sound speed c = 10
+    with pytest.raises(Unstable) as exc:
+        sim.step()
+    msg = str(exc.value)
+    assert "step 1" in msg and "t = " in msg and f"gid {sim.p.gid[k]}" in msg and "sound speed" in msg
+
+
+def test_unstable_cli_exit_code(tmp_path, case_path):
+    """Without any background pressure the Hu & Adams momentum equation is tensile-unstable where
+    the pressure is negative: particles clump and one crosses a wall.  The run must stop, exit 3."""
+    out = tmp_path / "u"
+    r = run_cli(["run", case_path("cavity2d"), "--out", str(out), "--set", "numerics.transport=false",
+                 "--set", "numerics.background=0", "--set", "physics.Ra=1e3", "--set", "geometry.resolution=25",
+                 "--set", "run.end_time=15"], timeout=300)
+    assert r.returncode == 3, (r.stdout, r.stderr)
+    err = r.stderr.strip().splitlines()[-1]
+    assert "run unstable: step" in err and "gid" in err
+    assert not (out / "summary.json").exists()
+
+
+def test_summary_fields(tmp_path, case_path):
+    out = tmp_path / "s"
+    r = run_cli(["run", case_path("cavity2d"), "--out", str(out), "--quiet", "--set", "run.max_steps=20",
+                 "--set", "geometry.resolution=20", "--set", "run.check_every=10"], timeout=300)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("case", "ranks", "particles", "steps", "t_end", "wall_time_s", "particle_steps_per_s",
+                "nu_hot", "nu_cold", "nu_mean", "u_max", "v_max", "steady"):
+        assert key in s, key
+    assert s["steps"] == 20 and s["ranks"] == 1 and s["case"] == "cavity2d"
+    assert np.isfinite(s["nu_mean"])
