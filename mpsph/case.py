@@ -76,7 +76,7 @@ class Physics(_Strict):
 
 class Initial(_Strict):
     T: Optional[float] = Field(None, description="initial temperature (default: T_ref)")
-    perturb: float = Field(0.0, ge=0.0, le=0.5, description="random displacement of the initial lattice, in units of dx (seeded by global id)")
+    perturb: float = Field(0.0, ge=0.0, le=0.5, description="random displacement of the initial lattice, in units of dx (fixed seed, drawn in global-id order)")
 
 
 class Numerics(_Strict):

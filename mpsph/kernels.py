@@ -37,16 +37,23 @@ def w(kernel, q, s):
     if kernel == QUINTIC:
         if q >= 3.0:
             return 0.0
-        a = (3.0 - q) ** 5
+        t = 3.0 - q
+        t2 = t * t
+        a = t2 * t2 * t
         if q < 2.0:
-            a -= 6.0 * (2.0 - q) ** 5
+            t = 2.0 - q
+            t2 = t * t
+            a -= 6.0 * t2 * t2 * t
             if q < 1.0:
-                a += 15.0 * (1.0 - q) ** 5
+                t = 1.0 - q
+                t2 = t * t
+                a += 15.0 * t2 * t2 * t
         return s * a
     if q >= 2.0:
         return 0.0
     t = 1.0 - 0.5 * q
-    return s * t * t * t * t * (2.0 * q + 1.0)
+    t2 = t * t
+    return s * t2 * t2 * (2.0 * q + 1.0)
 
 
 @njit(inline="always", cache=True)
@@ -55,11 +62,17 @@ def f(kernel, q, s, h):
     if kernel == QUINTIC:
         if q >= 3.0:
             return 0.0
-        a = -5.0 * (3.0 - q) ** 4
+        t = 3.0 - q
+        t2 = t * t
+        a = -5.0 * t2 * t2
         if q < 2.0:
-            a += 30.0 * (2.0 - q) ** 4
+            t = 2.0 - q
+            t2 = t * t
+            a += 30.0 * t2 * t2
             if q < 1.0:
-                a -= 75.0 * (1.0 - q) ** 4
+                t = 1.0 - q
+                t2 = t * t
+                a -= 75.0 * t2 * t2
         return s * a / (q * h * h)
     if q >= 2.0:
         return 0.0

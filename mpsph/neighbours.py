@@ -50,67 +50,47 @@ def _cell_coords(x, origin, cell, dims):
 
 
 @njit(parallel=True, cache=True)
-def _count(x, n_own, cc, lo, ldims, cstart, cend, order, r2):
-    n, d = x.shape
-    counts = np.zeros(n_own, dtype=np.int64)
+def _pairs(x, xs, order, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill):
+    """Count (fill=False, into start[i + 1]) or list (fill=True) the neighbours of each owned particle.
+
+    xs holds the positions sorted by (cell, gid) and order maps a sorted slot back to its local
+    index: the three cells of a row along x are one contiguous run of candidates."""
+    d = x.shape[1]
+    nz = 3 if ldims[2] > 1 else 1
+    oz = 1 if ldims[2] > 1 else 0
     for i in prange(n_own):
-        k = 0
-        for dz in range(-1, 2) if ldims[2] > 1 else range(0, 1):
-            cz = cc[i, 2] - lo[2] + dz
+        k = start[i] if fill else 0
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2] if d > 2 else 0.0
+        cx = cc[i, 0] - lo[0]
+        cy0 = cc[i, 1] - lo[1]
+        cz0 = cc[i, 2] - lo[2]
+        x_first = max(cx - 1, 0)
+        x_last = min(cx + 1, ldims[0] - 1)
+        for dz in range(nz):
+            cz = cz0 + dz - oz
             if cz < 0 or cz >= ldims[2]:
                 continue
-            for dy in range(-1, 2):
-                cy = cc[i, 1] - lo[1] + dy
+            for dy in range(3):
+                cy = cy0 + dy - 1
                 if cy < 0 or cy >= ldims[1]:
                     continue
-                for dx in range(-1, 2):
-                    cx = cc[i, 0] - lo[0] + dx
-                    if cx < 0 or cx >= ldims[0]:
-                        continue
-                    c = cx + ldims[0] * (cy + ldims[1] * cz)
-                    for s in range(cstart[c], cend[c]):
-                        j = order[s]
+                row = ldims[0] * (cy + ldims[1] * cz)
+                for t in range(cstart[row + x_first], cstart[row + x_last + 1]):
+                    u0 = xs[t, 0] - xi0
+                    u1 = xs[t, 1] - xi1
+                    u2 = (xs[t, 2] - xi2) if d > 2 else 0.0
+                    rr = u0 * u0 + u1 * u1 + u2 * u2
+                    if rr < r2:
+                        j = order[t]
                         if j == i:
                             continue
-                        rr = 0.0
-                        for a in range(d):
-                            t = x[i, a] - x[j, a]
-                            rr += t * t
-                        if rr < r2:
-                            k += 1
-        counts[i] = k
-    return counts
-
-
-@njit(parallel=True, cache=True)
-def _fill(x, n_own, cc, lo, ldims, cstart, cend, order, r2, start, nbr):
-    n, d = x.shape
-    for i in prange(n_own):
-        k = start[i]
-        for dz in range(-1, 2) if ldims[2] > 1 else range(0, 1):
-            cz = cc[i, 2] - lo[2] + dz
-            if cz < 0 or cz >= ldims[2]:
-                continue
-            for dy in range(-1, 2):
-                cy = cc[i, 1] - lo[1] + dy
-                if cy < 0 or cy >= ldims[1]:
-                    continue
-                for dx in range(-1, 2):
-                    cx = cc[i, 0] - lo[0] + dx
-                    if cx < 0 or cx >= ldims[0]:
-                        continue
-                    c = cx + ldims[0] * (cy + ldims[1] * cz)
-                    for s in range(cstart[c], cend[c]):
-                        j = order[s]
-                        if j == i:
-                            continue
-                        rr = 0.0
-                        for a in range(d):
-                            t = x[i, a] - x[j, a]
-                            rr += t * t
-                        if rr < r2:
+                        if fill:
                             nbr[k] = j
-                            k += 1
+                        k += 1
+        if not fill:
+            start[i + 1] = k
 
 
 def build(x, gid, n_own, grid: Grid, radius):
@@ -124,13 +104,12 @@ def build(x, gid, n_own, grid: Grid, radius):
     # sort by (cell, gid): the local linear index orders cells as the global one does
     order = np.lexsort((gid, local)).astype(np.int64)
     ncell = int(np.prod(ldims))
-    sorted_cells = local[order]
-    cstart = np.searchsorted(sorted_cells, np.arange(ncell), side="left").astype(np.int64)
-    cend = np.searchsorted(sorted_cells, np.arange(ncell), side="right").astype(np.int64)
+    cstart = np.searchsorted(local[order], np.arange(ncell + 1), side="left").astype(np.int64)
+    xs = np.ascontiguousarray(x[order])
     r2 = radius * radius
-    counts = _count(x, n_own, cc, lo, ldims, cstart, cend, order, r2)
     start = np.zeros(n_own + 1, dtype=np.int64)
-    np.cumsum(counts, out=start[1:])
+    _pairs(x, xs, order, n_own, cc, lo, ldims, cstart, r2, start, start, False)
+    np.cumsum(start, out=start)
     nbr = np.empty(start[-1], dtype=np.int64)
-    _fill(x, n_own, cc, lo, ldims, cstart, cend, order, r2, start, nbr)
+    _pairs(x, xs, order, n_own, cc, lo, ldims, cstart, r2, start, nbr, True)
     return NeighbourList(start, nbr, x[:n_own].copy())

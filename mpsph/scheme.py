@@ -11,7 +11,9 @@ Stage D  rates: continuity (eq. 1), momentum (eq. 3) with the Hu & Adams volume
 Each stage is one module-level function (cached by numba); the flags
 `do_flow` / `do_energy` select the terms a case needs.  Sums over j run in the
 neighbour list's canonical order and never use fastmath, so they are
-bitwise reproducible on any rank count.
+bitwise reproducible on any rank count.  One definition serves 2D and 3D:
+vectors are carried as three scalars, the third zero in 2D (no per-particle
+allocation in the pair loops).
 """
 import numpy as np
 from numba import njit, prange
@@ -23,6 +25,12 @@ from .particles import FLUID, T_DIRICHLET
 VISC_HU_ADAMS = 0
 VISC_PAPER = 1
 VISCOSITY_FORMS = {"hu-adams": VISC_HU_ADAMS, "paper": VISC_PAPER}
+
+
+@njit(inline="always", cache=True)
+def comp(a, i, k):
+    """Component k of row i of an (n, d) array, 0 beyond d: 2D and 3D share one pair loop."""
+    return a[i, k] if k < a.shape[1] else 0.0
 
 
 @njit(inline="always", cache=True)
@@ -47,20 +55,21 @@ def eos_inverse(p, rho0, P0):
 def number_density(x, kind, rho, m, start, nbr, n_own, kid, h, s, r2max, rho0, P0, summation, V, p):
     """Stage A: V_i = 1/sum_j W_ij over all neighbours (self included) and p_i from the EOS, fluid only;
     with `summation` the density is m_i / V_i instead of the integrated continuity equation."""
-    d = x.shape[1]
     w0 = kw(kid, 0.0, s)
+    hinv = 1.0 / h
     for i in prange(n_own):
         if kind[i] != FLUID:
             continue
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
         acc = w0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            rr = 0.0
-            for a in range(d):
-                t = x[i, a] - x[j, a]
-                rr += t * t
+            d0 = xi0 - x[j, 0]
+            d1 = xi1 - x[j, 1]
+            d2 = xi2 - comp(x, j, 2)
+            rr = d0 * d0 + d1 * d1 + d2 * d2
             if rr < r2max:
-                acc += kw(kid, np.sqrt(rr) / h, s)
+                acc += kw(kid, np.sqrt(rr) * hinv, s)
         V[i] = 1.0 / acc
         if summation:
             rho[i] = m[i] * acc
@@ -79,50 +88,52 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, n_own, k
     capped (Morris et al. 1997); an adiabatic wall copies the fluid temperature.
     """
     d = x.shape[1]
+    hinv = 1.0 / h
+    g0, g1, g2 = gravity[0], gravity[1], (gravity[2] if d > 2 else 0.0)
+    b0, b1, b2 = buoyancy[0], buoyancy[1], (buoyancy[2] if d > 2 else 0.0)
     for i in prange(n_own):
         if kind[i] == FLUID:
             continue
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+        n0, n1, n2 = wn[i, 0], wn[i, 1], comp(wn, i, 2)
         sw = 0.0
         sp = 0.0
         sT = 0.0
         sdist = 0.0
-        sv = np.zeros(d)
+        sv0 = 0.0
+        sv1 = 0.0
+        sv2 = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             if kind[j] != FLUID:
                 continue
-            rr = 0.0
-            for a in range(d):
-                t = x[i, a] - x[j, a]
-                rr += t * t
+            d0 = xi0 - x[j, 0]
+            d1 = xi1 - x[j, 1]
+            d2 = xi2 - comp(x, j, 2)
+            rr = d0 * d0 + d1 * d1 + d2 * d2
             if rr >= r2max:
                 continue
-            wij = kw(kid, np.sqrt(rr) / h, s)
+            wij = kw(kid, np.sqrt(rr) * hinv, s)
             sw += wij
-            if do_flow:
-                bdot = 0.0
-                dn = 0.0
-                for a in range(d):
-                    ba = gravity[a] + buoyancy[a] * (T[j] - T_ref)
-                    bdot += ba * (x[i, a] - x[j, a])
-                    dn += (x[j, a] - x[i, a]) * wn[i, a]
-                sp += (p[j] + rho[j] * bdot) * wij
-                for a in range(d):
-                    sv[a] += v[j, a] * wij
-            else:
-                dn = 0.0
-                for a in range(d):
-                    dn += (x[j, a] - x[i, a]) * wn[i, a]
-            sdist += (dn - wd[i]) * wij
+            sdist += (-(d0 * n0 + d1 * n1 + d2 * n2) - wd[i]) * wij
             sT += T[j] * wij
+            if do_flow:
+                dT = T[j] - T_ref
+                bdot = (g0 + b0 * dT) * d0 + (g1 + b1 * dT) * d1 + (g2 + b2 * dT) * d2
+                sp += (p[j] + rho[j] * bdot) * wij
+                sv0 += v[j, 0] * wij
+                sv1 += v[j, 1] * wij
+                sv2 += comp(v, j, 2) * wij
         if sw > 0.0:
             ratio = wd[i] / max(sdist / sw, 1e-12 * h)
             if ratio > ratio_cap:
                 ratio = ratio_cap
             if do_flow:
                 p[i] = sp / sw
-                for a in range(d):
-                    v[i, a] = vw[i, a] - ratio * (sv[a] / sw - vw[i, a])
+                v[i, 0] = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
+                v[i, 1] = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
+                if d > 2:
+                    v[i, 2] = vw[i, 2] - ratio * (sv2 / sw - vw[i, 2])
             if do_energy:
                 if tbc[i] == T_DIRICHLET:
                     T[i] = Tw[i] - ratio * (sT / sw - Tw[i])
@@ -141,7 +152,9 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, n_own, k
 @njit(parallel=True, cache=True)
 def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, n_own, kid, h, s, r2max,
           pb, mu, kappa, cp, gravity, buoyancy, T_ref, visc_form, do_flow, do_energy, drho, dv, dT, dshift):
-    """Stage D: d(rho)/dt (eq. 1), dv/dt (eq. 3) and dT/dt (eq. 5) of every owned fluid particle.
+    """Stage D: d(rho)/dt (eq. 1), dv/dt (eq. 3) and dT/dt (eq. 5) of every owned fluid particle,
+    and dshift = -(1/m_i) sum_j (V_i^2 + V_j^2) grad W, the transport acceleration per unit
+    background pressure.  `pb` is the background pressure acting in the momentum equation.
 
     visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris 1997);
     VISC_PAPER: eq. (3)'s (2 + d) mu (r_ij . v_ij) / (r^2 + eps^2) (V_i^2 + V_j^2) grad W, whose fourth
@@ -149,52 +162,73 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, n_own, kid, h, s, r2max,
     """
     d = x.shape[1]
     eps2 = 1e-4 * h * h                 # (0.01 h)^2
-    visc = (2.0 + d) * mu if visc_form == VISC_PAPER else mu
+    hinv = 1.0 / h
+    paper = visc_form == VISC_PAPER
+    visc = (2.0 + d) * mu if paper else mu
     for i in prange(n_own):
         if kind[i] != FLUID:
             continue
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+        vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2)
         Vi2 = V[i] * V[i]
+        pi, rhoi, Ti = p[i], rho[i], T[i]
         acc_rho = 0.0
         acc_T = 0.0
-        acc = np.zeros(d)
-        accb = np.zeros(d)
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            rr = 0.0
-            for a in range(d):
-                t = x[i, a] - x[j, a]
-                rr += t * t
+            d0 = xi0 - x[j, 0]
+            d1 = xi1 - x[j, 1]
+            d2 = xi2 - comp(x, j, 2)
+            rr = d0 * d0 + d1 * d1 + d2 * d2
             if rr >= r2max:
                 continue
-            fij = kf(kid, np.sqrt(rr) / h, s, h)    # grad_i W_ij = fij * (x_i - x_j)
+            fij = kf(kid, np.sqrt(rr) * hinv, s, h)    # grad_i W_ij = fij * (x_i - x_j)
             vt = Vi2 + V[j] * V[j]
+            soft = rr / (rr + eps2)
             if do_flow:
-                wall = kind[j] != FLUID
-                cont = 0.0                          # (v_i - v_j) . grad W, wall at its own velocity
-                rv = 0.0                            # (x_i - x_j) . (v_i - v_j), wall no-slip velocity
-                for a in range(d):
-                    xa = x[i, a] - x[j, a]
-                    vj_c = vw[j, a] if wall else v[j, a]
-                    cont += (v[i, a] - vj_c) * xa
-                    rv += (v[i, a] - v[j, a]) * xa
-                acc_rho += V[j] * cont * fij
-                pt = (p[i] * rho[j] + p[j] * rho[i]) / (rho[i] + rho[j])
-                if visc_form == VISC_PAPER:
-                    coef = (-(pt + pb) + visc * rv / (rr + eps2)) * vt * fij
+                u0 = vi0 - v[j, 0]
+                u1 = vi1 - v[j, 1]
+                u2 = vi2 - comp(v, j, 2)
+                if kind[j] != FLUID:             # continuity sees the wall at its own velocity
+                    c0 = vi0 - vw[j, 0]
+                    c1 = vi1 - vw[j, 1]
+                    c2 = vi2 - comp(vw, j, 2)
+                else:
+                    c0, c1, c2 = u0, u1, u2
+                acc_rho += V[j] * (c0 * d0 + c1 * d1 + c2 * d2) * fij
+                pt = (pi * rho[j] + p[j] * rhoi) / (rhoi + rho[j])
+                vf = vt * fij
+                if paper:
+                    coef = (-(pt + pb) + visc * (d0 * u0 + d1 * u1 + d2 * u2) / (rr + eps2)) * vf
                     cvel = 0.0
                 else:
-                    coef = -(pt + pb) * vt * fij
-                    cvel = visc * vt * fij * rr / (rr + eps2)
-                for a in range(d):
-                    acc[a] += coef * (x[i, a] - x[j, a]) + cvel * (v[i, a] - v[j, a])
-                    accb[a] += vt * fij * (x[i, a] - x[j, a])
+                    coef = -(pt + pb) * vf
+                    cvel = visc * vf * soft
+                a0 += coef * d0 + cvel * u0
+                a1 += coef * d1 + cvel * u1
+                a2 += coef * d2 + cvel * u2
+                s0 += vf * d0
+                s1 += vf * d1
+                s2 += vf * d2
             if do_energy:
-                acc_T += (T[i] - T[j]) * vt * rr * fij / (rr + eps2)
+                acc_T += (Ti - T[j]) * vt * fij * soft
         if do_flow:
-            drho[i] = rho[i] * acc_rho
-            for a in range(d):
-                dv[i, a] = acc[a] / m[i] + gravity[a] + buoyancy[a] * (T[i] - T_ref)
-                dshift[i, a] = -accb[a] / m[i]
+            drho[i] = rhoi * acc_rho
+            mi = m[i]
+            dTb = Ti - T_ref
+            dv[i, 0] = a0 / mi + gravity[0] + buoyancy[0] * dTb
+            dv[i, 1] = a1 / mi + gravity[1] + buoyancy[1] * dTb
+            dshift[i, 0] = -s0 / mi
+            dshift[i, 1] = -s1 / mi
+            if d > 2:
+                dv[i, 2] = a2 / mi + gravity[2] + buoyancy[2] * dTb
+                dshift[i, 2] = -s2 / mi
         if do_energy:
-            # harmonic mean of equal conductivities is the conductivity itself
+            # one phase: the harmonic mean of equal conductivities is the conductivity itself
             dT[i] = kappa * acc_T / (m[i] * cp)

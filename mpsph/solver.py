@@ -80,6 +80,10 @@ class Simulation:
         p = self.p
         self.nl = neighbours.build(p.x, p.gid, p.n_own, self.grid, self.radius)
         self.fluid = np.flatnonzero(p.kind[: p.n_own] == FLUID)
+        # the hot path indexes with a slice (a view, no gather) while the fluid is one block
+        n_f = self.fluid.size
+        contiguous = n_f == 0 or (self.fluid[0] == 0 and self.fluid[-1] == n_f - 1)
+        self.fsel = slice(0, n_f) if contiguous else self.fluid
         self.rebuilds += 1
 
     def _needs_rebuild(self):
@@ -118,7 +122,7 @@ class Simulation:
         cfl = c.model.numerics.cfl
         limits = {}
         if c.do_flow:
-            f = self.fluid
+            f = self.fsel
             vmax = math.sqrt(float(np.max(np.einsum("ij,ij->i", self.p.v[f], self.p.v[f]), initial=0.0)))
             amax = math.sqrt(float(np.max(np.einsum("ij,ij->i", self.dv[f], self.dv[f]), initial=0.0)))
             limits["acoustic"] = cfl * c.h / (c.c + vmax)
@@ -137,7 +141,7 @@ class Simulation:
             self.rebuild()
         self.evaluate()
         dt = min(self.time_step(), dt_max)
-        f = self.fluid
+        f = self.fsel
         x0, v0, rho0, T0 = p.x[f].copy(), p.v[f].copy(), p.rho[f].copy(), p.T[f].copy()
         h = 0.5 * dt
         if c.do_flow:
@@ -165,20 +169,20 @@ class Simulation:
     # -- stability ---------------------------------------------------------------
     def check(self):
         """Stop with a diagnosis when a field is not finite, a particle outruns the sound speed or leaves the box."""
-        p, c, f = self.p, self.case, self.fluid
+        p, c, f = self.p, self.case, self.fsel
         where = f"step {self.step_count}, t = {self.t:.6g}"
         for name in ("x", "v", "rho", "T"):
             a = getattr(p, name)[f]
             bad = ~np.isfinite(a if a.ndim == 1 else a.sum(axis=1))
             if bad.any():
-                i = f[np.flatnonzero(bad)[0]]
+                i = self.fluid[np.flatnonzero(bad)[0]]
                 raise Unstable(f"{where}: {name} is not finite at particle gid {p.gid[i]}, "
                                f"x = {p.x[i].tolist()} (limit: finite fields)")
         if c.do_flow:
             speed2 = np.einsum("ij,ij->i", p.v[f], p.v[f])
             k = int(np.argmax(speed2))
             if speed2[k] > c.c**2:
-                i = f[k]
+                i = self.fluid[k]
                 raise Unstable(f"{where}: |v| = {math.sqrt(speed2[k]):.4g} exceeds the sound speed "
                                f"c = {c.c:.4g} at particle gid {p.gid[i]}, x = {p.x[i].tolist()}")
             for a in range(self.dim):
@@ -187,6 +191,6 @@ class Simulation:
                 xa = p.x[f, a]
                 out = (xa < self.lo[a]) | (xa > self.hi[a])
                 if out.any():
-                    i = f[np.flatnonzero(out)[0]]
+                    i = self.fluid[np.flatnonzero(out)[0]]
                     raise Unstable(f"{where}: particle gid {p.gid[i]} left the domain through axis "
                                    f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: inside the walls)")

@@ -1,0 +1,55 @@
+"""The determinism contract (DESIGN §5): results do not depend on where particles are stored,
+and neighbour lists are complete and in canonical order (global cell, then global id)."""
+import numpy as np
+import pytest
+
+from mpsph.case import load
+from mpsph.solver import Simulation
+
+
+def by_gid(sim, name):
+    p = sim.p
+    a = getattr(p, name)[: p.n_own]
+    return a[np.argsort(p.gid[: p.n_own])]
+
+
+@pytest.mark.parametrize("case,sets", [
+    ("cavity2d", ["geometry.resolution=20"]),
+    ("tgv2d", ["geometry.resolution=24"]),
+    ("cavity3d", ["geometry.resolution=10"]),
+])
+def test_storage_order_does_not_change_any_bit(case, sets, case_path):
+    c = load(case_path(case), sets)
+    a = Simulation(c)
+    b = Simulation(c)
+    perm = np.random.default_rng(7).permutation(b.p.n_own)
+    b.p.keep_owned(perm)
+    b._alloc_rates()
+    b.rebuild()
+    for _ in range(60):
+        a.step()
+        b.step()
+    assert a.t == b.t
+    for name in ("x", "v", "rho", "T", "p", "V"):
+        fa, fb = by_gid(a, name), by_gid(b, name)
+        bad = np.flatnonzero(np.any((fa != fb).reshape(len(fa), -1), axis=1))
+        assert bad.size == 0, f"{case}: field {name} differs first at gid {by_gid(a, 'gid')[bad[0]]}"
+
+
+def test_neighbour_list_complete_and_canonical(case_path):
+    c = load(case_path("tgv2d"), ["geometry.resolution=30"])
+    sim = Simulation(c)
+    for _ in range(80):
+        sim.step()
+    sim.rebuild()
+    p, nl = sim.p, sim.nl
+    x = p.x
+    cell = np.floor((x - sim.grid.origin[:2]) / sim.grid.cell).astype(np.int64)
+    lin = cell[:, 0] + sim.grid.dims[0] * cell[:, 1]
+    for i in range(0, p.n_own, 7):
+        r = np.linalg.norm(x - x[i], axis=1)
+        expect = set(np.flatnonzero((r < sim.radius) & (np.arange(p.n) != i)))
+        got = nl.nbr[nl.start[i]:nl.start[i + 1]]
+        assert set(got) == expect
+        key = lin[got] * (p.gid.max() + 1) + p.gid[got]
+        assert np.all(np.diff(key) > 0), "neighbours not in (cell, gid) order"
