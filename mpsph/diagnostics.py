@@ -101,7 +101,8 @@ def _delta_T(c):
 
 
 def wall_nusselt(sim, side):
-    """Local Nu at the wall points (midpoints of a dx-spaced grid on the wall) and their average."""
+    """Local Nu at the wall points (midpoints of a dx-spaced grid on the wall), their average,
+    and Nu(y): the local values averaged over z in 3D, with the y of each row."""
     c = sim.case
     d, dx = c.dim, c.dx
     x, _, T, _ = _fluid(sim)
@@ -132,7 +133,9 @@ def wall_nusselt(sim, side):
                             + [np.ones_like(ss)] + [dy[sel, q] for q in range(d - 1)])
         coef = np.linalg.lstsq(A * wgt[:, None], Tt[sel] * wgt, rcond=None)[0]
         nu[k] = sign * sgn_dt * coef[0] * c.size[0] / _delta_T(c)
-    return nu, float(np.mean(nu))
+    rows = nu.reshape(ns[0], -1).mean(axis=1)
+    y = (np.arange(ns[0]) + 0.5) * dx
+    return nu, float(np.mean(nu)), np.stack([y, rows], axis=1)
 
 
 def line_profile(sim, axis_along, comp, n=201):
@@ -175,8 +178,8 @@ def cavity(sim):
     c = sim.case
     sim.refresh()
     out = {"nu_mean": nusselt_mean(sim)}
-    out["nu_hot"] = wall_nusselt(sim, "hot")[1]
-    out["nu_cold"] = wall_nusselt(sim, "cold")[1]
+    _, out["nu_hot"], out["nu_hot_y"] = wall_nusselt(sim, "hot")
+    _, out["nu_cold"], out["nu_cold_y"] = wall_nusselt(sim, "cold")
     unit = c.alpha / c.size[0]
     y, u = line_profile(sim, 1, 0)
     umax, yu = _peak(y, u)

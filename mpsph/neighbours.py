@@ -50,16 +50,18 @@ def _cell_coords(x, origin, cell, dims):
 
 
 @njit(parallel=True, cache=True)
-def _pairs(x, xs, order, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill):
+def _pairs(x, xs, order, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill):
     """Count (fill=False, into start[i + 1]) or list (fill=True) the neighbours of each owned particle.
 
     xs holds the positions sorted by (cell, gid) and order maps a sorted slot back to its local
-    index: the three cells of a row along x are one contiguous run of candidates."""
+    index: the three cells of a row along x are one contiguous run of candidates.  A wall
+    particle lists fluid neighbours only (kinds: kind by sorted slot), all its stages need."""
     d = x.shape[1]
     nz = 3 if ldims[2] > 1 else 1
     oz = 1 if ldims[2] > 1 else 0
     for i in prange(n_own):
         k = start[i] if fill else 0
+        wall = kinds[n_own + i] != 0      # the owned kinds ride after the sorted ones
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2] if d > 2 else 0.0
@@ -82,7 +84,7 @@ def _pairs(x, xs, order, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill):
                     u1 = xs[t, 1] - xi1
                     u2 = (xs[t, 2] - xi2) if d > 2 else 0.0
                     rr = u0 * u0 + u1 * u1 + u2 * u2
-                    if rr < r2:
+                    if rr < r2 and not (wall and kinds[t] != 0):
                         j = order[t]
                         if j == i:
                             continue
@@ -93,8 +95,9 @@ def _pairs(x, xs, order, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill):
             start[i + 1] = k
 
 
-def build(x, gid, n_own, grid: Grid, radius):
-    """Neighbour list of the owned particles among all local particles (owned and ghosts) within `radius`."""
+def build(x, gid, kind, n_own, grid: Grid, radius):
+    """Neighbour list of the owned particles among all local particles (owned and ghosts) within
+    `radius`: every neighbour for fluid particles, the fluid ones for wall particles."""
     cc, bad = _cell_coords(x, grid.origin, grid.cell, grid.dims)
     if bad >= 0:
         raise RuntimeError(f"particle gid {gid[bad]} at {x[bad].tolist()} is outside the cell grid")
@@ -108,8 +111,19 @@ def build(x, gid, n_own, grid: Grid, radius):
     xs = np.ascontiguousarray(x[order])
     r2 = radius * radius
     start = np.zeros(n_own + 1, dtype=np.int64)
-    _pairs(x, xs, order, n_own, cc, lo, ldims, cstart, r2, start, start, False)
+    kinds = np.concatenate((kind[order], kind[:n_own]))
+    _pairs(x, xs, order, kinds, n_own, cc, lo, ldims, cstart, r2, start, start, False)
     np.cumsum(start, out=start)
     nbr = np.empty(start[-1], dtype=np.int64)
-    _pairs(x, xs, order, n_own, cc, lo, ldims, cstart, r2, start, nbr, True)
+    _pairs(x, xs, order, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, True)
     return NeighbourList(start, nbr, x[:n_own].copy())
+
+
+def spatial_order(x, gid, kind, grid: Grid):
+    """A permutation of particles: fluid before walls, each by (global cell, gid).  Storing
+    particles so keeps neighbours close in memory; results do not depend on it (DESIGN §5)."""
+    cc, bad = _cell_coords(x, grid.origin, grid.cell, grid.dims)
+    if bad >= 0:
+        raise RuntimeError(f"particle gid {gid[bad]} at {x[bad].tolist()} is outside the cell grid")
+    lin = cc[:, 0] + grid.dims[0] * (cc[:, 1] + grid.dims[1] * cc[:, 2])
+    return np.lexsort((gid, lin, kind != 0))

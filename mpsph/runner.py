@@ -60,6 +60,16 @@ def _hms(s):
     return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
+def is_steady(values, window, tol):
+    """Steady when the mean over the last `window` checks differs from the mean over the window
+    before it by less than `tol`, relative: a drift test that particle noise does not defeat."""
+    if len(values) < 2 * window:
+        return False
+    last = float(np.mean(values[-window:]))
+    prev = float(np.mean(values[-2 * window:-window]))
+    return abs(last - prev) <= tol * abs(last)
+
+
 def monitor_value(sim, diag):
     if diag is not None:
         return diag["nu_mean"]
@@ -92,11 +102,9 @@ def run(case, out_dir=None, progress=True, sim=None):
                 mon = monitor_value(sim, diag)
                 history.append((sim.step_count, sim.t, mon))
                 extra = f"Nu {mon:.4f}" if cavity else f"KE {mon:.4g}"
-                if rc.steady_tol > 0 and len(history) >= rc.steady_window:
-                    w = np.array([hv[2] for hv in history[-rc.steady_window:]])
-                    if (w.max() - w.min()) <= rc.steady_tol * abs(w.mean()):
-                        steady = True
-                        break
+                if rc.steady_tol > 0 and is_steady([hv[2] for hv in history], rc.steady_window, rc.steady_tol):
+                    steady = True
+                    break
             prog.update(sim.step_count, sim.t, sim.dt, extra)
     finally:
         prog.close()
@@ -133,6 +141,8 @@ def run(case, out_dir=None, progress=True, sim=None):
         "kinetic_energy": diagnostics.kinetic_energy(sim),
         "max_speed": diagnostics.max_speed(sim),
         "steady": steady,
+        "nu_local_hot": diag["nu_hot_y"].tolist() if diag else None,    # [y, Nu(y)] rows
+        "nu_local_cold": diag["nu_cold_y"].tolist() if diag else None,
         "monitor_history": [list(hv) for hv in history],
     }
     if out_dir is not None:

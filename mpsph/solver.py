@@ -33,7 +33,7 @@ class Unstable(RuntimeError):
 
 
 class Simulation:
-    def __init__(self, case, particles=None):
+    def __init__(self, case, particles=None, reorder=True):
         self.case = case
         self.p = particles if particles is not None else geometry.build(case)
         d = case.dim
@@ -58,6 +58,7 @@ class Simulation:
         self.grid = neighbours.Grid(self.lo - pad, self.hi - self.lo + 2 * pad, self.radius)
         self.gravity = np.asarray(case.gravity, dtype=np.float64)
         self.buoyancy = np.asarray(case.buoyancy, dtype=np.float64)
+        self.reorder = reorder
         self.t = 0.0
         self.step_count = 0
         self.dt = 0.0
@@ -76,9 +77,14 @@ class Simulation:
         self.dshift = np.zeros((n_own, d))
 
     def rebuild(self):
-        self.halo.rebuild(self.p)
+        """Reorder owned particles in memory, rebuild ghosts and neighbour lists.  The rates of the
+        previous evaluation are invalid afterwards (their order changed): evaluate() follows."""
         p = self.p
-        self.nl = neighbours.build(p.x, p.gid, p.n_own, self.grid, self.radius)
+        if self.reorder:
+            self.halo.wrap(p.x[: p.n_own])
+            p.keep_owned(neighbours.spatial_order(p.x[: p.n_own], p.gid[: p.n_own], p.kind[: p.n_own], self.grid))
+        self.halo.rebuild(p)
+        self.nl = neighbours.build(p.x, p.gid, p.kind, p.n_own, self.grid, self.radius)
         self.fluid = np.flatnonzero(p.kind[: p.n_own] == FLUID)
         # the hot path indexes with a slice (a view, no gather) while the fluid is one block
         n_f = self.fluid.size
@@ -185,12 +191,15 @@ class Simulation:
                 i = self.fluid[k]
                 raise Unstable(f"{where}: |v| = {math.sqrt(speed2[k]):.4g} exceeds the sound speed "
                                f"c = {c.c:.4g} at particle gid {p.gid[i]}, x = {p.x[i].tolist()}")
+            # a particle whose centre passes the first dummy layer (half a spacing behind the wall
+            # surface) has left: closer than that the wall pressure still pushes it back
+            tol = 0.5 * c.dx
             for a in range(self.dim):
                 if c.periodic[a]:
                     continue
                 xa = p.x[f, a]
-                out = (xa < self.lo[a]) | (xa > self.hi[a])
+                out = (xa < self.lo[a] - tol) | (xa > self.hi[a] + tol)
                 if out.any():
                     i = self.fluid[np.flatnonzero(out)[0]]
                     raise Unstable(f"{where}: particle gid {p.gid[i]} left the domain through axis "
-                                   f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: inside the walls)")
+                                   f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: within dx/2 of the wall surface)")

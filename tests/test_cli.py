@@ -98,3 +98,18 @@ def test_summary_fields(tmp_path, case_path):
         assert key in s, key
     assert s["steps"] == 20 and s["ranks"] == 1 and s["case"] == "cavity2d"
     assert np.isfinite(s["nu_mean"])
+    prof = np.array(s["nu_local_hot"])
+    assert prof.shape == (20, 2) and np.allclose(prof[:, 0], (np.arange(20) + 0.5) / 20)
+    assert np.mean(prof[:, 1]) == __import__("pytest").approx(s["nu_hot"])
+
+
+def test_compare_prints_reference_table(tmp_path):
+    import subprocess
+    import sys
+    s = {"case": "cavity2d", "Ra": 1e4, "dx": 0.02, "steps": 10, "t_end": 1.0, "steady": True,
+         "nu_mean": 2.25, "nu_hot": 2.24, "u_max": 16.0, "u_max_y": 0.82, "v_max": 19.5, "v_max_x": 0.12}
+    path = tmp_path / "summary.json"
+    path.write_text(json.dumps(s))
+    out = subprocess.run([sys.executable, "-m", "mpsph.compare", str(path)], capture_output=True, text=True)
+    assert out.returncode == 0
+    assert "2.2430" in out.stdout and "0.31%" in out.stdout   # de Vahl Davis Nu-bar and the error

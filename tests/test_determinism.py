@@ -20,8 +20,8 @@ def by_gid(sim, name):
 ])
 def test_storage_order_does_not_change_any_bit(case, sets, case_path):
     c = load(case_path(case), sets)
-    a = Simulation(c)
-    b = Simulation(c)
+    a = Simulation(c)                     # stored in spatial order, re-sorted at every rebuild
+    b = Simulation(c, reorder=False)      # stored in a random order that it keeps
     perm = np.random.default_rng(7).permutation(b.p.n_own)
     b.p.keep_owned(perm)
     b._alloc_rates()
