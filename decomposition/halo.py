@@ -1,73 +1,152 @@
-"""Ghost particles and the halo plan.
+"""Ownership, migration, ghost particles and the halo plan.
 
-`Halo.rebuild` wraps owned particles into the periodic box, drops the old
-ghosts and appends new ones: copies of owned particles within `width` of a
-periodic face, shifted by the period (images of images give the corner and
-edge copies).  The plan (`src`, `shift`) is kept until the next rebuild and
-every field update reuses it, so a ghost is always a bitwise copy of its owner
-(positions: owner plus an exact period shift).
+Space is cut into one box per rank (decomposition.partition, in cells of a global grid).
+`Halo.rebuild` wraps owned particles into the periodic box, sends those that left this rank's
+box to their new owner (migration), then sends every rank a copy of each owned particle within
+`width` of that rank's box, periodic images included (a rank is its own partner for those).
+The plan (which local rows go to which rank, with which shift, and where received rows land) is
+kept until the next rebuild and reused by every field update, so a ghost is always a bitwise
+copy of its owner (positions: owner plus an exact period shift).  On one rank this is exactly
+the periodic-image halo, through the same code.
 """
+import itertools
+
 import numpy as np
+
+from .exchange import exchange
+from .partition import owner_map
 
 
 class Halo:
-    def __init__(self, lo, size, periodic, width):
+    def __init__(self, comm, grid, lo, size, periodic, width):
+        self.comm = comm
+        self.rank = comm.Get_rank() if comm is not None else 0
+        self.nranks = comm.Get_size() if comm is not None else 1
+        self.grid = grid
         self.lo = np.asarray(lo, dtype=np.float64)
         self.size = np.asarray(size, dtype=np.float64)
         self.periodic = tuple(bool(p) for p in periodic)
         self.width = float(width)
-        self.src = np.zeros(0, dtype=np.int64)
-        self.shift = np.zeros((0, len(self.size)))
+        d = len(self.size)
+        # every combination of -L, 0, +L along the periodic axes
+        per = [(-1.0, 0.0, 1.0) if p else (0.0,) for p in self.periodic]
+        self.shifts = [np.array(c) * self.size for c in itertools.product(*per)]
+        self.send_idx, self.send_shift, self.recv_count = {}, {}, {}
+        self.boxes = None
+        self.partners = []
 
+    # -- the partition ----------------------------------------------------------------
+    def set_partition(self, boxes):
+        """Install the cell boxes (nranks, 2, 3) of decomposition.partition.rcb."""
+        d = len(self.size)
+        self.boxes = boxes
+        self.owner = owner_map(boxes, self.grid.dims)
+        lo = self.grid.origin[:d] + boxes[:, 0, :d] * self.grid.cell
+        hi = self.grid.origin[:d] + boxes[:, 1, :d] * self.grid.cell
+        for a, per in enumerate(self.periodic):
+            if per:  # along a periodic axis particles live in [lo, lo + L): clip the boxes to it
+                lo[:, a] = np.clip(lo[:, a], self.lo[a], self.lo[a] + self.size[a])
+                hi[:, a] = np.clip(hi[:, a], self.lo[a], self.lo[a] + self.size[a])
+        self.box_lo, self.box_hi = lo, hi
+        # partners: ranks whose widened box meets mine under some shift (symmetric)
+        me = self.rank
+        self.links = []   # (rank, shift index) pairs that receive copies of my particles
+        for r in range(self.nranks):
+            for k, s in enumerate(self.shifts):
+                if r == me and not np.any(s):
+                    continue
+                if np.all(lo[me] + s < hi[r] + self.width) and np.all(hi[me] + s > lo[r] - self.width):
+                    self.links.append((r, k))
+        self.partners = sorted({r for r, _ in self.links} | {r for r in range(self.nranks) if self._meets(r)})
+
+    def _meets(self, r):
+        me = self.rank
+        for s in self.shifts:
+            if r == me and not np.any(s):
+                continue
+            if np.all(self.box_lo[r] + s < self.box_hi[me] + self.width) and \
+               np.all(self.box_hi[r] + s > self.box_lo[me] - self.width):
+                return True
+        return False
+
+    def owner_of(self, x):
+        cell = np.floor((x - self.grid.origin[: x.shape[1]]) / self.grid.cell).astype(np.int64)
+        cc = np.zeros((len(x), 3), dtype=np.int64)
+        cc[:, : x.shape[1]] = cell
+        return self.owner[cc[:, 0], cc[:, 1], cc[:, 2]]
+
+    # -- rebuild: wrap, migrate, ghosts ---------------------------------------------------
     def wrap(self, x):
         for a, per in enumerate(self.periodic):
             if per:
                 lo, L = self.lo[a], self.size[a]
                 xa = x[:, a]
-                below = xa < lo
-                xa[below] += L
-                above = xa >= lo + L
-                xa[above] -= L
+                xa[xa < lo] += L
+                xa[xa >= lo + L] -= L
 
-    def plan(self, x_own):
-        """Owner index and shift of every ghost, in a fixed order (axis by axis, low face first)."""
-        d = x_own.shape[1]
-        src = np.arange(x_own.shape[0], dtype=np.int64)
-        shift = np.zeros((x_own.shape[0], d))
-        pos = x_own.copy()
-        g_src, g_shift = [], []
-        for a, per in enumerate(self.periodic):
-            if not per:
-                continue
-            lo, L = self.lo[a], self.size[a]
-            new_src, new_shift = [], []
-            for mask, sgn in ((pos[:, a] < lo + self.width, 1.0), (pos[:, a] >= lo + L - self.width, -1.0)):
-                s = shift[mask].copy()
-                s[:, a] += sgn * L
-                new_src.append(src[mask])
-                new_shift.append(s)
-            add_src = np.concatenate(new_src)
-            add_shift = np.concatenate(new_shift)
-            g_src.append(add_src)
-            g_shift.append(add_shift)
-            src = np.concatenate((src, add_src))
-            shift = np.concatenate((shift, add_shift))
-            pos = x_own[src] + shift
-        if not g_src:
-            return np.zeros(0, dtype=np.int64), np.zeros((0, d))
-        return np.concatenate(g_src), np.concatenate(g_shift)
+    def migrate(self, particles, everyone=False):
+        """Wrap, then move owned particles that left this rank's box to their owner (a partner;
+        any rank when `everyone`, after a new partition).  Drops the ghosts."""
+        p = particles
+        n = p.n_own
+        self.wrap(p.x[:n])
+        dest = self.owner_of(p.x[:n])
+        keep = np.flatnonzero(dest == self.rank)
+        partners = list(range(self.nranks)) if everyone else self.partners
+        send = {}
+        for r in partners:
+            if r != self.rank:
+                idx = np.flatnonzero(dest == r)
+                send[r] = p.pack(idx)
+        gone = n - len(keep) - sum(len(b) for b in send.values())
+        if gone:
+            raise RuntimeError(f"rank {self.rank}: {gone} particles moved beyond the neighbouring ranks")
+        ncol = p.pack(np.zeros(0, dtype=np.int64)).shape[1]
+        got = exchange(self.comm, partners, send, ncol) if self.nranks > 1 else {}
+        incoming = [got[r] for r in sorted(got) if r != self.rank]
+        p.set_owned_and_ghosts(keep, incoming, [])
 
-    def rebuild(self, particles):
-        """Wrap, then rebuild the ghost block and the plan."""
-        self.wrap(particles.x[: particles.n_own])
-        self.src, self.shift = self.plan(particles.x[: particles.n_own])
-        particles.set_ghosts(self.src, self.shift)
+    def plan_ghosts(self, p):
+        """Send each partner copies of the owned particles within `width` of its box; the
+        received rows become the ghost block, in partner order."""
+        n = p.n_own
+        x = p.x[:n]
+        self.send_idx, self.send_shift = {}, {}
+        for r in self.partners:
+            idx, sh = [], []
+            for rr, k in self.links:
+                if rr != r:
+                    continue
+                s = self.shifts[k]
+                y = x + s
+                inside = np.all((y >= self.box_lo[r] - self.width) & (y < self.box_hi[r] + self.width), axis=1)
+                sel = np.flatnonzero(inside)
+                idx.append(sel)
+                sh.append(np.broadcast_to(s, (len(sel), len(s))))
+            self.send_idx[r] = np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
+            self.send_shift[r] = np.concatenate(sh) if sh else np.zeros((0, len(self.size)))
+        send = {r: p.pack(self.send_idx[r], shift=self.send_shift[r]) for r in self.partners}
+        ncol = p.pack(np.zeros(0, dtype=np.int64)).shape[1]
+        got = exchange(self.comm, self.partners, send, ncol)
+        self.recv_count = {r: len(got[r]) for r in self.partners}
+        p.set_owned_and_ghosts(np.arange(n), [], [got[r] for r in self.partners])
 
+    # -- field updates ---------------------------------------------------------------------
     def update(self, particles, names):
-        """Refresh ghost copies of the named fields from their owners."""
-        n_own = particles.n_own
-        for name in names:
-            a = getattr(particles, name)
-            a[n_own:] = a[self.src]
-            if name == "x":
-                a[n_own:] += self.shift
+        """Refresh the ghost copies of the named fields from their owners."""
+        p = particles
+        if not self.partners:
+            return
+        send = {r: p.pack(self.send_idx[r], names, shift=self.send_shift[r] if "x" in names else None)
+                for r in self.partners}
+        cols, ncol = p.columns(names)
+        got = exchange(self.comm, self.partners, send, ncol, counts=self.recv_count)
+        start = p.n_own
+        for r in self.partners:
+            blk = got[r]
+            k = len(blk)
+            if k:
+                for name, c, w in cols:
+                    a = getattr(p, name)
+                    a[start:start + k] = blk[:, c] if w == 1 else blk[:, c:c + w]
+            start += k

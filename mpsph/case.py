@@ -108,6 +108,11 @@ class Run(_Strict):
         return self
 
 
+class Parallel(_Strict):
+    rebalance_every: int = Field(500, ge=0, description="steps between load-balance checks (0 = never)")
+    imbalance: float = Field(0.1, gt=0, le=10, description="repartition when max/mean work - 1 exceeds this")
+
+
 class CaseModel(_Strict):
     case: CaseSection
     geometry: Geometry
@@ -115,6 +120,7 @@ class CaseModel(_Strict):
     physics: Physics
     initial: Initial = Initial()
     numerics: Numerics = Numerics()
+    parallel: Parallel = Parallel()
     run: Run
 
     @model_validator(mode="after")

@@ -17,14 +17,21 @@ def _parser():
     r.add_argument("--out", default=None, metavar="DIR",
                    help="output folder for summary.json (default: runs/<case name>)")
     r.add_argument("--threads", type=int, default=None, metavar="N",
-                   help="numba threads (default: all cores, or NUMBA_NUM_THREADS)")
+                   help="numba threads per rank (default: NUMBA_NUM_THREADS, else the node's cores / its ranks)")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads")
     return ap
 
 
+def _root():
+    from mpi4py import MPI
+    return MPI.COMM_WORLD.Get_rank() == 0
+
+
 def _fail(msg, code):
-    print(f"mpsph: error: {msg}", file=sys.stderr)
+    """An error every rank meets alike: reported once, by rank 0."""
+    if _root():
+        print(f"mpsph: error: {msg}", file=sys.stderr)
     return code
 
 
@@ -49,23 +56,29 @@ def cmd_run(args):
     if args.threads is not None and args.threads < 1:
         return _fail(f"--threads: must be >= 1, got {args.threads}", EXIT_BAD_INPUT)
     from mpi4py import MPI
-    if MPI.COMM_WORLD.size > 1:
-        return _fail(f"{MPI.COMM_WORLD.size} ranks requested, but this build runs on one rank only "
-                     "(domain decomposition is not in yet)", EXIT_BAD_INPUT)
+    comm = MPI.COMM_WORLD
     out = args.out or os.path.join("runs", case.name)
-    try:
-        _prepare_out(out)
-    except OSError as exc:
-        return _fail(str(exc), EXIT_BAD_INPUT)
+    problem = None
+    if comm.Get_rank() == 0:
+        try:
+            _prepare_out(out)
+        except OSError as exc:
+            problem = str(exc)
+    problem = comm.bcast(problem, root=0)
+    if problem:
+        return _fail(problem, EXIT_BAD_INPUT)
     import numba
-    if args.threads is not None:
-        numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    from mpsph.decomposition.comm import default_threads
+    threads = args.threads if args.threads is not None else default_threads(comm)
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     from .runner import run
     from .solver import Unstable
     try:
         s = run(case, out, progress=not args.quiet)
     except Unstable as exc:
         return _fail(f"run unstable: {exc}", EXIT_UNSTABLE)
+    if not _root():
+        return 0
     line = (f"{s['case']}: {s['steps']} steps to t = {s['t_end']:.5g} in {s['wall_time_s']:.1f} s "
             f"({s['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s)")
     if s["nu_mean"] is not None:
@@ -108,7 +121,8 @@ def cmd_info(_args):
 def main(argv=None):
     args = _parser().parse_args(argv)
     if args.command == "run":
-        return cmd_run(args)
+        from mpsph.decomposition.comm import run_collectively
+        return run_collectively(cmd_run, args)
     return cmd_info(args)
 
 

@@ -20,6 +20,7 @@ from numba import njit, prange
 from .kernels import Kernel
 from .kernels import f as kf
 from .particles import FLUID
+from mpsph.decomposition import comm as mpi
 
 
 @njit(cache=True)
@@ -80,10 +81,14 @@ def corrected_gradient(x, phi, V, kind, start, nbr, n_own, kid, h, s, r2max):
     return out
 
 
-def _fluid(sim):
-    p = sim.p
-    f = sim.fluid
-    return p.x[f], p.v[f], p.T[f], p.V[f]
+def _fluid_near(sim, select):
+    """Fluid particles of every rank for which select(x) holds, sorted by global id (the same
+    arrays on every rank): x, v, T, V."""
+    p, f = sim.p, sim.fluid
+    x = p.x[f]
+    m = select(x)
+    _, x, v, T, V = mpi.allgather_rows(sim.comm, p.gid[f][m], x[m], p.v[f][m], p.T[f][m], p.V[f][m])
+    return x, v, T, V
 
 
 def nusselt_mean(sim):
@@ -92,8 +97,8 @@ def nusselt_mean(sim):
                               sim.sigma, sim.r2max)
     f = sim.fluid
     flux = p.v[f, 0] * (p.T[f] - c.T_ref) / c.alpha - grad[f, 0]
-    dT = _delta_T(c)
-    return float(np.sum(p.V[f] * flux) / np.sum(p.V[f])) * c.size[0] / dT
+    sums = mpi.allsum(sim.comm, np.array([np.sum(p.V[f] * flux), np.sum(p.V[f])]))
+    return float(sums[0] / sums[1]) * c.size[0] / _delta_T(c)
 
 
 def _delta_T(c):
@@ -105,16 +110,16 @@ def wall_nusselt(sim, side):
     and Nu(y): the local values averaged over z in 3D, with the y of each row."""
     c = sim.case
     d, dx = c.dim, c.dx
-    x, _, T, _ = _fluid(sim)
+    radius = c.support
     if side == "hot":
+        x, _, T, _ = _fluid_near(sim, lambda x: x[:, 0] < radius)
         s = x[:, 0] - 0.0
         Tw = float(c.face("x_lo").temperature)
     else:
+        x, _, T, _ = _fluid_near(sim, lambda x: c.size[0] - x[:, 0] < radius)
         s = c.size[0] - x[:, 0]
         Tw = float(c.face("x_hi").temperature)
-    radius = c.support
-    near = s < radius
-    s, xt, Tt = s[near], x[near], T[near] - Tw
+    s, xt, Tt = s, x, T - Tw
     kern = Kernel(c.model.numerics.kernel, d, c.h)
     tang = list(range(1, d))
     ns = [int(round(c.size[a] / dx)) for a in tang]
@@ -143,12 +148,11 @@ def line_profile(sim, axis_along, comp, n=201):
     parallel to axis `axis_along`; returns (coordinates, values)."""
     c = sim.case
     d = c.dim
-    x, v, _, V = _fluid(sim)
     kern = Kernel(c.model.numerics.kernel, d, c.h)
     centre = 0.5 * np.asarray(c.size)
     others = [a for a in range(d) if a != axis_along]
-    near = np.all(np.abs(x[:, others] - centre[others]) < c.support, axis=1)
-    xn, vn, Vn = x[near], v[near, comp], V[near]
+    xn, v, _, Vn = _fluid_near(sim, lambda x: np.all(np.abs(x[:, others] - centre[others]) < c.support, axis=1))
+    vn = v[:, comp]
     L = c.size[axis_along]
     coords = np.linspace(0.0, L, n)
     vals = np.empty(n)
@@ -197,9 +201,9 @@ def is_cavity(case):
 
 def kinetic_energy(sim):
     p, f = sim.p, sim.fluid
-    return float(0.5 * np.sum(p.m[f] * np.einsum("ij,ij->i", p.v[f], p.v[f])))
+    return float(mpi.allsum(sim.comm, 0.5 * np.sum(p.m[f] * np.einsum("ij,ij->i", p.v[f], p.v[f]))))
 
 
 def max_speed(sim):
     p, f = sim.p, sim.fluid
-    return math.sqrt(float(np.max(np.einsum("ij,ij->i", p.v[f], p.v[f]), initial=0.0)))
+    return math.sqrt(mpi.allmax(sim.comm, float(np.max(np.einsum("ij,ij->i", p.v[f], p.v[f]), initial=0.0))))

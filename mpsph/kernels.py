@@ -33,50 +33,33 @@ def sigma(kernel, dim, h):
 
 @njit(inline="always", cache=True)
 def w(kernel, q, s):
-    """W at q = r/h; s is the normalisation sigma(kernel, dim, h)."""
+    """W at q = r/h; s is the normalisation sigma(kernel, dim, h).  Branch-free in q (the
+    truncated powers use max), so neighbour loops do not mispredict; zero beyond the support."""
     if kernel == QUINTIC:
-        if q >= 3.0:
-            return 0.0
-        t = 3.0 - q
-        t2 = t * t
-        a = t2 * t2 * t
-        if q < 2.0:
-            t = 2.0 - q
-            t2 = t * t
-            a -= 6.0 * t2 * t2 * t
-            if q < 1.0:
-                t = 1.0 - q
-                t2 = t * t
-                a += 15.0 * t2 * t2 * t
-        return s * a
-    if q >= 2.0:
-        return 0.0
-    t = 1.0 - 0.5 * q
+        t3 = max(3.0 - q, 0.0)
+        t2 = max(2.0 - q, 0.0)
+        t1 = max(1.0 - q, 0.0)
+        a3 = t3 * t3
+        a2 = t2 * t2
+        a1 = t1 * t1
+        return s * (a3 * a3 * t3 - 6.0 * (a2 * a2 * t2) + 15.0 * (a1 * a1 * t1))
+    t = max(1.0 - 0.5 * q, 0.0)
     t2 = t * t
     return s * t2 * t2 * (2.0 * q + 1.0)
 
 
 @njit(inline="always", cache=True)
 def f(kernel, q, s, h):
-    """(1/r) dW/dr at q = r/h > 0, so that grad_i W_ij = f * (x_i - x_j)."""
+    """(1/r) dW/dr at q = r/h > 0, so that grad_i W_ij = f * (x_i - x_j); branch-free in q."""
     if kernel == QUINTIC:
-        if q >= 3.0:
-            return 0.0
-        t = 3.0 - q
-        t2 = t * t
-        a = -5.0 * t2 * t2
-        if q < 2.0:
-            t = 2.0 - q
-            t2 = t * t
-            a += 30.0 * t2 * t2
-            if q < 1.0:
-                t = 1.0 - q
-                t2 = t * t
-                a -= 75.0 * t2 * t2
-        return s * a / (q * h * h)
-    if q >= 2.0:
-        return 0.0
-    t = 1.0 - 0.5 * q
+        t3 = max(3.0 - q, 0.0)
+        t2 = max(2.0 - q, 0.0)
+        t1 = max(1.0 - q, 0.0)
+        a3 = t3 * t3
+        a2 = t2 * t2
+        a1 = t1 * t1
+        return s * (-5.0 * (a3 * a3) + 30.0 * (a2 * a2) - 75.0 * (a1 * a1)) / (q * h * h)
+    t = max(1.0 - 0.5 * q, 0.0)
     return -5.0 * s * t * t * t / (h * h)
 
 

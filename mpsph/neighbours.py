@@ -50,7 +50,7 @@ def _cell_coords(x, origin, cell, dims):
 
 
 @njit(parallel=True, cache=True)
-def _pairs(x, xs, order, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill):
+def _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill):
     """Count (fill=False, into start[i + 1]) or list (fill=True) the neighbours of each owned particle.
 
     xs holds the positions sorted by (cell, gid) and order maps a sorted slot back to its local
@@ -61,7 +61,7 @@ def _pairs(x, xs, order, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, fi
     oz = 1 if ldims[2] > 1 else 0
     for i in prange(n_own):
         k = start[i] if fill else 0
-        wall = kinds[n_own + i] != 0      # the owned kinds ride after the sorted ones
+        wall = kind[i] != 0
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2] if d > 2 else 0.0
@@ -98,6 +98,8 @@ def _pairs(x, xs, order, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, fi
 def build(x, gid, kind, n_own, grid: Grid, radius):
     """Neighbour list of the owned particles among all local particles (owned and ghosts) within
     `radius`: every neighbour for fluid particles, the fluid ones for wall particles."""
+    if x.shape[0] == 0:  # a rank may own nothing (before a rebalance)
+        return NeighbourList(np.zeros(n_own + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), x[:n_own].copy())
     cc, bad = _cell_coords(x, grid.origin, grid.cell, grid.dims)
     if bad >= 0:
         raise RuntimeError(f"particle gid {gid[bad]} at {x[bad].tolist()} is outside the cell grid")
@@ -111,11 +113,11 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     xs = np.ascontiguousarray(x[order])
     r2 = radius * radius
     start = np.zeros(n_own + 1, dtype=np.int64)
-    kinds = np.concatenate((kind[order], kind[:n_own]))
-    _pairs(x, xs, order, kinds, n_own, cc, lo, ldims, cstart, r2, start, start, False)
+    kinds = np.ascontiguousarray(kind[order])
+    _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, start, False)
     np.cumsum(start, out=start)
     nbr = np.empty(start[-1], dtype=np.int64)
-    _pairs(x, xs, order, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, True)
+    _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, True)
     return NeighbourList(start, nbr, x[:n_own].copy())
 
 

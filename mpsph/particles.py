@@ -68,6 +68,49 @@ class Particles:
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[idx]))
         self.n_own = len(idx)
 
+    def columns(self, names):
+        """(name, first column, width) of each named field in a packed row block."""
+        out, c = [], 0
+        for name in names:
+            k = self.dim if FIELDS[name][1] else 1
+            out.append((name, c, k))
+            c += k
+        return out, c
+
+    def pack(self, idx, names=tuple(FIELDS), shift=None):
+        """Rows idx of the named fields as one float64 block (exact: ids < 2**53), positions
+        shifted by `shift` (rows) when given: what travels to another rank or becomes a ghost."""
+        cols, ncol = self.columns(names)
+        out = np.empty((len(idx), ncol))
+        for name, c, k in cols:
+            a = getattr(self, name)[idx]
+            out[:, c:c + k] = a.reshape(len(idx), k)
+        if shift is not None and "x" in names:
+            c = dict((n, c0) for n, c0, _ in cols)["x"]
+            out[:, c:c + self.dim] += shift
+        return out
+
+    def unpack(self, block, names=tuple(FIELDS)):
+        cols, _ = self.columns(names)
+        out = {}
+        for name, c, k in cols:
+            dt, vec = FIELDS[name]
+            a = block[:, c:c + k]
+            out[name] = (a if vec else a[:, 0]).astype(dt)
+        return out
+
+    def set_owned_and_ghosts(self, owned_idx, extra_owned, ghosts):
+        """New layout: owned rows owned_idx, then the packed blocks extra_owned (migrated in), as
+        owned; then the packed ghost blocks."""
+        fields = {name: getattr(self, name)[owned_idx] for name in FIELDS}
+        blocks = [self.unpack(b) for b in extra_owned if len(b)]
+        n_own = len(owned_idx) + sum(len(b) for b in extra_owned)
+        gblocks = [self.unpack(b) for b in ghosts if len(b)]
+        for name in FIELDS:
+            parts = [fields[name]] + [b[name] for b in blocks] + [b[name] for b in gblocks]
+            setattr(self, name, np.ascontiguousarray(np.concatenate(parts)))
+        self.n_own = n_own
+
     @classmethod
     def concatenate(cls, dim, blocks):
         """Build an owned-only particle set from dicts of arrays (missing fields stay zero)."""

@@ -8,6 +8,7 @@ import numpy as np
 
 from . import diagnostics
 from .solver import Simulation
+from mpsph.decomposition import comm as mpi
 from mpsph.io import summary as summary_io
 
 
@@ -80,8 +81,9 @@ def run(case, out_dir=None, progress=True, sim=None):
     """Run a case to its stop criterion; write summary.json into out_dir (if given) and return it."""
     rc = case.model.run
     sim = sim or Simulation(case)
+    root = sim.rank == 0
     cavity = diagnostics.is_cavity(case)
-    prog = Progress(progress, rc.log_every, rc.end_time, rc.max_steps)
+    prog = Progress(progress and root, rc.log_every, rc.end_time, rc.max_steps)
     history = []
     diag = None
     steady = False
@@ -108,17 +110,19 @@ def run(case, out_dir=None, progress=True, sim=None):
             prog.update(sim.step_count, sim.t, sim.dt, extra)
     finally:
         prog.close()
-    wall = time.perf_counter() - wall0
+    wall = mpi.allmax(sim.comm, time.perf_counter() - wall0)
+    fluid_steps = mpi.allsum(sim.comm, fluid_steps)
     if cavity:
         diag = diagnostics.cavity(sim)
     summary = {
         "case": case.name,
         "source": case.source,
         "overrides": case.overrides,
-        "ranks": 1,
+        "ranks": sim.nranks,
         "threads": _threads(),
-        "particles": int(sim.p.n_own),
-        "fluid_particles": int(sim.fluid.size),
+        "particles": int(mpi.allsum(sim.comm, sim.p.n_own)),
+        "fluid_particles": int(mpi.allsum(sim.comm, sim.fluid.size)),
+        "imbalance": sim.last_imbalance,
         "steps": int(sim.step_count),
         "t_end": sim.t,
         "dt_last": sim.dt,
@@ -145,7 +149,7 @@ def run(case, out_dir=None, progress=True, sim=None):
         "nu_local_cold": diag["nu_cold_y"].tolist() if diag else None,
         "monitor_history": [list(hv) for hv in history],
     }
-    if out_dir is not None:
+    if out_dir is not None and root:
         summary_io.write(os.path.join(out_dir, "summary.json"), summary)
     return summary
 

@@ -12,7 +12,9 @@ import numpy as np
 from . import geometry, neighbours, scheme
 from .kernels import sigma
 from .particles import FLUID
+from mpsph.decomposition import comm as mpi
 from mpsph.decomposition.halo import Halo
+from mpsph.decomposition.partition import imbalance, rcb
 
 # dt limits (Morris et al. 1997; Cleary & Monaghan 1999)
 VISCOUS_NUMBER = 0.125
@@ -22,6 +24,13 @@ FORCE_NUMBER = 0.25
 # linear extrapolation exact for the first three dummy layers: Poiseuille 0.25% against 1.1% at dx = 1/30)
 WALL_RATIO_CAP = 3.0
 
+
+# partition cells per neighbour cell along each axis
+PARTITION_REFINE = 4
+
+# work of a wall particle relative to a fluid particle (the wall stage against the three fluid
+# stages, measured on cavity2d), for the load balance; a multiple of 1/4 keeps the sums exact
+WALL_WEIGHT = 0.25
 
 # default background pressure of the transport velocity, in units of P0 = rho0 c^2 / 7 (about 2 rho0 c^2):
 # Taylor-Green at dx = 1/50 decays within 3.4% of exact with it, 7.7% with 7 P0 (docs/validation)
@@ -33,8 +42,32 @@ class Unstable(RuntimeError):
 
 
 class Simulation:
-    def __init__(self, case, particles=None, reorder=True):
+    @staticmethod
+    def grid_of(case):
+        """The global cell grid of a case: cells of one neighbour radius over the box, padded by the
+        wall layers and a radius."""
+        d = case.dim
+        radius = case.support + case.model.numerics.skin * case.dx
+        pad = (case.n_layers + 2) * case.dx + radius
+        lo, hi = np.zeros(d), np.asarray(case.size, dtype=np.float64)
+        return neighbours.Grid(lo - pad, hi - lo + 2 * pad, radius)
+
+    @classmethod
+    def partition_grid_of(cls, case):
+        """The grid the domain is cut on: the neighbour grid refined PARTITION_REFINE times, so
+        that rank boxes balance to about a particle spacing."""
+        g = cls.grid_of(case)
+        d = case.dim
+        return neighbours.Grid(g.origin[:d], g.dims[:d] * g.cell, g.cell / PARTITION_REFINE)
+
+    def __init__(self, case, particles=None, reorder=True, comm=None, boxes=None):
+        """`boxes`: an initial partition (cells, as decomposition.partition.rcb returns); default:
+        recursive bisection of the initial work (cells of partition_grid_of)."""
         self.case = case
+        self.comm = comm if comm is not None else mpi.world()
+        self.rank = self.comm.Get_rank()
+        self.nranks = self.comm.Get_size()
+        # every rank builds the initial lattice and keeps its own part of it
         self.p = particles if particles is not None else geometry.build(case)
         d = case.dim
         self.dim = d
@@ -53,9 +86,17 @@ class Simulation:
         self.pb_shift = pb if self.transport else 0.0
         self.lo = np.zeros(d)
         self.hi = np.asarray(case.size, dtype=np.float64)
-        self.halo = Halo(self.lo, case.size, case.periodic, self.radius)
-        pad = (case.n_layers + 2) * case.dx + self.radius
-        self.grid = neighbours.Grid(self.lo - pad, self.hi - self.lo + 2 * pad, self.radius)
+        self.grid = self.grid_of(case)
+        self.pgrid = self.partition_grid_of(case)
+        self.halo = Halo(self.comm, self.pgrid, self.lo, case.size, case.periodic, self.radius)
+        par = case.model.parallel
+        self.rebalance_every, self.imbalance_tol = par.rebalance_every, par.imbalance
+        self.halo.wrap(self.p.x[: self.p.n_own])
+        self.halo.set_partition(boxes if boxes is not None else rcb(self.cell_weights(), self.nranks))
+        self.p.keep_owned(np.flatnonzero(self.halo.owner_of(self.p.x[: self.p.n_own]) == self.rank))
+        self.last_imbalance = None
+        self.rebalances = 0
+        self._next_balance = self.rebalance_every
         self.gravity = np.asarray(case.gravity, dtype=np.float64)
         self.buoyancy = np.asarray(case.buoyancy, dtype=np.float64)
         self.reorder = reorder
@@ -76,14 +117,50 @@ class Simulation:
         self.dT = np.zeros(n_own)
         self.dshift = np.zeros((n_own, d))
 
-    def rebuild(self):
-        """Reorder owned particles in memory, rebuild ghosts and neighbour lists.  The rates of the
-        previous evaluation are invalid afterwards (their order changed): evaluate() follows."""
+    def cell_weights(self, total=False):
+        """Work per cell of the global grid: 1 per fluid particle, WALL_WEIGHT per wall particle;
+        summed over ranks when `total` (every rank then holds the same array)."""
+        p, n = self.p, self.p.n_own
+        cc, bad = neighbours._cell_coords(p.x[:n], self.pgrid.origin, self.pgrid.cell, self.pgrid.dims)
+        w = np.zeros(tuple(int(k) for k in self.pgrid.dims))
+        np.add.at(w, (cc[:, 0], cc[:, 1], cc[:, 2]), np.where(p.kind[:n] == FLUID, 1.0, WALL_WEIGHT))
+        if total and self.nranks > 1:
+            from mpi4py import MPI
+            self.comm.Allreduce(MPI.IN_PLACE, w, op=MPI.SUM)
+        return w
+
+    def work(self):
         p = self.p
+        f = int(np.count_nonzero(p.kind[: p.n_own] == FLUID))
+        return f + WALL_WEIGHT * (p.n_own - f)
+
+    def measure_imbalance(self):
+        works = self.comm.allgather(self.work()) if self.nranks > 1 else [self.work()]
+        self.last_imbalance = imbalance(works)
+        return self.last_imbalance
+
+    def rebalance(self):
+        """Repartition by recursive bisection of the current global work when the imbalance
+        measured now exceeds the tolerance; returns whether it did."""
+        if self.measure_imbalance() <= self.imbalance_tol:
+            return False
+        self.halo.wrap(self.p.x[: self.p.n_own])
+        self.halo.set_partition(rcb(self.cell_weights(total=True), self.nranks))
+        self.rebuild(everyone=True)
+        self.rebalances += 1
+        self.measure_imbalance()
+        return True
+
+    def rebuild(self, everyone=False):
+        """Migrate, reorder owned particles in memory, rebuild ghosts and neighbour lists.  The
+        rates of the previous evaluation are invalid afterwards: evaluate() follows."""
+        p = self.p
+        self.halo.migrate(p, everyone=everyone)
         if self.reorder:
-            self.halo.wrap(p.x[: p.n_own])
             p.keep_owned(neighbours.spatial_order(p.x[: p.n_own], p.gid[: p.n_own], p.kind[: p.n_own], self.grid))
-        self.halo.rebuild(p)
+        self.halo.plan_ghosts(p)
+        if self.drho.shape[0] != p.n_own:
+            self._alloc_rates()
         self.nl = neighbours.build(p.x, p.gid, p.kind, p.n_own, self.grid, self.radius)
         self.fluid = np.flatnonzero(p.kind[: p.n_own] == FLUID)
         # the hot path indexes with a slice (a view, no gather) while the fluid is one block
@@ -96,7 +173,8 @@ class Simulation:
         if not self.case.do_flow:
             return False
         disp = self.p.x[: self.p.n_own] - self.nl.x_ref
-        return float(np.max(np.einsum("ij,ij->i", disp, disp), initial=0.0)) > (0.5 * self.skin) ** 2
+        local = float(np.max(np.einsum("ij,ij->i", disp, disp), initial=0.0))
+        return mpi.allmax(self.comm, local) > (0.5 * self.skin) ** 2
 
     # -- one evaluation of the rates ----------------------------------------------
     def _args(self):
@@ -109,6 +187,8 @@ class Simulation:
         args = self._args()
         self.halo.update(p, ("x", "v", "rho", "T"))
         scheme.number_density(p.x, p.kind, p.rho, p.m, *args, c.rho0, c.P0, self.summation, p.V, p.p)
+        # the wall stage reads the pressure (and summation density) of fluid ghosts
+        self.halo.update(p, ("p", "rho") if self.summation else ("p",))
         scheme.walls(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m,
                      *args, self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, WALL_RATIO_CAP,
                      c.do_flow, c.do_energy)
@@ -129,8 +209,11 @@ class Simulation:
         limits = {}
         if c.do_flow:
             f = self.fsel
-            vmax = math.sqrt(float(np.max(np.einsum("ij,ij->i", self.p.v[f], self.p.v[f]), initial=0.0)))
-            amax = math.sqrt(float(np.max(np.einsum("ij,ij->i", self.dv[f], self.dv[f]), initial=0.0)))
+            v2 = float(np.max(np.einsum("ij,ij->i", self.p.v[f], self.p.v[f]), initial=0.0))
+            a2 = float(np.max(np.einsum("ij,ij->i", self.dv[f], self.dv[f]), initial=0.0))
+            if self.nranks > 1:
+                v2, a2 = (float(q) for q in mpi.allmax(self.comm, np.array([v2, a2])))
+            vmax, amax = math.sqrt(v2), math.sqrt(a2)
             limits["acoustic"] = cfl * c.h / (c.c + vmax)
             if c.nu > 0:
                 limits["viscous"] = VISCOUS_NUMBER * c.h**2 / c.nu
@@ -144,7 +227,11 @@ class Simulation:
     def step(self, dt_max=math.inf):
         c, p = self.case, self.p
         if self._needs_rebuild():
-            self.rebuild()
+            balance_due = self.rebalance_every > 0 and self.step_count >= self._next_balance
+            if balance_due:
+                self._next_balance = self.step_count + self.rebalance_every
+            if not (balance_due and self.nranks > 1 and self.rebalance()):
+                self.rebuild()
         self.evaluate()
         dt = min(self.time_step(), dt_max)
         f = self.fsel
@@ -174,8 +261,23 @@ class Simulation:
 
     # -- stability ---------------------------------------------------------------
     def check(self):
-        """Stop with a diagnosis when a field is not finite, a particle outruns the sound speed or leaves the box."""
+        """Stop with a diagnosis, on every rank, when a field is not finite, a particle outruns
+        the sound speed or leaves the box on any rank (the lowest rank's finding is reported)."""
+        try:
+            self._check_local()
+            msg = None
+        except Unstable as exc:
+            msg = str(exc)
+        if self.nranks > 1:
+            found = [m for m in self.comm.allgather(msg) if m is not None]
+            msg = found[0] if found else None
+        if msg is not None:
+            raise Unstable(msg)
+
+    def _check_local(self):
         p, c, f = self.p, self.case, self.fsel
+        if self.fluid.size == 0:
+            return
         where = f"step {self.step_count}, t = {self.t:.6g}"
         for name in ("x", "v", "rho", "T"):
             a = getattr(p, name)[f]

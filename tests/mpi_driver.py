@@ -1,0 +1,74 @@
+"""Run under mpirun by tests/test_parallel.py: a case for N steps, then every owned particle's
+fields gathered to rank 0 in global-id order and saved (npz), with the summary.
+
+    mpirun -n R python tests/mpi_driver.py CASE STEPS OUT.npz [--set k=v ...] [--bad-start] [--fail-rank R --fail-step S]
+"""
+import argparse
+import sys
+
+import numpy as np
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("case")
+    ap.add_argument("steps", type=int)
+    ap.add_argument("out")
+    ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--bad-start", action="store_true", help="start from a lopsided partition")
+    ap.add_argument("--every", type=int, default=0, help="also save the fields every this many steps")
+    ap.add_argument("--fail-rank", type=int, default=-1)
+    ap.add_argument("--fail-step", type=int, default=-1)
+    a = ap.parse_args()
+
+    from mpi4py import MPI
+    from mpsph.case import load
+    from mpsph.decomposition.comm import run_collectively
+    from mpsph.solver import Simulation
+
+    def body():
+        comm = MPI.COMM_WORLD
+        case = load(a.case, a.sets)
+        boxes = None
+        if a.bad_start and comm.Get_size() > 1:
+            grid = Simulation.partition_grid_of(case)
+            boxes = np.zeros((comm.Get_size(), 2, 3), dtype=np.int64)
+            boxes[:, 1] = grid.dims
+            # rank 0 gets all but the last cell columns, the others share those
+            cut = grid.dims[0] - comm.Get_size() + 1
+            boxes[0, 1, 0] = cut
+            for r in range(1, comm.Get_size()):
+                boxes[r, 0, 0] = cut + r - 1
+                boxes[r, 1, 0] = cut + r
+        sim = Simulation(case, boxes=boxes)
+        first_imbalance = sim.measure_imbalance()
+        snaps = {}
+
+        def snapshot(tag):
+            p, n = sim.p, sim.p.n_own
+            parts = comm.gather((p.gid[:n], p.x[:n], p.v[:n], p.T[:n], p.rho[:n]), root=0)
+            if comm.Get_rank() == 0:
+                gid = np.concatenate([q[0] for q in parts])
+                o = np.argsort(gid)
+                snaps[f"{tag}gid"] = gid[o]
+                for k, name in enumerate(("x", "v", "T", "rho"), start=1):
+                    snaps[f"{tag}{name}"] = np.concatenate([q[k] for q in parts])[o]
+
+        for k in range(a.steps):
+            if comm.Get_rank() == a.fail_rank and k == a.fail_step:
+                raise RuntimeError(f"injected failure at step {k}")
+            sim.step()
+            if a.every and sim.step_count % a.every == 0 and sim.step_count < a.steps:
+                snapshot(f"s{sim.step_count}_")
+        snapshot("")
+        imb = sim.measure_imbalance()
+        if comm.Get_rank() == 0:
+            np.savez(a.out, t=sim.t, steps=sim.step_count, imbalance_start=first_imbalance,
+                     imbalance_end=imb, rebalances=sim.rebalances, **snaps)
+        return 0
+
+    sys.exit(run_collectively(body))
+
+
+if __name__ == "__main__":
+    main()

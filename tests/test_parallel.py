@@ -1,0 +1,122 @@
+"""N-rank runs against 1-rank runs (DESIGN §5): bitwise identical fields by global id, summaries
+within 1e-12, collective failure, and the load balance.  Each mpirun has a timeout, so a hang
+fails the test instead of stalling CI."""
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mpsph.decomposition.partition import imbalance, rcb
+
+ROOT = Path(__file__).resolve().parents[1]
+DRIVER = ROOT / "tests" / "mpi_driver.py"
+FIELDS = ("x", "v", "T", "rho")
+
+
+def mpirun(n, args, timeout=300):
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_btl_vader_single_copy_mechanism="none",
+               NUMBA_NUM_THREADS="1")
+    cmd = ["mpirun", "--oversubscribe", "-n", str(n), sys.executable, *args]
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def drive(n, case, out, sets=(), extra=(), steps=200, every=50):
+    args = [str(DRIVER), str(ROOT / "cases" / f"{case}.toml"), str(steps), str(out), "--every", str(every)]
+    for s in sets:
+        args += ["--set", s]
+    r = mpirun(n, args + list(extra))
+    assert r.returncode == 0, r.stderr[-2000:]
+    return np.load(out)
+
+
+def first_difference(a, b, steps, every):
+    """(step, field, gid) of the first difference between two driver outputs, or None."""
+    tags = [(s, f"s{s}_") for s in range(every, steps, every)] + [(steps, "")]
+    for step, tag in tags:
+        assert np.array_equal(a[f"{tag}gid"], b[f"{tag}gid"]), f"particle sets differ at step {step}"
+        for name in FIELDS:
+            fa, fb = a[f"{tag}{name}"], b[f"{tag}{name}"]
+            bad = np.flatnonzero(np.any((fa != fb).reshape(len(fa), -1), axis=1))
+            if bad.size:
+                return step, name, int(a[f"{tag}gid"][bad[0]])
+    return None
+
+
+SCENES = [("cavity2d", ["geometry.resolution=20"]), ("cavity3d", ["geometry.resolution=10"]),
+          ("tgv2d", ["geometry.resolution=24"])]
+
+
+@pytest.mark.parametrize("case,sets", SCENES, ids=[c for c, _ in SCENES])
+def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, tmp_path):
+    one = drive(1, case, tmp_path / "r1.npz", sets)
+    for n in (2, 3):
+        other = drive(n, case, tmp_path / f"r{n}.npz", sets)
+        diff = first_difference(one, other, 200, 50)
+        assert diff is None, f"{case}, {n} ranks: first difference at step {diff[0]}, field {diff[1]}, gid {diff[2]}"
+        assert float(one["t"]) == float(other["t"])
+
+
+def test_summaries_agree_to_1e12(tmp_path):
+    out = {}
+    for n in (1, 2):
+        d = tmp_path / f"s{n}"
+        r = mpirun(n, ["-m", "mpsph.cli", "run", str(ROOT / "cases" / "cavity2d.toml"), "--quiet", "--out", str(d),
+                       "--set", "geometry.resolution=20", "--set", "run.max_steps=200", "--set", "run.check_every=50"])
+        assert r.returncode == 0, r.stderr[-2000:]
+        out[n] = json.loads((d / "summary.json").read_text())
+    assert out[2]["ranks"] == 2 and out[1]["ranks"] == 1
+    for key in ("particles", "fluid_particles", "steps", "t_end", "nu_hot", "nu_cold", "nu_mean", "u_max",
+                "u_max_y", "v_max", "v_max_x", "kinetic_energy", "max_speed"):
+        a, b = out[1][key], out[2][key]
+        assert a == pytest.approx(b, rel=1e-12, abs=0), key
+    for ha, hb in zip(out[1]["monitor_history"], out[2]["monitor_history"]):
+        assert ha == pytest.approx(hb, rel=1e-12)
+
+
+def test_failure_on_one_rank_ends_all_ranks(tmp_path):
+    t0 = time.time()
+    r = mpirun(2, [str(DRIVER), str(ROOT / "cases" / "tgv2d.toml"), "1000", str(tmp_path / "f.npz"),
+                   "--set", "geometry.resolution=24", "--fail-rank", "1", "--fail-step", "5"], timeout=60)
+    elapsed = time.time() - t0
+    assert r.returncode != 0
+    msgs = [ln for ln in r.stderr.splitlines() if "injected failure" in ln]
+    assert len(msgs) == 1, r.stderr
+    assert "rank 1 of 2" in msgs[0]
+    assert elapsed < 30, f"took {elapsed:.1f} s"  # set-up and compile included; the abort itself is immediate
+    assert not (tmp_path / "f.npz").exists()
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_rebalance_from_lopsided_start(n, tmp_path):
+    """All the work starts on rank 0; after rebalancing each rank is within 10% of even, and the
+    results are still bitwise those of one rank."""
+    sets = ["geometry.resolution=20", "parallel.rebalance_every=20"]
+    one = drive(1, "cavity2d", tmp_path / "one.npz", sets)
+    bad = drive(n, "cavity2d", tmp_path / "bad.npz", sets, extra=["--bad-start"])
+    assert float(bad["imbalance_start"]) >= n - 1 - 1e-9       # rank 0 held everything
+    assert int(bad["rebalances"]) >= 1
+    assert float(bad["imbalance_end"]) < 0.10
+    assert first_difference(one, bad, 200, 50) is None
+
+
+def test_rcb_balances_crowded_weights():
+    # partition cells are about a particle spacing: a crowded drop covers hundreds of them
+    w = np.zeros((200, 100, 1))
+    w[:40, 25:75, 0] = 1.0            # a blob crowding one side
+    w[40:, :, 0] = 0.01
+    for n in (2, 3, 4, 5, 7):
+        boxes = rcb(w, n)
+        work = [w[b[0, 0]:b[1, 0], b[0, 1]:b[1, 1], b[0, 2]:b[1, 2]].sum() for b in boxes]
+        assert sum(work) == pytest.approx(w.sum())
+        assert imbalance(work) < 0.10, (n, work)
+        # the boxes tile the grid exactly once
+        cover = np.zeros(w.shape, dtype=int)
+        for b in boxes:
+            cover[b[0, 0]:b[1, 0], b[0, 1]:b[1, 1], b[0, 2]:b[1, 2]] += 1
+        assert np.all(cover == 1)
