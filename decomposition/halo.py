@@ -10,6 +10,7 @@ copy of its owner (positions: owner plus an exact period shift).  On one rank th
 the periodic-image halo, through the same code.
 """
 import itertools
+import time
 
 import numpy as np
 
@@ -34,6 +35,8 @@ class Halo:
         self.send_idx, self.send_shift, self.recv_count = {}, {}, {}
         self.boxes = None
         self.partners = []
+        self.comm_time = 0.0      # seconds spent in exchanges (waiting included), for the reports
+        self.messages = 0         # point-to-point data messages sent
 
     # -- the partition ----------------------------------------------------------------
     def set_partition(self, boxes):
@@ -102,7 +105,9 @@ class Halo:
         if gone:
             raise RuntimeError(f"rank {self.rank}: {gone} particles moved beyond the neighbouring ranks")
         ncol = p.pack(np.zeros(0, dtype=np.int64)).shape[1]
+        t0 = time.perf_counter()
         got = exchange(self.comm, partners, send, ncol) if self.nranks > 1 else {}
+        self.comm_time += time.perf_counter() - t0
         incoming = [got[r] for r in sorted(got) if r != self.rank]
         p.set_owned_and_ghosts(keep, incoming, [])
 
@@ -127,7 +132,9 @@ class Halo:
             self.send_shift[r] = np.concatenate(sh) if sh else np.zeros((0, len(self.size)))
         send = {r: p.pack(self.send_idx[r], shift=self.send_shift[r]) for r in self.partners}
         ncol = p.pack(np.zeros(0, dtype=np.int64)).shape[1]
+        t0 = time.perf_counter()
         got = exchange(self.comm, self.partners, send, ncol)
+        self.comm_time += time.perf_counter() - t0
         self.recv_count = {r: len(got[r]) for r in self.partners}
         p.set_owned_and_ghosts(np.arange(n), [], [got[r] for r in self.partners])
 
@@ -140,7 +147,10 @@ class Halo:
         send = {r: p.pack(self.send_idx[r], names, shift=self.send_shift[r] if "x" in names else None)
                 for r in self.partners}
         cols, ncol = p.columns(names)
+        t0 = time.perf_counter()
         got = exchange(self.comm, self.partners, send, ncol, counts=self.recv_count)
+        self.comm_time += time.perf_counter() - t0
+        self.messages += sum(1 for r in self.partners if r != self.rank and len(send[r]))
         start = p.n_own
         for r in self.partners:
             blk = got[r]

@@ -2,11 +2,12 @@
 
     .venv/bin/python jobs/validate_cavity2d.py                 # default campaign, 2 runs at a time
     .venv/bin/python jobs/validate_cavity2d.py --ra 1e3 1e4 --res 50 100
-    .venv/bin/python jobs/validate_cavity2d.py --report-only   # rebuild the report from runs/
+    .venv/bin/python jobs/validate_cavity2d.py --report-only   # rebuild the report from the kept summaries
 
 Each run is `mpsph run cases/cavity2d.toml` with Ra, resolution and end time set on the
-command line, one numba thread each; results land in runs/validation/cavity2d/ and the report
-in docs/validation/cavity2d.md (+ cavity2d.png).
+command line, one numba thread each; its output lands in runs/validation/cavity2d/, its
+summary.json is kept (committed) in docs/validation/data/cavity2d/, and the report is written
+from all kept summaries to docs/validation/cavity2d.md (+ cavity2d.png).
 """
 import argparse
 import json
@@ -23,6 +24,7 @@ sys.path.insert(0, str(ROOT))
 from mpsph.reference import DE_VAHL_DAVIS, PAPER_TABLE1  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "cavity2d"
+KEPT = ROOT / "docs" / "validation" / "data" / "cavity2d"
 DOC = ROOT / "docs" / "validation" / "cavity2d.md"
 # end time in free-fall units: ~0.5, 0.35, 0.25, 0.2 diffusive times L^2/alpha = sqrt(Ra Pr)
 END_TIME = {1e3: 15.0, 1e4: 30.0, 1e5: 70.0, 1e6: 170.0}
@@ -43,12 +45,15 @@ def one(ra, res):
     with open(str(out) + ".log", "w") as log:
         r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
     print(f"Ra {ra:g} 1/{res}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
+    if r.returncode == 0:
+        KEPT.mkdir(parents=True, exist_ok=True)
+        (KEPT / f"{out.name}.json").write_text((out / "summary.json").read_text())
     return r.returncode
 
 
 def load_all():
     rows = []
-    for p in sorted(RUNS.glob("*/summary.json")):
+    for p in sorted(KEPT.glob("*.json")):
         s = json.loads(p.read_text())
         rows.append(s)
     rows.sort(key=lambda s: (s["Ra"], round(1 / s["dx"])))
@@ -68,7 +73,9 @@ def report(rows, argv):
              "or at its end time. Nu-bar is the volume average of the horizontal heat flux; Nu0 and the",
              "cold-wall average come from a least-squares fit of T across the first particle layers;",
              "velocities are in alpha/L units, Shepard-interpolated on the mid-lines.", "",
-             f"Regenerate: `{' '.join(['.venv/bin/python', 'jobs/validate_cavity2d.py'] + argv)}`", "",
+             "Regenerate: `.venv/bin/python jobs/validate_cavity2d.py --ra RA --res RES` for each row "
+             "(default: Ra 1e3, 1e4, 1e5 at 1/50), then `--report-only` to rebuild this page from the kept "
+             "summaries in `docs/validation/data/cavity2d/`.", "",
              f"Machine: {platform.node()} ({platform.processor() or platform.machine()}), "
              f"{os.cpu_count()} cores, one numba thread per run, two runs at a time.", "",
              "| Ra | dx | Nu-bar | err | Nu0 (hot) | err | Nu cold | u_max @ y | err | v_max @ x | err "
@@ -91,6 +98,9 @@ def report(rows, argv):
         lines.append(f"| {ra:.0e} | {ref['nu_mean']} | {ref['nu_hot']} | {ref['u_max']} @ {ref['u_max_y']} "
                      f"| {ref['v_max']} @ {ref['v_max_x']} | {t['sph50']} | {t['sph100']} | {t['sph200']} | {t['fem']} |")
     lines += ["", "![Nu-bar history and error against de Vahl Davis](cavity2d.png)", ""]
+    notes = ROOT / "docs" / "validation" / "cavity2d-notes.md"
+    if notes.exists():
+        lines += [notes.read_text()]
     DOC.parent.mkdir(parents=True, exist_ok=True)
     DOC.write_text("\n".join(lines))
     plot(rows)

@@ -54,11 +54,12 @@ def _solve(M, b):
 
 
 @njit(parallel=True, cache=True)
-def corrected_gradient(x, phi, V, kind, start, nbr, n_own, kid, h, s, r2max):
+def corrected_gradient(x, phi, V, kind, start, nbr, items, kid, h, s, r2max):
     """grad phi_i = L_i sum_j V_j (phi_j - phi_i) grad W_ij with L_i = (sum_j V_j (x_j - x_i) (x) grad W_ij)^-1."""
     d = x.shape[1]
-    out = np.zeros((n_own, d))
-    for i in prange(n_own):
+    out = np.zeros((x.shape[0], d))
+    for k_item in prange(items.shape[0]):
+        i = items[k_item]
         if kind[i] != FLUID:
             continue
         M = np.zeros((d, d))
@@ -93,7 +94,7 @@ def _fluid_near(sim, select):
 
 def nusselt_mean(sim):
     c, p, nl = sim.case, sim.p, sim.nl
-    grad = corrected_gradient(p.x, p.T, p.V, p.kind, nl.start, nl.nbr, p.n_own, c.kernel_id, c.h,
+    grad = corrected_gradient(p.x, p.T, p.V, p.kind, nl.start, nl.nbr, sim.fluid, c.kernel_id, c.h,
                               sim.sigma, sim.r2max)
     f = sim.fluid
     flux = p.v[f, 0] * (p.T[f] - c.T_ref) / c.alpha - grad[f, 0]

@@ -99,7 +99,7 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     """Neighbour list of the owned particles among all local particles (owned and ghosts) within
     `radius`: every neighbour for fluid particles, the fluid ones for wall particles."""
     if x.shape[0] == 0:  # a rank may own nothing (before a rebalance)
-        return NeighbourList(np.zeros(n_own + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), x[:n_own].copy())
+        return NeighbourList(np.zeros(n_own + 1, dtype=np.int64), np.zeros(0, dtype=np.int32), x[:n_own].copy())
     cc, bad = _cell_coords(x, grid.origin, grid.cell, grid.dims)
     if bad >= 0:
         raise RuntimeError(f"particle gid {gid[bad]} at {x[bad].tolist()} is outside the cell grid")
@@ -116,7 +116,7 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     kinds = np.ascontiguousarray(kind[order])
     _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, start, False)
     np.cumsum(start, out=start)
-    nbr = np.empty(start[-1], dtype=np.int64)
+    nbr = np.empty(start[-1], dtype=np.int32)   # local indices: half the memory traffic of int64
     _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, True)
     return NeighbourList(start, nbr, x[:n_own].copy())
 

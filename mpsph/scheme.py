@@ -8,7 +8,9 @@ Stage D  rates: continuity (eq. 1), momentum (eq. 3) with the Hu & Adams volume
          factor V_i^2 + V_j^2 and the background pressure P0, energy (eq. 5),
          body force and Boussinesq buoyancy (eq. 11).
 
-Each stage is one module-level function (cached by numba); the flags
+Each stage is one module-level function (cached by numba) that loops, in parallel, over
+`items`: the indices of the particles it updates (fluid or walls), so threads share the work
+evenly whatever the storage order.  The flags
 `do_flow` / `do_energy` select the terms a case needs.  Sums over j run in the
 neighbour list's canonical order and never use fastmath, so they are
 bitwise reproducible on any rank count.  One definition serves 2D and 3D:
@@ -52,12 +54,13 @@ def eos_inverse(p, rho0, P0):
 
 
 @njit(parallel=True, cache=True)
-def number_density(x, kind, rho, m, start, nbr, n_own, kid, h, s, r2max, rho0, P0, summation, V, p):
+def number_density(x, kind, rho, m, start, nbr, items, kid, h, s, r2max, rho0, P0, summation, V, p):
     """Stage A: V_i = 1/sum_j W_ij over all neighbours (self included) and p_i from the EOS, fluid only;
     with `summation` the density is m_i / V_i instead of the integrated continuity equation."""
     w0 = kw(kid, 0.0, s)
     hinv = 1.0 / h
-    for i in prange(n_own):
+    for k_item in prange(items.shape[0]):
+        i = items[k_item]
         if kind[i] != FLUID:
             continue
         xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
@@ -77,7 +80,7 @@ def number_density(x, kind, rho, m, start, nbr, n_own, kid, h, s, r2max, rho0, P
 
 
 @njit(parallel=True, cache=True)
-def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, n_own, kid, h, s, r2max,
+def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, items, kid, h, s, r2max,
           gravity, buoyancy, T_ref, rho0, P0, ratio_cap, do_flow, do_energy):
     """Stage B: fields of the dummy wall particles from the fluid around them.
 
@@ -91,7 +94,8 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, n_own, k
     hinv = 1.0 / h
     g0, g1, g2 = gravity[0], gravity[1], (gravity[2] if d > 2 else 0.0)
     b0, b1, b2 = buoyancy[0], buoyancy[1], (buoyancy[2] if d > 2 else 0.0)
-    for i in prange(n_own):
+    for k_item in prange(items.shape[0]):
+        i = items[k_item]
         if kind[i] == FLUID:
             continue
         xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
@@ -150,7 +154,7 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, n_own, k
 
 
 @njit(parallel=True, cache=True)
-def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, n_own, kid, h, s, r2max,
+def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
           pb, mu, kappa, cp, gravity, buoyancy, T_ref, visc_form, do_flow, do_energy, drho, dv, dT, dshift):
     """Stage D: d(rho)/dt (eq. 1), dv/dt (eq. 3) and dT/dt (eq. 5) of every owned fluid particle,
     and dshift = -(1/m_i) sum_j (V_i^2 + V_j^2) grad W, the transport acceleration per unit
@@ -165,7 +169,8 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, n_own, kid, h, s, r2max,
     hinv = 1.0 / h
     paper = visc_form == VISC_PAPER
     visc = (2.0 + d) * mu if paper else mu
-    for i in prange(n_own):
+    for k_item in prange(items.shape[0]):
+        i = items[k_item]
         if kind[i] != FLUID:
             continue
         xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)

@@ -163,6 +163,7 @@ class Simulation:
             self._alloc_rates()
         self.nl = neighbours.build(p.x, p.gid, p.kind, p.n_own, self.grid, self.radius)
         self.fluid = np.flatnonzero(p.kind[: p.n_own] == FLUID)
+        self.walls = np.flatnonzero(p.kind[: p.n_own] != FLUID)
         # the hot path indexes with a slice (a view, no gather) while the fluid is one block
         n_f = self.fluid.size
         contiguous = n_f == 0 or (self.fluid[0] == 0 and self.fluid[-1] == n_f - 1)
@@ -177,20 +178,19 @@ class Simulation:
         return mpi.allmax(self.comm, local) > (0.5 * self.skin) ** 2
 
     # -- one evaluation of the rates ----------------------------------------------
-    def _args(self):
-        p, nl = self.p, self.nl
-        return (nl.start, nl.nbr, p.n_own, self.case.kernel_id, self.case.h, self.sigma, self.r2max)
+    def _args(self, items):
+        nl = self.nl
+        return (nl.start, nl.nbr, items, self.case.kernel_id, self.case.h, self.sigma, self.r2max)
 
     def refresh(self):
         """Stages A and B: ghosts, volumes, pressure and wall fields current for the state held."""
         c, p = self.case, self.p
-        args = self._args()
         self.halo.update(p, ("x", "v", "rho", "T"))
-        scheme.number_density(p.x, p.kind, p.rho, p.m, *args, c.rho0, c.P0, self.summation, p.V, p.p)
+        scheme.number_density(p.x, p.kind, p.rho, p.m, *self._args(self.fluid), c.rho0, c.P0, self.summation, p.V, p.p)
         # the wall stage reads the pressure (and summation density) of fluid ghosts
         self.halo.update(p, ("p", "rho") if self.summation else ("p",))
         scheme.walls(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m,
-                     *args, self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, WALL_RATIO_CAP,
+                     *self._args(self.walls), self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, WALL_RATIO_CAP,
                      c.do_flow, c.do_energy)
         self.halo.update(p, ("V", "p", "rho", "v", "T"))
 
@@ -199,7 +199,7 @@ class Simulation:
         c, p = self.case, self.p
         self.refresh()
         scheme.rates(p.x, p.v, p.vw, p.kind, p.rho, p.p, p.T, p.V, p.m,
-                     *self._args(), self.pb_momentum, c.mu, c.kappa, c.cp, self.gravity, self.buoyancy, c.T_ref, self.visc_form,
+                     *self._args(self.fluid), self.pb_momentum, c.mu, c.kappa, c.cp, self.gravity, self.buoyancy, c.T_ref, self.visc_form,
                      c.do_flow, c.do_energy, self.drho, self.dv, self.dT, self.dshift)
 
     # -- time step ---------------------------------------------------------------

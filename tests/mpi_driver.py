@@ -5,6 +5,7 @@ fields gathered to rank 0 in global-id order and saved (npz), with the summary.
 """
 import argparse
 import sys
+import time
 
 import numpy as np
 
@@ -56,7 +57,7 @@ def main():
 
         for k in range(a.steps):
             if comm.Get_rank() == a.fail_rank and k == a.fail_step:
-                raise RuntimeError(f"injected failure at step {k}")
+                raise RuntimeError(f"injected failure at step {k} at unix time {time.time():.3f}")
             sim.step()
             if a.every and sim.step_count % a.every == 0 and sim.step_count < a.steps:
                 snapshot(f"s{sim.step_count}_")

@@ -75,15 +75,17 @@ def test_unstable_run_names_step_time_particle_and_limit(case_path):
 
 
 def test_unstable_cli_exit_code(tmp_path, case_path):
-    """Without any background pressure the Hu & Adams momentum equation is tensile-unstable where
-    the pressure is negative: particles clump and one crosses a wall.  The run must stop, exit 3."""
+    """Driven past every safeguard (no background pressure, so tensile-unstable; Ra = 1e6 at
+    dx = 1/20; the sound speed lowered to Mach 0.3, CFL 0.5) the cavity blows up within a few
+    hundred steps: the run must stop with the diagnosis, exit 3, and write no summary."""
     out = tmp_path / "u"
     r = run_cli(["run", case_path("cavity2d"), "--out", str(out), "--set", "numerics.transport=false",
-                 "--set", "numerics.background=0", "--set", "physics.Ra=1e3", "--set", "geometry.resolution=25",
-                 "--set", "run.end_time=15"], timeout=300)
+                 "--set", "numerics.background=0", "--set", "physics.Ra=1e6", "--set", "geometry.resolution=20",
+                 "--set", "numerics.mach=0.3", "--set", "numerics.delta_rho=0.1", "--set", "numerics.cfl=0.5",
+                 "--set", "run.end_time=30"], timeout=300)
     assert r.returncode == 3, (r.stdout, r.stderr)
     err = r.stderr.strip().splitlines()[-1]
-    assert "run unstable: step" in err and "gid" in err
+    assert "run unstable: step" in err and "gid" in err and "limit" in err
     assert not (out / "summary.json").exists()
 
 

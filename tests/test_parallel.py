@@ -80,16 +80,38 @@ def test_summaries_agree_to_1e12(tmp_path):
 
 
 def test_failure_on_one_rank_ends_all_ranks(tmp_path):
-    t0 = time.time()
+    """Rank 1 raises at step 5 while rank 0 carries on into the next collective: the job must end
+    within 10 s of the failure, print the message once with the rank, and exit non-zero."""
     r = mpirun(2, [str(DRIVER), str(ROOT / "cases" / "tgv2d.toml"), "1000", str(tmp_path / "f.npz"),
-                   "--set", "geometry.resolution=24", "--fail-rank", "1", "--fail-step", "5"], timeout=60)
-    elapsed = time.time() - t0
+                   "--set", "geometry.resolution=24", "--fail-rank", "1", "--fail-step", "5"], timeout=120)
+    ended = time.time()
     assert r.returncode != 0
     msgs = [ln for ln in r.stderr.splitlines() if "injected failure" in ln]
     assert len(msgs) == 1, r.stderr
     assert "rank 1 of 2" in msgs[0]
-    assert elapsed < 30, f"took {elapsed:.1f} s"  # set-up and compile included; the abort itself is immediate
+    failed_at = float(msgs[0].rsplit("unix time ", 1)[1].split()[0])
+    assert ended - failed_at < 10.0, f"{ended - failed_at:.1f} s from the failure to the end of the job"
     assert not (tmp_path / "f.npz").exists()
+
+
+def test_ranks_do_not_oversubscribe_threads(tmp_path):
+    """Without NUMBA_NUM_THREADS, two ranks on this node take cores // 2 threads each."""
+    env_threads = os.environ.pop("NUMBA_NUM_THREADS", None)
+    try:
+        d = tmp_path / "t"
+        env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+                   OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_btl_vader_single_copy_mechanism="none")
+        env.pop("NUMBA_NUM_THREADS", None)
+        r = subprocess.run(["mpirun", "--oversubscribe", "--bind-to", "none", "-n", "2", sys.executable, "-m",
+                            "mpsph.cli", "run", str(ROOT / "cases" / "tgv2d.toml"), "--quiet", "--out", str(d),
+                            "--set", "run.max_steps=2", "--set", "geometry.resolution=24"],
+                           env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
+        assert r.returncode == 0, r.stderr[-2000:]
+        s = json.loads((d / "summary.json").read_text())
+        assert s["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)
+    finally:
+        if env_threads is not None:
+            os.environ["NUMBA_NUM_THREADS"] = env_threads
 
 
 @pytest.mark.parametrize("n", [2, 3])
