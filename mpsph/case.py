@@ -96,7 +96,7 @@ class Numerics(_Strict):
 class Run(_Strict):
     max_steps: Optional[int] = Field(None, ge=1, description="stop after this many steps")
     end_time: Optional[float] = Field(None, gt=0, description="stop at this simulated time")
-    steady_tol: float = Field(0.0, ge=0, lt=1, description="stop when the window mean of the monitored quantity drifts less than this (relative) from the window before; 0 = off")
+    steady_tol: float = Field(0.0, ge=0, lt=1, description="stop when the window means of the monitored quantity over the last three windows drift less than this (relative) from one to the next; 0 = off")
     steady_window: int = Field(5, ge=2, le=1000, description="number of checks in the steady-state window")
     check_every: int = Field(200, ge=1, description="steps between diagnostics checks")
     log_every: int = Field(500, ge=1, description="steps between progress lines in a log")

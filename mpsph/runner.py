@@ -62,13 +62,14 @@ def _hms(s):
 
 
 def is_steady(values, window, tol):
-    """Steady when the mean over the last `window` checks differs from the mean over the window
-    before it by less than `tol`, relative: a drift test that particle noise does not defeat."""
-    if len(values) < 2 * window:
+    """Steady when the means over the last three windows of `window` checks each differ from the
+    next by less than `tol`, relative.  Comparing means is a drift test that particle noise does
+    not defeat; asking it of two consecutive pairs keeps it from firing at the turning point of a
+    slow oscillation (seen at Ra 1e4: a pair of windows straddling the minimum looks flat)."""
+    if len(values) < 3 * window:
         return False
-    last = float(np.mean(values[-window:]))
-    prev = float(np.mean(values[-2 * window:-window]))
-    return abs(last - prev) <= tol * abs(last)
+    m = [float(np.mean(values[len(values) - (k + 1) * window:len(values) - k * window])) for k in range(3)]
+    return abs(m[0] - m[1]) <= tol * abs(m[0]) and abs(m[1] - m[2]) <= tol * abs(m[0])
 
 
 def monitor_value(sim, diag):
