@@ -32,16 +32,20 @@ def sigma(kernel, dim, h):
 
 
 @njit(inline="always", cache=True)
+def _quintic_parts(q):
+    """The truncated terms (3-q)+, (2-q)+, (1-q)+ of the quintic spline and their squares."""
+    t3 = max(3.0 - q, 0.0)
+    t2 = max(2.0 - q, 0.0)
+    t1 = max(1.0 - q, 0.0)
+    return t3, t2, t1, t3 * t3, t2 * t2, t1 * t1
+
+
+@njit(inline="always", cache=True)
 def w(kernel, q, s):
     """W at q = r/h; s is the normalisation sigma(kernel, dim, h).  Branch-free in q (the
     truncated powers use max), so neighbour loops do not mispredict; zero beyond the support."""
     if kernel == QUINTIC:
-        t3 = max(3.0 - q, 0.0)
-        t2 = max(2.0 - q, 0.0)
-        t1 = max(1.0 - q, 0.0)
-        a3 = t3 * t3
-        a2 = t2 * t2
-        a1 = t1 * t1
+        t3, t2, t1, a3, a2, a1 = _quintic_parts(q)
         return s * (a3 * a3 * t3 - 6.0 * (a2 * a2 * t2) + 15.0 * (a1 * a1 * t1))
     t = max(1.0 - 0.5 * q, 0.0)
     t2 = t * t
@@ -52,12 +56,7 @@ def w(kernel, q, s):
 def f(kernel, q, s, h):
     """(1/r) dW/dr at q = r/h > 0, so that grad_i W_ij = f * (x_i - x_j); branch-free in q."""
     if kernel == QUINTIC:
-        t3 = max(3.0 - q, 0.0)
-        t2 = max(2.0 - q, 0.0)
-        t1 = max(1.0 - q, 0.0)
-        a3 = t3 * t3
-        a2 = t2 * t2
-        a1 = t1 * t1
+        _, _, _, a3, a2, a1 = _quintic_parts(q)
         return s * (-5.0 * (a3 * a3) + 30.0 * (a2 * a2) - 75.0 * (a1 * a1)) / (q * h * h)
     t = max(1.0 - 0.5 * q, 0.0)
     return -5.0 * s * t * t * t / (h * h)

@@ -36,6 +36,15 @@ def comp(a, i, k):
 
 
 @njit(inline="always", cache=True)
+def separation(x, xi0, xi1, xi2, j):
+    """x_i - x_j as three components (the third 0 in 2D) and its square length."""
+    d0 = xi0 - x[j, 0]
+    d1 = xi1 - x[j, 1]
+    d2 = xi2 - comp(x, j, 2)
+    return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit(inline="always", cache=True)
 def eos(rho, rho0, P0):
     """Eq. (4) with the 0.98 clamp on the density ratio."""
     r = rho / rho0
@@ -67,10 +76,7 @@ def number_density(x, kind, rho, m, start, nbr, items, kid, h, s, r2max, rho0, P
         acc = w0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            d0 = xi0 - x[j, 0]
-            d1 = xi1 - x[j, 1]
-            d2 = xi2 - comp(x, j, 2)
-            rr = d0 * d0 + d1 * d1 + d2 * d2
+            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
             if rr < r2max:
                 acc += kw(kid, np.sqrt(rr) * hinv, s)
         V[i] = 1.0 / acc
@@ -111,10 +117,7 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, items, k
             j = nbr[k]
             if kind[j] != FLUID:
                 continue
-            d0 = xi0 - x[j, 0]
-            d1 = xi1 - x[j, 1]
-            d2 = xi2 - comp(x, j, 2)
-            rr = d0 * d0 + d1 * d1 + d2 * d2
+            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
             if rr >= r2max:
                 continue
             wij = kw(kid, np.sqrt(rr) * hinv, s)
@@ -187,10 +190,7 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
         s2 = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            d0 = xi0 - x[j, 0]
-            d1 = xi1 - x[j, 1]
-            d2 = xi2 - comp(x, j, 2)
-            rr = d0 * d0 + d1 * d1 + d2 * d2
+            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
             if rr >= r2max:
                 continue
             fij = kf(kid, np.sqrt(rr) * hinv, s, h)    # grad_i W_ij = fij * (x_i - x_j)
