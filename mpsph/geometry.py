@@ -1,80 +1,122 @@
 """Initial particles of a case: a Cartesian lattice of fluid in the box and
 dummy wall particles, `n_layers` deep, behind every wall face (edges and
 corners included).  Global ids follow the lattice order, fluid first, so they
-do not depend on the rank count.
+do not depend on the rank count; the lattice is generated slab by slab, so each
+rank keeps its own part without ever holding the whole.
 """
 import math
 
 import numpy as np
 
 from .particles import FLUID, WALL, T_ADIABATIC, T_DIRICHLET, T_NONE, Particles
-from .scheme import eos_inverse
 
 
-def _lattice(case):
+def _axes(case):
+    """Lattice indices per axis, wall layers included (none along periodic axes)."""
+    counts = [int(round(L / case.dx)) for L in case.size]
+    return [np.arange(-(0 if case.periodic[a] else case.n_layers), counts[a] + (0 if case.periodic[a] else case.n_layers))
+            for a in range(case.dim)]
+
+
+def _slabs(case, rows=8):
+    """The lattice in slabs of `rows` index planes along the slowest (last) axis, each slab in
+    lattice order (last axis slowest, x fastest): (slab number, point indices, fluid mask)."""
+    axes = _axes(case)
+    d = case.dim
+    size = np.asarray(case.size)
+    last = axes[-1]
+    for k, lo in enumerate(range(0, len(last), rows)):
+        sub = axes[:-1] + [last[lo:lo + rows]]
+        idx = np.stack(np.meshgrid(*sub, indexing="ij"), axis=-1).reshape(-1, d)
+        idx = idx[np.lexsort(tuple(idx[:, a] for a in range(d)))]
+        x = (idx + 0.5) * case.dx
+        fluid = np.all((x > 0.0) & (x < size), axis=1)
+        yield k, x, fluid
+
+
+def counts(case):
+    """Fluid and wall particles per slab (cheap: no particle fields)."""
+    return np.array([(int(f.sum()), int((~f).sum())) for _, _, f in _slabs(case)], dtype=np.int64)
+
+
+def work_histogram(case, grid, wall_weight, wrap):
+    """Work per cell of `grid` of the initial lattice (1 per fluid point, wall_weight per wall
+    point), slab by slab; `wrap` folds positions into the periodic box."""
+    w = np.zeros(tuple(int(k) for k in grid.dims))
+    for _, x, fluid in _slabs(case):
+        x = x.copy()
+        wrap(x)
+        cell = np.zeros((len(x), 3), dtype=np.int64)
+        cell[:, : case.dim] = np.floor((x - grid.origin[: case.dim]) / grid.cell).astype(np.int64)
+        np.add.at(w, (cell[:, 0], cell[:, 1], cell[:, 2]), np.where(fluid, 1.0, wall_weight))
+    return w
+
+
+def build(case, keep=None) -> Particles:
+    """The particles of the case for which keep(x) is true (all when keep is None), built slab
+    by slab, so a rank never holds more of the lattice than one slab beyond its own particles.
+    Global ids: fluid in lattice order, then walls in lattice order, whatever is kept."""
     d, dx = case.dim, case.dx
-    counts = [int(round(L / dx)) for L in case.size]
-    axes = []
-    for a in range(d):
-        pad = 0 if case.periodic[a] else case.n_layers
-        axes.append(np.arange(-pad, counts[a] + pad))
-    idx = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
-    # gid order: z slowest, x fastest
-    order = np.lexsort(tuple(idx[:, a] for a in range(d)))
-    idx = idx[order]
-    return idx, np.asarray(counts)
+    per_slab = counts(case)
+    n_fluid = int(per_slab[:, 0].sum())
+    f_off = np.concatenate(([0], np.cumsum(per_slab[:, 0])))
+    w_off = n_fluid + np.concatenate(([0], np.cumsum(per_slab[:, 1])))
+    blocks = []
+    for k, x, fluid in _slabs(case):
+        gid = np.empty(len(x), dtype=np.int64)
+        gid[fluid] = f_off[k] + np.arange(int(fluid.sum()))
+        gid[~fluid] = w_off[k] + np.arange(int((~fluid).sum()))
+        amp = case.model.initial.perturb
+        if amp > 0:
+            # one stream per slab: the same displacements on any rank count
+            rng = np.random.default_rng((12345, k))
+            shake = amp * dx * (rng.random((int(fluid.sum()), d)) - 0.5)
+            x = x.copy()
+            x[fluid] += shake
+        sel = np.ones(len(x), dtype=bool) if keep is None else keep(x)
+        if sel.any():
+            blocks.append(_particles(case, x[sel], fluid[sel], gid[sel]))
+    if not blocks:
+        return Particles(d, 0)
+    # fluid first, then walls, each in gid order (the storage order never matters, but it is tidy)
+    p = Particles.concatenate(d, blocks)
+    order = np.lexsort((p.gid, p.kind != FLUID))
+    p.keep_owned(order)
+    n_f = int(np.count_nonzero(p.kind == FLUID))
+    _initial_flow(case, p, n_f)
+    return p
 
 
-def build(case) -> Particles:
+def _particles(case, x, fluid, gid):
+    """Fields of lattice points x (fluid where `fluid`): walls get their normal, depth and the
+    condition of the face they lie behind (deepest penetration, ties to the lower axis)."""
     d, dx = case.dim, case.dx
-    idx, counts = _lattice(case)
-    x = (idx + 0.5) * dx
-    below = np.maximum(0.0, -x)                       # penetration behind the low faces
+    n = len(x)
+    below = np.maximum(0.0, -x)                         # penetration behind the low faces
     above = np.maximum(0.0, x - np.asarray(case.size))  # and behind the high faces
     pen = np.maximum(below, above)
-    is_wall = pen.max(axis=1) > 0.0
-    fluid = ~is_wall
-
-    n_f = int(fluid.sum())
-    xf = x[fluid]
-    xw = x[is_wall]
-    # wall normal (into the fluid) and distance behind the wall surface
-    nvec = (below - above)[is_wall]
-    wd = np.linalg.norm(nvec, axis=1)
-    wn = nvec / wd[:, None]
-    # the face a dummy belongs to: deepest penetration, ties to the lower axis
-    pw = pen[is_wall]
-    axis = np.argmax(pw, axis=1)
-    side_hi = above[is_wall][np.arange(len(axis)), axis] > 0.0
-    tbc = np.full(len(xw), T_ADIABATIC, dtype=np.int8)
-    Tw = np.zeros(len(xw))
-    vw = np.zeros((len(xw), d))
+    wall = ~fluid
+    nvec = below - above
+    wd = np.where(wall, np.linalg.norm(nvec, axis=1), 0.0)
+    wn = np.where(wall[:, None], nvec / np.where(wd > 0, wd, 1.0)[:, None], 0.0)
+    axis = np.argmax(pen, axis=1)
+    side_hi = above[np.arange(n), axis] > 0.0
+    tbc = np.where(wall, T_ADIABATIC, T_NONE).astype(np.int8)
+    Tw = np.zeros(n)
+    vw = np.zeros((n, d))
     for a in range(d):
         for hi, face_name in ((False, "xyz"[a] + "_lo"), (True, "xyz"[a] + "_hi")):
-            sel = (axis == a) & (side_hi == hi)
+            sel = wall & (axis == a) & (side_hi == hi)
             face = case.face(face_name)
             if face.temperature != "adiabatic":
                 tbc[sel] = T_DIRICHLET
                 Tw[sel] = float(face.temperature)
             if face.velocity is not None:
                 vw[sel] = face.velocity
-
-    m = case.rho0 * dx**d
-    T0 = case.T_init
-    fluid_blk = {"x": xf, "kind": np.full(n_f, FLUID, np.int8), "tbc": np.full(n_f, T_NONE, np.int8),
-                 "T": np.full(n_f, T0), "m": np.full(n_f, m), "V": np.full(n_f, dx**d)}
-    wall_blk = {"x": xw, "kind": np.full(len(xw), WALL, np.int8), "tbc": tbc, "Tw": Tw, "vw": vw,
-                "v": vw, "wn": wn, "wd": wd, "m": np.full(len(xw), m), "V": np.full(len(xw), dx**d),
-                "T": np.where(tbc == T_DIRICHLET, Tw, T0)}
-    p = Particles.concatenate(d, [fluid_blk, wall_blk])
-    p.gid[:] = np.arange(p.n_own, dtype=np.int64)
-    amp = case.model.initial.perturb
-    if amp > 0:
-        # seeded once for the whole lattice, in gid order: the same on any rank count
-        rng = np.random.default_rng(12345)
-        p.x[:n_f] += amp * dx * (rng.random((n_f, d)) - 0.5)
-    _initial_flow(case, p, n_f)
-    return p
+    T = np.where(tbc == T_DIRICHLET, Tw, case.T_init)
+    return {"x": x, "kind": np.where(fluid, FLUID, WALL).astype(np.int8), "tbc": tbc, "Tw": Tw, "vw": vw,
+            "v": vw.copy(), "wn": wn, "wd": wd, "m": np.full(n, case.rho0 * dx**d), "V": np.full(n, dx**d),
+            "T": T, "gid": gid}
 
 
 def _initial_flow(case, p, n_f):
@@ -95,4 +137,5 @@ def _initial_flow(case, p, n_f):
         pf = case.rho0 * ((xf - mid) @ g)
     p.p[:n_f] = pf
     p.rho[:] = case.rho0
-    p.rho[:n_f] = [eos_inverse(q, case.rho0, case.P0) for q in pf] if case.do_flow else case.rho0
+    if case.do_flow:   # eq. (4) inverted, with its clamp
+        p.rho[:n_f] = case.rho0 * np.maximum(pf / case.P0 + 1.0, 0.98**7) ** (1.0 / 7.0)

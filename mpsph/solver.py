@@ -67,8 +67,6 @@ class Simulation:
         self.comm = comm if comm is not None else mpi.world()
         self.rank = self.comm.Get_rank()
         self.nranks = self.comm.Get_size()
-        # every rank builds the initial lattice and keeps its own part of it
-        self.p = particles if particles is not None else geometry.build(case)
         d = case.dim
         self.dim = d
         nm = case.model.numerics
@@ -91,9 +89,14 @@ class Simulation:
         self.halo = Halo(self.comm, self.pgrid, self.lo, case.size, case.periodic, self.radius)
         par = case.model.parallel
         self.rebalance_every, self.imbalance_tol = par.rebalance_every, par.imbalance
-        self.halo.wrap(self.p.x[: self.p.n_own])
-        self.halo.set_partition(boxes if boxes is not None else rcb(self.cell_weights(), self.nranks))
-        self.p.keep_owned(np.flatnonzero(self.halo.owner_of(self.p.x[: self.p.n_own]) == self.rank))
+        if boxes is None:
+            boxes = rcb(geometry.work_histogram(case, self.pgrid, WALL_WEIGHT, self.halo.wrap), self.nranks)
+        self.halo.set_partition(boxes)
+        if particles is None:  # each rank builds only its own part of the lattice
+            particles = geometry.build(case, keep=self._mine)
+        else:
+            particles.keep_owned(np.flatnonzero(self._mine(particles.x[: particles.n_own])))
+        self.p = particles
         self.last_imbalance = None
         self.rebalances = 0
         self._next_balance = self.rebalance_every
@@ -116,6 +119,11 @@ class Simulation:
         self.dv = np.zeros((n_own, d))
         self.dT = np.zeros(n_own)
         self.dshift = np.zeros((n_own, d))
+
+    def _mine(self, x):
+        y = x.copy()
+        self.halo.wrap(y)
+        return self.halo.owner_of(y) == self.rank
 
     def cell_weights(self, total=False):
         """Work per cell of the global grid: 1 per fluid particle, WALL_WEIGHT per wall particle;
