@@ -33,7 +33,8 @@ PARTITION_REFINE = 4
 WALL_WEIGHT = 0.25
 
 # default background pressure of the transport velocity, in units of P0 = rho0 c^2 / 7 (about 2 rho0 c^2):
-# Taylor-Green at dx = 1/50 decays within 3.4% of exact with it, 7.7% with 7 P0 (docs/validation)
+# Taylor-Green at dx = 1/50: decay rate 3.3% above exact with it, 7.4% with 7 P0, 45% with the
+# paper's P0 in the momentum equation (tests/test_tgv.py measures it)
 TRANSPORT_BACKGROUND = 15.0
 
 
