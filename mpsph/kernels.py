@@ -53,13 +53,19 @@ def w(kernel, q, s):
 
 
 @njit(inline="always", cache=True)
-def f(kernel, q, s, h):
-    """(1/r) dW/dr at q = r/h > 0, so that grad_i W_ij = f * (x_i - x_j); branch-free in q."""
+def dwdq(kernel, q, s):
+    """dW/dq at q = r/h (no division, so pair loops can fold it with their own)."""
     if kernel == QUINTIC:
         _, _, _, a3, a2, a1 = _quintic_parts(q)
-        return s * (-5.0 * (a3 * a3) + 30.0 * (a2 * a2) - 75.0 * (a1 * a1)) / (q * h * h)
+        return s * (-5.0 * (a3 * a3) + 30.0 * (a2 * a2) - 75.0 * (a1 * a1))
     t = max(1.0 - 0.5 * q, 0.0)
-    return -5.0 * s * t * t * t / (h * h)
+    return -5.0 * s * q * t * t * t
+
+
+@njit(inline="always", cache=True)
+def f(kernel, q, s, h):
+    """(1/r) dW/dr at q = r/h > 0, so that grad_i W_ij = f * (x_i - x_j); branch-free in q."""
+    return dwdq(kernel, q, s) / (q * h * h)
 
 
 @njit(cache=True)

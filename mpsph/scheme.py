@@ -20,7 +20,7 @@ allocation in the pair loops).
 import numpy as np
 from numba import njit, prange
 
-from .kernels import f as kf
+from .kernels import dwdq
 from .kernels import w as kw
 from .particles import FLUID, T_DIRICHLET
 
@@ -193,9 +193,12 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
             d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
             if rr >= r2max:
                 continue
-            fij = kf(kid, np.sqrt(rr) * hinv, s, h)    # grad_i W_ij = fij * (x_i - x_j)
+            r = np.sqrt(rr)
+            g = dwdq(kid, r * hinv, s)
+            inv = hinv / (r * (rr + eps2))        # one division serves both factors below
+            fij = g * (rr + eps2) * inv            # (1/r) dW/dr: grad_i W_ij = fij * (x_i - x_j)
+            fs = g * rr * inv                      # fij * r^2 / (r^2 + eps^2)
             vt = Vi2 + V[j] * V[j]
-            soft = rr / (rr + eps2)
             if do_flow:
                 u0 = vi0 - v[j, 0]
                 u1 = vi1 - v[j, 1]
@@ -214,7 +217,7 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
                     cvel = 0.0
                 else:
                     coef = -(pt + pb) * vf
-                    cvel = visc * vf * soft
+                    cvel = visc * vt * fs
                 a0 += coef * d0 + cvel * u0
                 a1 += coef * d1 + cvel * u1
                 a2 += coef * d2 + cvel * u2
@@ -222,7 +225,7 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
                 s1 += vf * d1
                 s2 += vf * d2
             if do_energy:
-                acc_T += (Ti - T[j]) * vt * fij * soft
+                acc_T += (Ti - T[j]) * vt * fs
         if do_flow:
             drho[i] = rhoi * acc_rho
             mi = m[i]
