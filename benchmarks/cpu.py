@@ -29,6 +29,61 @@ SCENES = [  # name, case, overrides, timed steps
 ]
 
 
+def bare_pair_loop(sim, repeats=5):
+    """The peer the issue quotes: a bare thermal pair loop over cell lists (for each fluid
+    particle, scan the 3^d neighbour cells, test distances, add the Cleary-Monaghan dT term), in
+    particle evaluations per second; timed in the same process as the solver."""
+    import numpy as np
+    from numba import njit, prange
+
+    from mpsph import neighbours
+    from mpsph.kernels import f as kf
+
+    @njit(parallel=True)
+    def loop(x, xs, order, T, V, items, cc, lo, ldims, cstart, kid, h, s, r2max, out):
+        d = x.shape[1]
+        nz = 3 if ldims[2] > 1 else 1
+        oz = 1 if ldims[2] > 1 else 0
+        for k in prange(items.shape[0]):
+            i = items[k]
+            acc = 0.0
+            cx = cc[i, 0] - lo[0]
+            for dz in range(nz):
+                cz = cc[i, 2] - lo[2] + dz - oz
+                if cz < 0 or cz >= ldims[2]:
+                    continue
+                for dy in range(3):
+                    cy = cc[i, 1] - lo[1] + dy - 1
+                    if cy < 0 or cy >= ldims[1]:
+                        continue
+                    row = ldims[0] * (cy + ldims[1] * cz)
+                    for t in range(cstart[row + max(cx - 1, 0)], cstart[row + min(cx + 1, ldims[0] - 1) + 1]):
+                        rr = 0.0
+                        for a in range(d):
+                            u = xs[t, a] - x[i, a]
+                            rr += u * u
+                        if 0.0 < rr < r2max:
+                            j = order[t]
+                            acc += (T[i] - T[j]) * V[j] * kf(kid, np.sqrt(rr) / h, s, h)
+            out[i] = acc
+
+    p, c, g = sim.p, sim.case, sim.grid
+    cc, _ = neighbours._cell_coords(p.x, g.origin, g.cell, g.dims)
+    lo = cc.min(axis=0)
+    ldims = cc.max(axis=0) - lo + 1
+    local = (cc[:, 0] - lo[0]) + ldims[0] * ((cc[:, 1] - lo[1]) + ldims[1] * (cc[:, 2] - lo[2]))
+    order = np.lexsort((p.gid, local)).astype(np.int64)
+    cstart = np.searchsorted(local[order], np.arange(int(np.prod(ldims)) + 1)).astype(np.int64)
+    xs = np.ascontiguousarray(p.x[order])
+    out = np.zeros(p.n)
+    args = (p.x, xs, order, p.T, p.V, sim.fluid, cc, lo, ldims, cstart, c.kernel_id, c.h, sim.sigma, sim.r2max, out)
+    loop(*args)
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        loop(*args)
+    return sim.fluid.size * repeats / (time.perf_counter() - t0)
+
+
 def one(case, sets, steps, warmup):
     """Run inside a fresh process: JSON line with setup, first-steps and timed-steps figures."""
     t0 = time.perf_counter()
@@ -45,9 +100,10 @@ def one(case, sets, steps, warmup):
     t3 = time.perf_counter()
     import numba
     per_step = (t3 - t2) / steps
+    bare = bare_pair_loop(sim)
     print(json.dumps(dict(setup_s=t1 - t0, first_s=t2 - t1, per_step_s=per_step, fluid=int(sim.fluid.size),
                           particles=int(sim.p.n_own), pairs=int(sim.nl.pairs), threads=numba.get_num_threads(),
-                          fluid_steps_per_s=sim.fluid.size / per_step, rebuilds=sim.rebuilds,
+                          fluid_steps_per_s=sim.fluid.size / per_step, rebuilds=sim.rebuilds, bare=bare,
                           steps=sim.step_count)))
 
 
@@ -78,12 +134,14 @@ def main():
                 runs = [spawn(case, sets + [f"numerics.kernel={kernel}"], steps, 3, threads) for _ in range(reps)]
                 med = statistics.median(r["fluid_steps_per_s"] for r in runs)
                 r0 = runs[0]
-                rows.append(dict(scene=label, kernel=kernel, threads=threads, fluid=r0["fluid"],
+                ratio = statistics.median(r["fluid_steps_per_s"] / r["bare"] for r in runs)
+                bare = statistics.median(r["bare"] for r in runs)
+                rows.append(dict(scene=label, kernel=kernel, threads=threads, fluid=r0["fluid"], ratio=ratio, bare=bare,
                                  particles=r0["particles"], pairs=r0["pairs"], steps=steps,
                                  median=med, lo=min(r["fluid_steps_per_s"] for r in runs),
                                  hi=max(r["fluid_steps_per_s"] for r in runs)))
                 print(f"{label:16s} {kernel:9s} {threads} thr: {med / 1e6:.3f} M fluid-particle steps/s "
-                      f"({med / threads / 1e6:.3f} per core)", flush=True)
+                      f"({med / threads / 1e6:.3f} per core), {ratio:.2f} of the bare pair loop", flush=True)
     # compile time: cold (empty cache) and cached, cavity2d at its default resolution
     comp = {}
     with tempfile.TemporaryDirectory() as cache:
@@ -104,11 +162,18 @@ def write(rows, comp, argv):
              f"numpy {numpy.__version__}, numba {numba.__version__}.", "",
              "Throughput counts fluid particles only (wall particles are extra work that the figure does not "
              "credit); one step is two evaluations of all stages (predictor-corrector).", "",
-             "| scene | kernel | threads | fluid particles | all particles | neighbour pairs | M fluid-particle steps/s (min-max) | per core |",
-             "|---|---|---|---|---|---|---|---|"]
+             "The peer column times, in the same process, a bare thermal pair loop over cell lists (scan the "
+             "neighbour cells, test distances, add the Cleary-Monaghan dT/dt term), in particle evaluations per "
+             "second; the ratio of the two is "
+             "what the machine's speed of the moment does not change. The issue's target, 0.4 M fluid-particle "
+             "steps/s per core in 2D with the quintic kernel against a bare loop of about 1.3 M evaluations/s, is a "
+             "ratio of 0.31.", "",
+             "| scene | kernel | threads | fluid particles | all particles | neighbour pairs | M fluid-particle steps/s (min-max) | per core | bare pair loop, M evals/s | steps/s over bare loop |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['scene']} | {r['kernel']} | {r['threads']} | {r['fluid']} | {r['particles']} | {r['pairs']} "
-                     f"| {r['median'] / 1e6:.3f} ({r['lo'] / 1e6:.3f}-{r['hi'] / 1e6:.3f}) | {r['median'] / r['threads'] / 1e6:.3f} |")
+                     f"| {r['median'] / 1e6:.3f} ({r['lo'] / 1e6:.3f}-{r['hi'] / 1e6:.3f}) | {r['median'] / r['threads'] / 1e6:.3f} "
+                     f"| {r['bare'] / 1e6:.2f} | {r['ratio']:.2f} |")
     lines += ["", "numba compile (first run, empty cache) and cache load, cavity2d: "
               f"**{comp['cold']:.1f} s cold, {comp['cached']:.1f} s cached** (process start, imports, set-up and the "
               "first two steps, less two steady steps).", ""]

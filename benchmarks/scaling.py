@@ -76,29 +76,34 @@ def main():
     cores = len(os.sched_getaffinity(0))
     results = {}
     for label, case, sets, steps in SCENES:
+        # interleaved (1, 2, 3, 4, 1, 2, ...), so that every rank count sees the same machine
+        # weather; speed-ups are medians of the ratios within each round
+        rounds = [{n: launch(n, case, steps, sets) for n in a.ranks} for _ in range(a.repeats)]
         for n in a.ranks:
-            runs = [launch(n, case, steps, sets) for _ in range(a.repeats)]
+            runs = [rd[n] for rd in rounds]
             med = sorted(runs, key=lambda r: r["wall"])[len(runs) // 2]
             med["wall_median"] = statistics.median(r["wall"] for r in runs)
             med["wall_min"] = min(r["wall"] for r in runs)
             med["wall_max"] = max(r["wall"] for r in runs)
+            med["speedup"] = statistics.median(rd[a.ranks[0]]["wall"] / rd[n]["wall"] for rd in rounds)
             results[(label, n)] = med
-            print(f"{label:16s} {n} ranks: {med['wall_median'] / steps * 1e3:8.1f} ms/step", flush=True)
+            print(f"{label:16s} {n} ranks: {med['wall_median'] / steps * 1e3:8.1f} ms/step, "
+                  f"speed-up {med['speedup']:.2f}", flush=True)
     write(results, cores, sys.argv[1:])
 
 
 def write(results, cores, argv):
     lines = ["# Parallel scaling", "", f"Regenerate: `.venv/bin/python benchmarks/scaling.py {' '.join(argv)}`".replace(" `", "`"),
              "", f"Machine: {platform.node()}, {cores} cores, Open MPI shared memory; one numba thread per rank; "
-             "median of 3 launches (min-max in brackets). Rows with more ranks than cores are oversubscribed: "
-             "their time is not a scaling figure.", "",
+             "launches interleaved over the rank counts, time per step the median of the launches (min-max in "
+             "brackets), speed-up the median of the per-round ratios to one rank. Rows with more ranks than cores "
+             "are oversubscribed: their time is not a scaling figure.", "",
              "## Strong scaling", "",
              "| scene | ranks | fluid particles | ms/step (min-max) | speed-up | efficiency | halo particles per rank (mean, max) | partners | comm share |",
              "|---|---|---|---|---|---|---|---|---|"]
     model_rows = {}
     for (label, n), r in results.items():
-        base = results[(label, 1)]
-        speed = base["wall_median"] / r["wall_median"]
+        speed = r["speedup"]
         ghosts = [q["ghosts"] for q in r["per_rank"]]
         comm_share = max(q["comm"] for q in r["per_rank"]) / r["wall"]
         over = " (oversubscribed)" if n > cores else ""
