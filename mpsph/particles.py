@@ -1,7 +1,7 @@
 """Particles as a struct of arrays, owned particles first, ghosts after.
 
 Layout: indices [0, n_own) are owned by this rank; [n_own, n) are ghosts,
-bitwise copies of owners (on one rank: periodic images).  Every particle has
+bitwise copies of particles owned by neighbouring ranks, and periodic images.  Every particle has
 a global id assigned once at set-up (DESIGN §5).  Wall particles are ordinary
 owned particles of kind WALL whose fields are set by the wall stage.
 """
@@ -32,8 +32,6 @@ FIELDS = {
     "kind": (np.int8, False),
     "tbc": (np.int8, False),       # T_NONE, T_DIRICHLET or T_ADIABATIC
 }
-# the state the integrator advances (saved at the start of a step)
-STATE = ("x", "v", "rho", "T")
 
 
 class Particles:
@@ -53,14 +51,6 @@ class Particles:
 
     def owned(self, name):
         return getattr(self, name)[: self.n_own]
-
-    def set_ghosts(self, src, shift):
-        """Replace the ghost block by copies of owned particles `src`, positions shifted by `shift`."""
-        n_own = self.n_own
-        for name in FIELDS:
-            a = getattr(self, name)
-            setattr(self, name, np.concatenate((a[:n_own], a[src])))
-        self.x[n_own:] += shift
 
     def keep_owned(self, idx):
         """Keep the owned particles `idx` (in that order) and drop every ghost."""

@@ -1,9 +1,11 @@
 """The time loop: halo updates, the stages of `scheme`, predictor-corrector, dt control.
 
-One step (DESIGN §3): rebuild ghosts and neighbours when particles have moved
-more than half the skin, evaluate the rates at t_n, predict to t_n + dt/2,
-evaluate again, correct to t_n + dt.  dt is the minimum of the acoustic CFL,
-viscous, thermal-diffusion and body-force limits.
+One step (DESIGN §3): when particles have moved more than half the skin (the
+largest move on any rank), migrate them to their owner rank, rebalance if due
+and needed, rebuild ghosts and neighbours; evaluate the rates at t_n, predict to
+t_n + dt/2, evaluate again, correct to t_n + dt.  dt is the minimum of the
+acoustic CFL, viscous, thermal-diffusion and body-force limits, from exact
+max reductions over ranks, so every rank takes the same step.
 """
 import math
 
@@ -23,7 +25,6 @@ FORCE_NUMBER = 0.25
 # cap on the wall extrapolation ratio d_wall / d_fluid (Morris et al. 1997 use 1.5; 3 keeps the
 # linear extrapolation exact for the first three dummy layers: Poiseuille 0.25% against 1.1% at dx = 1/30)
 WALL_RATIO_CAP = 3.0
-
 
 # partition cells per neighbour cell along each axis
 PARTITION_REFINE = 4
