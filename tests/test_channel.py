@@ -1,6 +1,7 @@
 """Body-force-driven channel flow against the parabolic (Poiseuille) profile."""
 import numpy as np
 
+from mpsph.analytic import poiseuille
 from mpsph.case import load
 from mpsph.runner import run
 from mpsph.solver import Simulation
@@ -13,7 +14,7 @@ def test_poiseuille_profile_within_2_percent(case_path):
     f = sim.fluid
     y, u = sim.p.x[f, 1], sim.p.v[f, 0]
     H = case.size[1]
-    exact = 4.0 * y * (H - y) / H**2          # u_max = 1 by construction of the case
+    exact = poiseuille(y, H)                  # u_max = 1 by construction of the case
     err = np.abs(u - exact).max()
     assert err < 0.02, f"max error {err:.4f} of u_max"
     # the cross-stream velocity stays negligible

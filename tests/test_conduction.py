@@ -1,15 +1,10 @@
 """Transient conduction between Dirichlet walls against the Fourier-series solution."""
 import numpy as np
 
+from mpsph.analytic import slab_conduction as fourier_slab
 from mpsph.case import load
 from mpsph.runner import run
 from mpsph.solver import Simulation
-
-
-def fourier_slab(x, t, terms=400):
-    """T(x, t) for T(0) = 1, T(1) = 0, T(x, 0) = 0 and unit diffusivity."""
-    n = np.arange(1, terms + 1)[:, None]
-    return (1.0 - x) - np.sum(2.0 / (n * np.pi) * np.sin(n * np.pi * x) * np.exp(-(n * np.pi) ** 2 * t), axis=0)
 
 
 def test_slab_matches_fourier_series_at_dx_1_50(case_path):

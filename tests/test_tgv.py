@@ -1,19 +1,13 @@
 """Taylor-Green vortex: velocity decay rate against exp(-8 pi^2 nu t)."""
-import math
-
 import numpy as np
 
+from mpsph.analytic import taylor_green_amplitude, taylor_green_rate
 from mpsph.case import load
 from mpsph.solver import Simulation
 
 
 def amplitude(sim):
-    """Least-squares amplitude of the velocity field onto the initial Taylor-Green mode."""
-    f = sim.fluid
-    x, v = sim.p.x[f], sim.p.v[f]
-    k = 2 * math.pi
-    mode = np.stack([-np.cos(k * x[:, 0]) * np.sin(k * x[:, 1]), np.sin(k * x[:, 0]) * np.cos(k * x[:, 1])], axis=1)
-    return float(np.sum(v * mode) / np.sum(mode * mode))
+    return taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid])
 
 
 def test_decay_rate_within_5_percent(case_path):
@@ -29,5 +23,5 @@ def test_decay_rate_within_5_percent(case_path):
     ts.append(sim.t)
     amps.append(amplitude(sim))
     rate = -np.polyfit(ts, np.log(amps), 1)[0]
-    exact = 8 * math.pi**2 * case.nu
+    exact = taylor_green_rate(case.nu)
     assert abs(rate / exact - 1) < 0.05, f"decay rate {rate:.4f}, exact {exact:.4f}"
