@@ -1,0 +1,27 @@
+"""The README's case-file reference lists every key the validator accepts, and only those."""
+import re
+from pathlib import Path
+
+from mpsph import case as C
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+
+
+def keys(model, prefix=""):
+    for name, field in model.model_fields.items():
+        ann = field.annotation
+        if isinstance(ann, type) and issubclass(ann, C._Strict):
+            sub = "<face>." if ann is C.Face else f"{name}."
+            if ann is C.Boundary:
+                yield from keys(C.Face, prefix + "boundary.<face>.")
+                continue
+            yield from keys(ann, prefix + (sub if ann is not C.Face else ""))
+        else:
+            yield prefix + name
+
+
+def test_every_case_key_is_documented():
+    documented = set(re.findall(r"^\| `([a-z_<>.]+[A-Za-z_]*)` \|", README, flags=re.M))
+    accepted = set(keys(C.CaseModel))
+    assert accepted - documented == set(), f"undocumented keys: {sorted(accepted - documented)}"
+    assert documented - accepted == set(), f"documented keys the validator rejects: {sorted(documented - accepted)}"
