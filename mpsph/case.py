@@ -60,7 +60,7 @@ class Boundary(_Strict):
 class Physics(_Strict):
     flow: Literal[FLOWS] = Field(description="which model: " + ", ".join(FLOWS))
     Ra: Optional[float] = Field(None, gt=0, le=1e9, description="Rayleigh number (natural-convection)")
-    Pr: Optional[float] = Field(None, gt=0, le=1e4, description="Prandtl number (natural-convection, conduction)")
+    Pr: Optional[float] = Field(None, gt=0, le=1e4, description="Prandtl number (natural-convection)")
     Re: Optional[float] = Field(None, gt=0, le=1e5, description="Reynolds number (taylor-green, channel, hydrostatic)")
     T_ref: float = Field(0.5, description="Boussinesq reference temperature T0")
 
