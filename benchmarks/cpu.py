@@ -156,7 +156,7 @@ def write(rows, comp, argv):
     import numba
     import numpy
     lines = ["# CPU performance", "",
-             f"Regenerate: `.venv/bin/python benchmarks/cpu.py {' '.join(argv)}`".replace(" `", "`"), "",
+             "Regenerate: `" + " ".join([".venv/bin/python", "benchmarks/cpu.py"] + list(argv)) + "`", "",
              f"Machine: {platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
              f"(shared, so figures are medians of fresh processes); Python {platform.python_version()}, "
              f"numpy {numpy.__version__}, numba {numba.__version__}.", "",

@@ -93,7 +93,7 @@ def main():
 
 
 def write(results, cores, argv):
-    lines = ["# Parallel scaling", "", f"Regenerate: `.venv/bin/python benchmarks/scaling.py {' '.join(argv)}`".replace(" `", "`"),
+    lines = ["# Parallel scaling", "", "Regenerate: `" + " ".join([".venv/bin/python", "benchmarks/scaling.py"] + list(argv)) + "`",
              "", f"Machine: {platform.node()}, {cores} cores, Open MPI shared memory; one numba thread per rank; "
              "launches interleaved over the rank counts, time per step the median of the launches (min-max in "
              "brackets), speed-up the median of the per-round ratios to one rank. Rows with more ranks than cores "
