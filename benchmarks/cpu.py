@@ -174,6 +174,11 @@ def write(rows, comp, argv):
         lines.append(f"| {r['scene']} | {r['kernel']} | {r['threads']} | {r['fluid']} | {r['particles']} | {r['pairs']} "
                      f"| {r['median'] / 1e6:.3f} ({r['lo'] / 1e6:.3f}-{r['hi'] / 1e6:.3f}) | {r['median'] / r['threads'] / 1e6:.3f} "
                      f"| {r['bare'] / 1e6:.2f} | {r['ratio']:.2f} |")
+    ref = next(r for r in rows if r["scene"].startswith("cavity2d") and r["kernel"] == "quintic" and r["threads"] == 1)
+    per_core, ratio = ref["median"] / 1e6, ref["ratio"]
+    verdict = "met" if per_core >= 0.4 else f"short by {100 * (1 - per_core / 0.4):.0f}%"
+    lines += ["", f"Against the target: cavity2d 1/100, quintic, one core: {per_core:.3f} M fluid-particle steps/s, "
+              f"{ratio:.2f} of the bare pair loop; target 0.4 M/s (ratio 0.31): {verdict}.", ""]
     lines += ["", "numba compile (first run, empty cache) and cache load, cavity2d: "
               f"**{comp['cold']:.1f} s cold, {comp['cached']:.1f} s cached** (process start, imports, set-up and the "
               "first two steps, less two steady steps).", ""]
