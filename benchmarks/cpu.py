@@ -68,7 +68,7 @@ def bare_pair_loop(sim, repeats=5):
             out[i] = acc
 
     p, c, g = sim.p, sim.case, sim.grid
-    cc, _ = neighbours._cell_coords(p.x, g.origin, g.cell, g.dims)
+    cc = g.cells(p.x, p.gid)
     lo = cc.min(axis=0)
     ldims = cc.max(axis=0) - lo + 1
     local = (cc[:, 0] - lo[0]) + ldims[0] * ((cc[:, 1] - lo[1]) + ldims[1] * (cc[:, 2] - lo[2]))

@@ -60,22 +60,11 @@ class Halo:
                     continue
                 if np.all(lo[me] + s < hi[r] + self.width) and np.all(hi[me] + s > lo[r] - self.width):
                     self.links.append((r, k))
-        self.partners = sorted({r for r, _ in self.links} | {r for r in range(self.nranks) if self._meets(r)})
-
-    def _meets(self, r):
-        me = self.rank
-        for s in self.shifts:
-            if r == me and not np.any(s):
-                continue
-            if np.all(self.box_lo[r] + s < self.box_hi[me] + self.width) and \
-               np.all(self.box_hi[r] + s > self.box_lo[me] - self.width):
-                return True
-        return False
+        # the shifts come in pairs +s, -s, so the relation is symmetric: r links to me iff I link to r
+        self.partners = sorted({r for r, _ in self.links})
 
     def owner_of(self, x):
-        cell = np.floor((x - self.grid.origin[: x.shape[1]]) / self.grid.cell).astype(np.int64)
-        cc = np.zeros((len(x), 3), dtype=np.int64)
-        cc[:, : x.shape[1]] = cell
+        cc = self.grid.cells(x)
         return self.owner[cc[:, 0], cc[:, 1], cc[:, 2]]
 
     # -- rebuild: wrap, migrate, ghosts ---------------------------------------------------

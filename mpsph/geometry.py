@@ -46,9 +46,7 @@ def work_histogram(case, grid, wall_weight, wrap):
     for _, x, fluid in _slabs(case):
         x = x.copy()
         wrap(x)
-        cell = np.zeros((len(x), 3), dtype=np.int64)
-        cell[:, : case.dim] = np.floor((x - grid.origin[: case.dim]) / grid.cell).astype(np.int64)
-        np.add.at(w, (cell[:, 0], cell[:, 1], cell[:, 2]), np.where(fluid, 1.0, wall_weight))
+        grid.histogram(x, np.where(fluid, 1.0, wall_weight), out=w)
     return w
 
 

@@ -22,6 +22,21 @@ class Grid:
         self.dims = np.ones(3, dtype=np.int64)
         self.dims[:d] = np.maximum(1, np.ceil(np.asarray(extent) / cell).astype(np.int64))
 
+    def cells(self, x, gid=None):
+        """Cell coordinates (n, 3) of positions x; a position outside the grid is an error."""
+        cc, bad = _cell_coords(x, self.origin, self.cell, self.dims)
+        if bad >= 0:
+            who = f"particle gid {gid[bad]}" if gid is not None else "a position"
+            raise RuntimeError(f"{who} at {x[bad].tolist()} is outside the cell grid")
+        return cc
+
+    def histogram(self, x, weights, out=None):
+        """Sum of `weights` per cell (a dense array of shape dims), added into `out` when given."""
+        cc = self.cells(x)
+        w = np.zeros(tuple(int(k) for k in self.dims)) if out is None else out
+        np.add.at(w, (cc[:, 0], cc[:, 1], cc[:, 2]), weights)
+        return w
+
 
 class NeighbourList:
     """CSR list: neighbours of owned particle i are nbr[start[i]:start[i+1]], self excluded."""
@@ -100,9 +115,7 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     `radius`: every neighbour for fluid particles, the fluid ones for wall particles."""
     if x.shape[0] == 0:  # a rank may own nothing (before a rebalance)
         return NeighbourList(np.zeros(n_own + 1, dtype=np.int64), np.zeros(0, dtype=np.int32), x[:n_own].copy())
-    cc, bad = _cell_coords(x, grid.origin, grid.cell, grid.dims)
-    if bad >= 0:
-        raise RuntimeError(f"particle gid {gid[bad]} at {x[bad].tolist()} is outside the cell grid")
+    cc = grid.cells(x, gid)
     lo = cc.min(axis=0)
     ldims = cc.max(axis=0) - lo + 1
     local = (cc[:, 0] - lo[0]) + ldims[0] * ((cc[:, 1] - lo[1]) + ldims[1] * (cc[:, 2] - lo[2]))
@@ -124,8 +137,6 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
 def spatial_order(x, gid, kind, grid: Grid):
     """A permutation of particles: fluid before walls, each by (global cell, gid).  Storing
     particles so keeps neighbours close in memory; results do not depend on it (DESIGN §5)."""
-    cc, bad = _cell_coords(x, grid.origin, grid.cell, grid.dims)
-    if bad >= 0:
-        raise RuntimeError(f"particle gid {gid[bad]} at {x[bad].tolist()} is outside the cell grid")
+    cc = grid.cells(x, gid)
     lin = cc[:, 0] + grid.dims[0] * (cc[:, 1] + grid.dims[1] * cc[:, 2])
     return np.lexsort((gid, lin, kind != 0))

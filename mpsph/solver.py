@@ -131,9 +131,7 @@ class Simulation:
         """Work per cell of the global grid: 1 per fluid particle, WALL_WEIGHT per wall particle;
         summed over ranks when `total` (every rank then holds the same array)."""
         p, n = self.p, self.p.n_own
-        cc, bad = neighbours._cell_coords(p.x[:n], self.pgrid.origin, self.pgrid.cell, self.pgrid.dims)
-        w = np.zeros(tuple(int(k) for k in self.pgrid.dims))
-        np.add.at(w, (cc[:, 0], cc[:, 1], cc[:, 2]), np.where(p.kind[:n] == FLUID, 1.0, WALL_WEIGHT))
+        w = self.pgrid.histogram(p.x[:n], np.where(p.kind[:n] == FLUID, 1.0, WALL_WEIGHT))
         if total and self.nranks > 1:
             from mpi4py import MPI
             self.comm.Allreduce(MPI.IN_PLACE, w, op=MPI.SUM)
