@@ -113,6 +113,33 @@ class Parallel(_Strict):
     imbalance: float = Field(0.1, gt=0, le=10, description="repartition when max/mean work - 1 exceeds this")
 
 
+OUTPUT_FIELDS = ("x", "v", "p", "rho", "T", "phase", "gid", "kind")
+BIPHASE_FIELDS = ("normal", "curvature")
+
+
+class Output(_Strict):
+    interval: Optional[float] = Field(None, ge=0, description="simulated time between field outputs (HDF5 + XDMF); 0 = none; default: end_time / 100, or none without end_time")
+    fields: list[str] = Field(["x", "v", "p", "rho", "T", "gid", "kind"], description="fields written: " + ", ".join(OUTPUT_FIELDS + BIPHASE_FIELDS) + " (x is always written)")
+    walls: bool = Field(False, description="write the wall particles too")
+    collective: bool = Field(True, description="collective MPI-IO writes (false: independent)")
+
+    @model_validator(mode="after")
+    def _known(self):
+        for f in self.fields:
+            if f in BIPHASE_FIELDS:
+                raise ValueError(f"output.fields: '{f}' exists only in bi-phase scenes, which this version does not run")
+            if f not in OUTPUT_FIELDS:
+                raise ValueError(f"output.fields: unknown field '{f}'; allowed: {', '.join(OUTPUT_FIELDS)}")
+        return self
+
+
+class Checkpoint(_Strict):
+    wall_interval: float = Field(1800.0, gt=0, description="wall-clock seconds between checkpoints")
+    every_steps: Optional[int] = Field(None, ge=1, description="also checkpoint every this many steps")
+    keep: int = Field(3, ge=1, le=1000, description="how many of the newest checkpoints are kept")
+    at_end: bool = Field(True, description="checkpoint when the run ends, so that it can be extended")
+
+
 class CaseModel(_Strict):
     case: CaseSection
     geometry: Geometry
@@ -122,6 +149,8 @@ class CaseModel(_Strict):
     numerics: Numerics = Numerics()
     parallel: Parallel = Parallel()
     run: Run
+    output: Output = Output()
+    checkpoint: Checkpoint = Checkpoint()
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -186,6 +215,34 @@ class Case:
 
     def as_dict(self):
         return self.model.model_dump(mode="json")
+
+    @property
+    def output_interval(self):
+        """Simulated time between field outputs; 0 when none are written."""
+        o, r = self.model.output, self.model.run
+        if o.interval is not None:
+            return o.interval
+        return r.end_time / 100.0 if r.end_time is not None else 0.0
+
+
+# sections a restart may change: when and how the run stops, writes and balances
+RESTART_MUTABLE = ("run", "output", "checkpoint", "parallel")
+
+
+def restart_mismatch(written: dict, case: "Case"):
+    """The first key, outside RESTART_MUTABLE, whose value differs between the case a checkpoint
+    was written for (as_dict) and `case`, as 'key: old -> new'; None when they agree."""
+    def walk(a, b, path):
+        if isinstance(a, dict) and isinstance(b, dict):
+            for k in sorted(set(a) | set(b)):
+                found = walk(a.get(k), b.get(k), f"{path}.{k}" if path else k)
+                if found:
+                    return found
+            return None
+        return None if a == b else f"{path}: {a!r} -> {b!r}"
+    now = case.as_dict()
+    strip = lambda d: {k: v for k, v in d.items() if k not in RESTART_MUTABLE}  # noqa: E731
+    return walk(strip(written), strip(now), "")
 
 
 def _parse_value(text):

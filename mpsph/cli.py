@@ -1,7 +1,11 @@
 """The `mpsph` command: run a case, or report what this installation has."""
 import argparse
 import os
+import shlex
 import sys
+import time
+
+STARTED = time.monotonic()   # --max-walltime counts from here
 
 EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 3
@@ -15,9 +19,15 @@ def _parser():
     r.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a case key with a dotted name, e.g. --set physics.Ra=1e5 (repeatable)")
     r.add_argument("--out", default=None, metavar="DIR",
-                   help="output folder for summary.json (default: runs/<case name>)")
+                   help="output folder: summary.json, fields/ + fields.xdmf, checkpoints/ (default: runs/<case name>; its parent must exist)")
     r.add_argument("--threads", type=int, default=None, metavar="N",
                    help="numba threads per rank (default: NUMBA_NUM_THREADS, else the node's cores / its ranks)")
+    r.add_argument("--restart", default=None, metavar="latest|PATH",
+                   help="continue from a checkpoint: the newest good one in OUT/checkpoints, or a file; "
+                        "on any rank count; run.max_steps and run.end_time count from the start of the run")
+    r.add_argument("--max-walltime", default=None, metavar="TIME",
+                   help="checkpoint and exit cleanly before this much wall time has passed "
+                        "(seconds, MM:SS, HH:MM:SS or D-HH:MM:SS); SIGTERM, SIGUSR1 and a file OUT/STOP do the same")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads")
     return ap
@@ -35,8 +45,13 @@ def _fail(msg, code):
     return code
 
 
-def _prepare_out(path):
-    """Create the output folder and prove it is writable, before any step runs."""
+def _prepare_out(path, default):
+    """Create the output folder and prove it is writable, before any step runs.  Only the folder
+    itself is created (the default runs/<case> with its parent): a parent that does not exist
+    is more often a mistyped or unmounted path than a wish."""
+    parent = os.path.dirname(os.path.abspath(path))
+    if not default and not os.path.exists(parent):
+        raise OSError(f"output folder {path!r}: its parent {parent!r} does not exist")
     try:
         os.makedirs(path, exist_ok=True)
         probe = os.path.join(path, f".write-test-{os.getpid()}")
@@ -55,13 +70,21 @@ def cmd_run(args):
         return _fail(str(exc), EXIT_BAD_INPUT)
     if args.threads is not None and args.threads < 1:
         return _fail(f"--threads: must be >= 1, got {args.threads}", EXIT_BAD_INPUT)
+    from .stopping import parse_walltime
+    limit = None
+    if args.max_walltime is not None:
+        try:
+            limit = parse_walltime(args.max_walltime)
+        except ValueError:
+            return _fail(f"--max-walltime: expected seconds, MM:SS, HH:MM:SS or D-HH:MM:SS, got "
+                         f"{args.max_walltime!r}", EXIT_BAD_INPUT)
     from mpi4py import MPI
     comm = MPI.COMM_WORLD
     out = args.out or os.path.join("runs", case.name)
     problem = None
     if comm.Get_rank() == 0:
         try:
-            _prepare_out(out)
+            _prepare_out(out, default=args.out is None)
         except OSError as exc:
             problem = str(exc)
     problem = comm.bcast(problem, root=0)
@@ -71,13 +94,32 @@ def cmd_run(args):
     from mpsph.decomposition.comm import default_threads
     threads = args.threads if args.threads is not None else default_threads(comm)
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    from .runner import run
+    from .runner import find_checkpoint, run
     from .solver import Unstable
+    from mpsph.io.checkpoint import CheckpointError
+    resume = None
+    if args.restart is not None:
+        try:
+            resume = find_checkpoint(case, args.restart, out, comm,
+                                     warn=lambda m: print(m, file=sys.stderr, flush=True))
+        except CheckpointError as exc:
+            return _fail(str(exc), EXIT_BAD_INPUT)
+        if _root():
+            h = resume.head
+            print(f"restart from {h['path']}: step {h['step']}, t = {h['t']:.6g}, written on {h['ranks']} "
+                  f"rank(s), now {comm.Get_size()}", file=sys.stderr, flush=True)
+    again = _resume_command(args.argv, out)
     try:
-        s = run(case, out, progress=not args.quiet)
+        s = run(case, out, progress=not args.quiet, resume=resume, max_walltime=limit, started=STARTED,
+                resume_command=again)
     except Unstable as exc:
         return _fail(f"run unstable: {exc}", EXIT_UNSTABLE)
     if not _root():
+        return 0
+    if s["stopped_by"]:
+        print(f"{s['case']}: stopped by {s['stopped_by']} at step {s['steps']}, t = {s['t_end']:.6g}; "
+              f"checkpoint {s['checkpoint']}")
+        print(f"resume with: {again}")
         return 0
     line = (f"{s['case']}: {s['steps']} steps to t = {s['t_end']:.5g} in {s['wall_time_s']:.1f} s "
             f"({s['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s)")
@@ -88,6 +130,23 @@ def cmd_run(args):
     print(line)
     print(f"summary: {os.path.join(out, 'summary.json')}")
     return 0
+
+
+def _resume_command(argv, out):
+    """The command line that continues this run: the same, with --restart latest and the output
+    folder named (mpirun and its options are the caller's)."""
+    args, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+            continue
+        if a in ("--restart", "--out"):
+            skip = True
+            continue
+        if a.startswith(("--restart=", "--out=")):
+            continue
+        args.append(a)
+    return shlex.join(["mpsph", *args, "--out", out, "--restart", "latest"])
 
 
 def cmd_info(_args):
@@ -119,7 +178,9 @@ def cmd_info(_args):
 
 
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
+    args.argv = argv
     if args.command == "run":
         from mpsph.decomposition.comm import run_collectively
         return run_collectively(cmd_run, args)

@@ -41,10 +41,9 @@ class Grid:
 class NeighbourList:
     """CSR list: neighbours of owned particle i are nbr[start[i]:start[i+1]], self excluded."""
 
-    def __init__(self, start, nbr, x_ref):
+    def __init__(self, start, nbr):
         self.start = start
         self.nbr = nbr
-        self.x_ref = x_ref  # owned positions when built, to check the skin
 
     @property
     def pairs(self):
@@ -114,7 +113,7 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     """Neighbour list of the owned particles among all local particles (owned and ghosts) within
     `radius`: every neighbour for fluid particles, the fluid ones for wall particles."""
     if x.shape[0] == 0:  # a rank may own nothing (before a rebalance)
-        return NeighbourList(np.zeros(n_own + 1, dtype=np.int64), np.zeros(0, dtype=np.int32), x[:n_own].copy())
+        return NeighbourList(np.zeros(n_own + 1, dtype=np.int64), np.zeros(0, dtype=np.int32))
     cc = grid.cells(x, gid)
     lo = cc.min(axis=0)
     ldims = cc.max(axis=0) - lo + 1
@@ -131,7 +130,7 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     np.cumsum(start, out=start)
     nbr = np.empty(start[-1], dtype=np.int32)   # local indices: half the memory traffic of int64
     _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, True)
-    return NeighbourList(start, nbr, x[:n_own].copy())
+    return NeighbourList(start, nbr)
 
 
 def spatial_order(x, gid, kind, grid: Grid):

@@ -18,6 +18,7 @@ T_ADIABATIC = 2
 # name -> (dtype, per-dimension?)
 FIELDS = {
     "x": (np.float64, True),       # position
+    "xr": (np.float64, True),      # position when the neighbour lists were built (the skin test)
     "v": (np.float64, True),       # velocity (walls: the no-slip extrapolated velocity)
     "vw": (np.float64, True),      # prescribed wall velocity
     "wn": (np.float64, True),      # wall normal into the fluid (walls)
@@ -30,6 +31,7 @@ FIELDS = {
     "Tw": (np.float64, False),     # Dirichlet wall temperature
     "gid": (np.int64, False),
     "kind": (np.int8, False),
+    "phase": (np.int8, False),     # fluid phase label, constant in time (0 in single-phase scenes)
     "tbc": (np.int8, False),       # T_NONE, T_DIRICHLET or T_ADIABATIC
 }
 

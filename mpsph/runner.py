@@ -6,20 +6,29 @@ import time
 
 import numpy as np
 
-from . import diagnostics
+from . import __version__, diagnostics
+from .case import RESTART_MUTABLE, restart_mismatch
 from .solver import Simulation
+from .stopping import StopRequests
 from mpsph.decomposition import comm as mpi
+from mpsph.io import checkpoint
 from mpsph.io import summary as summary_io
+from mpsph.io.fields import FieldWriter
+
+# written into the output folder when a run stops early: the command line that continues it
+# (the restart chain in jobs/ resubmits while it exists)
+RESUME_FILE = "RESUME"
 
 
 class Progress:
     """A tqdm bar on a terminal, plain lines every `log_every` steps in a log."""
 
-    def __init__(self, enabled, log_every, total_time, max_steps, stream=sys.stderr):
+    def __init__(self, enabled, log_every, total_time, max_steps, start=(0, 0.0), stream=sys.stderr):
         self.enabled = enabled
         self.log_every = log_every
         self.total_time = total_time
         self.max_steps = max_steps
+        self.fr0 = self.fraction(*start)   # done before this process (a restart), for the ETA
         self.stream = stream
         self.bar = None
         self.t0 = time.perf_counter()
@@ -45,9 +54,18 @@ class Progress:
             self.bar.refresh()
         elif step % self.log_every == 0:
             el = time.perf_counter() - self.t0
-            eta = el * (1 - fr) / fr if fr > 0 else math.nan
+            eta = el * (1 - fr) / (fr - self.fr0) if fr > self.fr0 else math.nan
             print(f"step {step:8d}  t {t:10.5g}  dt {dt:9.3g}  {extra}  ETA {_hms(eta)}",
                   file=self.stream, flush=True)
+
+    def note(self, msg):
+        """A line of news (a checkpoint written) that does not break the bar."""
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.write(msg, file=self.stream)
+        else:
+            print(msg, file=self.stream, flush=True)
 
     def close(self):
         if self.bar is not None:
@@ -78,25 +96,109 @@ def monitor_value(sim, diag):
     return diagnostics.kinetic_energy(sim)
 
 
-def run(case, out_dir=None, progress=True, sim=None):
-    """Run a case to its stop criterion; write summary.json into out_dir (if given) and return it."""
+class Resume:
+    """Where a restarted run takes up: the checkpoint's rows (this rank's share) and header."""
+
+    def __init__(self, rows, head):
+        self.rows, self.head = rows, head
+
+
+def find_checkpoint(case, spec, out_dir, comm, warn=print):
+    """The checkpoint to restart from: `spec` is a path, or "latest" (the newest good one in
+    out_dir/checkpoints, passing over damaged ones with a warning).  Raises CheckpointError when
+    there is none, the one named is damaged, or it was written for different physics."""
+    if spec == "latest":
+        paths = checkpoint.listing(out_dir) if comm.Get_rank() == 0 else None
+        paths = comm.bcast(paths, root=0) if comm.Get_size() > 1 else paths
+        if not paths:
+            raise checkpoint.CheckpointError(f"--restart latest: no checkpoint in {checkpoint.folder(out_dir)}")
+    else:
+        if not os.path.isfile(spec):
+            raise checkpoint.CheckpointError(f"--restart {spec}: no such file")
+        paths = [spec]
+    for k, path in enumerate(paths):
+        try:
+            rows, head = checkpoint.read(path, comm)
+        except checkpoint.CheckpointError as exc:
+            if spec != "latest":
+                raise
+            if comm.Get_rank() == 0:
+                more = "; trying the one before" if k + 1 < len(paths) else ""
+                warn(f"mpsph: warning: {exc}{more}")
+            continue
+        bad = restart_mismatch(head["case_json"], case)
+        if bad:
+            raise checkpoint.CheckpointError(
+                f"checkpoint {path} was written for another case ({bad}); a restart may change only "
+                f"the sections {', '.join(RESTART_MUTABLE)}")
+        if head["version"] != __version__ and comm.Get_rank() == 0:
+            warn(f"mpsph: warning: checkpoint {path} was written by mpsph {head['version']}, this is "
+                 f"{__version__}: the continuation may differ in the last bits from an unbroken run")
+        return Resume(rows, head)
+    raise checkpoint.CheckpointError(f"--restart latest: no usable checkpoint among {len(paths)} in "
+                                     f"{checkpoint.folder(out_dir)}")
+
+
+def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=None, started=None,
+        resume_command=None):
+    """Run a case to its stop criterion, or until asked to stop early (signals, a STOP file,
+    `max_walltime` seconds since `started`), with field output and checkpoints in out_dir (none
+    without it); write summary.json and return it.  `resume`: a Resume to continue from.
+    `resume_command`: the command line that continues the run, printed when it stops early."""
     rc = case.model.run
-    sim = sim or Simulation(case)
+    comm = sim.comm if sim is not None else mpi.world()
+    prior = resume.head if resume is not None else {}
+    if sim is None:
+        sim = Simulation.resume(case, resume.rows, prior, comm) if resume else Simulation(case, comm=comm)
     root = sim.rank == 0
     cavity = diagnostics.is_cavity(case)
-    prog = Progress(progress and root, rc.log_every, rc.end_time, rc.max_steps)
-    history = []
+    prog = Progress(progress and root, rc.log_every, rc.end_time, rc.max_steps, (sim.step_count, sim.t))
+    history = [tuple(h) for h in np.asarray(prior.get("history", np.zeros((0, 3)))).tolist()]
+    steady = bool(prior.get("steady", False))
+    writer = FieldWriter(out_dir, case, comm, prior.get("frames", ())) if out_dir else None
+    stops = StopRequests(comm, out_dir, max_walltime, started)
+    if out_dir:
+        stops.clear_stop_file()
+        stops.install()
+    ck = case.model.checkpoint
+    ckpt_time, ckpt_count, last_ckpt_wall = 0.0, 0, time.monotonic()
     diag = None
-    steady = False
     wall0 = time.perf_counter()
     fluid_steps = 0
     extra = ""
+    stopped_by = None
+    ckpt_path = prior.get("path")
+
+    saved_step = prior.get("step")
+
+    def save():
+        nonlocal ckpt_time, ckpt_count, last_ckpt_wall, ckpt_path, saved_step
+        if saved_step == sim.step_count:
+            return
+        saved_step = sim.step_count
+        t0 = time.perf_counter()
+        state = {**sim.state(), "history": np.asarray(history, dtype=np.float64).reshape(-1, 3),
+                 "steady": steady, "frames": writer.frames if writer else [],
+                 "wall_time_s": prior.get("wall_time_s", 0.0) + (time.perf_counter() - wall0),
+                 "restarts": prior.get("restarts", -1) + 1}
+        ckpt_path = checkpoint.write(out_dir, comm, sim.p, case, state, ck.keep, __version__,
+                                     pause=float(os.environ.get("MPSPH_CHECKPOINT_PAUSE", 0) or 0))
+        dt_write = time.perf_counter() - t0
+        ckpt_time += dt_write
+        ckpt_count += 1
+        stops.checkpoint_time = max(stops.checkpoint_time, dt_write)
+        last_ckpt_wall = time.monotonic()
+        prog.note(f"checkpoint {ckpt_path} at step {sim.step_count} ({dt_write:.2f} s)")
+
     try:
-        while True:
+        if writer and not writer.frames and writer.enabled:
+            writer.write(sim)    # the initial state
+        while not steady:
             if rc.max_steps is not None and sim.step_count >= rc.max_steps:
                 break
             if rc.end_time is not None and sim.t >= rc.end_time * (1 - 1e-12):
                 break
+            t_step = time.perf_counter()
             dt_max = (rc.end_time - sim.t) if rc.end_time is not None else math.inf
             sim.step(dt_max)
             fluid_steps += sim.fluid.size
@@ -107,12 +209,27 @@ def run(case, out_dir=None, progress=True, sim=None):
                 extra = f"Nu {mon:.4f}" if cavity else f"KE {mon:.4g}"
                 if rc.steady_tol > 0 and is_steady([hv[2] for hv in history], rc.steady_window, rc.steady_tol):
                     steady = True
-                    break
+            if writer and writer.due(sim.t):
+                writer.write(sim)
             prog.update(sim.step_count, sim.t, sim.dt, extra)
+            if not out_dir:
+                continue
+            due = (time.monotonic() - last_ckpt_wall >= ck.wall_interval
+                   or (ck.every_steps is not None and sim.step_count % ck.every_steps == 0))
+            stopped_by, due = stops.check(time.perf_counter() - t_step, due)
+            if stopped_by:
+                break
+            if due and not steady:
+                save()
+        if out_dir and (stopped_by or ck.at_end):
+            save()
     finally:
+        stops.uninstall()
         prog.close()
     wall = mpi.allmax(sim.comm, time.perf_counter() - wall0)
     fluid_steps = mpi.allsum(sim.comm, fluid_steps)
+    out_time = mpi.allmax(sim.comm, writer.write_time) if writer else 0.0
+    ckpt_time = mpi.allmax(sim.comm, ckpt_time)
     if cavity:
         diag = diagnostics.cavity(sim)
     summary = {
@@ -127,8 +244,19 @@ def run(case, out_dir=None, progress=True, sim=None):
         "steps": int(sim.step_count),
         "t_end": sim.t,
         "dt_last": sim.dt,
+        "completed": stopped_by is None,
+        "stopped_by": stopped_by,
+        "restarts": prior.get("restarts", -1) + 1 if resume else 0,
+        "resumed_from": prior.get("path"),
+        "checkpoint": ckpt_path,
         "wall_time_s": wall,
-        "particle_steps_per_s": fluid_steps / wall if wall > 0 else None,
+        "wall_time_total_s": prior.get("wall_time_s", 0.0) + wall,
+        "particle_steps_per_s": fluid_steps / wall if wall > 0 and fluid_steps else None,
+        "output_files": writer.writes if writer else 0,
+        "output_time_s": out_time,
+        "checkpoints_written": ckpt_count,
+        "checkpoint_time_s": ckpt_time,
+        "io_share": (out_time + ckpt_time) / wall if wall > 0 else None,
         "kernel": case.model.numerics.kernel,
         "flow": case.model.physics.flow,
         "Ra": case.model.physics.Ra,
@@ -152,6 +280,12 @@ def run(case, out_dir=None, progress=True, sim=None):
     }
     if out_dir is not None and root:
         summary_io.write(os.path.join(out_dir, "summary.json"), summary)
+        marker = os.path.join(out_dir, RESUME_FILE)
+        if stopped_by:
+            with open(marker, "w") as fh:
+                fh.write((resume_command or "") + "\n")
+        elif os.path.exists(marker):
+            os.remove(marker)
     return summary
 
 

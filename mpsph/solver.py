@@ -62,9 +62,11 @@ class Simulation:
         d = case.dim
         return neighbours.Grid(g.origin[:d], g.dims[:d] * g.cell, g.cell / PARTITION_REFINE)
 
-    def __init__(self, case, particles=None, reorder=True, comm=None, boxes=None):
-        """`boxes`: an initial partition (cells, as decomposition.partition.rcb returns); default:
-        recursive bisection of the initial work (cells of partition_grid_of)."""
+    def __init__(self, case, particles=None, reorder=True, comm=None, boxes=None, scattered=False):
+        """`particles`: the whole set on every rank (default: built from the case's lattice), or,
+        with `scattered`, any share of it per rank (rows read from a checkpoint), which goes to
+        its owners.  `boxes`: an initial partition (cells, as decomposition.partition.rcb returns);
+        default: recursive bisection of the initial work (cells of partition_grid_of)."""
         self.case = case
         self.comm = comm if comm is not None else mpi.world()
         self.rank = self.comm.Get_rank()
@@ -91,14 +93,17 @@ class Simulation:
         self.halo = Halo(self.comm, self.pgrid, self.lo, case.size, case.periodic, self.radius)
         par = case.model.parallel
         self.rebalance_every, self.imbalance_tol = par.rebalance_every, par.imbalance
-        if boxes is None:
+        self.p = particles
+        if boxes is None and scattered:
+            self.halo.wrap(particles.x[: particles.n_own])
+            boxes = rcb(self.cell_weights(total=True), self.nranks)
+        elif boxes is None:
             boxes = rcb(geometry.work_histogram(case, self.pgrid, WALL_WEIGHT, self.halo.wrap), self.nranks)
         self.halo.set_partition(boxes)
         if particles is None:  # each rank builds only its own part of the lattice
-            particles = geometry.build(case, keep=self._mine)
-        else:
+            self.p = geometry.build(case, keep=self._mine)
+        elif not scattered:
             particles.keep_owned(np.flatnonzero(self._mine(particles.x[: particles.n_own])))
-        self.p = particles
         self.last_imbalance = None
         self.rebalances = 0
         self._next_balance = self.rebalance_every
@@ -112,7 +117,32 @@ class Simulation:
         self.nl = None
         self.fluid = None
         self._alloc_rates()
-        self.rebuild()
+        # scattered rows (a restart) carry their current positions in xr: see resume
+        self.rebuild(everyone=scattered, reference=not scattered)
+
+    @classmethod
+    def resume(cls, case, rows, state, comm=None):
+        """Continue from a checkpoint: `rows` is this rank's share of its particles, `state` its
+        scalars (io.checkpoint).  Ownership, ghosts and neighbour lists are rebuilt from the
+        positions of the last rebuild (rows.xr), as the interrupted run had them, so that the
+        continuation is bitwise that run's on any rank count; then the current positions return."""
+        comm = comm if comm is not None else mpi.world()
+        rows.x, rows.xr = rows.xr, rows.x
+        boxes = state["boxes"] if state["ranks"] == comm.Get_size() else None
+        sim = cls(case, particles=rows, comm=comm, boxes=boxes, scattered=True)
+        p = sim.p
+        p.x, p.xr = p.xr, p.x          # ghosts carried both, so they swap back alike
+        sim.t, sim.step_count, sim.dt = state["t"], state["step"], state["dt"]
+        sim.rebalances = state["rebalances"]
+        sim._next_balance = state["next_balance"]
+        sim.last_imbalance = state["imbalance"]
+        return sim
+
+    def state(self):
+        """The scalars a checkpoint keeps beside the particles (see resume)."""
+        return {"t": self.t, "step": self.step_count, "dt": self.dt, "ranks": self.nranks,
+                "boxes": self.halo.boxes, "rebalances": self.rebalances,
+                "next_balance": self._next_balance, "imbalance": self.last_imbalance}
 
     # -- set-up -----------------------------------------------------------------
     def _alloc_rates(self):
@@ -159,11 +189,14 @@ class Simulation:
         self.measure_imbalance()
         return True
 
-    def rebuild(self, everyone=False):
-        """Migrate, reorder owned particles in memory, rebuild ghosts and neighbour lists.  The
-        rates of the previous evaluation are invalid afterwards: evaluate() follows."""
+    def rebuild(self, everyone=False, reference=True):
+        """Migrate, reorder owned particles in memory, rebuild ghosts and neighbour lists, and
+        (`reference`) take the positions as the reference of the skin test.  The rates of the
+        previous evaluation are invalid afterwards: evaluate() follows."""
         p = self.p
         self.halo.migrate(p, everyone=everyone)
+        if reference:
+            p.xr[:] = p.x
         if self.reorder:
             p.keep_owned(neighbours.spatial_order(p.x[: p.n_own], p.gid[: p.n_own], p.kind[: p.n_own], self.grid))
         self.halo.plan_ghosts(p)
@@ -181,7 +214,7 @@ class Simulation:
     def _needs_rebuild(self):
         if not self.case.do_flow:
             return False
-        disp = self.p.x[: self.p.n_own] - self.nl.x_ref
+        disp = self.p.x[: self.p.n_own] - self.p.xr[: self.p.n_own]
         local = float(np.max(np.einsum("ij,ij->i", disp, disp), initial=0.0))
         return mpi.allmax(self.comm, local) > (0.5 * self.skin) ** 2
 
