@@ -8,7 +8,9 @@ form), step, time, dt and `state`: a JSON document of everything else the run ne
 the case.
 
 A checkpoint is written to a temporary name, closed (flushed), then renamed, so that the newest
-complete file is always intact whatever stops the run; the last `keep` are kept.  Reading
+complete file is always intact whatever stops the run; the last `keep` are kept.  There is no
+fsync (it would stall on all the node's writeback): should a node lose power before the data
+reach the disk, the renamed file fails its checksums and `--restart latest` takes the one before.  Reading
 verifies every checksum; a damaged file raises CheckpointError naming file and dataset, on every
 rank alike.
 """
@@ -69,14 +71,6 @@ def _from_json(v):
     return v
 
 
-def _fsync_dir(path):
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def write(out_dir, comm, particles, case, state, keep, version, collective=True, pause=0.0):
     """Write a checkpoint of the owned particles and `state` (collective); returns its path.
     `pause` (seconds, for the fault tests) sleeps between datasets, widening the window in
@@ -118,7 +112,6 @@ def write(out_dir, comm, particles, case, state, keep, version, collective=True,
     comm.Barrier()
     if rank == 0:
         os.replace(tmp, path)
-        _fsync_dir(d)
         for old in listing(out_dir)[keep:]:
             os.remove(old)
         for stale in glob.glob(os.path.join(d, "*.tmp")):

@@ -39,10 +39,10 @@ def document(frames):
 
 
 def write(path, frames):
-    """Write atomically (temporary name, then rename): a reader never sees half a file."""
+    """Write atomically (temporary name, then rename): a reader never sees half a file.  No
+    fsync: it would wait for all the writeback of the node at every output, and the index can
+    be rebuilt from the field files."""
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "w") as fh:
         fh.write(document(frames))
-        fh.flush()
-        os.fsync(fh.fileno())
     os.replace(tmp, path)

@@ -121,8 +121,9 @@ def cmd_run(args):
               f"checkpoint {s['checkpoint']}")
         print(f"resume with: {again}")
         return 0
+    rate = s["particle_steps_per_s"]
     line = (f"{s['case']}: {s['steps']} steps to t = {s['t_end']:.5g} in {s['wall_time_s']:.1f} s "
-            f"({s['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s)")
+            + (f"({rate / 1e6:.3f} M particle-steps/s)" if rate else "(nothing left to do)"))
     if s["nu_mean"] is not None:
         line += (f"; Nu_mean {s['nu_mean']:.4f}, Nu_hot {s['nu_hot']:.4f}, Nu_cold {s['nu_cold']:.4f}, "
                  f"u_max {s['u_max']:.3f} @ y={s['u_max_y']:.3f}, v_max {s['v_max']:.3f} @ x={s['v_max_x']:.3f}"

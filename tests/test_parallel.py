@@ -11,19 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import mpirun
 from mpsph.decomposition.partition import imbalance, rcb
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "tests" / "mpi_driver.py"
 FIELDS = ("x", "v", "T", "rho")
-
-
-def mpirun(n, args, timeout=300):
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_btl_vader_single_copy_mechanism="none",
-               NUMBA_NUM_THREADS="1")
-    cmd = ["mpirun", "--oversubscribe", "-n", str(n), sys.executable, *args]
-    return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
 def drive(n, case, out, sets=(), extra=(), steps=200, every=50):

@@ -1,0 +1,185 @@
+"""Faults: a run killed while writing a checkpoint, damaged checkpoints, output folders that
+cannot be written, and the clean early stops (signals, STOP file, --max-walltime), each followed
+by a restart that finishes the run bitwise as if it had never stopped."""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import MPI_ENV, ROOT, mpi_command, mpsph
+from mpsph.io import checkpoint
+
+SETS = ["--set", "geometry.resolution=20", "--set", "output.interval=0.05", "--quiet"]
+LONG = 1500
+
+
+def args(case_path, out, steps, *extra):
+    return ["run", case_path("cavity2d"), "--out", str(out), "--set", f"run.max_steps={steps}", *SETS, *extra]
+
+
+def particles(path):
+    with h5py.File(path, "r") as f:
+        g = f["particles"]
+        order = np.argsort(g["gid"][:])
+        return {k: g[k][:][order] for k in g}
+
+
+def same_state(a, b):
+    return all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def start(n, argv, env=None):
+    full = dict(os.environ, **MPI_ENV, **(env or {}))
+    return subprocess.Popen(mpi_command(n, ["-m", "mpsph.cli", *argv]), env=full, cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def wait_for(cond, timeout=60):
+    t0 = time.monotonic()
+    while not cond():
+        if time.monotonic() - t0 > timeout:
+            raise TimeoutError("condition not met")
+        time.sleep(0.05)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, case_path):
+    """The unbroken run: 150 steps, checkpoints at 50 and 100 and the end."""
+    out = tmp_path_factory.mktemp("ref")
+    r = mpsph(0, args(case_path, out, 150, "--set", "checkpoint.every_steps=50"))
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def long_reference(tmp_path_factory, case_path):
+    """An unbroken run long enough (some seconds) to be stopped from outside."""
+    out = tmp_path_factory.mktemp("long")
+    r = mpsph(0, args(case_path, out, LONG))
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_kill_9_while_writing_a_checkpoint(tmp_path, case_path, reference):
+    out = tmp_path / "o"
+    proc = start(0, args(case_path, out, 150, "--set", "checkpoint.every_steps=50"),
+                 env={"MPSPH_CHECKPOINT_PAUSE": "0.2"})     # 0.2 s between datasets
+    ck = out / "checkpoints"
+    try:
+        wait_for(lambda: (ck / "ckpt_0000000100.h5.tmp").exists())
+        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert [p.name for p in sorted(ck.iterdir())] == ["ckpt_0000000050.h5", "ckpt_0000000100.h5.tmp"]
+    assert checkpoint.listing(str(out)) == [str(ck / "ckpt_0000000050.h5")]
+    r = mpsph(0, args(case_path, out, 150, "--restart", "latest", "--set", "checkpoint.every_steps=50"))
+    assert r.returncode == 0, r.stderr
+    assert "restart from" in r.stderr and "ckpt_0000000050.h5" in r.stderr
+    assert not (ck / "ckpt_0000000100.h5.tmp").exists(), "the half-written file is cleaned up"
+    assert same_state(particles(ck / "ckpt_0000000150.h5"), particles(reference / "checkpoints" / "ckpt_0000000150.h5"))
+
+
+def damaged_copy(reference, tmp_path, how):
+    """An output folder with the checkpoints at 50 and 100 of the reference, the newest damaged."""
+    out = tmp_path / "o"
+    (out / "checkpoints").mkdir(parents=True)
+    for step in (50, 100):
+        shutil.copy(reference / "checkpoints" / f"ckpt_{step:010d}.h5", out / "checkpoints")
+    bad = out / "checkpoints" / "ckpt_0000000100.h5"
+    if how == "truncated":
+        size = bad.stat().st_size
+        with open(bad, "r+b") as fh:
+            fh.truncate(size // 2)
+    else:  # one bit of the temperature data
+        with h5py.File(bad, "r") as f:
+            d = f["particles/T"]
+            at = d.id.get_offset() + d.id.get_storage_size() // 2
+        with open(bad, "r+b") as fh:
+            fh.seek(at)
+            b = fh.read(1)
+            fh.seek(at)
+            fh.write(bytes([b[0] ^ 0x10]))
+    return out, bad
+
+
+@pytest.mark.parametrize("how,expect", [("truncated", "not a readable HDF5 file"),
+                                        ("bitflip", "dataset /particles/T: checksum mismatch")])
+def test_damaged_checkpoint(tmp_path, case_path, reference, how, expect):
+    out, bad = damaged_copy(reference, tmp_path, how)
+    # named explicitly: a clear error naming file and dataset, exit 2
+    r = mpsph(0, args(case_path, out, 150, "--restart", str(bad)))
+    assert r.returncode == 2, r.stderr
+    line = r.stderr.strip().splitlines()[-1]
+    assert line.startswith("mpsph: error: checkpoint ") and str(bad) in line and expect in line, line
+    # latest: the damaged one is passed over with a warning, the one before is used, on 2 ranks too
+    r = mpsph(2, args(case_path, out, 150, "--restart", "latest"))
+    assert r.returncode == 0, r.stderr
+    assert "warning" in r.stderr and expect in r.stderr and "trying the one before" in r.stderr
+    assert "restart from" in r.stderr and "ckpt_0000000050.h5: step 50" in r.stderr
+    final = "checkpoints/ckpt_0000000150.h5"
+    assert same_state(particles(out / final), particles(reference / final))
+
+
+def test_read_only_output_folder(tmp_path, case_path):
+    if os.geteuid() == 0:      # root writes through permission bits; sysfs refuses everyone
+        target = "/sys/mpsph-test-out"
+    else:
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o555)
+        target = str(ro / "out")
+    r = mpsph(2, args(case_path, target, 10))
+    assert r.returncode != 0 and "not writable" in r.stderr, r.stderr
+    assert r.stderr.count("mpsph: error:") == 1 and "step" not in r.stderr
+
+
+def test_missing_output_path(tmp_path, case_path):
+    target = tmp_path / "no" / "such" / "out"
+    r = mpsph(0, args(case_path, target, 10))
+    assert r.returncode == 2, r.stderr
+    assert "parent" in r.stderr and "does not exist" in r.stderr and str(target.parent) in r.stderr
+    assert not (tmp_path / "no").exists()
+
+
+@pytest.mark.parametrize("how,ranks", [("SIGTERM", 0), ("SIGUSR1", 2), ("STOP file", 0), ("max-walltime", 2)])
+def test_clean_early_stop_prints_the_resume_line(tmp_path, case_path, long_reference, how, ranks):
+    out = tmp_path / "o"
+    extra = ["--max-walltime", "6"] if how == "max-walltime" else []
+    argv = args(case_path, out, LONG if how != "max-walltime" else 100000, *extra)
+    proc = start(ranks, argv)
+    try:
+        if how != "max-walltime":
+            wait_for(lambda: (out / "fields" / "fields_000002.h5").exists())
+            if how == "STOP file":
+                (out / "STOP").write_text("")
+            else:   # to mpirun, which forwards it, or to the single process
+                os.kill(proc.pid, getattr(signal, how))
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, stderr
+    assert f"stopped by {how} at step" in stdout
+    resume = [ln for ln in stdout.splitlines() if ln.startswith("resume with: ")][0][len("resume with: "):]
+    assert resume.endswith(f"--out {out} --restart latest")
+    s = json.loads((out / "summary.json").read_text())
+    assert s["completed"] is False and s["stopped_by"] == how
+    assert (out / "RESUME").read_text().strip() == resume
+    if how == "max-walltime":
+        assert s["wall_time_s"] < 6.0
+        return
+    # the same command line, with --restart latest, finishes the run as if never stopped
+    r = mpsph(ranks, resume.split()[1:])
+    assert r.returncode == 0, r.stderr
+    assert not (out / "RESUME").exists() and not (out / "STOP").exists()
+    final = f"checkpoints/ckpt_{LONG:010d}.h5"
+    assert same_state(particles(out / final), particles(long_reference / final))

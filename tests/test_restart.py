@@ -1,0 +1,90 @@
+"""Checkpoint and restart: a run stopped and continued is bitwise the run never stopped (same
+rank count, and any other: DESIGN §5), its output series continues, and a restart refuses a
+checkpoint of another case."""
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import mpsph
+
+
+def final_state(out):
+    """Every particle field of the newest checkpoint in out, rows in global-id order (plain h5py)."""
+    paths = sorted((out / "checkpoints").glob("ckpt_*.h5"))
+    with h5py.File(paths[-1], "r") as f:
+        g = f["particles"]
+        order = np.argsort(g["gid"][:])
+        return {k: g[k][:][order] for k in g}, float(f.attrs["time"]), int(f.attrs["step"])
+
+
+def first_difference(a, b):
+    for name in a:
+        bad = np.flatnonzero(np.any((a[name] != b[name]).reshape(len(a[name]), -1), axis=1))
+        if bad.size:
+            return name, int(a["gid"][bad[0]])
+    return None
+
+
+SCENES = {  # case, extra settings, steps straight, ranks before and after the restart
+    "cavity2d": ("cavity2d", ["geometry.resolution=20"], 200),
+    "tgv2d": ("tgv2d", ["geometry.resolution=24"], 200),
+    "cavity3d": ("cavity3d", ["geometry.resolution=10"], 60),
+}
+
+
+def run(n, case_path, scene, out, steps, restart=False, extra=()):
+    case, sets, _ = SCENES[scene]
+    args = ["run", case_path(case), "--out", str(out), "--quiet", "--set", f"run.max_steps={steps}",
+            "--set", "output.interval=0.05", "--set", "run.steady_tol=0"]
+    for s in sets:
+        args += ["--set", s]
+    if restart:
+        args += ["--restart", "latest"]
+    r = mpsph(n, args + list(extra))
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r
+
+
+@pytest.mark.parametrize("scene,before,after", [("cavity2d", 2, 2), ("cavity2d", 2, 0), ("tgv2d", 0, 2),
+                                                ("cavity3d", 2, 2)])
+def test_stopped_and_continued_run_is_bitwise_the_unbroken_run(tmp_path, case_path, scene, before, after):
+    steps = SCENES[scene][2]
+    run(before, case_path, scene, tmp_path / "straight", steps)
+    run(before, case_path, scene, tmp_path / "broken", steps // 2)
+    r = run(after, case_path, scene, tmp_path / "broken", steps, restart=True)
+    assert f"step {steps // 2}" in r.stderr
+    a, ta, sa = final_state(tmp_path / "straight")
+    b, tb, sb = final_state(tmp_path / "broken")
+    assert sa == sb == steps and ta == tb
+    assert first_difference(a, b) is None, f"field, gid of the first difference: {first_difference(a, b)}"
+    s = json.loads((tmp_path / "broken" / "summary.json").read_text())
+    assert s["restarts"] == 1 and s["completed"] and s["steps"] == steps
+    # the output series continues where the checkpoint left it: the same frames as the unbroken run
+    frames = [(tmp_path / d / "fields.xdmf").read_text() for d in ("straight", "broken")]
+    assert frames[0] == frames[1]
+
+
+def test_restart_of_a_finished_run_extends_it(tmp_path, case_path):
+    out = tmp_path / "o"
+    run(0, case_path, "cavity2d", out, 40)
+    run(0, case_path, "cavity2d", out, 40, restart=True)      # nothing left to do
+    assert json.loads((out / "summary.json").read_text())["steps"] == 40
+    run(0, case_path, "cavity2d", out, 60, restart=True)
+    assert final_state(out)[2] == 60
+
+
+def test_restart_refuses_another_case(tmp_path, case_path):
+    out = tmp_path / "o"
+    run(0, case_path, "cavity2d", out, 20)
+    r = mpsph(0, ["run", case_path("cavity2d"), "--out", str(out), "--restart", "latest",
+                  "--set", "geometry.resolution=20", "--set", "physics.Ra=1e5", "--set", "run.max_steps=40"])
+    assert r.returncode == 2, r.stderr
+    line = r.stderr.strip().splitlines()[-1]
+    assert "written for another case (physics.Ra: 10000.0 -> 100000.0)" in line and "ckpt_0000000020.h5" in line
+
+
+def test_restart_latest_without_checkpoints(tmp_path, case_path):
+    r = mpsph(0, ["run", case_path("cavity2d"), "--out", str(tmp_path / "o"), "--restart", "latest"])
+    assert r.returncode == 2 and "no checkpoint in" in r.stderr
