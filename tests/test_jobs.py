@@ -1,0 +1,155 @@
+"""The job scripts in jobs/: a restart chain carried through several jobs ends bitwise where one
+unbroken run does; the local launcher; the SLURM time-limit arithmetic; the campaign's submissions.
+
+The chain is made deterministic by --max-walltime far below a process's start-up time: every job
+then stops, with a checkpoint, after exactly one step, so a run of N steps takes N + 1 jobs (the
+last finds nothing left to do and completes).  Submission is a shim that logs its arguments and
+execs bash on the script, so the whole chain runs synchronously, one job after the other."""
+import json
+import os
+import stat
+import subprocess
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import MPI_ENV
+
+ROOT = Path(__file__).resolve().parents[1]
+JOBS = ROOT / "jobs"
+MPSPH = ROOT / ".venv" / "bin" / "mpsph"
+CASE = "cases/cavity2d.toml"
+SMALL = ["--set", "geometry.resolution=20", "--quiet"]
+
+
+def script(path, text):
+    path.write_text("#!/bin/bash\n" + text)
+    path.chmod(path.stat().st_mode | stat.S_IXUSR)
+    return str(path)
+
+
+def job_env(tmp_path, **extra):
+    """The environment of a job: MPI allowed as root, one thread, no SLURM job around it,
+    submissions logged to tmp_path/submitted and run at once."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("SLURM_", "CHAIN_", "MPSPH"))}
+    log = tmp_path / "submitted"
+    env.update(MPI_ENV, NUMBA_NUM_THREADS="1", MPSPH=str(MPSPH),
+               MPSPH_SUBMIT=script(tmp_path / "submit", f'echo "$*" >> "{log}"\nexec bash "$@"\n'))
+    env.update(extra)
+    return env
+
+
+def run(cmd, env, timeout=120):
+    return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def submitted(tmp_path):
+    log = tmp_path / "submitted"
+    return log.read_text().splitlines() if log.exists() else []
+
+
+def particles(path):
+    """Every /particles field of a checkpoint, rows in global-id order."""
+    with h5py.File(path, "r") as f:
+        g = f["particles"]
+        order = np.argsort(g["gid"][()], kind="stable")
+        return {name: g[name][()][order] for name in g}
+
+
+def newest_checkpoint(out):
+    return sorted((out / "checkpoints").glob("ckpt_*.h5"))[-1]
+
+
+def test_restart_chain_ends_bitwise_where_one_run_does(tmp_path):
+    steps = 3
+    sets = SMALL + ["--set", f"run.max_steps={steps}"]
+    ref = tmp_path / "ref"
+    r = run([str(MPSPH), "run", CASE, "--out", str(ref), *sets], job_env(tmp_path))
+    assert r.returncode == 0, r.stderr[-2000:]
+
+    out = tmp_path / "chain"
+    args = [CASE, str(out), "--", *sets]
+    env = job_env(tmp_path, MPSPH_LAUNCH="mpirun -n 2", MPSPH_WALLTIME="0.001", CHAIN_MAX="10")
+    r = run(["bash", "jobs/chain.sh", *args], env)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    subs = submitted(tmp_path)
+    assert len(subs) >= 2, r.stdout
+    assert all(s == " ".join(["jobs/chain.sh", *args]) for s in subs), subs
+    assert "chain done" in r.stdout
+    assert not (out / "RESUME").exists()
+
+    s = json.loads((out / "summary.json").read_text())
+    assert s["completed"] and s["stopped_by"] is None
+    assert s["steps"] == steps and s["ranks"] == 2 and s["restarts"] == len(subs)
+    a, b = particles(newest_checkpoint(ref)), particles(newest_checkpoint(out))
+    assert a.keys() == b.keys()
+    for name in a:
+        assert a[name].dtype == b[name].dtype and np.array_equal(a[name], b[name]), \
+            f"field {name} differs after the chain"
+
+
+@pytest.mark.parametrize("extra,env,code,says", [
+    (["--set", "nosuch.key=1"], {}, 2, "mpsph failed (exit 2) in job 1: chain stopped"),
+    (["--set", "run.max_steps=5"], {"CHAIN_MAX": "1", "MPSPH_WALLTIME": "0.001"}, 1,
+     "not complete after CHAIN_MAX=1 jobs"),
+])
+def test_chain_stops_on_failure_and_at_its_limit(extra, env, code, says, tmp_path):
+    out = tmp_path / "chain"
+    r = run(["bash", "jobs/chain.sh", CASE, str(out), "--", *SMALL, *extra],
+            job_env(tmp_path, MPSPH_LAUNCH="", **env))
+    assert r.returncode == code, r.stdout + r.stderr
+    assert says in r.stderr
+    assert submitted(tmp_path) == []
+
+
+def test_local_runs_two_ranks(tmp_path):
+    out = tmp_path / "local"
+    env = job_env(tmp_path, OUT=str(out), CORES="4")
+    r = run(["bash", "jobs/local.sh", CASE, "2", "--", *SMALL, "--set", "run.max_steps=2"], env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["completed"] and s["steps"] == 2
+    assert s["ranks"] == 2 and s["threads"] == 2    # CORES / RANKS
+
+
+@pytest.mark.parametrize("name", ["slurm.sh", "chain.sh"])
+@pytest.mark.parametrize("left,expect", [("1-00:02:10", "86410"), ("7:05", "305"), ("UNLIMITED", None)])
+def test_walltime_from_time_left(name, left, expect, tmp_path):
+    """--max-walltime = squeue's time left minus the margin (120 s), when there is a limit."""
+    bin_ = tmp_path / "bin"
+    bin_.mkdir()
+    script(bin_ / "squeue", f'echo "{left}"\n')
+    fake = script(tmp_path / "mpsph", 'echo "threads=$NUMBA_NUM_THREADS args: $*"\n')
+    env = job_env(tmp_path, PATH=f"{bin_}:{os.environ['PATH']}", SLURM_JOB_ID="42", SLURM_CPUS_PER_TASK="3",
+                  MPSPH=fake, MPSPH_LAUNCH="")
+    r = run(["bash", f"jobs/{name}", CASE, str(tmp_path / "out")], env)
+    assert r.returncode == 0, r.stderr
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("threads=")]
+    assert line == [f"threads=3 args: run {CASE} --out {tmp_path / 'out'}"
+                    + (f" --max-walltime {expect}" if expect else "")], r.stdout
+
+
+def test_campaign_submits_both_jobs(tmp_path):
+    log = tmp_path / "sbatch.log"
+    env = job_env(tmp_path, MPSPH_SUBMIT=script(tmp_path / "sbatch", f'echo "$*" >> "{log}"\necho 7\n'),
+                  CAMPAIGN_CPUS="3", CAMPAIGN_LOGS=str(tmp_path / "logs"))
+    r = run(["bash", "jobs/campaign.sh", "--slurm", "--", "--ra", "1e3"], env)
+    assert r.returncode == 0, r.stderr
+    subs = log.read_text().splitlines()
+    assert len(subs) == 2
+    assert "--wrap=" in subs[0] and subs[0].rstrip().endswith("jobs/verify.py")
+    assert subs[1].rstrip().endswith("jobs/validate_cavity2d.py --jobs 3 --ra 1e3")
+    assert all("--cpus-per-task=3" in s and "--export=ALL,NUMBA_NUM_THREADS=3" in s for s in subs)
+    assert (tmp_path / "logs").is_dir()
+    assert "docs/validation/verification.md" in r.stdout and "docs/validation/cavity2d.md" in r.stdout
+
+
+def test_scripts_parse():
+    scripts = sorted(JOBS.glob("*.sh"))
+    assert {p.name for p in scripts} >= {"local.sh", "slurm.sh", "chain.sh", "campaign.sh"}
+    for p in scripts:
+        r = subprocess.run(["bash", "-n", str(p)], capture_output=True, text=True)
+        assert r.returncode == 0, f"{p.name}: {r.stderr}"
+        assert os.access(p, os.X_OK), f"{p.name} is not executable"
