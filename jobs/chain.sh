@@ -27,8 +27,7 @@
 #   MPSPH_SUBMIT           submit command (default sbatch)
 #   MPSPH_LAUNCH           launcher (default srun; set but empty: none)
 #   MPSPH                  mpsph executable (default: mpsph on PATH)
-#   MPSPH_WALLTIME         --max-walltime to pass instead of the one derived from squeue
-#   MPSPH_WALLTIME_MARGIN  seconds kept below the job's time left (default 120)
+#   MPSPH_WALLTIME         --max-walltime to pass (default inside a job: slurm, the job's time left)
 #   NUMBA_CACHE_DIR        numba's cache on a shared file system (default $HOME/.cache/mpsph/numba)
 set -euo pipefail
 
@@ -36,26 +35,6 @@ set -euo pipefail
 # source "$HOME/mpsph/.venv/bin/activate"
 
 die() { echo "chain.sh: error: $*" >&2; exit 2; }
-
-# --max-walltime for this job: MPSPH_WALLTIME, else the time left minus the margin, else nothing
-# (kept in step with jobs/slurm.sh: a batch script runs from a spool copy and cannot source a sibling)
-walltime() {
-  if [[ -n ${MPSPH_WALLTIME:-} ]]; then echo "$MPSPH_WALLTIME"; return; fi
-  [[ -n ${SLURM_JOB_ID:-} ]] || return 0
-  local margin=${MPSPH_WALLTIME_MARGIN:-120} left d=0 s=0 f x
-  [[ $margin =~ ^[0-9]+$ ]] || die "MPSPH_WALLTIME_MARGIN must be whole seconds, got '$margin'"
-  left=$(squeue -h -j "$SLURM_JOB_ID" -o %L 2>/dev/null) || true
-  if ! [[ $left =~ ^([0-9]+-)?[0-9]+(:[0-9]+){0,2}$ ]]; then
-    echo "chain.sh: no time limit read for job $SLURM_JOB_ID ('$left'): SIGUSR1 alone stops the run" >&2
-    return 0
-  fi
-  if [[ $left == *-* ]]; then d=${left%%-*}; left=${left#*-}; fi
-  IFS=: read -ra f <<<"$left"
-  for x in "${f[@]}"; do s=$((s * 60 + 10#$x)); done
-  s=$((86400 * 10#$d + s - margin))
-  ((s > 0)) || die "job $SLURM_JOB_ID has no more than MPSPH_WALLTIME_MARGIN=$margin s left"
-  echo "$s"
-}
 
 ARGS=("$@")
 pos=()
@@ -83,7 +62,8 @@ if [[ -n ${SLURM_CPUS_PER_TASK:-} ]]; then
   export NUMBA_NUM_THREADS=$SLURM_CPUS_PER_TASK
   export SRUN_CPUS_PER_TASK=$SLURM_CPUS_PER_TASK    # srun no longer inherits it (Slurm >= 22.05)
 fi
-wt=$(walltime)
+wt=${MPSPH_WALLTIME:-}
+if [[ -z $wt && -n ${SLURM_JOB_ID:-} ]]; then wt=slurm; fi   # mpsph asks squeue for the time left
 cmd=("$MPSPH" run "$CASE" --out "$OUT")
 if compgen -G "$OUT/checkpoints/ckpt_*.h5" >/dev/null; then cmd+=(--restart latest); fi
 if [[ -n $wt ]]; then cmd+=(--max-walltime "$wt"); fi

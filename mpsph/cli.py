@@ -6,6 +6,8 @@ import sys
 import time
 
 STARTED = time.monotonic()   # --max-walltime counts from here
+# kept back from a SLURM job's time left (--max-walltime slurm) for the job step's teardown
+SLURM_TEARDOWN_S = 60.0
 
 EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 3
@@ -27,7 +29,8 @@ def _parser():
                         "on any rank count; run.max_steps and run.end_time count from the start of the run")
     r.add_argument("--max-walltime", default=None, metavar="TIME",
                    help="checkpoint and exit cleanly before this much wall time has passed "
-                        "(seconds, MM:SS, HH:MM:SS or D-HH:MM:SS); SIGTERM, SIGUSR1 and a file OUT/STOP do the same")
+                        "(seconds, MM:SS, HH:MM:SS or D-HH:MM:SS; 'slurm': the time left to this SLURM job, "
+                        "from squeue); SIGTERM, SIGUSR1 and a file OUT/STOP do the same")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads")
     return ap
@@ -70,16 +73,13 @@ def cmd_run(args):
         return _fail(str(exc), EXIT_BAD_INPUT)
     if args.threads is not None and args.threads < 1:
         return _fail(f"--threads: must be >= 1, got {args.threads}", EXIT_BAD_INPUT)
-    from .stopping import parse_walltime
-    limit = None
-    if args.max_walltime is not None:
-        try:
-            limit = parse_walltime(args.max_walltime)
-        except ValueError:
-            return _fail(f"--max-walltime: expected seconds, MM:SS, HH:MM:SS or D-HH:MM:SS, got "
-                         f"{args.max_walltime!r}", EXIT_BAD_INPUT)
     from mpi4py import MPI
     comm = MPI.COMM_WORLD
+    limit = None
+    if args.max_walltime is not None:
+        limit, problem = _walltime(args.max_walltime, comm)
+        if problem:
+            return _fail(f"--max-walltime: {problem}", EXIT_BAD_INPUT)
     out = args.out or os.path.join("runs", case.name)
     problem = None
     if comm.Get_rank() == 0:
@@ -131,6 +131,25 @@ def cmd_run(args):
     print(line)
     print(f"summary: {os.path.join(out, 'summary.json')}")
     return 0
+
+
+def _walltime(text, comm):
+    """(seconds from STARTED, problem) for --max-walltime TIME or 'slurm' (the job's time left,
+    asked of squeue by rank 0)."""
+    from .stopping import parse_walltime, slurm_time_left
+    limit, problem = None, None
+    if text == "slurm":
+        if comm.Get_rank() == 0:
+            try:
+                left = slurm_time_left()
+                limit = None if left is None else time.monotonic() - STARTED + left - SLURM_TEARDOWN_S
+            except ValueError as exc:
+                problem = str(exc)
+        return comm.bcast((limit, problem), root=0)
+    try:
+        return parse_walltime(text), None
+    except ValueError:
+        return None, f"expected seconds, MM:SS, HH:MM:SS, D-HH:MM:SS or slurm, got {text!r}"
 
 
 def _resume_command(argv, out):

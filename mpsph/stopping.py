@@ -38,6 +38,26 @@ def parse_walltime(text):
     return secs
 
 
+def slurm_time_left():
+    """Seconds left to this SLURM job (squeue's %L), or None when it has no limit; raises
+    ValueError outside a job or when squeue cannot say."""
+    import subprocess
+    job = os.environ.get("SLURM_JOB_ID")
+    if not job:
+        raise ValueError("not inside a SLURM job (SLURM_JOB_ID is not set)")
+    try:
+        left = subprocess.run(["squeue", "-h", "-j", job, "-o", "%L"], capture_output=True, text=True,
+                              timeout=60, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError) as exc:
+        raise ValueError(f"squeue could not tell the time left to job {job} ({exc})") from None
+    if left in ("UNLIMITED", "NOT_SET", "INVALID"):
+        return None
+    try:
+        return parse_walltime(left)
+    except ValueError:
+        raise ValueError(f"squeue gave {left!r} as the time left to job {job}") from None
+
+
 class StopRequests:
     def __init__(self, comm, out_dir, max_walltime=None, started=None):
         self.comm = comm

@@ -183,3 +183,30 @@ def test_clean_early_stop_prints_the_resume_line(tmp_path, case_path, long_refer
     assert not (out / "RESUME").exists() and not (out / "STOP").exists()
     final = f"checkpoints/ckpt_{LONG:010d}.h5"
     assert same_state(particles(out / final), particles(long_reference / final))
+
+
+@pytest.mark.parametrize("left,expect", [("1-00:02:10", 86530.0), ("7:05", 425.0), ("UNLIMITED", None)])
+def test_slurm_time_left(tmp_path, monkeypatch, left, expect):
+    from mpsph.stopping import slurm_time_left
+    (tmp_path / "squeue").write_text(f'#!/bin/sh\necho "{left}"\n')
+    (tmp_path / "squeue").chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tmp_path}:{os.environ['PATH']}")
+    monkeypatch.setenv("SLURM_JOB_ID", "42")
+    assert slurm_time_left() == expect
+    monkeypatch.delenv("SLURM_JOB_ID")
+    with pytest.raises(ValueError, match="not inside a SLURM job"):
+        slurm_time_left()
+
+
+def test_max_walltime_slurm_stops_before_the_jobs_limit(tmp_path, case_path):
+    """squeue says 65 s are left: 60 s go to the teardown, so the run stops within 5 s."""
+    (tmp_path / "squeue").write_text('#!/bin/sh\necho "1:05"\n')
+    (tmp_path / "squeue").chmod(0o755)
+    out = tmp_path / "o"
+    env = {"PATH": f"{tmp_path}:{os.environ['PATH']}", "SLURM_JOB_ID": "42"}
+    r = mpsph(0, args(case_path, out, 100000, "--max-walltime", "slurm"), env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["stopped_by"] == "max-walltime" and s["wall_time_s"] < 5.0
+    r = mpsph(0, args(case_path, tmp_path / "p", 10, "--max-walltime", "slurm"), env={"SLURM_JOB_ID": ""})
+    assert r.returncode == 2 and "--max-walltime: not inside a SLURM job" in r.stderr

@@ -115,20 +115,18 @@ def test_local_runs_two_ranks(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["slurm.sh", "chain.sh"])
-@pytest.mark.parametrize("left,expect", [("1-00:02:10", "86410"), ("7:05", "305"), ("UNLIMITED", None)])
-def test_walltime_from_time_left(name, left, expect, tmp_path):
-    """--max-walltime = squeue's time left minus the margin (120 s), when there is a limit."""
-    bin_ = tmp_path / "bin"
-    bin_.mkdir()
-    script(bin_ / "squeue", f'echo "{left}"\n')
-    fake = script(tmp_path / "mpsph", 'echo "threads=$NUMBA_NUM_THREADS args: $*"\n')
-    env = job_env(tmp_path, PATH=f"{bin_}:{os.environ['PATH']}", SLURM_JOB_ID="42", SLURM_CPUS_PER_TASK="3",
-                  MPSPH=fake, MPSPH_LAUNCH="")
+@pytest.mark.parametrize("env,expect", [({"SLURM_JOB_ID": "42"}, " --max-walltime slurm"),
+                                        ({"SLURM_JOB_ID": "42", "MPSPH_WALLTIME": "1:00:00"}, " --max-walltime 1:00:00"),
+                                        ({}, "")])
+def test_walltime_and_threads_passed_to_mpsph(name, env, expect, tmp_path):
+    """Inside a job mpsph is told to stop before the job's time limit (it asks squeue itself,
+    tests/test_faults.py), with cpus-per-task threads."""
+    fake = script(tmp_path / "mpsph", 'echo "threads=${NUMBA_NUM_THREADS:-} args: $*"\n')
+    env = job_env(tmp_path, SLURM_CPUS_PER_TASK="3", MPSPH=fake, MPSPH_LAUNCH="", **env)
     r = run(["bash", f"jobs/{name}", CASE, str(tmp_path / "out")], env)
     assert r.returncode == 0, r.stderr
     line = [ln for ln in r.stdout.splitlines() if ln.startswith("threads=")]
-    assert line == [f"threads=3 args: run {CASE} --out {tmp_path / 'out'}"
-                    + (f" --max-walltime {expect}" if expect else "")], r.stdout
+    assert line == [f"threads=3 args: run {CASE} --out {tmp_path / 'out'}{expect}"], r.stdout
 
 
 def test_campaign_submits_both_jobs(tmp_path):
