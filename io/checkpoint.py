@@ -8,9 +8,8 @@ form), step, time, dt and `state`: a JSON document of everything else the run ne
 the case.
 
 A checkpoint is written to a temporary name, closed (flushed), then renamed, so that the newest
-complete file is always intact whatever stops the run; the last `keep` are kept.  There is no
-fsync (it would stall on all the node's writeback): should a node lose power before the data
-reach the disk, the renamed file fails its checksums and `--restart latest` takes the one before.  Reading
+complete file is always intact whatever stops the run, a crash of the node included (the file
+is forced to disk before the rename, the folder after it); the last `keep` are kept.  Reading
 verifies every checksum; a damaged file raises CheckpointError naming file and dataset, on every
 rank alike.
 """
@@ -109,15 +108,25 @@ def write(out_dir, comm, particles, case, state, keep, version, collective=True,
             dset.attrs["checksum"] = np.uint64(checksum.combine(comm, checksum.partial(a, first)))
             if pause:
                 time.sleep(pause)
+    _fsync(tmp)       # every rank: on a parallel file system each client holds its own dirty pages
     comm.Barrier()
     if rank == 0:
         os.replace(tmp, path)
+        _fsync(d)
         for old in listing(out_dir)[keep:]:
             os.remove(old)
         for stale in glob.glob(os.path.join(d, "*.tmp")):
             os.remove(stale)
     comm.Barrier()
     return path
+
+
+def _fsync(path):
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _source_text(case):

@@ -12,8 +12,6 @@ import numpy as np
 
 from . import parallel_h5, xdmf
 
-FLUID = 0
-
 # output name -> (particle field, dtype, width)
 FIELD_SPEC = {"x": ("x", np.float64, 3), "v": ("v", np.float64, 3), "p": ("p", np.float64, 1),
               "rho": ("rho", np.float64, 1), "T": ("T", np.float64, 1), "phase": ("phase", np.int8, 1),
@@ -77,7 +75,7 @@ class FieldWriter:
         """Write the state of `sim` as the next frame (collective)."""
         t0 = time.perf_counter()
         p, n = sim.p, sim.p.n_own
-        sel = slice(0, n) if self.walls else np.flatnonzero(p.kind[:n] == FLUID)
+        sel = slice(0, n) if self.walls else p.fluid_rows()[1]
         rows = {name: getattr(p, FIELD_SPEC[name][0])[sel] for name in self.names}
         count = len(rows["x"])
         first, total = parallel_h5.row_layout(self.comm, count)

@@ -54,6 +54,13 @@ class Particles:
     def owned(self, name):
         return getattr(self, name)[: self.n_own]
 
+    def fluid_rows(self):
+        """(indices, selector) of the owned fluid particles; the selector is a slice (a view, no
+        gather) when they are one leading block, as the solver stores them, else the indices."""
+        idx = np.flatnonzero(self.kind[: self.n_own] == FLUID)
+        block = idx.size == 0 or (idx[0] == 0 and idx[-1] == idx.size - 1)
+        return idx, (slice(0, idx.size) if block else idx)
+
     def keep_owned(self, idx):
         """Keep the owned particles `idx` (in that order) and drop every ghost."""
         for name in FIELDS:

@@ -203,12 +203,8 @@ class Simulation:
         if self.drho.shape[0] != p.n_own:
             self._alloc_rates()
         self.nl = neighbours.build(p.x, p.gid, p.kind, p.n_own, self.grid, self.radius)
-        self.fluid = np.flatnonzero(p.kind[: p.n_own] == FLUID)
+        self.fluid, self.fsel = p.fluid_rows()
         self.walls = np.flatnonzero(p.kind[: p.n_own] != FLUID)
-        # the hot path indexes with a slice (a view, no gather) while the fluid is one block
-        n_f = self.fluid.size
-        contiguous = n_f == 0 or (self.fluid[0] == 0 and self.fluid[-1] == n_f - 1)
-        self.fsel = slice(0, n_f) if contiguous else self.fluid
         self.rebuilds += 1
 
     def _needs_rebuild(self):
