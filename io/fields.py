@@ -12,10 +12,18 @@ import numpy as np
 
 from . import parallel_h5, xdmf
 
-# output name -> (particle field, dtype, width)
-FIELD_SPEC = {"x": ("x", np.float64, 3), "v": ("v", np.float64, 3), "p": ("p", np.float64, 1),
-              "rho": ("rho", np.float64, 1), "T": ("T", np.float64, 1), "phase": ("phase", np.int8, 1),
-              "gid": ("gid", np.int64, 1), "kind": ("kind", np.int8, 1)}
+def _normal(sim, sel):
+    g = sim.p.gc[sel]
+    norm = np.linalg.norm(g, axis=1)
+    return g / np.where(norm > 0, norm, 1.0)[:, None]
+
+
+# output name -> (values of the rows `sel` of a simulation, dtype, width)
+FIELD_SPEC = {name: ((lambda sim, sel, f=name: getattr(sim.p, f)[sel]), dt, w) for name, dt, w in (
+    ("x", np.float64, 3), ("v", np.float64, 3), ("p", np.float64, 1), ("rho", np.float64, 1), ("T", np.float64, 1),
+    ("phase", np.int8, 1), ("gid", np.int64, 1), ("kind", np.int8, 1))}
+FIELD_SPEC["normal"] = (_normal, np.float64, 3)           # unit normal of the interface, out of the own phase
+FIELD_SPEC["curvature"] = ((lambda sim, sel: sim.curv[sel]), np.float64, 1)   # as the CSF force uses it
 
 NAME = "fields_{:06d}.h5"
 _NUMBER = re.compile(r"fields_(\d{6})\.h5$")
@@ -76,7 +84,7 @@ class FieldWriter:
         t0 = time.perf_counter()
         p, n = sim.p, sim.p.n_own
         sel = slice(0, n) if self.walls else p.fluid_rows()[1]
-        rows = {name: getattr(p, FIELD_SPEC[name][0])[sel] for name in self.names}
+        rows = {name: FIELD_SPEC[name][0](sim, sel) for name in self.names}
         count = len(rows["x"])
         first, total = parallel_h5.row_layout(self.comm, count)
         k = len(self.frames)

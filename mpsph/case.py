@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from . import kernels
 
-FLOWS = ("natural-convection", "taylor-green", "channel", "conduction", "hydrostatic")
+FLOWS = ("natural-convection", "taylor-green", "channel", "conduction", "hydrostatic", "drop")
 FACES = ("x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi")
 
 
@@ -36,13 +36,20 @@ class CaseSection(_Strict):
     dim: Literal[2, 3] = Field(description="spatial dimension")
 
 
+class Drop(_Strict):
+    center: list[float] = Field(description="centre of the drop (length dim)")
+    radius: float = Field(gt=0, description="radius R of the circle or sphere of equal volume (the length unit of the drop groups)")
+    semi_axes: Optional[list[float]] = Field(None, description="semi-axes of an elliptic start (length dim), scaled to the volume of the sphere of radius R")
+
+
 class Geometry(_Strict):
     size: list[float] = Field(description="domain extent per axis (length dim), each > 0")
     resolution: int = Field(ge=8, le=4000, description="particles per unit length (dx = 1/resolution)")
+    drop: Optional[Drop] = Field(None, description="the drop of phase 1 (flow 'drop')")
 
 
 class Face(_Strict):
-    type: Literal["wall", "periodic"] = "wall"
+    type: Literal["wall", "periodic", "symmetry"] = Field("wall", description="no-slip wall, periodic, or symmetry (a free-slip, adiabatic mirror)")
     temperature: Union[float, Literal["adiabatic"]] = Field(
         "adiabatic", description="Dirichlet wall temperature, or 'adiabatic'")
     velocity: Optional[list[float]] = Field(None, description="wall velocity (length dim); default at rest")
@@ -57,25 +64,39 @@ class Boundary(_Strict):
     z_hi: Face = Face()
 
 
+class Ratios(_Strict):
+    rho: float = Field(1.0, gt=0, le=1e3, description="drop/ambient density")
+    mu: float = Field(1.0, gt=0, le=1e3, description="drop/ambient dynamic viscosity")
+    kappa: float = Field(1.0, gt=0, le=1e3, description="drop/ambient thermal conductivity")
+    cp: float = Field(1.0, gt=0, le=1e3, description="drop/ambient heat capacity")
+
+
 class Physics(_Strict):
     flow: Literal[FLOWS] = Field(description="which model: " + ", ".join(FLOWS))
     Ra: Optional[float] = Field(None, gt=0, le=1e9, description="Rayleigh number (natural-convection)")
     Pr: Optional[float] = Field(None, gt=0, le=1e4, description="Prandtl number (natural-convection)")
-    Re: Optional[float] = Field(None, gt=0, le=1e5, description="Reynolds number (taylor-green, channel, hydrostatic)")
-    T_ref: float = Field(0.5, description="Boussinesq reference temperature T0")
+    Re: Optional[float] = Field(None, gt=0, le=1e5, description="Reynolds number (taylor-green, channel, hydrostatic, drop)")
+    Ca: Optional[float] = Field(None, gt=0, le=1e3, description="capillary number mu U / sigma0 (drop)")
+    Ma: Optional[float] = Field(None, gt=0, le=1e5, description="Marangoni number U R / alpha (drop; none: isothermal)")
+    marangoni: bool = Field(False, description="drop: sigma falls with T at the rate that makes U the thermocapillary velocity |sigma_T| |grad T| R / mu")
+    ratios: Ratios = Ratios()
+    T_ref: float = Field(0.5, description="Boussinesq reference temperature T0; for drops the T of sigma = sigma0")
 
     @model_validator(mode="after")
     def _groups(self):
         need = {"natural-convection": ("Ra", "Pr"), "taylor-green": ("Re",), "channel": ("Re",),
-                "conduction": (), "hydrostatic": ("Re",)}[self.flow]
+                "conduction": (), "hydrostatic": ("Re",), "drop": ("Re", "Ca")}[self.flow]
         for key in need:
             if getattr(self, key) is None:
                 raise ValueError(f"flow '{self.flow}' needs {key}")
+        if self.marangoni and self.Ma is None:
+            raise ValueError("physics.marangoni needs Ma (the energy equation)")
         return self
 
 
 class Initial(_Strict):
     T: Optional[float] = Field(None, description="initial temperature (default: T_ref)")
+    T_linear: bool = Field(False, description="initial temperature linear in y between the y_lo and y_hi wall temperatures")
     perturb: float = Field(0.0, ge=0.0, le=0.5, description="random displacement of the initial lattice, in units of dx (fixed seed, drawn in global-id order)")
 
 
@@ -91,6 +112,8 @@ class Numerics(_Strict):
     mach: float = Field(0.1, gt=0, le=0.3, description="target Mach number of the expected velocity scale")
     delta_rho: float = Field(0.05, gt=0, le=0.1, description="allowed density variation from body forces")
     skin: float = Field(0.25, ge=0.0, le=2.0, description="neighbour-list skin in units of dx")
+    curvature: Literal["corrected", "paper"] = Field("corrected", description="interface curvature: eq. (9) with a corrected kernel gradient (default), or as printed")
+    sharpness: float = Field(0.0, ge=0.0, le=1.0, description="interface sharpness pressure epsilon of Theta between phases, in units of P0 (0 = off)")
 
 
 class Run(_Strict):
@@ -126,10 +149,8 @@ class Output(_Strict):
     @model_validator(mode="after")
     def _known(self):
         for f in self.fields:
-            if f in BIPHASE_FIELDS:
-                raise ValueError(f"output.fields: '{f}' exists only in bi-phase scenes, which this version does not run")
-            if f not in OUTPUT_FIELDS:
-                raise ValueError(f"output.fields: unknown field '{f}'; allowed: {', '.join(OUTPUT_FIELDS)}")
+            if f not in OUTPUT_FIELDS + BIPHASE_FIELDS:
+                raise ValueError(f"output.fields: unknown field '{f}'; allowed: {', '.join(OUTPUT_FIELDS + BIPHASE_FIELDS)}")
         return self
 
 
@@ -166,6 +187,21 @@ class CaseModel(_Strict):
             for name, face in ((f"{ax}_lo", lo), (f"{ax}_hi", hi)):
                 if face.velocity is not None and len(face.velocity) != d:
                     raise ValueError(f"boundary.{name}.velocity: needs {d} entries")
+                if face.type == "symmetry" and (face.velocity is not None or face.temperature != "adiabatic"):
+                    raise ValueError(f"boundary.{name}: a symmetry face has no velocity or temperature")
+        for f in self.output.fields:
+            if f in BIPHASE_FIELDS and self.physics.flow != "drop":
+                raise ValueError(f"output.fields: '{f}' exists only in bi-phase scenes (flow 'drop')")
+        drop = self.geometry.drop
+        if (self.physics.flow == "drop") != (drop is not None):
+            raise ValueError("geometry.drop: needed by flow 'drop', and by no other flow")
+        if drop is not None:
+            if len(drop.center) != d or (drop.semi_axes is not None and len(drop.semi_axes) != d):
+                raise ValueError(f"geometry.drop: center and semi_axes need {d} entries")
+            if drop.semi_axes is not None and min(drop.semi_axes) <= 0:
+                raise ValueError("geometry.drop.semi_axes: every entry must be > 0")
+        if self.initial.T_linear and d < 2:
+            raise ValueError("initial.T_linear needs a y axis")
         return self
 
 
@@ -197,6 +233,36 @@ class Case:
     do_flow: bool
     do_energy: bool
     overrides: dict = field(default_factory=dict)
+    # bi-phase scenes (flow 'drop'): per-phase properties [ambient, drop], surface tension
+    # sigma = sigma0 + sigma_T (T - T_ref), the inter-phase sharpness pressure of Theta
+    biphase: bool = False
+    rho0_ph: tuple = (1.0,)
+    mu_ph: tuple = (0.0,)
+    kappa_ph: tuple = (0.0,)
+    cp_ph: tuple = (1.0,)
+    sigma0: float = 0.0
+    sigma_T: float = 0.0
+    radius: float = 0.0
+    sharpness: float = 0.0
+
+    @property
+    def P0_ph(self):
+        """EOS P0 of each phase: one sound speed, P0_k = rho0_k c^2 / 7."""
+        return tuple(r * self.c * self.c / 7.0 for r in self.rho0_ph)
+
+    @property
+    def sigma_max(self):
+        """The largest surface tension the run can meet: sigma0 + |sigma_T| |T - T_ref| over the
+        fixed wall temperatures and the initial one."""
+        temps = [self.T_init] + [float(f.temperature) for f in (self.face(n) for n in FACES[:2 * self.dim])
+                                 if f.temperature != "adiabatic"]
+        return self.sigma0 + abs(self.sigma_T) * max(abs(t - self.T_ref) for t in temps)
+
+    @property
+    def dp_laplace(self):
+        """Laplace pressure jump of the drop at rest: sigma0 (d - 1) / R."""
+        return self.sigma0 * (self.dim - 1) / self.radius if self.biphase else 0.0
+
 
     @property
     def name(self):
@@ -360,15 +426,49 @@ def derive(m: CaseModel, source="<dict>", overrides=None) -> Case:
         nu, alpha, v_ref = math.sqrt(H) * H / ph.Re, 0.0, math.sqrt(H)
         gravity = -up * 1.0
         body = 1.0
+    elif ph.flow == "drop":
+        drop = _drop_groups(m, d, size)
+        nu, alpha, v_ref = drop["mu"] / rho0, drop["alpha"], drop["v_ref"]
+        do_energy = ph.Ma is not None
     else:  # conduction: particles held in place, unit diffusivity
         nu, alpha, v_ref = 0.0, 1.0, 0.0
         do_flow, do_energy = False, True
     Lmax = max(size)
     c = max(v_ref / nm.mach, math.sqrt(body * Lmax / nm.delta_rho)) if do_flow else 0.0
+    extra = {}
+    if ph.flow == "drop":
+        r = ph.ratios
+        # the drop's Laplace pressure may change the density by no more than delta_rho
+        dp = drop["sigma0"] * (d - 1) / drop["R"]
+        c = max(c, math.sqrt(dp / (min(1.0, r.rho) * rho0 * nm.delta_rho)))
+        extra = dict(biphase=True, rho0_ph=(rho0, r.rho * rho0), mu_ph=(drop["mu"], r.mu * drop["mu"]),
+                     kappa_ph=(rho0 * cp * alpha, r.kappa * rho0 * cp * alpha), cp_ph=(cp, r.cp * cp),
+                     sigma0=drop["sigma0"], sigma_T=drop["sigma_T"], radius=drop["R"],
+                     sharpness=nm.sharpness * rho0 * c * c / 7.0)
     P0 = rho0 * c * c / 7.0
     T_init = m.initial.T if m.initial.T is not None else ph.T_ref
     return Case(model=m, source=source, dim=d, size=size, dx=dx, h=h, kernel_id=kid, support=support,
                 n_layers=n_layers, rho0=rho0, cp=cp, nu=nu, alpha=alpha, c=c, P0=P0,
                 gravity=tuple(gravity), buoyancy=tuple(buoyancy), T_ref=ph.T_ref, T_init=T_init,
                 periodic=periodic, v_ref=v_ref, do_flow=do_flow, do_energy=do_energy,
-                overrides=dict(overrides or {}))
+                overrides=dict(overrides or {}), **extra)
+
+
+def _drop_groups(m: CaseModel, d, size):
+    """Dimensional inputs of a drop scene from Re = rho U R / mu, Ca = mu U / sigma0, Ma = U R / alpha
+    (ambient properties, rho = 1, U = 1, R the drop radius).  With marangoni, sigma_T < 0 is set so
+    that U is the thermocapillary velocity |sigma_T| |grad T| R / mu of the imposed gradient, read
+    from the y_lo and y_hi wall temperatures."""
+    ph = m.physics
+    R = m.geometry.drop.radius
+    mu = R / ph.Re
+    sigma0 = mu / ph.Ca
+    alpha = R / ph.Ma if ph.Ma is not None else 0.0
+    sigma_T = 0.0
+    if ph.marangoni:
+        lo, hi = m.boundary.y_lo.temperature, m.boundary.y_hi.temperature
+        if "adiabatic" in (lo, hi) or lo == hi:
+            raise CaseError("physics.marangoni: needs different fixed temperatures on y_lo and y_hi (the imposed gradient)")
+        grad = abs(float(hi) - float(lo)) / size[1]
+        sigma_T = -mu / (grad * R)
+    return dict(R=R, mu=mu, sigma0=sigma0, alpha=alpha, sigma_T=sigma_T, v_ref=1.0 if ph.marangoni else 0.0)

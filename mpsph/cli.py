@@ -128,6 +128,9 @@ def cmd_run(args):
         line += (f"; Nu_mean {s['nu_mean']:.4f}, Nu_hot {s['nu_hot']:.4f}, Nu_cold {s['nu_cold']:.4f}, "
                  f"u_max {s['u_max']:.3f} @ y={s['u_max_y']:.3f}, v_max {s['v_max']:.3f} @ x={s['v_max_x']:.3f}"
                  f", steady {s['steady']}")
+    if s.get("dp_laplace"):
+        line += (f"; dp {s['dp_measured']:.5g} against Laplace {s['dp_laplace']:.5g} ({100 * s['dp_error']:+.2f}%), "
+                 f"max |v| {s['v_spurious_max']:.3g}, U* {s['u_star']:.4f}, deformation {s['deformation']:+.4f}")
     print(line)
     print(f"summary: {os.path.join(out, 'summary.json')}")
     return 0

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .particles import FLUID, WALL, T_ADIABATIC, T_DIRICHLET, T_NONE, Particles
+from .particles import FLUID, MIRROR, WALL, T_ADIABATIC, T_DIRICHLET, T_NONE, Particles
 
 
 def _axes(case):
@@ -102,19 +102,46 @@ def _particles(case, x, fluid, gid):
     tbc = np.where(wall, T_ADIABATIC, T_NONE).astype(np.int8)
     Tw = np.zeros(n)
     vw = np.zeros((n, d))
+    kind = np.where(fluid, FLUID, WALL).astype(np.int8)
     for a in range(d):
         for hi, face_name in ((False, "xyz"[a] + "_lo"), (True, "xyz"[a] + "_hi")):
             sel = wall & (axis == a) & (side_hi == hi)
             face = case.face(face_name)
+            if face.type == "symmetry":
+                kind[sel] = MIRROR
             if face.temperature != "adiabatic":
                 tbc[sel] = T_DIRICHLET
                 Tw[sel] = float(face.temperature)
             if face.velocity is not None:
                 vw[sel] = face.velocity
-    T = np.where(tbc == T_DIRICHLET, Tw, case.T_init)
-    return {"x": x, "kind": np.where(fluid, FLUID, WALL).astype(np.int8), "tbc": tbc, "Tw": Tw, "vw": vw,
-            "v": vw.copy(), "wn": wn, "wd": wd, "m": np.full(n, case.rho0 * dx**d), "V": np.full(n, dx**d),
+    T = np.where(tbc == T_DIRICHLET, Tw, _initial_T(case, x))
+    phase = np.where(fluid & _in_drop(case, x), 1, 0).astype(np.int8)
+    rho0 = np.asarray(case.rho0_ph)[phase]
+    return {"x": x, "kind": kind, "tbc": tbc, "Tw": Tw, "vw": vw, "phase": phase,
+            "v": vw.copy(), "wn": wn, "wd": wd, "m": rho0 * dx**d, "V": np.full(n, dx**d), "rho": rho0,
             "T": T, "gid": gid}
+
+
+def _initial_T(case, x):
+    if not case.model.initial.T_linear:
+        return np.full(len(x), case.T_init)
+    lo, hi = case.face("y_lo").temperature, case.face("y_hi").temperature
+    if "adiabatic" in (lo, hi):
+        from .case import CaseError
+        raise CaseError("initial.T_linear: needs fixed temperatures on y_lo and y_hi")
+    return float(lo) + (float(hi) - float(lo)) * np.clip(x[:, 1] / case.size[1], 0.0, 1.0)
+
+
+def _in_drop(case, x):
+    """Lattice points inside the drop: a circle or sphere of radius R, or the ellipse or
+    ellipsoid of the given semi-axes scaled to the same volume."""
+    drop = case.model.geometry.drop
+    if drop is None:
+        return np.zeros(len(x), dtype=bool)
+    R = drop.radius
+    axes = np.asarray(drop.semi_axes if drop.semi_axes is not None else [R] * case.dim, dtype=np.float64)
+    axes *= R / np.prod(axes) ** (1.0 / case.dim)
+    return np.sum(((x - np.asarray(drop.center)) / axes) ** 2, axis=1) < 1.0
 
 
 def _initial_flow(case, p, n_f):
@@ -128,12 +155,16 @@ def _initial_flow(case, p, n_f):
         p.v[:n_f, 0] = -np.cos(k * xf[:, 0]) * np.sin(k * xf[:, 1])
         p.v[:n_f, 1] = np.sin(k * xf[:, 0]) * np.cos(k * xf[:, 1])
         pf = -0.25 * case.rho0 * (np.cos(2 * k * xf[:, 0]) + np.cos(2 * k * xf[:, 1]))
+    if flow == "drop":
+        # start at the Laplace pressure inside, so that no pressure wave crosses the box first
+        pf = np.where(p.phase[:n_f] == 1, case.dp_laplace, 0.0)
     g = np.asarray(case.gravity)
     if np.any(g != 0.0) and flow == "hydrostatic":
         # start from the hydrostatic profile about mid-height, which conserves mass to first order
         mid = 0.5 * np.asarray(case.size)
         pf = case.rho0 * ((xf - mid) @ g)
     p.p[:n_f] = pf
-    p.rho[:] = case.rho0
-    if case.do_flow:   # eq. (4) inverted, with its clamp
-        p.rho[:n_f] = case.rho0 * np.maximum(pf / case.P0 + 1.0, 0.98**7) ** (1.0 / 7.0)
+    if case.do_flow:   # eq. (4) inverted, with its clamp, for each particle's phase
+        rho0 = np.asarray(case.rho0_ph)[p.phase[:n_f]]
+        P0 = np.asarray(case.P0_ph)[p.phase[:n_f]]
+        p.rho[:n_f] = rho0 * np.maximum(pf / P0 + 1.0, 0.98**7) ** (1.0 / 7.0)

@@ -9,6 +9,7 @@ import numpy as np
 
 FLUID = 0
 WALL = 1
+MIRROR = 2       # dummy particle of a symmetry face: free slip, adiabatic
 
 # Wall thermal condition codes
 T_NONE = 0       # fluid
@@ -32,6 +33,8 @@ FIELDS = {
     "gid": (np.int64, False),
     "kind": (np.int8, False),
     "phase": (np.int8, False),     # fluid phase label, constant in time (0 in single-phase scenes)
+    "gc": (np.float64, True),      # colour gradient grad C (bi-phase scenes; eq. 8)
+    "curv": (np.float64, False),   # interface curvature -div n (eqs 9-10), before smoothing
     "tbc": (np.int8, False),       # T_NONE, T_DIRICHLET or T_ADIABATIC
 }
 

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from . import __version__, diagnostics
+from . import __version__, diagnostics, drops
 from .case import RESTART_MUTABLE, restart_mismatch
 from .solver import Simulation
 from .stopping import StopRequests
@@ -90,10 +90,29 @@ def is_steady(values, window, tol):
     return abs(m[0] - m[1]) <= tol * abs(m[0]) and abs(m[1] - m[2]) <= tol * abs(m[0])
 
 
+def measure(sim):
+    """The scene's diagnostics: the cavity's Nusselt numbers and velocity maxima, a drop's
+    position, velocity, shape and pressure jump; None for other scenes."""
+    if diagnostics.is_cavity(sim.case):
+        return diagnostics.cavity(sim)
+    if sim.case.biphase:
+        return drops.measure(sim)
+    return None
+
+
 def monitor_value(sim, diag):
-    if diag is not None:
+    """The quantity of the steady-state test and the progress line: Nu-bar in a cavity, U* of a
+    migrating drop, else the kinetic energy."""
+    if diag is not None and "nu_mean" in diag:
         return diag["nu_mean"]
+    if diag is not None and sim.case.sigma_T != 0.0:
+        return diag["u_star"]
     return diagnostics.kinetic_energy(sim)
+
+
+def drop_row(t, m):
+    """One row of a drop's history: t, centroid, velocity, U*, deformation, dp, largest |v|."""
+    return [t, *m["centroid"], *m["velocity"], m["u_star"], m["deformation"], m["dp_measured"], m["v_spurious_max"]]
 
 
 class Resume:
@@ -152,6 +171,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         sim = Simulation.resume(case, resume.rows, prior, comm) if resume else Simulation(case, comm=comm)
     root = sim.rank == 0
     cavity = diagnostics.is_cavity(case)
+    drop_history = [list(r) for r in np.asarray(prior.get("drop_history", np.zeros((0, 0)))).tolist()]
     prog = Progress(progress and root, rc.log_every, rc.end_time, rc.max_steps, (sim.step_count, sim.t))
     history = [tuple(h) for h in np.asarray(prior.get("history", np.zeros((0, 3)))).tolist()]
     steady = bool(prior.get("steady", False))
@@ -178,6 +198,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         saved_step = sim.step_count
         t0 = time.perf_counter()
         state = {**sim.state(), "history": np.asarray(history, dtype=np.float64).reshape(-1, 3),
+                 "drop_history": np.asarray(drop_history, dtype=np.float64),
                  "steady": steady, "frames": writer.frames if writer else [],
                  "wall_time_s": prior.get("wall_time_s", 0.0) + (time.perf_counter() - wall0),
                  "restarts": prior.get("restarts", -1) + 1}
@@ -203,10 +224,13 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
             sim.step(dt_max)
             fluid_steps += sim.fluid.size
             if sim.step_count % rc.check_every == 0:
-                diag = diagnostics.cavity(sim) if cavity else None
+                diag = measure(sim)
                 mon = monitor_value(sim, diag)
                 history.append((sim.step_count, sim.t, mon))
-                extra = f"Nu {mon:.4f}" if cavity else f"KE {mon:.4g}"
+                if case.biphase:
+                    drop_history.append(drop_row(sim.t, diag))
+                extra = (f"Nu {mon:.4f}" if cavity else f"U* {mon:.4f}" if case.sigma_T != 0.0
+                         else f"KE {mon:.4g}")
                 if rc.steady_tol > 0 and is_steady([hv[2] for hv in history], rc.steady_window, rc.steady_tol):
                     steady = True
             if writer and writer.due(sim.t):
@@ -230,8 +254,10 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     fluid_steps = mpi.allsum(sim.comm, fluid_steps)
     out_time = mpi.allmax(sim.comm, writer.write_time) if writer else 0.0
     ckpt_time = mpi.allmax(sim.comm, ckpt_time)
-    if cavity:
-        diag = diagnostics.cavity(sim)
+    diag = measure(sim)
+    dropd = diag if case.biphase else None
+    if not cavity:
+        diag = None
     summary = {
         "case": case.name,
         "source": case.source,
@@ -278,6 +304,22 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "nu_local_cold": diag["nu_cold_y"].tolist() if diag else None,
         "monitor_history": [list(hv) for hv in history],
     }
+    if dropd is not None:
+        d = case.dim
+        summary.update({
+            "Re": case.model.physics.Re, "Ca": case.model.physics.Ca, "Ma": case.model.physics.Ma,
+            "ratios": case.model.physics.ratios.model_dump(), "radius": case.radius,
+            "R_over_dx": case.radius / case.dx, "sigma0": case.sigma0, "sigma_T": case.sigma_T,
+            "sharpness": case.model.numerics.sharpness, "curvature": case.model.numerics.curvature,
+            "dp_measured": dropd["dp_measured"], "dp_laplace": dropd["dp_laplace"],
+            "dp_error": dropd["dp_measured"] / dropd["dp_laplace"] - 1.0 if dropd["dp_laplace"] else None,
+            "v_spurious_max": dropd["v_spurious_max"], "centroid": dropd["centroid"], "velocity": dropd["velocity"],
+            "u_star": dropd["u_star"], "deformation": dropd["deformation"],
+            "u_star_history": [[r[0], r[2 * d + 1]] for r in drop_history],
+            "drop_history_columns": ["t"] + [f"c{a}" for a in "xyz"[:d]] + [f"v{a}" for a in "xyz"[:d]]
+                                    + ["u_star", "deformation", "dp_measured", "v_max"],
+            "drop_history": drop_history,
+        })
     if out_dir is not None and root:
         summary_io.write(os.path.join(out_dir, "summary.json"), summary)
         marker = os.path.join(out_dir, RESUME_FILE)

@@ -4,9 +4,14 @@ Stage A  number density: V_i = 1 / sum_j W_ij and the EOS (eq. 4) for fluid.
 Stage B  walls (Adami et al. 2012): pressure extrapolated with the body force,
          no-slip velocity and temperature extrapolated linearly through the
          wall surface, from the fluid around each dummy particle.
+Stage C  interface (bi-phase scenes): colour gradient grad C (eq. 8) and grad T; then the
+         curvature div n (eqs 9-10) from the normals of the neighbours, ghosts included,
+         then averaged over the interface.
 Stage D  rates: continuity (eq. 1), momentum (eq. 3) with the Hu & Adams volume
          factor V_i^2 + V_j^2 and the background pressure P0, energy (eq. 5),
-         body force and Boussinesq buoyancy (eq. 11).
+         body force and Boussinesq buoyancy (eq. 11); in bi-phase scenes the
+         inter-particle averages of eq. (2), the CSF force (eq. 6) with the
+         Marangoni stress and the interface sharpness term Theta (DESIGN §4).
 
 Each stage is one module-level function (cached by numba) that loops, in parallel, over
 `items`: the indices of the particles it updates (fluid or walls), so threads share the work
@@ -22,7 +27,7 @@ from numba import njit, prange
 
 from .kernels import dwdq
 from .kernels import w as kw
-from .particles import FLUID, T_DIRICHLET
+from .particles import FLUID, MIRROR, T_DIRICHLET
 
 VISC_HU_ADAMS = 0
 VISC_PAPER = 1
@@ -63,9 +68,10 @@ def eos_inverse(p, rho0, P0):
 
 
 @njit(parallel=True, cache=True)
-def number_density(x, kind, rho, m, start, nbr, items, kid, h, s, r2max, rho0, P0, summation, V, p):
+def number_density(x, kind, phase, rho, m, start, nbr, items, kid, h, s, r2max, rho0, P0, summation, V, p):
     """Stage A: V_i = 1/sum_j W_ij over all neighbours (self included) and p_i from the EOS, fluid only;
-    with `summation` the density is m_i / V_i instead of the integrated continuity equation."""
+    with `summation` the density is m_i / V_i instead of the integrated continuity equation.
+    rho0, P0: per phase (arrays)."""
     w0 = kw(kid, 0.0, s)
     hinv = 1.0 / h
     for k_item in prange(items.shape[0]):
@@ -82,7 +88,8 @@ def number_density(x, kind, rho, m, start, nbr, items, kid, h, s, r2max, rho0, P
         V[i] = 1.0 / acc
         if summation:
             rho[i] = m[i] * acc
-        p[i] = eos(rho[i], rho0, P0)
+        k = phase[i]
+        p[i] = eos(rho[i], rho0[k], P0[k])
 
 
 @njit(parallel=True, cache=True)
@@ -94,7 +101,8 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, items, k
     body acceleration of fluid particle f.  Velocity and a Dirichlet temperature are extrapolated
     linearly through the wall surface: phi_w = phi_wall - (d_w / d_f)(phi_f - phi_wall), with
     d_f the kernel-weighted mean distance of the fluid in front of the wall and the ratio
-    capped (Morris et al. 1997); an adiabatic wall copies the fluid temperature.
+    capped (Morris et al. 1997); an adiabatic wall copies the fluid temperature.  A mirror
+    (symmetry face) extrapolates only the normal velocity and copies the tangential one.
     """
     d = x.shape[1]
     hinv = 1.0 / h
@@ -137,12 +145,21 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, items, k
                 ratio = ratio_cap
             if do_flow:
                 p[i] = sp / sw
-                v[i, 0] = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
-                v[i, 1] = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
-                if d > 2:
-                    v[i, 2] = vw[i, 2] - ratio * (sv2 / sw - vw[i, 2])
+                if kind[i] == MIRROR:
+                    # the fluid's mean velocity with its normal part reflected, scaled by the ratio
+                    m0, m1, m2 = sv0 / sw, sv1 / sw, sv2 / sw
+                    vn = (1.0 + ratio) * (m0 * n0 + m1 * n1 + m2 * n2)
+                    v[i, 0] = m0 - vn * n0
+                    v[i, 1] = m1 - vn * n1
+                    if d > 2:
+                        v[i, 2] = m2 - vn * n2
+                else:
+                    v[i, 0] = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
+                    v[i, 1] = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
+                    if d > 2:
+                        v[i, 2] = vw[i, 2] - ratio * (sv2 / sw - vw[i, 2])
             if do_energy:
-                if tbc[i] == T_DIRICHLET:
+                if tbc[i] == T_DIRICHLET and kind[i] != MIRROR:
                     T[i] = Tw[i] - ratio * (sT / sw - Tw[i])
                 else:
                     T[i] = sT / sw
@@ -157,11 +174,180 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, items, k
 
 
 @njit(parallel=True, cache=True)
-def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
-          pb, mu, kappa, cp, gravity, buoyancy, T_ref, visc_form, do_flow, do_energy, drho, dv, dT, dshift):
+def interface(x, kind, phase, rho, V, T, start, nbr, items, kid, h, s, r2max, do_energy, gc, gT):
+    """Stage C, first pass: the colour gradient of eq. (8),
+    grad C_i = (1/V_i) sum_{j other phase} (V_i^2 + V_j^2) rho_i / (rho_i + rho_j) grad_i W_ij,
+    pointing into the other phase, and grad T_i = sum_j (T_j - T_i) V_j grad_i W_ij (for the
+    Marangoni stress).  Wall particles carry no colour."""
+    d = x.shape[1]
+    hinv = 1.0 / h
+    for k_item in prange(items.shape[0]):
+        i = items[k_item]
+        if kind[i] != FLUID:
+            continue
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+        Vi, Vi2, rhoi, Ti, phi = V[i], V[i] * V[i], rho[i], T[i], phase[i]
+        c0 = 0.0
+        c1 = 0.0
+        c2 = 0.0
+        t0 = 0.0
+        t1 = 0.0
+        t2 = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+            if rr >= r2max:
+                continue
+            fij = dwdq(kid, np.sqrt(rr) * hinv, s) * hinv / np.sqrt(rr)
+            if kind[j] == FLUID and phase[j] != phi:
+                f = (Vi2 + V[j] * V[j]) / Vi * rhoi / (rhoi + rho[j]) * fij
+                c0 += f * d0
+                c1 += f * d1
+                c2 += f * d2
+            if do_energy:
+                f = (T[j] - Ti) * V[j] * fij
+                t0 += f * d0
+                t1 += f * d1
+                t2 += f * d2
+        gc[i, 0] = c0
+        gc[i, 1] = c1
+        gT[i, 0] = t0
+        gT[i, 1] = t1
+        if d > 2:
+            gc[i, 2] = c2
+            gT[i, 2] = t2
+
+
+CURV_CORRECTED = 0
+CURV_PAPER = 1
+CURVATURE_FORMS = {"corrected": CURV_CORRECTED, "paper": CURV_PAPER}
+
+
+@njit(parallel=True, cache=True)
+def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, threshold, form, curv):
+    """Stage C, second pass: the curvature -div n from the normals n_j* = lambda_ij n_j of the
+    neighbours whose |grad C| exceeds `threshold` as |grad C_i| must (0 otherwise), lambda_ij = -1
+    across phases (eq. 10), with A = sum_j (n_j* - n_i) (x) grad_i W_ij V_j:
+      CURV_PAPER, eq. (9): d tr(A) / sum_j |r_ij . grad_i W_ij| V_j, which assumes the neighbours
+        fill the kernel isotropically; in the band of interface particles they do not, and the
+        curvature of a circle comes out 10% too large at every resolution;
+      CURV_CORRECTED: tr(A M^-1), M = sum_j (x_j - x_i) (x) grad_i W_ij V_j, the same sum with the
+        kernel gradient corrected on the neighbours present (exact for a linear n field).
+    With n pointing out of its own phase the curvature is negative on the convex side, so that
+    sigma curv grad C pulls both sides toward the centre of curvature."""
+    d = x.shape[1]
+    hinv = 1.0 / h
+    t2 = threshold * threshold
+    for k_item in prange(items.shape[0]):
+        i = items[k_item]
+        curv[i] = 0.0
+        if kind[i] != FLUID:
+            continue
+        g2 = gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2) ** 2
+        if g2 <= t2:
+            continue
+        gi = np.sqrt(g2)
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+        ni = np.zeros(3)
+        for a in range(d):
+            ni[a] = gc[i, a] / gi
+        A = np.zeros((3, 3))
+        M = np.zeros((3, 3))
+        den = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            if kind[j] != FLUID:
+                continue
+            gj2 = gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2) ** 2
+            if gj2 <= t2:
+                continue
+            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+            if rr >= r2max:
+                continue
+            fV = dwdq(kid, np.sqrt(rr) * hinv, s) * hinv / np.sqrt(rr) * V[j]
+            lam = 1.0 if phase[j] == phase[i] else -1.0
+            gj = np.sqrt(gj2)
+            dv = (d0, d1, d2)
+            for a in range(d):
+                dn = lam * gc[j, a] / gj - ni[a]
+                for b in range(d):
+                    A[a, b] += dn * dv[b] * fV
+                    M[a, b] -= dv[a] * dv[b] * fV
+            den += abs(rr * fV)
+        if den == 0.0:
+            continue
+        if form == CURV_PAPER:
+            curv[i] = -d * (A[0, 0] + A[1, 1] + A[2, 2]) / den
+        else:
+            curv[i] = -trace_solve(A, M, d)
+
+
+@njit(parallel=True, cache=True)
+def smooth_curvature(x, kind, phase, V, gc, curv, start, nbr, items, kid, h, s, r2max, out):
+    """Stage C, third pass: the curvature averaged over the interface particles around i,
+    weighted by W |grad C| V and with the sign of the other phase reversed.  Each side of the
+    interface sees the curvature of its own layer, 1/(R -+ dx/2) on a circle, and a particle
+    is in balance when the pressure jump equals sigma times its own curvature: unaveraged, the
+    jump settles at the outer side's sigma/(R + dx/2), dx/2R low at every resolution."""
+    hinv = 1.0 / h
+    w0 = kw(kid, 0.0, s)
+    for k_item in prange(items.shape[0]):
+        i = items[k_item]
+        out[i] = 0.0
+        if kind[i] != FLUID or curv[i] == 0.0:
+            continue
+        gi = np.sqrt(gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2) ** 2)
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+        wi = w0 * gi * V[i]
+        num = curv[i] * wi
+        den = wi
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            if kind[j] != FLUID or curv[j] == 0.0:
+                continue
+            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+            if rr >= r2max:
+                continue
+            wj = kw(kid, np.sqrt(rr) * hinv, s) * np.sqrt(gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2) ** 2) * V[j]
+            num += (curv[j] if phase[j] == phase[i] else -curv[j]) * wj
+            den += wj
+        out[i] = num / den
+
+
+@njit(inline="always", cache=True)
+def trace_solve(A, M, d):
+    """tr(A M^-1) for the leading d x d blocks (d = 2 or 3), by the adjugate."""
+    if d == 2:
+        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        return (A[0, 0] * M[1, 1] - A[0, 1] * M[1, 0] - A[1, 0] * M[0, 1] + A[1, 1] * M[0, 0]) / det
+    c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
+    c01 = M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2]
+    c02 = M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]
+    c10 = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
+    c11 = M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]
+    c12 = M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]
+    c20 = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]
+    c21 = M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1]
+    c22 = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+    det = M[0, 0] * c00 + M[0, 1] * c10 + M[0, 2] * c20
+    # (M^-1)_ba = c_ba / det (the adjugate's rows are the cofactors transposed)
+    t = (A[0, 0] * c00 + A[0, 1] * c10 + A[0, 2] * c20 + A[1, 0] * c01 + A[1, 1] * c11 + A[1, 2] * c21
+         + A[2, 0] * c02 + A[2, 1] * c12 + A[2, 2] * c22)
+    return t / det
+
+
+@njit(parallel=True, cache=True)
+def rates(x, v, vw, kind, phase, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
+          pb, mu_ph, kappa_ph, cp_ph, rho0_ph, gravity, buoyancy, T_ref, visc_form, do_flow, do_energy,
+          biphase, gc, curv, gT, sigma0, sigma_T, sharpness, drho, dv, dT, dshift):
     """Stage D: d(rho)/dt (eq. 1), dv/dt (eq. 3) and dT/dt (eq. 5) of every owned fluid particle,
-    and dshift = -(1/m_i) sum_j (V_i^2 + V_j^2) grad W, the transport acceleration per unit
-    background pressure.  `pb` is the background pressure acting in the momentum equation.
+    and dshift = -(rho0_i / rho0_ambient)(1/m_i) sum_j (V_i^2 + V_j^2) grad W, the transport
+    acceleration per unit background pressure (the same for both phases: the background pressure
+    of a phase scales with its density).  `pb` is the background pressure acting in the momentum
+    equation.  Properties are per phase; across phases mu and kappa take the harmonic means of
+    eq. (2).  With `biphase`: the CSF force (sigma_i curv_i n_i + (I - n_i n_i) sigma_T grad T_i)
+    |grad C_i| V_i / m_i, sigma_i = sigma0 + sigma_T (T_i - T_ref), and the sharpness term
+    Theta_i = -(sharpness / m_i) sum_{j other phase} (V_i^2 + V_j^2) grad_i W_ij.
 
     visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris 1997);
     VISC_PAPER: eq. (3)'s (2 + d) mu (r_ij . v_ij) / (r^2 + eps^2) (V_i^2 + V_j^2) grad W, whose fourth
@@ -171,7 +357,9 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
     eps2 = 1e-4 * h * h                 # (0.01 h)^2
     hinv = 1.0 / h
     paper = visc_form == VISC_PAPER
-    visc = (2.0 + d) * mu if paper else mu
+    vfac = (2.0 + d) if paper else 1.0
+    g2 = gravity[2] if d > 2 else 0.0
+    b2 = buoyancy[2] if d > 2 else 0.0
     for k_item in prange(items.shape[0]):
         i = items[k_item]
         if kind[i] != FLUID:
@@ -179,7 +367,9 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
         xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
         vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2)
         Vi2 = V[i] * V[i]
-        pi, rhoi, Ti = p[i], rho[i], T[i]
+        pi, rhoi, Ti, phi = p[i], rho[i], T[i], phase[i]
+        mui, kappai = mu_ph[phi], kappa_ph[phi]
+        visc = vfac * mui
         acc_rho = 0.0
         acc_T = 0.0
         a0 = 0.0
@@ -188,6 +378,9 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
         s0 = 0.0
         s1 = 0.0
         s2 = 0.0
+        th0 = 0.0
+        th1 = 0.0
+        th2 = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
@@ -199,6 +392,14 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
             fij = g * (rr + eps2) * inv            # (1/r) dW/dr: grad_i W_ij = fij * (x_i - x_j)
             fs = g * rr * inv                      # fij * r^2 / (r^2 + eps^2)
             vt = Vi2 + V[j] * V[j]
+            cross = biphase and phase[j] != phi and kind[j] == FLUID
+            if cross:                              # eq. (2): harmonic means across the interface
+                muj = mu_ph[phase[j]]
+                visc = vfac * 2.0 * mui * muj / (mui + muj)
+                vf = vt * fij
+                th0 += vf * d0
+                th1 += vf * d1
+                th2 += vf * d2
             if do_flow:
                 u0 = vi0 - v[j, 0]
                 u1 = vi1 - v[j, 1]
@@ -225,18 +426,57 @@ def rates(x, v, vw, kind, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
                 s1 += vf * d1
                 s2 += vf * d2
             if do_energy:
-                acc_T += (Ti - T[j]) * vt * fs
+                if cross:
+                    kj = kappa_ph[phase[j]]
+                    acc_T += 2.0 * kj / (kappai + kj) * (Ti - T[j]) * vt * fs
+                else:
+                    acc_T += (Ti - T[j]) * vt * fs
+            if cross:
+                visc = vfac * mui
         if do_flow:
             drho[i] = rhoi * acc_rho
             mi = m[i]
             dTb = Ti - T_ref
-            dv[i, 0] = a0 / mi + gravity[0] + buoyancy[0] * dTb
-            dv[i, 1] = a1 / mi + gravity[1] + buoyancy[1] * dTb
-            dshift[i, 0] = -s0 / mi
-            dshift[i, 1] = -s1 / mi
+            f0 = a0 / mi + gravity[0] + buoyancy[0] * dTb
+            f1 = a1 / mi + gravity[1] + buoyancy[1] * dTb
+            f2 = a2 / mi + g2 + b2 * dTb
+            if biphase:
+                # per unit mass as the pressure term has it, V_i / m_i: with 1 / rho_i the drop's
+                # compression (rho / rho0 = 1 + dp / (rho c^2)) would weaken the force against it
+                q0, q1, q2 = csf(i, gc, gT, curv, Ti, mi / V[i], sigma0, sigma_T, T_ref)
+                f0 += q0 - sharpness * th0 / mi
+                f1 += q1 - sharpness * th1 / mi
+                f2 += q2 - sharpness * th2 / mi
+            heavy = rho0_ph[phi] / rho0_ph[0]
+            dv[i, 0] = f0
+            dv[i, 1] = f1
+            dshift[i, 0] = -s0 / mi * heavy
+            dshift[i, 1] = -s1 / mi * heavy
             if d > 2:
-                dv[i, 2] = a2 / mi + gravity[2] + buoyancy[2] * dTb
-                dshift[i, 2] = -s2 / mi
+                dv[i, 2] = f2
+                dshift[i, 2] = -s2 / mi * heavy
         if do_energy:
             # one phase: the harmonic mean of equal conductivities is the conductivity itself
-            dT[i] = kappa * acc_T / (m[i] * cp)
+            dT[i] = kappai * acc_T / (m[i] * cp_ph[phi])
+
+
+@njit(inline="always", cache=True)
+def csf(i, gc, gT, curv, Ti, rhoi, sigma0, sigma_T, T_ref):
+    """The surface force per unit mass on particle i: CSF (eq. 6) with sigma(T) of eq. (11) plus
+    the Marangoni stress (I - n n) sigma_T grad T, both times |grad C_i| / rho_i, rho_i = m_i / V_i."""
+    c0, c1, c2 = gc[i, 0], gc[i, 1], comp(gc, i, 2)
+    g = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    if g == 0.0:
+        return 0.0, 0.0, 0.0
+    sig = sigma0 + sigma_T * (Ti - T_ref)
+    k = sig * curv[i] / rhoi
+    q0, q1, q2 = k * c0, k * c1, k * c2
+    if sigma_T != 0.0:
+        n0, n1, n2 = c0 / g, c1 / g, c2 / g
+        t0, t1, t2 = gT[i, 0], gT[i, 1], comp(gT, i, 2)
+        tn = t0 * n0 + t1 * n1 + t2 * n2
+        m = sigma_T * g / rhoi
+        q0 += m * (t0 - tn * n0)
+        q1 += m * (t1 - tn * n1)
+        q2 += m * (t2 - tn * n2)
+    return q0, q1, q2

@@ -33,6 +33,12 @@ PARTITION_REFINE = 4
 # stages, measured on cavity2d), for the load balance; a multiple of 1/4 keeps the sums exact
 WALL_WEIGHT = 0.25
 
+# dt limit of capillary waves (Brackbill et al. 1992): dt <= CAPILLARY_NUMBER sqrt(rho_mean h^3 / (2 pi sigma))
+CAPILLARY_NUMBER = 0.25
+# a normal enters the curvature (eq. 9) where |grad C| exceeds this, in units of 1/h: farther
+# from the interface the colour gradient is the tail of the kernel and its direction noise
+CURVATURE_THRESHOLD = 0.03
+
 # default background pressure of the transport velocity, in units of P0 = rho0 c^2 / 7 (about 2 rho0 c^2):
 # Taylor-Green at dx = 1/50: decay rate 3.3% above exact with it, 7.4% with 7 P0, 45% with the
 # paper's P0 in the momentum equation (tests/test_tgv.py measures it)
@@ -109,6 +115,11 @@ class Simulation:
         self._next_balance = self.rebalance_every
         self.gravity = np.asarray(case.gravity, dtype=np.float64)
         self.buoyancy = np.asarray(case.buoyancy, dtype=np.float64)
+        # per-phase properties (one entry in single-phase scenes), indexed by the phase label
+        self.rho0_ph, self.P0_ph = np.asarray(case.rho0_ph), np.asarray(case.P0_ph)
+        self.mu_ph = np.asarray(case.mu_ph if case.biphase else (case.mu,))
+        self.kappa_ph = np.asarray(case.kappa_ph if case.biphase else (case.kappa,))
+        self.cp_ph = np.asarray(case.cp_ph if case.biphase else (case.cp,))
         self.reorder = reorder
         self.t = 0.0
         self.step_count = 0
@@ -151,6 +162,8 @@ class Simulation:
         self.dv = np.zeros((n_own, d))
         self.dT = np.zeros(n_own)
         self.dshift = np.zeros((n_own, d))
+        self.curv = np.zeros(n_own)
+        self.gT = np.zeros((n_own, d))
 
     def _mine(self, x):
         y = x.copy()
@@ -223,21 +236,31 @@ class Simulation:
         """Stages A and B: ghosts, volumes, pressure and wall fields current for the state held."""
         c, p = self.case, self.p
         self.halo.update(p, ("x", "v", "rho", "T"))
-        scheme.number_density(p.x, p.kind, p.rho, p.m, *self._args(self.fluid), c.rho0, c.P0, self.summation, p.V, p.p)
+        scheme.number_density(p.x, p.kind, p.phase, p.rho, p.m, *self._args(self.fluid), self.rho0_ph, self.P0_ph,
+                              self.summation, p.V, p.p)
         # the wall stage reads the pressure (and summation density) of fluid ghosts
         self.halo.update(p, ("p", "rho") if self.summation else ("p",))
         scheme.walls(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m,
                      *self._args(self.walls), self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, WALL_RATIO_CAP,
                      c.do_flow, c.do_energy)
         self.halo.update(p, ("V", "p", "rho", "v", "T"))
+        if c.biphase:   # stage C: the curvature reads the normals of ghosts, its average their curvature
+            scheme.interface(p.x, p.kind, p.phase, p.rho, p.V, p.T, *self._args(self.fluid), c.do_energy, p.gc, self.gT)
+            self.halo.update(p, ("gc",))
+            scheme.curvature(p.x, p.kind, p.phase, p.V, p.gc, *self._args(self.fluid), CURVATURE_THRESHOLD / c.h,
+                             scheme.CURVATURE_FORMS[c.model.numerics.curvature], p.curv)
+            self.halo.update(p, ("curv",))
+            scheme.smooth_curvature(p.x, p.kind, p.phase, p.V, p.gc, p.curv, *self._args(self.fluid), self.curv)
 
     def evaluate(self):
-        """The rates of the state held (stages A, B and D)."""
+        """The rates of the state held (stages A to D)."""
         c, p = self.case, self.p
         self.refresh()
-        scheme.rates(p.x, p.v, p.vw, p.kind, p.rho, p.p, p.T, p.V, p.m,
-                     *self._args(self.fluid), self.pb_momentum, c.mu, c.kappa, c.cp, self.gravity, self.buoyancy, c.T_ref, self.visc_form,
-                     c.do_flow, c.do_energy, self.drho, self.dv, self.dT, self.dshift)
+        scheme.rates(p.x, p.v, p.vw, p.kind, p.phase, p.rho, p.p, p.T, p.V, p.m,
+                     *self._args(self.fluid), self.pb_momentum, self.mu_ph, self.kappa_ph, self.cp_ph, self.rho0_ph,
+                     self.gravity, self.buoyancy, c.T_ref, self.visc_form, c.do_flow, c.do_energy,
+                     c.biphase, p.gc, self.curv, self.gT, c.sigma0, c.sigma_T, c.sharpness,
+                     self.drho, self.dv, self.dT, self.dshift)
 
     # -- time step ---------------------------------------------------------------
     def time_step(self):
@@ -252,12 +275,17 @@ class Simulation:
                 v2, a2 = (float(q) for q in mpi.allmax(self.comm, np.array([v2, a2])))
             vmax, amax = math.sqrt(v2), math.sqrt(a2)
             limits["acoustic"] = cfl * c.h / (c.c + vmax)
-            if c.nu > 0:
-                limits["viscous"] = VISCOUS_NUMBER * c.h**2 / c.nu
+            nu = max(mu / r for mu, r in zip(self.mu_ph, self.rho0_ph))
+            if nu > 0:
+                limits["viscous"] = VISCOUS_NUMBER * c.h**2 / nu
             if amax > 0:
                 limits["force"] = FORCE_NUMBER * math.sqrt(c.h / amax)
         if c.do_energy and c.alpha > 0:
-            limits["diffusion"] = DIFFUSION_NUMBER * c.h**2 / c.alpha
+            alpha = max(k / (r * cp) for k, r, cp in zip(self.kappa_ph, self.rho0_ph, self.cp_ph))
+            limits["diffusion"] = DIFFUSION_NUMBER * c.h**2 / alpha
+        if c.biphase and c.sigma_max > 0:
+            rho_mean = float(np.mean(self.rho0_ph))
+            limits["capillary"] = CAPILLARY_NUMBER * math.sqrt(rho_mean * c.h**3 / (2.0 * math.pi * c.sigma_max))
         self.dt_limits = limits
         return min(limits.values())
 

@@ -1,5 +1,6 @@
 """The README's case-file reference lists every key the validator accepts, and only those."""
 import re
+import typing
 from pathlib import Path
 
 from mpsph import case as C
@@ -10,6 +11,9 @@ README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
 def keys(model, prefix=""):
     for name, field in model.model_fields.items():
         ann = field.annotation
+        inner = [a for a in typing.get_args(ann) if isinstance(a, type) and issubclass(a, C._Strict)]
+        if inner:   # an optional table, e.g. geometry.drop
+            ann = inner[0]
         if isinstance(ann, type) and issubclass(ann, C._Strict):
             sub = "<face>." if ann is C.Face else f"{name}."
             if ann is C.Boundary:

@@ -1,0 +1,41 @@
+"""Diagnostics of the drop scenes (DESIGN §8): the drop's centroid and velocity (mass-weighted
+over its particles), its deformation, the pressure jump across the interface against Laplace's
+and the largest velocity (the spurious currents of a drop at rest).  Sums over ranks are for
+diagnostics only (their order depends on the rank count)."""
+import numpy as np
+
+from mpsph.decomposition import comm as mpi
+
+# the pressure jump is measured this many kernel supports (h units) away from the interface
+AWAY = 3.0
+
+
+def measure(sim):
+    """{centroid, velocity, u_star, deformation, dp_measured, dp_laplace, v_spurious_max} of the
+    drop; u_star = |v_drop| / U, U = 1 the velocity unit of drop scenes."""
+    c, p, f = sim.case, sim.p, sim.fsel
+    d = c.dim
+    x, v, m, ph = p.x[f], p.v[f], p.m[f], p.phase[f]
+    drop = ph == 1
+    md, xd = m[drop], x[drop]
+    mass = float(mpi.allsum(sim.comm, np.array([md.sum()]))[0])
+    mx = mpi.allsum(sim.comm, md @ xd)
+    mv = mpi.allsum(sim.comm, md @ v[drop])
+    centre = mx / mass
+    vel = mv / mass
+    rel = xd - centre
+    second = mpi.allsum(sim.comm, (md[:, None] * rel).T @ rel) / mass
+    # deformation (a_x - a_y) / (a_x + a_y) from the moments along x and y: signed, so that an
+    # oscillation about the circle crosses zero every half period
+    ax, ay = np.sqrt(second[0, 0]), np.sqrt(second[1, 1])
+    r = np.sqrt(np.einsum("ij,ij->i", x - centre, x - centre))
+    away = AWAY * c.h
+    inside = drop & (r < c.radius - away)
+    outside = ~drop & (r > c.radius + away)
+    sums = mpi.allsum(sim.comm, np.array([p.p[f][inside].sum(), inside.sum(), p.p[f][outside].sum(), outside.sum()],
+                                         dtype=np.float64))
+    dp = sums[0] / sums[1] - sums[2] / sums[3] if sums[1] > 0 and sums[3] > 0 else float("nan")
+    speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v), initial=0.0)))
+    return {"centroid": centre.tolist(), "velocity": vel.tolist(), "u_star": float(np.linalg.norm(vel)),
+            "deformation": float((ax - ay) / (ax + ay)), "dp_measured": float(dp), "dp_laplace": c.dp_laplace,
+            "v_spurious_max": float(mpi.allmax(sim.comm, speed))}
