@@ -42,7 +42,8 @@ def first_difference(a, b, steps, every):
 
 
 SCENES = [("cavity2d", ["geometry.resolution=20"]), ("cavity3d", ["geometry.resolution=10"]),
-          ("tgv2d", ["geometry.resolution=24"])]
+          ("tgv2d", ["geometry.resolution=24"]), ("laplace2d", ["geometry.resolution=20"]),
+          ("droplet2d", ["geometry.resolution=16"])]
 
 
 @pytest.mark.parametrize("case,sets", SCENES, ids=[c for c, _ in SCENES])
