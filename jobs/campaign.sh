@@ -1,7 +1,8 @@
 #!/bin/bash
-# The validation campaign: jobs/verify.py (verification scenes against analytic solutions) and
-# jobs/validate_cavity2d.py (heated cavity against de Vahl Davis), which regenerate the reports in
-# docs/validation/.  Locally the two run one after the other; with --slurm each is one sbatch job.
+# The validation campaign: jobs/verify.py (verification scenes against analytic solutions),
+# jobs/validate_cavity2d.py (heated cavity against de Vahl Davis) and jobs/validate_droplet.py
+# (drops: migration against the Stokes limits, Laplace pressure), which regenerate the reports in
+# docs/validation/.  Locally they run one after the other; with --slurm each is one sbatch job.
 #
 #   jobs/campaign.sh [--slurm] [-- VALIDATE_ARGS...]
 #   jobs/campaign.sh                                   # locally, the default campaign
@@ -12,7 +13,7 @@
 # with --slurm:
 #   MPSPH_SUBMIT    submit command (default sbatch; may carry options: "sbatch --partition=short")
 #   CAMPAIGN_CPUS   cpus-per-task of each job (default 4): verify.py's numba threads, and the runs
-#                   validate_cavity2d.py keeps going at a time (--jobs), one thread each
+#                   the validate_*.py jobs keep going at a time (--jobs), one thread each
 #   CAMPAIGN_TIME   time limit of each job (default 12:00:00)
 #   CAMPAIGN_LOGS   folder of the jobs' logs (default runs/campaign; relative to the repository)
 set -euo pipefail
@@ -31,7 +32,7 @@ while (($#)); do
 done
 PYTHON=${PYTHON:-$ROOT/.venv/bin/python}
 [[ -x $PYTHON ]] || die "python '$PYTHON' not found: run 'make venv' or set PYTHON"
-reports="docs/validation/verification.md, docs/validation/cavity2d.md (+ cavity2d.png; kept summaries in docs/validation/data/cavity2d/)"
+reports="docs/validation/verification.md, docs/validation/cavity2d.md, docs/validation/droplet.md (+ their .png; kept summaries in docs/validation/data/)"
 
 if ((slurm)); then
   submit=${MPSPH_SUBMIT:-sbatch}
@@ -45,7 +46,9 @@ if ((slurm)); then
   verify=$($submit "${opts[@]}" --job-name=mpsph-verify --wrap="$(printf '%q ' "$PYTHON" jobs/verify.py)")
   validate=$($submit "${opts[@]}" --job-name=mpsph-validate-cavity2d \
     --wrap="$(printf '%q ' "$PYTHON" jobs/validate_cavity2d.py --jobs "$cpus" "$@")")
-  echo "submitted jobs $verify (verify.py) and $validate (validate_cavity2d.py); logs in $logs/"
+  drops=$($submit "${opts[@]}" --job-name=mpsph-validate-droplet \
+    --wrap="$(printf '%q ' "$PYTHON" jobs/validate_droplet.py --jobs "$cpus")")
+  echo "submitted jobs $verify (verify.py), $validate (validate_cavity2d.py) and $drops (validate_droplet.py); logs in $logs/"
   echo "when they finish, the reports are in $reports"
   exit 0
 fi
@@ -53,5 +56,6 @@ fi
 status=0
 "$PYTHON" jobs/verify.py || { echo "campaign.sh: jobs/verify.py failed" >&2; status=1; }
 "$PYTHON" jobs/validate_cavity2d.py "$@" || { echo "campaign.sh: jobs/validate_cavity2d.py failed" >&2; status=1; }
+"$PYTHON" jobs/validate_droplet.py || { echo "campaign.sh: jobs/validate_droplet.py failed" >&2; status=1; }
 echo "reports: $reports"
 exit "$status"

@@ -129,19 +129,20 @@ def test_walltime_and_threads_passed_to_mpsph(name, env, expect, tmp_path):
     assert line == [f"threads=3 args: run {CASE} --out {tmp_path / 'out'}{expect}"], r.stdout
 
 
-def test_campaign_submits_both_jobs(tmp_path):
+def test_campaign_submits_every_job(tmp_path):
     log = tmp_path / "sbatch.log"
     env = job_env(tmp_path, MPSPH_SUBMIT=script(tmp_path / "sbatch", f'echo "$*" >> "{log}"\necho 7\n'),
                   CAMPAIGN_CPUS="3", CAMPAIGN_LOGS=str(tmp_path / "logs"))
     r = run(["bash", "jobs/campaign.sh", "--slurm", "--", "--ra", "1e3"], env)
     assert r.returncode == 0, r.stderr
     subs = log.read_text().splitlines()
-    assert len(subs) == 2
+    assert len(subs) == 3
     assert "--wrap=" in subs[0] and subs[0].rstrip().endswith("jobs/verify.py")
     assert subs[1].rstrip().endswith("jobs/validate_cavity2d.py --jobs 3 --ra 1e3")
+    assert subs[2].rstrip().endswith("jobs/validate_droplet.py --jobs 3")
     assert all("--cpus-per-task=3" in s and "--export=ALL,NUMBA_NUM_THREADS=3" in s for s in subs)
     assert (tmp_path / "logs").is_dir()
-    assert "docs/validation/verification.md" in r.stdout and "docs/validation/cavity2d.md" in r.stdout
+    assert all(f"docs/validation/{d}.md" in r.stdout for d in ("verification", "cavity2d", "droplet"))
 
 
 def test_scripts_parse():

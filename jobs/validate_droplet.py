@@ -1,0 +1,315 @@
+"""Validation campaign for the drop scenes: thermocapillary migration U*(t) in 2D and 3D against
+the unbounded Stokes limits, and the Laplace pressure and spurious currents of a drop at rest
+against resolution, the sharpness term and the density ratio.
+
+    .venv/bin/python jobs/validate_droplet.py                  # run what is missing, 2 at a time
+    .venv/bin/python jobs/validate_droplet.py --only laplace   # one group: migration2d, migration3d, laplace, ratios
+    .venv/bin/python jobs/validate_droplet.py --report-only    # rebuild the report from the kept summaries
+
+Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
+thread each; its output lands in runs/validation/droplet/, its summary.json is kept (committed)
+in docs/validation/data/droplet/, and the report is written from all kept summaries to
+docs/validation/droplet.md (+ droplet.png).
+"""
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "runs" / "validation" / "droplet"
+KEPT = ROOT / "docs" / "validation" / "data" / "droplet"
+DOC = ROOT / "docs" / "validation" / "droplet.md"
+SHARPNESS = 0.01     # the Theta runs: epsilon = 0.01 P0
+
+# name -> (group, case, settings)
+CAMPAIGN = {
+    **{f"m2_r{r}": ("migration2d", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0"]) for r in (20, 30, 40)},
+    "d3_r12": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5"]),
+    "d3_r16": ("migration3d", "droplet3d", ["geometry.resolution=16", "run.end_time=1.0"]),
+    **{f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"]) for r in (20, 30, 40, 60)},
+    **{f"l2_r{r}_theta": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0",
+                                                   f"numerics.sharpness={SHARPNESS}"]) for r in (20, 30, 40, 60)},
+    **{f"l2_r30_rho{k}": ("ratios", "laplace2d", ["geometry.resolution=30", "run.end_time=3.0",
+                                                  f"physics.ratios.rho={k}.0"]) for k in (2, 10, 100)},
+    **{f"o2_r{r}": ("oscillation", "oscillation2d", [f"geometry.resolution={r}", "run.end_time=15.0"]) for r in (30, 40)},
+}
+
+
+def periods(s):
+    """Periods of the n = 2 oscillation from the zero crossings of the signed deformation, one
+    per pair of crossings two apart (a full period each), in units of Lamb's period."""
+    t, D = column(s, "t"), column(s, "deformation")
+    z = [t[i] - D[i] * (t[i + 1] - t[i]) / (D[i + 1] - D[i]) for i in range(len(D) - 1) if D[i] * D[i + 1] < 0]
+    rho = s["ratios"]["rho"]
+    omega = math.sqrt(6.0 * s["sigma0"] / ((1.0 + rho) * s["radius"] ** 3))
+    return [(z[k + 2] - z[k]) / (2 * math.pi / omega) for k in range(len(z) - 2)]
+
+
+def stokes_2d(mu_r, k_r):
+    """U / U_R of a circular drop in an unbounded linear temperature field, Stokes flow and pure
+    conduction (derived in the report): 1 / (2 (1 + mu_r)(1 + k_r))."""
+    return 1.0 / (2.0 * (1.0 + mu_r) * (1.0 + k_r))
+
+
+def stokes_3d(mu_r, k_r):
+    """Young, Goldstein & Block (1959): 2 / ((2 + 3 mu_r)(2 + k_r))."""
+    return 2.0 / ((2.0 + 3.0 * mu_r) * (2.0 + k_r))
+
+
+def one(name):
+    group, case, sets = CAMPAIGN[name]
+    out = RUNS / name
+    cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads", "1",
+           "--out", str(out), "--set", "run.log_every=2000", "--set", "output.interval=0"]
+    for s in sets:
+        cmd += ["--set", s]
+    t0 = time.time()
+    RUNS.mkdir(parents=True, exist_ok=True)
+    with open(str(out) + ".log", "w") as log:
+        r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ, NUMBA_NUM_THREADS="1"))
+    print(f"{name}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
+    if r.returncode == 0:
+        keep(name)
+    return r.returncode
+
+
+def keep(name):
+    KEPT.mkdir(parents=True, exist_ok=True)
+    (KEPT / f"{name}.json").write_text((RUNS / name / "summary.json").read_text())
+
+
+def load_all():
+    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("*.json"))}
+
+
+def column(s, name):
+    cols = s["drop_history_columns"]
+    return np.array([r[cols.index(name)] for r in s["drop_history"]])
+
+
+PLATEAU = (1.0, 2.0)   # t U_R / R: past the start-up, before the hot wall slows the drop
+
+
+def plateau(s):
+    """U* at the end of the run and its mean over PLATEAU (the particle noise on U* is about
+    +-0.01, so a mean, not a peak)."""
+    t, u = column(s, "t") / s["radius"], column(s, "u_star")
+    w = (t >= PLATEAU[0]) & (t <= PLATEAU[1])
+    return float(u[-1]), (float(u[w].mean()) if t[-1] >= PLATEAU[1] else float("nan"))
+
+
+# -- the 2D Stokes limit, checked numerically ----------------------------------------------
+def check_stokes_2d(mu_r=0.5, k_r=0.5):
+    """Residuals of the derived 2D solution: the biharmonic equation inside and outside, the
+    interface conditions (kinematic, tangential velocity, tangential stress with the Marangoni
+    stress) and the temperature conditions, by finite differences of the closed forms."""
+    R, G, mu_o, sig_T = 1.0, 1.0, 1.0, -1.0
+    mu_i = mu_r * mu_o
+    A = 2 * G / (1 + k_r)                                  # interior temperature gradient
+    U = -sig_T * A * R / (4 * (mu_o + mu_i))               # the derived migration velocity
+    a, b, dd = -U / R**2, 2 * U, U * R**2
+    psi_i = lambda r, t: (a * r**3 + b * r) * np.sin(t)    # noqa: E731
+    psi_o = lambda r, t: dd / r * np.sin(t)                # noqa: E731
+    T_i = lambda r, t: A * r * np.cos(t)                   # noqa: E731
+    T_o = lambda r, t: (G * r + (A - G) * R**2 / r) * np.cos(t)   # noqa: E731
+    e = 1e-4
+
+    def vel(psi, r, t):
+        ur = (psi(r, t + e) - psi(r, t - e)) / (2 * e) / r
+        ut = -(psi(r + e, t) - psi(r - e, t)) / (2 * e)
+        return ur, ut
+
+    def tau(psi, r, t, mu):   # mu (r d(u_t / r)/dr + (1/r) du_r/dtheta)
+        f = lambda rr, tt: vel(psi, rr, tt)[1] / rr        # noqa: E731
+        dr = (f(r + e, t) - f(r - e, t)) / (2 * e)
+        dth = (vel(psi, r, t + e)[0] - vel(psi, r, t - e)[0]) / (2 * e)
+        return mu * (r * dr + dth / r)
+
+    def biharmonic(psi, x, y):
+        h = 2e-2
+        f = lambda X, Y: psi(np.hypot(X, Y), np.arctan2(Y, X))  # noqa: E731
+        lap = lambda X, Y: (f(X + h, Y) + f(X - h, Y) + f(X, Y + h) + f(X, Y - h) - 4 * f(X, Y)) / h**2  # noqa: E731
+        return abs((lap(x + h, y) + lap(x - h, y) + lap(x, y + h) + lap(x, y - h) - 4 * lap(x, y)) / h**2)
+
+    th = np.linspace(0.1, 3.0, 7)
+    res = {
+        "kinematic": max(abs(vel(psi_o, R, t)[0] - U * np.cos(t)) + abs(vel(psi_i, R, t)[0] - U * np.cos(t)) for t in th),
+        "tangential velocity": max(abs(vel(psi_o, R, t)[1] - vel(psi_i, R, t)[1]) for t in th),
+        "tangential stress": max(abs(tau(psi_o, R, t, mu_o) - tau(psi_i, R, t, mu_i)
+                                     + sig_T * (T_o(R, t + e) - T_o(R, t - e)) / (2 * e) / R) for t in th),
+        "temperature": max(abs(T_o(R, t) - T_i(R, t)) for t in th),
+        "heat flux": max(abs((T_o(R + e, t) - T_o(R - e, t)) / (2 * e) - k_r * (T_i(R + e, t) - T_i(R - e, t)) / (2 * e))
+                         for t in th),
+        "biharmonic": max(biharmonic(psi_i, 0.3, 0.2), biharmonic(psi_o, 1.7, 1.1)),
+    }
+    return U / (abs(sig_T) * G * R / mu_o), res
+
+
+# -- the report ---------------------------------------------------------------------------------
+def report(runs, argv):
+    lines = ["# Drops: thermocapillary migration and the Laplace pressure", "",
+             f"Regenerate: `.venv/bin/python jobs/validate_droplet.py{' ' + ' '.join(argv) if argv else ''}` "
+             "(runs what is missing; `--report-only` rebuilds this page from the summaries kept in "
+             "`docs/validation/data/droplet/`).", "",
+             f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run.", ""]
+    mig2 = sorted((s for n, s in runs.items() if n.startswith("m2_")), key=lambda s: s["R_over_dx"])
+    mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_")), key=lambda s: s["R_over_dx"])
+    s2, s3 = stokes_2d(0.5, 0.5), stokes_3d(0.5, 0.5)
+    lines += ["## Thermocapillary migration", "",
+              "The benchmark of DESIGN §8 (cases/droplet2d.toml, droplet3d.toml): Re = Ma = 0.72, Ca = 0.0576, "
+              "R = 0.5, every drop/ambient ratio 0.5, a 4R box (3D: cube) with the drop at its centre, walls at "
+              "the bottom (T = 0) and top (T = 2) with T linear between them at the start, symmetry sides. "
+              "Units: U_R = |σ_T||∇T|R/μ = 1, times in R/U_R. U* = |v_drop|/U_R, v_drop the mass-weighted mean "
+              "velocity of the drop's particles.", "",
+              "![U*(t)](droplet.png)", "",
+              "| scene | R/dx | particles | steps | t U_R/R at the end | U* at the end | U* plateau (mean, t U_R/R 1 to 2) | plateau / unbounded Stokes limit | wall s |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for s, lim in [(s, s2) for s in mig2] + [(s, s3) for s in mig3]:
+        end, mean = plateau(s)
+        lines.append(f"| {s['case']} | {s['R_over_dx']:.0f} | {s['particles']} | {s['steps']} | {s['t_end'] / s['radius']:.2f} "
+                     f"| {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {s['wall_time_s']:.0f} |")
+    if len(mig2) >= 2:
+        a, b = plateau(mig2[-2])[1], plateau(mig2[-1])[1]
+        verdict = "met" if abs(a - b) / b < 0.03 else "not met"
+        lines += ["", f"Convergence, 2D: the plateaus of the two finest runs (R/dx = {mig2[-2]['R_over_dx']:.0f}, "
+                  f"{mig2[-1]['R_over_dx']:.0f}) differ by {100 * abs(a - b) / b:.1f}% (target 3%: {verdict})."]
+    if len(mig3) >= 2:
+        a, b = plateau(mig3[-2])[1], plateau(mig3[-1])[1]
+        lines += [f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {mig3[-1]['R_over_dx']:.0f} differ by "
+                  f"{100 * abs(a - b) / b:.1f}% (the 3D runs end at different times; see the plot)."]
+    lines += ["", f"The walls at 2R: the unbounded Stokes limits are {s2:.4f} (2D, below) and {s3:.4f} (3D, Young, "
+              "Goldstein & Block 1959); the ratio column is how much of that speed the drop keeps between the "
+              "walls of the benchmark box, with its finite Re and Ma (inertia and the convected temperature "
+              "field slow it further); after the plateau the hot wall, 1.5R above the drop's top at the start, "
+              "slows it more as it comes nearer.", "",
+              "Reference simulations (Ma & Bothe 2011; Hopp-Hirschler et al. 2018; Tong & Browne 2014): their "
+              "U*(t) curves exist only as figures, which could not be read in this environment, so no "
+              "read-off values are shown; this comparison is still to be made.", ""]
+    lim, res = check_stokes_2d()
+    lines += ["### The 2D Stokes limit", "",
+              "A circular drop of radius R, viscosity μ_i = μ_r μ_o and conductivity k_r k_o in an unbounded fluid "
+              "with the far-field gradient G ê_x; Stokes flow, pure conduction, σ = σ0 + σ_T (T − T0).", "",
+              "- Temperature: T_i = A r cos θ, T_o = (G r + B/r) cos θ; continuity of T and of k ∂T/∂r at r = R give "
+              "A = 2G/(1 + k_r), B = (A − G)R².",
+              "- Flow, in the frame at rest far away, stream function ψ = f(r) sin θ (u_r = ψ_θ/r, u_θ = −ψ_r): "
+              "outside f_o = d/r, the potential dipole (a migrating drop is force-free, so the Stokeslet r ln r, "
+              "whose absence makes 2D Stokes flow past a towed body impossible, is not needed); inside "
+              "f_i = a r³ + b r.",
+              "- The interface moves with the drop, u_r = U cos θ on both sides: d = UR², aR² + b = U; the "
+              "tangential velocity is continuous: 3aR² + b = −U; so a = −U/R², b = 2U.",
+              "- Tangential stress: τ_rθ = μ(r ∂(u_θ/r)/∂r + r⁻¹∂u_r/∂θ) is −4μ_o U sin θ/R outside and "
+              "+4μ_i U sin θ/R inside; the balance τ_o − τ_i + R⁻¹∂σ/∂θ = 0 with ∂σ/∂θ = −σ_T A R sin θ gives "
+              "U = −σ_T A R / (4(μ_o + μ_i)).",
+              "- Hence U/U_R = 1 / (2(1 + μ_r)(1 + k_r)), U_R = |σ_T| G R/μ_o: "
+              f"{stokes_2d(0.5, 0.5):.4f} for ratios 0.5 and {stokes_2d(1, 1):.4f} for ratios 1 "
+              f"(3D: {stokes_3d(0.5, 0.5):.4f} and {stokes_3d(1, 1):.4f}). Like its 3D counterpart it vanishes for a "
+              "rigid drop (μ_r → ∞) and a perfect conductor (k_r → ∞).", "",
+              f"Check (`check_stokes_2d` in the job): the closed forms evaluated by finite differences give U/U_R = "
+              f"{lim:.6f} for ratios 0.5 and the residuals below (all at rounding and truncation level):", "",
+              "| condition | largest residual |", "|---|---|"]
+    lines += [f"| {k} | {v:.1e} |" for k, v in res.items()]
+    lap = sorted((s for n, s in runs.items() if n.startswith("l2_") and "rho" not in n), key=lambda s: (s["sharpness"], s["R_over_dx"]))
+    rat = sorted((s for n, s in runs.items() if "rho" in n or n == "l2_r30"), key=lambda s: s["ratios"]["rho"])
+    lines += ["", "## Laplace pressure and spurious currents", "",
+              "cases/laplace2d.toml: a drop of R = 0.5 at rest in a periodic box of 4R, Re = 10, Ca = 1 "
+              "(σ0 = 0.05), started at the Laplace pressure. dp = the mean pressure of the drop's particles "
+              "more than 3h inside the interface minus that of the ambient particles more than 3h outside, at "
+              "the end (t = 3, about two capillary times); max |v| is the largest speed of any particle then, "
+              "in units of U = 1 (the capillary velocity σ0/μ is 1 as well).", "",
+              "| R/dx | Θ (ε/P0) | dp / (σ/R) − 1 | max \\|v\\| |", "|---|---|---|---|"]
+    for s in lap:
+        lines.append(f"| {s['R_over_dx']:.0f} | {s['sharpness']:g} | {100 * s['dp_error']:+.2f}% | {s['v_spurious_max']:.2e} |")
+    finest = [s for s in lap if s["sharpness"] == 0]
+    if finest:
+        f = finest[-1]
+        lines += ["", f"Target, Laplace error under 1% at the finest resolution (R/dx = {f['R_over_dx']:.0f}): "
+                  f"{100 * f['dp_error']:+.2f}%, {'met' if abs(f['dp_error']) < 0.01 else 'not met'}."]
+    lines += ["", "Density ratio (drop/ambient; R/dx = 15, no Θ):", "",
+              "| ρ_d/ρ_o | dp / (σ/R) − 1 | max \\|v\\| | steps |", "|---|---|---|---|"]
+    for s in rat:
+        lines.append(f"| {s['ratios']['rho']:g} | {100 * s['dp_error']:+.2f}% | {s['v_spurious_max']:.2e} | {s['steps']} |")
+    osc = sorted((s for n, s in runs.items() if n.startswith("o2_")), key=lambda s: s["R_over_dx"])
+    lines += ["", "## Oscillating drop", "",
+              "cases/oscillation2d.toml: released from an ellipse of semi-axes 1.1R and R/1.1 in a periodic box "
+              "of 6R, La = Re/Ca = 1e5. Lamb's inviscid period of the n = 2 mode, 2π/ω with ω² = 6σ/((ρ_d + ρ_o)R³), "
+              "against the periods between every other zero crossing of the deformation (a_x − a_y)/(a_x + a_y):", "",
+              "| R/dx | periods / Lamb's | mean |", "|---|---|---|"]
+    for s in osc:
+        ps = periods(s)
+        lines.append(f"| {s['R_over_dx']:.0f} | {', '.join(f'{p:.3f}' for p in ps)} | {np.mean(ps):.3f} |" if ps else
+                     f"| {s['R_over_dx']:.0f} | (no full period) | |")
+    lines += ["", "Target: within 5% of Lamb's. Not met at these resolutions: the period is 5–10% long and "
+              "shortens slowly with resolution. Tried without effect on it: a larger box (8R), ten times the "
+              "sound speed, no transport velocity, no curvature averaging, half the amplitude; the curvature "
+              "of the oscillating drop matches that of its fitted ellipse within 3% at the turning points. "
+              "Part of the lengthening is physical (the viscous boundary layer at the interface lowers the "
+              "frequency by a term of order √(ν/ω)/R, a few per cent at La = 1e5); the rest is still to be found.", ""]
+    lines += ["## What the model does here (departures from the paper, each measured)", "",
+              "- Curvature: eq. (9) as printed normalises by Σ|r·∇W|V, which assumes a full, isotropic "
+              "neighbourhood; among the interface particles it has none, and the force on a circle comes out "
+              "10% too large at R/dx = 15, 20 and 30 alike. mpsph corrects the kernel gradient on the neighbours "
+              "present (tr(A M⁻¹)), which gives the force on a circle within 0.2% (`numerics.curvature = \"paper\"` "
+              "restores eq. 9).",
+              "- Each side of the interface sees the curvature of its own layer, 1/(R ∓ dx/2), and a particle is in "
+              "balance when the pressure jump equals σ times its own curvature: the jump settled at the outer "
+              "side's σ/(R + dx/2), 3.3% low at R/dx = 15. The curvature is therefore averaged over the "
+              "interface particles (the other phase's with its sign reversed).",
+              "- The surface force per unit mass uses V_i/m_i, as the pressure term does, not 1/ρ_i: with 1/ρ_i "
+              "the drop's own compression (ρ/ρ0 = 1.04 under the Laplace pressure at c = 1.4) weakened the "
+              "force by 4% against the pressure gradient.", ""]
+    return "\n".join(lines)
+
+
+def plot(runs):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for n, s in sorted(runs.items()):
+        if not (n.startswith("m2_") or n.startswith("d3_")):
+            continue
+        t = column(s, "t") / s["radius"]
+        ax.plot(t, column(s, "u_star"), ("-" if n.startswith("m2_") else "--"),
+                label=f"{s['dim'] if 'dim' in s else ('2D' if n.startswith('m2_') else '3D')}, R/dx = {s['R_over_dx']:.0f}")
+    ax.axhline(stokes_2d(0.5, 0.5), color="k", lw=0.8, ls=":", label="2D Stokes, unbounded")
+    ax.axhline(stokes_3d(0.5, 0.5), color="gray", lw=0.8, ls="-.", label="3D Stokes (YGB), unbounded")
+    ax.set_xlabel("t U_R / R")
+    ax.set_ylabel("U* = |v_drop| / U_R")
+    ax.set_ylim(0, 0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title("Thermocapillary migration, Re = Ma = 0.72, Ca = 0.0576, ratios 0.5")
+    fig.tight_layout()
+    fig.savefig(DOC.with_suffix(".png"), dpi=120)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="+", choices=sorted({g for g, _, _ in CAMPAIGN.values()}))
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--force", action="store_true", help="rerun runs whose summaries are kept")
+    ap.add_argument("--report-only", action="store_true")
+    a = ap.parse_args()
+    if not a.report_only:
+        todo = [n for n, (g, _, _) in CAMPAIGN.items() if (a.only is None or g in a.only)
+                and (a.force or not (KEPT / f"{n}.json").exists())]
+        with ThreadPoolExecutor(a.jobs) as pool:
+            codes = list(pool.map(one, todo))
+        if any(codes):
+            print("some runs failed; see their logs in runs/validation/droplet/", file=sys.stderr)
+    runs = load_all()
+    DOC.write_text(report(runs, sys.argv[1:]))
+    plot(runs)
+    print(f"wrote {DOC}")
+
+
+if __name__ == "__main__":
+    main()
