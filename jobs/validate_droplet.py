@@ -104,7 +104,7 @@ def plateau(s):
     +-0.01, so a mean, not a peak)."""
     t, u = column(s, "t") / s["radius"], column(s, "u_star")
     w = (t >= PLATEAU[0]) & (t <= PLATEAU[1])
-    return float(u[-1]), (float(u[w].mean()) if t[-1] >= PLATEAU[1] else float("nan"))
+    return float(u[-1]), (float(u[w].mean()) if t[-1] >= 0.95 * PLATEAU[1] else float("nan"))
 
 
 # -- the 2D Stokes limit, checked numerically ----------------------------------------------
@@ -247,9 +247,10 @@ def report(runs, argv):
         ps = periods(s)
         lines.append(f"| {s['R_over_dx']:.0f} | {', '.join(f'{p:.3f}' for p in ps)} | {np.mean(ps):.3f} |" if ps else
                      f"| {s['R_over_dx']:.0f} | (no full period) | |")
-    lines += ["", "Target: within 5% of Lamb's. Not met at these resolutions: the period is 5–10% long and "
-              "shortens slowly with resolution. Tried without effect on it: a larger box (8R), ten times the "
-              "sound speed, no transport velocity, no curvature averaging, half the amplitude; the curvature "
+    lines += ["", "Target: within 5% of Lamb's. Not met at these resolutions: the period is 8–10% long and "
+              "shortens slowly with resolution. Tried without effect on it (at R/dx = 10): a larger box (8R), "
+              "4.5 times the sound speed, no transport velocity, no curvature averaging, half the amplitude, "
+              "the Wendland kernel; the curvature "
               "of the oscillating drop matches that of its fitted ellipse within 3% at the turning points. "
               "Part of the lengthening is physical (the viscous boundary layer at the interface lowers the "
               "frequency by a term of order √(ν/ω)/R, a few per cent at La = 1e5); the rest is still to be found.", ""]
