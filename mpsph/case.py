@@ -233,13 +233,15 @@ class Case:
     do_flow: bool
     do_energy: bool
     overrides: dict = field(default_factory=dict)
-    # bi-phase scenes (flow 'drop'): per-phase properties [ambient, drop], surface tension
-    # sigma = sigma0 + sigma_T (T - T_ref), the inter-phase sharpness pressure of Theta
+    # per-phase properties, indexed by the phase label: [ambient] in single-phase scenes,
+    # [ambient, drop] in bi-phase ones (flow 'drop')
+    rho0_ph: tuple = ()
+    mu_ph: tuple = ()
+    kappa_ph: tuple = ()
+    cp_ph: tuple = ()
+    # bi-phase scenes: surface tension sigma = sigma0 + sigma_T (T - T_ref), the inter-phase
+    # sharpness pressure of Theta
     biphase: bool = False
-    rho0_ph: tuple = (1.0,)
-    mu_ph: tuple = (0.0,)
-    kappa_ph: tuple = (0.0,)
-    cp_ph: tuple = (1.0,)
     sigma0: float = 0.0
     sigma_T: float = 0.0
     radius: float = 0.0
@@ -267,14 +269,6 @@ class Case:
     @property
     def name(self):
         return self.model.case.name
-
-    @property
-    def mu(self):
-        return self.rho0 * self.nu
-
-    @property
-    def kappa(self):
-        return self.rho0 * self.cp * self.alpha
 
     def face(self, name) -> Face:
         return getattr(self.model.boundary, name)
@@ -435,7 +429,7 @@ def derive(m: CaseModel, source="<dict>", overrides=None) -> Case:
         do_flow, do_energy = False, True
     Lmax = max(size)
     c = max(v_ref / nm.mach, math.sqrt(body * Lmax / nm.delta_rho)) if do_flow else 0.0
-    extra = {}
+    extra = dict(rho0_ph=(rho0,), mu_ph=(rho0 * nu,), kappa_ph=(rho0 * cp * alpha,), cp_ph=(cp,))
     if ph.flow == "drop":
         r = ph.ratios
         # the drop's Laplace pressure may change the density by no more than delta_rho

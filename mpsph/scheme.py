@@ -393,9 +393,10 @@ def rates(x, v, vw, kind, phase, rho, p, T, V, m, start, nbr, items, kid, h, s, 
             fs = g * rr * inv                      # fij * r^2 / (r^2 + eps^2)
             vt = Vi2 + V[j] * V[j]
             cross = biphase and phase[j] != phi and kind[j] == FLUID
+            vij = visc
             if cross:                              # eq. (2): harmonic means across the interface
                 muj = mu_ph[phase[j]]
-                visc = vfac * 2.0 * mui * muj / (mui + muj)
+                vij = vfac * 2.0 * mui * muj / (mui + muj)
                 vf = vt * fij
                 th0 += vf * d0
                 th1 += vf * d1
@@ -414,11 +415,11 @@ def rates(x, v, vw, kind, phase, rho, p, T, V, m, start, nbr, items, kid, h, s, 
                 pt = (pi * rho[j] + p[j] * rhoi) / (rhoi + rho[j])
                 vf = vt * fij
                 if paper:
-                    coef = (-(pt + pb) + visc * (d0 * u0 + d1 * u1 + d2 * u2) / (rr + eps2)) * vf
+                    coef = (-(pt + pb) + vij * (d0 * u0 + d1 * u1 + d2 * u2) / (rr + eps2)) * vf
                     cvel = 0.0
                 else:
                     coef = -(pt + pb) * vf
-                    cvel = visc * vt * fs
+                    cvel = vij * vt * fs
                 a0 += coef * d0 + cvel * u0
                 a1 += coef * d1 + cvel * u1
                 a2 += coef * d2 + cvel * u2
@@ -431,8 +432,6 @@ def rates(x, v, vw, kind, phase, rho, p, T, V, m, start, nbr, items, kid, h, s, 
                     acc_T += 2.0 * kj / (kappai + kj) * (Ti - T[j]) * vt * fs
                 else:
                     acc_T += (Ti - T[j]) * vt * fs
-            if cross:
-                visc = vfac * mui
         if do_flow:
             drho[i] = rhoi * acc_rho
             mi = m[i]

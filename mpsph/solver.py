@@ -115,11 +115,11 @@ class Simulation:
         self._next_balance = self.rebalance_every
         self.gravity = np.asarray(case.gravity, dtype=np.float64)
         self.buoyancy = np.asarray(case.buoyancy, dtype=np.float64)
-        # per-phase properties (one entry in single-phase scenes), indexed by the phase label
+        # per-phase properties, indexed by the phase label, and the largest diffusivities for dt
         self.rho0_ph, self.P0_ph = np.asarray(case.rho0_ph), np.asarray(case.P0_ph)
-        self.mu_ph = np.asarray(case.mu_ph if case.biphase else (case.mu,))
-        self.kappa_ph = np.asarray(case.kappa_ph if case.biphase else (case.kappa,))
-        self.cp_ph = np.asarray(case.cp_ph if case.biphase else (case.cp,))
+        self.mu_ph, self.kappa_ph, self.cp_ph = (np.asarray(a) for a in (case.mu_ph, case.kappa_ph, case.cp_ph))
+        self.nu_max = float(np.max(self.mu_ph / self.rho0_ph))
+        self.alpha_max = float(np.max(self.kappa_ph / (self.rho0_ph * self.cp_ph)))
         self.reorder = reorder
         self.t = 0.0
         self.step_count = 0
@@ -275,14 +275,12 @@ class Simulation:
                 v2, a2 = (float(q) for q in mpi.allmax(self.comm, np.array([v2, a2])))
             vmax, amax = math.sqrt(v2), math.sqrt(a2)
             limits["acoustic"] = cfl * c.h / (c.c + vmax)
-            nu = max(mu / r for mu, r in zip(self.mu_ph, self.rho0_ph))
-            if nu > 0:
-                limits["viscous"] = VISCOUS_NUMBER * c.h**2 / nu
+            if self.nu_max > 0:
+                limits["viscous"] = VISCOUS_NUMBER * c.h**2 / self.nu_max
             if amax > 0:
                 limits["force"] = FORCE_NUMBER * math.sqrt(c.h / amax)
         if c.do_energy and c.alpha > 0:
-            alpha = max(k / (r * cp) for k, r, cp in zip(self.kappa_ph, self.rho0_ph, self.cp_ph))
-            limits["diffusion"] = DIFFUSION_NUMBER * c.h**2 / alpha
+            limits["diffusion"] = DIFFUSION_NUMBER * c.h**2 / self.alpha_max
         if c.biphase and c.sigma_max > 0:
             rho_mean = float(np.mean(self.rho0_ph))
             limits["capillary"] = CAPILLARY_NUMBER * math.sqrt(rho_mean * c.h**3 / (2.0 * math.pi * c.sigma_max))
