@@ -113,6 +113,7 @@ class Numerics(_Strict):
     delta_rho: float = Field(0.05, gt=0, le=0.1, description="allowed density variation from body forces")
     skin: float = Field(0.25, ge=0.0, le=2.0, description="neighbour-list skin in units of dx")
     curvature: Literal["corrected", "paper"] = Field("corrected", description="interface curvature: eq. (9) with a corrected kernel gradient (default), or as printed")
+    curvature_passes: int = Field(1, ge=1, le=8, description="passes of the curvature average over the interface particles (each reaches a kernel support further along it; fewer spurious currents, a wider filter)")
     sharpness: float = Field(0.0, ge=0.0, le=1.0, description="interface sharpness pressure epsilon of Theta between phases, in units of P0 (0 = off)")
 
 

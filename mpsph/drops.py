@@ -52,10 +52,15 @@ def lamb_period(dim, sigma, radius, rho_d, rho_o, n=2):
     return 2.0 * np.pi / np.sqrt(omega2)
 
 
-def oscillation_periods(t, deformation):
-    """The full periods of an oscillation about the circle: the times between every other zero
-    crossing of the signed deformation (crossings interpolated linearly between checks)."""
+def zero_crossings(t, deformation):
+    """The times at which the signed deformation crosses zero, interpolated linearly between checks."""
     t, D = np.asarray(t, dtype=np.float64), np.asarray(deformation, dtype=np.float64)
     i = np.flatnonzero(D[:-1] * D[1:] < 0)
-    z = t[i] - D[i] * (t[i + 1] - t[i]) / (D[i + 1] - D[i])
+    return t[i] - D[i] * (t[i + 1] - t[i]) / (D[i + 1] - D[i])
+
+
+def oscillation_periods(t, deformation):
+    """The full periods of an oscillation about the circle: the times between every other zero
+    crossing of the signed deformation."""
+    z = zero_crossings(t, deformation)
     return (z[2:] - z[:-2]).tolist()

@@ -34,7 +34,7 @@ FIELDS = {
     "kind": (np.int8, False),
     "phase": (np.int8, False),     # fluid phase label, constant in time (0 in single-phase scenes)
     "gc": (np.float64, True),      # colour gradient grad C (bi-phase scenes; eq. 8)
-    "curv": (np.float64, False),   # interface curvature -div n (eqs 9-10), before smoothing
+    "curv": (np.float64, False),   # interface curvature -div n (eqs 9-10), before the last average
     "tbc": (np.int8, False),       # T_NONE, T_DIRICHLET or T_ADIABATIC
 }
 

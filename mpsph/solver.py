@@ -251,6 +251,10 @@ class Simulation:
                              scheme.CURVATURE_FORMS[c.model.numerics.curvature], p.curv)
             self.halo.update(p, ("curv",))
             scheme.smooth_curvature(p.x, p.kind, p.phase, p.V, p.gc, p.curv, *self._args(self.fluid), self.curv)
+            for _ in range(c.model.numerics.curvature_passes - 1):   # each pass averages the last, ghosts' too
+                p.curv[: p.n_own] = self.curv
+                self.halo.update(p, ("curv",))
+                scheme.smooth_curvature(p.x, p.kind, p.phase, p.V, p.gc, p.curv, *self._args(self.fluid), self.curv)
 
     def evaluate(self):
         """The rates of the state held (stages A to D)."""

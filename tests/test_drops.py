@@ -43,19 +43,17 @@ def test_lamb_period_and_measured_periods():
     assert len(p) == 11 and np.allclose(p, 3.0, atol=1e-3), p
 
 
-def test_oscillation_period_near_lamb(case_path):
-    """The n = 2 oscillation of a drop released from an ellipse, at R/dx = 15 in a 6R box (the
-    case's R/dx = 20 and 10R cost 5 times more): one full period, within 10% of Lamb's and longer
-    than it (measured +8.1%).  This is a guard, not the issue's 5%, which no resolution run
-    reaches (docs/validation/droplet.md: +5.9% at R/dx = 30, where about 3% is the viscous
-    lengthening at La = 1e5 that Lamb's inviscid period leaves out, and 2.5% the width of the
-    interface band)."""
-    s = summary(case_path, "oscillation2d", "geometry.resolution=30", "geometry.size=[3.0,3.0]",
-                "geometry.drop.center=[1.5,1.5]", "run.end_time=8.0")
+def test_oscillation_period_within_5_percent_of_lamb(case_path):
+    """The n = 2 oscillation of a drop released from an ellipse, the case's settings at its
+    R/dx = 20 in a 6R box (its 10R box costs three times more and changes the period by 0.5%):
+    the first full period longer than Lamb's inviscid one, by less than 5% (measured +4.2%;
+    docs/validation/droplet.md)."""
+    s = summary(case_path, "oscillation2d", "geometry.size=[3.0,3.0]", "geometry.drop.center=[1.5,1.5]",
+                "run.end_time=8.0")
     assert s["period_lamb"] == pytest.approx(2 * np.pi / np.sqrt(1.2))
     assert len(s["periods"]) >= 1, s["periods"]
     ratio = s["periods"][0] / s["period_lamb"]
-    assert 1.0 < ratio < 1.10, ratio
+    assert 1.0 < ratio < 1.05, ratio
 
 
 MIGRATION = ["geometry.resolution=20", "run.end_time=0.5", "run.check_every=25"]   # R/dx = 10, t U/R = 1

@@ -43,7 +43,9 @@ def first_difference(a, b, steps, every):
 
 SCENES = [("cavity2d", ["geometry.resolution=20"]), ("cavity3d", ["geometry.resolution=10"]),
           ("tgv2d", ["geometry.resolution=24"]), ("laplace2d", ["geometry.resolution=20"]),
-          ("droplet2d", ["geometry.resolution=16"])]
+          ("droplet2d", ["geometry.resolution=16"]),
+          # three passes of the curvature average, each reading the ghosts' last one
+          ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"])]
 
 
 @pytest.mark.parametrize("case,sets", SCENES, ids=[c for c, _ in SCENES])
