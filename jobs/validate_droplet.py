@@ -3,7 +3,8 @@ the unbounded Stokes limits, and the Laplace pressure and spurious currents of a
 against resolution, the sharpness term and the density ratio.
 
     .venv/bin/python jobs/validate_droplet.py                  # run what is missing, 2 at a time
-    .venv/bin/python jobs/validate_droplet.py --only laplace   # one group: migration2d, migration3d, laplace, ratios
+    .venv/bin/python jobs/validate_droplet.py --only laplace   # a group (migration2d, migration3d, laplace,
+                                                               # ratios, oscillation) or a run by its name
     .venv/bin/python jobs/validate_droplet.py --report-only    # rebuild the report from the kept summaries
 
 Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
@@ -33,11 +34,13 @@ SHARPNESS = 0.01     # the Theta runs: epsilon = 0.01 P0
 
 # oscillating drop: variants of one setting, with what each is
 SENSITIVITY = {
+    "pass1": (["numerics.curvature_passes=1"], "curvature averaged once (the code's default)"),
+    "pass2": (["numerics.curvature_passes=2"], "curvature averaged twice"),
     "h115": (["numerics.h_factor=1.15"], "h = 1.15 dx"),
-    "h160": (["numerics.h_factor=1.6"], "h = 1.6 dx"),
-    "wendland": (["numerics.kernel=wendland"], "Wendland kernel (h = 1.5 dx)"),
-    "drho05": (["numerics.delta_rho=0.05"], "δρ = 0.05 (half the sound speed)"),
     "la1e4": (["physics.Re=100.0", "physics.Ca=0.1"], "La = 1e4 (10 times the viscosity, same σ)"),
+    "la3e5": (["physics.Re=1732.0508", "physics.Ca=0.0057735027"], "La = 3e5 (the viscosity / 1.73, same σ)"),
+    "la1e6": (["physics.Re=3162.2777", "physics.Ca=0.0031622777"], "La = 1e6 (the viscosity / √10, same σ)"),
+    "eq3": (["numerics.transport=false"], "no transport velocity: P0 in the momentum equation, as eq. (3)"),
 }
 
 # name -> (group, case, settings)
@@ -59,16 +62,46 @@ CAMPAIGN = {
     **{f"o2_r40_box6_{name}": ("oscillation", "oscillation2d",
                                ["geometry.resolution=40", "run.end_time=10.0", "geometry.size=[3.0,3.0]",
                                 "geometry.drop.center=[1.5,1.5]", *change]) for name, (change, _) in SENSITIVITY.items()},
+    # the same drop at rest, for the spurious currents the oscillation runs in, with 3 passes of the
+    # curvature average (the case) and with 1
+    **{f"o2_r40_box6_static{tag}": ("oscillation", "laplace2d",
+                                    ["geometry.resolution=40", "run.end_time=10.0", "geometry.size=[3.0,3.0]",
+                                     "geometry.drop.center=[1.5,1.5]", "physics.Re=1000.0", "physics.Ca=0.01",
+                                     "numerics.delta_rho=0.0125", f"numerics.curvature_passes={k}", "run.check_every=10"])
+       for tag, k in (("", 3), ("_pass1", 1))},
+    # the two ways of keeping the particles ordered against resolution, 6R box (R/dx = 20: the two above)
+    **{f"o2_r30_box6{tag}": ("oscillation", "oscillation2d",
+                             ["geometry.resolution=30", "run.end_time=10.0", "geometry.size=[3.0,3.0]",
+                              "geometry.drop.center=[1.5,1.5]", *change])
+       for tag, change in (("", []), ("_eq3", SENSITIVITY["eq3"][0]))},
 }
+
+
+def lamb(s):
+    """Lamb's period of the run's drop (ambient density 1 in the units of drop scenes)."""
+    from mpsph import drops
+    return drops.lamb_period(2, s["sigma0"], s["radius"], s["ratios"]["rho"], 1.0)
 
 
 def periods(s):
     """The full periods of the n = 2 oscillation in units of Lamb's period, from the drop history
-    (the summary's `periods` and `period_lamb`, recomputed so that older summaries serve too;
-    ambient density 1 in the units of drop scenes)."""
+    (the summary's `periods` and `period_lamb`, recomputed so that older summaries serve too)."""
     from mpsph import drops
-    lamb = drops.lamb_period(2, s["sigma0"], s["radius"], s["ratios"]["rho"], 1.0)
-    return [p / lamb for p in drops.oscillation_periods(column(s, "t"), column(s, "deformation"))]
+    return [p / lamb(s) for p in drops.oscillation_periods(column(s, "t"), column(s, "deformation"))]
+
+
+def half_periods(s):
+    """The times between successive zero crossings of the deformation, in units of half Lamb's period."""
+    from mpsph import drops
+    return (2.0 * np.diff(drops.zero_crossings(column(s, "t"), column(s, "deformation"))) / lamb(s)).tolist()
+
+
+def mode_speed(s):
+    """The mode's peak speed at the interface, omega (a - R), a the long semi-axis of the start."""
+    from mpsph.case import load
+    drop = load(ROOT / "cases" / "oscillation2d.toml").model.geometry.drop
+    a = max(drop.semi_axes) * drop.radius / math.sqrt(math.prod(drop.semi_axes))
+    return 2 * math.pi / lamb(s) * (a - drop.radius)
 
 
 def band_period_factor(settings, n=2):
@@ -257,7 +290,7 @@ def report(runs, argv):
               "| condition | largest residual |", "|---|---|"]
     lines += [f"| {k} | {v:.1e} |" for k, v in res.items()]
     lap = sorted((s for n, s in runs.items() if n.startswith("l2_") and "rho" not in n), key=lambda s: (s["sharpness"], s["R_over_dx"]))
-    rat = sorted((s for n, s in runs.items() if "rho" in n or n == "l2_r30"), key=lambda s: s["ratios"]["rho"])
+    rat = sorted((s for n, s in runs.items() if n.startswith("l2_r30_rho") or n == "l2_r30"), key=lambda s: s["ratios"]["rho"])
     lines += ["", "## Laplace pressure and spurious currents", "",
               "cases/laplace2d.toml: a drop of R = 0.5 at rest in a periodic box of 4R, Re = 10, Ca = 1 "
               "(σ0 = 0.05), started at the Laplace pressure. dp = the mean pressure of the drop's particles "
@@ -279,7 +312,8 @@ def report(runs, argv):
     osc = sorted((s for n, s in runs.items() if n.startswith("o2_r") and "_box" not in n), key=lambda s: s["R_over_dx"])
     lines += ["", "## Oscillating drop", "",
               "cases/oscillation2d.toml: released at rest from an ellipse of semi-axes 1.1R and R/1.1 in a periodic "
-              "box of 10R, La = Re/Ca = 1e5, equal densities and viscosities. Lamb's inviscid period of the n = 2 "
+              "box of 10R, La = Re/Ca = 1e5, equal densities and viscosities, the curvature averaged over the "
+              "interface in three passes (`numerics.curvature_passes = 3`). Lamb's inviscid period of the n = 2 "
               "mode is 2π/ω with ω² = 6σ/((ρ_d + ρ_o)R³). Measured: the time between every other zero crossing "
               "of the deformation (a_x − a_y)/(a_x + a_y), a full period each. *Band alone* is the lengthening "
               "that the width of the interface band explains by itself (`band_period_factor`: the surface force "
@@ -288,10 +322,11 @@ def report(runs, argv):
               "over the band; computed on the initial ellipse).", "",
               "| R/dx | particles | periods / Lamb's | mean | band alone | mean \|r − R\| of the band / dx | wall s |",
               "|---|---|---|---|---|---|---|"]
-    means, rest = [], []
+    means, rest, bands = [], [], {}
     for s in osc:
         ps = periods(s)
         band, width = band_period_factor([f"geometry.resolution={round(2 * s['R_over_dx'])}"])
+        bands[round(s["R_over_dx"])] = band
         means.append((s["R_over_dx"], np.mean(ps) if ps else math.nan))
         rest.append(means[-1][1] / band - 1)
         lines.append(f"| {s['R_over_dx']:.0f} | {s['particles']} | {', '.join(f'{p:.3f}' for p in ps) or '(no full period)'} "
@@ -307,33 +342,79 @@ def report(runs, argv):
             lines += ["", f"The 4R box lengthens the period by {100 * (boxes[0][1] / boxes[-1][1] - 1):.1f}% against "
                       f"the 10R box; from 6R up the periods agree within {100 * (max(big) / min(big) - 1):.1f}%."]
     base = runs.get("o2_r40_box6")
-    sens = [(label, runs.get(f"o2_r40_box6_{name}")) for name, (_, label) in SENSITIVITY.items()]
-    sens = [(label, periods(s)) for label, s in sens if s is not None]
-    if base is not None and periods(base) and sens:
-        p0 = periods(base)[0]
+    sens = {name: runs.get(f"o2_r40_box6_{name}") for name in SENSITIVITY}
+    if base is not None and periods(base):
+        p0, u0 = periods(base)[0], mode_speed(base)
+
+        def row(label, s):
+            ps = periods(s)
+            vmax = column(s, "v_max").max() / u0
+            against = "" if s is base else f"{100 * (ps[0] / p0 - 1):+.1f}%" if ps else ""
+            return (f"| {label} | {', '.join(f'{q:.3f}' for q in half_periods(s))} | "
+                    f"{f'{ps[0]:.4f}' if ps else '(no full period)'} | {against} | {vmax:.1f} |")
         lines += ["", "What else the period depends on (R/dx = 20, 6R box, the first full period; one setting "
-                  "changed at a time):", "", "| variant | period / Lamb's | against the case's settings |", "|---|---|---|",
-                  f"| the case's settings (h = 4/3 dx, quintic, δρ = 0.0125, La = 1e5) | {p0:.4f} | |"]
-        lines += [f"| {label} | {ps[0]:.4f} | {100 * (ps[0] / p0 - 1):+.1f}% |" if ps else
-                  f"| {label} | (no full period) | |" for label, ps in sens]
+                  "changed at a time). *Half periods* are the times between successive zero crossings of the "
+                  "deformation against half Lamb's period; the last column is the largest particle speed over the run "
+                  f"against the mode's peak speed at the interface, ω(a − R) = {u0:.4f}:", "",
+                  "| variant | half periods / Lamb's | period / Lamb's | against the case's settings | largest \\|v\\| / mode's |",
+                  "|---|---|---|---|---|",
+                  row("the case's settings (3 passes, h = 4/3 dx, quintic, δρ = 0.0125, La = 1e5, transport velocity "
+                      "15 P0)", base)]
+        lines += [row(label, sens[name]) for name, (_, label) in SENSITIVITY.items() if sens[name] is not None]
     if means and not math.isnan(means[-1][1]):
         r, m = means[-1]
-        s = osc[-1]
-        nu = s["radius"] / s["Re"]                       # ambient density 1
-        from mpsph import drops
-        omega = 2 * math.pi / drops.lamb_period(2, s["sigma0"], s["radius"], s["ratios"]["rho"], 1.0)
-        visc = math.sqrt(nu / (2 * omega)) / s["radius"]  # n/2 = 1 for the n = 2 mode
-        lines += ["", f"Target: within 5% of Lamb's. At R/dx = {r:.0f} the period is {100 * (m - 1):+.1f}%: "
-                  f"{'met' if abs(m - 1) < 0.05 else 'not met'}. With the band's share taken out (measured / band "
-                  f"alone) the periods are {', '.join(f'{100 * q:+.1f}%' for q in rest)} longer than Lamb's at "
-                  f"R/dx = {', '.join(f'{q:.0f}' for q, _ in means)}: that rest does not fall with dx. It is the size of the viscous "
-                  "lengthening that Lamb's inviscid period leaves out: at the interface the two potential flows slip "
-                  "past each other, and the Stokes layer on each side, of thickness √(2ν/ω), adds to each side the "
-                  "mass ρ√(ν/2ω) per unit area moving with the slip; against the mode's kinetic energy that lengthens "
-                  f"the n = 2 period by about (n/2)√(ν/2ω)/R = {100 * visc:.1f}% at La = Re/Ca = 1e5 (our estimate for "
-                  "equal densities and viscosities, first order in the layer's thickness; not a published formula). "
-                  f"So at this La the target leaves the discretisation about {100 * (0.05 - visc):.0f}%, which the band "
-                  "alone still exceeds at the finest resolution run.", ""]
+        lines += ["", f"Target: within 5% of Lamb's. The finest run, R/dx = {r:.0f}, is {100 * (m - 1):+.1f}%: "
+                  f"{'met' if abs(m - 1) < 0.05 else 'not met'} (R/dx = "
+                  f"{', '.join(f'{q:.0f}: {100 * (p - 1):+.1f}%' for q, p in means)}). The width of the interface "
+                  "band explains nearly all of it: measured / band alone is "
+                  f"{', '.join(f'{100 * q:+.1f}%' for q in rest)} at R/dx = {', '.join(f'{q:.0f}' for q, _ in means)}. "
+                  "So the error is the CSF force's, first order in dx/R (the force acts on particles a mean 0.75 dx "
+                  "from the interface, where the mode moves more slowly than at it), and it falls with resolution."]
+    st3, st1 = runs.get("o2_r40_box6_static"), runs.get("o2_r40_box6_static_pass1")
+    one = sens.get("pass1")
+    if base is not None and periods(base) and st3 is not None and st1 is not None and one is not None and periods(one):
+        u0 = mode_speed(base)
+
+        def late(s, name="v_max"):          # past the start from the Laplace pressure step
+            return column(s, name)[column(s, "t") > 1.0]
+
+        def jump(s):                        # the pressure jump's mean and spread against Laplace's
+            e = 100 * (late(s, "dp_measured") / s["dp_laplace"] - 1)
+            return f"{e.mean():+.1f}% (standard deviation {e.std():.1f}%)"
+        lines += ["", "Why three passes. The CSF force's spurious currents grow as σ/μ and the mode's speed as "
+                  "√(σ/R), so at La = 1e5 they are as fast as the mode: the same drop at rest (R/dx = 20, 6R box) "
+                  f"moves its particles at up to {late(st1).max() / u0:.1f} times the mode's peak speed after t = 1 "
+                  f"with the curvature averaged once, {late(st3).max() / u0:.1f} times with three passes, and its "
+                  f"pressure jump over that time is {jump(st1)} and {jump(st3)} off Laplace's. That noise lengthens "
+                  f"the period: one pass gives {periods(one)[0]:.4f}, three {periods(base)[0]:.4f}. Each pass "
+                  "averages over the interface particles within a kernel support, so more passes filter the "
+                  "curvature along the interface further; the other drop cases keep the default, one pass, with "
+                  "which their results above were made."]
+    las = {name: sens.get(name) for name in ("la1e4", "la3e5", "la1e6")}
+    if base is not None and periods(base) and all(s is not None and periods(s) for s in las.values()):
+        p0 = periods(base)[0]
+        d = {name: 100 * (periods(s)[0] / p0 - 1) for name, s in las.items()}
+        noise = {name: column(s, "v_max").max() / mode_speed(s) for name, s in [("1e5", base), *las.items()]}
+        lines += ["", f"Viscosity. Against La = 1e5, ten times the viscosity lengthens the period by {d['la1e4']:+.1f}%; "
+                  f"less viscosity changes it by {d['la3e5']:+.1f}% (La = 3e5) and {d['la1e6']:+.1f}% (1e6), while "
+                  f"the largest particle speed goes from {noise['la1e4']:.1f} (La = 1e4) and {noise['1e5']:.1f} (1e5) "
+                  f"to {noise['la3e5']:.1f} (3e5) and {noise['la1e6']:.1f} (1e6) times the mode's. So at La = 1e5 the "
+                  "viscous lengthening that Lamb's inviscid period leaves out is under 1%. The previous version "
+                  "of this report, with one pass of the curvature average, read 3% of the period as viscous (a "
+                  "Stokes-layer estimate, (n/2)√(ν/2ω)/R, our own and not a published formula); that reading is "
+                  "withdrawn: most of them were the spurious currents' (one pass against three: "
+                  f"{100 * (periods(sens['pass1'])[0] / p0 - 1):+.1f}%, above)."]
+    pairs = [(q, runs.get(f"o2_r{2 * q}_box6") if q != 20 else base, runs.get(f"o2_r{2 * q}_box6_eq3") if q != 20
+              else sens.get("eq3")) for q in (15, 20)]
+    pairs = [(q, periods(a)[0], periods(b)[0]) for q, a, b in pairs if a is not None and b is not None
+             and periods(a) and periods(b)]
+    if pairs:
+        lines += ["", "Keeping the particles ordered. A background pressure in the momentum equation, as eq. (3) has "
+                  "it, instead of the transport velocity changes the period by "
+                  f"{', '.join(f'{100 * (b / a - 1):+.1f}%' for _, a, b in pairs)} at R/dx = "
+                  f"{', '.join(str(q) for q, _, _ in pairs)} (6R box); the case keeps the code's default, the "
+                  "transport velocity (Taylor–Green's decay rate 3.3% off with it, 45% with eq. 3's P0)."]
+    lines += [""]
     lines += ["## What the model does here (departures from the paper, each measured)", "",
               "- Curvature: eq. (9) as printed normalises by Σ|r·∇W|V, which assumes a full, isotropic "
               "neighbourhood; among the interface particles it has none, and the force on a circle comes out "
@@ -374,13 +455,14 @@ def plot(runs):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="+", choices=sorted({g for g, _, _ in CAMPAIGN.values()}))
+    ap.add_argument("--only", nargs="+", choices=sorted({g for g, _, _ in CAMPAIGN.values()} | set(CAMPAIGN)),
+                    metavar="GROUP|RUN", help="run only these groups or runs")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--force", action="store_true", help="rerun runs whose summaries are kept")
     ap.add_argument("--report-only", action="store_true")
     a = ap.parse_args()
     if not a.report_only:
-        todo = [n for n, (g, _, _) in CAMPAIGN.items() if (a.only is None or g in a.only)
+        todo = [n for n, (g, _, _) in CAMPAIGN.items() if (a.only is None or g in a.only or n in a.only)
                 and (a.force or not (KEPT / f"{n}.json").exists())]
         with ThreadPoolExecutor(a.jobs) as pool:
             codes = list(pool.map(one, todo))
