@@ -46,6 +46,9 @@ SENSITIVITY = {
 # name -> (group, case, settings)
 CAMPAIGN = {
     **{f"m2_r{r}": ("migration2d", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0"]) for r in (20, 30, 40)},
+    # the oscillating drop's three passes of the curvature average, against the case's one
+    **{f"m2_r{r}_pass3": ("migration2d", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0",
+                                                       "numerics.curvature_passes=3"]) for r in (30, 40)},
     "d3_r12": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5"]),
     "d3_r16": ("migration3d", "droplet3d", ["geometry.resolution=16", "run.end_time=1.0"]),
     **{f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"]) for r in (20, 30, 40, 60)},
@@ -233,7 +236,7 @@ def report(runs, argv):
              "(runs what is missing; `--report-only` rebuilds this page from the summaries kept in "
              "`docs/validation/data/droplet/`).", "",
              f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run.", ""]
-    mig2 = sorted((s for n, s in runs.items() if n.startswith("m2_")), key=lambda s: s["R_over_dx"])
+    mig2 = sorted((s for n, s in runs.items() if n.startswith("m2_") and "_pass" not in n), key=lambda s: s["R_over_dx"])
     mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_")), key=lambda s: s["R_over_dx"])
     s2, s3 = stokes_2d(0.5, 0.5), stokes_3d(0.5, 0.5)
     lines += ["## Thermocapillary migration", "",
@@ -254,6 +257,14 @@ def report(runs, argv):
         verdict = "met" if abs(a - b) / b < 0.03 else "not met"
         lines += ["", f"Convergence, 2D: the plateaus of the two finest runs (R/dx = {mig2[-2]['R_over_dx']:.0f}, "
                   f"{mig2[-1]['R_over_dx']:.0f}) differ by {100 * abs(a - b) / b:.1f}% (target 3%: {verdict})."]
+    three = [(s, runs.get(f"m2_r{round(2 * s['R_over_dx'])}_pass3")) for s in mig2]
+    three = [(s["R_over_dx"], plateau(q)[1], plateau(q)[1] / plateau(s)[1] - 1) for s, q in three if q is not None]
+    if three:
+        lines += [f"With the curvature averaged in three passes (`numerics.curvature_passes = 3`, the oscillating "
+                  "drop's setting) the plateaus are "
+                  + ", ".join(f"{p:.4f} at R/dx = {r:.0f} ({100 * d:+.1f}%)" for r, p, d in three)
+                  + " against one pass. The difference does not fall with dx, and no reference here settles which "
+                  "is nearer the converged drop, so the case keeps one pass, with which the table was made."]
     if len(mig3) >= 2:
         a, b = plateau(mig3[-2])[1], plateau(mig3[-1])[1]
         lines += [f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {mig3[-1]['R_over_dx']:.0f} differ by "
@@ -437,7 +448,7 @@ def plot(runs):
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for n, s in sorted(runs.items()):
-        if not (n.startswith("m2_") or n.startswith("d3_")):
+        if not (n.startswith("m2_") or n.startswith("d3_")) or "_pass" in n:
             continue
         t = column(s, "t") / s["radius"]
         ax.plot(t, column(s, "u_star"), ("-" if n.startswith("m2_") else "--"),
