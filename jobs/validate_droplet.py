@@ -1,6 +1,7 @@
 """Validation campaign for the drop scenes: thermocapillary migration U*(t) in 2D and 3D against
-the unbounded Stokes limits, and the Laplace pressure and spurious currents of a drop at rest
-against resolution, the sharpness term and the density ratio.
+the unbounded Stokes limits, the Laplace pressure and spurious currents of a drop at rest
+against resolution, the sharpness term and the density ratio, and the period of an oscillating
+drop against Lamb's (resolution, box, and one setting at a time).
 
     .venv/bin/python jobs/validate_droplet.py                  # run what is missing, 2 at a time
     .venv/bin/python jobs/validate_droplet.py --only laplace   # a group (migration2d, migration3d, laplace,
@@ -231,7 +232,7 @@ def check_stokes_2d(mu_r=0.5, k_r=0.5):
 
 # -- the report ---------------------------------------------------------------------------------
 def report(runs, argv):
-    lines = ["# Drops: thermocapillary migration and the Laplace pressure", "",
+    lines = ["# Drops: thermocapillary migration, the Laplace pressure and the oscillating drop", "",
              f"Regenerate: `.venv/bin/python jobs/validate_droplet.py{' ' + ' '.join(argv) if argv else ''}` "
              "(runs what is missing; `--report-only` rebuilds this page from the summaries kept in "
              "`docs/validation/data/droplet/`).", "",
