@@ -311,6 +311,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
             "ratios": case.model.physics.ratios.model_dump(), "radius": case.radius,
             "R_over_dx": case.radius / case.dx, "sigma0": case.sigma0, "sigma_T": case.sigma_T,
             "sharpness": case.model.numerics.sharpness, "curvature": case.model.numerics.curvature,
+            "curvature_passes": case.model.numerics.curvature_passes,
             "dp_measured": dropd["dp_measured"], "dp_laplace": dropd["dp_laplace"],
             "dp_error": dropd["dp_measured"] / dropd["dp_laplace"] - 1.0 if dropd["dp_laplace"] else None,
             "v_spurious_max": dropd["v_spurious_max"], "centroid": dropd["centroid"], "velocity": dropd["velocity"],

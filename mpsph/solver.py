@@ -249,10 +249,9 @@ class Simulation:
             self.halo.update(p, ("gc",))
             scheme.curvature(p.x, p.kind, p.phase, p.V, p.gc, *self._args(self.fluid), CURVATURE_THRESHOLD / c.h,
                              scheme.CURVATURE_FORMS[c.model.numerics.curvature], p.curv)
-            self.halo.update(p, ("curv",))
-            scheme.smooth_curvature(p.x, p.kind, p.phase, p.V, p.gc, p.curv, *self._args(self.fluid), self.curv)
-            for _ in range(c.model.numerics.curvature_passes - 1):   # each pass averages the last, ghosts' too
-                p.curv[: p.n_own] = self.curv
+            for k in range(c.model.numerics.curvature_passes):   # each pass averages the last, ghosts' too
+                if k:
+                    p.curv[: p.n_own] = self.curv
                 self.halo.update(p, ("curv",))
                 scheme.smooth_curvature(p.x, p.kind, p.phase, p.V, p.gc, p.curv, *self._args(self.fluid), self.curv)
 
