@@ -85,12 +85,16 @@ def write(out_dir, comm, particles, case, state, keep, version, collective=True,
     tmp = path + ".tmp"
     first, total = parallel_h5.row_layout(comm, n)
     doc = json.dumps(_jsonable(state), sort_keys=True)
+    case_json = json.dumps(case.as_dict(), sort_keys=True)
+    crc = zlib.crc32((doc + case_json).encode())
+    if comm.Get_size() > 1 and len(set(comm.allgather(crc))) > 1:
+        # parallel HDF5 needs the same attribute values from every rank (rank 0's reach the file)
+        raise RuntimeError(f"checkpoint at step {state['step']}: its state differs between ranks")
     with parallel_h5.open_file(tmp, "w", comm) as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["mpsph_version"] = version
         f.attrs["case_toml"] = _source_text(case)
-        case_json = json.dumps(case.as_dict(), sort_keys=True)
         f.attrs["case_json"] = case_json
         f.attrs["overrides"] = json.dumps(case.overrides, sort_keys=True)
         f.attrs["step"] = state["step"]
@@ -99,7 +103,7 @@ def write(out_dir, comm, particles, case, state, keep, version, collective=True,
         f.attrs["ranks"] = comm.Get_size()
         f.attrs["particles"] = total
         f.attrs["state"] = doc
-        f.attrs["header_crc32"] = zlib.crc32((doc + case_json).encode())
+        f.attrs["header_crc32"] = crc
         g = f.create_group("particles")
         for name in FIELDS:
             a = getattr(p, name)[:n]

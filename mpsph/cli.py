@@ -1,7 +1,9 @@
 """The `mpsph` command: run a case, or report what this installation has."""
 import argparse
+import faulthandler
 import os
 import shlex
+import signal
 import sys
 import time
 
@@ -204,6 +206,9 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
     args.argv = argv
+    # SIGUSR2 (mpirun forwards it to every rank) prints each rank's Python stack to stderr and
+    # the run goes on: where a job that seems stuck is waiting, even inside an MPI call
+    faulthandler.register(signal.SIGUSR2, all_threads=True)
     if args.command == "run":
         from mpsph.decomposition.comm import run_collectively
         return run_collectively(cmd_run, args)

@@ -197,10 +197,13 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
             return
         saved_step = sim.step_count
         t0 = time.perf_counter()
+        # the slowest rank's wall time: the state is a file attribute, and parallel HDF5 needs
+        # every rank to write the same value (rank-local clocks differ in the last digits)
+        wall_so_far = mpi.allmax(sim.comm, time.perf_counter() - wall0)
         state = {**sim.state(), "history": np.asarray(history, dtype=np.float64).reshape(-1, 3),
                  "drop_history": np.asarray(drop_history, dtype=np.float64),
                  "steady": steady, "frames": writer.frames if writer else [],
-                 "wall_time_s": prior.get("wall_time_s", 0.0) + (time.perf_counter() - wall0),
+                 "wall_time_s": prior.get("wall_time_s", 0.0) + wall_so_far,
                  "restarts": prior.get("restarts", -1) + 1}
         ckpt_path = checkpoint.write(out_dir, comm, sim.p, case, state, ck.keep, __version__,
                                      pause=float(os.environ.get("MPSPH_CHECKPOINT_PAUSE", 0) or 0))

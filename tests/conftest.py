@@ -33,12 +33,39 @@ def mpi_command(n, args):
     return py if n == 0 else ["mpirun", "--oversubscribe", "-n", str(n), *py]
 
 
-def mpirun(n, args, timeout=300, env=None):
-    """Run `python ARGS` on n ranks (0: without mpirun); returns CompletedProcess."""
+def start(n, args, env=None):
+    """`python ARGS` on n ranks started in a session of its own (so that all of it can be killed)."""
     import subprocess
     full = dict(os.environ, **MPI_ENV, **(env or {}))
-    return subprocess.run(mpi_command(n, args), env=full, capture_output=True, text=True,
-                          timeout=timeout, cwd=ROOT)
+    return subprocess.Popen(mpi_command(n, args), env=full, cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def finish(proc, timeout):
+    """Wait for a started run; returns CompletedProcess.  One that outlives `timeout` is asked
+    for every rank's Python stack (SIGUSR2, which mpirun forwards), killed with all its ranks,
+    and the test fails showing where each rank was waiting."""
+    import signal
+    import subprocess
+    import time
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.kill(proc.pid, signal.SIGUSR2)
+        time.sleep(3)
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        pytest.fail(f"{' '.join(proc.args)}\ntimed out after {timeout} s; stdout:\n{out[-3000:]}\n"
+                    f"stderr, with each rank's stack:\n{err[-20000:]}", pytrace=False)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def mpirun(n, args, timeout=300, env=None):
+    """Run `python ARGS` on n ranks (0: without mpirun); returns CompletedProcess."""
+    return finish(start(n, args, env), timeout)
 
 
 def mpsph(n, args, timeout=300, env=None):

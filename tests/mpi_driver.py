@@ -4,6 +4,8 @@ fields gathered to rank 0 in global-id order and saved (npz), with the summary.
     mpirun -n R python tests/mpi_driver.py CASE STEPS OUT.npz [--set k=v ...] [--bad-start] [--fail-rank R --fail-step S]
 """
 import argparse
+import faulthandler
+import signal
 import sys
 import time
 
@@ -21,6 +23,7 @@ def main():
     ap.add_argument("--fail-rank", type=int, default=-1)
     ap.add_argument("--fail-step", type=int, default=-1)
     a = ap.parse_args()
+    faulthandler.register(signal.SIGUSR2, all_threads=True)   # as mpsph: conftest.finish asks for stacks
 
     from mpi4py import MPI
     from mpsph.case import load

@@ -5,14 +5,14 @@ import json
 import os
 import shutil
 import signal
-import subprocess
 import time
 
 import h5py
 import numpy as np
 import pytest
 
-from conftest import MPI_ENV, ROOT, mpi_command, mpsph
+import conftest
+from conftest import finish, mpsph
 from mpsph.io import checkpoint
 
 SETS = ["--set", "geometry.resolution=20", "--set", "output.interval=0.05", "--quiet"]
@@ -35,9 +35,7 @@ def same_state(a, b):
 
 
 def start(n, argv, env=None):
-    full = dict(os.environ, **MPI_ENV, **(env or {}))
-    return subprocess.Popen(mpi_command(n, ["-m", "mpsph.cli", *argv]), env=full, cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return conftest.start(n, ["-m", "mpsph.cli", *argv], env)
 
 
 def wait_for(cond, timeout=60):
@@ -156,18 +154,19 @@ def test_clean_early_stop_prints_the_resume_line(tmp_path, case_path, long_refer
     extra = ["--max-walltime", "6"] if how == "max-walltime" else []
     argv = args(case_path, out, LONG if how != "max-walltime" else 100000, *extra)
     proc = start(ranks, argv)
-    try:
-        if how != "max-walltime":
+    if how != "max-walltime":
+        try:
             wait_for(lambda: (out / "fields" / "fields_000002.h5").exists())
-            if how == "STOP file":
-                (out / "STOP").write_text("")
-            else:   # to mpirun, which forwards it, or to the single process
-                os.kill(proc.pid, getattr(signal, how))
-        stdout, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
+        except TimeoutError:
             os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 0, stderr
+            raise
+        if how == "STOP file":
+            (out / "STOP").write_text("")
+        else:   # to mpirun, which forwards it, or to the single process
+            os.kill(proc.pid, getattr(signal, how))
+    r = finish(proc, 120)
+    stdout, stderr = r.stdout, r.stderr
+    assert r.returncode == 0, stderr
     assert f"stopped by {how} at step" in stdout
     resume = [ln for ln in stdout.splitlines() if ln.startswith("resume with: ")][0][len("resume with: "):]
     assert resume.endswith(f"--out {out} --restart latest")
@@ -181,6 +180,24 @@ def test_clean_early_stop_prints_the_resume_line(tmp_path, case_path, long_refer
     r = mpsph(ranks, resume.split()[1:])
     assert r.returncode == 0, r.stderr
     assert not (out / "RESUME").exists() and not (out / "STOP").exists()
+    final = f"checkpoints/ckpt_{LONG:010d}.h5"
+    assert same_state(particles(out / final), particles(long_reference / final))
+
+
+def test_sigusr2_prints_every_ranks_stack_and_the_run_goes_on(tmp_path, case_path, long_reference):
+    """What a user (or tests/conftest.finish) does to a job that seems stuck: SIGUSR2 to mpirun."""
+    out = tmp_path / "o"
+    proc = start(2, args(case_path, out, LONG))
+    try:
+        wait_for(lambda: (out / "fields" / "fields_000002.h5").exists())
+    except TimeoutError:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
+    os.kill(proc.pid, signal.SIGUSR2)
+    r = finish(proc, 120)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count("Current thread") == 2, r.stderr
+    assert 'mpsph/runner.py", line' in r.stderr
     final = f"checkpoints/ckpt_{LONG:010d}.h5"
     assert same_state(particles(out / final), particles(long_reference / final))
 
