@@ -38,10 +38,12 @@ def start(n, argv, env=None):
     return conftest.start(n, ["-m", "mpsph.cli", *argv], env)
 
 
-def wait_for(cond, timeout=60):
+def wait_for(cond, proc, timeout=60):
+    """Wait until cond() holds; a run that never gets there is killed with all its ranks."""
     t0 = time.monotonic()
     while not cond():
         if time.monotonic() - t0 > timeout:
+            os.killpg(proc.pid, signal.SIGKILL)
             raise TimeoutError("condition not met")
         time.sleep(0.05)
 
@@ -70,7 +72,7 @@ def test_kill_9_while_writing_a_checkpoint(tmp_path, case_path, reference):
                  env={"MPSPH_CHECKPOINT_PAUSE": "0.2"})     # 0.2 s between datasets
     ck = out / "checkpoints"
     try:
-        wait_for(lambda: (ck / "ckpt_0000000100.h5.tmp").exists())
+        wait_for(lambda: (ck / "ckpt_0000000100.h5.tmp").exists(), proc)
         time.sleep(0.5)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
@@ -155,11 +157,7 @@ def test_clean_early_stop_prints_the_resume_line(tmp_path, case_path, long_refer
     argv = args(case_path, out, LONG if how != "max-walltime" else 100000, *extra)
     proc = start(ranks, argv)
     if how != "max-walltime":
-        try:
-            wait_for(lambda: (out / "fields" / "fields_000002.h5").exists())
-        except TimeoutError:
-            os.killpg(proc.pid, signal.SIGKILL)
-            raise
+        wait_for(lambda: (out / "fields" / "fields_000002.h5").exists(), proc)
         if how == "STOP file":
             (out / "STOP").write_text("")
         else:   # to mpirun, which forwards it, or to the single process
@@ -188,11 +186,7 @@ def test_sigusr2_prints_every_ranks_stack_and_the_run_goes_on(tmp_path, case_pat
     """What a user (or tests/conftest.finish) does to a job that seems stuck: SIGUSR2 to mpirun."""
     out = tmp_path / "o"
     proc = start(2, args(case_path, out, LONG))
-    try:
-        wait_for(lambda: (out / "fields" / "fields_000002.h5").exists())
-    except TimeoutError:
-        os.killpg(proc.pid, signal.SIGKILL)
-        raise
+    wait_for(lambda: (out / "fields" / "fields_000002.h5").exists(), proc)
     os.kill(proc.pid, signal.SIGUSR2)
     r = finish(proc, 120)
     assert r.returncode == 0, r.stderr
