@@ -19,7 +19,7 @@ def run_cli(args, cwd=None, timeout=600):
     env = dict(os.environ)
     env.setdefault("NUMBA_NUM_THREADS", "2")
     return subprocess.run([sys.executable, "-m", "mpsph.cli", *args], cwd=cwd or ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout)
 
 
 MPI_ENV = dict(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
@@ -37,8 +37,9 @@ def start(n, args, env=None):
     """`python ARGS` on n ranks started in a session of its own (so that all of it can be killed)."""
     import subprocess
     full = dict(os.environ, **MPI_ENV, **(env or {}))
-    return subprocess.Popen(mpi_command(n, args), env=full, cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # stdin from /dev/null: mpirun forwards its stdin to rank 0 and would otherwise read the test's
+    return subprocess.Popen(mpi_command(n, args), env=full, cwd=ROOT, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
 
 
 def finish(proc, timeout):

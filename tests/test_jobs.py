@@ -42,7 +42,8 @@ def job_env(tmp_path, **extra):
 
 
 def run(cmd, env, timeout=120):
-    return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(cmd, cwd=ROOT, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                          timeout=timeout)
 
 
 def submitted(tmp_path):

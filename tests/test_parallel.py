@@ -101,7 +101,8 @@ def test_ranks_do_not_oversubscribe_threads(tmp_path):
         r = subprocess.run(["mpirun", "--oversubscribe", "--bind-to", "none", "-n", "2", sys.executable, "-m",
                             "mpsph.cli", "run", str(ROOT / "cases" / "tgv2d.toml"), "--quiet", "--out", str(d),
                             "--set", "run.max_steps=2", "--set", "geometry.resolution=24"],
-                           env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
+                           env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=300,
+                           cwd=ROOT)
         assert r.returncode == 0, r.stderr[-2000:]
         s = json.loads((d / "summary.json").read_text())
         assert s["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)
