@@ -14,6 +14,7 @@ in docs/validation/data/droplet/, and the report is written from all kept summar
 docs/validation/droplet.md (+ droplet.png).
 """
 import argparse
+import functools
 import json
 import math
 import os
@@ -100,12 +101,17 @@ def half_periods(s):
     return (2.0 * np.diff(drops.zero_crossings(column(s, "t"), column(s, "deformation"))) / lamb(s)).tolist()
 
 
-def mode_speed(s):
-    """The mode's peak speed at the interface, omega (a - R), a the long semi-axis of the start."""
+@functools.cache
+def start_amplitude():
+    """a - R of the oscillating drop's start, a its long semi-axis (the case file, read once)."""
     from mpsph.case import load
     drop = load(ROOT / "cases" / "oscillation2d.toml").model.geometry.drop
-    a = max(drop.semi_axes) * drop.radius / math.sqrt(math.prod(drop.semi_axes))
-    return 2 * math.pi / lamb(s) * (a - drop.radius)
+    return max(drop.semi_axes) * drop.radius / math.sqrt(math.prod(drop.semi_axes)) - drop.radius
+
+
+def mode_speed(s):
+    """The mode's peak speed at the interface, omega (a - R)."""
+    return 2 * math.pi / lamb(s) * start_amplitude()
 
 
 def band_period_factor(settings, n=2):
@@ -334,11 +340,10 @@ def report(runs, argv):
               "over the band; computed on the initial ellipse).", "",
               "| R/dx | particles | periods / Lamb's | mean | band alone | mean \|r − R\| of the band / dx | wall s |",
               "|---|---|---|---|---|---|---|"]
-    means, rest, bands = [], [], {}
+    means, rest = [], []
     for s in osc:
         ps = periods(s)
         band, width = band_period_factor([f"geometry.resolution={round(2 * s['R_over_dx'])}"])
-        bands[round(s["R_over_dx"])] = band
         means.append((s["R_over_dx"], np.mean(ps) if ps else math.nan))
         rest.append(means[-1][1] / band - 1)
         lines.append(f"| {s['R_over_dx']:.0f} | {s['particles']} | {', '.join(f'{p:.3f}' for p in ps) or '(no full period)'} "
@@ -416,8 +421,7 @@ def report(runs, argv):
                   "Stokes-layer estimate, (n/2)√(ν/2ω)/R, our own and not a published formula); that reading is "
                   "withdrawn: most of them were the spurious currents' (one pass against three: "
                   f"{100 * (periods(sens['pass1'])[0] / p0 - 1):+.1f}%, above)."]
-    pairs = [(q, runs.get(f"o2_r{2 * q}_box6") if q != 20 else base, runs.get(f"o2_r{2 * q}_box6_eq3") if q != 20
-              else sens.get("eq3")) for q in (15, 20)]
+    pairs = [(q, runs.get(f"o2_r{2 * q}_box6"), runs.get(f"o2_r{2 * q}_box6_eq3")) for q in (15, 20)]
     pairs = [(q, periods(a)[0], periods(b)[0]) for q, a, b in pairs if a is not None and b is not None
              and periods(a) and periods(b)]
     if pairs:
