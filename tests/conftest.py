@@ -34,9 +34,10 @@ def mpi_command(n, args):
 
 
 def start(n, args, env=None):
-    """`python ARGS` on n ranks started in a session of its own (so that all of it can be killed)."""
+    """`python ARGS` on n ranks started in a session of its own (so that all of it can be killed);
+    `env` is added to the environment, a value None taking its key out."""
     import subprocess
-    full = dict(os.environ, **MPI_ENV, **(env or {}))
+    full = {k: v for k, v in {**os.environ, **MPI_ENV, **(env or {})}.items() if v is not None}
     # stdin from /dev/null: mpirun forwards its stdin to rank 0 and would otherwise read the test's
     return subprocess.Popen(mpi_command(n, args), env=full, cwd=ROOT, stdin=subprocess.DEVNULL,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)

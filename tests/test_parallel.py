@@ -3,15 +3,13 @@ within 1e-12, collective failure, and the load balance.  Each mpirun has a timeo
 fails the test instead of stalling CI."""
 import json
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import mpirun
+from conftest import mpirun, mpsph
 from mpsph.decomposition.partition import imbalance, rcb
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -92,23 +90,13 @@ def test_failure_on_one_rank_ends_all_ranks(tmp_path):
 
 def test_ranks_do_not_oversubscribe_threads(tmp_path):
     """Without NUMBA_NUM_THREADS, two ranks on this node take cores // 2 threads each."""
-    env_threads = os.environ.pop("NUMBA_NUM_THREADS", None)
-    try:
-        d = tmp_path / "t"
-        env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-                   OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_btl_vader_single_copy_mechanism="none")
-        env.pop("NUMBA_NUM_THREADS", None)
-        r = subprocess.run(["mpirun", "--oversubscribe", "--bind-to", "none", "-n", "2", sys.executable, "-m",
-                            "mpsph.cli", "run", str(ROOT / "cases" / "tgv2d.toml"), "--quiet", "--out", str(d),
-                            "--set", "run.max_steps=2", "--set", "geometry.resolution=24"],
-                           env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=300,
-                           cwd=ROOT)
-        assert r.returncode == 0, r.stderr[-2000:]
-        s = json.loads((d / "summary.json").read_text())
-        assert s["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)
-    finally:
-        if env_threads is not None:
-            os.environ["NUMBA_NUM_THREADS"] = env_threads
+    d = tmp_path / "t"
+    r = mpsph(2, ["run", str(ROOT / "cases" / "tgv2d.toml"), "--quiet", "--out", str(d), "--set", "run.max_steps=2",
+                  "--set", "geometry.resolution=24"],
+              env={"NUMBA_NUM_THREADS": None, "OMPI_MCA_hwloc_base_binding_policy": "none"})   # --bind-to none
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads((d / "summary.json").read_text())
+    assert s["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)
 
 
 @pytest.mark.parametrize("n", [2, 3])
