@@ -1,6 +1,7 @@
 # mpsph -- developer entry points.
 #
-#   make test              build the venv if needed, then run pytest   (PYTEST_ARGS=...)
+#   make test              build the venv if needed, then run pytest: the full suite  (PYTEST_ARGS=...)
+#   make test-quick        the same without the tests marked slow (under 2 minutes on 2 cores)
 #   make run               run the heated cavity (cases/cavity2d.toml) and compare with de Vahl Davis  (ARGS=..., LAUNCH="mpirun -n 4")
 #   make info              print `mpsph info`
 #   make clean             remove .venv/ and runs/
@@ -55,7 +56,7 @@ STAMP_BASE := $(VENV)/.stamp-base
 STAMP_MPI  := $(VENV)/.stamp-mpi
 STAMP_DEPS := $(VENV)/.stamp-deps
 
-.PHONY: venv run test info clean
+.PHONY: venv run test test-quick info clean
 
 venv: $(STAMP_DEPS)
 
@@ -126,6 +127,9 @@ run: venv
 
 test: venv
 	$(PY) -m pytest $(PYTEST_ARGS)
+
+test-quick: venv
+	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
 
 info: venv
 	$(VENV)/bin/mpsph info

@@ -42,7 +42,7 @@ def one(folder, rnd, step_res, steps, sizes):
     import numpy as np
     from mpi4py import MPI
     from types import SimpleNamespace
-    from mpsph import __version__, geometry
+    from mpsph import geometry, provenance
     from mpsph.case import load
     from mpsph.io import checkpoint, fields
     from mpsph.particles import FIELDS, FLUID
@@ -87,7 +87,7 @@ def one(folder, rnd, step_res, steps, sizes):
             w = fields.FieldWriter(base, cases[m], comm)
             w.write(SimpleNamespace(p=p, t=0.0, step_count=0))
             t_fields = comm.allreduce(w.write_time, op=MPI.MAX)   # as the runner reports it
-            t_ckpt, path = timed(lambda: checkpoint.write(base, comm, p, cases[m], state, 1, __version__,
+            t_ckpt, path = timed(lambda: checkpoint.write(base, comm, p, cases[m], state, 1, provenance.stamp(comm),
                                                            collective=m != "independent"))
             b_fields = os.path.getsize(os.path.join(w.dir, fields.NAME.format(0)))
             b_ckpt = os.path.getsize(path)
@@ -178,9 +178,8 @@ def filesystem(path):
 def dt_max(case):
     """The largest step the solver's limits allow at rest (no velocity, no acceleration): fewer
     steps than a real run takes, so the estimated I/O share is an upper bound."""
-    from mpsph.solver import DIFFUSION_NUMBER, VISCOUS_NUMBER
-    return min(case.model.numerics.cfl * case.h / case.c, VISCOUS_NUMBER * case.h**2 / case.nu,
-               DIFFUSION_NUMBER * case.h**2 / case.alpha)
+    from mpsph import timestep
+    return min(timestep.limits(case, 0.0, 0.0).values())
 
 
 def machine():

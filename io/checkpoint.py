@@ -2,8 +2,9 @@
 
 Layout: /particles/<field> for every per-particle field (the owned particles of each rank as a
 block of rows, blocks in rank order), each with a `checksum` attribute (io.checksum); the root
-attributes hold the format, the code version, the case (its TOML text, overrides and validated
-form), step, time, dt and `state`: a JSON document of everything else the run needs to continue
+attributes hold the format, what wrote it (version, git revision and dirty flag, dim: see
+mpsph.provenance.h5_attrs), the case (its source text, overrides, and resolved: as TOML in
+`case_resolved`, as JSON in `case_json`), step, time, dt and `state`: a JSON document of everything else the run needs to continue
 (partition, balance schedule, monitor history, output frames); `header_crc32` covers it and
 the case.
 
@@ -21,6 +22,8 @@ import time
 import zlib
 
 import numpy as np
+
+from mpsph.provenance import h5_attrs
 
 from . import checksum, parallel_h5
 
@@ -70,8 +73,9 @@ def _from_json(v):
     return v
 
 
-def write(out_dir, comm, particles, case, state, keep, version, collective=True, pause=0.0):
+def write(out_dir, comm, particles, case, state, keep, made_by, collective=True, pause=0.0):
     """Write a checkpoint of the owned particles and `state` (collective); returns its path.
+    `made_by`: what wrote it (mpsph.provenance.stamp, the same on every rank).
     `pause` (seconds, for the fault tests) sleeps between datasets, widening the window in
     which a killed run leaves a half-written file behind."""
     from mpsph.particles import FIELDS
@@ -85,7 +89,7 @@ def write(out_dir, comm, particles, case, state, keep, version, collective=True,
     tmp = path + ".tmp"
     first, total = parallel_h5.row_layout(comm, n)
     doc = json.dumps(_jsonable(state), sort_keys=True)
-    case_json = json.dumps(case.as_dict(), sort_keys=True)
+    case_json = json.dumps(case.resolved(), sort_keys=True)
     crc = zlib.crc32((doc + case_json).encode())
     if comm.Get_size() > 1 and len(set(comm.allgather(crc))) > 1:
         # parallel HDF5 needs the same attribute values from every rank (rank 0's reach the file)
@@ -93,7 +97,8 @@ def write(out_dir, comm, particles, case, state, keep, version, collective=True,
     with parallel_h5.open_file(tmp, "w", comm) as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
-        f.attrs["mpsph_version"] = version
+        for k, v in h5_attrs(made_by, case).items():
+            f.attrs[k] = v
         f.attrs["case_toml"] = _source_text(case)
         f.attrs["case_json"] = case_json
         f.attrs["overrides"] = json.dumps(case.overrides, sort_keys=True)
@@ -201,4 +206,5 @@ def _header(path, f):
     state = _from_json(json.loads(doc))
     case = json.loads(case_json)
     return {**state, "particles": int(a["particles"]), "dim": int(case["case"]["dim"]),
-            "case_json": case, "version": str(a["mpsph_version"]), "path": path}
+            "case_json": case, "version": str(a["mpsph_version"]), "git_revision": str(a.get("git_revision", "")),
+            "path": path}

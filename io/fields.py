@@ -10,6 +10,8 @@ import time
 
 import numpy as np
 
+from mpsph.provenance import h5_attrs
+
 from . import parallel_h5, xdmf
 
 def _normal(sim, sel):
@@ -42,8 +44,10 @@ class FieldWriter:
     """Writes the field files and keeps the XDMF index; `frames` is what a checkpoint keeps so
     that a restarted run extends the same series."""
 
-    def __init__(self, out_dir, case, comm, frames=()):
+    def __init__(self, out_dir, case, comm, frames=(), made_by=None):
         o = case.model.output
+        # what made the files (mpsph.provenance.stamp), written into each
+        self.attrs = h5_attrs(made_by, case) if made_by else {}
         self.dir = os.path.join(out_dir, "fields")
         self.xdmf = os.path.join(out_dir, "fields.xdmf")
         self.comm = comm
@@ -93,6 +97,8 @@ class FieldWriter:
         with parallel_h5.open_file(path, "w", self.comm) as f:
             f.attrs["time"] = sim.t
             f.attrs["step"] = sim.step_count
+            for k, v in self.attrs.items():
+                f.attrs[k] = v
             for name in self.names:
                 _, dtype, width = FIELD_SPEC[name]
                 shape = (total, 3) if width == 3 else (total,)

@@ -1,7 +1,9 @@
 """mpsph: MPI-parallel, domain-decomposed SPH for bi-phase thermal flows."""
 import os
 
-__version__ = "0.1.0"
+from .provenance import version as _version
+
+__version__ = _version()   # single source: the package metadata (pyproject.toml)
 
 # numba writes its cache next to the sources by default; keep it out of the
 # clone so CI and editable installs do not recompile or dirty the tree.

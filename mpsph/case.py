@@ -1,13 +1,16 @@
 """Case files: TOML in, a frozen `Case` with every derived number out.
 
-Cases are specified by dimensionless groups (DESIGN §4); the code derives the
-dimensional inputs in units where the reference length, temperature
+Cases are specified by dimensionless groups (README, "Case files"); the code derives
+the dimensional inputs in units where the reference length, temperature
 difference, density and heat capacity are one.  Validation (pydantic) rejects
-unknown keys, wrong types, out-of-range and non-physical values with a single
-line naming the key; `CaseError` carries that line.
+unknown keys, wrong types, non-finite numbers, out-of-range and non-physical values
+with a single line naming the key; so does `derive` for what needs the geometry or the
+derived numbers (a viscosity that underflows, a drop with no particles).  `CaseError`
+carries that line.  Everything is checked here, before a run writes anything.
 """
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -15,12 +18,17 @@ from pathlib import Path
 from typing import Literal, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from . import kernels
+from . import geometry, kernels, timestep
 
 FLOWS = ("natural-convection", "taylor-green", "channel", "conduction", "hydrostatic", "drop")
 FACES = ("x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi")
+
+# default background pressure of the transport velocity, in units of P0 = rho0 c^2 / 7 (about 2 rho0 c^2):
+# Taylor-Green at dx = 1/50: decay rate 3.3% above exact with it, 7.4% with 7 P0, 45% with the
+# paper's P0 in the momentum equation (tests/test_tgv.py measures it)
+TRANSPORT_BACKGROUND = 15.0
 
 
 class CaseError(ValueError):
@@ -28,7 +36,8 @@ class CaseError(ValueError):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=False, frozen=True)
+    # every float is finite: nan, inf and 1e400 (TOML's inf) are refused wherever they appear
+    model_config = ConfigDict(extra="forbid", strict=False, frozen=True, allow_inf_nan=False)
 
 
 class CaseSection(_Strict):
@@ -54,6 +63,14 @@ class Face(_Strict):
         "adiabatic", description="Dirichlet wall temperature, or 'adiabatic'")
     velocity: Optional[list[float]] = Field(None, description="wall velocity (length dim); default at rest")
 
+    @field_validator("temperature", mode="before")
+    @classmethod
+    def _temperature(cls, v):
+        ok = v == "adiabatic" or (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v))
+        if not ok:
+            raise ValueError(f"must be a finite number or 'adiabatic' (got {v!r})")
+        return v
+
 
 class Boundary(_Strict):
     x_lo: Face = Face()
@@ -65,10 +82,10 @@ class Boundary(_Strict):
 
 
 class Ratios(_Strict):
-    rho: float = Field(1.0, gt=0, le=1e3, description="drop/ambient density")
-    mu: float = Field(1.0, gt=0, le=1e3, description="drop/ambient dynamic viscosity")
-    kappa: float = Field(1.0, gt=0, le=1e3, description="drop/ambient thermal conductivity")
-    cp: float = Field(1.0, gt=0, le=1e3, description="drop/ambient heat capacity")
+    rho: float = Field(1.0, ge=1e-3, le=1e3, description="drop/ambient density")
+    mu: float = Field(1.0, ge=1e-3, le=1e3, description="drop/ambient dynamic viscosity")
+    kappa: float = Field(1.0, ge=1e-3, le=1e3, description="drop/ambient thermal conductivity")
+    cp: float = Field(1.0, ge=1e-3, le=1e3, description="drop/ambient heat capacity")
 
 
 class Physics(_Strict):
@@ -177,6 +194,9 @@ class CaseModel(_Strict):
     @model_validator(mode="after")
     def _consistent(self):
         d = self.case.dim
+        extra = sorted(set(self.boundary.model_fields_set) - set(FACES[:2 * d]))
+        if extra:
+            raise ValueError(f"boundary.{extra[0]}: a {d}D case has only the faces {', '.join(FACES[:2 * d])}")
         if len(self.geometry.size) != d:
             raise ValueError(f"geometry.size: needs {d} entries for dim = {d}, got {len(self.geometry.size)}")
         if min(self.geometry.size) <= 0:
@@ -201,8 +221,15 @@ class CaseModel(_Strict):
                 raise ValueError(f"geometry.drop: center and semi_axes need {d} entries")
             if drop.semi_axes is not None and min(drop.semi_axes) <= 0:
                 raise ValueError("geometry.drop.semi_axes: every entry must be > 0")
-        if self.initial.T_linear and d < 2:
-            raise ValueError("initial.T_linear needs a y axis")
+        fixed = {n: getattr(self.boundary, n).temperature for n in FACES[:2 * d]
+                 if getattr(self.boundary, n).temperature != "adiabatic"}
+        if self.initial.T_linear and not {"y_lo", "y_hi"} <= set(fixed):
+            raise ValueError("initial.T_linear: needs fixed temperatures on y_lo and y_hi (it runs between them)")
+        if self.physics.flow == "natural-convection" and len(set(fixed.values())) < 2:
+            # free-fall units and Ra take the walls' temperature difference as the unit
+            named = (" and ".join(f"boundary.{n}.temperature = {t}" for n, t in fixed.items())
+                     or "no wall has a fixed temperature")
+            raise ValueError(f"natural-convection needs walls at two different temperatures (the dT of Ra): {named}")
         return self
 
 
@@ -247,6 +274,18 @@ class Case:
     sigma_T: float = 0.0
     radius: float = 0.0
     sharpness: float = 0.0
+    background: float = 0.0   # background pressure in units of P0 (numerics.background or its default)
+    c_bounds: dict = field(default_factory=dict)   # the lower bounds whose largest is c
+
+    @property
+    def nu_max(self):
+        """The largest kinematic viscosity of any phase (the viscous dt limit)."""
+        return float(np.max(np.asarray(self.mu_ph) / np.asarray(self.rho0_ph)))
+
+    @property
+    def alpha_max(self):
+        """The largest thermal diffusivity of any phase (the diffusion dt limit)."""
+        return float(np.max(np.asarray(self.kappa_ph) / (np.asarray(self.rho0_ph) * np.asarray(self.cp_ph))))
 
     @property
     def P0_ph(self):
@@ -277,6 +316,28 @@ class Case:
     def as_dict(self):
         return self.model.model_dump(mode="json")
 
+    def resolved(self):
+        """The case with every default made explicit, derived defaults included (h_factor,
+        background, initial.T, output.interval, wall velocities); keys whose absence is their
+        meaning (no drop, no step limit, a group the flow does not use) are left out.  As a case
+        file it validates to the same case and reproduces the run."""
+        out = self.as_dict()
+        nm = self.model.numerics
+        out["numerics"]["h_factor"] = nm.h_factor if nm.h_factor is not None else kernels.H_FACTOR[self.kernel_id]
+        out["numerics"]["background"] = self.background
+        out["initial"]["T"] = self.T_init
+        out["output"]["interval"] = self.output_interval
+        out["boundary"] = {n: f for n, f in out["boundary"].items() if n in FACES[:2 * self.dim]}
+        for face in out["boundary"].values():
+            if face["type"] == "wall" and face["velocity"] is None:
+                face["velocity"] = [0.0] * self.dim
+        return _drop_none(out)
+
+    def resolved_toml(self, header=()):
+        """resolved() as TOML text, after `header` lines written as comments."""
+        comments = "".join("# " + " ".join(line.splitlines()) + "\n" for line in header)
+        return comments + _toml(self.resolved()).rstrip("\n") + "\n"
+
     @property
     def output_interval(self):
         """Simulated time between field outputs; 0 when none are written."""
@@ -290,9 +351,35 @@ class Case:
 RESTART_MUTABLE = ("run", "output", "checkpoint", "parallel")
 
 
+def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)            # repr round-trips every (finite) float exactly
+    if isinstance(v, str):
+        return json.dumps(v)      # a JSON string is a TOML basic string
+    return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+
+
+def _toml(tree, prefix=""):
+    """A TOML document of nested tables of numbers, strings, booleans and lists of them."""
+    lines = [f"[{prefix}]"] if prefix and any(not isinstance(v, dict) for v in tree.values()) else []
+    lines += [f"{k} = {_toml_value(v)}" for k, v in tree.items() if not isinstance(v, dict)]
+    text = "\n".join(lines) + ("\n\n" if lines else "")
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            text += _toml(v, f"{prefix}.{k}" if prefix else k)
+    return text
+
+
+def _drop_none(tree):
+    return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in tree.items() if v is not None}
+
+
 def restart_mismatch(written: dict, case: "Case"):
     """The first key, outside RESTART_MUTABLE, whose value differs between the case a checkpoint
-    was written for (as_dict) and `case`, as 'key: old -> new'; None when they agree."""
+    was written for (its validated form) and `case`, both resolved, as 'key: old -> new'; None
+    when they agree.  Resolved, a default and its explicit value are the same case."""
     def walk(a, b, path):
         if isinstance(a, dict) and isinstance(b, dict):
             for k in sorted(set(a) | set(b)):
@@ -301,9 +388,12 @@ def restart_mismatch(written: dict, case: "Case"):
                     return found
             return None
         return None if a == b else f"{path}: {a!r} -> {b!r}"
-    now = case.as_dict()
+    try:
+        then = from_dict(written).resolved()
+    except CaseError as exc:
+        return f"(its case no longer validates: {exc})"
     strip = lambda d: {k: v for k, v in d.items() if k not in RESTART_MUTABLE}  # noqa: E731
-    return walk(strip(written), strip(now), "")
+    return walk(strip(then), strip(case.resolved()), "")
 
 
 def _parse_value(text):
@@ -340,7 +430,9 @@ def apply_overrides(raw: dict, sets) -> dict:
 
 def _format_error(err: ValidationError) -> str:
     e = err.errors()[0]
-    loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith("function-after"))
+    # drop pydantic's names for validators and union members from the key path
+    loc = ".".join(str(p) for p in e["loc"] if not (str(p).startswith(("function-", "literal["))
+                                                     or p in ("float", "int", "str", "bool")))
     msg = e["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
@@ -359,7 +451,11 @@ def load(path, sets=()) -> Case:
     if not p.is_file():
         raise CaseError(f"case file {str(path)!r} not found")
     try:
-        raw = tomllib.loads(p.read_text())
+        raw = tomllib.loads(p.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise CaseError(f"case file {str(path)!r} cannot be read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"{path}: not a text file (byte {exc.start} is not UTF-8); a case file is TOML") from None
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(f"{path}: not valid TOML: {exc}") from None
     return from_dict(apply_overrides(raw, sets), source=str(p), sets=sets)
@@ -429,24 +525,76 @@ def derive(m: CaseModel, source="<dict>", overrides=None) -> Case:
         nu, alpha, v_ref = 0.0, 1.0, 0.0
         do_flow, do_energy = False, True
     Lmax = max(size)
-    c = max(v_ref / nm.mach, math.sqrt(body * Lmax / nm.delta_rho)) if do_flow else 0.0
+    # what bounds the sound speed from below: the expected speed at the Mach number, and the
+    # density variation the body force (and a drop's Laplace pressure) may cause
+    c_bounds = {"velocity scale / mach": v_ref / nm.mach, "body force": math.sqrt(body * Lmax / nm.delta_rho)}
     extra = dict(rho0_ph=(rho0,), mu_ph=(rho0 * nu,), kappa_ph=(rho0 * cp * alpha,), cp_ph=(cp,))
+    background = nm.background if nm.background is not None else (TRANSPORT_BACKGROUND if nm.transport else 1.0)
     if ph.flow == "drop":
         r = ph.ratios
         # the drop's Laplace pressure may change the density by no more than delta_rho
         dp = drop["sigma0"] * (d - 1) / drop["R"]
-        c = max(c, math.sqrt(dp / (min(1.0, r.rho) * rho0 * nm.delta_rho)))
+        c_bounds["Laplace pressure"] = math.sqrt(dp / (min(1.0, r.rho) * rho0 * nm.delta_rho))
+    c = max(c_bounds.values()) if do_flow else 0.0
+    if ph.flow == "drop":
         extra = dict(biphase=True, rho0_ph=(rho0, r.rho * rho0), mu_ph=(drop["mu"], r.mu * drop["mu"]),
                      kappa_ph=(rho0 * cp * alpha, r.kappa * rho0 * cp * alpha), cp_ph=(cp, r.cp * cp),
                      sigma0=drop["sigma0"], sigma_T=drop["sigma_T"], radius=drop["R"],
                      sharpness=nm.sharpness * rho0 * c * c / 7.0)
     P0 = rho0 * c * c / 7.0
     T_init = m.initial.T if m.initial.T is not None else ph.T_ref
-    return Case(model=m, source=source, dim=d, size=size, dx=dx, h=h, kernel_id=kid, support=support,
+    case = Case(model=m, source=source, dim=d, size=size, dx=dx, h=h, kernel_id=kid, support=support,
                 n_layers=n_layers, rho0=rho0, cp=cp, nu=nu, alpha=alpha, c=c, P0=P0,
                 gravity=tuple(gravity), buoyancy=tuple(buoyancy), T_ref=ph.T_ref, T_init=T_init,
                 periodic=periodic, v_ref=v_ref, do_flow=do_flow, do_energy=do_energy,
-                overrides=dict(overrides or {}), **extra)
+                overrides=dict(overrides or {}), background=background, c_bounds=c_bounds, **extra)
+    _check_derived(case)
+    return case
+
+
+# the keys each flow derives its dimensional numbers from, named when one of them is not usable
+_SOURCES = {"natural-convection": ("physics.Ra", "physics.Pr"), "taylor-green": ("physics.Re",),
+            "channel": ("physics.Re", "geometry.size"), "hydrostatic": ("physics.Re", "geometry.size"),
+            "drop": ("physics.Re", "physics.Ca", "physics.Ma", "geometry.drop.radius", "physics.ratios"),
+            "conduction": ()}
+
+
+def _value_of(m: CaseModel, key):
+    node = m.model_dump(mode="json")
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else None
+    return node
+
+
+def _check_derived(c: Case):
+    """Refuse, with the keys they come from, derived numbers the model needs positive and finite
+    (a viscosity that underflows, a sound speed that overflows), a dt that is not, an end time
+    that would take more steps than a float counts, and a drop with no particles."""
+    m = c.model
+    keys = _SOURCES[m.physics.flow]
+    need = [("density", min(c.rho0_ph)), ("heat capacity", min(c.cp_ph))]
+    if c.do_flow:
+        need += [("sound speed", c.c), ("viscosity", min(c.mu_ph)), ("EOS pressure P0", c.P0)]
+    if c.do_energy:
+        need += [("thermal diffusivity", c.alpha), ("conductivity", min(c.kappa_ph))]
+    if c.biphase:
+        need += [("surface tension sigma0", c.sigma0)]
+    for what, v in need:
+        if not (math.isfinite(v) and v > 0):
+            given = ", ".join(f"{k} = {_value_of(m, k)!r}" for k in keys if _value_of(m, k) is not None)
+            raise CaseError(f"{given or m.physics.flow}: these give a {what} of {v!r}; it must be positive and finite")
+    dt = min(timestep.limits(c, c.v_ref, 0.0).values())
+    if not (math.isfinite(dt) and dt > 0):
+        raise CaseError(f"numerics: the time step would be {dt!r}; it must be positive and finite")
+    end = m.run.end_time
+    if end is not None and not math.isfinite(end / dt):
+        raise CaseError(f"run.end_time = {end!r} at dt = {dt:.3g} is not a finite number of steps")
+    if c.biphase:
+        ambient, drop = geometry.phase_counts(c)[0]
+        if min(ambient, drop) == 0:
+            side = "drop" if drop == 0 else "ambient fluid"
+            raise CaseError(f"geometry.drop: the {side} gets no particles (center {m.geometry.drop.center}, radius "
+                            f"{m.geometry.drop.radius}, in a box of {list(c.size)} at dx = {c.dx:.4g})")
 
 
 def _drop_groups(m: CaseModel, d, size):

@@ -1,4 +1,4 @@
-"""The `mpsph` command: run a case, or report what this installation has."""
+"""The `mpsph` command: run a case, check what it will cost, or report what this installation has."""
 import argparse
 import faulthandler
 import os
@@ -23,7 +23,8 @@ def _parser():
     r.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a case key with a dotted name, e.g. --set physics.Ra=1e5 (repeatable)")
     r.add_argument("--out", default=None, metavar="DIR",
-                   help="output folder: summary.json, fields/ + fields.xdmf, checkpoints/ (default: runs/<case name>; its parent must exist)")
+                   help="output folder: summary.json, case.resolved.toml, fields/ + fields.xdmf, checkpoints/ "
+                        "(default: runs/<case name>; created with its missing parents)")
     r.add_argument("--threads", type=int, default=None, metavar="N",
                    help="numba threads per rank (default: NUMBA_NUM_THREADS, else the node's cores / its ranks)")
     r.add_argument("--restart", default=None, metavar="latest|PATH",
@@ -34,6 +35,15 @@ def _parser():
                         "(seconds, MM:SS, HH:MM:SS or D-HH:MM:SS; 'slurm': the time left to this SLURM job, "
                         "from squeue); SIGTERM, SIGUSR1 and a file OUT/STOP do the same")
     r.add_argument("--quiet", action="store_true", help="no progress output")
+    c = sub.add_parser("check", help="validate a case and print what it will cost, without running it",
+                       description="Validate a case file and print its derived numbers: sound speed, h, every dt "
+                                   "limit and the one that binds, particles per phase and kind, steps to the end, "
+                                   "memory per rank on --ranks ranks and the size of the output.  Starts no MPI, "
+                                   "writes nothing; exit 0, or 2 with a one-line error.")
+    c.add_argument("case", help="path to the case file")
+    c.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a case key, as for run (repeatable)")
+    c.add_argument("--ranks", type=int, default=1, metavar="N", help="rank count to size the memory for (default 1)")
     sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads")
     return ap
 
@@ -50,21 +60,26 @@ def _fail(msg, code):
     return code
 
 
-def _prepare_out(path, default):
-    """Create the output folder and prove it is writable, before any step runs.  Only the folder
-    itself is created (the default runs/<case> with its parent): a parent that does not exist
-    is more often a mistyped or unmounted path than a wish."""
-    parent = os.path.dirname(os.path.abspath(path))
-    if not default and not os.path.exists(parent):
-        raise OSError(f"output folder {path!r}: its parent {parent!r} does not exist")
+def _prepare_out(path):
+    """Create the output folder with its missing parents (as mkdir -p does) and prove it
+    writable, before any step runs; on failure, take away the folders it made."""
+    missing, q = [], os.path.abspath(path)
+    while not os.path.lexists(q):
+        missing.append(q)
+        q = os.path.dirname(q)
+    made = []
     try:
-        os.makedirs(path, exist_ok=True)
+        for q in reversed(missing):
+            os.mkdir(q)
+            made.append(q)
         probe = os.path.join(path, f".write-test-{os.getpid()}")
         with open(probe, "w"):
             pass
         os.remove(probe)
     except OSError as exc:
-        raise OSError(f"output folder {path!r} is not writable: {exc.strerror}") from None
+        for q in reversed(made):
+            os.rmdir(q)
+        raise OSError(f"output folder {path!r} cannot be created or is not writable: {exc.strerror}") from None
 
 
 def cmd_run(args):
@@ -83,15 +98,6 @@ def cmd_run(args):
         if problem:
             return _fail(f"--max-walltime: {problem}", EXIT_BAD_INPUT)
     out = args.out or os.path.join("runs", case.name)
-    problem = None
-    if comm.Get_rank() == 0:
-        try:
-            _prepare_out(out, default=args.out is None)
-        except OSError as exc:
-            problem = str(exc)
-    problem = comm.bcast(problem, root=0)
-    if problem:
-        return _fail(problem, EXIT_BAD_INPUT)
     import numba
     from mpsph.decomposition.comm import default_threads
     threads = args.threads if args.threads is not None else default_threads(comm)
@@ -100,7 +106,7 @@ def cmd_run(args):
     from .solver import Unstable
     from mpsph.io.checkpoint import CheckpointError
     resume = None
-    if args.restart is not None:
+    if args.restart is not None:   # the checkpoint is input too: checked before anything is written
         try:
             resume = find_checkpoint(case, args.restart, out, comm,
                                      warn=lambda m: print(m, file=sys.stderr, flush=True))
@@ -110,6 +116,15 @@ def cmd_run(args):
             h = resume.head
             print(f"restart from {h['path']}: step {h['step']}, t = {h['t']:.6g}, written on {h['ranks']} "
                   f"rank(s), now {comm.Get_size()}", file=sys.stderr, flush=True)
+    problem = None
+    if comm.Get_rank() == 0:
+        try:
+            _prepare_out(out)
+        except OSError as exc:
+            problem = str(exc)
+    problem = comm.bcast(problem, root=0)
+    if problem:
+        return _fail(problem, EXIT_BAD_INPUT)
     again = _resume_command(args.argv, out)
     try:
         s = run(case, out, progress=not args.quiet, resume=resume, max_walltime=limit, started=STARTED,
@@ -174,13 +189,29 @@ def _resume_command(argv, out):
     return shlex.join(["mpsph", *args, "--out", out, "--restart", "latest"])
 
 
+def cmd_check(args):
+    """Validate and size a case; no MPI, nothing written."""
+    from .case import CaseError, load
+    from .check import report
+    try:
+        case = load(args.case, args.sets)
+    except CaseError as exc:
+        print(f"mpsph: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.ranks < 1:
+        print(f"mpsph: error: --ranks: must be >= 1, got {args.ranks}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print("\n".join(report(case, args.ranks)))
+    return 0
+
+
 def cmd_info(_args):
     import platform
 
     import numba
     import numpy
-    from . import __version__
-    print(f"mpsph {__version__}")
+    from . import provenance
+    print(provenance.describe(provenance.stamp()))
     print(f"python {platform.python_version()} ({sys.executable})")
     print(f"numpy {numpy.__version__}, numba {numba.__version__}")
     try:
@@ -206,12 +237,14 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
     args.argv = argv
-    # SIGUSR2 (mpirun forwards it to every rank) prints each rank's Python stack to stderr and
-    # the run goes on: where a job that seems stuck is waiting, even inside an MPI call
-    faulthandler.register(signal.SIGUSR2, all_threads=True)
     if args.command == "run":
+        # SIGUSR2 (mpirun forwards it to every rank) prints each rank's Python stack to stderr and
+        # the run goes on: where a job that seems stuck is waiting, even inside an MPI call
+        faulthandler.register(signal.SIGUSR2, all_threads=True)
         from mpsph.decomposition.comm import run_collectively
         return run_collectively(cmd_run, args)
+    if args.command == "check":
+        return cmd_check(args)
     return cmd_info(args)
 
 

@@ -183,7 +183,11 @@ def cavity(sim):
     c = sim.case
     sim.refresh()
     out = {"nu_mean": nusselt_mean(sim)}
-    _, out["nu_hot"], out["nu_hot_y"] = wall_nusselt(sim, "hot")
+    local, out["nu_hot"], out["nu_hot_y"] = wall_nusselt(sim, "hot")
+    if c.dim == 3:   # the hot wall's Nu along the symmetry plane z = size_z / 2, mean over y
+        cols = local.reshape(len(out["nu_hot_y"]), -1)
+        nz = cols.shape[1]
+        out["nu_hot_mid"] = float(np.mean(cols[:, (nz - 1) // 2:nz // 2 + 1]))
     _, out["nu_cold"], out["nu_cold_y"] = wall_nusselt(sim, "cold")
     unit = c.alpha / c.size[0]
     y, u = line_profile(sim, 1, 0)
@@ -195,9 +199,10 @@ def cavity(sim):
 
 
 def is_cavity(case):
-    return (case.model.physics.flow == "natural-convection"
-            and case.face("x_lo").temperature != "adiabatic"
-            and case.face("x_hi").temperature != "adiabatic")
+    """A differentially heated cavity: natural convection between x walls at two different
+    temperatures (its Nusselt numbers are scaled by their difference)."""
+    lo, hi = case.face("x_lo").temperature, case.face("x_hi").temperature
+    return case.model.physics.flow == "natural-convection" and "adiabatic" not in (lo, hi) and lo != hi
 
 
 def kinetic_energy(sim):

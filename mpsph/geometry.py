@@ -90,15 +90,11 @@ def _particles(case, x, fluid, gid):
     condition of the face they lie behind (deepest penetration, ties to the lower axis)."""
     d, dx = case.dim, case.dx
     n = len(x)
-    below = np.maximum(0.0, -x)                         # penetration behind the low faces
-    above = np.maximum(0.0, x - np.asarray(case.size))  # and behind the high faces
-    pen = np.maximum(below, above)
+    below, above, axis, side_hi = _behind(case, x)
     wall = ~fluid
     nvec = below - above
     wd = np.where(wall, np.linalg.norm(nvec, axis=1), 0.0)
     wn = np.where(wall[:, None], nvec / np.where(wd > 0, wd, 1.0)[:, None], 0.0)
-    axis = np.argmax(pen, axis=1)
-    side_hi = above[np.arange(n), axis] > 0.0
     tbc = np.where(wall, T_ADIABATIC, T_NONE).astype(np.int8)
     Tw = np.zeros(n)
     vw = np.zeros((n, d))
@@ -122,26 +118,86 @@ def _particles(case, x, fluid, gid):
             "T": T, "gid": gid}
 
 
+def _behind(case, x):
+    """How far points lie behind the low and the high faces per axis, and the face each belongs
+    to: the axis of deepest penetration (ties, as the floats fall, to the lower axis) and side."""
+    below = np.maximum(0.0, -x)
+    above = np.maximum(0.0, x - np.asarray(case.size))
+    axis = np.argmax(np.maximum(below, above), axis=1)
+    return below, above, axis, above[np.arange(len(x)), axis] > 0.0
+
+
 def _initial_T(case, x):
     if not case.model.initial.T_linear:
         return np.full(len(x), case.T_init)
-    lo, hi = case.face("y_lo").temperature, case.face("y_hi").temperature
-    if "adiabatic" in (lo, hi):
-        from .case import CaseError
-        raise CaseError("initial.T_linear: needs fixed temperatures on y_lo and y_hi")
+    lo, hi = case.face("y_lo").temperature, case.face("y_hi").temperature   # both fixed (validated)
     return float(lo) + (float(hi) - float(lo)) * np.clip(x[:, 1] / case.size[1], 0.0, 1.0)
 
 
-def _in_drop(case, x):
-    """Lattice points inside the drop: a circle or sphere of radius R, or the ellipse or
-    ellipsoid of the given semi-axes scaled to the same volume."""
+def _drop_axes(case):
+    """Semi-axes of the drop: R each for a circle or sphere, else the given ones scaled to the
+    same volume."""
     drop = case.model.geometry.drop
-    if drop is None:
-        return np.zeros(len(x), dtype=bool)
     R = drop.radius
     axes = np.asarray(drop.semi_axes if drop.semi_axes is not None else [R] * case.dim, dtype=np.float64)
     axes *= R / np.prod(axes) ** (1.0 / case.dim)
-    return np.sum(((x - np.asarray(drop.center)) / axes) ** 2, axis=1) < 1.0
+    return axes
+
+
+def _in_drop(case, x):
+    """Lattice points inside the drop."""
+    if case.model.geometry.drop is None:
+        return np.zeros(len(x), dtype=bool)
+    return np.sum(((x - np.asarray(case.model.geometry.drop.center)) / _drop_axes(case)) ** 2, axis=1) < 1.0
+
+
+def kind_counts(case):
+    """Particles of the initial lattice per kind, without building it: {"fluid", "wall",
+    "mirror"}.  Along each axis the lattice indices fall into classes that lie equally far behind
+    a face: each wall layer, and the interior (not behind).  The face of a point depends only on
+    its classes, so one representative per combination of classes, weighted by the points it
+    stands for, is assigned to its face exactly as the set-up assigns it."""
+    d, L = case.dim, case.n_layers
+    n = [int(round(s / case.dx)) for s in case.size]
+    reps, weights = [], []
+    for a in range(d):
+        depth = 0 if case.periodic[a] else L
+        reps.append(np.concatenate((np.arange(-depth, 0), [0], np.arange(n[a], n[a] + depth))))
+        weights.append(np.concatenate((np.ones(depth), [n[a]], np.ones(depth))))
+    idx = np.stack(np.meshgrid(*reps, indexing="ij"), axis=-1).reshape(-1, d)
+    weight = np.prod(np.stack(np.meshgrid(*weights, indexing="ij"), axis=-1).reshape(-1, d), axis=1)
+    x = (idx + 0.5) * case.dx
+    fluid = np.all((x > 0.0) & (x < np.asarray(case.size)), axis=1)
+    _, _, axis, side_hi = _behind(case, x)
+    mirror = np.array([case.face("xyz"[a] + ("_hi" if hi else "_lo")).type == "symmetry"
+                       for a, hi in zip(axis, side_hi)], dtype=bool) & ~fluid
+    return {"fluid": int(round(weight[fluid].sum())), "wall": int(round(weight[~fluid & ~mirror].sum())),
+            "mirror": int(round(weight[mirror].sum()))}
+
+
+def phase_counts(case, max_points=2e7):
+    """((ambient, drop) fluid particles of the initial lattice, exact): the drop's counted on the
+    lattice points of its bounding box, slab by slab; past `max_points` of them, or with a
+    perturbed lattice, estimated from its volume (exact = False)."""
+    fluid = kind_counts(case)["fluid"]
+    drop = case.model.geometry.drop
+    if drop is None:
+        return (fluid, 0), True
+    d, dx = case.dim, case.dx
+    n = [int(round(s / dx)) for s in case.size]
+    axes, centre = _drop_axes(case), np.asarray(drop.center)
+    ranges = [np.arange(max(0, int(np.floor((centre[a] - axes[a]) / dx)) - 1),
+                        min(n[a], int(np.ceil((centre[a] + axes[a]) / dx)) + 1)) for a in range(d)]
+    points = float(np.prod([len(r) for r in ranges]))
+    if points > max_points or case.model.initial.perturb > 0:
+        inside = np.pi * np.prod(axes) if d == 2 else 4.0 / 3.0 * np.pi * np.prod(axes)
+        inside = int(round(min(inside / dx**d, fluid)))
+        return (fluid - inside, inside), False
+    inside = 0
+    for k in ranges[-1]:
+        idx = np.stack(np.meshgrid(*ranges[:-1], [k], indexing="ij"), axis=-1).reshape(-1, d)
+        inside += int(np.count_nonzero(_in_drop(case, (idx + 0.5) * dx)))
+    return (fluid - inside, inside), True
 
 
 def _initial_flow(case, p, n_f):

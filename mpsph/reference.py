@@ -1,9 +1,14 @@
-"""Published reference numbers the validation compares against (DESIGN §8).
+"""Published reference numbers the validation compares against.
 
 de Vahl Davis, G. (1983) Natural convection of air in a square cavity: a bench
 mark numerical solution. Int. J. Numer. Meth. Fluids 3, 249-264 (Pr = 0.71).
 Patino-Narino et al., the paper mpsph implements, Table 1 (SPH, dx = 1/50,
 1/100, 1/200) and the FEM values of Wan, Patnaik & Wei (2001) it quotes.
+
+The differentially heated cube (air, Pr = 0.71, adiabatic side walls), mean Nu on the hot
+wall at Ra = 1e4, quoted from a secondary table: Wang, Sadat & Prax (2018), Table 1, which
+lists Tric, Labrosse & Betrouni (2000, Chebyshev collocation), Wakashima & Saitoh (2004)
+and Fusegi et al. (1991); on the symmetry plane z = 1/2, Tric 2.25 and Fusegi 2.302.
 """
 
 DE_VAHL_DAVIS = {
@@ -23,9 +28,17 @@ PAPER_TABLE1 = {
 }
 
 
-def nearest_ra(ra):
-    """The tabulated Ra that `ra` rounds to, or None."""
-    for key in DE_VAHL_DAVIS:
+def nearest_ra(ra, table=DE_VAHL_DAVIS):
+    """The Ra of `table` that `ra` rounds to, or None."""
+    for key in table:
         if abs(ra / key - 1.0) < 1e-9:
             return key
     return None
+
+
+CUBE = {
+    # Ra: [(source, mean Nu on the hot wall)], the first the reference; the same on z = 1/2
+    1e4: dict(nu_hot=[("Tric et al. 2000", 2.0542), ("Wakashima & Saitoh 2004", 2.062), ("Fusegi et al. 1991", 2.100)],
+              nu_hot_midplane=[("Tric et al. 2000", 2.25), ("Fusegi et al. 1991", 2.302)]),
+}
+CUBE_SOURCE = "quoted from Wang, Sadat & Prax (2018), Table 1 (a secondary table)"

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from . import __version__, diagnostics, drops
+from . import __version__, diagnostics, drops, provenance
 from .case import RESTART_MUTABLE, restart_mismatch
 from .solver import Simulation
 from .stopping import StopRequests
@@ -18,6 +18,8 @@ from mpsph.io.fields import FieldWriter
 # written into the output folder when a run stops early: the command line that continues it
 # (the restart chain in jobs/ resubmits while it exists)
 RESUME_FILE = "RESUME"
+# the case with every default explicit: `mpsph run OUT/case.resolved.toml` reproduces the run
+RESOLVED_FILE = "case.resolved.toml"
 
 
 class Progress:
@@ -175,7 +177,10 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     prog = Progress(progress and root, rc.log_every, rc.end_time, rc.max_steps, (sim.step_count, sim.t))
     history = [tuple(h) for h in np.asarray(prior.get("history", np.zeros((0, 3)))).tolist()]
     steady = bool(prior.get("steady", False))
-    writer = FieldWriter(out_dir, case, comm, prior.get("frames", ())) if out_dir else None
+    made_by = provenance.stamp(comm)
+    if out_dir and root:
+        write_resolved(os.path.join(out_dir, RESOLVED_FILE), case, made_by)
+    writer = FieldWriter(out_dir, case, comm, prior.get("frames", ()), made_by) if out_dir else None
     stops = StopRequests(comm, out_dir, max_walltime, started)
     if out_dir:
         stops.clear_stop_file()
@@ -205,7 +210,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
                  "steady": steady, "frames": writer.frames if writer else [],
                  "wall_time_s": prior.get("wall_time_s", 0.0) + wall_so_far,
                  "restarts": prior.get("restarts", -1) + 1}
-        ckpt_path = checkpoint.write(out_dir, comm, sim.p, case, state, ck.keep, __version__,
+        ckpt_path = checkpoint.write(out_dir, comm, sim.p, case, state, ck.keep, made_by,
                                      pause=float(os.environ.get("MPSPH_CHECKPOINT_PAUSE", 0) or 0))
         dt_write = time.perf_counter() - t0
         ckpt_time += dt_write
@@ -263,6 +268,8 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         diag = None
     summary = {
         "case": case.name,
+        "dim": case.dim,
+        **made_by,
         "source": case.source,
         "overrides": case.overrides,
         "ranks": sim.nranks,
@@ -305,7 +312,9 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "steady": steady,
         "nu_local_hot": diag["nu_hot_y"].tolist() if diag else None,    # [y, Nu(y)] rows
         "nu_local_cold": diag["nu_cold_y"].tolist() if diag else None,
+        "nu_hot_midplane": diag.get("nu_hot_mid") if diag else None,
         "monitor_history": [list(hv) for hv in history],
+        "case_resolved": case.resolved(),
     }
     if dropd is not None:
         d = case.dim
@@ -338,6 +347,18 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         elif os.path.exists(marker):
             os.remove(marker)
     return summary
+
+
+def write_resolved(path, case, made_by):
+    """OUT/case.resolved.toml, written whole or not at all."""
+    sets = " ".join(f"--set {k}={v}" for k, v in case.overrides.items())
+    text = case.resolved_toml([f"{case.name}, resolved by {provenance.describe(made_by)} from {case.source}"
+                               + (f" {sets}" if sets else ""),
+                               "every default made explicit; `mpsph run` on this file reproduces the run"])
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
 
 
 def _threads():

@@ -4,24 +4,20 @@ One step (DESIGN §3): when particles have moved more than half the skin (the
 largest move on any rank), migrate them to their owner rank, rebalance if due
 and needed, rebuild ghosts and neighbours; evaluate the rates at t_n, predict to
 t_n + dt/2, evaluate again, correct to t_n + dt.  dt is the minimum of the
-acoustic CFL, viscous, thermal-diffusion and body-force limits, from exact
-max reductions over ranks, so every rank takes the same step.
+acoustic CFL, viscous, thermal-diffusion, body-force and capillary limits
+(mpsph.timestep), from exact max reductions over ranks, so every rank takes the same step.
 """
 import math
 
 import numpy as np
 
-from . import geometry, neighbours, scheme
+from . import geometry, neighbours, scheme, timestep
 from .kernels import sigma
 from .particles import FLUID
 from mpsph.decomposition import comm as mpi
 from mpsph.decomposition.halo import Halo
 from mpsph.decomposition.partition import imbalance, rcb
 
-# dt limits (Morris et al. 1997; Cleary & Monaghan 1999)
-VISCOUS_NUMBER = 0.125
-DIFFUSION_NUMBER = 0.125
-FORCE_NUMBER = 0.25
 # cap on the wall extrapolation ratio d_wall / d_fluid (Morris et al. 1997 use 1.5; 3 keeps the
 # linear extrapolation exact for the first three dummy layers: Poiseuille 0.25% against 1.1% at dx = 1/30)
 WALL_RATIO_CAP = 3.0
@@ -33,16 +29,9 @@ PARTITION_REFINE = 4
 # stages, measured on cavity2d), for the load balance; a multiple of 1/4 keeps the sums exact
 WALL_WEIGHT = 0.25
 
-# dt limit of capillary waves (Brackbill et al. 1992): dt <= CAPILLARY_NUMBER sqrt(rho_mean h^3 / (2 pi sigma))
-CAPILLARY_NUMBER = 0.25
 # a normal enters the curvature (eq. 9) where |grad C| exceeds this, in units of 1/h: farther
 # from the interface the colour gradient is the tail of the kernel and its direction noise
 CURVATURE_THRESHOLD = 0.03
-
-# default background pressure of the transport velocity, in units of P0 = rho0 c^2 / 7 (about 2 rho0 c^2):
-# Taylor-Green at dx = 1/50: decay rate 3.3% above exact with it, 7.4% with 7 P0, 45% with the
-# paper's P0 in the momentum equation (tests/test_tgv.py measures it)
-TRANSPORT_BACKGROUND = 15.0
 
 
 class Unstable(RuntimeError):
@@ -87,7 +76,7 @@ class Simulation:
         self.visc_form = scheme.VISCOSITY_FORMS[nm.viscosity]
         # background pressure: the paper's P0 in the momentum equation (eq. 3), or a stronger one
         # on the transport velocity only (Adami et al. 2013), which keeps the particles ordered
-        pb = case.P0 * (nm.background if nm.background is not None else (TRANSPORT_BACKGROUND if nm.transport else 1.0))
+        pb = case.P0 * case.background
         self.transport = nm.transport
         self.summation = nm.density == "summation"
         self.pb_momentum = 0.0 if self.transport else pb
@@ -118,8 +107,6 @@ class Simulation:
         # per-phase properties, indexed by the phase label, and the largest diffusivities for dt
         self.rho0_ph, self.P0_ph = np.asarray(case.rho0_ph), np.asarray(case.P0_ph)
         self.mu_ph, self.kappa_ph, self.cp_ph = (np.asarray(a) for a in (case.mu_ph, case.kappa_ph, case.cp_ph))
-        self.nu_max = float(np.max(self.mu_ph / self.rho0_ph))
-        self.alpha_max = float(np.max(self.kappa_ph / (self.rho0_ph * self.cp_ph)))
         self.reorder = reorder
         self.t = 0.0
         self.step_count = 0
@@ -267,28 +254,18 @@ class Simulation:
 
     # -- time step ---------------------------------------------------------------
     def time_step(self):
-        c = self.case
-        cfl = c.model.numerics.cfl
-        limits = {}
-        if c.do_flow:
+        """dt for the state held: the smallest of timestep.limits, from the largest speed and
+        acceleration on any rank (exact max reductions)."""
+        vmax = amax = 0.0
+        if self.case.do_flow:
             f = self.fsel
             v2 = float(np.max(np.einsum("ij,ij->i", self.p.v[f], self.p.v[f]), initial=0.0))
             a2 = float(np.max(np.einsum("ij,ij->i", self.dv[f], self.dv[f]), initial=0.0))
             if self.nranks > 1:
                 v2, a2 = (float(q) for q in mpi.allmax(self.comm, np.array([v2, a2])))
             vmax, amax = math.sqrt(v2), math.sqrt(a2)
-            limits["acoustic"] = cfl * c.h / (c.c + vmax)
-            if self.nu_max > 0:
-                limits["viscous"] = VISCOUS_NUMBER * c.h**2 / self.nu_max
-            if amax > 0:
-                limits["force"] = FORCE_NUMBER * math.sqrt(c.h / amax)
-        if c.do_energy and c.alpha > 0:
-            limits["diffusion"] = DIFFUSION_NUMBER * c.h**2 / self.alpha_max
-        if c.biphase and c.sigma_max > 0:
-            rho_mean = float(np.mean(self.rho0_ph))
-            limits["capillary"] = CAPILLARY_NUMBER * math.sqrt(rho_mean * c.h**3 / (2.0 * math.pi * c.sigma_max))
-        self.dt_limits = limits
-        return min(limits.values())
+        self.dt_limits = timestep.limits(self.case, vmax, amax)
+        return min(self.dt_limits.values())
 
     def step(self, dt_max=math.inf):
         c, p = self.case, self.p

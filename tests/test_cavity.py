@@ -1,9 +1,12 @@
 """Heated cavity at Ra = 1e3, coarse: Nu-bar against de Vahl Davis (1983)."""
+import pytest
+
 from mpsph.case import load
 from mpsph.reference import DE_VAHL_DAVIS
 from mpsph.runner import run
 
 
+@pytest.mark.slow
 def test_cavity_ra1e3_coarse_nusselt_within_3_percent(case_path, tmp_path):
     case = load(case_path("cavity2d"), ["physics.Ra=1e3", "geometry.resolution=25", "run.end_time=15"])
     s = run(case, str(tmp_path), progress=False)

@@ -13,6 +13,7 @@ def summary(case_path, name, *sets):
     return run(load(case_path(name), list(sets)), progress=False)
 
 
+@pytest.mark.slow
 def test_laplace_pressure_2d_within_3_percent(case_path):
     """R/dx = 15: the pressure jump within 3% of sigma/R, spurious currents below 1% of the
     capillary velocity sigma0/mu (= 1/Ca = 1 here)."""
@@ -23,6 +24,7 @@ def test_laplace_pressure_2d_within_3_percent(case_path):
     assert abs(s["deformation"]) < 1e-3
 
 
+@pytest.mark.slow
 def test_laplace_pressure_3d_within_3_percent(case_path):
     """R/dx = 8, 2 sigma/R: every check of the run within 3% (started at the Laplace pressure,
     the jump must stay there)."""
@@ -43,6 +45,7 @@ def test_lamb_period_and_measured_periods():
     assert len(p) == 11 and np.allclose(p, 3.0, atol=1e-3), p
 
 
+@pytest.mark.slow
 def test_oscillation_period_within_5_percent_of_lamb(case_path):
     """The n = 2 oscillation of a drop released from an ellipse, the case's settings at its
     R/dx = 20 in a 6R box (its 10R box costs three times more and changes the period by 0.5%):
@@ -64,6 +67,7 @@ def migration(case_path):
     return summary(case_path, "droplet2d", *MIGRATION)
 
 
+@pytest.mark.slow
 def test_drop_migrates_toward_the_hot_wall(migration):
     s = migration
     cx, cy = s["centroid"]
@@ -76,11 +80,13 @@ def test_drop_migrates_toward_the_hot_wall(migration):
     assert abs(u[-1] - u[-q]) < 0.25 * (u[q] - u[0]), u
 
 
+@pytest.mark.slow
 def test_no_marangoni_stress_no_migration(case_path):
     s = summary(case_path, "droplet2d", *MIGRATION, "physics.marangoni=false")
     assert abs(s["centroid"][1] - 1.0) < 1e-3 and s["u_star"] < 5e-3, (s["centroid"], s["u_star"])
 
 
+@pytest.mark.slow
 def test_equal_properties_migrate_at_the_rate_the_ratios_give(case_path, migration):
     """Stokes limit, 2D: U* = 1 / (2 (1 + mu_r)(1 + k_r)) (docs/validation/droplet.md): 0.125 for
     ratios 1 against 0.2222 for 0.5.  The walls and the finite Re and Ma change each, so the

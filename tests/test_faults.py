@@ -66,6 +66,7 @@ def long_reference(tmp_path_factory, case_path):
     return out
 
 
+@pytest.mark.slow
 def test_kill_9_while_writing_a_checkpoint(tmp_path, case_path, reference):
     out = tmp_path / "o"
     proc = start(0, args(case_path, out, 150, "--set", "checkpoint.every_steps=50"),
@@ -111,6 +112,7 @@ def damaged_copy(reference, tmp_path, how):
     return out, bad
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how,expect", [("truncated", "not a readable HDF5 file"),
                                         ("bitflip", "dataset /particles/T: checksum mismatch")])
 def test_damaged_checkpoint(tmp_path, case_path, reference, how, expect):
@@ -142,14 +144,22 @@ def test_read_only_output_folder(tmp_path, case_path):
     assert r.stderr.count("mpsph: error:") == 1 and "step" not in r.stderr
 
 
-def test_missing_output_path(tmp_path, case_path):
+def test_missing_parents_of_the_output_folder_are_created(tmp_path, case_path):
     target = tmp_path / "no" / "such" / "out"
-    r = mpsph(0, args(case_path, target, 10))
-    assert r.returncode == 2, r.stderr
-    assert "parent" in r.stderr and "does not exist" in r.stderr and str(target.parent) in r.stderr
-    assert not (tmp_path / "no").exists()
+    r = mpsph(2, args(case_path, target, 10))
+    assert r.returncode == 0, r.stderr
+    assert (target / "summary.json").is_file() and (target / "case.resolved.toml").is_file()
 
 
+def test_an_output_folder_that_cannot_be_made_leaves_nothing(tmp_path, case_path):
+    (tmp_path / "afile").write_text("")          # a parent that is a file, not a folder
+    r = mpsph(0, args(case_path, tmp_path / "afile" / "deeper" / "out", 10))
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "cannot be created" in lines[0], r.stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["afile"] and (tmp_path / "afile").read_text() == ""
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("how,ranks", [("SIGTERM", 0), ("SIGUSR1", 2), ("STOP file", 0), ("max-walltime", 2)])
 def test_clean_early_stop_prints_the_resume_line(tmp_path, case_path, long_reference, how, ranks):
     out = tmp_path / "o"
@@ -182,6 +192,7 @@ def test_clean_early_stop_prints_the_resume_line(tmp_path, case_path, long_refer
     assert same_state(particles(out / final), particles(long_reference / final))
 
 
+@pytest.mark.slow
 def test_sigusr2_prints_every_ranks_stack_and_the_run_goes_on(tmp_path, case_path, long_reference):
     """What a user (or tests/conftest.finish) does to a job that seems stuck: SIGUSR2 to mpirun."""
     out = tmp_path / "o"
@@ -209,6 +220,7 @@ def test_slurm_time_left(tmp_path, monkeypatch, left, expect):
         slurm_time_left()
 
 
+@pytest.mark.slow
 def test_max_walltime_slurm_stops_before_the_jobs_limit(tmp_path, case_path):
     """squeue says 65 s are left: 60 s go to the teardown, so the run stops within 5 s."""
     (tmp_path / "squeue").write_text('#!/bin/sh\necho "1:05"\n')

@@ -1,11 +1,13 @@
 """A closed box of fluid under gravity: hydrostatic pressure, particles at rest."""
 import numpy as np
+import pytest
 
 from mpsph.case import load
 from mpsph.runner import run
 from mpsph.solver import Simulation
 
 
+@pytest.mark.slow
 def test_hydrostatic_pressure_and_rest(case_path):
     case = load(case_path("hydrostatic2d"))
     sim = Simulation(case)

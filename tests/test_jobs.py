@@ -63,6 +63,7 @@ def newest_checkpoint(out):
     return sorted((out / "checkpoints").glob("ckpt_*.h5"))[-1]
 
 
+@pytest.mark.slow
 def test_restart_chain_ends_bitwise_where_one_run_does(tmp_path):
     steps = 3
     sets = SMALL + ["--set", f"run.max_steps={steps}"]

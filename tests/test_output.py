@@ -33,6 +33,7 @@ def read_series(xdmf):
     return series
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("walls", [False, True])
 def test_two_rank_series_read_by_vtk_equals_one_rank_series(tmp_path, case_path, walls):
     runs = {}

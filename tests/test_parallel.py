@@ -46,6 +46,7 @@ SCENES = [("cavity2d", ["geometry.resolution=20"]), ("cavity3d", ["geometry.reso
           ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"])]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case,sets", SCENES, ids=[c for c, _ in SCENES])
 def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, tmp_path):
     one = drive(1, case, tmp_path / "r1.npz", sets)
@@ -99,6 +100,7 @@ def test_ranks_do_not_oversubscribe_threads(tmp_path):
     assert s["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 3])
 def test_rebalance_from_lopsided_start(n, tmp_path):
     """All the work starts on rank 0; after rebalancing each rank is within 10% of even, and the

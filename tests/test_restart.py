@@ -47,6 +47,7 @@ def run(n, case_path, scene, out, steps, restart=False, extra=()):
     return r
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scene,before,after", [("cavity2d", 2, 2), ("cavity2d", 2, 0), ("tgv2d", 0, 2),
                                                 ("cavity3d", 2, 2)])
 def test_stopped_and_continued_run_is_bitwise_the_unbroken_run(tmp_path, case_path, scene, before, after):
@@ -66,6 +67,7 @@ def test_stopped_and_continued_run_is_bitwise_the_unbroken_run(tmp_path, case_pa
     assert frames[0] == frames[1]
 
 
+@pytest.mark.slow
 def test_restart_of_a_finished_run_extends_it(tmp_path, case_path):
     out = tmp_path / "o"
     run(0, case_path, "cavity2d", out, 40)

@@ -1,5 +1,6 @@
 """Taylor-Green vortex: velocity decay rate against exp(-8 pi^2 nu t)."""
 import numpy as np
+import pytest
 
 from mpsph.analytic import taylor_green_amplitude, taylor_green_rate
 from mpsph.case import load
@@ -10,6 +11,7 @@ def amplitude(sim):
     return taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid])
 
 
+@pytest.mark.slow
 def test_decay_rate_within_5_percent(case_path):
     case = load(case_path("tgv2d"))
     assert case.dx == 1 / 50 and not case.do_energy

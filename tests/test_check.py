@@ -1,0 +1,78 @@
+"""`mpsph check`: the particle counts are those of the lattice a run builds, the step count is
+the one a run takes where dt is known in advance, and the memory estimate is near what the
+solver allocates."""
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from conftest import CASES, run_cli
+from mpsph import check, geometry
+from mpsph.case import load
+from mpsph.particles import FLUID, MIRROR, WALL
+from mpsph.runner import run
+from mpsph.solver import Simulation
+
+
+def test_the_readme_command_prints_every_figure():
+    r = run_cli(["check", str(CASES / "cavity3d.toml"), "--ranks", "64", "--set", "geometry.resolution=100"],
+                timeout=120)
+    assert r.returncode == 0 and not r.stderr, r.stderr
+    out = r.stdout
+    for part in ("sound speed c = 3.16228", "h = 0.0133333", "dt limits", "(binds)", "viscous", "diffusion",
+                 "particles: 1,259,712: fluid 1,000,000, wall 259,712, mirror 0", "on 64 ranks",
+                 "memory about", "steps to run.end_time = 40: about", "field files"):
+        assert part in out, (part, out)
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in CASES.glob("*.toml")))
+def test_counts_are_those_of_the_built_lattice(name):
+    case = load(CASES / f"{name}.toml")
+    p = geometry.build(case)
+    counts = geometry.kind_counts(case)
+    kinds = {"fluid": FLUID, "wall": WALL, "mirror": MIRROR}
+    assert counts == {k: int(np.count_nonzero(p.kind == v)) for k, v in kinds.items()}
+    (ambient, drop), exact = geometry.phase_counts(case)
+    assert exact
+    fluid = p.kind == FLUID
+    assert (ambient, drop) == (int(np.count_nonzero(fluid & (p.phase == 0))), int(np.count_nonzero(p.phase == 1)))
+
+
+def test_steps_are_those_of_a_run_with_a_fixed_dt():
+    """Conduction: particles at rest, dt is the diffusion limit from the first step on."""
+    case = load(CASES / "conduction2d.toml")
+    expect = next(line for line in check.report(case) if line.startswith("steps"))
+    s = run(case, progress=False)
+    assert f"about {s['steps']:,} at dt" in expect, (expect, s["steps"])
+
+
+@pytest.mark.parametrize("name,sets", [("tgv2d", []), ("cavity3d", ["geometry.resolution=14"])])
+def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
+    """Set-up, two steps and a neighbour rebuild (while the old lists are alive), as traced by
+    tracemalloc (numpy's allocations), against check.memory on one rank."""
+    case = load(CASES / f"{name}.toml", sets)
+    Simulation(case).step()                 # compile the kernels outside the trace
+    tracemalloc.start()
+    try:
+        sim = Simulation(case)
+        sim.step()
+        sim.step()
+        sim.rebuild()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    parts, own, ghosts = check.memory(case, 1, geometry.kind_counts(case))
+    assert own == pytest.approx(sim.p.n_own)
+    assert ghosts == pytest.approx(sim.p.n_ghost, rel=0.15)
+    assert sum(parts.values()) == pytest.approx(peak, rel=0.25)
+
+
+def test_ghosts_of_a_split_box_are_a_neighbour_radius_deep():
+    """Two ranks cut a closed 2D box in half along x: the busiest rank's ghosts are a slab one
+    neighbour radius wide across the whole height, walls included."""
+    case = load(CASES / "cavity2d.toml")
+    own, ghosts = check.per_rank(case, 2)
+    height = (case.size[1] + 2 * case.n_layers * case.dx) / case.dx
+    radius = (case.support + case.model.numerics.skin * case.dx) / case.dx
+    assert own == pytest.approx(sum(geometry.kind_counts(case).values()) / 2)
+    assert ghosts == pytest.approx(height * radius)
