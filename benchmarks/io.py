@@ -76,6 +76,7 @@ def one(folder, rnd, step_res, steps, sizes):
         state = {"t": 0.0, "step": 0, "dt": 1e-3, "ranks": size, "boxes": np.zeros((size, 2, 3), np.int64),
                  "rebalances": 0, "next_balance": 0, "imbalance": 1.0}
         arrays = [getattr(p, name) for name in FIELDS]
+        made_by = provenance.stamp(comm)   # what a run writes into its files, as it does
         for m in modes:   # files are kept to the end of the launch, as a run keeps its own
             base = os.path.join(folder, f"n{size}-{m}-{res}")
             # pre-warm: write and delete a scratch file larger than what follows, so that the timed
@@ -84,10 +85,10 @@ def one(folder, rnd, step_res, steps, sizes):
             raw(f"{base}-scratch{rank}.bin", arrays * 3)
             os.remove(f"{base}-scratch{rank}.bin")
             t_raw, _ = timed(lambda: raw(f"{base}-raw{rank}.bin", arrays))
-            w = fields.FieldWriter(base, cases[m], comm)
+            w = fields.FieldWriter(base, cases[m], comm, made_by=made_by)
             w.write(SimpleNamespace(p=p, t=0.0, step_count=0))
             t_fields = comm.allreduce(w.write_time, op=MPI.MAX)   # as the runner reports it
-            t_ckpt, path = timed(lambda: checkpoint.write(base, comm, p, cases[m], state, 1, provenance.stamp(comm),
+            t_ckpt, path = timed(lambda: checkpoint.write(base, comm, p, cases[m], state, 1, made_by,
                                                            collective=m != "independent"))
             b_fields = os.path.getsize(os.path.join(w.dir, fields.NAME.format(0)))
             b_ckpt = os.path.getsize(path)
