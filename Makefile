@@ -114,10 +114,11 @@ $(STAMP_MPI): $(STAMP_BASE)
 	$(PY) -c "import mpi4py.MPI as M, h5py; print('>> mpi4py', M.Get_library_version().splitlines()[0], '| h5py', h5py.version.version, 'HDF5', h5py.version.hdf5_version, 'mpi =', h5py.get_config().mpi)"
 	touch $@
 
-# 4. The project itself (editable) + test deps; redone when pyproject.toml changes.
+# 4. The project itself (editable) + test deps and the cuda extra (numba-cuda: the tests compile
+#    the pair bodies to PTX, no GPU needed); redone when pyproject.toml changes.
 #    vtk is a test-only dependency (independent XDMF reader), kept out of pyproject.
 $(STAMP_DEPS): pyproject.toml $(STAMP_MPI)
-	$(PIP) install -q -e '.[test]' vtk
+	$(PIP) install -q -e '.[test,cuda]' vtk
 	$(PY) -c "import h5py, sys; sys.exit(0 if h5py.get_config().mpi else 'error: h5py lost MPI support (replaced by a wheel?)')"
 	touch $@
 

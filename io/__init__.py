@@ -1,1 +1,1 @@
-"""Files on disk: run summaries now; parallel HDF5 output, XDMF and checkpoints (DESIGN §7)."""
+"""Files on disk: run summaries now; parallel HDF5 output, XDMF and checkpoints (docs/model.md §8)."""

@@ -247,7 +247,7 @@ def report(runs, argv):
     mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_")), key=lambda s: s["R_over_dx"])
     s2, s3 = stokes_2d(0.5, 0.5), stokes_3d(0.5, 0.5)
     lines += ["## Thermocapillary migration", "",
-              "The benchmark of DESIGN §8 (cases/droplet2d.toml, droplet3d.toml): Re = Ma = 0.72, Ca = 0.0576, "
+              "The benchmark of docs/model.md §9 (cases/droplet2d.toml, droplet3d.toml): Re = Ma = 0.72, Ca = 0.0576, "
               "R = 0.5, every drop/ambient ratio 0.5, a 4R box (3D: cube) with the drop at its centre, walls at "
               "the bottom (T = 0) and top (T = 2) with T linear between them at the start, symmetry sides. "
               "Units: U_R = |σ_T||∇T|R/μ = 1, times in R/U_R. U* = |v_drop|/U_R, v_drop the mass-weighted mean "

@@ -235,7 +235,7 @@ class CaseModel(_Strict):
 
 @dataclass(frozen=True)
 class Case:
-    """A validated case with all derived, dimensional numbers (DESIGN §4)."""
+    """A validated case with all derived, dimensional numbers (docs/model.md §1)."""
 
     model: CaseModel
     source: str

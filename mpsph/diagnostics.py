@@ -1,4 +1,4 @@
-"""Diagnostics of the heated cavity (DESIGN §4) and generic flow measures.
+"""Diagnostics of the heated cavity (docs/model.md §1) and generic flow measures.
 
 - Nu-bar, the whole-cavity Nusselt number: volume average over fluid particles of the
   horizontal heat flux (u (T - T0) / alpha - dT/dx) in units of alpha dT / L, with dT/dx

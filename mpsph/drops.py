@@ -1,4 +1,4 @@
-"""Diagnostics of the drop scenes (DESIGN §8): the drop's centroid and velocity (mass-weighted
+"""Diagnostics of the drop scenes (docs/model.md §9): the drop's centroid and velocity (mass-weighted
 over its particles), its deformation, the pressure jump across the interface against Laplace's
 and the largest velocity (the spurious currents of a drop at rest).  Sums over ranks are for
 diagnostics only (their order depends on the rank count)."""
@@ -42,7 +42,7 @@ def measure(sim):
 
 
 def lamb_period(dim, sigma, radius, rho_d, rho_o, n=2):
-    """Lamb's inviscid period of the n-mode of a drop of radius R in another fluid (DESIGN §8):
+    """Lamb's inviscid period of the n-mode of a drop of radius R in another fluid (docs/model.md §9):
     omega^2 = (n^3 - n) sigma / ((rho_d + rho_o) R^3) in 2D, and
     n (n - 1)(n + 1)(n + 2) sigma / (((n + 1) rho_d + n rho_o) R^3) in 3D."""
     if dim == 2:

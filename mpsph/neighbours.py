@@ -1,4 +1,4 @@
-"""Cell lists and neighbour lists in the canonical order of DESIGN §5.
+"""Cell lists and neighbour lists in the canonical order of docs/model.md §7.
 
 Cells live on one global grid (origin and size fixed by the case, never by
 the rank), so the linear cell index is the same on every rank.  Each owned
@@ -135,7 +135,7 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
 
 def spatial_order(x, gid, kind, grid: Grid):
     """A permutation of particles: fluid before walls, each by (global cell, gid).  Storing
-    particles so keeps neighbours close in memory; results do not depend on it (DESIGN §5)."""
+    particles so keeps neighbours close in memory; results do not depend on it (docs/model.md §7)."""
     cc = grid.cells(x, gid)
     lin = cc[:, 0] + grid.dims[0] * (cc[:, 1] + grid.dims[1] * cc[:, 2])
     return np.lexsort((gid, lin, kind != 0))

@@ -2,7 +2,7 @@
 
 Layout: indices [0, n_own) are owned by this rank; [n_own, n) are ghosts,
 bitwise copies of particles owned by neighbouring ranks, and periodic images.  Every particle has
-a global id assigned once at set-up (DESIGN §5).  Wall particles are ordinary
+a global id assigned once at set-up (docs/model.md §7).  Wall particles are ordinary
 owned particles of kind WALL whose fields are set by the wall stage.
 """
 import numpy as np

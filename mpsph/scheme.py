@@ -1,4 +1,4 @@
-"""The pair interactions of the model (paper eqs 1-5, 11; DESIGN §4) as numba stages.
+"""The pair interactions of the model (paper eqs 1-5, 11; docs/model.md §2-4) as numba stages.
 
 Stage A  number density: V_i = 1 / sum_j W_ij and the EOS (eq. 4) for fluid.
 Stage B  walls (Adami et al. 2012): pressure extrapolated with the body force,
@@ -11,7 +11,7 @@ Stage D  rates: continuity (eq. 1), momentum (eq. 3) with the Hu & Adams volume
          factor V_i^2 + V_j^2 and the background pressure P0, energy (eq. 5),
          body force and Boussinesq buoyancy (eq. 11); in bi-phase scenes the
          inter-particle averages of eq. (2), the CSF force (eq. 6) with the
-         Marangoni stress and the interface sharpness term Theta (DESIGN §4).
+         Marangoni stress and the interface sharpness term Theta (docs/model.md §4).
 
 Each stage is one module-level function (cached by numba) that loops, in parallel, over
 `items`: the indices of the particles it updates (fluid or walls), so threads share the work

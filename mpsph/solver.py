@@ -1,6 +1,6 @@
 """The time loop: halo updates, the stages of `scheme`, predictor-corrector, dt control.
 
-One step (DESIGN §3): when particles have moved more than half the skin (the
+One step (docs/model.md §6): when particles have moved more than half the skin (the
 largest move on any rank), migrate them to their owner rank, rebalance if due
 and needed, rebuild ghosts and neighbours; evaluate the rates at t_n, predict to
 t_n + dt/2, evaluate again, correct to t_n + dt.  dt is the minimum of the

@@ -1,4 +1,4 @@
-"""The determinism contract (DESIGN §5): results do not depend on where particles are stored,
+"""The determinism contract (docs/model.md §7): results do not depend on where particles are stored,
 and neighbour lists are complete and in canonical order (global cell, then global id)."""
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Bi-phase drops (DESIGN §4, §8): the Laplace pressure of a drop at rest in 2D and 3D, the
+"""Bi-phase drops (docs/model.md §4, §9): the Laplace pressure of a drop at rest in 2D and 3D, the
 oscillation of a drop released deformed, and the thermocapillary migration of a drop with its
 controls (no Marangoni stress: no motion; all property ratios 1: the rate the ratios give)."""
 import numpy as np

@@ -1,4 +1,4 @@
-"""N-rank runs against 1-rank runs (DESIGN §5): bitwise identical fields by global id, summaries
+"""N-rank runs against 1-rank runs (docs/model.md §7): bitwise identical fields by global id, summaries
 within 1e-12, collective failure, and the load balance.  Each mpirun has a timeout, so a hang
 fails the test instead of stalling CI."""
 import json

@@ -1,5 +1,5 @@
 """Checkpoint and restart: a run stopped and continued is bitwise the run never stopped (same
-rank count, and any other: DESIGN §5), its output series continues, and a restart refuses a
+rank count, and any other: docs/model.md §7), its output series continues, and a restart refuses a
 checkpoint of another case."""
 import json
 
