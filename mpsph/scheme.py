@@ -248,11 +248,11 @@ def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, thresh
             continue
         gi = np.sqrt(g2)
         xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-        ni = np.zeros(3)
-        for a in range(d):
-            ni[a] = gc[i, a] / gi
-        A = np.zeros((3, 3))
-        M = np.zeros((3, 3))
+        ni0, ni1, ni2 = gc[i, 0] / gi, gc[i, 1] / gi, (gc[i, 2] / gi if d > 2 else 0.0)
+        # A and M as scalars (no allocation in the loop: the body must compile for the GPU too);
+        # the third row and column stay 0 in 2D
+        a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
+        m00 = m01 = m02 = m10 = m11 = m12 = m20 = m21 = m22 = 0.0
         den = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
@@ -267,19 +267,38 @@ def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, thresh
             fV = dwdq(kid, np.sqrt(rr) * hinv, s) * hinv / np.sqrt(rr) * V[j]
             lam = 1.0 if phase[j] == phase[i] else -1.0
             gj = np.sqrt(gj2)
-            dv = (d0, d1, d2)
-            for a in range(d):
-                dn = lam * gc[j, a] / gj - ni[a]
-                for b in range(d):
-                    A[a, b] += dn * dv[b] * fV
-                    M[a, b] -= dv[a] * dv[b] * fV
+            dn0 = lam * gc[j, 0] / gj - ni0
+            dn1 = lam * gc[j, 1] / gj - ni1
+            a00 += dn0 * d0 * fV
+            a01 += dn0 * d1 * fV
+            a10 += dn1 * d0 * fV
+            a11 += dn1 * d1 * fV
+            m00 -= d0 * d0 * fV
+            m01 -= d0 * d1 * fV
+            m10 -= d1 * d0 * fV
+            m11 -= d1 * d1 * fV
+            if d > 2:
+                dn2 = lam * gc[j, 2] / gj - ni2
+                a02 += dn0 * d2 * fV
+                a12 += dn1 * d2 * fV
+                a20 += dn2 * d0 * fV
+                a21 += dn2 * d1 * fV
+                a22 += dn2 * d2 * fV
+                m02 -= d0 * d2 * fV
+                m12 -= d1 * d2 * fV
+                m20 -= d2 * d0 * fV
+                m21 -= d2 * d1 * fV
+                m22 -= d2 * d2 * fV
             den += abs(rr * fV)
         if den == 0.0:
             continue
         if form == CURV_PAPER:
-            curv[i] = -d * (A[0, 0] + A[1, 1] + A[2, 2]) / den
+            curv[i] = -d * (a00 + a11 + a22) / den
+        elif d == 2:
+            curv[i] = -trace_solve2(a00, a01, a10, a11, m00, m01, m10, m11)
         else:
-            curv[i] = -trace_solve(A, M, d)
+            curv[i] = -trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22,
+                                    m00, m01, m02, m10, m11, m12, m20, m21, m22)
 
 
 @njit(parallel=True, cache=True)
@@ -315,24 +334,28 @@ def smooth_curvature(x, kind, phase, V, gc, curv, start, nbr, items, kid, h, s, 
 
 
 @njit(inline="always", cache=True)
-def trace_solve(A, M, d):
-    """tr(A M^-1) for the leading d x d blocks (d = 2 or 3), by the adjugate."""
-    if d == 2:
-        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-        return (A[0, 0] * M[1, 1] - A[0, 1] * M[1, 0] - A[1, 0] * M[0, 1] + A[1, 1] * M[0, 0]) / det
-    c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
-    c01 = M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2]
-    c02 = M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]
-    c10 = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
-    c11 = M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]
-    c12 = M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]
-    c20 = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]
-    c21 = M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1]
-    c22 = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-    det = M[0, 0] * c00 + M[0, 1] * c10 + M[0, 2] * c20
-    # (M^-1)_ba = c_ba / det (the adjugate's rows are the cofactors transposed)
-    t = (A[0, 0] * c00 + A[0, 1] * c10 + A[0, 2] * c20 + A[1, 0] * c01 + A[1, 1] * c11 + A[1, 2] * c21
-         + A[2, 0] * c02 + A[2, 1] * c12 + A[2, 2] * c22)
+def trace_solve2(a00, a01, a10, a11, m00, m01, m10, m11):
+    """tr(A M^-1) of 2 x 2 matrices, by the adjugate."""
+    det = m00 * m11 - m01 * m10
+    return (a00 * m11 - a01 * m10 - a10 * m01 + a11 * m00) / det
+
+
+@njit(inline="always", cache=True)
+def trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m10, m11, m12, m20, m21, m22):
+    """tr(A M^-1) of 3 x 3 matrices, by the adjugate: (M^-1)_ba = c_ba / det, the adjugate's rows
+    being the cofactors transposed."""
+    c00 = m11 * m22 - m12 * m21
+    c01 = m02 * m21 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    c10 = m12 * m20 - m10 * m22
+    c11 = m00 * m22 - m02 * m20
+    c12 = m02 * m10 - m00 * m12
+    c20 = m10 * m21 - m11 * m20
+    c21 = m01 * m20 - m00 * m21
+    c22 = m00 * m11 - m01 * m10
+    det = m00 * c00 + m01 * c10 + m02 * c20
+    t = (a00 * c00 + a01 * c10 + a02 * c20 + a10 * c01 + a11 * c11 + a12 * c21
+         + a20 * c02 + a21 * c12 + a22 * c22)
     return t / det
 
 

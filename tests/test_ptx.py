@@ -1,8 +1,8 @@
 """The CUDA path's guard, without a GPU: the target-neutral functions the pair loops are built
 from compile as CUDA device functions to PTX for sm_80 and sm_90 (numba.cuda.compile_ptx needs
 numba-cuda, the `cuda` extra that `make test` installs, and no GPU).  Today these are the
-kernels, the EOS and the separation helper; the stage bodies join this list as the redesign
-(issue 12) takes them out of their parallel loops.  A body that calls a function with no CUDA
+kernels, the EOS, the separation helper and the curvature's tr(A M^-1); the stage bodies join
+this list as the redesign (issue 12) takes them out of their parallel loops.  A body that calls a function with no CUDA
 implementation (math.fsum) must not compile: the control shows that the test can fail.  (An
 array allocation or a dict fails too, but once numba has compiled for the CPU in the same
 process its error is the missing CUDA driver, which makes no control.)"""
@@ -26,6 +26,8 @@ DEVICE_BODIES = {
     "scheme.eos_inverse": (scheme.eos_inverse, (float64, float64, float64)),
     "scheme.comp": (scheme.comp, (ARRAY2, int64, int64)),
     "scheme.separation": (scheme.separation, (ARRAY2, float64, float64, float64, int64)),
+    "scheme.trace_solve2": (scheme.trace_solve2, (float64,) * 8),
+    "scheme.trace_solve3": (scheme.trace_solve3, (float64,) * 18),
 }
 
 
