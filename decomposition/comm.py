@@ -27,9 +27,51 @@ def allmax(comm, value):
 
 
 def allsum(comm, value):
-    """Sum over ranks (for diagnostics: the order of the partial sums depends on the rank count)."""
+    """Sum over ranks (for counts and reports: with floats the order of the partial sums depends
+    on the rank count; what steers a run uses exact_sum)."""
     from mpi4py import MPI
     return _allreduce(comm, value, MPI.SUM)
+
+
+# every finite double is an integer multiple of 2^-1074; mantissas are split in halves of 27 bits
+# so that the int64 sums of up to 2^36 of them cannot overflow
+_UNIT = 1074
+_HALF = 27
+
+
+def _exact_columns(a):
+    """The exact sums of the columns of `a` (n, k), as Python ints in units of 2^-1074."""
+    mant, expo = np.frexp(a)                         # a = mant 2^expo, 0.5 <= |mant| < 1
+    m = (mant * 2.0**53).astype(np.int64)            # exact: 53 bits
+    shift = expo.astype(np.int64) - 53 + _UNIT       # a = m 2^(shift - 1074)
+    hi, lo = m >> _HALF, m & ((1 << _HALF) - 1)
+    out = []
+    for col in range(a.shape[1]):
+        total = 0
+        e, h, l_ = shift[:, col], hi[:, col], lo[:, col]
+        for ex in np.unique(e):
+            sel = e == ex
+            part = (int(h[sel].sum()) << _HALF) + int(l_[sel].sum())
+            # below 2^-1022 (subnormal) the shift is negative and the part divisible by 2^-shift
+            total += part << int(ex) if ex >= 0 else part >> int(-ex)
+        out.append(total)
+    return out
+
+
+def exact_sum(comm, values):
+    """The sum over all ranks of `values` (n,) or of each column of (n, k), rounded once from the
+    exact sum: the same bits however the rows are split among ranks, so a decision taken on it
+    (the steady-state stop) does not depend on the rank count.  Non-finite input gives nan."""
+    a = np.asarray(values, dtype=np.float64)
+    cols = a.reshape(len(a), -1)
+    finite = bool(np.all(np.isfinite(cols)))
+    local = _exact_columns(cols) if finite else None
+    parts = comm.allgather(local) if comm.Get_size() > 1 else [local]
+    if any(p is None for p in parts):
+        out = np.full(cols.shape[1], np.nan)
+    else:   # Python ints add exactly, in any order; int / int is correctly rounded
+        out = np.array([sum(col) / (1 << _UNIT) for col in zip(*parts)])
+    return float(out[0]) if a.ndim == 1 else out.reshape(a.shape[1:])
 
 
 def allgather_rows(comm, gid, *arrays):

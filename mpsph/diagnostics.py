@@ -98,7 +98,8 @@ def nusselt_mean(sim):
                               sim.sigma, sim.r2max)
     f = sim.fluid
     flux = p.v[f, 0] * (p.T[f] - c.T_ref) / c.alpha - grad[f, 0]
-    sums = mpi.allsum(sim.comm, np.array([np.sum(p.V[f] * flux), np.sum(p.V[f])]))
+    # summed exactly: Nu-bar drives the steady-state stop, which must not depend on the rank count
+    sums = mpi.exact_sum(sim.comm, np.column_stack([p.V[f] * flux, p.V[f]]))
     return float(sums[0] / sums[1]) * c.size[0] / _delta_T(c)
 
 
@@ -206,8 +207,9 @@ def is_cavity(case):
 
 
 def kinetic_energy(sim):
+    """Summed exactly (the steady-state stop may act on it)."""
     p, f = sim.p, sim.fluid
-    return float(mpi.allsum(sim.comm, 0.5 * np.sum(p.m[f] * np.einsum("ij,ij->i", p.v[f], p.v[f]))))
+    return 0.5 * mpi.exact_sum(sim.comm, p.m[f] * np.einsum("ij,ij->i", p.v[f], p.v[f]))
 
 
 def max_speed(sim):

@@ -1,7 +1,8 @@
 """Diagnostics of the drop scenes (docs/model.md §9): the drop's centroid and velocity (mass-weighted
 over its particles), its deformation, the pressure jump across the interface against Laplace's
-and the largest velocity (the spurious currents of a drop at rest).  Sums over ranks are for
-diagnostics only (their order depends on the rank count)."""
+and the largest velocity (the spurious currents of a drop at rest).  Sums over ranks are exact
+(decomposition.comm.exact_sum): U* may drive the steady-state stop, and every figure is the
+same on any rank count."""
 import numpy as np
 
 from mpsph.decomposition import comm as mpi
@@ -18,13 +19,11 @@ def measure(sim):
     x, v, m, ph = p.x[f], p.v[f], p.m[f], p.phase[f]
     drop = ph == 1
     md, xd = m[drop], x[drop]
-    mass = float(mpi.allsum(sim.comm, np.array([md.sum()]))[0])
-    mx = mpi.allsum(sim.comm, md @ xd)
-    mv = mpi.allsum(sim.comm, md @ v[drop])
-    centre = mx / mass
-    vel = mv / mass
+    mass = mpi.exact_sum(sim.comm, md)
+    centre = mpi.exact_sum(sim.comm, md[:, None] * xd) / mass
+    vel = mpi.exact_sum(sim.comm, md[:, None] * v[drop]) / mass
     rel = xd - centre
-    second = mpi.allsum(sim.comm, (md[:, None] * rel).T @ rel) / mass
+    second = mpi.exact_sum(sim.comm, (md[:, None] * rel)[:, :, None] * rel[:, None, :]) / mass
     # deformation (a_x - a_y) / (a_x + a_y) from the moments along x and y: signed, so that an
     # oscillation about the circle crosses zero every half period
     ax, ay = np.sqrt(second[0, 0]), np.sqrt(second[1, 1])
@@ -32,8 +31,9 @@ def measure(sim):
     away = AWAY * c.h
     inside = drop & (r < c.radius - away)
     outside = ~drop & (r > c.radius + away)
-    sums = mpi.allsum(sim.comm, np.array([p.p[f][inside].sum(), inside.sum(), p.p[f][outside].sum(), outside.sum()],
-                                         dtype=np.float64))
+    pf = p.p[f]
+    sums = mpi.exact_sum(sim.comm, np.column_stack([np.where(inside, pf, 0.0), inside, np.where(outside, pf, 0.0),
+                                                    outside]))
     dp = sums[0] / sums[1] - sums[2] / sums[3] if sums[1] > 0 and sums[3] > 0 else float("nan")
     speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v), initial=0.0)))
     return {"centroid": centre.tolist(), "velocity": vel.tolist(), "u_star": float(np.linalg.norm(vel)),

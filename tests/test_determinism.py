@@ -53,3 +53,30 @@ def test_neighbour_list_complete_and_canonical(case_path):
         assert set(got) == expect
         key = lin[got] * (p.gid.max() + 1) + p.gid[got]
         assert np.all(np.diff(key) > 0), "neighbours not in (cell, gid) order"
+
+
+def test_exact_sum_is_exact_and_the_same_however_the_rows_are_split():
+    """decomposition.comm.exact_sum: the correctly rounded exact sum (against fractions), over
+    values of 60 decades, subnormals and zeros included, and the same bits whether the rows sit
+    on one rank or are cut anywhere among several (as allgather would hand them over)."""
+    from fractions import Fraction
+
+    from mpsph.decomposition.comm import _UNIT, _exact_columns
+
+    class OneRank:
+        def Get_size(self):
+            return 1
+
+    from mpsph.decomposition.comm import exact_sum
+    rng = np.random.default_rng(5)
+    a = rng.standard_normal((20000, 2)) * 10.0 ** rng.integers(-30, 30, (20000, 2))
+    a[:5, 0] = [5e-324, -5e-324, 1e-310, 0.0, -0.0]
+    exact = [sum(Fraction(float(v)) for v in a[:, k]) for k in range(2)]
+    got = exact_sum(OneRank(), a)
+    assert [float(x) for x in exact] == got.tolist()
+    whole = _exact_columns(a)
+    assert [Fraction(t, 2**_UNIT) for t in whole] == exact
+    for cut in (1, 777, 19999):
+        parts = [_exact_columns(a[:cut]), _exact_columns(a[cut:])]
+        assert [p + q for p, q in zip(*parts)] == whole
+    assert exact_sum(OneRank(), a[:, 0]) == got[0]

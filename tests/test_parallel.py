@@ -57,7 +57,9 @@ def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, tmp_path):
         assert float(one["t"]) == float(other["t"])
 
 
-def test_summaries_agree_to_1e12(tmp_path):
+def test_summaries_are_the_same_to_the_bit(tmp_path):
+    """Every figure of a 2-rank summary is the 1-rank one: fields are, and sums over ranks are
+    exact (the steady-state stop acts on them)."""
     out = {}
     for n in (1, 2):
         d = tmp_path / f"s{n}"
@@ -68,10 +70,8 @@ def test_summaries_agree_to_1e12(tmp_path):
     assert out[2]["ranks"] == 2 and out[1]["ranks"] == 1
     for key in ("particles", "fluid_particles", "steps", "t_end", "nu_hot", "nu_cold", "nu_mean", "u_max",
                 "u_max_y", "v_max", "v_max_x", "kinetic_energy", "max_speed"):
-        a, b = out[1][key], out[2][key]
-        assert a == pytest.approx(b, rel=1e-12, abs=0), key
-    for ha, hb in zip(out[1]["monitor_history"], out[2]["monitor_history"]):
-        assert ha == pytest.approx(hb, rel=1e-12)
+        assert out[1][key] == out[2][key], key
+    assert out[1]["monitor_history"] == out[2]["monitor_history"]
 
 
 def test_failure_on_one_rank_ends_all_ranks(tmp_path):
