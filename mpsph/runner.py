@@ -276,7 +276,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "threads": _threads(),
         "particles": int(mpi.allsum(sim.comm, sim.p.n_own)),
         "fluid_particles": int(mpi.allsum(sim.comm, sim.fluid.size)),
-        "imbalance": sim.last_imbalance,
+        "imbalance": sim.balance.last_imbalance,
         "steps": int(sim.step_count),
         "t_end": sim.t,
         "dt_last": sim.dt,

@@ -29,6 +29,15 @@ from .kernels import dwdq
 from .kernels import w as kw
 from .particles import FLUID, MIRROR, T_DIRICHLET
 
+# cap on the wall extrapolation ratio d_wall / d_fluid of the wall stage (Morris et al. 1997 use
+# 1.5; 3 keeps the linear extrapolation exact for the first three dummy layers: Poiseuille 0.25%
+# against 1.1% at dx = 1/30)
+WALL_RATIO_CAP = 3.0
+
+# a normal enters the curvature (eq. 9) where |grad C| exceeds this, in units of 1/h: farther
+# from the interface the colour gradient is the tail of the kernel and its direction noise
+CURVATURE_THRESHOLD = 0.03
+
 VISC_HU_ADAMS = 0
 VISC_PAPER = 1
 VISCOSITY_FORMS = {"hu-adams": VISC_HU_ADAMS, "paper": VISC_PAPER}

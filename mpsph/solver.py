@@ -15,23 +15,12 @@ from . import geometry, neighbours, scheme, timestep
 from .kernels import sigma
 from .particles import FLUID
 from mpsph.decomposition import comm as mpi
+from mpsph.decomposition.balance import WALL_WEIGHT, Balance
 from mpsph.decomposition.halo import Halo
-from mpsph.decomposition.partition import imbalance, rcb
-
-# cap on the wall extrapolation ratio d_wall / d_fluid (Morris et al. 1997 use 1.5; 3 keeps the
-# linear extrapolation exact for the first three dummy layers: Poiseuille 0.25% against 1.1% at dx = 1/30)
-WALL_RATIO_CAP = 3.0
+from mpsph.decomposition.partition import rcb
 
 # partition cells per neighbour cell along each axis
 PARTITION_REFINE = 4
-
-# work of a wall particle relative to a fluid particle (the wall stage against the three fluid
-# stages, measured on cavity2d), for the load balance; a multiple of 1/4 keeps the sums exact
-WALL_WEIGHT = 0.25
-
-# a normal enters the curvature (eq. 9) where |grad C| exceeds this, in units of 1/h: farther
-# from the interface the colour gradient is the tail of the kernel and its direction noise
-CURVATURE_THRESHOLD = 0.03
 
 
 class Unstable(RuntimeError):
@@ -87,11 +76,11 @@ class Simulation:
         self.pgrid = self.partition_grid_of(case)
         self.halo = Halo(self.comm, self.pgrid, self.lo, case.size, case.periodic, self.radius)
         par = case.model.parallel
-        self.rebalance_every, self.imbalance_tol = par.rebalance_every, par.imbalance
+        self.balance = Balance(self.comm, self.pgrid, par.rebalance_every, par.imbalance)
         self.p = particles
         if boxes is None and scattered:
             self.halo.wrap(particles.x[: particles.n_own])
-            boxes = rcb(self.cell_weights(total=True), self.nranks)
+            boxes = self.balance.boxes(particles)
         elif boxes is None:
             boxes = rcb(geometry.work_histogram(case, self.pgrid, WALL_WEIGHT, self.halo.wrap), self.nranks)
         self.halo.set_partition(boxes)
@@ -99,9 +88,6 @@ class Simulation:
             self.p = geometry.build(case, keep=self._mine)
         elif not scattered:
             particles.keep_owned(np.flatnonzero(self._mine(particles.x[: particles.n_own])))
-        self.last_imbalance = None
-        self.rebalances = 0
-        self._next_balance = self.rebalance_every
         self.gravity = np.asarray(case.gravity, dtype=np.float64)
         self.buoyancy = np.asarray(case.buoyancy, dtype=np.float64)
         # per-phase properties, indexed by the phase label, and the largest diffusivities for dt
@@ -131,16 +117,16 @@ class Simulation:
         p = sim.p
         p.x, p.xr = p.xr, p.x          # ghosts carried both, so they swap back alike
         sim.t, sim.step_count, sim.dt = state["t"], state["step"], state["dt"]
-        sim.rebalances = state["rebalances"]
-        sim._next_balance = state["next_balance"]
-        sim.last_imbalance = state["imbalance"]
+        sim.balance.rebalances = state["rebalances"]
+        sim.balance.next_check = state["next_balance"]
+        sim.balance.last_imbalance = state["imbalance"]
         return sim
 
     def state(self):
         """The scalars a checkpoint keeps beside the particles (see resume)."""
         return {"t": self.t, "step": self.step_count, "dt": self.dt, "ranks": self.nranks,
-                "boxes": self.halo.boxes, "rebalances": self.rebalances,
-                "next_balance": self._next_balance, "imbalance": self.last_imbalance}
+                "boxes": self.halo.boxes, "rebalances": self.balance.rebalances,
+                "next_balance": self.balance.next_check, "imbalance": self.balance.last_imbalance}
 
     # -- set-up -----------------------------------------------------------------
     def _alloc_rates(self):
@@ -157,36 +143,16 @@ class Simulation:
         self.halo.wrap(y)
         return self.halo.owner_of(y) == self.rank
 
-    def cell_weights(self, total=False):
-        """Work per cell of the global grid: 1 per fluid particle, WALL_WEIGHT per wall particle;
-        summed over ranks when `total` (every rank then holds the same array)."""
-        p, n = self.p, self.p.n_own
-        w = self.pgrid.histogram(p.x[:n], np.where(p.kind[:n] == FLUID, 1.0, WALL_WEIGHT))
-        if total and self.nranks > 1:
-            from mpi4py import MPI
-            self.comm.Allreduce(MPI.IN_PLACE, w, op=MPI.SUM)
-        return w
-
-    def work(self):
-        p = self.p
-        f = int(np.count_nonzero(p.kind[: p.n_own] == FLUID))
-        return f + WALL_WEIGHT * (p.n_own - f)
-
-    def measure_imbalance(self):
-        works = self.comm.allgather(self.work()) if self.nranks > 1 else [self.work()]
-        self.last_imbalance = imbalance(works)
-        return self.last_imbalance
-
     def rebalance(self):
         """Repartition by recursive bisection of the current global work when the imbalance
         measured now exceeds the tolerance; returns whether it did."""
-        if self.measure_imbalance() <= self.imbalance_tol:
+        if self.balance.measure(self.p) <= self.balance.tolerance:
             return False
         self.halo.wrap(self.p.x[: self.p.n_own])
-        self.halo.set_partition(rcb(self.cell_weights(total=True), self.nranks))
+        self.halo.set_partition(self.balance.boxes(self.p))
         self.rebuild(everyone=True)
-        self.rebalances += 1
-        self.measure_imbalance()
+        self.balance.rebalances += 1
+        self.balance.measure(self.p)
         return True
 
     def rebuild(self, everyone=False, reference=True):
@@ -228,13 +194,13 @@ class Simulation:
         # the wall stage reads the pressure (and summation density) of fluid ghosts
         self.halo.update(p, ("p", "rho") if self.summation else ("p",))
         scheme.walls(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m,
-                     *self._args(self.walls), self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, WALL_RATIO_CAP,
+                     *self._args(self.walls), self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, scheme.WALL_RATIO_CAP,
                      c.do_flow, c.do_energy)
         self.halo.update(p, ("V", "p", "rho", "v", "T"))
         if c.biphase:   # stage C: the curvature reads the normals of ghosts, its average their curvature
             scheme.interface(p.x, p.kind, p.phase, p.rho, p.V, p.T, *self._args(self.fluid), c.do_energy, p.gc, self.gT)
             self.halo.update(p, ("gc",))
-            scheme.curvature(p.x, p.kind, p.phase, p.V, p.gc, *self._args(self.fluid), CURVATURE_THRESHOLD / c.h,
+            scheme.curvature(p.x, p.kind, p.phase, p.V, p.gc, *self._args(self.fluid), scheme.CURVATURE_THRESHOLD / c.h,
                              scheme.CURVATURE_FORMS[c.model.numerics.curvature], p.curv)
             for k in range(c.model.numerics.curvature_passes):   # each pass averages the last, ghosts' too
                 if k:
@@ -270,10 +236,7 @@ class Simulation:
     def step(self, dt_max=math.inf):
         c, p = self.case, self.p
         if self._needs_rebuild():
-            balance_due = self.rebalance_every > 0 and self.step_count >= self._next_balance
-            if balance_due:
-                self._next_balance = self.step_count + self.rebalance_every
-            if not (balance_due and self.nranks > 1 and self.rebalance()):
+            if not (self.balance.due(self.step_count) and self.nranks > 1 and self.rebalance()):
                 self.rebuild()
         self.evaluate()
         dt = min(self.time_step(), dt_max)

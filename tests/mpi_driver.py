@@ -45,7 +45,7 @@ def main():
                 boxes[r, 0, 0] = cut + r - 1
                 boxes[r, 1, 0] = cut + r
         sim = Simulation(case, boxes=boxes)
-        first_imbalance = sim.measure_imbalance()
+        first_imbalance = sim.balance.measure(sim.p)
         snaps = {}
 
         def snapshot(tag):
@@ -65,10 +65,10 @@ def main():
             if a.every and sim.step_count % a.every == 0 and sim.step_count < a.steps:
                 snapshot(f"s{sim.step_count}_")
         snapshot("")
-        imb = sim.measure_imbalance()
+        imb = sim.balance.measure(sim.p)
         if comm.Get_rank() == 0:
             np.savez(a.out, t=sim.t, steps=sim.step_count, imbalance_start=first_imbalance,
-                     imbalance_end=imb, rebalances=sim.rebalances, **snaps)
+                     imbalance_end=imb, rebalances=sim.balance.rebalances, **snaps)
         return 0
 
     sys.exit(run_collectively(body))
