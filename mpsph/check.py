@@ -116,7 +116,10 @@ def _n(x):
 
 
 def _mb(b):
-    return f"{b / MB:,.1f} MB" if b < 1024 * MB else f"{b / MB / 1024:,.2f} GB"
+    for unit, size in (("TB", MB * 1024**2), ("GB", MB * 1024)):
+        if b >= size:
+            return f"{b / size:,.2f} {unit}"
+    return f"{b / MB:,.1f} MB"
 
 
 def report(case, ranks=1):
