@@ -29,3 +29,12 @@ def test_every_case_key_is_documented():
     accepted = set(keys(C.CaseModel))
     assert accepted - documented == set(), f"undocumented keys: {sorted(accepted - documented)}"
     assert documented - accepted == set(), f"documented keys the validator rejects: {sorted(documented - accepted)}"
+
+
+def test_the_readme_shows_what_mpsph_check_prints():
+    """The sizing example in the README is the command's output as the code stands."""
+    from mpsph.check import report
+    block = README.split("$ mpsph check cases/cavity3d.toml --ranks 64 --set geometry.resolution=100\n", 1)[1]
+    shown = block.split("```", 1)[0].strip().splitlines()
+    case = C.load(Path(__file__).resolve().parents[1] / "cases" / "cavity3d.toml", ["geometry.resolution=100"])
+    assert shown == report(case, 64)
