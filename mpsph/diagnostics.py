@@ -180,9 +180,9 @@ def _peak(coords, vals):
 
 
 def cavity(sim):
-    """Nusselt numbers and midline velocity maxima of the heated cavity."""
+    """Nusselt numbers and midline velocity maxima of the heated cavity.  Reads the particles as
+    they are: their ghosts and wall fields must be current for the state held (sim.refresh)."""
     c = sim.case
-    sim.refresh()
     out = {"nu_mean": nusselt_mean(sim)}
     local, out["nu_hot"], out["nu_hot_y"] = wall_nusselt(sim, "hot")
     if c.dim == 3:   # the hot wall's Nu along the symmetry plane z = size_z / 2, mean over y

@@ -88,8 +88,11 @@ def is_steady(values, window, tol):
 
 def measure(sim):
     """The scene's diagnostics: the cavity's Nusselt numbers and velocity maxima, a drop's
-    position, velocity, shape and pressure jump; None for other scenes."""
+    position, velocity, shape and pressure jump; None for other scenes.  The measures only read;
+    the cavity's need the ghosts and wall fields of the state held, which the solver brings up to
+    date first (without changing the state: the next step computes the same again)."""
     if diagnostics.is_cavity(sim.case):
+        sim.refresh()
         return diagnostics.cavity(sim)
     if sim.case.biphase:
         return drops.measure(sim)
