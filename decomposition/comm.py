@@ -40,20 +40,24 @@ _HALF = 27
 
 
 def _exact_columns(a):
-    """The exact sums of the columns of `a` (n, k), as Python ints in units of 2^-1074."""
+    """The exact sums of the columns of `a` (n, k), as Python ints in units of 2^-1074: the
+    mantissas' halves are summed in int64 per binary exponent (one pass), the bins in Python."""
     mant, expo = np.frexp(a)                         # a = mant 2^expo, 0.5 <= |mant| < 1
     m = (mant * 2.0**53).astype(np.int64)            # exact: 53 bits
-    shift = expo.astype(np.int64) - 53 + _UNIT       # a = m 2^(shift - 1074)
+    # a = m 2^(shift - 1074); shift >= -52 (subnormals), so shift + 53 indexes a bin
+    bin_of = expo.astype(np.int64) - 53 + _UNIT + 53
     hi, lo = m >> _HALF, m & ((1 << _HALF) - 1)
     out = []
     for col in range(a.shape[1]):
+        his = np.zeros(2 * (_UNIT + 53), dtype=np.int64)
+        los = np.zeros_like(his)
+        np.add.at(his, bin_of[:, col], hi[:, col])
+        np.add.at(los, bin_of[:, col], lo[:, col])
         total = 0
-        e, h, l_ = shift[:, col], hi[:, col], lo[:, col]
-        for ex in np.unique(e):
-            sel = e == ex
-            part = (int(h[sel].sum()) << _HALF) + int(l_[sel].sum())
-            # below 2^-1022 (subnormal) the shift is negative and the part divisible by 2^-shift
-            total += part << int(ex) if ex >= 0 else part >> int(-ex)
+        for b in np.flatnonzero(his | los):
+            part, shift = (int(his[b]) << _HALF) + int(los[b]), int(b) - 53
+            # below 2^-1022 the shift is negative and the part divisible by 2^-shift
+            total += part << shift if shift >= 0 else part >> -shift
         out.append(total)
     return out
 

@@ -17,10 +17,14 @@ def _clean(v):
 
 
 def write(path, summary):
+    write_whole(path, json.dumps(_clean(summary), indent=2, sort_keys=False) + "\n")
+
+
+def write_whole(path, text):
+    """Write `text` to a temporary name, force it to disk and rename it: whole or not at all."""
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "w") as fh:
-        json.dump(_clean(summary), fh, indent=2, sort_keys=False)
-        fh.write("\n")
+        fh.write(text)
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)

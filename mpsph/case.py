@@ -10,6 +10,7 @@ carries that line.  Everything is checked here, before a run writes anything.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import tomllib
@@ -281,12 +282,12 @@ class Case:
     background: float = 0.0   # background pressure in units of P0 (numerics.background or its default)
     c_bounds: dict = field(default_factory=dict)   # the lower bounds whose largest is c
 
-    @property
+    @functools.cached_property   # the dt limits read it every step
     def nu_max(self):
         """The largest kinematic viscosity of any phase (the viscous dt limit)."""
         return float(np.max(np.asarray(self.mu_ph) / np.asarray(self.rho0_ph)))
 
-    @property
+    @functools.cached_property
     def alpha_max(self):
         """The largest thermal diffusivity of any phase (the diffusion dt limit)."""
         return float(np.max(np.asarray(self.kappa_ph) / (np.asarray(self.rho0_ph) * np.asarray(self.cp_ph))))

@@ -44,7 +44,7 @@ def lattice_neighbours(case):
     return fluid, float(wall)
 
 
-def _boxes(extent, periodic, count):
+def _boxes(extent, count):
     """Boxes of a recursive bisection of a uniform box among `count` ranks (as decomposition.partition
     cuts it: the longest side, in the ratio of the rank counts): (lo, hi) per box."""
     out = []
@@ -72,7 +72,7 @@ def per_rank(case, ranks):
     extent = [case.size[a] + 2 * pad[a] for a in range(d)]
     radius = case.support + case.model.numerics.skin * dx
     worst = (0.0, 0.0)
-    for lo, hi in _boxes(extent, case.periodic, ranks):
+    for lo, hi in _boxes(extent, ranks):
         side = hi - lo
         grown = side.copy()
         for a in range(d):

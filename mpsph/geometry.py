@@ -179,12 +179,12 @@ def phase_counts(case, max_points=2e7):
     """((ambient, drop) fluid particles of the initial lattice, exact): the drop's counted on the
     lattice points of its bounding box, slab by slab; past `max_points` of them, or with a
     perturbed lattice, estimated from its volume (exact = False)."""
-    fluid = kind_counts(case)["fluid"]
+    d, dx = case.dim, case.dx
+    n = [int(round(s / dx)) for s in case.size]
+    fluid = int(np.prod(n))
     drop = case.model.geometry.drop
     if drop is None:
         return (fluid, 0), True
-    d, dx = case.dim, case.dx
-    n = [int(round(s / dx)) for s in case.size]
     axes, centre = _drop_axes(case), np.asarray(drop.center)
     ranges = [np.arange(max(0, int(np.floor((centre[a] - axes[a]) / dx)) - 1),
                         min(n[a], int(np.ceil((centre[a] + axes[a]) / dx)) + 1)) for a in range(d)]

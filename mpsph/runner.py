@@ -221,10 +221,7 @@ def write_resolved(path, case, made_by):
     text = case.resolved_toml([f"{case.name}, resolved by {provenance.describe(made_by)} from {case.source}"
                                + (f" {sets}" if sets else ""),
                                "every default made explicit; `mpsph run` on this file reproduces the run"])
-    tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    summary_io.write_whole(path, text)
 
 
 def _threads():

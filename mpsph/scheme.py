@@ -259,9 +259,9 @@ def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, thresh
         xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
         ni0, ni1, ni2 = gc[i, 0] / gi, gc[i, 1] / gi, (gc[i, 2] / gi if d > 2 else 0.0)
         # A and M as scalars (no allocation in the loop: the body must compile for the GPU too);
-        # the third row and column stay 0 in 2D
+        # the third row and column stay 0 in 2D; M is symmetric, so only its upper half is summed
         a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
-        m00 = m01 = m02 = m10 = m11 = m12 = m20 = m21 = m22 = 0.0
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         den = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
@@ -284,7 +284,6 @@ def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, thresh
             a11 += dn1 * d1 * fV
             m00 -= d0 * d0 * fV
             m01 -= d0 * d1 * fV
-            m10 -= d1 * d0 * fV
             m11 -= d1 * d1 * fV
             if d > 2:
                 dn2 = lam * gc[j, 2] / gj - ni2
@@ -295,8 +294,6 @@ def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, thresh
                 a22 += dn2 * d2 * fV
                 m02 -= d0 * d2 * fV
                 m12 -= d1 * d2 * fV
-                m20 -= d2 * d0 * fV
-                m21 -= d2 * d1 * fV
                 m22 -= d2 * d2 * fV
             den += abs(rr * fV)
         if den == 0.0:
@@ -304,10 +301,10 @@ def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, thresh
         if form == CURV_PAPER:
             curv[i] = -d * (a00 + a11 + a22) / den
         elif d == 2:
-            curv[i] = -trace_solve2(a00, a01, a10, a11, m00, m01, m10, m11)
+            curv[i] = -trace_solve2(a00, a01, a10, a11, m00, m01, m01, m11)
         else:
             curv[i] = -trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22,
-                                    m00, m01, m02, m10, m11, m12, m20, m21, m22)
+                                    m00, m01, m02, m01, m11, m12, m02, m12, m22)
 
 
 @njit(parallel=True, cache=True)
