@@ -22,8 +22,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from . import geometry, kernels, timestep
-
-FLOWS = ("natural-convection", "taylor-green", "channel", "conduction", "hydrostatic", "drop")
+from .scenes import FLOWS, SCENES
+from .scenes.base import CP, RHO0
 FACES = ("x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi")
 
 # default background pressure of the transport velocity, in units of P0 = rho0 c^2 / 7 (about 2 rho0 c^2):
@@ -102,9 +102,7 @@ class Physics(_Strict):
 
     @model_validator(mode="after")
     def _groups(self):
-        need = {"natural-convection": ("Ra", "Pr"), "taylor-green": ("Re",), "channel": ("Re",),
-                "conduction": (), "hydrostatic": ("Re",), "drop": ("Re", "Ca")}[self.flow]
-        for key in need:
+        for key in SCENES[self.flow].needs:
             if getattr(self, key) is None:
                 raise ValueError(f"flow '{self.flow}' needs {key}")
         if self.marangoni and self.Ma is None:
@@ -215,12 +213,14 @@ class CaseModel(_Strict):
                     raise ValueError(f"boundary.{name}.velocity: needs {d} entries")
                 if face.type == "symmetry" and (face.velocity is not None or face.temperature != "adiabatic"):
                     raise ValueError(f"boundary.{name}: a symmetry face has no velocity or temperature")
+        scene = SCENES[self.physics.flow]
+        biphase = ", ".join(f"'{s.flow}'" for s in SCENES.values() if s.biphase)
         for f in self.output.fields:
-            if f in BIPHASE_FIELDS and self.physics.flow != "drop":
-                raise ValueError(f"output.fields: '{f}' exists only in bi-phase scenes (flow 'drop')")
+            if f in BIPHASE_FIELDS and not scene.biphase:
+                raise ValueError(f"output.fields: '{f}' exists only in bi-phase scenes (flow {biphase})")
         drop = self.geometry.drop
-        if (self.physics.flow == "drop") != (drop is not None):
-            raise ValueError("geometry.drop: needed by flow 'drop', and by no other flow")
+        if scene.biphase != (drop is not None):
+            raise ValueError(f"geometry.drop: needed by flow {biphase}, and by no other flow")
         if drop is not None:
             if len(drop.center) != d or (drop.semi_axes is not None and len(drop.semi_axes) != d):
                 raise ValueError(f"geometry.drop: center and semi_axes need {d} entries")
@@ -230,11 +230,7 @@ class CaseModel(_Strict):
                  if getattr(self.boundary, n).temperature != "adiabatic"}
         if self.initial.T_linear and not {"y_lo", "y_hi"} <= set(fixed):
             raise ValueError("initial.T_linear: needs fixed temperatures on y_lo and y_hi (it runs between them)")
-        if self.physics.flow == "natural-convection" and len(set(fixed.values())) < 2:
-            # free-fall units and Ra take the walls' temperature difference as the unit
-            named = (" and ".join(f"boundary.{n}.temperature = {t}" for n, t in fixed.items())
-                     or "no wall has a fixed temperature")
-            raise ValueError(f"natural-convection needs walls at two different temperatures (the dT of Ra): {named}")
+        scene.validate(self)
         return self
 
 
@@ -310,6 +306,11 @@ class Case:
         """Laplace pressure jump of the drop at rest: sigma0 (d - 1) / R."""
         return self.sigma0 * (self.dim - 1) / self.radius if self.biphase else 0.0
 
+
+    @property
+    def scene(self):
+        """The scene module's SCENE of this case's flow (mpsph.scenes)."""
+        return SCENES[self.model.physics.flow]
 
     @property
     def name(self):
@@ -493,75 +494,27 @@ def derive(m: CaseModel, source="<dict>", overrides=None) -> Case:
             raise CaseError(f"geometry.size[{a}]: must be a whole number of dx = 1/resolution, got {size[a]} "
                             f"with resolution {m.geometry.resolution}")
 
-    up = np.zeros(d)
-    up[1] = 1.0  # y is up: gravity points to -y
-    rho0, cp = 1.0, 1.0
-    gravity = np.zeros(d)
-    buoyancy = np.zeros(d)
-    do_flow, do_energy = True, False
-    body = 0.0  # magnitude of the body acceleration that pressure must balance
-    if ph.flow == "natural-convection":
-        # free-fall units: L = dT = 1 and g*beta*dT = 1, so U_ff = 1
-        nu = math.sqrt(ph.Pr / ph.Ra)
-        alpha = nu / ph.Pr
-        buoyancy = up * 1.0            # a = -beta (T - T0) g_vec = +g beta (T - T0) e_y
-        v_ref = 0.25                   # de Vahl Davis v_max / sqrt(Ra Pr): 0.14 (1e3) .. 0.26 (1e6)
-        body = 0.5                     # g beta |T - T0|_max
-        do_energy = True
-    elif ph.flow == "taylor-green":
-        nu, alpha, v_ref = 1.0 / ph.Re, 0.0, 1.0
-    elif ph.flow == "channel":
-        # walls at y = 0 and y = H (= size[1]); u_max = 1 at the centre
-        H = size[1]
-        nu, alpha, v_ref = H / ph.Re, 0.0, 1.0
-        gravity = np.zeros(d)
-        gravity[0] = 8.0 * nu / H**2
-    elif ph.flow == "hydrostatic":
-        # g = 1, column height H: velocity scale sqrt(g H), damping set by Re
-        H = size[1]
-        nu, alpha, v_ref = math.sqrt(H) * H / ph.Re, 0.0, math.sqrt(H)
-        gravity = -up * 1.0
-        body = 1.0
-    elif ph.flow == "drop":
-        drop = _drop_groups(m, d, size)
-        nu, alpha, v_ref = drop["mu"] / rho0, drop["alpha"], drop["v_ref"]
-        do_energy = ph.Ma is not None
-    else:  # conduction: particles held in place, unit diffusivity
-        nu, alpha, v_ref = 0.0, 1.0, 0.0
-        do_flow, do_energy = False, True
+    scene = SCENES[ph.flow]
+    rho0, cp = RHO0, CP
+    u = scene.units(m, size)
     Lmax = max(size)
-    # what bounds the sound speed from below: the expected speed at the Mach number, and the
-    # density variation the body force (and a drop's Laplace pressure) may cause
-    c_bounds = {"velocity scale / mach": v_ref / nm.mach, "body force": math.sqrt(body * Lmax / nm.delta_rho)}
-    extra = dict(rho0_ph=(rho0,), mu_ph=(rho0 * nu,), kappa_ph=(rho0 * cp * alpha,), cp_ph=(cp,))
+    # what bounds the sound speed from below: the expected speed at the Mach number, the density
+    # variation the body force may cause, and the scene's own (a drop's Laplace pressure)
+    c_bounds = {"velocity scale / mach": u.v_ref / nm.mach, "body force": math.sqrt(u.body * Lmax / nm.delta_rho),
+                **scene.sound_bounds(m, u, nm.delta_rho)}
+    c = max(c_bounds.values()) if u.do_flow else 0.0
     background = nm.background if nm.background is not None else (TRANSPORT_BACKGROUND if nm.transport else 1.0)
-    if ph.flow == "drop":
-        r = ph.ratios
-        # the drop's Laplace pressure may change the density by no more than delta_rho
-        dp = drop["sigma0"] * (d - 1) / drop["R"]
-        c_bounds["Laplace pressure"] = math.sqrt(dp / (min(1.0, r.rho) * rho0 * nm.delta_rho))
-    c = max(c_bounds.values()) if do_flow else 0.0
-    if ph.flow == "drop":
-        extra = dict(biphase=True, rho0_ph=(rho0, r.rho * rho0), mu_ph=(drop["mu"], r.mu * drop["mu"]),
-                     kappa_ph=(rho0 * cp * alpha, r.kappa * rho0 * cp * alpha), cp_ph=(cp, r.cp * cp),
-                     sigma0=drop["sigma0"], sigma_T=drop["sigma_T"], radius=drop["R"],
-                     sharpness=nm.sharpness * rho0 * c * c / 7.0)
+    extra = (scene.phases(m, u, c)
+             or dict(rho0_ph=(rho0,), mu_ph=(rho0 * u.nu,), kappa_ph=(rho0 * cp * u.alpha,), cp_ph=(cp,)))
     P0 = rho0 * c * c / 7.0
     T_init = m.initial.T if m.initial.T is not None else ph.T_ref
     case = Case(model=m, source=source, dim=d, size=size, dx=dx, h=h, kernel_id=kid, support=support,
-                n_layers=n_layers, rho0=rho0, cp=cp, nu=nu, alpha=alpha, c=c, P0=P0,
-                gravity=tuple(gravity), buoyancy=tuple(buoyancy), T_ref=ph.T_ref, T_init=T_init,
-                periodic=periodic, v_ref=v_ref, do_flow=do_flow, do_energy=do_energy,
+                n_layers=n_layers, rho0=rho0, cp=cp, nu=u.nu, alpha=u.alpha, c=c, P0=P0,
+                gravity=tuple(u.gravity), buoyancy=tuple(u.buoyancy), T_ref=ph.T_ref, T_init=T_init,
+                periodic=periodic, v_ref=u.v_ref, do_flow=u.do_flow, do_energy=u.do_energy,
                 overrides=dict(overrides or {}), background=background, c_bounds=c_bounds, **extra)
     _check_derived(case)
     return case
-
-
-# the keys each flow derives its dimensional numbers from, named when one of them is not usable
-_SOURCES = {"natural-convection": ("physics.Ra", "physics.Pr"), "taylor-green": ("physics.Re",),
-            "channel": ("physics.Re", "geometry.size"), "hydrostatic": ("physics.Re", "geometry.size"),
-            "drop": ("physics.Re", "physics.Ca", "physics.Ma", "geometry.drop.radius", "physics.ratios"),
-            "conduction": ()}
 
 
 def _value_of(m: CaseModel, key):
@@ -576,7 +529,7 @@ def _check_derived(c: Case):
     (a viscosity that underflows, a sound speed that overflows), a dt that is not, an end time
     that would take more steps than a float counts, and a drop with no particles."""
     m = c.model
-    keys = _SOURCES[m.physics.flow]
+    keys = c.scene.sources
     need = [("density", min(c.rho0_ph)), ("heat capacity", min(c.cp_ph))]
     if c.do_flow:
         need += [("sound speed", c.c), ("viscosity", min(c.mu_ph)), ("EOS pressure P0", c.P0)]
@@ -600,23 +553,3 @@ def _check_derived(c: Case):
             side = "drop" if drop == 0 else "ambient fluid"
             raise CaseError(f"geometry.drop: the {side} gets no particles (center {m.geometry.drop.center}, radius "
                             f"{m.geometry.drop.radius}, in a box of {list(c.size)} at dx = {c.dx:.4g})")
-
-
-def _drop_groups(m: CaseModel, d, size):
-    """Dimensional inputs of a drop scene from Re = rho U R / mu, Ca = mu U / sigma0, Ma = U R / alpha
-    (ambient properties, rho = 1, U = 1, R the drop radius).  With marangoni, sigma_T < 0 is set so
-    that U is the thermocapillary velocity |sigma_T| |grad T| R / mu of the imposed gradient, read
-    from the y_lo and y_hi wall temperatures."""
-    ph = m.physics
-    R = m.geometry.drop.radius
-    mu = R / ph.Re
-    sigma0 = mu / ph.Ca
-    alpha = R / ph.Ma if ph.Ma is not None else 0.0
-    sigma_T = 0.0
-    if ph.marangoni:
-        lo, hi = m.boundary.y_lo.temperature, m.boundary.y_hi.temperature
-        if "adiabatic" in (lo, hi) or lo == hi:
-            raise CaseError("physics.marangoni: needs different fixed temperatures on y_lo and y_hi (the imposed gradient)")
-        grad = abs(float(hi) - float(lo)) / size[1]
-        sigma_T = -mu / (grad * R)
-    return dict(R=R, mu=mu, sigma0=sigma0, alpha=alpha, sigma_T=sigma_T, v_ref=1.0 if ph.marangoni else 0.0)

@@ -141,13 +141,7 @@ def cmd_run(args):
     rate = s["particle_steps_per_s"]
     line = (f"{s['case']}: {s['steps']} steps to t = {s['t_end']:.5g} in {s['wall_time_s']:.1f} s "
             + (f"({rate / 1e6:.3f} M particle-steps/s)" if rate else "(nothing left to do)"))
-    if s["nu_mean"] is not None:
-        line += (f"; Nu_mean {s['nu_mean']:.4f}, Nu_hot {s['nu_hot']:.4f}, Nu_cold {s['nu_cold']:.4f}, "
-                 f"u_max {s['u_max']:.3f} @ y={s['u_max_y']:.3f}, v_max {s['v_max']:.3f} @ x={s['v_max_x']:.3f}"
-                 f", steady {s['steady']}")
-    if s.get("dp_laplace"):
-        line += (f"; dp {s['dp_measured']:.5g} against Laplace {s['dp_laplace']:.5g} ({100 * s['dp_error']:+.2f}%), "
-                 f"max |v| {s['v_spurious_max']:.3g}, U* {s['u_star']:.4f}, deformation {s['deformation']:+.4f}")
+    line += case.scene.result(s)
     print(line)
     print(f"summary: {os.path.join(out, 'summary.json')}")
     return 0

@@ -199,13 +199,6 @@ def cavity(sim):
     return out
 
 
-def is_cavity(case):
-    """A differentially heated cavity: natural convection between x walls at two different
-    temperatures (its Nusselt numbers are scaled by their difference)."""
-    lo, hi = case.face("x_lo").temperature, case.face("x_hi").temperature
-    return case.model.physics.flow == "natural-convection" and "adiabatic" not in (lo, hi) and lo != hi
-
-
 def kinetic_energy(sim):
     """Summed exactly (the steady-state stop may act on it)."""
     p, f = sim.p, sim.fluid

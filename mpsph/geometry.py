@@ -4,8 +4,6 @@ corners included).  Global ids follow the lattice order, fluid first, so they
 do not depend on the rank count; the lattice is generated slab by slab, so each
 rank keeps its own part without ever holding the whole.
 """
-import math
-
 import numpy as np
 
 from .particles import FLUID, MIRROR, WALL, T_ADIABATIC, T_DIRICHLET, T_NONE, Particles
@@ -201,24 +199,9 @@ def phase_counts(case, max_points=2e7):
 
 
 def _initial_flow(case, p, n_f):
-    """Initial velocity and pressure (hence density through the EOS) of the fluid."""
-    xf = p.x[:n_f]
-    pf = np.zeros(n_f)
-    flow = case.model.physics.flow
-    if flow == "taylor-green":
-        # u = -U cos(2 pi x) sin(2 pi y), v = U sin(2 pi x) cos(2 pi y) on a unit period
-        k = 2.0 * math.pi
-        p.v[:n_f, 0] = -np.cos(k * xf[:, 0]) * np.sin(k * xf[:, 1])
-        p.v[:n_f, 1] = np.sin(k * xf[:, 0]) * np.cos(k * xf[:, 1])
-        pf = -0.25 * case.rho0 * (np.cos(2 * k * xf[:, 0]) + np.cos(2 * k * xf[:, 1]))
-    if flow == "drop":
-        # start at the Laplace pressure inside, so that no pressure wave crosses the box first
-        pf = np.where(p.phase[:n_f] == 1, case.dp_laplace, 0.0)
-    g = np.asarray(case.gravity)
-    if np.any(g != 0.0) and flow == "hydrostatic":
-        # start from the hydrostatic profile about mid-height, which conserves mass to first order
-        mid = 0.5 * np.asarray(case.size)
-        pf = case.rho0 * ((xf - mid) @ g)
+    """Initial velocity and pressure of the fluid, from its scene; the density follows from the
+    pressure through the EOS."""
+    pf = case.scene.initial(case, p, n_f)
     p.p[:n_f] = pf
     if case.do_flow:   # eq. (4) inverted, with its clamp, for each particle's phase
         rho0 = np.asarray(case.rho0_ph)[p.phase[:n_f]]

@@ -11,7 +11,6 @@ import time
 
 import numpy as np
 
-from . import diagnostics, drops
 from mpsph.decomposition import comm as mpi
 from mpsph.io import checkpoint
 
@@ -86,55 +85,39 @@ def is_steady(values, window, tol):
     return abs(m[0] - m[1]) <= tol * abs(m[0]) and abs(m[1] - m[2]) <= tol * abs(m[0])
 
 
-def measure(sim):
-    """The scene's diagnostics: the cavity's Nusselt numbers and velocity maxima, a drop's
-    position, velocity, shape and pressure jump; None for other scenes.  The measures only read;
-    the cavity's need the ghosts and wall fields of the state held, which the solver brings up to
-    date first (without changing the state: the next step computes the same again)."""
-    if diagnostics.is_cavity(sim.case):
-        sim.refresh()
-        return diagnostics.cavity(sim)
-    if sim.case.biphase:
-        return drops.measure(sim)
-    return None
-
-
 class Monitor:
-    """Every run.check_every steps: the scene's measures, the monitored quantity (Nu-bar in a
-    cavity, U* of a migrating drop, else the kinetic energy; summed exactly, so the same on any
-    rank count) into `history`, a drop's row into `drop_history`, and the steady-state test."""
+    """Every run.check_every steps: the scene's measures (which only read the state), its
+    monitored quantity (summed exactly, so the same on any rank count) into `history`, the
+    scene's history row into `rows`, and the steady-state test."""
 
     def __init__(self, case, prior):
         self.case = case
+        self.scene = case.scene
         self.rc = case.model.run
         self.history = [tuple(h) for h in np.asarray(prior.get("history", np.zeros((0, 3)))).tolist()]
-        self.drop_history = [list(r) for r in np.asarray(prior.get("drop_history", np.zeros((0, 0)))).tolist()]
+        # "drop_history": the name a checkpoint of mpsph 0.2.0 gave the rows
+        rows = prior.get("scene_history", prior.get("drop_history", np.zeros((0, 0))))
+        self.rows = [list(r) for r in np.asarray(rows).tolist()]
         self.steady = bool(prior.get("steady", False))
         self.label = ""      # for the progress line
 
     def after_step(self, sim):
-        rc, case = self.rc, self.case
+        rc = self.rc
         if sim.step_count % rc.check_every:
             return
-        diag = measure(sim)
-        if diag is not None and "nu_mean" in diag:
-            mon, self.label = diag["nu_mean"], f"Nu {diag['nu_mean']:.4f}"
-        elif diag is not None and case.sigma_T != 0.0:
-            mon, self.label = diag["u_star"], f"U* {diag['u_star']:.4f}"
-        else:
-            mon = diagnostics.kinetic_energy(sim)
-            self.label = f"KE {mon:.4g}"
+        diag = self.scene.measure(sim)
+        mon, self.label = self.scene.monitor(sim, diag)
         self.history.append((sim.step_count, sim.t, mon))
-        if case.biphase:   # t, centroid, velocity, U*, deformation, dp, largest |v|
-            self.drop_history.append([sim.t, *diag["centroid"], *diag["velocity"], diag["u_star"],
-                                      diag["deformation"], diag["dp_measured"], diag["v_spurious_max"]])
+        row = self.scene.history_row(sim, diag)
+        if row is not None:
+            self.rows.append(row)
         if rc.steady_tol > 0 and is_steady([h[2] for h in self.history], rc.steady_window, rc.steady_tol):
             self.steady = True
 
     def state(self):
         """What a checkpoint keeps of it."""
         return {"history": np.asarray(self.history, dtype=np.float64).reshape(-1, 3),
-                "drop_history": np.asarray(self.drop_history, dtype=np.float64), "steady": self.steady}
+                "scene_history": np.asarray(self.rows, dtype=np.float64), "steady": self.steady}
 
 
 class Checkpoints:

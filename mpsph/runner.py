@@ -3,8 +3,8 @@ import math
 import os
 import time
 
-from . import __version__, diagnostics, drops, provenance
-from .handlers import Checkpoints, Monitor, Progress, measure
+from . import __version__, diagnostics, provenance
+from .handlers import Checkpoints, Monitor, Progress
 from .case import RESTART_MUTABLE, restart_mismatch
 from .solver import Simulation
 from .stopping import StopRequests
@@ -121,11 +121,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     fluid_steps = mpi.allsum(sim.comm, fluid_steps)
     out_time = mpi.allmax(sim.comm, writer.write_time) if writer else 0.0
     ckpt_time = mpi.allmax(sim.comm, ckpts.time if ckpts else 0.0)
-    diag = measure(sim)
-    dropd = diag if case.biphase else None
-    if not diagnostics.is_cavity(case):
-        diag = None
-    history, drop_history = monitor.history, monitor.drop_history
+    history = monitor.history
     summary = {
         "case": case.name,
         "dim": case.dim,
@@ -160,44 +156,14 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "Re": case.model.physics.Re,
         "dx": case.dx,
         "sound_speed": case.c,
-        "nu_hot": diag["nu_hot"] if diag else None,
-        "nu_cold": diag["nu_cold"] if diag else None,
-        "nu_mean": diag["nu_mean"] if diag else None,
-        "u_max": diag["u_max"] if diag else None,
-        "u_max_y": diag["u_max_y"] if diag else None,
-        "v_max": diag["v_max"] if diag else None,
-        "v_max_x": diag["v_max_x"] if diag else None,
         "kinetic_energy": diagnostics.kinetic_energy(sim),
         "max_speed": diagnostics.max_speed(sim),
         "steady": monitor.steady,
-        "nu_local_hot": diag["nu_hot_y"].tolist() if diag else None,    # [y, Nu(y)] rows
-        "nu_local_cold": diag["nu_cold_y"].tolist() if diag else None,
-        "nu_hot_midplane": diag.get("nu_hot_mid") if diag else None,
         "monitor_history": [list(hv) for hv in history],
         "case_resolved": case.resolved(),
+        # the scene's own keys, from its last measures and its history rows
+        **case.scene.summary(case, case.scene.measure(sim), monitor.rows),
     }
-    if dropd is not None:
-        d = case.dim
-        summary.update({
-            "Re": case.model.physics.Re, "Ca": case.model.physics.Ca, "Ma": case.model.physics.Ma,
-            "ratios": case.model.physics.ratios.model_dump(), "radius": case.radius,
-            "R_over_dx": case.radius / case.dx, "sigma0": case.sigma0, "sigma_T": case.sigma_T,
-            "sharpness": case.model.numerics.sharpness, "curvature": case.model.numerics.curvature,
-            "curvature_passes": case.model.numerics.curvature_passes,
-            "dp_measured": dropd["dp_measured"], "dp_laplace": dropd["dp_laplace"],
-            "dp_error": dropd["dp_measured"] / dropd["dp_laplace"] - 1.0 if dropd["dp_laplace"] else None,
-            "v_spurious_max": dropd["v_spurious_max"], "centroid": dropd["centroid"], "velocity": dropd["velocity"],
-            "u_star": dropd["u_star"], "deformation": dropd["deformation"],
-            "u_star_history": [[r[0], r[2 * d + 1]] for r in drop_history],
-            "drop_history_columns": ["t"] + [f"c{a}" for a in "xyz"[:d]] + [f"v{a}" for a in "xyz"[:d]]
-                                    + ["u_star", "deformation", "dp_measured", "v_max"],
-            "drop_history": drop_history,
-        })
-        if case.model.geometry.drop.semi_axes is not None:    # released deformed: its oscillation
-            rho_o, rho_d = case.rho0_ph
-            summary.update({"period_lamb": drops.lamb_period(d, case.sigma0, case.radius, rho_d, rho_o),
-                            "periods": drops.oscillation_periods([r[0] for r in drop_history],
-                                                                 [r[2 * d + 2] for r in drop_history])})
     if out_dir is not None and root:
         summary_io.write(os.path.join(out_dir, "summary.json"), summary)
         marker = os.path.join(out_dir, RESUME_FILE)

@@ -108,7 +108,7 @@ def test_summary_fields(tmp_path, case_path):
 def test_compare_prints_reference_table(tmp_path):
     import subprocess
     import sys
-    s = {"case": "cavity2d", "dim": 2, "Ra": 1e4, "dx": 0.02, "steps": 10, "t_end": 1.0, "steady": True,
+    s = {"case": "cavity2d", "flow": "natural-convection", "dim": 2, "Ra": 1e4, "dx": 0.02, "steps": 10, "t_end": 1.0, "steady": True,
          "nu_mean": 2.25, "nu_hot": 2.24, "u_max": 16.0, "u_max_y": 0.82, "v_max": 19.5, "v_max_x": 0.12}
     path = tmp_path / "summary.json"
     path.write_text(json.dumps(s))

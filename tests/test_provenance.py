@@ -90,7 +90,7 @@ def _compare(tmp_path, summary):
     return subprocess.run([sys.executable, "-m", "mpsph.compare", str(path)], capture_output=True, text=True)
 
 
-CAVITY = {"case": "c", "Ra": 1e4, "dx": 0.05, "steps": 10, "t_end": 1.0, "steady": True,
+CAVITY = {"case": "c", "flow": "natural-convection", "Ra": 1e4, "dx": 0.05, "steps": 10, "t_end": 1.0, "steady": True,
           "nu_mean": 2.08, "nu_hot": 2.10, "u_max": 1.0, "u_max_y": 0.8, "v_max": 1.0, "v_max_x": 0.1}
 
 
@@ -106,7 +106,9 @@ def test_compare_scores_the_cube_against_its_3d_references(tmp_path):
     ({**CAVITY, "dim": 3, "Ra": 1e5}, "no reference in the cube (3D)"),
     ({**CAVITY, "dim": 2, "Ra": 2e4}, "no reference in de Vahl Davis (2D)"),
     (CAVITY, "does not say its dimension"),
-    ({"case": "tgv2d", "dim": 2, "nu_mean": None}, "not a heated-cavity run"),
+    ({**CAVITY, "dim": 2, "nu_mean": None}, "not a heated-cavity run"),
+    ({"case": "tgv2d", "flow": "taylor-green", "dim": 2}, "flow 'taylor-green' has no published reference"),
+    ({"case": "old", "dim": 2, "nu_mean": 2.0}, "names no flow mpsph knows"),
 ])
 def test_compare_refuses_a_summary_without_a_reference_table(tmp_path, summary, why):
     r = _compare(tmp_path, summary)

@@ -1,0 +1,97 @@
+"""What a scene is: the hooks the case, the set-up, the monitor, the summary, the command's
+result line and `mpsph.compare` call, with the defaults of a scene that has none of its own
+(a single-phase flow started at rest, monitored by its kinetic energy).  A scene module in
+this package defines one `SCENE`, an instance of a Scene subclass; mpsph.scenes finds it."""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import diagnostics
+
+
+class NoReference(ValueError):
+    """A summary has nothing to be compared with; the message says why, in one line."""
+
+
+# the units' reference density and heat capacity (of the ambient fluid in bi-phase scenes)
+RHO0 = 1.0
+CP = 1.0
+
+
+def up(dim):
+    """The unit vector along +y, against gravity."""
+    e = np.zeros(dim)
+    e[1] = 1.0
+    return e
+
+
+@dataclass
+class Units:
+    """The dimensional inputs a scene derives from its groups, in units where the reference
+    length, temperature difference, density and heat capacity are one (docs/model.md §1)."""
+    nu: float                      # kinematic viscosity of the ambient fluid
+    alpha: float                   # thermal diffusivity of the ambient fluid
+    v_ref: float                   # expected velocity scale: the sound speed is v_ref / mach
+    gravity: np.ndarray            # constant body acceleration
+    buoyancy: np.ndarray           # acceleration per unit (T - T_ref)
+    body: float = 0.0              # body acceleration the pressure must balance (a bound of c)
+    do_flow: bool = True           # the particles move (momentum and continuity)
+    do_energy: bool = False        # the energy equation
+    more: dict = field(default_factory=dict)   # the scene's own numbers, for its later hooks
+
+
+class Scene:
+    flow = ""          # the value of physics.flow
+    needs = ()         # the physics groups it must be given
+    sources = ()       # the case keys its dimensional numbers come from (named when one is unusable)
+    biphase = False    # two phases: geometry.drop, the interface stages, the bi-phase fields
+
+    # -- the case -----------------------------------------------------------------
+    def validate(self, m):
+        """Consistency of a validated CaseModel the scene needs; raise ValueError (one line)."""
+
+    def units(self, m, size) -> Units:
+        raise NotImplementedError
+
+    def sound_bounds(self, m, u, delta_rho):
+        """Lower bounds of the sound speed beyond the velocity scale and the body force."""
+        return {}
+
+    def phases(self, m, u, c):
+        """Case fields of a bi-phase scene (per-phase tables, surface tension); {} for one phase."""
+        return {}
+
+    # -- the initial state ------------------------------------------------------------
+    def initial(self, case, p, n_f):
+        """Set the initial velocity of the first n_f (fluid) particles of p; return their initial
+        pressure (the density follows from the EOS)."""
+        return np.zeros(n_f)
+
+    # -- measures: they read the state held, never advance it -------------------------------
+    def measure(self, sim):
+        """The scene's diagnostics (a dict), or None."""
+        return None
+
+    def monitor(self, sim, diag):
+        """The monitored quantity (the steady-state test acts on it) and its progress label;
+        summed exactly, so the same on any rank count."""
+        ke = diagnostics.kinetic_energy(sim)
+        return ke, f"KE {ke:.4g}"
+
+    def history_row(self, sim, diag):
+        """A row of the scene's history at each check, or None."""
+        return None
+
+    history_columns = ()
+
+    def summary(self, case, diag, history):
+        """The scene's keys of summary.json from its last measures and its history rows."""
+        return {}
+
+    def result(self, s):
+        """The scene's part of the command's result line, from the summary."""
+        return ""
+
+    def compare(self, s):
+        """The summary beside its published references (text); NoReference when there are none."""
+        raise NoReference(f"{s.get('case', '?')}: flow '{self.flow}' has no published reference in mpsph.compare")
