@@ -13,15 +13,20 @@ Stage D  rates: continuity (eq. 1), momentum (eq. 3) with the Hu & Adams volume
          inter-particle averages of eq. (2), the CSF force (eq. 6) with the
          Marangoni stress and the interface sharpness term Theta (docs/model.md §4).
 
-Each stage is one module-level function (cached by numba) that loops, in parallel, over
-`items`: the indices of the particles it updates (fluid or walls), so threads share the work
-evenly whatever the storage order.  The flags
-`do_flow` / `do_energy` select the terms a case needs.  Sums over j run in the
-neighbour list's canonical order and never use fastmath, so they are
-bitwise reproducible on any rank count.  One definition serves 2D and 3D:
-vectors are carried as three scalars, the third zero in 2D (no per-particle
-allocation in the pair loops).
+Each stage is a particle body, `<stage>_at(i, P, L, M[, O])`: what particle i gathers from its
+neighbours, the same function for the CPU and (issue 16) the GPU, compiled to PTX by
+tests/test_ptx.py.  Bodies take scalars and arrays only, bundled by name: P the particle arrays
+(`Parts`), L the neighbour lists and the kernel (`Pairs`), M the model's constants (`Model`), O
+the owned-only outputs (`Owned`); they allocate nothing.  The CPU loop of a stage,
+`<stage>(items, P, L, M[, O])`, runs the body over `items` (the particles it updates) in
+parallel.  Sums over j run in the neighbour list's canonical order and never use fastmath, so
+they are bitwise reproducible on any rank count.  One definition serves 2D and 3D: vectors are
+carried as three scalars, the third zero in 2D.  What each stage reads and writes, and so the
+halo updates between them, is declared in mpsph.stages.
 """
+import math
+from collections import namedtuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -41,6 +46,39 @@ CURVATURE_THRESHOLD = 0.03
 VISC_HU_ADAMS = 0
 VISC_PAPER = 1
 VISCOSITY_FORMS = {"hu-adams": VISC_HU_ADAMS, "paper": VISC_PAPER}
+
+CURV_CORRECTED = 0
+CURV_PAPER = 1
+CURVATURE_FORMS = {"corrected": CURV_CORRECTED, "paper": CURV_PAPER}
+
+# the particle arrays the stages read and write (mpsph.particles.FIELDS), owned rows then ghosts
+Parts = namedtuple("Parts", "x v vw wn wd kind tbc Tw T rho p V m phase gc curv")
+# the neighbour lists (CSR: the neighbours of i are nbr[start[i]:start[i+1]]) and the kernel:
+# its id, h, normalisation s and the square of its support
+Pairs = namedtuple("Pairs", "start nbr kid h s r2max")
+# the model's constants: per-phase tables (indexed by the phase label), the body forces, the
+# ambient phase's rho0 and P0 (the wall EOS), the background pressure of the momentum equation,
+# the forms and switches of the case, the surface tension and the stage constants above
+Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph gravity buoyancy T_ref rho0 P0 pb visc_form "
+                            "summation do_flow do_energy biphase sigma0 sigma_T sharpness ratio_cap threshold curv_form")
+# outputs of owned particles only: the rates of stage D, grad T and the averaged curvature
+Owned = namedtuple("Owned", "drho dv dT dshift gT curv")
+
+
+def model_of(case):
+    """The Model of a case.  The background pressure acts in the momentum equation only without
+    the transport velocity (eq. 3); with it, on the particles' transport (mpsph.solver)."""
+    nm = case.model.numerics
+    return Model(
+        rho0_ph=np.asarray(case.rho0_ph), P0_ph=np.asarray(case.P0_ph), mu_ph=np.asarray(case.mu_ph),
+        kappa_ph=np.asarray(case.kappa_ph), cp_ph=np.asarray(case.cp_ph),
+        gravity=np.asarray(case.gravity, dtype=np.float64), buoyancy=np.asarray(case.buoyancy, dtype=np.float64),
+        T_ref=float(case.T_ref), rho0=float(case.rho0), P0=float(case.P0),
+        pb=0.0 if nm.transport else case.P0 * case.background, visc_form=VISCOSITY_FORMS[nm.viscosity],
+        summation=nm.density == "summation", do_flow=bool(case.do_flow), do_energy=bool(case.do_energy),
+        biphase=bool(case.biphase), sigma0=float(case.sigma0), sigma_T=float(case.sigma_T),
+        sharpness=float(case.sharpness), ratio_cap=WALL_RATIO_CAP, threshold=CURVATURE_THRESHOLD / case.h,
+        curv_form=CURVATURE_FORMS[nm.curvature])
 
 
 @njit(inline="always", cache=True)
@@ -76,35 +114,42 @@ def eos_inverse(p, rho0, P0):
     return rho0 * r ** (1.0 / 7.0)
 
 
-@njit(parallel=True, cache=True)
-def number_density(x, kind, phase, rho, m, start, nbr, items, kid, h, s, r2max, rho0, P0, summation, V, p):
-    """Stage A: V_i = 1/sum_j W_ij over all neighbours (self included) and p_i from the EOS, fluid only;
-    with `summation` the density is m_i / V_i instead of the integrated continuity equation.
-    rho0, P0: per phase (arrays)."""
-    w0 = kw(kid, 0.0, s)
-    hinv = 1.0 / h
-    for k_item in prange(items.shape[0]):
-        i = items[k_item]
-        if kind[i] != FLUID:
-            continue
-        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-        acc = w0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
-            if rr < r2max:
-                acc += kw(kid, np.sqrt(rr) * hinv, s)
-        V[i] = 1.0 / acc
-        if summation:
-            rho[i] = m[i] * acc
-        k = phase[i]
-        p[i] = eos(rho[i], rho0[k], P0[k])
+# -- stage A -------------------------------------------------------------------------------
+@njit(inline="always", cache=True)
+def number_density_at(i, P, L, M):
+    """(V_i, rho_i, p_i) of fluid particle i: V_i = 1/sum_j W_ij over all neighbours (self
+    included) and p_i from the EOS; with M.summation the density is m_i / V_i instead of the
+    integrated continuity equation (else rho_i as it is)."""
+    x = P.x
+    hinv = 1.0 / L.h
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+    acc = kw(L.kid, 0.0, L.s)
+    for k in range(L.start[i], L.start[i + 1]):
+        j = L.nbr[k]
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        if rr < L.r2max:
+            acc += kw(L.kid, math.sqrt(rr) * hinv, L.s)
+    rhoi = P.m[i] * acc if M.summation else P.rho[i]
+    ph = P.phase[i]
+    return 1.0 / acc, rhoi, eos(rhoi, M.rho0_ph[ph], M.P0_ph[ph])
 
 
 @njit(parallel=True, cache=True)
-def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, items, kid, h, s, r2max,
-          gravity, buoyancy, T_ref, rho0, P0, ratio_cap, do_flow, do_energy):
-    """Stage B: fields of the dummy wall particles from the fluid around them.
+def number_density(items, P, L, M):
+    V, rho, p = P.V, P.rho, P.p
+    for k in prange(items.shape[0]):
+        i = items[k]
+        Vi, rhoi, pi = number_density_at(i, P, L, M)
+        V[i] = Vi
+        rho[i] = rhoi
+        p[i] = pi
+
+
+# -- stage B -------------------------------------------------------------------------------
+@njit(inline="always", cache=True)
+def walls_at(i, P, L, M):
+    """(p, v0, v1, v2, T, rho, V) of dummy wall particle i from the fluid around it (a field the
+    case does not evolve comes back as it is).
 
     Pressure (Adami 2012): p_w = sum_f (p_f + rho_f b_f . (x_w - x_f)) W / sum_f W, with b_f the
     body acceleration of fluid particle f.  Velocity and a Dirichlet temperature are extrapolated
@@ -113,111 +158,130 @@ def walls(x, v, vw, wn, wd, kind, tbc, Tw, T, rho, p, V, m, start, nbr, items, k
     capped (Morris et al. 1997); an adiabatic wall copies the fluid temperature.  A mirror
     (symmetry face) extrapolates only the normal velocity and copies the tangential one.
     """
+    x, v, vw, wn, wd, T, rho, p, kind = P.x, P.v, P.vw, P.wn, P.wd, P.T, P.rho, P.p, P.kind
     d = x.shape[1]
+    h = L.h
     hinv = 1.0 / h
+    gravity, buoyancy, T_ref = M.gravity, M.buoyancy, M.T_ref
     g0, g1, g2 = gravity[0], gravity[1], (gravity[2] if d > 2 else 0.0)
     b0, b1, b2 = buoyancy[0], buoyancy[1], (buoyancy[2] if d > 2 else 0.0)
-    for k_item in prange(items.shape[0]):
-        i = items[k_item]
-        if kind[i] == FLUID:
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+    n0, n1, n2 = wn[i, 0], wn[i, 1], comp(wn, i, 2)
+    sw = 0.0
+    sp = 0.0
+    sT = 0.0
+    sdist = 0.0
+    sv0 = 0.0
+    sv1 = 0.0
+    sv2 = 0.0
+    for k in range(L.start[i], L.start[i + 1]):
+        j = L.nbr[k]
+        if kind[j] != FLUID:
             continue
-        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-        n0, n1, n2 = wn[i, 0], wn[i, 1], comp(wn, i, 2)
-        sw = 0.0
-        sp = 0.0
-        sT = 0.0
-        sdist = 0.0
-        sv0 = 0.0
-        sv1 = 0.0
-        sv2 = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            if kind[j] != FLUID:
-                continue
-            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
-            if rr >= r2max:
-                continue
-            wij = kw(kid, np.sqrt(rr) * hinv, s)
-            sw += wij
-            sdist += (-(d0 * n0 + d1 * n1 + d2 * n2) - wd[i]) * wij
-            sT += T[j] * wij
-            if do_flow:
-                dT = T[j] - T_ref
-                bdot = (g0 + b0 * dT) * d0 + (g1 + b1 * dT) * d1 + (g2 + b2 * dT) * d2
-                sp += (p[j] + rho[j] * bdot) * wij
-                sv0 += v[j, 0] * wij
-                sv1 += v[j, 1] * wij
-                sv2 += comp(v, j, 2) * wij
-        if sw > 0.0:
-            ratio = wd[i] / max(sdist / sw, 1e-12 * h)
-            if ratio > ratio_cap:
-                ratio = ratio_cap
-            if do_flow:
-                p[i] = sp / sw
-                if kind[i] == MIRROR:
-                    # the fluid's mean velocity with its normal part reflected, scaled by the ratio
-                    m0, m1, m2 = sv0 / sw, sv1 / sw, sv2 / sw
-                    vn = (1.0 + ratio) * (m0 * n0 + m1 * n1 + m2 * n2)
-                    v[i, 0] = m0 - vn * n0
-                    v[i, 1] = m1 - vn * n1
-                    if d > 2:
-                        v[i, 2] = m2 - vn * n2
-                else:
-                    v[i, 0] = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
-                    v[i, 1] = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
-                    if d > 2:
-                        v[i, 2] = vw[i, 2] - ratio * (sv2 / sw - vw[i, 2])
-            if do_energy:
-                if tbc[i] == T_DIRICHLET and kind[i] != MIRROR:
-                    T[i] = Tw[i] - ratio * (sT / sw - Tw[i])
-                else:
-                    T[i] = sT / sw
-        else:
-            p[i] = 0.0
-            for a in range(d):
-                v[i, a] = vw[i, a]
-            if do_energy:
-                T[i] = Tw[i] if tbc[i] == T_DIRICHLET else T_ref
-        rho[i] = eos_inverse(p[i], rho0, P0) if do_flow else rho0
-        V[i] = m[i] / rho[i]
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        if rr >= L.r2max:
+            continue
+        wij = kw(L.kid, math.sqrt(rr) * hinv, L.s)
+        sw += wij
+        sdist += (-(d0 * n0 + d1 * n1 + d2 * n2) - wd[i]) * wij
+        sT += T[j] * wij
+        if M.do_flow:
+            dT = T[j] - T_ref
+            bdot = (g0 + b0 * dT) * d0 + (g1 + b1 * dT) * d1 + (g2 + b2 * dT) * d2
+            sp += (p[j] + rho[j] * bdot) * wij
+            sv0 += v[j, 0] * wij
+            sv1 += v[j, 1] * wij
+            sv2 += comp(v, j, 2) * wij
+    pi, v0, v1, v2, Ti = p[i], v[i, 0], v[i, 1], comp(v, i, 2), T[i]
+    if sw > 0.0:
+        ratio = wd[i] / max(sdist / sw, 1e-12 * h)
+        if ratio > M.ratio_cap:
+            ratio = M.ratio_cap
+        if M.do_flow:
+            pi = sp / sw
+            if kind[i] == MIRROR:
+                # the fluid's mean velocity with its normal part reflected, scaled by the ratio
+                m0, m1, m2 = sv0 / sw, sv1 / sw, sv2 / sw
+                vn = (1.0 + ratio) * (m0 * n0 + m1 * n1 + m2 * n2)
+                v0, v1, v2 = m0 - vn * n0, m1 - vn * n1, m2 - vn * n2
+            else:
+                v0 = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
+                v1 = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
+                v2 = comp(vw, i, 2) - ratio * (sv2 / sw - comp(vw, i, 2))
+        if M.do_energy:
+            if P.tbc[i] == T_DIRICHLET and kind[i] != MIRROR:
+                Ti = P.Tw[i] - ratio * (sT / sw - P.Tw[i])
+            else:
+                Ti = sT / sw
+    else:
+        pi, v0, v1, v2 = 0.0, vw[i, 0], vw[i, 1], comp(vw, i, 2)
+        if M.do_energy:
+            Ti = P.Tw[i] if P.tbc[i] == T_DIRICHLET else T_ref
+    rhoi = eos_inverse(pi, M.rho0, M.P0) if M.do_flow else M.rho0
+    return pi, v0, v1, v2, Ti, rhoi, P.m[i] / rhoi
 
 
 @njit(parallel=True, cache=True)
-def interface(x, kind, phase, rho, V, T, start, nbr, items, kid, h, s, r2max, do_energy, gc, gT):
-    """Stage C, first pass: the colour gradient of eq. (8),
+def walls(items, P, L, M):
+    p, v, T, rho, V = P.p, P.v, P.T, P.rho, P.V
+    d = v.shape[1]
+    for k in prange(items.shape[0]):
+        i = items[k]
+        pi, v0, v1, v2, Ti, rhoi, Vi = walls_at(i, P, L, M)
+        p[i] = pi
+        T[i] = Ti
+        rho[i] = rhoi
+        V[i] = Vi
+        v[i, 0] = v0
+        v[i, 1] = v1
+        if d > 2:
+            v[i, 2] = v2
+
+
+# -- stage C -------------------------------------------------------------------------------
+@njit(inline="always", cache=True)
+def interface_at(i, P, L, M):
+    """(grad C, grad T) of fluid particle i, three components each (the third 0 in 2D): the
+    colour gradient of eq. (8),
     grad C_i = (1/V_i) sum_{j other phase} (V_i^2 + V_j^2) rho_i / (rho_i + rho_j) grad_i W_ij,
     pointing into the other phase, and grad T_i = sum_j (T_j - T_i) V_j grad_i W_ij (for the
     Marangoni stress).  Wall particles carry no colour."""
-    d = x.shape[1]
-    hinv = 1.0 / h
-    for k_item in prange(items.shape[0]):
-        i = items[k_item]
-        if kind[i] != FLUID:
+    x, V, rho, T, kind, phase = P.x, P.V, P.rho, P.T, P.kind, P.phase
+    hinv = 1.0 / L.h
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+    Vi, Vi2, rhoi, Ti, phi = V[i], V[i] * V[i], rho[i], T[i], phase[i]
+    c0 = 0.0
+    c1 = 0.0
+    c2 = 0.0
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    for k in range(L.start[i], L.start[i + 1]):
+        j = L.nbr[k]
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        if rr >= L.r2max:
             continue
-        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-        Vi, Vi2, rhoi, Ti, phi = V[i], V[i] * V[i], rho[i], T[i], phase[i]
-        c0 = 0.0
-        c1 = 0.0
-        c2 = 0.0
-        t0 = 0.0
-        t1 = 0.0
-        t2 = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
-            if rr >= r2max:
-                continue
-            fij = dwdq(kid, np.sqrt(rr) * hinv, s) * hinv / np.sqrt(rr)
-            if kind[j] == FLUID and phase[j] != phi:
-                f = (Vi2 + V[j] * V[j]) / Vi * rhoi / (rhoi + rho[j]) * fij
-                c0 += f * d0
-                c1 += f * d1
-                c2 += f * d2
-            if do_energy:
-                f = (T[j] - Ti) * V[j] * fij
-                t0 += f * d0
-                t1 += f * d1
-                t2 += f * d2
+        fij = dwdq(L.kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr)
+        if kind[j] == FLUID and phase[j] != phi:
+            f = (Vi2 + V[j] * V[j]) / Vi * rhoi / (rhoi + rho[j]) * fij
+            c0 += f * d0
+            c1 += f * d1
+            c2 += f * d2
+        if M.do_energy:
+            f = (T[j] - Ti) * V[j] * fij
+            t0 += f * d0
+            t1 += f * d1
+            t2 += f * d2
+    return c0, c1, c2, t0, t1, t2
+
+
+@njit(parallel=True, cache=True)
+def interface(items, P, L, M, O):
+    gc, gT = P.gc, O.gT
+    d = gc.shape[1]
+    for k in prange(items.shape[0]):
+        i = items[k]
+        c0, c1, c2, t0, t1, t2 = interface_at(i, P, L, M)
         gc[i, 0] = c0
         gc[i, 1] = c1
         gT[i, 0] = t0
@@ -227,16 +291,11 @@ def interface(x, kind, phase, rho, V, T, start, nbr, items, kid, h, s, r2max, do
             gT[i, 2] = t2
 
 
-CURV_CORRECTED = 0
-CURV_PAPER = 1
-CURVATURE_FORMS = {"corrected": CURV_CORRECTED, "paper": CURV_PAPER}
-
-
-@njit(parallel=True, cache=True)
-def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, threshold, form, curv):
-    """Stage C, second pass: the curvature -div n from the normals n_j* = lambda_ij n_j of the
-    neighbours whose |grad C| exceeds `threshold` as |grad C_i| must (0 otherwise), lambda_ij = -1
-    across phases (eq. 10), with A = sum_j (n_j* - n_i) (x) grad_i W_ij V_j:
+@njit(inline="always", cache=True)
+def curvature_at(i, P, L, M):
+    """The curvature -div n of fluid particle i, from the normals n_j* = lambda_ij n_j of the neighbours
+    whose |grad C| exceeds M.threshold (CURVATURE_THRESHOLD / h) as |grad C_i| must (0
+    otherwise), lambda_ij = -1 across phases (eq. 10), with A = sum_j (n_j* - n_i) (x) grad_i W_ij V_j:
       CURV_PAPER, eq. (9): d tr(A) / sum_j |r_ij . grad_i W_ij| V_j, which assumes the neighbours
         fill the kernel isotropically; in the band of interface particles they do not, and the
         curvature of a circle comes out 10% too large at every resolution;
@@ -244,99 +303,106 @@ def curvature(x, kind, phase, V, gc, start, nbr, items, kid, h, s, r2max, thresh
         kernel gradient corrected on the neighbours present (exact for a linear n field).
     With n pointing out of its own phase the curvature is negative on the convex side, so that
     sigma curv grad C pulls both sides toward the centre of curvature."""
+    kind, phase, gc, x, V = P.kind, P.phase, P.gc, P.x, P.V
     d = x.shape[1]
-    hinv = 1.0 / h
-    t2 = threshold * threshold
-    for k_item in prange(items.shape[0]):
-        i = items[k_item]
-        curv[i] = 0.0
-        if kind[i] != FLUID:
+    hinv = 1.0 / L.h
+    t2 = M.threshold * M.threshold
+    g2 = gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2) ** 2
+    if g2 <= t2:
+        return 0.0
+    gi = math.sqrt(g2)
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+    ni0, ni1, ni2 = gc[i, 0] / gi, gc[i, 1] / gi, (gc[i, 2] / gi if d > 2 else 0.0)
+    # A and M as scalars; the third row and column stay 0 in 2D; M is symmetric, so only its
+    # upper half is summed
+    a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+    den = 0.0
+    for k in range(L.start[i], L.start[i + 1]):
+        j = L.nbr[k]
+        if kind[j] != FLUID:
             continue
-        g2 = gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2) ** 2
-        if g2 <= t2:
+        gj2 = gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2) ** 2
+        if gj2 <= t2:
             continue
-        gi = np.sqrt(g2)
-        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-        ni0, ni1, ni2 = gc[i, 0] / gi, gc[i, 1] / gi, (gc[i, 2] / gi if d > 2 else 0.0)
-        # A and M as scalars (no allocation in the loop: the body must compile for the GPU too);
-        # the third row and column stay 0 in 2D; M is symmetric, so only its upper half is summed
-        a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
-        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-        den = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            if kind[j] != FLUID:
-                continue
-            gj2 = gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2) ** 2
-            if gj2 <= t2:
-                continue
-            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
-            if rr >= r2max:
-                continue
-            fV = dwdq(kid, np.sqrt(rr) * hinv, s) * hinv / np.sqrt(rr) * V[j]
-            lam = 1.0 if phase[j] == phase[i] else -1.0
-            gj = np.sqrt(gj2)
-            dn0 = lam * gc[j, 0] / gj - ni0
-            dn1 = lam * gc[j, 1] / gj - ni1
-            a00 += dn0 * d0 * fV
-            a01 += dn0 * d1 * fV
-            a10 += dn1 * d0 * fV
-            a11 += dn1 * d1 * fV
-            m00 -= d0 * d0 * fV
-            m01 -= d0 * d1 * fV
-            m11 -= d1 * d1 * fV
-            if d > 2:
-                dn2 = lam * gc[j, 2] / gj - ni2
-                a02 += dn0 * d2 * fV
-                a12 += dn1 * d2 * fV
-                a20 += dn2 * d0 * fV
-                a21 += dn2 * d1 * fV
-                a22 += dn2 * d2 * fV
-                m02 -= d0 * d2 * fV
-                m12 -= d1 * d2 * fV
-                m22 -= d2 * d2 * fV
-            den += abs(rr * fV)
-        if den == 0.0:
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        if rr >= L.r2max:
             continue
-        if form == CURV_PAPER:
-            curv[i] = -d * (a00 + a11 + a22) / den
-        elif d == 2:
-            curv[i] = -trace_solve2(a00, a01, a10, a11, m00, m01, m01, m11)
-        else:
-            curv[i] = -trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22,
-                                    m00, m01, m02, m01, m11, m12, m02, m12, m22)
+        fV = dwdq(L.kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr) * V[j]
+        lam = 1.0 if phase[j] == phase[i] else -1.0
+        gj = math.sqrt(gj2)
+        dn0 = lam * gc[j, 0] / gj - ni0
+        dn1 = lam * gc[j, 1] / gj - ni1
+        a00 += dn0 * d0 * fV
+        a01 += dn0 * d1 * fV
+        a10 += dn1 * d0 * fV
+        a11 += dn1 * d1 * fV
+        m00 -= d0 * d0 * fV
+        m01 -= d0 * d1 * fV
+        m11 -= d1 * d1 * fV
+        if d > 2:
+            dn2 = lam * gc[j, 2] / gj - ni2
+            a02 += dn0 * d2 * fV
+            a12 += dn1 * d2 * fV
+            a20 += dn2 * d0 * fV
+            a21 += dn2 * d1 * fV
+            a22 += dn2 * d2 * fV
+            m02 -= d0 * d2 * fV
+            m12 -= d1 * d2 * fV
+            m22 -= d2 * d2 * fV
+        den += abs(rr * fV)
+    if den == 0.0:
+        return 0.0
+    if M.curv_form == CURV_PAPER:
+        return -d * (a00 + a11 + a22) / den
+    if d == 2:
+        return -trace_solve2(a00, a01, a10, a11, m00, m01, m01, m11)
+    return -trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m01, m11, m12, m02, m12, m22)
 
 
 @njit(parallel=True, cache=True)
-def smooth_curvature(x, kind, phase, V, gc, curv, start, nbr, items, kid, h, s, r2max, out):
-    """Stage C, third pass: the curvature averaged over the interface particles around i,
-    weighted by W |grad C| V and with the sign of the other phase reversed.  Each side of the
-    interface sees the curvature of its own layer, 1/(R -+ dx/2) on a circle, and a particle
-    is in balance when the pressure jump equals sigma times its own curvature: unaveraged, the
-    jump settles at the outer side's sigma/(R + dx/2), dx/2R low at every resolution."""
-    hinv = 1.0 / h
-    w0 = kw(kid, 0.0, s)
-    for k_item in prange(items.shape[0]):
-        i = items[k_item]
-        out[i] = 0.0
-        if kind[i] != FLUID or curv[i] == 0.0:
+def curvature(items, P, L, M):
+    curv = P.curv
+    for k in prange(items.shape[0]):
+        i = items[k]
+        curv[i] = curvature_at(i, P, L, M)
+
+
+@njit(inline="always", cache=True)
+def smooth_curvature_at(i, P, L, M):
+    """P.curv averaged over the interface particles around fluid particle i, weighted by
+    W |grad C| V and with the sign of the other phase reversed.  Each side of the interface sees
+    the curvature of its own layer, 1/(R -+ dx/2) on a circle, and a particle is in balance when
+    the pressure jump equals sigma times its own curvature: unaveraged, the jump settles at the
+    outer side's sigma/(R + dx/2), dx/2R low at every resolution."""
+    kind, phase, gc, curv, V, x = P.kind, P.phase, P.gc, P.curv, P.V, P.x
+    if curv[i] == 0.0:
+        return 0.0
+    hinv = 1.0 / L.h
+    gi = math.sqrt(gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2) ** 2)
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+    wi = kw(L.kid, 0.0, L.s) * gi * V[i]
+    num = curv[i] * wi
+    den = wi
+    for k in range(L.start[i], L.start[i + 1]):
+        j = L.nbr[k]
+        if kind[j] != FLUID or curv[j] == 0.0:
             continue
-        gi = np.sqrt(gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2) ** 2)
-        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-        wi = w0 * gi * V[i]
-        num = curv[i] * wi
-        den = wi
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            if kind[j] != FLUID or curv[j] == 0.0:
-                continue
-            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
-            if rr >= r2max:
-                continue
-            wj = kw(kid, np.sqrt(rr) * hinv, s) * np.sqrt(gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2) ** 2) * V[j]
-            num += (curv[j] if phase[j] == phase[i] else -curv[j]) * wj
-            den += wj
-        out[i] = num / den
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        if rr >= L.r2max:
+            continue
+        wj = kw(L.kid, math.sqrt(rr) * hinv, L.s) * math.sqrt(gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2) ** 2) * V[j]
+        num += (curv[j] if phase[j] == phase[i] else -curv[j]) * wj
+        den += wj
+    return num / den
+
+
+@njit(parallel=True, cache=True)
+def smooth_curvature(items, P, L, M, O):
+    out = O.curv
+    for k in prange(items.shape[0]):
+        i = items[k]
+        out[i] = smooth_curvature_at(i, P, L, M)
 
 
 @njit(inline="always", cache=True)
@@ -365,127 +431,148 @@ def trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m10
     return t / det
 
 
-@njit(parallel=True, cache=True)
-def rates(x, v, vw, kind, phase, rho, p, T, V, m, start, nbr, items, kid, h, s, r2max,
-          pb, mu_ph, kappa_ph, cp_ph, rho0_ph, gravity, buoyancy, T_ref, visc_form, do_flow, do_energy,
-          biphase, gc, curv, gT, sigma0, sigma_T, sharpness, drho, dv, dT, dshift):
-    """Stage D: d(rho)/dt (eq. 1), dv/dt (eq. 3) and dT/dt (eq. 5) of every owned fluid particle,
-    and dshift = -(rho0_i / rho0_ambient)(1/m_i) sum_j (V_i^2 + V_j^2) grad W, the transport
+# -- stage D -------------------------------------------------------------------------------
+@njit(inline="always", cache=True)
+def rates_at(i, P, L, M, O):
+    """(d(rho)/dt, dv/dt, dT/dt, dshift) of fluid particle i, vectors as three components (the
+    third 0 in 2D): eqs (1), (3) and (5) (0 for what the case does not evolve), and
+    dshift = -(rho0_i / rho0_ambient)(1/m_i) sum_j (V_i^2 + V_j^2) grad W, the transport
     acceleration per unit background pressure (the same for both phases: the background pressure
-    of a phase scales with its density).  `pb` is the background pressure acting in the momentum
+    of a phase scales with its density).  M.pb is the background pressure acting in the momentum
     equation.  Properties are per phase; across phases mu and kappa take the harmonic means of
-    eq. (2).  With `biphase`: the CSF force (sigma_i curv_i n_i + (I - n_i n_i) sigma_T grad T_i)
+    eq. (2).  With M.biphase: the CSF force (sigma_i curv_i n_i + (I - n_i n_i) sigma_T grad T_i)
     |grad C_i| V_i / m_i, sigma_i = sigma0 + sigma_T (T_i - T_ref), and the sharpness term
     Theta_i = -(sharpness / m_i) sum_{j other phase} (V_i^2 + V_j^2) grad_i W_ij.
 
-    visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris 1997);
-    VISC_PAPER: eq. (3)'s (2 + d) mu (r_ij . v_ij) / (r^2 + eps^2) (V_i^2 + V_j^2) grad W, whose fourth
-    lattice moment is anisotropic at h = 4dx/3 (Poiseuille flow 3.9% off at dx = 1/30, against 0.3%).
+    M.visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris
+    1997); VISC_PAPER: eq. (3)'s (2 + d) mu (r_ij . v_ij) / (r^2 + eps^2) (V_i^2 + V_j^2) grad W,
+    whose fourth lattice moment is anisotropic at h = 4dx/3 (Poiseuille flow 3.9% off at
+    dx = 1/30, against 0.3%).
     """
+    kind, phase = P.kind, P.phase
+    x, v, vw, rho, p, T, V = P.x, P.v, P.vw, P.rho, P.p, P.T, P.V
+    mu_ph, kappa_ph = M.mu_ph, M.kappa_ph
+    gravity, buoyancy = M.gravity, M.buoyancy
+    do_flow, do_energy, biphase, pb = M.do_flow, M.do_energy, M.biphase, M.pb
     d = x.shape[1]
+    h = L.h
     eps2 = 1e-4 * h * h                 # (0.01 h)^2
     hinv = 1.0 / h
-    paper = visc_form == VISC_PAPER
+    paper = M.visc_form == VISC_PAPER
     vfac = (2.0 + d) if paper else 1.0
     g2 = gravity[2] if d > 2 else 0.0
     b2 = buoyancy[2] if d > 2 else 0.0
-    for k_item in prange(items.shape[0]):
-        i = items[k_item]
-        if kind[i] != FLUID:
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+    vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2)
+    Vi2 = V[i] * V[i]
+    pi, rhoi, Ti, phi = p[i], rho[i], T[i], phase[i]
+    mui, kappai = mu_ph[phi], kappa_ph[phi]
+    visc = vfac * mui
+    acc_rho = 0.0
+    acc_T = 0.0
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    th0 = 0.0
+    th1 = 0.0
+    th2 = 0.0
+    for k in range(L.start[i], L.start[i + 1]):
+        j = L.nbr[k]
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        if rr >= L.r2max:
             continue
-        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-        vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2)
-        Vi2 = V[i] * V[i]
-        pi, rhoi, Ti, phi = p[i], rho[i], T[i], phase[i]
-        mui, kappai = mu_ph[phi], kappa_ph[phi]
-        visc = vfac * mui
-        acc_rho = 0.0
-        acc_T = 0.0
-        a0 = 0.0
-        a1 = 0.0
-        a2 = 0.0
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        th0 = 0.0
-        th1 = 0.0
-        th2 = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
-            if rr >= r2max:
-                continue
-            r = np.sqrt(rr)
-            g = dwdq(kid, r * hinv, s)
-            inv = hinv / (r * (rr + eps2))        # one division serves both factors below
-            fij = g * (rr + eps2) * inv            # (1/r) dW/dr: grad_i W_ij = fij * (x_i - x_j)
-            fs = g * rr * inv                      # fij * r^2 / (r^2 + eps^2)
-            vt = Vi2 + V[j] * V[j]
-            cross = biphase and phase[j] != phi and kind[j] == FLUID
-            vij = visc
-            if cross:                              # eq. (2): harmonic means across the interface
-                muj = mu_ph[phase[j]]
-                vij = vfac * 2.0 * mui * muj / (mui + muj)
-                vf = vt * fij
-                th0 += vf * d0
-                th1 += vf * d1
-                th2 += vf * d2
-            if do_flow:
-                u0 = vi0 - v[j, 0]
-                u1 = vi1 - v[j, 1]
-                u2 = vi2 - comp(v, j, 2)
-                if kind[j] != FLUID:             # continuity sees the wall at its own velocity
-                    c0 = vi0 - vw[j, 0]
-                    c1 = vi1 - vw[j, 1]
-                    c2 = vi2 - comp(vw, j, 2)
-                else:
-                    c0, c1, c2 = u0, u1, u2
-                acc_rho += V[j] * (c0 * d0 + c1 * d1 + c2 * d2) * fij
-                pt = (pi * rho[j] + p[j] * rhoi) / (rhoi + rho[j])
-                vf = vt * fij
-                if paper:
-                    coef = (-(pt + pb) + vij * (d0 * u0 + d1 * u1 + d2 * u2) / (rr + eps2)) * vf
-                    cvel = 0.0
-                else:
-                    coef = -(pt + pb) * vf
-                    cvel = vij * vt * fs
-                a0 += coef * d0 + cvel * u0
-                a1 += coef * d1 + cvel * u1
-                a2 += coef * d2 + cvel * u2
-                s0 += vf * d0
-                s1 += vf * d1
-                s2 += vf * d2
-            if do_energy:
-                if cross:
-                    kj = kappa_ph[phase[j]]
-                    acc_T += 2.0 * kj / (kappai + kj) * (Ti - T[j]) * vt * fs
-                else:
-                    acc_T += (Ti - T[j]) * vt * fs
+        r = math.sqrt(rr)
+        g = dwdq(L.kid, r * hinv, L.s)
+        inv = hinv / (r * (rr + eps2))        # one division serves both factors below
+        fij = g * (rr + eps2) * inv            # (1/r) dW/dr: grad_i W_ij = fij * (x_i - x_j)
+        fs = g * rr * inv                      # fij * r^2 / (r^2 + eps^2)
+        vt = Vi2 + V[j] * V[j]
+        cross = biphase and phase[j] != phi and kind[j] == FLUID
+        vij = visc
+        if cross:                              # eq. (2): harmonic means across the interface
+            muj = mu_ph[phase[j]]
+            vij = vfac * 2.0 * mui * muj / (mui + muj)
+            vf = vt * fij
+            th0 += vf * d0
+            th1 += vf * d1
+            th2 += vf * d2
         if do_flow:
-            drho[i] = rhoi * acc_rho
-            mi = m[i]
-            dTb = Ti - T_ref
-            f0 = a0 / mi + gravity[0] + buoyancy[0] * dTb
-            f1 = a1 / mi + gravity[1] + buoyancy[1] * dTb
-            f2 = a2 / mi + g2 + b2 * dTb
-            if biphase:
-                # per unit mass as the pressure term has it, V_i / m_i: with 1 / rho_i the drop's
-                # compression (rho / rho0 = 1 + dp / (rho c^2)) would weaken the force against it
-                q0, q1, q2 = csf(i, gc, gT, curv, Ti, mi / V[i], sigma0, sigma_T, T_ref)
-                f0 += q0 - sharpness * th0 / mi
-                f1 += q1 - sharpness * th1 / mi
-                f2 += q2 - sharpness * th2 / mi
-            heavy = rho0_ph[phi] / rho0_ph[0]
+            u0 = vi0 - v[j, 0]
+            u1 = vi1 - v[j, 1]
+            u2 = vi2 - comp(v, j, 2)
+            if kind[j] != FLUID:             # continuity sees the wall at its own velocity
+                c0 = vi0 - vw[j, 0]
+                c1 = vi1 - vw[j, 1]
+                c2 = vi2 - comp(vw, j, 2)
+            else:
+                c0, c1, c2 = u0, u1, u2
+            acc_rho += V[j] * (c0 * d0 + c1 * d1 + c2 * d2) * fij
+            pt = (pi * rho[j] + p[j] * rhoi) / (rhoi + rho[j])
+            vf = vt * fij
+            if paper:
+                coef = (-(pt + pb) + vij * (d0 * u0 + d1 * u1 + d2 * u2) / (rr + eps2)) * vf
+                cvel = 0.0
+            else:
+                coef = -(pt + pb) * vf
+                cvel = vij * vt * fs
+            a0 += coef * d0 + cvel * u0
+            a1 += coef * d1 + cvel * u1
+            a2 += coef * d2 + cvel * u2
+            s0 += vf * d0
+            s1 += vf * d1
+            s2 += vf * d2
+        if do_energy:
+            if cross:
+                kj = kappa_ph[phase[j]]
+                acc_T += 2.0 * kj / (kappai + kj) * (Ti - T[j]) * vt * fs
+            else:
+                acc_T += (Ti - T[j]) * vt * fs
+    mi = P.m[i]
+    drhoi = f0 = f1 = f2 = dTi = h0 = h1 = h2 = 0.0
+    if do_flow:
+        drhoi = rhoi * acc_rho
+        dTb = Ti - M.T_ref
+        f0 = a0 / mi + gravity[0] + buoyancy[0] * dTb
+        f1 = a1 / mi + gravity[1] + buoyancy[1] * dTb
+        f2 = a2 / mi + g2 + b2 * dTb
+        if biphase:
+            # per unit mass as the pressure term has it, V_i / m_i: with 1 / rho_i the drop's
+            # compression (rho / rho0 = 1 + dp / (rho c^2)) would weaken the force against it
+            q0, q1, q2 = csf(i, P.gc, O.gT, O.curv, Ti, mi / V[i], M.sigma0, M.sigma_T, M.T_ref)
+            sharpness = M.sharpness
+            f0 += q0 - sharpness * th0 / mi
+            f1 += q1 - sharpness * th1 / mi
+            f2 += q2 - sharpness * th2 / mi
+        heavy = M.rho0_ph[phi] / M.rho0_ph[0]
+        h0, h1, h2 = -s0 / mi * heavy, -s1 / mi * heavy, -s2 / mi * heavy
+    if do_energy:
+        # one phase: the harmonic mean of equal conductivities is the conductivity itself
+        dTi = kappai * acc_T / (mi * M.cp_ph[phi])
+    return drhoi, f0, f1, f2, dTi, h0, h1, h2
+
+
+@njit(parallel=True, cache=True)
+def rates(items, P, L, M, O):
+    drho, dv, dT, dshift = O.drho, O.dv, O.dT, O.dshift
+    d = dv.shape[1]
+    do_flow, do_energy = M.do_flow, M.do_energy
+    for k in prange(items.shape[0]):
+        i = items[k]
+        drhoi, f0, f1, f2, dTi, h0, h1, h2 = rates_at(i, P, L, M, O)
+        if do_flow:
+            drho[i] = drhoi
             dv[i, 0] = f0
             dv[i, 1] = f1
-            dshift[i, 0] = -s0 / mi * heavy
-            dshift[i, 1] = -s1 / mi * heavy
+            dshift[i, 0] = h0
+            dshift[i, 1] = h1
             if d > 2:
                 dv[i, 2] = f2
-                dshift[i, 2] = -s2 / mi * heavy
+                dshift[i, 2] = h2
         if do_energy:
-            # one phase: the harmonic mean of equal conductivities is the conductivity itself
-            dT[i] = kappai * acc_T / (m[i] * cp_ph[phi])
+            dT[i] = dTi
 
 
 @njit(inline="always", cache=True)
@@ -493,7 +580,7 @@ def csf(i, gc, gT, curv, Ti, rhoi, sigma0, sigma_T, T_ref):
     """The surface force per unit mass on particle i: CSF (eq. 6) with sigma(T) of eq. (11) plus
     the Marangoni stress (I - n n) sigma_T grad T, both times |grad C_i| / rho_i, rho_i = m_i / V_i."""
     c0, c1, c2 = gc[i, 0], gc[i, 1], comp(gc, i, 2)
-    g = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    g = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
     if g == 0.0:
         return 0.0, 0.0, 0.0
     sig = sigma0 + sigma_T * (Ti - T_ref)

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from . import geometry, neighbours, scheme, timestep
+from . import geometry, neighbours, scheme, stages, timestep
 from .kernels import sigma
 from .particles import FLUID
 from mpsph.decomposition import comm as mpi
@@ -62,14 +62,11 @@ class Simulation:
         self.radius = case.support + self.skin
         self.sigma = sigma(case.kernel_id, d, case.h)
         self.r2max = case.support**2
-        self.visc_form = scheme.VISCOSITY_FORMS[nm.viscosity]
-        # background pressure: the paper's P0 in the momentum equation (eq. 3), or a stronger one
-        # on the transport velocity only (Adami et al. 2013), which keeps the particles ordered
-        pb = case.P0 * case.background
+        # background pressure: the paper's P0 in the momentum equation (eq. 3, scheme.model_of), or
+        # a stronger one on the transport velocity only (Adami et al. 2013), which keeps the
+        # particles ordered
         self.transport = nm.transport
-        self.summation = nm.density == "summation"
-        self.pb_momentum = 0.0 if self.transport else pb
-        self.pb_shift = pb if self.transport else 0.0
+        self.pb_shift = case.P0 * case.background if self.transport else 0.0
         self.lo = np.zeros(d)
         self.hi = np.asarray(case.size, dtype=np.float64)
         self.grid = self.grid_of(case)
@@ -88,11 +85,11 @@ class Simulation:
             self.p = geometry.build(case, keep=self._mine)
         elif not scattered:
             particles.keep_owned(np.flatnonzero(self._mine(particles.x[: particles.n_own])))
-        self.gravity = np.asarray(case.gravity, dtype=np.float64)
-        self.buoyancy = np.asarray(case.buoyancy, dtype=np.float64)
-        # per-phase properties, indexed by the phase label, and the largest diffusivities for dt
-        self.rho0_ph, self.P0_ph = np.asarray(case.rho0_ph), np.asarray(case.P0_ph)
-        self.mu_ph, self.kappa_ph, self.cp_ph = (np.asarray(a) for a in (case.mu_ph, case.kappa_ph, case.cp_ph))
+        # the model's constants bound by name, the stages, and the halo updates between them from
+        # what each stage declares it reads and writes
+        self.model = scheme.model_of(case)
+        self.stages = stages.for_case(case)
+        self.halo_plan = stages.halo_plan(self.stages)
         self.reorder = reorder
         self.t = 0.0
         self.step_count = 0
@@ -137,6 +134,7 @@ class Simulation:
         self.dshift = np.zeros((n_own, d))
         self.curv = np.zeros(n_own)
         self.gT = np.zeros((n_own, d))
+        self.owned = scheme.Owned(self.drho, self.dv, self.dT, self.dshift, self.gT, self.curv)
 
     def _mine(self, x):
         y = x.copy()
@@ -181,42 +179,36 @@ class Simulation:
         return mpi.allmax(self.comm, local) > (0.5 * self.skin) ** 2
 
     # -- one evaluation of the rates ----------------------------------------------
-    def _args(self, items):
-        nl = self.nl
-        return (nl.start, nl.nbr, items, self.case.kernel_id, self.case.h, self.sigma, self.r2max)
+    def bundles(self):
+        """The stages' arguments bound by name: the particle arrays, the neighbour lists with the
+        kernel, the model's constants and the owned-only outputs (mpsph.scheme)."""
+        c, p, nl = self.case, self.p, self.nl
+        P = scheme.Parts(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m, p.phase, p.gc,
+                         p.curv)
+        L = scheme.Pairs(nl.start, nl.nbr, c.kernel_id, c.h, self.sigma, self.r2max)
+        return P, L, self.model, self.owned
+
+    def _run(self, derived_only):
+        """The stages in order, each after the halo updates its declarations call for; with
+        `derived_only`, the derived ones, and the ghosts of every field they leave stale that the
+        rates would read."""
+        P, L, M, O = self.bundles()
+        items = {"fluid": self.fluid, "walls": self.walls}
+        for st, update in zip(self.stages, self.halo_plan):
+            if update:
+                self.halo.update(self.p, update)
+            if derived_only and not st.derived:
+                break
+            st.run(items[st.items], P, L, M, O)
 
     def refresh(self):
-        """Stages A and B: ghosts, volumes, pressure and wall fields current for the state held."""
-        c, p = self.case, self.p
-        self.halo.update(p, ("x", "v", "rho", "T"))
-        scheme.number_density(p.x, p.kind, p.phase, p.rho, p.m, *self._args(self.fluid), self.rho0_ph, self.P0_ph,
-                              self.summation, p.V, p.p)
-        # the wall stage reads the pressure (and summation density) of fluid ghosts
-        self.halo.update(p, ("p", "rho") if self.summation else ("p",))
-        scheme.walls(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m,
-                     *self._args(self.walls), self.gravity, self.buoyancy, c.T_ref, c.rho0, c.P0, scheme.WALL_RATIO_CAP,
-                     c.do_flow, c.do_energy)
-        self.halo.update(p, ("V", "p", "rho", "v", "T"))
-        if c.biphase:   # stage C: the curvature reads the normals of ghosts, its average their curvature
-            scheme.interface(p.x, p.kind, p.phase, p.rho, p.V, p.T, *self._args(self.fluid), c.do_energy, p.gc, self.gT)
-            self.halo.update(p, ("gc",))
-            scheme.curvature(p.x, p.kind, p.phase, p.V, p.gc, *self._args(self.fluid), scheme.CURVATURE_THRESHOLD / c.h,
-                             scheme.CURVATURE_FORMS[c.model.numerics.curvature], p.curv)
-            for k in range(c.model.numerics.curvature_passes):   # each pass averages the last, ghosts' too
-                if k:
-                    p.curv[: p.n_own] = self.curv
-                self.halo.update(p, ("curv",))
-                scheme.smooth_curvature(p.x, p.kind, p.phase, p.V, p.gc, p.curv, *self._args(self.fluid), self.curv)
+        """The derived stages: ghosts, volumes, pressure, wall fields and the interface current
+        for the state held."""
+        self._run(derived_only=True)
 
     def evaluate(self):
-        """The rates of the state held (stages A to D)."""
-        c, p = self.case, self.p
-        self.refresh()
-        scheme.rates(p.x, p.v, p.vw, p.kind, p.phase, p.rho, p.p, p.T, p.V, p.m,
-                     *self._args(self.fluid), self.pb_momentum, self.mu_ph, self.kappa_ph, self.cp_ph, self.rho0_ph,
-                     self.gravity, self.buoyancy, c.T_ref, self.visc_form, c.do_flow, c.do_energy,
-                     c.biphase, p.gc, self.curv, self.gT, c.sigma0, c.sigma_T, c.sharpness,
-                     self.drho, self.dv, self.dT, self.dshift)
+        """The rates of the state held (every stage)."""
+        self._run(derived_only=False)
 
     # -- time step ---------------------------------------------------------------
     def time_step(self):

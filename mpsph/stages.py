@@ -1,0 +1,80 @@
+"""The stages of one evaluation, each declaring the particle fields it reads at its neighbours
+and the fields it writes; the halo updates between them follow from the declarations
+(`halo_plan`), so a new stage never needs a hand-written one.
+
+A stage runs its CPU loop (mpsph.scheme) over the owned fluid or the owned wall particles.  A
+field read at a neighbour must be current on the ghosts; one that a stage writes is stale on
+them until the next update.  Before each stage the plan updates every stale field that the
+stage reads at its neighbours, and with it every stale field a later stage reads before any
+stage writes it again, so that one exchange serves them all.  The evaluation starts with the
+fields the integrator changed (STATE) stale.
+"""
+from typing import Callable, NamedTuple
+
+from . import scheme
+
+# what the integrator advances: stale on the ghosts when an evaluation starts
+STATE = ("x", "v", "rho", "T")
+
+
+class Stage(NamedTuple):
+    name: str
+    run: Callable          # run(items, P, L, M, O), the names of mpsph.scheme
+    items: str             # "fluid" or "walls": the owned particles it updates
+    reads: tuple           # fields read at neighbours (their ghosts must be current)
+    writes: tuple          # particle fields written on the owned particles
+    derived: bool = True   # a stage of the derived fields (V, p, the walls, the interface), before the rates
+
+
+def _keep_average(items, P, L, M, O):
+    """The averaged curvature becomes the one the next pass averages."""
+    P.curv[: O.curv.shape[0]] = O.curv
+
+
+def _without_owned(kernel):
+    return lambda items, P, L, M, O: kernel(items, P, L, M)
+
+
+def for_case(case):
+    """The stages of an evaluation of `case`, in order."""
+    nm = case.model.numerics
+    out = [Stage("number density", _without_owned(scheme.number_density), "fluid", ("x",),
+                 ("V", "p", "rho") if nm.density == "summation" else ("V", "p")),
+           Stage("walls", _without_owned(scheme.walls), "walls", ("x", "kind", "T", "p", "rho", "v"),
+                 ("p", "v", "T", "rho", "V"))]
+    if case.biphase:
+        out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "kind", "phase", "rho", "V", "T"), ("gc",)),
+                Stage("curvature", _without_owned(scheme.curvature), "fluid", ("x", "kind", "phase", "V", "gc"),
+                      ("curv",))]
+        for k in range(nm.curvature_passes):   # each pass averages the last one's curvature
+            if k:
+                out.append(Stage("curvature pass", _keep_average, "fluid", (), ("curv",)))
+            out.append(Stage("curvature average", scheme.smooth_curvature, "fluid",
+                             ("x", "kind", "phase", "V", "gc", "curv"), ()))
+    out.append(Stage("rates", scheme.rates, "fluid", ("x", "v", "vw", "kind", "phase", "rho", "p", "T", "V"), (),
+                     derived=False))
+    return out
+
+
+def halo_plan(stages, stale=STATE):
+    """For each stage, the fields whose ghosts are updated just before it (a tuple, maybe empty)."""
+    stale = list(stale)
+    plan = []
+    for k, st in enumerate(stages):
+        update = [f for f in stale if f in st.reads or _read_later(stages, k, f)]
+        plan.append(tuple(update))
+        remaining = [f for f in stale if f not in update]
+        stale = remaining + [f for f in st.writes if f not in remaining]
+    return plan
+
+
+def _read_later(stages, k, field):
+    """Whether a stage after k reads `field` at its neighbours before any stage from k on writes it."""
+    if field in stages[k].writes:
+        return False
+    for st in stages[k + 1:]:
+        if field in st.reads:
+            return True
+        if field in st.writes:
+            return False
+    return False
