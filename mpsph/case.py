@@ -89,12 +89,16 @@ class Ratios(_Strict):
     cp: float = Field(1.0, ge=1e-3, le=1e3, description="drop/ambient heat capacity")
 
 
+def _needed_by(group):
+    return "needed by " + ", ".join(name for name, scene in SCENES.items() if group in scene.needs)
+
+
 class Physics(_Strict):
     flow: Literal[FLOWS] = Field(description="which model: " + ", ".join(FLOWS))
-    Ra: Optional[float] = Field(None, gt=0, le=1e9, description="Rayleigh number (natural-convection)")
-    Pr: Optional[float] = Field(None, gt=0, le=1e4, description="Prandtl number (natural-convection)")
-    Re: Optional[float] = Field(None, gt=0, le=1e5, description="Reynolds number (taylor-green, channel, hydrostatic, drop)")
-    Ca: Optional[float] = Field(None, gt=0, le=1e3, description="capillary number mu U / sigma0 (drop)")
+    Ra: Optional[float] = Field(None, gt=0, le=1e9, description="Rayleigh number (" + _needed_by("Ra") + ")")
+    Pr: Optional[float] = Field(None, gt=0, le=1e4, description="Prandtl number (" + _needed_by("Pr") + ")")
+    Re: Optional[float] = Field(None, gt=0, le=1e5, description="Reynolds number (" + _needed_by("Re") + ")")
+    Ca: Optional[float] = Field(None, gt=0, le=1e3, description="capillary number mu U / sigma0 (" + _needed_by("Ca") + ")")
     Ma: Optional[float] = Field(None, gt=0, le=1e5, description="Marangoni number U R / alpha (drop; none: isothermal)")
     marangoni: bool = Field(False, description="drop: sigma falls with T at the rate that makes U the thermocapillary velocity |sigma_T| |grad T| R / mu")
     ratios: Ratios = Ratios()

@@ -101,9 +101,12 @@ class Monitor:
         self.steady = bool(prior.get("steady", False))
         self.label = ""      # for the progress line
 
+    def due(self, sim):
+        return sim.step_count % self.rc.check_every == 0
+
     def after_step(self, sim):
         rc = self.rc
-        if sim.step_count % rc.check_every:
+        if not self.due(sim):
             return
         diag = self.scene.measure(sim)
         mon, self.label = self.scene.monitor(sim, diag)

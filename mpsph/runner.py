@@ -96,13 +96,19 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
 
     try:
         if writer and not writer.frames and writer.enabled:
+            sim.refresh()
             writer.write(sim)    # the initial state
         while not monitor.steady and not _finished(rc, sim):
             t_step = time.perf_counter()
             sim.step((rc.end_time - sim.t) if rc.end_time is not None else math.inf)
             fluid_steps += sim.fluid.size
+            writing = writer is not None and writer.due(sim.t)
+            if writing or monitor.due(sim):
+                # the measures and the field files read the derived fields of the state held;
+                # the next step's first evaluation takes them as they are
+                sim.refresh()
             monitor.after_step(sim)
-            if writer and writer.due(sim.t):
+            if writing:
                 writer.write(sim)
             prog.update(sim.step_count, sim.t, sim.dt, monitor.label)
             if ckpts is None:
@@ -121,6 +127,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     fluid_steps = mpi.allsum(sim.comm, fluid_steps)
     out_time = mpi.allmax(sim.comm, writer.write_time) if writer else 0.0
     ckpt_time = mpi.allmax(sim.comm, ckpts.time if ckpts else 0.0)
+    sim.refresh()   # the last measures read the derived fields of the final state
     history = monitor.history
     summary = {
         "case": case.name,

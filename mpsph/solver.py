@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from . import geometry, neighbours, scheme, stages, timestep
+from . import geometry, integrator, neighbours, scheme, stability, stages, timestep
 from .kernels import sigma
 from .particles import FLUID
 from mpsph.decomposition import comm as mpi
@@ -19,12 +19,10 @@ from mpsph.decomposition.balance import WALL_WEIGHT, Balance
 from mpsph.decomposition.halo import Halo
 from mpsph.decomposition.partition import rcb
 
+Unstable = stability.Unstable   # where the command and the tests have always found it
+
 # partition cells per neighbour cell along each axis
 PARTITION_REFINE = 4
-
-
-class Unstable(RuntimeError):
-    """The run broke a stability limit; the message names step, time, particle and limit."""
 
 
 class Simulation:
@@ -90,6 +88,10 @@ class Simulation:
         self.model = scheme.model_of(case)
         self.stages = stages.for_case(case)
         self.halo_plan = stages.halo_plan(self.stages)
+        self.rate_stages = [st for st in self.stages if not st.derived]   # when the derived fields are current
+        self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
+        self.integrator = integrator.Midpoint()
+        self.derived_current = False   # the derived fields and every ghost are those of the state held
         self.reorder = reorder
         self.t = 0.0
         self.step_count = 0
@@ -170,6 +172,7 @@ class Simulation:
         self.fluid, self.fsel = p.fluid_rows()
         self.walls = np.flatnonzero(p.kind[: p.n_own] != FLUID)
         self.rebuilds += 1
+        self.derived_current = False   # new neighbour lists: the sums are taken again
 
     def _needs_rebuild(self):
         if not self.case.do_flow:
@@ -188,26 +191,37 @@ class Simulation:
         L = scheme.Pairs(nl.start, nl.nbr, c.kernel_id, c.h, self.sigma, self.r2max)
         return P, L, self.model, self.owned
 
+    def state_changed(self):
+        """The integrator wrote the state: the derived fields and the ghosts are out of date."""
+        self.derived_current = False
+
     def _run(self, derived_only):
-        """The stages in order, each after the halo updates its declarations call for; with
-        `derived_only`, the derived ones, and the ghosts of every field they leave stale that the
-        rates would read."""
+        """The stages in order, each after the halo updates its declarations call for.  The
+        derived stages run only when the state or the neighbour lists changed since they last
+        ran (so a refresh for a measure or an output costs the next evaluation nothing); with
+        `derived_only`, they alone, and the ghosts of every field they leave stale that the rates
+        would read."""
         P, L, M, O = self.bundles()
         items = {"fluid": self.fluid, "walls": self.walls}
-        for st, update in zip(self.stages, self.halo_plan):
+        if self.derived_current:
+            todo = () if derived_only else zip(self.rate_stages, self.rate_plan)
+        else:
+            todo = zip(self.stages, self.halo_plan)
+        for st, update in todo:
             if update:
                 self.halo.update(self.p, update)
             if derived_only and not st.derived:
                 break
             st.run(items[st.items], P, L, M, O)
+        self.derived_current = True
 
     def refresh(self):
-        """The derived stages: ghosts, volumes, pressure, wall fields and the interface current
-        for the state held."""
+        """The derived fields (volumes, pressure, wall fields, the interface) and every ghost
+        current for the state held; nothing to do when they are."""
         self._run(derived_only=True)
 
     def evaluate(self):
-        """The rates of the state held (every stage)."""
+        """The rates of the state held (every stage; the derived ones unless current)."""
         self._run(derived_only=False)
 
     # -- time step ---------------------------------------------------------------
@@ -226,80 +240,14 @@ class Simulation:
         return min(self.dt_limits.values())
 
     def step(self, dt_max=math.inf):
-        c, p = self.case, self.p
+        """One step of at most dt_max: rebuild when the particles have moved half the skin, then
+        the integrator; stop with a diagnosis if the state broke a stability limit."""
         if self._needs_rebuild():
             if not (self.balance.due(self.step_count) and self.nranks > 1 and self.rebalance()):
                 self.rebuild()
-        self.evaluate()
-        dt = min(self.time_step(), dt_max)
-        f = self.fsel
-        x0, v0, rho0, T0 = p.x[f].copy(), p.v[f].copy(), p.rho[f].copy(), p.T[f].copy()
-        h = 0.5 * dt
-        if c.do_flow:
-            p.x[f] = x0 + h * v0
-            p.v[f] = v0 + h * self.dv[f]
-            p.rho[f] = rho0 + h * self.drho[f]
-        if c.do_energy:
-            p.T[f] = T0 + h * self.dT[f]
-        self.evaluate()
-        if c.do_flow:
-            v1 = v0 + dt * self.dv[f]
-            p.x[f] = x0 + (0.5 * dt) * (v0 + v1)
-            if self.transport:
-                p.x[f] += (0.5 * dt * dt * self.pb_shift) * self.dshift[f]
-            p.v[f] = v1
-            p.rho[f] = rho0 + dt * self.drho[f]
-        if c.do_energy:
-            p.T[f] = T0 + dt * self.dT[f]
+        dt = self.integrator.advance(self, dt_max)
         self.t += dt
         self.dt = dt
         self.step_count += 1
-        self.check()
+        stability.check(self)
         return dt
-
-    # -- stability ---------------------------------------------------------------
-    def check(self):
-        """Stop with a diagnosis, on every rank, when a field is not finite, a particle outruns
-        the sound speed or leaves the box on any rank (the lowest rank's finding is reported)."""
-        try:
-            self._check_local()
-            msg = None
-        except Unstable as exc:
-            msg = str(exc)
-        if self.nranks > 1:
-            found = [m for m in self.comm.allgather(msg) if m is not None]
-            msg = found[0] if found else None
-        if msg is not None:
-            raise Unstable(msg)
-
-    def _check_local(self):
-        p, c, f = self.p, self.case, self.fsel
-        if self.fluid.size == 0:
-            return
-        where = f"step {self.step_count}, t = {self.t:.6g}"
-        for name in ("x", "v", "rho", "T"):
-            a = getattr(p, name)[f]
-            bad = ~np.isfinite(a if a.ndim == 1 else a.sum(axis=1))
-            if bad.any():
-                i = self.fluid[np.flatnonzero(bad)[0]]
-                raise Unstable(f"{where}: {name} is not finite at particle gid {p.gid[i]}, "
-                               f"x = {p.x[i].tolist()} (limit: finite fields)")
-        if c.do_flow:
-            speed2 = np.einsum("ij,ij->i", p.v[f], p.v[f])
-            k = int(np.argmax(speed2))
-            if speed2[k] > c.c**2:
-                i = self.fluid[k]
-                raise Unstable(f"{where}: |v| = {math.sqrt(speed2[k]):.4g} exceeds the sound speed "
-                               f"c = {c.c:.4g} at particle gid {p.gid[i]}, x = {p.x[i].tolist()}")
-            # a particle whose centre passes the first dummy layer (half a spacing behind the wall
-            # surface) has left: closer than that the wall pressure still pushes it back
-            tol = 0.5 * c.dx
-            for a in range(self.dim):
-                if c.periodic[a]:
-                    continue
-                xa = p.x[f, a]
-                out = (xa < self.lo[a] - tol) | (xa > self.hi[a] + tol)
-                if out.any():
-                    i = self.fluid[np.flatnonzero(out)[0]]
-                    raise Unstable(f"{where}: particle gid {p.gid[i]} left the domain through axis "
-                                   f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: within dx/2 of the wall surface)")

@@ -69,7 +69,8 @@ class Scene:
 
     # -- measures: they read the state held, never advance it -------------------------------
     def measure(self, sim):
-        """The scene's diagnostics (a dict), or None."""
+        """The scene's diagnostics (a dict), or None.  The solver's derived fields and ghosts are
+        those of the state held when a measure runs (the runner sees to it)."""
         return None
 
     def monitor(self, sim, diag):

@@ -45,10 +45,7 @@ class NaturalConvection(Scene):
                      do_energy=True)
 
     def measure(self, sim):
-        if not is_cavity(sim.case):
-            return None
-        sim.refresh()   # the measures read ghosts and wall fields: current for the state held
-        return diagnostics.cavity(sim)
+        return diagnostics.cavity(sim) if is_cavity(sim.case) else None
 
     def monitor(self, sim, diag):
         if diag is None:

@@ -1,0 +1,57 @@
+"""Stability checks after every step: a run that goes unstable stops on every rank with a
+diagnosis naming the step, the time, the particle and the limit it broke, not a page of NaNs."""
+import math
+
+import numpy as np
+
+
+class Unstable(RuntimeError):
+    """The run broke a stability limit; the message names step, time, particle and limit."""
+
+
+def check(sim):
+    """Stop with a diagnosis, on every rank, when a field is not finite, a particle outruns
+    the sound speed or leaves the box on any rank (the lowest rank's finding is reported)."""
+    try:
+        _local(sim)
+        msg = None
+    except Unstable as exc:
+        msg = str(exc)
+    if sim.nranks > 1:
+        found = [m for m in sim.comm.allgather(msg) if m is not None]
+        msg = found[0] if found else None
+    if msg is not None:
+        raise Unstable(msg)
+
+
+def _local(sim):
+    p, c, f = sim.p, sim.case, sim.fsel
+    if sim.fluid.size == 0:
+        return
+    where = f"step {sim.step_count}, t = {sim.t:.6g}"
+    for name in ("x", "v", "rho", "T"):
+        a = getattr(p, name)[f]
+        bad = ~np.isfinite(a if a.ndim == 1 else a.sum(axis=1))
+        if bad.any():
+            i = sim.fluid[np.flatnonzero(bad)[0]]
+            raise Unstable(f"{where}: {name} is not finite at particle gid {p.gid[i]}, "
+                           f"x = {p.x[i].tolist()} (limit: finite fields)")
+    if c.do_flow:
+        speed2 = np.einsum("ij,ij->i", p.v[f], p.v[f])
+        k = int(np.argmax(speed2))
+        if speed2[k] > c.c**2:
+            i = sim.fluid[k]
+            raise Unstable(f"{where}: |v| = {math.sqrt(speed2[k]):.4g} exceeds the sound speed "
+                           f"c = {c.c:.4g} at particle gid {p.gid[i]}, x = {p.x[i].tolist()}")
+        # a particle whose centre passes the first dummy layer (half a spacing behind the wall
+        # surface) has left: closer than that the wall pressure still pushes it back
+        tol = 0.5 * c.dx
+        for a in range(sim.dim):
+            if c.periodic[a]:
+                continue
+            xa = p.x[f, a]
+            out = (xa < sim.lo[a] - tol) | (xa > sim.hi[a] + tol)
+            if out.any():
+                i = sim.fluid[np.flatnonzero(out)[0]]
+                raise Unstable(f"{where}: particle gid {p.gid[i]} left the domain through axis "
+                               f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: within dx/2 of the wall surface)")

@@ -1,0 +1,44 @@
+"""Scenes are modules (docs/architecture.md, "Add a scene"): every case file's flow is a scene
+that mpsph.scenes found, every scene has a case file, and no code outside mpsph/scenes/ decides
+anything by comparing with a flow's name, so that a new scene touches nothing else."""
+import ast
+import tomllib
+from pathlib import Path
+
+from conftest import CASES
+from mpsph.scenes import SCENES
+from mpsph.scenes.base import Scene
+
+ROOT = Path(__file__).resolve().parents[1]
+CODE = [p for folder in ("mpsph", "io", "decomposition") for p in sorted((ROOT / folder).rglob("*.py"))
+        if "scenes" not in p.parts]
+
+
+def test_every_case_file_names_a_scene_and_every_scene_has_one():
+    flows = {tomllib.loads(p.read_text())["physics"]["flow"] for p in CASES.glob("*.toml")}
+    assert flows == set(SCENES)
+    assert all(isinstance(s, Scene) and s.flow == name for name, s in SCENES.items())
+
+
+def _flow_comparisons(path):
+    """(line, flow) of every comparison of anything with a flow's name in the file."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Compare):
+            for side in [node.left, *node.comparators]:
+                values = side.elts if isinstance(side, (ast.Tuple, ast.List, ast.Set)) else [side]
+                found += [(node.lineno, v.value) for v in values
+                          if isinstance(v, ast.Constant) and v.value in SCENES]
+    return found
+
+
+def test_no_code_outside_the_scenes_compares_with_a_flow_name():
+    hits = {str(p.relative_to(ROOT)): _flow_comparisons(p) for p in CODE}
+    assert not {k: v for k, v in hits.items() if v}
+
+
+def test_the_scan_finds_a_comparison(tmp_path):
+    """The control: the check above can fail."""
+    bad = tmp_path / "bad.py"
+    bad.write_text('def f(case):\n    return case.model.physics.flow == "drop"\n')
+    assert _flow_comparisons(bad) == [(2, "drop")]
