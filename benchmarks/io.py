@@ -88,7 +88,7 @@ def one(folder, rnd, step_res, steps, sizes):
             w = fields.FieldWriter(base, cases[m], comm, made_by=made_by)
             w.write(SimpleNamespace(p=p, t=0.0, step_count=0))
             t_fields = comm.allreduce(w.write_time, op=MPI.MAX)   # as the runner reports it
-            t_ckpt, path = timed(lambda: checkpoint.write(base, comm, p, cases[m], state, 1, made_by,
+            t_ckpt, path = timed(lambda: checkpoint.write(base, comm, p, cases[m], state, 1, made_by, FIELDS,
                                                            collective=m != "independent"))
             b_fields = os.path.getsize(os.path.join(w.dir, fields.NAME.format(0)))
             b_ckpt = os.path.getsize(path)

@@ -119,8 +119,8 @@ class Halo:
                 sh.append(np.broadcast_to(s, (len(sel), len(s))))
             self.send_idx[r] = np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
             self.send_shift[r] = np.concatenate(sh) if sh else np.zeros((0, len(self.size)))
-        send = {r: p.pack(self.send_idx[r], shift=self.send_shift[r]) for r in self.partners}
-        ncol = p.pack(np.zeros(0, dtype=np.int64)).shape[1]
+        send = {r: p.pack(self.send_idx[r], p.ghost_fields, shift=self.send_shift[r]) for r in self.partners}
+        ncol = p.columns(p.ghost_fields)[1]
         t0 = time.perf_counter()
         got = exchange(self.comm, self.partners, send, ncol)
         self.comm_time += time.perf_counter() - t0

@@ -73,12 +73,12 @@ def _from_json(v):
     return v
 
 
-def write(out_dir, comm, particles, case, state, keep, made_by, collective=True, pause=0.0):
-    """Write a checkpoint of the owned particles and `state` (collective); returns its path.
+def write(out_dir, comm, particles, case, state, keep, made_by, fields, collective=True, pause=0.0):
+    """Write a checkpoint of the named fields of the owned particles and `state` (collective);
+    returns its path.
     `made_by`: what wrote it (mpsph.provenance.stamp, the same on every rank).
     `pause` (seconds, for the fault tests) sleeps between datasets, widening the window in
     which a killed run leaves a half-written file behind."""
-    from mpsph.particles import FIELDS
     p, n = particles, particles.n_own
     rank = comm.Get_rank()
     d = folder(out_dir)
@@ -110,7 +110,7 @@ def write(out_dir, comm, particles, case, state, keep, made_by, collective=True,
         f.attrs["state"] = doc
         f.attrs["header_crc32"] = crc
         g = f.create_group("particles")
-        for name in FIELDS:
+        for name in fields:
             a = getattr(p, name)[:n]
             dset = g.create_dataset(name, (total,) + a.shape[1:], dtype=a.dtype)
             parallel_h5.write_rows(dset, first, a, collective)
@@ -156,9 +156,10 @@ def _agree(comm, error):
 
 def read(path, comm):
     """This rank's equal share of the particles of a checkpoint (a Particles of owned rows, in
-    file order) and its header: {step, t, dt, ranks, state..., case_json, version}.  Every
+    file order) and its header: {step, t, dt, ranks, state..., case_json, version, rates (whether
+    it holds the rates of the last evaluation)}.  Every
     dataset's checksum is verified (collectively)."""
-    from mpsph.particles import FIELDS, Particles
+    from mpsph.particles import FIELDS, RATES, Particles
     rank, size = comm.Get_rank(), comm.Get_size()
     error, f = None, None
     try:
@@ -173,7 +174,11 @@ def read(path, comm):
             a, b = parallel_h5.share(total, rank, size)
             dim = head["dim"]
             rows = Particles(dim, b - a)
+            # a checkpoint of the midpoint rule (or of mpsph 0.2.0) keeps no rates: they stay zero
+            head["rates"] = all(name in f["particles"] for name in RATES)
             for name in FIELDS:
+                if name in RATES and not head["rates"]:
+                    continue
                 error = None
                 where = f"checkpoint {path}: dataset /particles/{name}"
                 try:

@@ -128,7 +128,10 @@ class Numerics(_Strict):
     transport: bool = Field(True, description="background pressure on the particle transport velocity (Adami et al. 2013); false: in the momentum equation as eq. (3)")
     background: Optional[float] = Field(None, ge=0.0, le=50.0, description="background pressure in units of P0 = rho0 c^2/7 (default 15 with transport, 1 without, as eq. 3)")
     density: Literal["continuity", "summation"] = Field("continuity", description="density from eq. (1) or from m sum W")
-    cfl: float = Field(0.25, gt=0, le=0.5, description="acoustic CFL number: dt <= cfl h / (c + |v|max)")
+    integrator: Literal["midpoint", "kdk"] = Field(
+        "midpoint", description="time integrator: the midpoint predictor-corrector (two evaluations a step), or "
+                                "kick-drift-kick (one; needs density = 'summation')")
+    cfl: float = Field(0.25, gt=0, le=1.0, description="acoustic CFL number: dt <= cfl h / (c + |v|max)")
     viscous_number: float = Field(0.125, gt=0, le=1.0, description="viscous dt limit: dt <= viscous_number h^2 / nu_max")
     diffusion_number: float = Field(0.125, gt=0, le=1.0, description="thermal dt limit: dt <= diffusion_number h^2 / alpha_max")
     force_number: float = Field(0.25, gt=0, le=1.0, description="body-force dt limit: dt <= force_number sqrt(h / |a|max)")
@@ -217,6 +220,10 @@ class CaseModel(_Strict):
                     raise ValueError(f"boundary.{name}.velocity: needs {d} entries")
                 if face.type == "symmetry" and (face.velocity is not None or face.temperature != "adiabatic"):
                     raise ValueError(f"boundary.{name}: a symmetry face has no velocity or temperature")
+        if self.numerics.integrator == "kdk" and self.numerics.density != "summation":
+            # the continuity equation would need its rate at the half-step velocity, which one
+            # evaluation per step does not give (a forward-Euler coupling of density and velocity)
+            raise ValueError("numerics.integrator = 'kdk' needs numerics.density = 'summation'")
         scene = SCENES[self.physics.flow]
         biphase = ", ".join(f"'{s.flow}'" for s in SCENES.values() if s.biphase)
         for f in self.output.fields:

@@ -4,7 +4,7 @@ The derived numbers (sound speed, h, every dt limit and the one that binds), the
 phase and kind, the steps to the end time, the memory per rank on a given rank count and the
 size of the output, from the validated case alone: no lattice is built and no MPI is started,
 so a 10^8-particle case is sized in a second.  The memory is an estimate: the arrays the solver
-keeps per particle (mpsph.particles.FIELDS, the rates, the step's copies), the neighbour lists
+keeps per particle (mpsph.particles.FIELDS, the rates among them, the step's copies), the neighbour lists
 (lattice neighbours within the neighbour radius; two lists are alive while one is rebuilt),
 the ghosts of the busiest rank of a recursive bisection of a uniform box, and the dense
 partition maps every rank holds.
@@ -13,21 +13,21 @@ import math
 
 import numpy as np
 
-from . import geometry, timestep
-from .particles import FIELDS
+from . import geometry, integrator, timestep
+from .particles import FIELDS, checkpoint_fields, field_bytes
 
 MB = 1024.0**2
 
 
 def particle_bytes(dim):
     """Bytes of one particle's fields (owned and ghost alike)."""
-    return sum(np.dtype(dt).itemsize * (dim if vec else 1) for dt, vec in FIELDS.values())
+    return field_bytes(FIELDS, dim)
 
 
 def owned_bytes(dim):
-    """Bytes per owned particle beyond its fields: the rates (drho, dT, curvature; dv, the
-    transport shift, grad T) and the step's copies of x, v, rho, T."""
-    return 8 * (3 + 3 * dim) + 8 * (2 * dim + 2)
+    """Bytes per owned particle beyond its fields: the averaged curvature and grad T, and the
+    step's copies of x, v, rho, T."""
+    return 8 * (1 + dim) + 8 * (2 * dim + 2)
 
 
 def lattice_neighbours(case):
@@ -168,7 +168,7 @@ def report(case, ranks=1):
     interval = case.output_interval
     frames = (int(math.floor(rc.end_time / interval + 1e-9)) + 1) if interval > 0 and rc.end_time else 0
     ff = field_file_bytes(case, counts)
-    ck = total * particle_bytes(d)
+    ck = total * field_bytes(checkpoint_fields(integrator.INTEGRATORS[m.numerics.integrator]), d)
     out = (f"{_n(frames)} field files of {_mb(ff)} ({_mb(frames * ff)})" if frames
            else "no field files" if interval == 0 else f"a field file of {_mb(ff)} every {interval:g}")
     lines.append(f"output: {out}; checkpoints of {_mb(ck)}, {m.checkpoint.keep} kept")

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from .particles import checkpoint_fields
 from mpsph.decomposition import comm as mpi
 from mpsph.io import checkpoint
 
@@ -155,6 +156,7 @@ class Checkpoints:
         state = {**sim.state(), **extra, "wall_time_s": self.prior.get("wall_time_s", 0.0) + wall_so_far,
                  "restarts": self.prior.get("restarts", -1) + 1}
         self.path = checkpoint.write(self.out_dir, sim.comm, sim.p, self.case, state, self.cfg.keep, self.made_by,
+                                     checkpoint_fields(sim.integrator),
                                      pause=float(os.environ.get("MPSPH_CHECKPOINT_PAUSE", 0) or 0))
         took = time.perf_counter() - t0
         self.time += took

@@ -36,10 +36,32 @@ FIELDS = {
     "gc": (np.float64, True),      # colour gradient grad C (bi-phase scenes; eq. 8)
     "curv": (np.float64, False),   # interface curvature -div n (eqs 9-10), before the last average
     "tbc": (np.int8, False),       # T_NONE, T_DIRICHLET or T_ADIABATIC
+    # the rates of the last evaluation, of owned fluid particles: they travel with a particle (and
+    # into checkpoints, with an integrator that starts a step from them: mpsph.integrator)
+    "drho": (np.float64, False),   # d(rho)/dt
+    "dv": (np.float64, True),      # dv/dt
+    "dT": (np.float64, False),     # dT/dt
+    "dshift": (np.float64, True),  # transport acceleration per unit background pressure
 }
+RATES = ("drho", "dv", "dT", "dshift")
+# what a ghost copy carries: not the rates (zero in ghost rows), which no stage reads at a neighbour
+GHOST_FIELDS = tuple(name for name in FIELDS if name not in RATES)
+
+
+def checkpoint_fields(integrator):
+    """The fields a checkpoint keeps: all, the rates only for an integrator that starts a step
+    from them (mpsph.integrator)."""
+    return tuple(FIELDS) if integrator.carries_rates else GHOST_FIELDS
+
+
+def field_bytes(names, dim):
+    """Bytes of one particle's named fields."""
+    return sum(np.dtype(FIELDS[n][0]).itemsize * (dim if FIELDS[n][1] else 1) for n in names)
 
 
 class Particles:
+    ghost_fields = GHOST_FIELDS   # what a ghost copy carries (the halo packs these)
+
     def __init__(self, dim, n_own=0):
         self.dim = dim
         self.n_own = n_own
@@ -102,14 +124,18 @@ class Particles:
         return out
 
     def set_owned_and_ghosts(self, owned_idx, extra_owned, ghosts):
-        """New layout: owned rows owned_idx, then the packed blocks extra_owned (migrated in), as
-        owned; then the packed ghost blocks."""
+        """New layout: owned rows owned_idx, then the packed blocks extra_owned (migrated in, all
+        fields), as owned; then the packed ghost blocks (GHOST_FIELDS; the others zero)."""
         fields = {name: getattr(self, name)[owned_idx] for name in FIELDS}
         blocks = [self.unpack(b) for b in extra_owned if len(b)]
         n_own = len(owned_idx) + sum(len(b) for b in extra_owned)
-        gblocks = [self.unpack(b) for b in ghosts if len(b)]
+        gblocks = [self.unpack(b, GHOST_FIELDS) for b in ghosts if len(b)]
+        n_ghost = sum(len(b) for b in ghosts)
         for name in FIELDS:
-            parts = [fields[name]] + [b[name] for b in blocks] + [b[name] for b in gblocks]
+            dt, vec = FIELDS[name]
+            ghost_parts = ([b[name] for b in gblocks] if name in GHOST_FIELDS
+                           else [np.zeros((n_ghost, self.dim) if vec else n_ghost, dtype=dt)])
+            parts = [fields[name]] + [b[name] for b in blocks] + ghost_parts
             setattr(self, name, np.ascontiguousarray(np.concatenate(parts)))
         self.n_own = n_own
 

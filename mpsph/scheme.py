@@ -61,7 +61,8 @@ Pairs = namedtuple("Pairs", "start nbr kid h s r2max")
 # the forms and switches of the case, the surface tension and the stage constants above
 Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph gravity buoyancy T_ref rho0 P0 pb visc_form "
                             "summation do_flow do_energy biphase sigma0 sigma_T sharpness ratio_cap threshold curv_form")
-# outputs of owned particles only: the rates of stage D, grad T and the averaged curvature
+# outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
+# grad T and the averaged curvature (owned-only arrays)
 Owned = namedtuple("Owned", "drho dv dT dshift gT curv")
 
 

@@ -1,11 +1,12 @@
-"""The time loop: halo updates, the stages of `scheme`, predictor-corrector, dt control.
+"""The solver: a Simulation holds one rank's particles and advances them a step at a time.
 
 One step (docs/model.md §6): when particles have moved more than half the skin (the
 largest move on any rank), migrate them to their owner rank, rebalance if due
-and needed, rebuild ghosts and neighbours; evaluate the rates at t_n, predict to
-t_n + dt/2, evaluate again, correct to t_n + dt.  dt is the minimum of the
-acoustic CFL, viscous, thermal-diffusion, body-force and capillary limits
-(mpsph.timestep), from exact max reductions over ranks, so every rank takes the same step.
+and needed, rebuild ghosts and neighbours; then the integrator (mpsph.integrator) advances the
+state, evaluating the stages (mpsph.stages, with the halo updates their declarations call for)
+as often as it needs; then the stability checks (mpsph.stability).  dt is the minimum of the
+acoustic CFL, viscous, thermal-diffusion, body-force and capillary limits (mpsph.timestep),
+from exact max reductions over ranks, so every rank takes the same step.
 """
 import math
 
@@ -90,7 +91,8 @@ class Simulation:
         self.halo_plan = stages.halo_plan(self.stages)
         self.rate_stages = [st for st in self.stages if not st.derived]   # when the derived fields are current
         self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
-        self.integrator = integrator.Midpoint()
+        self.integrator = integrator.INTEGRATORS[nm.integrator]()
+        self.have_rates = False        # the particles carry the rates of an evaluation of this run
         self.derived_current = False   # the derived fields and every ghost are those of the state held
         self.reorder = reorder
         self.t = 0.0
@@ -119,6 +121,7 @@ class Simulation:
         sim.balance.rebalances = state["rebalances"]
         sim.balance.next_check = state["next_balance"]
         sim.balance.last_imbalance = state["imbalance"]
+        sim.have_rates = bool(state.get("rates", False))
         return sim
 
     def state(self):
@@ -129,14 +132,10 @@ class Simulation:
 
     # -- set-up -----------------------------------------------------------------
     def _alloc_rates(self):
+        """The owned-only outputs that no particle carries from one evaluation to the next."""
         n_own, d = self.p.n_own, self.dim
-        self.drho = np.zeros(n_own)
-        self.dv = np.zeros((n_own, d))
-        self.dT = np.zeros(n_own)
-        self.dshift = np.zeros((n_own, d))
         self.curv = np.zeros(n_own)
         self.gT = np.zeros((n_own, d))
-        self.owned = scheme.Owned(self.drho, self.dv, self.dT, self.dshift, self.gT, self.curv)
 
     def _mine(self, x):
         y = x.copy()
@@ -166,7 +165,7 @@ class Simulation:
         if self.reorder:
             p.keep_owned(neighbours.spatial_order(p.x[: p.n_own], p.gid[: p.n_own], p.kind[: p.n_own], self.grid))
         self.halo.plan_ghosts(p)
-        if self.drho.shape[0] != p.n_own:
+        if self.curv.shape[0] != p.n_own:
             self._alloc_rates()
         self.nl = neighbours.build(p.x, p.gid, p.kind, p.n_own, self.grid, self.radius)
         self.fluid, self.fsel = p.fluid_rows()
@@ -189,7 +188,7 @@ class Simulation:
         P = scheme.Parts(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m, p.phase, p.gc,
                          p.curv)
         L = scheme.Pairs(nl.start, nl.nbr, c.kernel_id, c.h, self.sigma, self.r2max)
-        return P, L, self.model, self.owned
+        return P, L, self.model, scheme.Owned(p.drho, p.dv, p.dT, p.dshift, self.gT, self.curv)
 
     def state_changed(self):
         """The integrator wrote the state: the derived fields and the ghosts are out of date."""
@@ -214,6 +213,7 @@ class Simulation:
                 break
             st.run(items[st.items], P, L, M, O)
         self.derived_current = True
+        self.have_rates = self.have_rates or not derived_only
 
     def refresh(self):
         """The derived fields (volumes, pressure, wall fields, the interface) and every ghost
@@ -232,7 +232,7 @@ class Simulation:
         if self.case.do_flow:
             f = self.fsel
             v2 = float(np.max(np.einsum("ij,ij->i", self.p.v[f], self.p.v[f]), initial=0.0))
-            a2 = float(np.max(np.einsum("ij,ij->i", self.dv[f], self.dv[f]), initial=0.0))
+            a2 = float(np.max(np.einsum("ij,ij->i", self.p.dv[f], self.p.dv[f]), initial=0.0))
             if self.nranks > 1:
                 v2, a2 = (float(q) for q in mpi.allmax(self.comm, np.array([v2, a2])))
             vmax, amax = math.sqrt(v2), math.sqrt(a2)

@@ -39,15 +39,19 @@ def first_difference(a, b, steps, every):
     return None
 
 
+KDK = ["numerics.integrator=kdk", "numerics.density=summation"]
 SCENES = [("cavity2d", ["geometry.resolution=20"]), ("cavity3d", ["geometry.resolution=10"]),
           ("tgv2d", ["geometry.resolution=24"]), ("laplace2d", ["geometry.resolution=20"]),
           ("droplet2d", ["geometry.resolution=16"]),
           # three passes of the curvature average, each reading the ghosts' last one
-          ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"])]
+          ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"]),
+          # the one-evaluation integrator: rates carried from step to step, through migrations
+          ("cavity2d", ["geometry.resolution=20"] + KDK), ("droplet2d", ["geometry.resolution=16"] + KDK)]
+IDS = [c + ("-kdk" if "numerics.integrator=kdk" in sets else "") for c, sets in SCENES]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case,sets", SCENES, ids=[c for c, _ in SCENES])
+@pytest.mark.parametrize("case,sets", SCENES, ids=IDS)
 def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, tmp_path):
     one = drive(1, case, tmp_path / "r1.npz", sets)
     for n in (2, 3):

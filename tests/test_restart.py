@@ -31,6 +31,8 @@ SCENES = {  # case, extra settings, steps straight, ranks before and after the r
     "cavity2d": ("cavity2d", ["geometry.resolution=20"], 200),
     "tgv2d": ("tgv2d", ["geometry.resolution=24"], 200),
     "cavity3d": ("cavity3d", ["geometry.resolution=10"], 60),
+    # the one-evaluation integrator starts each step from the rates the checkpoint keeps
+    "tgv2d-kdk": ("tgv2d", ["geometry.resolution=24", "numerics.integrator=kdk", "numerics.density=summation"], 200),
 }
 
 
@@ -49,7 +51,7 @@ def run(n, case_path, scene, out, steps, restart=False, extra=()):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("scene,before,after", [("cavity2d", 2, 2), ("cavity2d", 2, 0), ("tgv2d", 0, 2),
-                                                ("cavity3d", 2, 2)])
+                                                ("cavity3d", 2, 2), ("tgv2d-kdk", 2, 0)])
 def test_stopped_and_continued_run_is_bitwise_the_unbroken_run(tmp_path, case_path, scene, before, after):
     steps = SCENES[scene][2]
     run(before, case_path, scene, tmp_path / "straight", steps)
