@@ -27,6 +27,8 @@ SCENES = [  # name, case, overrides, timed steps
     ("tgv2d 1/100", "tgv2d", ["geometry.resolution=100"], 100),
     ("cavity3d 1/30", "cavity3d", ["geometry.resolution=30"], 10),
 ]
+# integrator -> its settings; kdk (one evaluation a step) is timed with the quintic kernel only
+INTEGRATORS = {"midpoint": [], "kdk": ["numerics.integrator=kdk", "numerics.density=summation"]}
 
 
 def bare_pair_loop(sim, repeats=5):
@@ -129,18 +131,20 @@ def main():
     rows = []
     for label, case, sets, steps in SCENES:
         steps = max(2, steps // 5) if a.quick else steps
-        for kernel in ("quintic", "wendland"):
+        for integrator, kernel in (("midpoint", "quintic"), ("midpoint", "wendland"), ("kdk", "quintic")):
             for threads in (1, 2):
-                runs = [spawn(case, sets + [f"numerics.kernel={kernel}"], steps, 3, threads) for _ in range(reps)]
+                runs = [spawn(case, sets + [f"numerics.kernel={kernel}"] + INTEGRATORS[integrator], steps, 3, threads)
+                        for _ in range(reps)]
                 med = statistics.median(r["fluid_steps_per_s"] for r in runs)
                 r0 = runs[0]
                 ratio = statistics.median(r["fluid_steps_per_s"] / r["bare"] for r in runs)
                 bare = statistics.median(r["bare"] for r in runs)
-                rows.append(dict(scene=label, kernel=kernel, threads=threads, fluid=r0["fluid"], ratio=ratio, bare=bare,
+                rows.append(dict(scene=label, integrator=integrator, kernel=kernel, threads=threads, fluid=r0["fluid"],
+                                 ratio=ratio, bare=bare, rebuilds=r0["rebuilds"] / r0["steps"],
                                  particles=r0["particles"], pairs=r0["pairs"], steps=steps,
                                  median=med, lo=min(r["fluid_steps_per_s"] for r in runs),
                                  hi=max(r["fluid_steps_per_s"] for r in runs)))
-                print(f"{label:16s} {kernel:9s} {threads} thr: {med / 1e6:.3f} M fluid-particle steps/s "
+                print(f"{label:16s} {integrator:9s} {kernel:9s} {threads} thr: {med / 1e6:.3f} M fluid-particle steps/s "
                       f"({med / threads / 1e6:.3f} per core), {ratio:.2f} of the bare pair loop", flush=True)
     # compile time: cold (empty cache) and cached, cavity2d at its default resolution
     comp = {}
@@ -161,24 +165,34 @@ def write(rows, comp, argv):
              f"(shared, so figures are medians of fresh processes); Python {platform.python_version()}, "
              f"numpy {numpy.__version__}, numba {numba.__version__}.", "",
              "Throughput counts fluid particles only (wall particles are extra work that the figure does not "
-             "credit); one step is two evaluations of all stages (predictor-corrector).", "",
+             "credit). A step of the midpoint rule is two evaluations of all stages, a step of kick-drift-kick "
+             "(`kdk`, with the summation density) one. Rebuilds per step: the neighbour-list rebuilds over the "
+             "set-up, warm-up and timed steps (the cavity starts from rest and moves little in so few steps; "
+             "the Taylor-Green vortex moves at its full speed from the start, as a production run does).", "",
              "The peer column times, in the same process, a bare thermal pair loop over cell lists (scan the "
              "neighbour cells, test distances, add the Cleary-Monaghan dT/dt term), in particle evaluations per "
              "second; the ratio of the two is "
              "what the machine's speed of the moment does not change. The issue's target, 0.4 M fluid-particle "
              "steps/s per core in 2D with the quintic kernel against a bare loop of about 1.3 M evaluations/s, is a "
              "ratio of 0.31.", "",
-             "| scene | kernel | threads | fluid particles | all particles | neighbour pairs | M fluid-particle steps/s (min-max) | per core | bare pair loop, M evals/s | steps/s over bare loop |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| scene | integrator | kernel | threads | fluid particles | all particles | neighbour pairs | rebuilds per step | M fluid-particle steps/s (min-max) | per core | bare pair loop, M evals/s | steps/s over bare loop |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['scene']} | {r['kernel']} | {r['threads']} | {r['fluid']} | {r['particles']} | {r['pairs']} "
+        lines.append(f"| {r['scene']} | {r['integrator']} | {r['kernel']} | {r['threads']} | {r['fluid']} | {r['particles']} "
+                     f"| {r['pairs']} | {r['rebuilds']:.2f} "
                      f"| {r['median'] / 1e6:.3f} ({r['lo'] / 1e6:.3f}-{r['hi'] / 1e6:.3f}) | {r['median'] / r['threads'] / 1e6:.3f} "
                      f"| {r['bare'] / 1e6:.2f} | {r['ratio']:.2f} |")
-    ref = next(r for r in rows if r["scene"].startswith("cavity2d") and r["kernel"] == "quintic" and r["threads"] == 1)
-    per_core, ratio = ref["median"] / 1e6, ref["ratio"]
-    verdict = "met" if per_core >= 0.4 else f"short by {100 * (1 - per_core / 0.4):.0f}%"
-    lines += ["", f"Against the target: cavity2d 1/100, quintic, one core: {per_core:.3f} M fluid-particle steps/s, "
-              f"{ratio:.2f} of the bare pair loop; target 0.4 M/s (ratio 0.31): {verdict}.", ""]
+    lines += [""]
+    for scene, target in (("cavity2d", 0.8), ("cavity3d", 0.15)):   # issue 13's targets, per core
+        for integrator in INTEGRATORS:
+            ref = next(r for r in rows if r["scene"].startswith(scene) and r["kernel"] == "quintic"
+                       and r["threads"] == 1 and r["integrator"] == integrator)
+            per_core = ref["median"] / 1e6
+            verdict = "met" if per_core >= target else f"short by {100 * (1 - per_core / target):.0f}%"
+            lines.append(f"- Against issue 13's target for {scene}, quintic, one core, {integrator}: {per_core:.3f} M "
+                         f"fluid-particle steps/s ({ref['ratio']:.2f} of the bare pair loop); target {target} M/s: "
+                         f"{verdict}.")
+    lines += [""]
     lines += ["", "numba compile (first run, empty cache) and cache load, cavity2d: "
               f"**{comp['cold']:.1f} s cold, {comp['cached']:.1f} s cached** (process start, imports, set-up and the "
               "first two steps, less two steady steps).", ""]

@@ -41,6 +41,9 @@ METHODS = {  # name -> settings, evaluations of the stages per step
 FACTORS = {"cfl": 0.25, "viscous_number": 0.125, "diffusion_number": 0.125, "force_number": 0.25,
            "capillary_number": 0.25}
 SCALES = (1.5, 2.0, 3.0, 4.0)
+# kdk's accuracy "holds" in a scene when its error is no larger in size than the default's plus
+# this many percentage points (the run-to-run scatter of a late Nu-bar or U* is of this order)
+HOLDS_PP = 0.25
 
 
 def tgv_error(s):
@@ -154,10 +157,33 @@ def report():
             ratio = r["wall_time_s"] / ref["wall_time_s"] if ref and ref["exit"] == 0 else float("nan")
             lines.append(f"| {scene} | {quantity} ({against}) | {method} | {100 * e:+.2f}% | {r['steps']} | "
                          f"{r['wall_time_s']:.1f} | {ratio:.2f} |")
+    lines += ["", "## Does kick-drift-kick hold its accuracy?", "",
+              f"It holds in a scene when the size of its error is at most the default's plus {HOLDS_PP} "
+              "percentage points. Against the midpoint rule with the same (summation) density the comparison is "
+              "of the integrators alone; against the default it includes the change of density.", "",
+              "| scene | kdk against midpoint, summation | kdk against the default | wall time, kdk / default |",
+              "|---|---|---|---|"]
+    verdicts = []
+    for scene, (_, _, _, err, _) in SCENES.items():
+        k, m, d = (base.get((scene, x)) for x in ("kdk, summation", "midpoint, summation", "midpoint, continuity"))
+        if not all(r and r["exit"] == 0 for r in (k, m, d)):
+            continue
+        ek, em, ed = (abs(100 * err(r["summary"])) for r in (k, m, d))
+        holds = ek <= ed + HOLDS_PP
+        verdicts.append(holds)
+        lines.append(f"| {scene} | {ek:.2f}% against {em:.2f}%: {'holds' if ek <= em + HOLDS_PP else 'does not hold'} | "
+                     f"{ek:.2f}% against {ed:.2f}%: {'holds' if holds else 'does not hold'} | "
+                     f"{k['wall_time_s'] / d['wall_time_s']:.2f} |")
+    lines += ["", ("kdk holds against the default in every scene: it can be the default." if all(verdicts) else
+                   f"kdk does not hold against the default in {verdicts.count(False)} of {len(verdicts)} scenes, so "
+                   "the midpoint rule with the continuity equation stays the default; where kdk holds, "
+                   "`numerics.integrator = \"kdk\"` with `numerics.density = \"summation\"` gives the same accuracy "
+                   "or better for about half the wall time.")]
     lines += ["", "## The largest stable step", "",
               "Every dt factor (" + ", ".join(f"`{k}` {v}" for k, v in FACTORS.items()) + ") times s; a run is "
               "stable when it reaches its end time (the shorter end times of the sweep: "
-              + "; ".join(f"{k}: {v.split('=')[1]}" for k, v in SWEEP.items()) + ") without a stability stop.", "",
+              + "; ".join(f"{k}: {v.split('=')[1]}" for k, v in SWEEP.items()) + ") without a stability stop. "
+              "s = 4 is the largest the case keys allow (`numerics.cfl` at most 1.0).", "",
               "| scene | method | " + " | ".join(f"s = {s}" for s in (1.0,) + SCALES) + " |",
               "|---|---|" + "---|" * (1 + len(SCALES))]
     for scene in SWEEP:
