@@ -137,6 +137,19 @@ def report():
                 lines.append(f"- nx {nx}, {m}: {r['rate'] / wc['rate']:.2f}x PySPH WCSPH's particle-steps/s; "
                              f"{best['loop_s'] / r['loop_s']:.1f}x less wall time than PySPH's most accurate scheme "
                              f"here ({best['method']}, {100 * best['error']:+.1f}%), at {100 * r['error']:+.1f}%.")
+    pysph = [r for r in recs if r["code"] == "PySPH"]
+    if pysph:
+        best = min(pysph, key=lambda r: abs(r["error"]))
+        match = [r for r in recs if r["code"] == "mpsph" and abs(r["error"]) <= abs(best["error"])]
+        if match:
+            m = min(match, key=lambda r: r["loop_s"])
+            lines.append(f"- At equal or better accuracy: PySPH's most accurate run ({best['method']}, nx {best['nx']}, "
+                         f"{100 * best['error']:+.1f}%) took {best['loop_s']:.0f} s; the cheapest mpsph run as accurate "
+                         f"({m['method']}, nx {m['nx']}, {100 * m['error']:+.1f}%) took {m['loop_s']:.1f} s: "
+                         f"{best['loop_s'] / m['loop_s']:.0f}x less wall time.")
+    lines.append("- Issue 13's targets: at least 4x PySPH WCSPH's particle-steps/s per core at equal settings "
+                 "(the lines above), and at least 10x less wall time than PySPH's best scheme at equal or better "
+                 "accuracy (the line above).")
     _plot(recs)
     lines += ["", "![decay-rate error against wall time](peer.png)", ""]
     DOC.write_text("\n".join(lines) + "\n")
