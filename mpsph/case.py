@@ -237,12 +237,14 @@ class CaseModel(_Strict):
                 raise ValueError(f"geometry.drop: center and semi_axes need {d} entries")
             if drop.semi_axes is not None and min(drop.semi_axes) <= 0:
                 raise ValueError("geometry.drop.semi_axes: every entry must be > 0")
-        fixed = {n: getattr(self.boundary, n).temperature for n in FACES[:2 * d]
-                 if getattr(self.boundary, n).temperature != "adiabatic"}
-        if self.initial.T_linear and not {"y_lo", "y_hi"} <= set(fixed):
+        if self.initial.T_linear and not {"y_lo", "y_hi"} <= set(self.fixed_temperatures()):
             raise ValueError("initial.T_linear: needs fixed temperatures on y_lo and y_hi (it runs between them)")
         scene.validate(self)
         return self
+
+    def fixed_temperatures(self):
+        """{face: temperature} of the faces of this dimension with a fixed (Dirichlet) temperature."""
+        return {n: t for n in FACES[:2 * self.case.dim] if (t := getattr(self.boundary, n).temperature) != "adiabatic"}
 
 
 @dataclass(frozen=True)

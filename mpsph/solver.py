@@ -101,7 +101,7 @@ class Simulation:
         self.rebuilds = 0
         self.nl = None
         self.fluid = None
-        self._alloc_rates()
+        self._alloc_owned()
         # scattered rows (a restart) carry their current positions in xr: see resume
         self.rebuild(everyone=scattered, reference=not scattered)
 
@@ -131,7 +131,7 @@ class Simulation:
                 "next_balance": self.balance.next_check, "imbalance": self.balance.last_imbalance}
 
     # -- set-up -----------------------------------------------------------------
-    def _alloc_rates(self):
+    def _alloc_owned(self):
         """The owned-only outputs that no particle carries from one evaluation to the next."""
         n_own, d = self.p.n_own, self.dim
         self.curv = np.zeros(n_own)
@@ -166,7 +166,7 @@ class Simulation:
             p.keep_owned(neighbours.spatial_order(p.x[: p.n_own], p.gid[: p.n_own], p.kind[: p.n_own], self.grid))
         self.halo.plan_ghosts(p)
         if self.curv.shape[0] != p.n_own:
-            self._alloc_rates()
+            self._alloc_owned()
         self.nl = neighbours.build(p.x, p.gid, p.kind, p.n_own, self.grid, self.radius)
         self.fluid, self.fsel = p.fluid_rows()
         self.walls = np.flatnonzero(p.kind[: p.n_own] != FLUID)

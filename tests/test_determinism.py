@@ -24,7 +24,7 @@ def test_storage_order_does_not_change_any_bit(case, sets, case_path):
     b = Simulation(c, reorder=False)      # stored in a random order that it keeps
     perm = np.random.default_rng(7).permutation(b.p.n_own)
     b.p.keep_owned(perm)
-    b._alloc_rates()
+    b._alloc_owned()
     b.rebuild()
     for _ in range(60):
         a.step()

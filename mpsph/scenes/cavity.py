@@ -27,9 +27,7 @@ class NaturalConvection(Scene):
     sources = ("physics.Ra", "physics.Pr")
 
     def validate(self, m):
-        d = m.case.dim
-        fixed = {n: t for n in ("x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi")[:2 * d]
-                 if (t := getattr(m.boundary, n).temperature) != "adiabatic"}
+        fixed = m.fixed_temperatures()
         if len(set(fixed.values())) < 2:
             # free-fall units and Ra take the walls' temperature difference as the unit
             named = (" and ".join(f"boundary.{n}.temperature = {t}" for n, t in fixed.items())
