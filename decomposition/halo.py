@@ -13,6 +13,7 @@ import itertools
 import time
 
 import numpy as np
+from numba import njit
 
 from .exchange import exchange
 from .partition import owner_map
@@ -112,9 +113,7 @@ class Halo:
                 if rr != r:
                     continue
                 s = self.shifts[k]
-                y = x + s
-                inside = np.all((y >= self.box_lo[r] - self.width) & (y < self.box_hi[r] + self.width), axis=1)
-                sel = np.flatnonzero(inside)
+                sel = _inside(x, s, self.box_lo[r] - self.width, self.box_hi[r] + self.width)
                 idx.append(sel)
                 sh.append(np.broadcast_to(s, (len(sel), len(s))))
             self.send_idx[r] = np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
@@ -125,7 +124,7 @@ class Halo:
         got = exchange(self.comm, self.partners, send, ncol)
         self.comm_time += time.perf_counter() - t0
         self.recv_count = {r: len(got[r]) for r in self.partners}
-        p.set_owned_and_ghosts(np.arange(n), [], [got[r] for r in self.partners])
+        p.set_owned_and_ghosts(slice(0, n), [], [got[r] for r in self.partners])
 
     # -- field updates ---------------------------------------------------------------------
     def update(self, particles, names):
@@ -149,3 +148,23 @@ class Halo:
                     a = getattr(p, name)
                     a[start:start + k] = blk[:, c] if w == 1 else blk[:, c:c + w]
             start += k
+
+
+@njit(cache=True)
+def _inside(x, shift, lo, hi):
+    """The rows of x (in order) that, moved by `shift`, lie in the box [lo, hi): one pass in
+    numba for each rank and periodic image, where numpy made three temporaries of x."""
+    n, d = x.shape
+    out = np.empty(n, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        inside = True
+        for a in range(d):
+            y = x[i, a] + shift[a]
+            if y < lo[a] or y >= hi[a]:
+                inside = False
+                break
+        if inside:
+            out[k] = i
+            k += 1
+    return out[:k]

@@ -9,6 +9,8 @@ the same order, which makes N-rank sums bitwise equal to 1-rank sums.
 import numpy as np
 from numba import njit, prange
 
+from .static import static, value
+
 
 class Grid:
     """The global cell grid: cells of edge `cell` from `origin`, `dims` per axis (3 entries; 2D has dims[2] = 1)."""
@@ -64,13 +66,14 @@ def _cell_coords(x, origin, cell, dims):
 
 
 @njit(parallel=True, cache=True)
-def _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill):
+def _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill, dim):
     """Count (fill=False, into start[i + 1]) or list (fill=True) the neighbours of each owned particle.
 
     xs holds the positions sorted by (cell, gid) and order maps a sorted slot back to its local
     index: the three cells of a row along x are one contiguous run of candidates.  A wall
-    particle lists fluid neighbours only (kinds: kind by sorted slot), all its stages need."""
-    d = x.shape[1]
+    particle lists fluid neighbours only (kinds: kind by sorted slot), all its stages need.  `dim`:
+    the dimension, static (mpsph.static)."""
+    d = value(dim)
     nz = 3 if ldims[2] > 1 else 1
     oz = 1 if ldims[2] > 1 else 0
     for i in prange(n_own):
@@ -126,10 +129,11 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     r2 = radius * radius
     start = np.zeros(n_own + 1, dtype=np.int64)
     kinds = np.ascontiguousarray(kind[order])
-    _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, start, False)
+    dim = static(x.shape[1])
+    _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, start, False, dim)
     np.cumsum(start, out=start)
     nbr = np.empty(start[-1], dtype=np.int32)   # local indices: half the memory traffic of int64
-    _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, True)
+    _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, True, dim)
     return NeighbourList(start, nbr)
 
 

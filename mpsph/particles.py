@@ -124,11 +124,12 @@ class Particles:
         return out
 
     def set_owned_and_ghosts(self, owned_idx, extra_owned, ghosts):
-        """New layout: owned rows owned_idx, then the packed blocks extra_owned (migrated in, all
-        fields), as owned; then the packed ghost blocks (GHOST_FIELDS; the others zero)."""
+        """New layout: owned rows owned_idx (indices, or a slice: no gather), then the packed
+        blocks extra_owned (migrated in, all fields), as owned; then the packed ghost blocks
+        (GHOST_FIELDS; the others zero)."""
         fields = {name: getattr(self, name)[owned_idx] for name in FIELDS}
         blocks = [self.unpack(b) for b in extra_owned if len(b)]
-        n_own = len(owned_idx) + sum(len(b) for b in extra_owned)
+        n_own = len(fields["x"]) + sum(len(b) for b in extra_owned)
         gblocks = [self.unpack(b, GHOST_FIELDS) for b in ghosts if len(b)]
         n_ghost = sum(len(b) for b in ghosts)
         for name in FIELDS:

@@ -21,8 +21,11 @@ the owned-only outputs (`Owned`); they allocate nothing.  The CPU loop of a stag
 `<stage>(items, P, L, M[, O])`, runs the body over `items` (the particles it updates) in
 parallel.  Sums over j run in the neighbour list's canonical order and never use fastmath, so
 they are bitwise reproducible on any rank count.  One definition serves 2D and 3D: vectors are
-carried as three scalars, the third zero in 2D.  What each stage reads and writes, and so the
-halo updates between them, is declared in mpsph.stages.
+carried as three scalars, the third zero in 2D.  The loops compile once per form of the model
+(dimension, kernel, the case's switches: `Model`), with those known at compile time, so that a 2D
+scene does no third-component arithmetic and a single-phase isothermal one carries no interface
+or energy branch.  What each stage reads and writes, and so the halo updates between them, is
+declared in mpsph.stages.
 """
 import math
 from collections import namedtuple
@@ -33,6 +36,7 @@ from numba import njit, prange
 from .kernels import dwdq
 from .kernels import w as kw
 from .particles import FLUID, MIRROR, T_DIRICHLET
+from .static import static, value
 
 # cap on the wall extrapolation ratio d_wall / d_fluid of the wall stage (Morris et al. 1997 use
 # 1.5; 3 keeps the linear extrapolation exact for the first three dummy layers: Poiseuille 0.25%
@@ -53,14 +57,17 @@ CURVATURE_FORMS = {"corrected": CURV_CORRECTED, "paper": CURV_PAPER}
 
 # the particle arrays the stages read and write (mpsph.particles.FIELDS), owned rows then ghosts
 Parts = namedtuple("Parts", "x v vw wn wd kind tbc Tw T rho p V m phase gc curv")
-# the neighbour lists (CSR: the neighbours of i are nbr[start[i]:start[i+1]]) and the kernel:
-# its id, h, normalisation s and the square of its support
-Pairs = namedtuple("Pairs", "start nbr kid h s r2max")
+# the neighbour lists (CSR: the neighbours of i are nbr[start[i]:start[i+1]]) and the kernel's
+# h, normalisation s and the square of its support
+Pairs = namedtuple("Pairs", "start nbr h s r2max")
 # the model's constants: per-phase tables (indexed by the phase label), the body forces, the
 # ambient phase's rho0 and P0 (the wall EOS), the background pressure of the momentum equation,
-# the forms and switches of the case, the surface tension and the stage constants above
-Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph gravity buoyancy T_ref rho0 P0 pb visc_form "
-                            "summation do_flow do_energy biphase sigma0 sigma_T sharpness ratio_cap threshold curv_form")
+# the surface tension and the stage constants above; then its form, what the loops compile for:
+# the dimension, the kernel id, the viscosity and curvature forms and the switches (summation
+# density, flow, energy, bi-phase), each a `static` value
+Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph gravity buoyancy T_ref rho0 P0 pb "
+                            "sigma0 sigma_T sharpness ratio_cap threshold "
+                            "dim kernel visc_form curv_form summation flow energy biphase")
 # outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
 # grad T and the averaged curvature (owned-only arrays)
 Owned = namedtuple("Owned", "drho dv dT dshift gT curv")
@@ -75,26 +82,31 @@ def model_of(case):
         kappa_ph=np.asarray(case.kappa_ph), cp_ph=np.asarray(case.cp_ph),
         gravity=np.asarray(case.gravity, dtype=np.float64), buoyancy=np.asarray(case.buoyancy, dtype=np.float64),
         T_ref=float(case.T_ref), rho0=float(case.rho0), P0=float(case.P0),
-        pb=0.0 if nm.transport else case.P0 * case.background, visc_form=VISCOSITY_FORMS[nm.viscosity],
-        summation=nm.density == "summation", do_flow=bool(case.do_flow), do_energy=bool(case.do_energy),
-        biphase=bool(case.biphase), sigma0=float(case.sigma0), sigma_T=float(case.sigma_T),
+        pb=0.0 if nm.transport else case.P0 * case.background,
+        sigma0=float(case.sigma0), sigma_T=float(case.sigma_T),
         sharpness=float(case.sharpness), ratio_cap=WALL_RATIO_CAP, threshold=CURVATURE_THRESHOLD / case.h,
-        curv_form=CURVATURE_FORMS[nm.curvature])
+        dim=static(case.dim), kernel=static(case.kernel_id), visc_form=static(VISCOSITY_FORMS[nm.viscosity]),
+        curv_form=static(CURVATURE_FORMS[nm.curvature]), summation=static(nm.density == "summation"),
+        flow=static(case.do_flow), energy=static(case.do_energy), biphase=static(case.biphase))
 
 
 @njit(inline="always", cache=True)
-def comp(a, i, k):
+def comp(a, i, k, d):
     """Component k of row i of an (n, d) array, 0 beyond d: 2D and 3D share one pair loop."""
-    return a[i, k] if k < a.shape[1] else 0.0
+    return a[i, k] if k < d else 0.0
 
 
 @njit(inline="always", cache=True)
-def separation(x, xi0, xi1, xi2, j):
+def separation(x, xi0, xi1, xi2, j, d):
     """x_i - x_j as three components (the third 0 in 2D) and its square length."""
     d0 = xi0 - x[j, 0]
     d1 = xi1 - x[j, 1]
-    d2 = xi2 - comp(x, j, 2)
-    return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
+    rr = d0 * d0 + d1 * d1
+    d2 = 0.0
+    if d > 2:
+        d2 = xi2 - x[j, 2]
+        rr += d2 * d2
+    return d0, d1, d2, rr
 
 
 @njit(inline="always", cache=True)
@@ -119,18 +131,18 @@ def eos_inverse(p, rho0, P0):
 @njit(inline="always", cache=True)
 def number_density_at(i, P, L, M):
     """(V_i, rho_i, p_i) of fluid particle i: V_i = 1/sum_j W_ij over all neighbours (self
-    included) and p_i from the EOS; with M.summation the density is m_i / V_i instead of the
-    integrated continuity equation (else rho_i as it is)."""
+    included) and p_i from the EOS; with the summation density (M.summation) the density is
+    m_i / V_i instead of the integrated continuity equation (else rho_i as it is).  The kernel
+    is 0 beyond its support, so the skin pairs need no test (and cost no mispredicted branch)."""
     x = P.x
+    d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
-    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-    acc = kw(L.kid, 0.0, L.s)
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
+    acc = kw(kid, 0.0, L.s)
     for k in range(L.start[i], L.start[i + 1]):
-        j = L.nbr[k]
-        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
-        if rr < L.r2max:
-            acc += kw(L.kid, math.sqrt(rr) * hinv, L.s)
-    rhoi = P.m[i] * acc if M.summation else P.rho[i]
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, L.nbr[k], d)
+        acc += kw(kid, math.sqrt(rr) * hinv, L.s)
+    rhoi = P.m[i] * acc if value(M.summation) else P.rho[i]
     ph = P.phase[i]
     return 1.0 / acc, rhoi, eos(rhoi, M.rho0_ph[ph], M.P0_ph[ph])
 
@@ -160,14 +172,14 @@ def walls_at(i, P, L, M):
     (symmetry face) extrapolates only the normal velocity and copies the tangential one.
     """
     x, v, vw, wn, wd, T, rho, p, kind = P.x, P.v, P.vw, P.wn, P.wd, P.T, P.rho, P.p, P.kind
-    d = x.shape[1]
+    d, kid = value(M.dim), value(M.kernel)
     h = L.h
     hinv = 1.0 / h
     gravity, buoyancy, T_ref = M.gravity, M.buoyancy, M.T_ref
     g0, g1, g2 = gravity[0], gravity[1], (gravity[2] if d > 2 else 0.0)
     b0, b1, b2 = buoyancy[0], buoyancy[1], (buoyancy[2] if d > 2 else 0.0)
-    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-    n0, n1, n2 = wn[i, 0], wn[i, 1], comp(wn, i, 2)
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
+    n0, n1, n2 = wn[i, 0], wn[i, 1], comp(wn, i, 2, d)
     sw = 0.0
     sp = 0.0
     sT = 0.0
@@ -179,26 +191,26 @@ def walls_at(i, P, L, M):
         j = L.nbr[k]
         if kind[j] != FLUID:
             continue
-        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         if rr >= L.r2max:
             continue
-        wij = kw(L.kid, math.sqrt(rr) * hinv, L.s)
+        wij = kw(kid, math.sqrt(rr) * hinv, L.s)
         sw += wij
         sdist += (-(d0 * n0 + d1 * n1 + d2 * n2) - wd[i]) * wij
         sT += T[j] * wij
-        if M.do_flow:
+        if value(M.flow):
             dT = T[j] - T_ref
             bdot = (g0 + b0 * dT) * d0 + (g1 + b1 * dT) * d1 + (g2 + b2 * dT) * d2
             sp += (p[j] + rho[j] * bdot) * wij
             sv0 += v[j, 0] * wij
             sv1 += v[j, 1] * wij
-            sv2 += comp(v, j, 2) * wij
-    pi, v0, v1, v2, Ti = p[i], v[i, 0], v[i, 1], comp(v, i, 2), T[i]
+            sv2 += comp(v, j, 2, d) * wij
+    pi, v0, v1, v2, Ti = p[i], v[i, 0], v[i, 1], comp(v, i, 2, d), T[i]
     if sw > 0.0:
         ratio = wd[i] / max(sdist / sw, 1e-12 * h)
         if ratio > M.ratio_cap:
             ratio = M.ratio_cap
-        if M.do_flow:
+        if value(M.flow):
             pi = sp / sw
             if kind[i] == MIRROR:
                 # the fluid's mean velocity with its normal part reflected, scaled by the ratio
@@ -208,24 +220,24 @@ def walls_at(i, P, L, M):
             else:
                 v0 = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
                 v1 = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
-                v2 = comp(vw, i, 2) - ratio * (sv2 / sw - comp(vw, i, 2))
-        if M.do_energy:
+                v2 = comp(vw, i, 2, d) - ratio * (sv2 / sw - comp(vw, i, 2, d))
+        if value(M.energy):
             if P.tbc[i] == T_DIRICHLET and kind[i] != MIRROR:
                 Ti = P.Tw[i] - ratio * (sT / sw - P.Tw[i])
             else:
                 Ti = sT / sw
     else:
-        pi, v0, v1, v2 = 0.0, vw[i, 0], vw[i, 1], comp(vw, i, 2)
-        if M.do_energy:
+        pi, v0, v1, v2 = 0.0, vw[i, 0], vw[i, 1], comp(vw, i, 2, d)
+        if value(M.energy):
             Ti = P.Tw[i] if P.tbc[i] == T_DIRICHLET else T_ref
-    rhoi = eos_inverse(pi, M.rho0, M.P0) if M.do_flow else M.rho0
+    rhoi = eos_inverse(pi, M.rho0, M.P0) if value(M.flow) else M.rho0
     return pi, v0, v1, v2, Ti, rhoi, P.m[i] / rhoi
 
 
 @njit(parallel=True, cache=True)
 def walls(items, P, L, M):
     p, v, T, rho, V = P.p, P.v, P.T, P.rho, P.V
-    d = v.shape[1]
+    d = value(M.dim)
     for k in prange(items.shape[0]):
         i = items[k]
         pi, v0, v1, v2, Ti, rhoi, Vi = walls_at(i, P, L, M)
@@ -248,8 +260,9 @@ def interface_at(i, P, L, M):
     pointing into the other phase, and grad T_i = sum_j (T_j - T_i) V_j grad_i W_ij (for the
     Marangoni stress).  Wall particles carry no colour."""
     x, V, rho, T, kind, phase = P.x, P.V, P.rho, P.T, P.kind, P.phase
+    d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
-    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
     Vi, Vi2, rhoi, Ti, phi = V[i], V[i] * V[i], rho[i], T[i], phase[i]
     c0 = 0.0
     c1 = 0.0
@@ -259,16 +272,16 @@ def interface_at(i, P, L, M):
     t2 = 0.0
     for k in range(L.start[i], L.start[i + 1]):
         j = L.nbr[k]
-        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         if rr >= L.r2max:
             continue
-        fij = dwdq(L.kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr)
+        fij = dwdq(kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr)
         if kind[j] == FLUID and phase[j] != phi:
             f = (Vi2 + V[j] * V[j]) / Vi * rhoi / (rhoi + rho[j]) * fij
             c0 += f * d0
             c1 += f * d1
             c2 += f * d2
-        if M.do_energy:
+        if value(M.energy):
             f = (T[j] - Ti) * V[j] * fij
             t0 += f * d0
             t1 += f * d1
@@ -279,7 +292,7 @@ def interface_at(i, P, L, M):
 @njit(parallel=True, cache=True)
 def interface(items, P, L, M, O):
     gc, gT = P.gc, O.gT
-    d = gc.shape[1]
+    d = value(M.dim)
     for k in prange(items.shape[0]):
         i = items[k]
         c0, c1, c2, t0, t1, t2 = interface_at(i, P, L, M)
@@ -305,14 +318,14 @@ def curvature_at(i, P, L, M):
     With n pointing out of its own phase the curvature is negative on the convex side, so that
     sigma curv grad C pulls both sides toward the centre of curvature."""
     kind, phase, gc, x, V = P.kind, P.phase, P.gc, P.x, P.V
-    d = x.shape[1]
+    d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
     t2 = M.threshold * M.threshold
-    g2 = gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2) ** 2
+    g2 = gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2, d) ** 2
     if g2 <= t2:
         return 0.0
     gi = math.sqrt(g2)
-    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
     ni0, ni1, ni2 = gc[i, 0] / gi, gc[i, 1] / gi, (gc[i, 2] / gi if d > 2 else 0.0)
     # A and M as scalars; the third row and column stay 0 in 2D; M is symmetric, so only its
     # upper half is summed
@@ -323,13 +336,13 @@ def curvature_at(i, P, L, M):
         j = L.nbr[k]
         if kind[j] != FLUID:
             continue
-        gj2 = gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2) ** 2
+        gj2 = gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2, d) ** 2
         if gj2 <= t2:
             continue
-        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         if rr >= L.r2max:
             continue
-        fV = dwdq(L.kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr) * V[j]
+        fV = dwdq(kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr) * V[j]
         lam = 1.0 if phase[j] == phase[i] else -1.0
         gj = math.sqrt(gj2)
         dn0 = lam * gc[j, 0] / gj - ni0
@@ -354,7 +367,7 @@ def curvature_at(i, P, L, M):
         den += abs(rr * fV)
     if den == 0.0:
         return 0.0
-    if M.curv_form == CURV_PAPER:
+    if value(M.curv_form) == CURV_PAPER:
         return -d * (a00 + a11 + a22) / den
     if d == 2:
         return -trace_solve2(a00, a01, a10, a11, m00, m01, m01, m11)
@@ -379,20 +392,21 @@ def smooth_curvature_at(i, P, L, M):
     kind, phase, gc, curv, V, x = P.kind, P.phase, P.gc, P.curv, P.V, P.x
     if curv[i] == 0.0:
         return 0.0
+    d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
-    gi = math.sqrt(gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2) ** 2)
-    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-    wi = kw(L.kid, 0.0, L.s) * gi * V[i]
+    gi = math.sqrt(gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2, d) ** 2)
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
+    wi = kw(kid, 0.0, L.s) * gi * V[i]
     num = curv[i] * wi
     den = wi
     for k in range(L.start[i], L.start[i + 1]):
         j = L.nbr[k]
         if kind[j] != FLUID or curv[j] == 0.0:
             continue
-        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         if rr >= L.r2max:
             continue
-        wj = kw(L.kid, math.sqrt(rr) * hinv, L.s) * math.sqrt(gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2) ** 2) * V[j]
+        wj = kw(kid, math.sqrt(rr) * hinv, L.s) * math.sqrt(gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2, d) ** 2) * V[j]
         num += (curv[j] if phase[j] == phase[i] else -curv[j]) * wj
         den += wj
     return num / den
@@ -441,7 +455,7 @@ def rates_at(i, P, L, M, O):
     acceleration per unit background pressure (the same for both phases: the background pressure
     of a phase scales with its density).  M.pb is the background pressure acting in the momentum
     equation.  Properties are per phase; across phases mu and kappa take the harmonic means of
-    eq. (2).  With M.biphase: the CSF force (sigma_i curv_i n_i + (I - n_i n_i) sigma_T grad T_i)
+    eq. (2).  Bi-phase (M.biphase): the CSF force (sigma_i curv_i n_i + (I - n_i n_i) sigma_T grad T_i)
     |grad C_i| V_i / m_i, sigma_i = sigma0 + sigma_T (T_i - T_ref), and the sharpness term
     Theta_i = -(sharpness / m_i) sum_{j other phase} (V_i^2 + V_j^2) grad_i W_ij.
 
@@ -454,17 +468,17 @@ def rates_at(i, P, L, M, O):
     x, v, vw, rho, p, T, V = P.x, P.v, P.vw, P.rho, P.p, P.T, P.V
     mu_ph, kappa_ph = M.mu_ph, M.kappa_ph
     gravity, buoyancy = M.gravity, M.buoyancy
-    do_flow, do_energy, biphase, pb = M.do_flow, M.do_energy, M.biphase, M.pb
-    d = x.shape[1]
+    do_flow, do_energy, biphase, pb = value(M.flow) > 0, value(M.energy) > 0, value(M.biphase) > 0, M.pb
+    d, kid = value(M.dim), value(M.kernel)
     h = L.h
     eps2 = 1e-4 * h * h                 # (0.01 h)^2
     hinv = 1.0 / h
-    paper = M.visc_form == VISC_PAPER
+    paper = value(M.visc_form) == VISC_PAPER
     vfac = (2.0 + d) if paper else 1.0
     g2 = gravity[2] if d > 2 else 0.0
     b2 = buoyancy[2] if d > 2 else 0.0
-    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2)
-    vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2)
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
+    vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2, d)
     Vi2 = V[i] * V[i]
     pi, rhoi, Ti, phi = p[i], rho[i], T[i], phase[i]
     mui, kappai = mu_ph[phi], kappa_ph[phi]
@@ -482,11 +496,11 @@ def rates_at(i, P, L, M, O):
     th2 = 0.0
     for k in range(L.start[i], L.start[i + 1]):
         j = L.nbr[k]
-        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j)
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         if rr >= L.r2max:
             continue
         r = math.sqrt(rr)
-        g = dwdq(L.kid, r * hinv, L.s)
+        g = dwdq(kid, r * hinv, L.s)
         inv = hinv / (r * (rr + eps2))        # one division serves both factors below
         fij = g * (rr + eps2) * inv            # (1/r) dW/dr: grad_i W_ij = fij * (x_i - x_j)
         fs = g * rr * inv                      # fij * r^2 / (r^2 + eps^2)
@@ -503,11 +517,11 @@ def rates_at(i, P, L, M, O):
         if do_flow:
             u0 = vi0 - v[j, 0]
             u1 = vi1 - v[j, 1]
-            u2 = vi2 - comp(v, j, 2)
+            u2 = vi2 - comp(v, j, 2, d)
             if kind[j] != FLUID:             # continuity sees the wall at its own velocity
                 c0 = vi0 - vw[j, 0]
                 c1 = vi1 - vw[j, 1]
-                c2 = vi2 - comp(vw, j, 2)
+                c2 = vi2 - comp(vw, j, 2, d)
             else:
                 c0, c1, c2 = u0, u1, u2
             acc_rho += V[j] * (c0 * d0 + c1 * d1 + c2 * d2) * fij
@@ -542,7 +556,7 @@ def rates_at(i, P, L, M, O):
         if biphase:
             # per unit mass as the pressure term has it, V_i / m_i: with 1 / rho_i the drop's
             # compression (rho / rho0 = 1 + dp / (rho c^2)) would weaken the force against it
-            q0, q1, q2 = csf(i, P.gc, O.gT, O.curv, Ti, mi / V[i], M.sigma0, M.sigma_T, M.T_ref)
+            q0, q1, q2 = csf(i, P.gc, O.gT, O.curv, Ti, mi / V[i], M.sigma0, M.sigma_T, M.T_ref, d)
             sharpness = M.sharpness
             f0 += q0 - sharpness * th0 / mi
             f1 += q1 - sharpness * th1 / mi
@@ -558,8 +572,8 @@ def rates_at(i, P, L, M, O):
 @njit(parallel=True, cache=True)
 def rates(items, P, L, M, O):
     drho, dv, dT, dshift = O.drho, O.dv, O.dT, O.dshift
-    d = dv.shape[1]
-    do_flow, do_energy = M.do_flow, M.do_energy
+    d = value(M.dim)
+    do_flow, do_energy = value(M.flow) > 0, value(M.energy) > 0
     for k in prange(items.shape[0]):
         i = items[k]
         drhoi, f0, f1, f2, dTi, h0, h1, h2 = rates_at(i, P, L, M, O)
@@ -577,10 +591,10 @@ def rates(items, P, L, M, O):
 
 
 @njit(inline="always", cache=True)
-def csf(i, gc, gT, curv, Ti, rhoi, sigma0, sigma_T, T_ref):
+def csf(i, gc, gT, curv, Ti, rhoi, sigma0, sigma_T, T_ref, d):
     """The surface force per unit mass on particle i: CSF (eq. 6) with sigma(T) of eq. (11) plus
     the Marangoni stress (I - n n) sigma_T grad T, both times |grad C_i| / rho_i, rho_i = m_i / V_i."""
-    c0, c1, c2 = gc[i, 0], gc[i, 1], comp(gc, i, 2)
+    c0, c1, c2 = gc[i, 0], gc[i, 1], comp(gc, i, 2, d)
     g = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
     if g == 0.0:
         return 0.0, 0.0, 0.0
@@ -589,7 +603,7 @@ def csf(i, gc, gT, curv, Ti, rhoi, sigma0, sigma_T, T_ref):
     q0, q1, q2 = k * c0, k * c1, k * c2
     if sigma_T != 0.0:
         n0, n1, n2 = c0 / g, c1 / g, c2 / g
-        t0, t1, t2 = gT[i, 0], gT[i, 1], comp(gT, i, 2)
+        t0, t1, t2 = gT[i, 0], gT[i, 1], comp(gT, i, 2, d)
         tn = t0 * n0 + t1 * n1 + t2 * n2
         m = sigma_T * g / rhoi
         q0 += m * (t0 - tn * n0)

@@ -12,7 +12,7 @@ import numba
 import pytest
 
 from conftest import CASES
-from mpsph import kernels, scheme
+from mpsph import kernels, scheme, static
 from mpsph.case import load
 from mpsph.solver import Simulation
 
@@ -28,11 +28,12 @@ DEVICE_BODIES = {
     "kernels.f": (kernels.f, (int64, float64, float64, float64)),
     "scheme.eos": (scheme.eos, (float64, float64, float64)),
     "scheme.eos_inverse": (scheme.eos_inverse, (float64, float64, float64)),
-    "scheme.comp": (scheme.comp, (ARRAY2, int64, int64)),
-    "scheme.separation": (scheme.separation, (ARRAY2, float64, float64, float64, int64)),
+    "scheme.comp": (scheme.comp, (ARRAY2, int64, int64, int64)),
+    "scheme.separation": (scheme.separation, (ARRAY2, float64, float64, float64, int64, int64)),
+    "static.value": (static.value, (numba.typeof(static.static(3)),)),
     "scheme.trace_solve2": (scheme.trace_solve2, (float64,) * 8),
     "scheme.trace_solve3": (scheme.trace_solve3, (float64,) * 18),
-    "scheme.csf": (scheme.csf, (int64, ARRAY2, ARRAY2, float64[:], float64, float64, float64, float64, float64)),
+    "scheme.csf": (scheme.csf, (int64, ARRAY2, ARRAY2, float64[:], float64, float64, float64, float64, float64, int64)),
 }
 
 

@@ -1,0 +1,21 @@
+"""Compile-time integers for the numba loops: the dimension, the kernel and the switches of a model.
+
+numba types an array by its number of dimensions and an integer never by its value, so
+value(static(n)) is a constant in the compiled code: its branches are resolved and its dead
+arithmetic removed, and a loop compiles (once, then cached) for each form a run uses.  A
+tuple's length would do as well but cannot travel inside a bundle into a parallel loop (numba
+issue 10139).
+"""
+import numpy as np
+from numba import njit
+
+
+def static(n):
+    """A small non-negative integer (or a switch) as the loops see it at compile time."""
+    return np.zeros((0,) * (int(n) + 1), dtype=np.int8)
+
+
+@njit(inline="always", cache=True)
+def value(a):
+    """The integer a static() array stands for."""
+    return a.ndim - 1
