@@ -5,8 +5,11 @@
 
 Each figure is the median of `--repeats` fresh processes; a process builds the scene, takes
 `warmup` steps (compiling or loading the kernels), then times `steps` steps with
-time.perf_counter.  Compile time: the first two steps of a process against an empty
-NUMBA_CACHE_DIR (cold) and against the populated one (cached), minus two timed steps.
+time.perf_counter, then `steps` more with a neighbour-list rebuild forced every 4.5 steps (the
+production-like figure: a production run of the cavity rebuilds every 4-5 steps at its
+velocity maximum, issue 13; the cavity of this table starts from rest and would not).
+Compile time: the first two steps of a process against an empty NUMBA_CACHE_DIR (cold) and
+against the populated one (cached), minus two timed steps.
 """
 import argparse
 import json
@@ -100,13 +103,19 @@ def one(case, sets, steps, warmup):
     for _ in range(steps):
         sim.step()
     t3 = time.perf_counter()
+    rebuilds = sim.rebuilds
+    for k in range(steps):
+        if k % 9 in (3, 8):     # two rebuilds in nine steps
+            sim.rebuild()
+        sim.step()
+    t4 = time.perf_counter()
     import numba
     per_step = (t3 - t2) / steps
     bare = bare_pair_loop(sim)
     print(json.dumps(dict(setup_s=t1 - t0, first_s=t2 - t1, per_step_s=per_step, fluid=int(sim.fluid.size),
                           particles=int(sim.p.n_own), pairs=int(sim.nl.pairs), threads=numba.get_num_threads(),
-                          fluid_steps_per_s=sim.fluid.size / per_step, rebuilds=sim.rebuilds, bare=bare,
-                          steps=sim.step_count)))
+                          fluid_steps_per_s=sim.fluid.size / per_step, rebuilds=rebuilds, bare=bare,
+                          steps=sim.step_count - steps, production=sim.fluid.size * steps / (t4 - t3))))
 
 
 def spawn(case, sets, steps, warmup, threads, cache_dir=None):
@@ -136,16 +145,18 @@ def main():
                 runs = [spawn(case, sets + [f"numerics.kernel={kernel}"] + INTEGRATORS[integrator], steps, 3, threads)
                         for _ in range(reps)]
                 med = statistics.median(r["fluid_steps_per_s"] for r in runs)
+                prod = statistics.median(r["production"] for r in runs)
                 r0 = runs[0]
                 ratio = statistics.median(r["fluid_steps_per_s"] / r["bare"] for r in runs)
                 bare = statistics.median(r["bare"] for r in runs)
                 rows.append(dict(scene=label, integrator=integrator, kernel=kernel, threads=threads, fluid=r0["fluid"],
                                  ratio=ratio, bare=bare, rebuilds=r0["rebuilds"] / r0["steps"],
                                  particles=r0["particles"], pairs=r0["pairs"], steps=steps,
-                                 median=med, lo=min(r["fluid_steps_per_s"] for r in runs),
+                                 median=med, production=prod, lo=min(r["fluid_steps_per_s"] for r in runs),
                                  hi=max(r["fluid_steps_per_s"] for r in runs)))
                 print(f"{label:16s} {integrator:9s} {kernel:9s} {threads} thr: {med / 1e6:.3f} M fluid-particle steps/s "
-                      f"({med / threads / 1e6:.3f} per core), {ratio:.2f} of the bare pair loop", flush=True)
+                      f"({med / threads / 1e6:.3f} per core), {ratio:.2f} of the bare pair loop; "
+                      f"production-like {prod / 1e6:.3f}", flush=True)
     # compile time: cold (empty cache) and cached, cavity2d at its default resolution
     comp = {}
     with tempfile.TemporaryDirectory() as cache:
@@ -169,29 +180,32 @@ def write(rows, comp, argv):
              "(`kdk`, with the summation density) one. Rebuilds per step: the neighbour-list rebuilds over the "
              "set-up, warm-up and timed steps (the cavity starts from rest and moves little in so few steps; "
              "the Taylor-Green vortex moves at its full speed from the start, as a production run does).", "",
+             "The production-like column times as many steps again in the same process with a neighbour-list "
+             "rebuild (migration, reordering, ghosts, lists) forced every 4.5 steps, the rate at which a "
+             "production run of the cavity rebuilds at its velocity maximum (issue 13).", "",
              "The peer column times, in the same process, a bare thermal pair loop over cell lists (scan the "
              "neighbour cells, test distances, add the Cleary-Monaghan dT/dt term), in particle evaluations per "
              "second; the ratio of the two is "
-             "what the machine's speed of the moment does not change. The issue's target, 0.4 M fluid-particle "
-             "steps/s per core in 2D with the quintic kernel against a bare loop of about 1.3 M evaluations/s, is a "
-             "ratio of 0.31.", "",
-             "| scene | integrator | kernel | threads | fluid particles | all particles | neighbour pairs | rebuilds per step | M fluid-particle steps/s (min-max) | per core | bare pair loop, M evals/s | steps/s over bare loop |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "what the machine's speed of the moment does not change. Issue 13 asks for steps per second within "
+             "2x of a bare pair loop, a ratio of at least 0.5.", "",
+             "| scene | integrator | kernel | threads | fluid particles | all particles | neighbour pairs | rebuilds per step | M fluid-particle steps/s (min-max) | per core | production-like, M/s | bare pair loop, M evals/s | steps/s over bare loop |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['scene']} | {r['integrator']} | {r['kernel']} | {r['threads']} | {r['fluid']} | {r['particles']} "
                      f"| {r['pairs']} | {r['rebuilds']:.2f} "
                      f"| {r['median'] / 1e6:.3f} ({r['lo'] / 1e6:.3f}-{r['hi'] / 1e6:.3f}) | {r['median'] / r['threads'] / 1e6:.3f} "
+                     f"| {r['production'] / 1e6:.3f} "
                      f"| {r['bare'] / 1e6:.2f} | {r['ratio']:.2f} |")
     lines += [""]
     for scene, target in (("cavity2d", 0.8), ("cavity3d", 0.15)):   # issue 13's targets, per core
         for integrator in INTEGRATORS:
             ref = next(r for r in rows if r["scene"].startswith(scene) and r["kernel"] == "quintic"
                        and r["threads"] == 1 and r["integrator"] == integrator)
-            per_core = ref["median"] / 1e6
+            per_core = ref["production"] / 1e6
             verdict = "met" if per_core >= target else f"short by {100 * (1 - per_core / target):.0f}%"
             lines.append(f"- Against issue 13's target for {scene}, quintic, one core, {integrator}: {per_core:.3f} M "
-                         f"fluid-particle steps/s ({ref['ratio']:.2f} of the bare pair loop); target {target} M/s: "
-                         f"{verdict}.")
+                         f"fluid-particle steps/s production-like ({ref['median'] / 1e6:.3f} without rebuilds, "
+                         f"{ref['ratio']:.2f} of the bare pair loop); target {target} M/s: {verdict}.")
     lines += [""]
     lines += ["", "numba compile (first run, empty cache) and cache load, cavity2d: "
               f"**{comp['cold']:.1f} s cold, {comp['cached']:.1f} s cached** (process start, imports, set-up and the "

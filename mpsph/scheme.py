@@ -62,12 +62,13 @@ Parts = namedtuple("Parts", "x v vw wn wd kind tbc Tw T rho p V m phase gc curv"
 Pairs = namedtuple("Pairs", "start nbr h s r2max")
 # the model's constants: per-phase tables (indexed by the phase label), the body forces, the
 # ambient phase's rho0 and P0 (the wall EOS), the background pressure of the momentum equation,
-# the surface tension and the stage constants above; then its form, what the loops compile for:
-# the dimension, the kernel id, the viscosity and curvature forms and the switches (summation
-# density, flow, energy, bi-phase), each a `static` value
+# the surface tension, the stage constants above and whether the density is the summation one (a
+# test per particle, not per pair); then its form, what the loops compile for: the dimension, the
+# kernel id, the viscosity and curvature forms and the switches (flow, energy, bi-phase), each a
+# `static` value
 Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph gravity buoyancy T_ref rho0 P0 pb "
-                            "sigma0 sigma_T sharpness ratio_cap threshold "
-                            "dim kernel visc_form curv_form summation flow energy biphase")
+                            "sigma0 sigma_T sharpness ratio_cap threshold summation "
+                            "dim kernel visc_form curv_form flow energy biphase")
 # outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
 # grad T and the averaged curvature (owned-only arrays)
 Owned = namedtuple("Owned", "drho dv dT dshift gT curv")
@@ -86,7 +87,7 @@ def model_of(case):
         sigma0=float(case.sigma0), sigma_T=float(case.sigma_T),
         sharpness=float(case.sharpness), ratio_cap=WALL_RATIO_CAP, threshold=CURVATURE_THRESHOLD / case.h,
         dim=static(case.dim), kernel=static(case.kernel_id), visc_form=static(VISCOSITY_FORMS[nm.viscosity]),
-        curv_form=static(CURVATURE_FORMS[nm.curvature]), summation=static(nm.density == "summation"),
+        curv_form=static(CURVATURE_FORMS[nm.curvature]), summation=nm.density == "summation",
         flow=static(case.do_flow), energy=static(case.do_energy), biphase=static(case.biphase))
 
 
@@ -142,7 +143,7 @@ def number_density_at(i, P, L, M):
     for k in range(L.start[i], L.start[i + 1]):
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, L.nbr[k], d)
         acc += kw(kid, math.sqrt(rr) * hinv, L.s)
-    rhoi = P.m[i] * acc if value(M.summation) else P.rho[i]
+    rhoi = P.m[i] * acc if M.summation else P.rho[i]
     ph = P.phase[i]
     return 1.0 / acc, rhoi, eos(rhoi, M.rho0_ph[ph], M.P0_ph[ph])
 
