@@ -128,22 +128,29 @@ class Halo:
 
     # -- field updates ---------------------------------------------------------------------
     def update(self, particles, names):
-        """Refresh the ghost copies of the named fields from their owners."""
+        """Refresh the ghost copies of the named fields from their owners; this rank's own
+        periodic images are copied in place, without packing."""
         p = particles
         if not self.partners:
             return
+        others = [r for r in self.partners if r != self.rank]
         send = {r: p.pack(self.send_idx[r], names, shift=self.send_shift[r] if "x" in names else None)
-                for r in self.partners}
+                for r in others}
         cols, ncol = p.columns(names)
         t0 = time.perf_counter()
-        got = exchange(self.comm, self.partners, send, ncol, counts=self.recv_count)
+        got = exchange(self.comm, others, send, ncol, counts=self.recv_count)
         self.comm_time += time.perf_counter() - t0
-        self.messages += sum(1 for r in self.partners if r != self.rank and len(send[r]))
+        self.messages += sum(1 for r in others if len(send[r]))
         start = p.n_own
         for r in self.partners:
-            blk = got[r]
-            k = len(blk)
-            if k:
+            k = self.recv_count[r]
+            if k and r == self.rank:
+                idx = self.send_idx[r]
+                for name, _, _ in cols:
+                    a = getattr(p, name)
+                    a[start:start + k] = a[idx] + self.send_shift[r] if name == "x" else a[idx]
+            elif k:
+                blk = got[r]
                 for name, c, w in cols:
                     a = getattr(p, name)
                     a[start:start + k] = blk[:, c] if w == 1 else blk[:, c:c + w]

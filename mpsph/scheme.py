@@ -18,7 +18,7 @@ neighbours, the same function for the CPU and (issue 16) the GPU, compiled to PT
 tests/test_ptx.py.  Bodies take scalars and arrays only, bundled by name: P the particle arrays
 (`Parts`), L the neighbour lists and the kernel (`Pairs`), M the model's constants (`Model`), O
 the owned-only outputs (`Owned`); they allocate nothing.  The CPU loop of a stage,
-`<stage>(items, P, L, M[, O])`, runs the body over `items` (the particles it updates) in
+`<stage>(items, P, L, M, O)`, runs the body over `items` (the particles it updates) in
 parallel.  Sums over j run in the neighbour list's canonical order and never use fastmath, so
 they are bitwise reproducible on any rank count.  One definition serves 2D and 3D: vectors are
 carried as three scalars, the third zero in 2D.  The loops compile once per form of the model
@@ -72,6 +72,16 @@ Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph gravity buoyancy
 # outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
 # grad T and the averaged curvature (owned-only arrays)
 Owned = namedtuple("Owned", "drho dv dT dshift gT curv")
+
+
+# the fields of Model that are `static` (the form); a stage's loop compiles for those it reads
+STATICS = ("dim", "kernel", "visc_form", "curv_form", "flow", "energy", "biphase")
+
+
+def restricted(M, form):
+    """M with the statics outside `form` set to 0: a stage's loop given it compiles once for all
+    the models that agree on the statics it reads (mpsph.stages declares them)."""
+    return M._replace(**{k: static(0) for k in STATICS if k not in form})
 
 
 def model_of(case):
@@ -149,7 +159,7 @@ def number_density_at(i, P, L, M):
 
 
 @njit(parallel=True, cache=True)
-def number_density(items, P, L, M):
+def number_density(items, P, L, M, O):
     V, rho, p = P.V, P.rho, P.p
     for k in prange(items.shape[0]):
         i = items[k]
@@ -236,7 +246,7 @@ def walls_at(i, P, L, M):
 
 
 @njit(parallel=True, cache=True)
-def walls(items, P, L, M):
+def walls(items, P, L, M, O):
     p, v, T, rho, V = P.p, P.v, P.T, P.rho, P.V
     d = value(M.dim)
     for k in prange(items.shape[0]):
@@ -376,7 +386,7 @@ def curvature_at(i, P, L, M):
 
 
 @njit(parallel=True, cache=True)
-def curvature(items, P, L, M):
+def curvature(items, P, L, M, O):
     curv = P.curv
     for k in prange(items.shape[0]):
         i = items[k]

@@ -88,6 +88,7 @@ class Simulation:
         # what each stage declares it reads and writes
         self.model = scheme.model_of(case)
         self.stages = stages.for_case(case)
+        self.stage_models = {st.form: scheme.restricted(self.model, st.form) for st in self.stages}
         self.halo_plan = stages.halo_plan(self.stages)
         self.rate_stages = [st for st in self.stages if not st.derived]   # when the derived fields are current
         self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
@@ -199,8 +200,9 @@ class Simulation:
         derived stages run only when the state or the neighbour lists changed since they last
         ran (so a refresh for a measure or an output costs the next evaluation nothing); with
         `derived_only`, they alone, and the ghosts of every field they leave stale that the rates
-        would read."""
-        P, L, M, O = self.bundles()
+        would read.  Each stage takes the model restricted to the statics it reads, so that its
+        loop compiles once for every case that agrees on those (scheme.restricted)."""
+        P, L, _, O = self.bundles()
         items = {"fluid": self.fluid, "walls": self.walls}
         if self.derived_current:
             todo = () if derived_only else zip(self.rate_stages, self.rate_plan)
@@ -211,7 +213,7 @@ class Simulation:
                 self.halo.update(self.p, update)
             if derived_only and not st.derived:
                 break
-            st.run(items[st.items], P, L, M, O)
+            st.run(items[st.items], P, L, self.stage_models[st.form], O)
         self.derived_current = True
         self.have_rates = self.have_rates or not derived_only
 

@@ -23,6 +23,7 @@ class Stage(NamedTuple):
     items: str             # "fluid" or "walls": the owned particles it updates
     reads: tuple           # fields read at neighbours (their ghosts must be current)
     writes: tuple          # particle fields written on the owned particles
+    form: tuple            # the statics of the model its loop reads (scheme.STATICS): it compiles for these
     derived: bool = True   # a stage of the derived fields (V, p, the walls, the interface), before the rates
 
 
@@ -31,28 +32,26 @@ def _keep_average(items, P, L, M, O):
     P.curv[: O.curv.shape[0]] = O.curv
 
 
-def _without_owned(kernel):
-    return lambda items, P, L, M, O: kernel(items, P, L, M)
-
-
 def for_case(case):
     """The stages of an evaluation of `case`, in order."""
     nm = case.model.numerics
-    out = [Stage("number density", _without_owned(scheme.number_density), "fluid", ("x",),
-                 ("V", "p", "rho") if nm.density == "summation" else ("V", "p")),
-           Stage("walls", _without_owned(scheme.walls), "walls", ("x", "kind", "T", "p", "rho", "v"),
-                 ("p", "v", "T", "rho", "V"))]
+    geometric = ("dim", "kernel")
+    out = [Stage("number density", scheme.number_density, "fluid", ("x",),
+                 ("V", "p", "rho") if nm.density == "summation" else ("V", "p"), geometric),
+           Stage("walls", scheme.walls, "walls", ("x", "kind", "T", "p", "rho", "v"), ("p", "v", "T", "rho", "V"),
+                 geometric + ("flow", "energy"))]
     if case.biphase:
-        out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "kind", "phase", "rho", "V", "T"), ("gc",)),
-                Stage("curvature", _without_owned(scheme.curvature), "fluid", ("x", "kind", "phase", "V", "gc"),
-                      ("curv",))]
+        out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "kind", "phase", "rho", "V", "T"), ("gc",),
+                      geometric + ("energy",)),
+                Stage("curvature", scheme.curvature, "fluid", ("x", "kind", "phase", "V", "gc"), ("curv",),
+                      geometric + ("curv_form",))]
         for k in range(nm.curvature_passes):   # each pass averages the last one's curvature
             if k:
-                out.append(Stage("curvature pass", _keep_average, "fluid", (), ("curv",)))
+                out.append(Stage("curvature pass", _keep_average, "fluid", (), ("curv",), ()))
             out.append(Stage("curvature average", scheme.smooth_curvature, "fluid",
-                             ("x", "kind", "phase", "V", "gc", "curv"), ()))
+                             ("x", "kind", "phase", "V", "gc", "curv"), (), geometric))
     out.append(Stage("rates", scheme.rates, "fluid", ("x", "v", "vw", "kind", "phase", "rho", "p", "T", "V"), (),
-                     derived=False))
+                     geometric + ("visc_form", "flow", "energy", "biphase"), derived=False))
     return out
 
 

@@ -5,13 +5,14 @@ afresh, since a loop loaded from numba's cache keeps no IR, and serially, which 
 third of the time and specialises alike): were the switches runtime values, every form would
 compile to one function and the counts would be equal, as they were before the loops were
 specialised."""
+import inspect
 import re
 
 import numba
 import pytest
 
 from conftest import CASES
-from mpsph import scheme
+from mpsph import scheme, stages
 from mpsph.case import load
 from mpsph.solver import Simulation
 
@@ -36,7 +37,7 @@ def multiplications():
         P, L, M, O = sim.bundles()
         for loop in loops:
             items = sim.walls if loop == "walls" else sim.fluid
-            args = (items, P, L, M, O) if loop == "rates" else (items, P, L, M)
+            args = (items, P, L, M, O)
             fn = numba.njit(getattr(scheme, loop).py_func)
             sig = tuple(numba.typeof(a) for a in args)
             fn.compile(sig)
@@ -54,3 +55,24 @@ def test_each_switch_removes_its_arithmetic(multiplications):
 def test_2d_loops_carry_no_third_component(multiplications):
     m = multiplications
     assert m["cavity2d", "number_density"] < m["cavity3d", "number_density"]
+
+
+def _statics_read(fn):
+    """The statics of the model (scheme.STATICS) that a compiled function's source reads."""
+    src = inspect.getsource(fn.py_func)
+    return set(re.findall(r"value\(M\.(\w+)\)", src)) & set(scheme.STATICS)
+
+
+def test_every_stage_declares_the_statics_its_loop_reads(case_path):
+    """A stage's loop is given the model with the statics outside its declared form set to 0
+    (scheme.restricted), so one it reads undeclared would silently take the wrong branch: the
+    loop and its particle body may read only the declared ones.  The walls' set shows the scan
+    finds what it looks for."""
+    found = {}
+    for st in stages.for_case(load(case_path("droplet2d"))):
+        if not hasattr(st.run, "py_func"):     # a Python step between loops (the curvature pass)
+            continue
+        body = getattr(scheme, st.run.__name__ + "_at")
+        found[st.name] = _statics_read(st.run) | _statics_read(body)
+        assert found[st.name] <= set(st.form), (st.name, found[st.name], st.form)
+    assert found["walls"] == {"dim", "kernel", "flow", "energy"}
