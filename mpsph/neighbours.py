@@ -9,6 +9,7 @@ the same order, which makes N-rank sums bitwise equal to 1-rank sums.
 import numpy as np
 from numba import njit, prange
 
+from .particles import FLUID
 from .static import static, value
 
 
@@ -66,19 +67,22 @@ def _cell_coords(x, origin, cell, dims):
 
 
 @njit(parallel=True, cache=True)
-def _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, fill, dim):
+def _pairs(x, kind, n_own, cc, lo, ldims, xs, order, cstart, xs_f, order_f, cstart_f, r2, start, nbr, fill, dim):
     """Count (fill=False, into start[i + 1]) or list (fill=True) the neighbours of each owned particle.
 
-    xs holds the positions sorted by (cell, gid) and order maps a sorted slot back to its local
-    index: the three cells of a row along x are one contiguous run of candidates.  A wall
-    particle lists fluid neighbours only (kinds: kind by sorted slot), all its stages need.  `dim`:
-    the dimension, static (mpsph.static)."""
+    xs holds the positions sorted by (cell, gid), order maps a sorted slot back to its local
+    index and cstart[c] is the first slot of cell c: the three cells of a row along x are one
+    contiguous run of candidates.  A wall particle lists fluid neighbours only, all its stages
+    need, so it scans the same arrays of the fluid alone (xs_f, order_f, cstart_f), which hold
+    them in the same order, and skips the other wall particles around it.  `dim`: the
+    dimension, static (mpsph.static)."""
     d = value(dim)
     nz = 3 if ldims[2] > 1 else 1
     oz = 1 if ldims[2] > 1 else 0
     for i in prange(n_own):
         k = start[i] if fill else 0
-        wall = kind[i] != 0
+        wall = kind[i] != FLUID
+        cand, slot, first = (xs_f, order_f, cstart_f) if wall else (xs, order, cstart)
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2] if d > 2 else 0.0
@@ -96,13 +100,13 @@ def _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, n
                 if cy < 0 or cy >= ldims[1]:
                     continue
                 row = ldims[0] * (cy + ldims[1] * cz)
-                for t in range(cstart[row + x_first], cstart[row + x_last + 1]):
-                    u0 = xs[t, 0] - xi0
-                    u1 = xs[t, 1] - xi1
-                    u2 = (xs[t, 2] - xi2) if d > 2 else 0.0
+                for t in range(first[row + x_first], first[row + x_last + 1]):
+                    u0 = cand[t, 0] - xi0
+                    u1 = cand[t, 1] - xi1
+                    u2 = (cand[t, 2] - xi2) if d > 2 else 0.0
                     rr = u0 * u0 + u1 * u1 + u2 * u2
-                    if rr < r2 and not (wall and kinds[t] != 0):
-                        j = order[t]
+                    if rr < r2:
+                        j = slot[t]
                         if j == i:
                             continue
                         if fill:
@@ -123,17 +127,19 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     local = (cc[:, 0] - lo[0]) + ldims[0] * ((cc[:, 1] - lo[1]) + ldims[1] * (cc[:, 2] - lo[2]))
     # sort by (cell, gid): the local linear index orders cells as the global one does
     order = np.lexsort((gid, local)).astype(np.int64)
-    ncell = int(np.prod(ldims))
-    cstart = np.searchsorted(local[order], np.arange(ncell + 1), side="left").astype(np.int64)
-    xs = np.ascontiguousarray(x[order])
+    cells = np.arange(int(np.prod(ldims)) + 1)
+    fluid = kind[order] == FLUID
+    order_f = order[fluid]
+    cstart = np.searchsorted(local[order], cells, side="left").astype(np.int64)
+    cstart_f = np.searchsorted(local[order_f], cells, side="left").astype(np.int64)
+    sorted_cells = (np.ascontiguousarray(x[order]), order, cstart, np.ascontiguousarray(x[order_f]), order_f, cstart_f)
     r2 = radius * radius
     start = np.zeros(n_own + 1, dtype=np.int64)
-    kinds = np.ascontiguousarray(kind[order])
     dim = static(x.shape[1])
-    _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, start, False, dim)
+    _pairs(x, kind, n_own, cc, lo, ldims, *sorted_cells, r2, start, start, False, dim)
     np.cumsum(start, out=start)
     nbr = np.empty(start[-1], dtype=np.int32)   # local indices: half the memory traffic of int64
-    _pairs(x, xs, order, kind, kinds, n_own, cc, lo, ldims, cstart, r2, start, nbr, True, dim)
+    _pairs(x, kind, n_own, cc, lo, ldims, *sorted_cells, r2, start, nbr, True, dim)
     return NeighbourList(start, nbr)
 
 
