@@ -1,6 +1,6 @@
 """The time integrators side by side (issue 13): the midpoint predictor-corrector with the
-continuity equation (the default), the same with the summation density, and kick-drift-kick
-(one evaluation a step; summation density), on Taylor-Green, the cavity at Ra 1e4 and 1e5, the
+continuity equation (the default) and with the summation density, and kick-drift-kick (one
+evaluation a step) with each density, on Taylor-Green, the cavity at Ra 1e4 and 1e5, the
 static, the oscillating and the migrating drop: accuracy, cost, and the largest stable step.
 
     .venv/bin/python benchmarks/integrators.py                 # run everything, write the report
@@ -35,8 +35,12 @@ PLOT = ROOT / "docs" / "performance" / "integrators.png"
 METHODS = {  # name -> settings, evaluations of the stages per step
     "midpoint, continuity": ([], 2),
     "midpoint, summation": (["numerics.density=summation"], 2),
+    "kdk, continuity": (["numerics.integrator=kdk"], 1),
     "kdk, summation": (["numerics.integrator=kdk", "numerics.density=summation"], 1),
 }
+# each kdk method and the midpoint method with the same density
+KDK = {"kdk, continuity": "midpoint, continuity", "kdk, summation": "midpoint, summation"}
+DEFAULT = "midpoint, continuity"
 # dt factors scaled together by s in the stability sweep (numerics' defaults times s)
 FACTORS = {"cfl": 0.25, "viscous_number": 0.125, "diffusion_number": 0.125, "force_number": 0.25,
            "capillary_number": 0.25}
@@ -137,12 +141,13 @@ def report():
     recs = data["records"]
     base = {(r["scene"], r["method"]): r for r in recs if r["scale"] == 1.0}
     lines = ["# Time integrators: accuracy, cost and the largest stable step", "",
-             "Regenerate: `.venv/bin/python benchmarks/integrators.py` (runs, about 25 minutes on 2 cores), or "
+             "Regenerate: `.venv/bin/python benchmarks/integrators.py` (runs, about 35 minutes on 2 cores), or "
              "`--report-only` from the kept summaries (`docs/performance/data/integrators.json`).", "",
              f"Machine: {data['machine']}; every run one thread, two runs at a time. Methods: the midpoint "
              "predictor-corrector (two evaluations of every stage a step) with the continuity equation, the "
-             "default; the same with the summation density; kick-drift-kick (`numerics.integrator = \"kdk\"`, one "
-             "evaluation a step), which needs the summation density.", "",
+             "default, and with the summation density; kick-drift-kick (`numerics.integrator = \"kdk\"`, one "
+             "evaluation a step) with each density (with the continuity equation it adds a pass of eq. (1) alone, "
+             "at the half-step velocity before the drift).", "",
              "## Accuracy and cost at the default time step", "",
              "| scene | quantity (against) | method | error | steps | wall s | wall / default's |",
              "|---|---|---|---|---|---|---|"]
@@ -158,27 +163,32 @@ def report():
             lines.append(f"| {scene} | {quantity} ({against}) | {method} | {100 * e:+.2f}% | {r['steps']} | "
                          f"{r['wall_time_s']:.1f} | {ratio:.2f} |")
     lines += ["", "## Does kick-drift-kick hold its accuracy?", "",
-              f"It holds in a scene when the size of its error is at most the default's plus {HOLDS_PP} "
-              "percentage points. Against the midpoint rule with the same (summation) density the comparison is "
-              "of the integrators alone; against the default it includes the change of density.", "",
-              "| scene | kdk against midpoint, summation | kdk against the default | wall time, kdk / default |",
-              "|---|---|---|---|"]
-    verdicts = []
+              f"It holds in a scene when the size of its error is at most the other method's plus {HOLDS_PP} "
+              "percentage points. Against the midpoint rule with the same density the comparison is of the "
+              "integrators alone; against the default it includes the change of density, if any.", "",
+              "| scene | " + " | ".join(f"{k} against {m}" for k, m in KDK.items() if m != DEFAULT)
+              + " | " + " | ".join(f"{k} against the default" for k in KDK) + " | "
+              + " | ".join(f"wall time, {k} / default" for k in KDK) + " |",
+              "|---|" + "---|" * (3 * len(KDK) - 1)]
+    verdicts = {k: [] for k in KDK}
     for scene, (_, _, _, err, _) in SCENES.items():
-        k, m, d = (base.get((scene, x)) for x in ("kdk, summation", "midpoint, summation", "midpoint, continuity"))
-        if not all(r and r["exit"] == 0 for r in (k, m, d)):
+        runs = {x: base.get((scene, x)) for x in METHODS}
+        if not all(r and r["exit"] == 0 for r in runs.values()):
             continue
-        ek, em, ed = (abs(100 * err(r["summary"])) for r in (k, m, d))
-        holds = ek <= ed + HOLDS_PP
-        verdicts.append(holds)
-        lines.append(f"| {scene} | {ek:.2f}% against {em:.2f}%: {'holds' if ek <= em + HOLDS_PP else 'does not hold'} | "
-                     f"{ek:.2f}% against {ed:.2f}%: {'holds' if holds else 'does not hold'} | "
-                     f"{k['wall_time_s'] / d['wall_time_s']:.2f} |")
-    lines += ["", ("kdk holds against the default in every scene: it can be the default." if all(verdicts) else
-                   f"kdk does not hold against the default in {verdicts.count(False)} of {len(verdicts)} scenes, so "
-                   "the midpoint rule with the continuity equation stays the default; where kdk holds, "
-                   "`numerics.integrator = \"kdk\"` with `numerics.density = \"summation\"` gives the same accuracy "
-                   "or better for about half the wall time.")]
+        e = {x: abs(100 * err(r["summary"])) for x, r in runs.items()}
+
+        def verdict(a, b):
+            return f"{e[a]:.2f}% against {e[b]:.2f}%: {'holds' if e[a] <= e[b] + HOLDS_PP else 'does not hold'}"
+        for k in KDK:
+            verdicts[k].append(e[k] <= e[DEFAULT] + HOLDS_PP)
+        lines.append(f"| {scene} | " + " | ".join(verdict(k, m) for k, m in KDK.items() if m != DEFAULT) + " | "
+                     + " | ".join(verdict(k, DEFAULT) for k in KDK) + " | "
+                     + " | ".join(f"{runs[k]['wall_time_s'] / runs[DEFAULT]['wall_time_s']:.2f}" for k in KDK) + " |")
+    lines.append("")
+    for k, v in verdicts.items():
+        lines.append(f"- {k} holds against the default in every scene." if all(v) else
+                     f"- {k} does not hold against the default in {v.count(False)} of {len(v)} scenes.")
+    lines += ["", "A method becomes the default only where it holds in every scene (issue 13)."]
     lines += ["", "## The largest stable step", "",
               "Every dt factor (" + ", ".join(f"`{k}` {v}" for k, v in FACTORS.items()) + ") times s; a run is "
               "stable when it reaches its end time (the shorter end times of the sweep: "
@@ -216,7 +226,7 @@ def _plot(base):
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(2, 3, figsize=(12, 7))
     for ax, (scene, (_, _, quantity, err, _)) in zip(axes.ravel(), SCENES.items()):
-        for method, marker in zip(METHODS, "osD"):
+        for method, marker in zip(METHODS, "osD^"):
             r = base.get((scene, method))
             if r is not None and r["exit"] == 0:
                 ax.plot(r["wall_time_s"], abs(100 * err(r["summary"])), marker, ms=8, label=method)

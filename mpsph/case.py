@@ -130,7 +130,7 @@ class Numerics(_Strict):
     density: Literal["continuity", "summation"] = Field("continuity", description="density from eq. (1) or from m sum W")
     integrator: Literal["midpoint", "kdk"] = Field(
         "midpoint", description="time integrator: the midpoint predictor-corrector (two evaluations a step), or "
-                                "kick-drift-kick (one; needs density = 'summation')")
+                                "kick-drift-kick (one, and with density = 'continuity' a pass of eq. (1) alone)")
     cfl: float = Field(0.25, gt=0, le=1.0, description="acoustic CFL number: dt <= cfl h / (c + |v|max)")
     viscous_number: float = Field(0.125, gt=0, le=1.0, description="viscous dt limit: dt <= viscous_number h^2 / nu_max")
     diffusion_number: float = Field(0.125, gt=0, le=1.0, description="thermal dt limit: dt <= diffusion_number h^2 / alpha_max")
@@ -220,10 +220,6 @@ class CaseModel(_Strict):
                     raise ValueError(f"boundary.{name}.velocity: needs {d} entries")
                 if face.type == "symmetry" and (face.velocity is not None or face.temperature != "adiabatic"):
                     raise ValueError(f"boundary.{name}: a symmetry face has no velocity or temperature")
-        if self.numerics.integrator == "kdk" and self.numerics.density != "summation":
-            # the continuity equation would need its rate at the half-step velocity, which one
-            # evaluation per step does not give (a forward-Euler coupling of density and velocity)
-            raise ValueError("numerics.integrator = 'kdk' needs numerics.density = 'summation'")
         scene = SCENES[self.physics.flow]
         biphase = ", ".join(f"'{s.flow}'" for s in SCENES.values() if s.biphase)
         for f in self.output.fields:

@@ -43,10 +43,14 @@ class Midpoint:
 class KickDriftKick:
     """One evaluation a step (Adami, Hu & Adams 2013): half a kick of v and T with the rates of
     the last evaluation, a drift of the positions with the half-step velocity (and the
-    transport shift), the rates at the new positions, the second half kick.  The density is
-    the summation density of the positions (the case refuses 'kdk' with the continuity
-    equation).  The rates of a step's evaluation start the next one; they travel with the
-    particles and are checkpointed, so a restart continues bitwise."""
+    transport shift), the rates at the new positions, the second half kick.  With the
+    continuity equation the density takes its whole step between the kicks, with the rate of
+    the half-step velocity at the old positions (Solver.density_rate, one pass of eq. 1 alone):
+    density and velocity then advance each other as Stormer-Verlet does, which keeps sound
+    waves undamped and unamplified.  (With the rate of the evaluation before, they would
+    advance as forward Euler does, which amplifies them.)  The rates of a step's evaluation
+    start the next one; they travel with the particles and are checkpointed, so a restart
+    continues bitwise."""
 
     carries_rates = True
 
@@ -58,18 +62,23 @@ class KickDriftKick:
         h = 0.5 * dt
         if c.do_flow:
             p.v[f] += h * p.dv[f]
+        if c.do_energy:
+            p.T[f] += h * p.dT[f]
+        sim.state_changed(moved=False)
+        if c.do_flow:
+            if not sim.model.summation:
+                sim.density_rate()
+                p.rho[f] += dt * p.drho[f]
             p.x[f] += dt * p.v[f]
             if sim.transport:
                 p.x[f] += (h * dt * sim.pb_shift) * p.dshift[f]
-        if c.do_energy:
-            p.T[f] += h * p.dT[f]
-        sim.state_changed()
+            sim.state_changed()
         sim.evaluate()
         if c.do_flow:
             p.v[f] += h * p.dv[f]
         if c.do_energy:
             p.T[f] += h * p.dT[f]
-        sim.state_changed()
+        sim.state_changed(moved=False)
         return dt
 
 

@@ -457,6 +457,59 @@ def trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m10
     return t / det
 
 
+# -- the continuity equation (eq. 1), in stage D and as the integrator's own pass ------------
+@njit(inline="always", cache=True)
+def gradient_factors(kid, rr, hinv, s, eps2):
+    """(1/r) dW/dr, so that grad_i W_ij = f (x_i - x_j), and f r^2 / (r^2 + eps^2), from one
+    division."""
+    r = math.sqrt(rr)
+    g = dwdq(kid, r * hinv, s)
+    inv = hinv / (r * (rr + eps2))
+    return g * (rr + eps2) * inv, g * rr * inv
+
+
+@njit(inline="always", cache=True)
+def continuity_term(P, j, vi0, vi1, vi2, u0, u1, u2, d0, d1, d2, fij, d):
+    """Neighbour j's share of sum_j V_j (v_i - v_j) . grad_i W_ij, u = v_i - v_j; a wall
+    particle enters at its own velocity, not at the extrapolated one of the no-slip condition."""
+    if P.kind[j] != FLUID:
+        u0 = vi0 - P.vw[j, 0]
+        u1 = vi1 - P.vw[j, 1]
+        u2 = vi2 - comp(P.vw, j, 2, d)
+    return P.V[j] * (u0 * d0 + u1 * d1 + u2 * d2) * fij
+
+
+@njit(inline="always", cache=True)
+def continuity_at(i, P, L, M):
+    """d(rho_i)/dt = rho_i sum_j V_j (v_i - v_j) . grad_i W_ij (eq. 1) alone, at the positions,
+    velocities and volumes held: the kick-drift-kick integrator takes it at the half-step
+    velocity before the drift (mpsph.integrator)."""
+    x, v = P.x, P.v
+    d, kid = value(M.dim), value(M.kernel)
+    hinv = 1.0 / L.h
+    eps2 = 1e-4 * L.h * L.h
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
+    vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2, d)
+    acc = 0.0
+    for k in range(L.start[i], L.start[i + 1]):
+        j = L.nbr[k]
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
+        if rr >= L.r2max:
+            continue
+        fij, fs = gradient_factors(kid, rr, hinv, L.s, eps2)
+        acc += continuity_term(P, j, vi0, vi1, vi2, vi0 - v[j, 0], vi1 - v[j, 1], vi2 - comp(v, j, 2, d),
+                               d0, d1, d2, fij, d)
+    return P.rho[i] * acc
+
+
+@njit(parallel=True, cache=True)
+def continuity(items, P, L, M, O):
+    drho = O.drho
+    for k in prange(items.shape[0]):
+        i = items[k]
+        drho[i] = continuity_at(i, P, L, M)
+
+
 # -- stage D -------------------------------------------------------------------------------
 @njit(inline="always", cache=True)
 def rates_at(i, P, L, M, O):
@@ -476,7 +529,7 @@ def rates_at(i, P, L, M, O):
     dx = 1/30, against 0.3%).
     """
     kind, phase = P.kind, P.phase
-    x, v, vw, rho, p, T, V = P.x, P.v, P.vw, P.rho, P.p, P.T, P.V
+    x, v, rho, p, T, V = P.x, P.v, P.rho, P.p, P.T, P.V
     mu_ph, kappa_ph = M.mu_ph, M.kappa_ph
     gravity, buoyancy = M.gravity, M.buoyancy
     do_flow, do_energy, biphase, pb = value(M.flow) > 0, value(M.energy) > 0, value(M.biphase) > 0, M.pb
@@ -510,11 +563,7 @@ def rates_at(i, P, L, M, O):
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         if rr >= L.r2max:
             continue
-        r = math.sqrt(rr)
-        g = dwdq(kid, r * hinv, L.s)
-        inv = hinv / (r * (rr + eps2))        # one division serves both factors below
-        fij = g * (rr + eps2) * inv            # (1/r) dW/dr: grad_i W_ij = fij * (x_i - x_j)
-        fs = g * rr * inv                      # fij * r^2 / (r^2 + eps^2)
+        fij, fs = gradient_factors(kid, rr, hinv, L.s, eps2)
         vt = Vi2 + V[j] * V[j]
         cross = biphase and phase[j] != phi and kind[j] == FLUID
         vij = visc
@@ -529,13 +578,7 @@ def rates_at(i, P, L, M, O):
             u0 = vi0 - v[j, 0]
             u1 = vi1 - v[j, 1]
             u2 = vi2 - comp(v, j, 2, d)
-            if kind[j] != FLUID:             # continuity sees the wall at its own velocity
-                c0 = vi0 - vw[j, 0]
-                c1 = vi1 - vw[j, 1]
-                c2 = vi2 - comp(vw, j, 2, d)
-            else:
-                c0, c1, c2 = u0, u1, u2
-            acc_rho += V[j] * (c0 * d0 + c1 * d1 + c2 * d2) * fij
+            acc_rho += continuity_term(P, j, vi0, vi1, vi2, u0, u1, u2, d0, d1, d2, fij, d)
             pt = (pi * rho[j] + p[j] * rhoi) / (rhoi + rho[j])
             vf = vt * fij
             if paper:

@@ -92,9 +92,11 @@ class Simulation:
         self.halo_plan = stages.halo_plan(self.stages)
         self.rate_stages = [st for st in self.stages if not st.derived]   # when the derived fields are current
         self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
+        self.continuity_model = scheme.restricted(self.model, stages.CONTINUITY.form)
         self.integrator = integrator.INTEGRATORS[nm.integrator]()
         self.have_rates = False        # the particles carry the rates of an evaluation of this run
         self.derived_current = False   # the derived fields and every ghost are those of the state held
+        self.volumes_current = False   # V and the ghosts' V are those of the positions held
         self.reorder = reorder
         self.t = 0.0
         self.step_count = 0
@@ -172,7 +174,7 @@ class Simulation:
         self.fluid, self.fsel = p.fluid_rows()
         self.walls = np.flatnonzero(p.kind[: p.n_own] != FLUID)
         self.rebuilds += 1
-        self.derived_current = False   # new neighbour lists: the sums are taken again
+        self.derived_current = self.volumes_current = False   # new neighbour lists: the sums are taken again
 
     def _needs_rebuild(self):
         if not self.case.do_flow:
@@ -191,9 +193,11 @@ class Simulation:
         L = scheme.Pairs(nl.start, nl.nbr, c.h, self.sigma, self.r2max)
         return P, L, self.model, scheme.Owned(p.drho, p.dv, p.dT, p.dshift, self.gT, self.curv)
 
-    def state_changed(self):
-        """The integrator wrote the state: the derived fields and the ghosts are out of date."""
+    def state_changed(self, moved=True):
+        """The integrator wrote the state (`moved`: the positions among it): the derived fields
+        and the ghosts are out of date."""
         self.derived_current = False
+        self.volumes_current = self.volumes_current and not moved
 
     def _run(self, derived_only):
         """The stages in order, each after the halo updates its declarations call for.  The
@@ -214,7 +218,7 @@ class Simulation:
             if derived_only and not st.derived:
                 break
             st.run(items[st.items], P, L, self.stage_models[st.form], O)
-        self.derived_current = True
+        self.derived_current = self.volumes_current = True
         self.have_rates = self.have_rates or not derived_only
 
     def refresh(self):
@@ -225,6 +229,19 @@ class Simulation:
     def evaluate(self):
         """The rates of the state held (every stage; the derived ones unless current)."""
         self._run(derived_only=False)
+
+    def density_rate(self):
+        """d(rho)/dt of the owned fluid (into drho) from the continuity equation alone, at the
+        positions, volumes and velocity held.  The volumes are those of the last evaluation when
+        the particles have not moved since, and only the velocity's ghosts are updated; after a
+        rebuild the derived fields are computed again first."""
+        if self.volumes_current:
+            self.halo.update(self.p, ("v",))
+        else:
+            self.state_changed()
+            self.refresh()
+        P, L, _, O = self.bundles()
+        stages.CONTINUITY.run(self.fluid, P, L, self.continuity_model, O)
 
     # -- time step ---------------------------------------------------------------
     def time_step(self):

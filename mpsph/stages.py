@@ -55,6 +55,12 @@ def for_case(case):
     return out
 
 
+# the continuity equation alone: the kick-drift-kick integrator's density rate at the half-step
+# velocity, taken at the positions and volumes of the last evaluation (Solver.density_rate)
+CONTINUITY = Stage("continuity", scheme.continuity, "fluid", ("x", "v", "vw", "kind", "V"), (), ("dim", "kernel"),
+                   derived=False)
+
+
 def halo_plan(stages, stale=STATE):
     """For each stage, the fields whose ghosts are updated just before it (a tuple, maybe empty)."""
     stale = list(stale)

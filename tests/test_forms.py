@@ -69,7 +69,7 @@ def test_every_stage_declares_the_statics_its_loop_reads(case_path):
     loop and its particle body may read only the declared ones.  The walls' set shows the scan
     finds what it looks for."""
     found = {}
-    for st in stages.for_case(load(case_path("droplet2d"))):
+    for st in stages.for_case(load(case_path("droplet2d"))) + [stages.CONTINUITY]:
         if not hasattr(st.run, "py_func"):     # a Python step between loops (the curvature pass)
             continue
         body = getattr(scheme, st.run.__name__ + "_at")

@@ -1,21 +1,42 @@
 """The time integrators (numerics.integrator): the one-evaluation kick-drift-kick against the
-midpoint predictor-corrector on the Taylor-Green vortex, and the case refusing kick-drift-kick
-with the continuity equation.  (Bitwise 2-rank and restart runs of kdk: test_parallel.py and
-test_restart.py.)"""
+midpoint predictor-corrector on the Taylor-Green vortex with each density, and kdk's pass of the
+continuity equation alone against the rates stage's.  (Bitwise 2-rank and restart runs of kdk:
+test_parallel.py and test_restart.py.)"""
 import h5py
 import numpy as np
 import pytest
 
 from conftest import run_cli
 from mpsph.analytic import taylor_green_amplitude, taylor_green_rate
-from mpsph.case import CaseError, load
+from mpsph.case import load
 from mpsph.particles import RATES
 from mpsph.solver import Simulation
 
 
-def test_kdk_needs_the_summation_density(case_path):
-    with pytest.raises(CaseError, match="numerics.integrator = 'kdk' needs numerics.density = 'summation'"):
-        load(case_path("tgv2d"), ["numerics.integrator=kdk"])
+def test_the_density_pass_is_the_continuity_term_of_the_rates(case_path):
+    """kdk with the continuity equation takes d(rho)/dt from a pass of eq. (1) alone
+    (Solver.density_rate): at a state whose rates were just evaluated it must be the rates
+    stage's, to the bit with the volumes of that evaluation, and to roundoff after a rebuild (new
+    ghosts and lists, the derived fields computed again)."""
+    sim = Simulation(load(case_path("cavity2d"), ["geometry.resolution=20", "numerics.integrator=kdk"]))
+    for _ in range(30):
+        sim.step()
+    for rebuild in (False, True):
+        sim.state_changed()
+        sim.evaluate()
+        f, p = sim.fsel, sim.p
+        want = dict(zip(p.gid[f], p.drho[f]))
+        assert np.count_nonzero(p.drho[f]) > 0.9 * len(want)
+        p.drho[f] = np.nan
+        if rebuild:                 # which also reorders the particles in memory
+            sim.rebuild()
+        sim.density_rate()
+        f = sim.fsel
+        got, want = p.drho[f], np.array([want[g] for g in p.gid[f]])
+        if rebuild:     # the new lists order by the cells the neighbours are in now: other roundoff
+            assert np.allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+        else:
+            assert np.array_equal(got, want)
 
 
 def _decay_error(case):
@@ -30,16 +51,18 @@ def _decay_error(case):
 
 
 @pytest.mark.slow
-def test_kdk_decays_the_taylor_green_vortex_as_the_midpoint_rule_does(case_path):
-    """At nx 24 to t = 0.5 (a test's size) both integrators with the summation density decay the
-    vortex 7.2% faster than the analytic rate (the spatial error of so coarse a lattice), and
-    their rates agree within 0.5% (measured: 0.01%): the integrator's own error is small beside
+@pytest.mark.parametrize("density,spatial,agree", [("summation", 0.10, 0.005), ("continuity", 0.20, 0.01)])
+def test_kdk_decays_the_taylor_green_vortex_as_the_midpoint_rule_does(case_path, density, spatial, agree):
+    """At nx 24 to t = 0.5 (a test's size) both integrators with the same density decay the
+    vortex faster than the analytic rate, by the spatial error of so coarse a lattice (measured:
+    7.2% with the summation density, 16.7-17.4% with the continuity equation), and their rates
+    agree within `agree` (measured: 0.01% and 0.7%): the integrator's own error is small beside
     the spatial one.  kdk takes one evaluation a step, midpoint two."""
-    sets = ["geometry.resolution=24", "run.end_time=0.5"]
-    kdk, n_kdk = _decay_error(load(case_path("tgv2d"), sets + ["numerics.integrator=kdk", "numerics.density=summation"]))
-    mid, n_mid = _decay_error(load(case_path("tgv2d"), sets + ["numerics.density=summation"]))
-    assert abs(kdk) < 0.10 and abs(mid) < 0.10, (kdk, mid)
-    assert abs(kdk - mid) < 0.005, (kdk, mid)
+    sets = ["geometry.resolution=24", "run.end_time=0.5", f"numerics.density={density}"]
+    kdk, n_kdk = _decay_error(load(case_path("tgv2d"), sets + ["numerics.integrator=kdk"]))
+    mid, n_mid = _decay_error(load(case_path("tgv2d"), sets))
+    assert abs(kdk) < spatial and abs(mid) < spatial, (kdk, mid)
+    assert abs(kdk - mid) < agree, (kdk, mid)
     assert abs(n_kdk / n_mid - 1) < 0.02      # the same dt limits: the same steps, half the evaluations
 
 

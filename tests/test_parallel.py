@@ -39,15 +39,18 @@ def first_difference(a, b, steps, every):
     return None
 
 
-KDK = ["numerics.integrator=kdk", "numerics.density=summation"]
+KDK = ["numerics.integrator=kdk"]
+SUMMATION = ["numerics.density=summation"]
 SCENES = [("cavity2d", ["geometry.resolution=20"]), ("cavity3d", ["geometry.resolution=10"]),
           ("tgv2d", ["geometry.resolution=24"]), ("laplace2d", ["geometry.resolution=20"]),
           ("droplet2d", ["geometry.resolution=16"]),
           # three passes of the curvature average, each reading the ghosts' last one
           ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"]),
-          # the one-evaluation integrator: rates carried from step to step, through migrations
-          ("cavity2d", ["geometry.resolution=20"] + KDK), ("droplet2d", ["geometry.resolution=16"] + KDK)]
-IDS = [c + ("-kdk" if "numerics.integrator=kdk" in sets else "") for c, sets in SCENES]
+          # the one-evaluation integrator: rates carried from step to step, through migrations; with
+          # the continuity equation its density pass uses the ghosts' volumes of the last evaluation
+          ("cavity2d", ["geometry.resolution=20"] + KDK), ("droplet2d", ["geometry.resolution=16"] + KDK + SUMMATION)]
+IDS = [c + ("-kdk" if "numerics.integrator=kdk" in sets else "") + ("-summation" if SUMMATION[0] in sets else "")
+       for c, sets in SCENES]
 
 
 @pytest.mark.slow

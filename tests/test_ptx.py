@@ -33,6 +33,7 @@ DEVICE_BODIES = {
     "static.value": (static.value, (numba.typeof(static.static(3)),)),
     "scheme.trace_solve2": (scheme.trace_solve2, (float64,) * 8),
     "scheme.trace_solve3": (scheme.trace_solve3, (float64,) * 18),
+    "scheme.gradient_factors": (scheme.gradient_factors, (int64, float64, float64, float64, float64)),
     "scheme.csf": (scheme.csf, (int64, ARRAY2, ARRAY2, float64[:], float64, float64, float64, float64, float64, int64)),
 }
 
@@ -51,9 +52,11 @@ BODIES = {
     "scheme.interface_at": (scheme.interface_at, (int64, P_T, L_T, M_T)),
     "scheme.curvature_at": (scheme.curvature_at, (int64, P_T, L_T, M_T)),
     "scheme.smooth_curvature_at": (scheme.smooth_curvature_at, (int64, P_T, L_T, M_T)),
+    "scheme.continuity_at": (scheme.continuity_at, (int64, P_T, L_T, M_T)),
     "scheme.rates_at": (scheme.rates_at, (int64, P_T, L_T, M_T, O_T)),
 }
 DEVICE_BODIES.update(BODIES)
+DEVICE_BODIES["scheme.continuity_term"] = (scheme.continuity_term, (P_T, int64) + (float64,) * 10 + (int64,))
 
 
 def test_every_stage_body_is_on_the_list():
