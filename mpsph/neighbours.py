@@ -66,6 +66,33 @@ def _cell_coords(x, origin, cell, dims):
     return cc, -1
 
 
+@njit(inline="always", cache=True)
+def _count_run(cand, a, b, xi0, xi1, xi2, r2, d):
+    """How many of the candidates a..b lie within sqrt(r2): branch-free, so that it vectorises."""
+    n = 0
+    for t in range(a, b):
+        u0 = cand[0, t] - xi0
+        u1 = cand[1, t] - xi1
+        u2 = (cand[2, t] - xi2) if d > 2 else 0.0
+        n += 1 if u0 * u0 + u1 * u1 + u2 * u2 < r2 else 0
+    return n
+
+
+@njit(inline="always", cache=True)
+def _fill_run(cand, slot, a, b, xi0, xi1, xi2, r2, d, i, nbr, k):
+    """List the candidates a..b within sqrt(r2) (i itself aside) from nbr[k] on; the next k."""
+    for t in range(a, b):
+        u0 = cand[0, t] - xi0
+        u1 = cand[1, t] - xi1
+        u2 = (cand[2, t] - xi2) if d > 2 else 0.0
+        if u0 * u0 + u1 * u1 + u2 * u2 < r2:
+            j = slot[t]
+            if j != i:
+                nbr[k] = j
+                k += 1
+    return k
+
+
 @njit(parallel=True, cache=True)
 def _pairs(x, kind, n_own, cc, lo, ldims, xs, order, cstart, xs_f, order_f, cstart_f, r2, start, nbr, fill, dim):
     """Count (fill=False, into start[i + 1]) or list (fill=True) the neighbours of each owned particle.
@@ -74,7 +101,8 @@ def _pairs(x, kind, n_own, cc, lo, ldims, xs, order, cstart, xs_f, order_f, csta
     index and cstart[c] is the first slot of cell c: the three cells of a row along x are one
     contiguous run of candidates.  A wall particle lists fluid neighbours only, all its stages
     need, so it scans the same arrays of the fluid alone (xs_f, order_f, cstart_f), which hold
-    them in the same order, and skips the other wall particles around it.  `dim`: the
+    them in the same order, and skips the other wall particles around it.  A fluid particle
+    counts itself among its candidates; the count takes it off afterwards.  `dim`: the
     dimension, static (mpsph.static)."""
     d = value(dim)
     nz = 3 if ldims[2] > 1 else 1
@@ -100,20 +128,13 @@ def _pairs(x, kind, n_own, cc, lo, ldims, xs, order, cstart, xs_f, order_f, csta
                 if cy < 0 or cy >= ldims[1]:
                     continue
                 row = ldims[0] * (cy + ldims[1] * cz)
-                for t in range(first[row + x_first], first[row + x_last + 1]):
-                    u0 = cand[t, 0] - xi0
-                    u1 = cand[t, 1] - xi1
-                    u2 = (cand[t, 2] - xi2) if d > 2 else 0.0
-                    rr = u0 * u0 + u1 * u1 + u2 * u2
-                    if rr < r2:
-                        j = slot[t]
-                        if j == i:
-                            continue
-                        if fill:
-                            nbr[k] = j
-                        k += 1
+                a, b = first[row + x_first], first[row + x_last + 1]
+                if fill:
+                    k = _fill_run(cand, slot, a, b, xi0, xi1, xi2, r2, d, i, nbr, k)
+                else:
+                    k += _count_run(cand, a, b, xi0, xi1, xi2, r2, d)
         if not fill:
-            start[i + 1] = k
+            start[i + 1] = k - (0 if wall else 1)
 
 
 def build(x, gid, kind, n_own, grid: Grid, radius):
@@ -132,7 +153,7 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     order_f = order[fluid]
     cstart = np.searchsorted(local[order], cells, side="left").astype(np.int64)
     cstart_f = np.searchsorted(local[order_f], cells, side="left").astype(np.int64)
-    sorted_cells = (np.ascontiguousarray(x[order]), order, cstart, np.ascontiguousarray(x[order_f]), order_f, cstart_f)
+    sorted_cells = (np.ascontiguousarray(x[order].T), order, cstart, np.ascontiguousarray(x[order_f].T), order_f, cstart_f)
     r2 = radius * radius
     start = np.zeros(n_own + 1, dtype=np.int64)
     dim = static(x.shape[1])
