@@ -27,6 +27,7 @@ DOC = ROOT / "docs" / "performance" / "against-revision.md"
 SCENES = [  # label, case, overrides, timed steps
     ("cavity2d 1/100", "cavity2d", ["geometry.resolution=100"], 150),
     ("cavity3d 1/30", "cavity3d", ["geometry.resolution=30"], 18),
+    ("droplet2d R/dx 15", "droplet2d", [], 100),
 ]
 KDK = ["numerics.integrator=kdk", "numerics.density=summation"]
 

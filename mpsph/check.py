@@ -97,7 +97,9 @@ def memory(case, ranks, counts):
     cells = int(np.prod(Simulation.partition_grid_of(case).dims))
     return {
         "particles": (own + ghosts) * particle_bytes(d) + own * owned_bytes(d),
-        "neighbour lists": own * (2 * 4 * per_own_nbrs + 8),
+        # the list and its within-support part (int32 each) with their offsets and counts, twice
+        # while a rebuild replaces them
+        "neighbour lists": own * 2 * ((4 + 4) * per_own_nbrs + 8 + 8),
         "partition maps": cells * (4 + 8),     # owner map (int32) and the work per cell (float64)
     }, own, ghosts
 

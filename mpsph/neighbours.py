@@ -42,11 +42,15 @@ class Grid:
 
 
 class NeighbourList:
-    """CSR list: neighbours of owned particle i are nbr[start[i]:start[i+1]], self excluded."""
+    """CSR list: neighbours of owned particle i are nbr[start[i]:start[i+1]], self excluded;
+    `near` and `n_near`, the room for those within the kernel's support, are the number
+    density's to fill (mpsph.scheme.Pairs)."""
 
     def __init__(self, start, nbr):
         self.start = start
         self.nbr = nbr
+        self.near = np.empty_like(nbr)
+        self.n_near = np.zeros(start.size - 1, dtype=np.int64)
 
     @property
     def pairs(self):

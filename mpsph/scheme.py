@@ -57,9 +57,12 @@ CURVATURE_FORMS = {"corrected": CURV_CORRECTED, "paper": CURV_PAPER}
 
 # the particle arrays the stages read and write (mpsph.particles.FIELDS), owned rows then ghosts
 Parts = namedtuple("Parts", "x v vw wn wd kind tbc Tw T rho p V m phase gc curv")
-# the neighbour lists (CSR: the neighbours of i are nbr[start[i]:start[i+1]]) and the kernel's
-# h, normalisation s and the square of its support
-Pairs = namedtuple("Pairs", "start nbr h s r2max")
+# the neighbour lists (CSR: the neighbours of i are nbr[start[i]:start[i+1]], within the support
+# plus the skin); those of a fluid particle within the support itself, in the same order, as the
+# number density last found them (near[start[i]:start[i] + n_near[i]], so that the later passes
+# of an evaluation skip the skin pairs without testing them); and the kernel's h, normalisation
+# s and the square of its support
+Pairs = namedtuple("Pairs", "start nbr near n_near h s r2max")
 # the model's constants: per-phase tables (indexed by the phase label), the body forces, the
 # ambient phase's rho0 and P0 (the wall EOS), the background pressure of the momentum equation,
 # the surface tension, the stage constants above and whether the density is the summation one (a
@@ -143,30 +146,39 @@ def eos_inverse(p, rho0, P0):
 def number_density_at(i, P, L, M):
     """(V_i, rho_i, p_i) of fluid particle i: V_i = 1/sum_j W_ij over all neighbours (self
     included) and p_i from the EOS; with the summation density (M.summation) the density is
-    m_i / V_i instead of the integrated continuity equation (else rho_i as it is).  The kernel
-    is 0 beyond its support, so the skin pairs need no test (and cost no mispredicted branch)."""
-    x = P.x
+    m_i / V_i instead of the integrated continuity equation (else rho_i as it is); and the number
+    of neighbours within the support, which it lists in L.near for the later passes.  The kernel
+    is 0 beyond its support and the list takes every pair (advancing only past those within), so
+    the skin pairs need no branch."""
+    x, nbr = P.x, L.nbr
+    near = L.near      # bound to a name: numba 0.68 drops stores through a namedtuple field here
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
     acc = kw(kid, 0.0, L.s)
-    for k in range(L.start[i], L.start[i + 1]):
-        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, L.nbr[k], d)
+    base = L.start[i]
+    c = 0
+    for k in range(base, L.start[i + 1]):
+        j = nbr[k]
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         acc += kw(kid, math.sqrt(rr) * hinv, L.s)
+        near[base + c] = j       # c <= k - base: never past i's own segment
+        c += 1 if rr < L.r2max else 0
     rhoi = P.m[i] * acc if M.summation else P.rho[i]
     ph = P.phase[i]
-    return 1.0 / acc, rhoi, eos(rhoi, M.rho0_ph[ph], M.P0_ph[ph])
+    return 1.0 / acc, rhoi, eos(rhoi, M.rho0_ph[ph], M.P0_ph[ph]), c
 
 
 @njit(parallel=True, cache=True)
 def number_density(items, P, L, M, O):
-    V, rho, p = P.V, P.rho, P.p
+    V, rho, p, n_near = P.V, P.rho, P.p, L.n_near
     for k in prange(items.shape[0]):
         i = items[k]
-        Vi, rhoi, pi = number_density_at(i, P, L, M)
+        Vi, rhoi, pi, c = number_density_at(i, P, L, M)
         V[i] = Vi
         rho[i] = rhoi
         p[i] = pi
+        n_near[i] = c
 
 
 # -- stage B -------------------------------------------------------------------------------
@@ -281,11 +293,9 @@ def interface_at(i, P, L, M):
     t0 = 0.0
     t1 = 0.0
     t2 = 0.0
-    for k in range(L.start[i], L.start[i + 1]):
-        j = L.nbr[k]
+    for k in range(L.start[i], L.start[i] + L.n_near[i]):
+        j = L.near[k]
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
-        if rr >= L.r2max:
-            continue
         fij = dwdq(kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr)
         if kind[j] == FLUID and phase[j] != phi:
             f = (Vi2 + V[j] * V[j]) / Vi * rhoi / (rhoi + rho[j]) * fij
@@ -343,16 +353,14 @@ def curvature_at(i, P, L, M):
     a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
     den = 0.0
-    for k in range(L.start[i], L.start[i + 1]):
-        j = L.nbr[k]
+    for k in range(L.start[i], L.start[i] + L.n_near[i]):
+        j = L.near[k]
         if kind[j] != FLUID:
             continue
         gj2 = gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2, d) ** 2
         if gj2 <= t2:
             continue
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
-        if rr >= L.r2max:
-            continue
         fV = dwdq(kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr) * V[j]
         lam = 1.0 if phase[j] == phase[i] else -1.0
         gj = math.sqrt(gj2)
@@ -410,13 +418,11 @@ def smooth_curvature_at(i, P, L, M):
     wi = kw(kid, 0.0, L.s) * gi * V[i]
     num = curv[i] * wi
     den = wi
-    for k in range(L.start[i], L.start[i + 1]):
-        j = L.nbr[k]
+    for k in range(L.start[i], L.start[i] + L.n_near[i]):
+        j = L.near[k]
         if kind[j] != FLUID or curv[j] == 0.0:
             continue
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
-        if rr >= L.r2max:
-            continue
         wj = kw(kid, math.sqrt(rr) * hinv, L.s) * math.sqrt(gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2, d) ** 2) * V[j]
         num += (curv[j] if phase[j] == phase[i] else -curv[j]) * wj
         den += wj
@@ -491,11 +497,9 @@ def continuity_at(i, P, L, M):
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
     vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2, d)
     acc = 0.0
-    for k in range(L.start[i], L.start[i + 1]):
-        j = L.nbr[k]
+    for k in range(L.start[i], L.start[i] + L.n_near[i]):
+        j = L.near[k]
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
-        if rr >= L.r2max:
-            continue
         fij, fs = gradient_factors(kid, rr, hinv, L.s, eps2)
         acc += continuity_term(P, j, vi0, vi1, vi2, vi0 - v[j, 0], vi1 - v[j, 1], vi2 - comp(v, j, 2, d),
                                d0, d1, d2, fij, d)
@@ -558,11 +562,9 @@ def rates_at(i, P, L, M, O):
     th0 = 0.0
     th1 = 0.0
     th2 = 0.0
-    for k in range(L.start[i], L.start[i + 1]):
-        j = L.nbr[k]
+    for k in range(L.start[i], L.start[i] + L.n_near[i]):
+        j = L.near[k]
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
-        if rr >= L.r2max:
-            continue
         fij, fs = gradient_factors(kid, rr, hinv, L.s, eps2)
         vt = Vi2 + V[j] * V[j]
         cross = biphase and phase[j] != phi and kind[j] == FLUID

@@ -190,7 +190,7 @@ class Simulation:
         c, p, nl = self.case, self.p, self.nl
         P = scheme.Parts(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m, p.phase, p.gc,
                          p.curv)
-        L = scheme.Pairs(nl.start, nl.nbr, c.h, self.sigma, self.r2max)
+        L = scheme.Pairs(nl.start, nl.nbr, nl.near, nl.n_near, c.h, self.sigma, self.r2max)
         return P, L, self.model, scheme.Owned(p.drho, p.dv, p.dT, p.dshift, self.gT, self.curv)
 
     def state_changed(self, moved=True):

@@ -55,6 +55,27 @@ def test_neighbour_list_complete_and_canonical(case_path):
         assert np.all(np.diff(key) > 0), "neighbours not in (cell, gid) order"
 
 
+def test_near_lists_are_the_pairs_within_the_support_in_list_order(case_path):
+    """The number density lists, for each fluid particle, the neighbours within the kernel's
+    support (L.near), which every later pass of the evaluation takes without testing: they must
+    be exactly the listed pairs closer than the support, in the list's order, at the positions of
+    the evaluation (here after particles have moved since the lists were built)."""
+    sim = Simulation(load(case_path("cavity2d"), ["geometry.resolution=30", "numerics.integrator=kdk"]))
+    for _ in range(40):
+        sim.step()
+    sim.state_changed()
+    sim.evaluate()
+    p, nl = sim.p, sim.nl
+    skin = 0
+    for i in sim.fluid:
+        listed = nl.nbr[nl.start[i]:nl.start[i + 1]]
+        r2 = np.sum((p.x[listed] - p.x[i]) ** 2, axis=1)
+        want = listed[r2 < sim.r2max]
+        skin += listed.size - want.size
+        assert np.array_equal(nl.near[nl.start[i]:nl.start[i] + nl.n_near[i]], want), i
+    assert skin > 0            # the lists hold skin pairs, so the test has something to drop
+
+
 def test_exact_sum_is_exact_and_the_same_however_the_rows_are_split():
     """decomposition.comm.exact_sum: the correctly rounded exact sum (against fractions), over
     values of 60 decades, subnormals and zeros included, and the same bits whether the rows sit
