@@ -30,8 +30,11 @@ SCENES = [  # name, case, overrides, timed steps
     ("tgv2d 1/100", "tgv2d", ["geometry.resolution=100"], 100),
     ("cavity3d 1/30", "cavity3d", ["geometry.resolution=30"], 10),
 ]
-# integrator -> its settings; kdk (one evaluation a step) is timed with the quintic kernel only
-INTEGRATORS = {"midpoint": [], "kdk": ["numerics.integrator=kdk", "numerics.density=summation"]}
+# integrator (and density, where not the default continuity equation) -> its settings; kdk (one
+# evaluation a step) is timed with the quintic kernel only
+INTEGRATORS = {"midpoint": [], "kdk": ["numerics.integrator=kdk"],
+               "kdk, summation": ["numerics.integrator=kdk", "numerics.density=summation"]}
+RUNS = (("midpoint", "quintic"), ("midpoint", "wendland"), ("kdk", "quintic"), ("kdk, summation", "quintic"))
 
 
 def bare_pair_loop(sim, repeats=5):
@@ -140,7 +143,7 @@ def main():
     rows = []
     for label, case, sets, steps in SCENES:
         steps = max(2, steps // 5) if a.quick else steps
-        for integrator, kernel in (("midpoint", "quintic"), ("midpoint", "wendland"), ("kdk", "quintic")):
+        for integrator, kernel in RUNS:
             for threads in (1, 2):
                 runs = [spawn(case, sets + [f"numerics.kernel={kernel}"] + INTEGRATORS[integrator], steps, 3, threads)
                         for _ in range(reps)]
@@ -154,7 +157,7 @@ def main():
                                  particles=r0["particles"], pairs=r0["pairs"], steps=steps,
                                  median=med, production=prod, lo=min(r["fluid_steps_per_s"] for r in runs),
                                  hi=max(r["fluid_steps_per_s"] for r in runs)))
-                print(f"{label:16s} {integrator:9s} {kernel:9s} {threads} thr: {med / 1e6:.3f} M fluid-particle steps/s "
+                print(f"{label:16s} {integrator:14s} {kernel:9s} {threads} thr: {med / 1e6:.3f} M fluid-particle steps/s "
                       f"({med / threads / 1e6:.3f} per core), {ratio:.2f} of the bare pair loop; "
                       f"production-like {prod / 1e6:.3f}", flush=True)
     # compile time: cold (empty cache) and cached, cavity2d at its default resolution
@@ -177,7 +180,8 @@ def write(rows, comp, argv):
              f"numpy {numpy.__version__}, numba {numba.__version__}.", "",
              "Throughput counts fluid particles only (wall particles are extra work that the figure does not "
              "credit). A step of the midpoint rule is two evaluations of all stages, a step of kick-drift-kick "
-             "(`kdk`, with the summation density) one. Rebuilds per step: the neighbour-list rebuilds over the "
+             "(`kdk`) one, and with the continuity equation (the default density) a pass of eq. (1) alone; "
+             "`kdk, summation` takes the summation density instead. Rebuilds per step: the neighbour-list rebuilds over the "
              "set-up, warm-up and timed steps (the cavity starts from rest and moves little in so few steps; "
              "the Taylor-Green vortex moves at its full speed from the start, as a production run does).", "",
              "The production-like column times as many steps again in the same process with a neighbour-list "
@@ -206,7 +210,6 @@ def write(rows, comp, argv):
             lines.append(f"- Against issue 13's target for {scene}, quintic, one core, {integrator}: {per_core:.3f} M "
                          f"fluid-particle steps/s production-like ({ref['median'] / 1e6:.3f} without rebuilds, "
                          f"{ref['ratio']:.2f} of the bare pair loop); target {target} M/s: {verdict}.")
-    lines += [""]
     lines += ["", "numba compile (first run, empty cache) and cache load, cavity2d: "
               f"**{comp['cold']:.1f} s cold, {comp['cached']:.1f} s cached** (process start, imports, set-up and the "
               "first two steps, less two steady steps).", ""]
