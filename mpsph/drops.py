@@ -4,11 +4,8 @@ and the largest velocity (the spurious currents of a drop at rest).  Sums over r
 (decomposition.comm.exact_sum): U* may drive the steady-state stop, and every figure is the
 same on any rank count."""
 import numpy as np
-from numba import njit
 
 from mpsph.decomposition import comm as mpi
-
-from .scheme import csf
 
 # the pressure jump is measured this many kernel supports (h units) away from the interface
 AWAY = 3.0
@@ -42,43 +39,6 @@ def measure(sim):
     return {"centroid": centre.tolist(), "velocity": vel.tolist(), "u_star": float(np.linalg.norm(vel)),
             "deformation": float((ax - ay) / (ax + ay)), "dp_measured": float(dp), "dp_laplace": c.dp_laplace,
             "v_spurious_max": float(mpi.allmax(sim.comm, speed))}
-
-
-@njit(cache=True)
-def _surface_forces(items, gc, gT, curv, T, m, V, sigma0, sigma_T, T_ref, d):
-    """Per particle of `items`: the surface force of the rates stage (scheme.csf times m), its
-    Marangoni part alone (the curvature set to 0) and |grad C| V."""
-    n = items.shape[0]
-    full, tangential, colour = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
-    flat = np.zeros(curv.shape[0])
-    for k in range(n):
-        i = items[k]
-        rhoi = m[i] / V[i]
-        q = csf(i, gc, gT, curv, T[i], rhoi, sigma0, sigma_T, T_ref, d)
-        t = csf(i, gc, gT, flat, T[i], rhoi, sigma0, sigma_T, T_ref, d)
-        for a in range(3):
-            full[k, a] = m[i] * q[a]
-            tangential[k, a] = m[i] * t[a]
-        g2 = 0.0
-        for a in range(d):
-            g2 += gc[i, a] * gc[i, a]
-        colour[k] = np.sqrt(g2) * V[i]
-    return full, tangential, colour
-
-
-def surface_forces(sim, select=None):
-    """The interface's totals over the owned fluid (or its `select`ed rows, a mask over them),
-    summed exactly over ranks, from the derived fields of the state held (sim.refresh() first):
-    {"colour": sum |grad C| V, the length (2D) or area (3D) of interface the colour band stands
-    for; "force": the total surface force the momentum equation receives; "marangoni": its
-    tangential part (I - n n) sigma_T grad T; "normal": the rest, sigma kappa grad C}."""
-    c, p, f = sim.case, sim.p, sim.fsel
-    items = sim.fluid if select is None else sim.fluid[select]
-    full, tang, colour = _surface_forces(items, p.gc, sim.gT, sim.curv, p.T, p.m, p.V, c.sigma0, c.sigma_T,
-                                         c.T_ref, c.dim)
-    d = c.dim
-    tot = mpi.exact_sum(sim.comm, np.column_stack([full[:, :d], tang[:, :d], colour]))
-    return {"colour": float(tot[-1]), "force": tot[:d], "marangoni": tot[d:2 * d], "normal": tot[:d] - tot[d:2 * d]}
 
 
 def lamb_period(dim, sigma, radius, rho_d, rho_o, n=2):

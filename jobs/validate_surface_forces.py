@@ -1,0 +1,107 @@
+"""The interface's forces on their own against exact integrals (issue 14): the colour band, the
+Marangoni force and the normal force of a flat interface, a circle and a sphere at the start of
+the drop cases (mpsph.surface_check), over resolution, density ratio and a shaken lattice.
+
+    .venv/bin/python jobs/validate_surface_forces.py                # compute (about a minute), write the report
+    .venv/bin/python jobs/validate_surface_forces.py --report-only  # the report from the kept figures
+
+Figures are kept in docs/validation/data/surface-forces.json; the report is
+docs/validation/surface-forces.md.
+"""
+import argparse
+import json
+import platform
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from mpsph.case import load  # noqa: E402
+from mpsph.surface_check import compare  # noqa: E402
+
+DOC = ROOT / "docs" / "validation" / "surface-forces.md"
+DATA = ROOT / "docs" / "validation" / "data" / "surface-forces.json"
+
+# (case, shape, settings)
+RUNS = ([("droplet2d", "flat", [f"geometry.resolution={n}", f"physics.ratios.rho={r}"])
+         for n in (20, 30, 60) for r in (1.0, 0.5, 0.1)]
+        + [("droplet2d", "circle", [f"geometry.resolution={n}"] + shake)
+           for n in (20, 30, 40, 60) for shake in ([], ["initial.perturb=0.1"])]
+        + [("droplet2d", "circle", ["geometry.resolution=30", f"physics.ratios.rho={r}"]) for r in (1.0, 0.1)]
+        + [("droplet3d", "flat", ["geometry.resolution=12"])]
+        + [("droplet3d", "circle", [f"geometry.resolution={n}"] + shake)
+           for n in (12, 16) for shake in ([], ["initial.perturb=0.1"])])
+
+
+def campaign():
+    out = []
+    for case, shape, sets in RUNS:
+        r = compare(load(ROOT / "cases" / f"{case}.toml", sets), shape)
+        r.update(case=case, sets=sets, perturb=next((float(s.split("=")[1]) for s in sets if "perturb" in s), 0.0))
+        print(f"{case} {shape:6s} {' '.join(sets):45s} colour {r['colour']:.4f}  Marangoni {r['marangoni'][1]:+.4f}  "
+              f"normal {r['normal'][1]:+.4f}  total {r['total'][1]:+.4f}", flush=True)
+        out.append(r)
+    DATA.parent.mkdir(parents=True, exist_ok=True)
+    DATA.write_text(json.dumps({"machine": f"{platform.node()}, {platform.machine()}, {os.cpu_count()} cores",
+                                "runs": out}, indent=1) + "\n")
+
+
+def report():
+    runs = json.loads(DATA.read_text())["runs"]
+    lines = ["# The interface's forces on their own", "",
+             "Regenerate: `.venv/bin/python jobs/validate_surface_forces.py` (about a minute), or `--report-only` "
+             "from `docs/validation/data/surface-forces.json`.", "",
+             "At the start of cases/droplet2d.toml and droplet3d.toml (the particle lattice, T linear between the "
+             "walls, so grad T = G e_y; `initial.perturb` shakes the lattice by that fraction of dx), the totals of "
+             "the rates stage's own surface force (`python -m mpsph.surface_check`, mpsph.drops.surface_forces) "
+             "against the integrals over a sharp interface: the colour band sum |grad C| V against the length "
+             "(area); the Marangoni force (I - n n) sigma_T grad T, and the normal force sigma(T) kappa grad C, in "
+             "units of the exact Marangoni force. Flat: the plane x = 1 between the phases, totals over "
+             "0.5 < y (z) < 1.5, where the exact normal force is 0. Circle (sphere): the drop of the case, R = 0.5, "
+             "where the exact Marangoni force is pi R sigma_T G e_y (8/3 pi R^2 sigma_T G e_y) and the exact normal "
+             "force its opposite, so that the total of surface tension on a closed interface vanishes. The x (and z) "
+             "components vanish to roundoff on the lattice and are left out.", "",
+             "| case | shape | R/dx | density ratio | shaken | colour / exact | Marangoni (exact 1) | normal | "
+             "total (exact: flat 1, closed 0) |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        lines.append(f"| {r['case']} | {r['shape']} | {r['R_over_dx']:g} | {r['ratios']['rho']:g} | "
+                     f"{r['perturb']:g} | {r['colour']:.4f} | {r['marangoni'][1]:.4f} | {r['normal'][1]:+.4f} | "
+                     f"{r['total'][1]:+.4f} |")
+    def totals(pred):
+        return ", ".join(f"{100 * r['total'][1]:+.1f}% (R/dx {r['R_over_dx']:g})" for r in runs if pred(r))
+
+    def lattice(case, rho):
+        return lambda r: (r["shape"] == "circle" and r["case"] == case and not r["perturb"]
+                          and r["ratios"]["rho"] == rho)
+    m = [r["marangoni"][1] for r in runs if r["shape"] == "circle"]
+    lines += ["", "## What it shows", "",
+              f"- The Marangoni force has its exact size on the flat interface to "
+              f"{100 * max(abs(r['marangoni'][1] - 1) for r in runs if r['shape'] == 'flat'):.2f}% at every "
+              f"resolution and density ratio; on the circle and the sphere it is {100 * (min(m) - 1):.1f}% to "
+              f"{100 * (max(m) - 1):.1f}% high, the same excess as the colour band's own integral over the "
+              "perimeter (largest at the density ratio 0.1). Not the 20% by which the migrating drop runs fast "
+              "(docs/validation/droplet.md).",
+              "- On the closed interface the normal force with sigma(T) does not cancel the Marangoni force: the "
+              "total along y, in units of the Marangoni force (positive: the direction of migration), is "
+              f"{totals(lattice('droplet2d', 0.5))} for the circle at the density ratio 0.5 on the lattice, "
+              f"{totals(lattice('droplet2d', 1.0))} at the ratio 1, {totals(lattice('droplet2d', 0.1))} at 0.1, and "
+              f"{totals(lattice('droplet3d', 0.5))} for the sphere. On the circle it grows with resolution. The "
+              "sharp interface has no such net force; its cause and its share of the fast drop are still to be "
+              "measured (issue 14). A shaken lattice (0.1 dx) adds noise of the same order.", ""]
+    DOC.write_text("\n".join(lines))
+    print(f"wrote {DOC.relative_to(ROOT)}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--report-only", action="store_true", help="rebuild the report from the kept figures")
+    a = ap.parse_args(argv)
+    if not a.report_only:
+        campaign()
+    report()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

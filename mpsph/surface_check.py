@@ -1,0 +1,162 @@
+"""The interface's forces at the start of a drop case, against their exact integrals (issue 14):
+
+    python -m mpsph.surface_check cases/droplet2d.toml                  # the case's drop
+    python -m mpsph.surface_check cases/droplet2d.toml --shape flat     # the plane x = 1 instead
+    mpirun -n 2 python -m mpsph.surface_check cases/droplet3d.toml --json out.json --set ...
+
+The temperature is the case's initial linear field T(y) between its walls (initial.T_linear),
+so grad T = G e_y.  `circle`: the case's drop, a circle or sphere of radius R; `flat`: the fluid
+on the side x > 1 becomes phase 1, so that the interface is the plane x = 1 with T linear
+along it, and the totals cover the particles with 0.5 < y (and z) < 1.5, one unit of interface
+length (area) away from the walls.  The totals (surface_forces) are those of the rates stage's
+own CSF term, scheme.csf; the exact integrals of a sharp interface:
+
+- colour band, sum |grad C| V: the perimeter 2 pi R (area 4 pi R^2; flat: the length or area);
+- Marangoni force, (I - n n) sigma_T grad T over the interface: sigma_T G (2 pi R - pi R) e_y
+  = pi R sigma_T G e_y (sphere: (4 - 4/3) pi R^2 sigma_T G e_y; flat: sigma_T G times the length
+  or area);
+- normal force sigma(T) kappa n: minus the Marangoni force on a closed interface (the total
+  force of surface tension on a closed interface vanishes), 0 on the plane (where the total is
+  the Marangoni force).
+"""
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+from numba import njit
+
+from mpsph.decomposition import comm as mpi
+
+from .case import CaseError, load
+from .particles import FLUID
+from .scheme import csf
+
+FLAT_AT = 1.0            # the plane x = FLAT_AT
+WINDOW = (0.5, 1.5)      # the stretch of y (and z) the flat totals cover
+SHAPES = ("circle", "flat")
+
+
+@njit(cache=True)
+def _surface_forces(items, gc, gT, curv, T, m, V, sigma0, sigma_T, T_ref, d):
+    """Per particle of `items`: the surface force of the rates stage (scheme.csf times m), its
+    Marangoni part alone (the curvature set to 0) and |grad C| V."""
+    n = items.shape[0]
+    full, tangential, colour = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
+    flat = np.zeros(curv.shape[0])
+    for k in range(n):
+        i = items[k]
+        rhoi = m[i] / V[i]
+        q = csf(i, gc, gT, curv, T[i], rhoi, sigma0, sigma_T, T_ref, d)
+        t = csf(i, gc, gT, flat, T[i], rhoi, sigma0, sigma_T, T_ref, d)
+        for a in range(3):
+            full[k, a] = m[i] * q[a]
+            tangential[k, a] = m[i] * t[a]
+        g2 = 0.0
+        for a in range(d):
+            g2 += gc[i, a] * gc[i, a]
+        colour[k] = np.sqrt(g2) * V[i]
+    return full, tangential, colour
+
+
+def surface_forces(sim, select=None):
+    """The interface's totals over the owned fluid (or its `select`ed rows, a mask over them),
+    summed exactly over ranks, from the derived fields of the state held (sim.refresh() first):
+    {"colour": sum |grad C| V, the length (2D) or area (3D) of interface the colour band stands
+    for; "force": the total surface force the momentum equation receives; "marangoni": its
+    tangential part (I - n n) sigma_T grad T; "normal": the rest, sigma kappa grad C}."""
+    c, p, f = sim.case, sim.p, sim.fsel
+    items = sim.fluid if select is None else sim.fluid[select]
+    full, tang, colour = _surface_forces(items, p.gc, sim.gT, sim.curv, p.T, p.m, p.V, c.sigma0, c.sigma_T,
+                                         c.T_ref, c.dim)
+    d = c.dim
+    tot = mpi.exact_sum(sim.comm, np.column_stack([full[:, :d], tang[:, :d], colour]))
+    return {"colour": float(tot[-1]), "force": tot[:d], "marangoni": tot[d:2 * d], "normal": tot[:d] - tot[d:2 * d]}
+
+
+def gradient(case):
+    """G, the initial temperature gradient along y (initial.T_linear between the y walls)."""
+    if not case.model.initial.T_linear:
+        raise CaseError("initial.T_linear: must be true here (the check needs a uniform temperature gradient)")
+    return (float(case.face("y_hi").temperature) - float(case.face("y_lo").temperature)) / case.size[1]
+
+
+def build(case, shape):
+    """A Simulation of `case` with its derived fields current, and the mask over its owned fluid
+    rows that the totals cover (None: all)."""
+    from .solver import Simulation
+    sim = Simulation(case)
+    select = None
+    if shape == "flat":
+        p, n = sim.p, sim.p.n_own
+        fluid = p.kind[:n] == FLUID
+        phase = np.where(fluid & (p.x[:n, 0] > FLAT_AT), 1, 0).astype(p.phase.dtype)
+        rho0 = np.asarray(case.rho0_ph)[phase]
+        p.phase[:n] = phase
+        p.m[:n] = np.where(fluid, rho0 * case.dx**case.dim, p.m[:n])
+        p.rho[:n] = np.where(fluid, rho0, p.rho[:n])
+        sim.rebuild()                  # the ghosts take the new phases
+        select = np.ones(sim.fluid.size, dtype=bool)
+        for a in range(1, case.dim):
+            y = p.x[sim.fluid, a]
+            select &= (y > WINDOW[0]) & (y < WINDOW[1])
+    sim.refresh()
+    return sim, select
+
+
+def exact(case, shape):
+    """The sharp interface's integrals: {"colour": ..., "marangoni": vector, "normal": vector}."""
+    d, G, R = case.dim, gradient(case), case.radius
+    ey = np.eye(d)[1]
+    if shape == "flat":
+        size = (WINDOW[1] - WINDOW[0]) ** (d - 1)
+        return {"colour": size, "marangoni": case.sigma_T * G * size * ey, "normal": np.zeros(d)}
+    colour, marangoni = (2 * math.pi * R, math.pi * R) if d == 2 else (4 * math.pi * R**2, 8 / 3 * math.pi * R**2)
+    m = case.sigma_T * G * marangoni * ey
+    return {"colour": colour, "marangoni": m, "normal": -m}
+
+
+def compare(case, shape):
+    """The totals in units of the exact Marangoni force (colour: of the exact band integral)."""
+    sim, select = build(case, shape)
+    got, want = surface_forces(sim, select), exact(case, shape)
+    scale = want["marangoni"][1] or 1.0     # the exact Marangoni force along y, signed (sigma_T < 0 usually)
+    return {"shape": shape, "R_over_dx": case.radius / case.dx, "ratios": case.model.physics.ratios.model_dump(),
+            "colour": got["colour"] / want["colour"],
+            "marangoni": (got["marangoni"] / scale).tolist(), "normal": (got["normal"] / scale).tolist(),
+            "total": (got["force"] / scale).tolist(),
+            "exact_marangoni": (want["marangoni"] / scale).tolist(), "exact_normal": (want["normal"] / scale).tolist(),
+            "exact_total": ((want["marangoni"] + want["normal"]) / scale).tolist()}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m mpsph.surface_check", description=__doc__.splitlines()[0])
+    ap.add_argument("case", help="a drop case file with initial.T_linear, e.g. cases/droplet2d.toml")
+    ap.add_argument("--shape", choices=SHAPES, default="circle", help="the case's drop, or the plane x = 1")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a case key")
+    ap.add_argument("--json", help="write the comparison to this file (rank 0)")
+    a = ap.parse_args(argv)
+    try:
+        case = load(a.case, a.set)
+        if not case.biphase:
+            raise CaseError("physics.flow: the check needs a drop case (a bi-phase flow)")
+        r = compare(case, a.shape)
+    except CaseError as e:
+        print(f"mpsph.surface_check: error: {a.case}: {e}", file=sys.stderr)
+        return 2
+    if mpi.world().Get_rank() == 0:
+        vec = lambda v: "(" + ", ".join(f"{c:+.4f}" for c in v) + ")"   # noqa: E731
+        print(f"{a.shape}, R/dx {r['R_over_dx']:g}, in units of the exact Marangoni force along y:\n"
+              f"  colour band  {r['colour']:.4f} of its exact integral\n"
+              f"  Marangoni    {vec(r['marangoni'])}  exact {vec(r['exact_marangoni'])}\n"
+              f"  normal       {vec(r['normal'])}  exact {vec(r['exact_normal'])}\n"
+              f"  total        {vec(r['total'])}  exact {vec(r['exact_total'])}")
+        if a.json:
+            with open(a.json, "w") as f:
+                json.dump(r, f)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
