@@ -28,7 +28,8 @@ RUNS = ([("droplet2d", "flat", [f"geometry.resolution={n}", f"physics.ratios.rho
          for n in (20, 30, 60) for r in (1.0, 0.5, 0.1)]
         + [("droplet2d", "circle", [f"geometry.resolution={n}"] + shake)
            for n in (20, 30, 40, 60) for shake in ([], ["initial.perturb=0.1"])]
-        + [("droplet2d", "circle", ["geometry.resolution=30", f"physics.ratios.rho={r}"]) for r in (1.0, 0.1)]
+        + [("droplet2d", "circle", [f"geometry.resolution={n}", f"physics.ratios.rho={r}"])
+           for n in (30, 60) for r in (1.0, 0.1)]
         + [("droplet3d", "flat", ["geometry.resolution=12"])]
         + [("droplet3d", "circle", [f"geometry.resolution={n}"] + shake)
            for n in (12, 16) for shake in ([], ["initial.perturb=0.1"])])
@@ -62,12 +63,14 @@ def report():
              "where the exact Marangoni force is pi R sigma_T G e_y (8/3 pi R^2 sigma_T G e_y) and the exact normal "
              "force its opposite, so that the total of surface tension on a closed interface vanishes. The x (and z) "
              "components vanish to roundoff on the lattice and are left out.", "",
+             "The curvature column is the band's mean of kappa R / (d - 1), weighted by |grad C| V, kappa for the "
+             "outward normal (mpsph.surface_check.band_curvature): 1 for the sharp circle or sphere.", "",
              "| case | shape | R/dx | density ratio | shaken | colour / exact | Marangoni (exact 1) | normal | "
-             "total (exact: flat 1, closed 0) |", "|---|---|---|---|---|---|---|---|---|"]
+             "total (exact: flat 1, closed 0) | curvature (exact 1) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         lines.append(f"| {r['case']} | {r['shape']} | {r['R_over_dx']:g} | {r['ratios']['rho']:g} | "
                      f"{r['perturb']:g} | {r['colour']:.4f} | {r['marangoni'][1]:.4f} | {r['normal'][1]:+.4f} | "
-                     f"{r['total'][1]:+.4f} |")
+                     f"{r['total'][1]:+.4f} | {'' if r['curvature'] is None else format(r['curvature'], '.4f')} |")
     def totals(pred):
         return ", ".join(f"{100 * r['total'][1]:+.1f}% (R/dx {r['R_over_dx']:g})" for r in runs if pred(r))
 
@@ -86,9 +89,16 @@ def report():
               "total along y, in units of the Marangoni force (positive: the direction of migration), is "
               f"{totals(lattice('droplet2d', 0.5))} for the circle at the density ratio 0.5 on the lattice, "
               f"{totals(lattice('droplet2d', 1.0))} at the ratio 1, {totals(lattice('droplet2d', 0.1))} at 0.1, and "
-              f"{totals(lattice('droplet3d', 0.5))} for the sphere. On the circle it grows with resolution. The "
-              "sharp interface has no such net force; its cause and its share of the fast drop are still to be "
-              "measured (issue 14). A shaken lattice (0.1 dx) adds noise of the same order.", ""]
+              f"{totals(lattice('droplet3d', 0.5))} for the sphere. The sharp interface has no such net force. "
+              "A shaken lattice (0.1 dx) adds noise of the same order.",
+              "- It follows the curvature, which falls short as the density ratio falls and does not recover "
+              "with resolution: at the density ratio 1 the band's curvature is exact to 0.3% and the net force "
+              "vanishes to 0.3%; at 0.5 and 0.1 the curvature is "
+              + ", ".join(f"{r['curvature']:.3f} (ratio {r['ratios']['rho']:g}, R/dx {r['R_over_dx']:g})"
+                          for r in runs if r["case"] == "droplet2d" and r["shape"] == "circle" and not r["perturb"]
+                          and r["ratios"]["rho"] < 1 and r["R_over_dx"] in (15, 30))
+              + ". The density weighting of the colour gradient (eq. 8) is where to look next; its share of the "
+              "fast migrating drop is still to be measured (issue 14).", ""]
     DOC.write_text("\n".join(lines))
     print(f"wrote {DOC.relative_to(ROOT)}")
 

@@ -117,17 +117,35 @@ def exact(case, shape):
     return {"colour": colour, "marangoni": m, "normal": -m}
 
 
+def band_curvature(sim):
+    """The curvature of the case's drop as the normal force sees it: the band's mean of
+    kappa_i R, weighted by |grad C_i| V_i, with kappa_i taken for the outward normal (so that the
+    sharp circle or sphere gives 1 in 2D and 2 in 3D, kappa = (d - 1) / R)."""
+    c, p, f = sim.case, sim.p, sim.fluid
+    gc = p.gc[f]
+    g = np.sqrt(np.einsum("ij,ij->i", gc, gc))
+    out = np.einsum("ij,ij->i", gc, p.x[f] - np.asarray(c.model.geometry.drop.center))
+    # the stages' curvature is that of -grad C / |grad C|: minus that of the outward normal where
+    # grad C points out (the drop's side) and of the inward one elsewhere
+    k = -np.sign(out) * sim.curv[: f.size] * c.radius
+    w = g * p.V[f]
+    tot = mpi.exact_sum(sim.comm, np.column_stack([w * k, w]))
+    return float(tot[0] / tot[1])
+
+
 def compare(case, shape):
-    """The totals in units of the exact Marangoni force (colour: of the exact band integral)."""
+    """The totals in units of the exact Marangoni force (colour: of the exact band integral), and
+    for a drop its band curvature against the exact one."""
     sim, select = build(case, shape)
     got, want = surface_forces(sim, select), exact(case, shape)
+    curvature = band_curvature(sim) / (case.dim - 1) if shape == "circle" else None
     scale = want["marangoni"][1] or 1.0     # the exact Marangoni force along y, signed (sigma_T < 0 usually)
     return {"shape": shape, "R_over_dx": case.radius / case.dx, "ratios": case.model.physics.ratios.model_dump(),
             "colour": got["colour"] / want["colour"],
             "marangoni": (got["marangoni"] / scale).tolist(), "normal": (got["normal"] / scale).tolist(),
             "total": (got["force"] / scale).tolist(),
             "exact_marangoni": (want["marangoni"] / scale).tolist(), "exact_normal": (want["normal"] / scale).tolist(),
-            "exact_total": ((want["marangoni"] + want["normal"]) / scale).tolist()}
+            "exact_total": ((want["marangoni"] + want["normal"]) / scale).tolist(), "curvature": curvature}
 
 
 def main(argv=None):
@@ -151,7 +169,8 @@ def main(argv=None):
               f"  colour band  {r['colour']:.4f} of its exact integral\n"
               f"  Marangoni    {vec(r['marangoni'])}  exact {vec(r['exact_marangoni'])}\n"
               f"  normal       {vec(r['normal'])}  exact {vec(r['exact_normal'])}\n"
-              f"  total        {vec(r['total'])}  exact {vec(r['exact_total'])}")
+              f"  total        {vec(r['total'])}  exact {vec(r['exact_total'])}"
+              + (f"\n  curvature    {r['curvature']:.4f} of (d - 1)/R, the band's mean" if r["curvature"] else ""))
         if a.json:
             with open(a.json, "w") as f:
                 json.dump(r, f)

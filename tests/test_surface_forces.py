@@ -55,6 +55,16 @@ def test_circle_marangoni_force_at_other_density_ratios(rho, within):
     assert abs(r["marangoni"][1] - 1.0) < within, r["marangoni"]
 
 
+@pytest.mark.parametrize("resolution", [30, 60])
+def test_circle_band_curvature_and_net_force_at_equal_densities(resolution):
+    """At the density ratio 1 the band's mean curvature is 1/R to 1% (measured 0.9975, 0.9972 at
+    R/dx 15, 30) and the Marangoni and normal forces cancel to 1% of either (measured -0.3%,
+    +0.2%).  At the ratios 0.5 and 0.1 they do not (docs/validation/surface-forces.md, issue 14)."""
+    r = _check("droplet2d", "circle", [f"geometry.resolution={resolution}", "physics.ratios.rho=1.0"])
+    assert abs(r["curvature"] - 1.0) < 0.01, r["curvature"]
+    assert abs(r["total"][1]) < 0.01, r["total"]
+
+
 def test_circle_normal_force_of_a_uniform_tension_vanishes():
     """Without the Marangoni stress sigma is uniform and sum sigma kappa grad C V must vanish:
     to 1e-6 of sigma0 times the perimeter (measured: roundoff)."""
