@@ -29,6 +29,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from mpsph.reference import MA_2013_SOURCE, MA_2013_U_STAR  # noqa: E402
+
 RUNS = ROOT / "runs" / "validation" / "droplet"
 KEPT = ROOT / "docs" / "validation" / "data" / "droplet"
 DOC = ROOT / "docs" / "validation" / "droplet.md"
@@ -253,12 +255,14 @@ def report(runs, argv):
               "Units: U_R = |σ_T||∇T|R/μ = 1, times in R/U_R. U* = |v_drop|/U_R, v_drop the mass-weighted mean "
               "velocity of the drop's particles.", "",
               "![U*(t)](droplet.png)", "",
-              "| scene | R/dx | particles | steps | t U_R/R at the end | U* at the end | U* plateau (mean, t U_R/R 1 to 2) | plateau / unbounded Stokes limit | wall s |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "| scene | R/dx | particles | steps | t U_R/R at the end | U* at the end | U* plateau (mean, t U_R/R 1 to 2) | plateau / unbounded Stokes limit | plateau / Ma (2013), 2D | wall s |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    ref = ma_2013_plateau()
     for s, lim in [(s, s2) for s in mig2] + [(s, s3) for s in mig3]:
         end, mean = plateau(s)
+        vs = f"{mean / ref:.3f}" if s in mig2 else ""
         lines.append(f"| {s['case']} | {s['R_over_dx']:.0f} | {s['particles']} | {s['steps']} | {s['t_end'] / s['radius']:.2f} "
-                     f"| {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {s['wall_time_s']:.0f} |")
+                     f"| {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {vs} | {s['wall_time_s']:.0f} |")
     if len(mig2) >= 2:
         a, b = plateau(mig2[-2])[1], plateau(mig2[-1])[1]
         verdict = "met" if abs(a - b) / b < 0.03 else "not met"
@@ -281,9 +285,12 @@ def report(runs, argv):
               "walls of the benchmark box, with its finite Re and Ma (inertia and the convected temperature "
               "field slow it further); after the plateau the hot wall, 1.5R above the drop's top at the start, "
               "slows it more as it comes nearer.", "",
-              "Reference simulations (Ma & Bothe 2011; Hopp-Hirschler et al. 2018; Tong & Browne 2014): their "
-              "U*(t) curves exist only as figures, which could not be read in this environment, so no "
-              "read-off values are shown; this comparison is still to be made.", ""]
+              f"The reference simulation (the plot, and the column against it): U*(t) for exactly this scene from {MA_2013_SOURCE}. "
+              f"Its plateau, over the same window t U_R/R 1 to 2, is {ref:.4f}. mpsph's 2D plateaus are "
+              + ", ".join(f"{100 * (plateau(s)[1] / ref - 1):+.0f}% (R/dx {s['R_over_dx']:.0f})" for s in mig2)
+              + " from it, and mpsph's U* peaks near t U_R/R = 1.3 and falls after, where the reference stays flat "
+              "to 1.9. Why is issue 14's open question: the surface force's size is not the reason "
+              "(docs/validation/surface-forces.md: the Marangoni force within 1-3% of its exact integral).", ""]
     lim, res = check_stokes_2d()
     lines += ["### The 2D Stokes limit", "",
               "A circular drop of radius R, viscosity μ_i = μ_r μ_o and conductivity k_r k_o in an unbounded fluid "
@@ -447,6 +454,12 @@ def report(runs, argv):
     return "\n".join(lines)
 
 
+def ma_2013_plateau():
+    """The reference curve's mean U* over PLATEAU."""
+    t, u = np.asarray(MA_2013_U_STAR).T
+    return float(u[(t >= PLATEAU[0]) & (t <= PLATEAU[1])].mean())
+
+
 def plot(runs):
     import matplotlib
     matplotlib.use("Agg")
@@ -458,6 +471,8 @@ def plot(runs):
         t = column(s, "t") / s["radius"]
         ax.plot(t, column(s, "u_star"), ("-" if n.startswith("m2_") else "--"),
                 label=f"{s['dim'] if 'dim' in s else ('2D' if n.startswith('m2_') else '3D')}, R/dx = {s['R_over_dx']:.0f}")
+    t, u = np.asarray(MA_2013_U_STAR).T
+    ax.plot(t, u, "ko", ms=3.5, label="Ma (2013), 2D, digitised (secondary)")
     ax.axhline(stokes_2d(0.5, 0.5), color="k", lw=0.8, ls=":", label="2D Stokes, unbounded")
     ax.axhline(stokes_3d(0.5, 0.5), color="gray", lw=0.8, ls="-.", label="3D Stokes (YGB), unbounded")
     ax.set_xlabel("t U_R / R")

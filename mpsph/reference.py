@@ -42,3 +42,19 @@ CUBE = {
               nu_hot_midplane=[("Tric et al. 2000", 2.25), ("Fusegi et al. 1991", 2.302)]),
 }
 CUBE_SOURCE = "quoted from Wang, Sadat & Prax (2018), Table 1 (a secondary table)"
+
+
+# Thermocapillary migration of a drop, the scene of cases/droplet2d.toml (4R box, no-slip plates at
+# fixed temperatures, symmetry sides, Re = Ma = 0.72, Ca = 0.0576, every drop/ambient ratio 0.5):
+# U* = V_drop / U_R against t* = t U_R / R, digitised from Ma (2013) by the public finite-element
+# code MeltPoolDG (applications/mp-melt-pool/cases/thermo_capillary_droplet/, scripts/plot.py,
+# whose legend calls it "analytical solution", which it is not).  Secondary and digitised: good to
+# 2-3 significant figures.  Plateau about 0.141 (mean over t* >= 0.9: 0.1412).
+MA_2013_U_STAR = (
+    (0.10, 0.0596), (0.20, 0.0945), (0.30, 0.1141), (0.40, 0.1258), (0.50, 0.1325), (0.60, 0.1366),
+    (0.70, 0.1395), (0.80, 0.1404), (0.90, 0.1411), (1.00, 0.1409), (1.10, 0.1419), (1.20, 0.1416),
+    (1.30, 0.1419), (1.40, 0.1416), (1.51, 0.1409), (1.60, 0.1407), (1.70, 0.1411), (1.80, 0.1414),
+    (1.91, 0.1400),
+)
+MA_2013_SOURCE = ("Ma (2013), digitised by MeltPoolDG (thermo_capillary_droplet case, scripts/plot.py); "
+                  "secondary, good to 2-3 significant figures")
