@@ -237,8 +237,7 @@ class Simulation:
         rebuild the derived fields are computed again first."""
         if self.volumes_current:
             self.halo.update(self.p, ("v",))
-        else:
-            self.state_changed()
+        else:                   # then the derived fields are out of date too (see _run, rebuild)
             self.refresh()
         P, L, _, O = self.bundles()
         stages.CONTINUITY.run(self.fluid, P, L, self.continuity_model, O)

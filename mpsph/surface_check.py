@@ -66,7 +66,7 @@ def surface_forces(sim, select=None):
     {"colour": sum |grad C| V, the length (2D) or area (3D) of interface the colour band stands
     for; "force": the total surface force the momentum equation receives; "marangoni": its
     tangential part (I - n n) sigma_T grad T; "normal": the rest, sigma kappa grad C}."""
-    c, p, f = sim.case, sim.p, sim.fsel
+    c, p = sim.case, sim.p
     items = sim.fluid if select is None else sim.fluid[select]
     full, tang, colour = _surface_forces(items, p.gc, sim.gT, sim.curv, p.T, p.m, p.V, c.sigma0, c.sigma_T,
                                          c.T_ref, c.dim)
@@ -127,7 +127,7 @@ def band_curvature(sim):
     out = np.einsum("ij,ij->i", gc, p.x[f] - np.asarray(c.model.geometry.drop.center))
     # the stages' curvature is that of -grad C / |grad C|: minus that of the outward normal where
     # grad C points out (the drop's side) and of the inward one elsewhere
-    k = -np.sign(out) * sim.curv[: f.size] * c.radius
+    k = -np.sign(out) * sim.curv[f] * c.radius
     w = g * p.V[f]
     tot = mpi.exact_sum(sim.comm, np.column_stack([w * k, w]))
     return float(tot[0] / tot[1])
