@@ -47,12 +47,43 @@ SENSITIVITY = {
     "eq3": (["numerics.transport=false"], "no transport velocity: P0 in the momentum equation, as eq. (3)"),
 }
 
+def stokes_settings(k, ratio):
+    """The migrating drop at Re = Ma = 0.01 in a box of side k R (R = 0.5), every ratio `ratio`."""
+    L = k / 2
+    return ["geometry.resolution=20", "physics.Re=0.01", "physics.Ma=0.01", f"geometry.size=[{L},{L}]",
+            f"geometry.drop.center=[{L / 2},{L / 2}]", f"boundary.y_hi.temperature={L}", f"physics.T_ref={L / 2}",
+            f"run.end_time={0.01 * L * L:.6g}", "run.check_every=20",
+            *(f"physics.ratios.{q}={ratio}" for q in ("rho", "mu", "kappa", "cp"))]
+
+
+# the migrating drop at R/dx = 15: what might make it faster than the reference, one setting at a time
+CANDIDATES = {
+    "paper": (["numerics.viscosity=paper"], "eq. (3)'s viscous form (a central pair force) instead of Hu & Adams' with the jump term"),
+    "c2": (["numerics.delta_rho=0.0125"], "twice the sound speed (δρ/ρ of the light phase / 4)"),
+    "arith": (["numerics.interface_mean=arithmetic"], "arithmetic means of μ and κ across the interface"),
+    "h115": (["numerics.h_factor=1.15"], "h = 1.15 dx (a narrower interface band)"),
+    "h16": (["numerics.h_factor=1.6"], "h = 1.6 dx (a wider interface band)"),
+    "eq3": (["numerics.transport=false"], "no transport velocity: P0 in the momentum equation, as eq. (3)"),
+    "summation": (["numerics.density=summation"], "density by summation"),
+    "dt2": (["numerics.cfl=0.125", "numerics.viscous_number=0.0625", "numerics.diffusion_number=0.0625",
+             "numerics.capillary_number=0.125"], "half the time step"),
+}
+
+
 # name -> (group, case, settings)
 CAMPAIGN = {
     **{f"m2_r{r}": ("migration2d", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0"]) for r in (20, 30, 40)},
     # the oscillating drop's three passes of the curvature average, against the case's one
     **{f"m2_r{r}_pass3": ("migration2d", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0",
                                                        "numerics.curvature_passes=3"]) for r in (30, 40)},
+    # R/dx = 30 to t U_R/R = 2, the end of the plateau window
+    "m2_r60": ("migration2d", "droplet2d", ["geometry.resolution=60", "run.end_time=1.0"]),
+    **{f"k2_r30_{name}": ("candidates", "droplet2d", ["geometry.resolution=30", "run.end_time=1.0", *change])
+       for name, (change, _) in CANDIDATES.items()},
+    # the Stokes limit: Re = Ma = 0.01 in boxes of side k R (walls at T = 0 and k R, so U_R stays 1),
+    # to t = 0.01 L^2, two viscous times (L/2)^2 / nu; R/dx = 10
+    **{f"s2_L{k}{tag}": ("stokes", "droplet2d", stokes_settings(k, rat))
+       for k, tag, rat in ((8, "", 0.5), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0), (4, "", 0.5), (4, "_r1", 1.0))},
     "d3_r12": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5"]),
     "d3_r16": ("migration3d", "droplet3d", ["geometry.resolution=16", "run.end_time=1.0"]),
     **{f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"]) for r in (20, 30, 40, 60)},

@@ -127,6 +127,8 @@ class Numerics(_Strict):
         "hu-adams", description="viscous operator: Hu & Adams (default) or the paper's eq. (3) form")
     transport: bool = Field(True, description="background pressure on the particle transport velocity (Adami et al. 2013); false: in the momentum equation as eq. (3)")
     background: Optional[float] = Field(None, ge=0.0, le=50.0, description="background pressure in units of P0 = rho0 c^2/7 (default 15 with transport, 1 without, as eq. 3)")
+    interface_mean: Literal["harmonic", "arithmetic"] = Field(
+        "harmonic", description="mean of mu and kappa between particles of different phases: harmonic (eq. 2) or arithmetic")
     density: Literal["continuity", "summation"] = Field("continuity", description="density from eq. (1) or from m sum W")
     integrator: Literal["midpoint", "kdk"] = Field(
         "midpoint", description="time integrator: the midpoint predictor-corrector (two evaluations a step), or "

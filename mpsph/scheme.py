@@ -63,18 +63,20 @@ Parts = namedtuple("Parts", "x v vw wn wd kind tbc Tw T rho p V m phase gc curv"
 # of an evaluation skip the skin pairs without testing them); and the kernel's h, normalisation
 # s and the square of its support
 Pairs = namedtuple("Pairs", "start nbr near n_near h s r2max")
-# the model's constants: per-phase tables (indexed by the phase label), the body forces, the
+# the model's constants: per-phase tables (indexed by the phase label) and the tables of the mean
+# across phases (mu_x[a, b] between phases a and b; kappa_x[a, b] that mean over kappa of phase a,
+# numerics.interface_mean), the body forces, the
 # ambient phase's rho0 and P0 (the wall EOS), the background pressure of the momentum equation,
 # the surface tension, the stage constants above and whether the density is the summation one (a
 # test per particle, not per pair); then its form, what the loops compile for: the dimension, the
 # kernel id, the viscosity and curvature forms and the switches (flow, energy, bi-phase), each a
 # `static` value
-Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph gravity buoyancy T_ref rho0 P0 pb "
+Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph mu_x kappa_x gravity buoyancy T_ref rho0 P0 pb "
                             "sigma0 sigma_T sharpness ratio_cap threshold summation "
                             "dim kernel visc_form curv_form flow energy biphase")
 # outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
-# grad T and the averaged curvature (owned-only arrays)
-Owned = namedtuple("Owned", "drho dv dT dshift gT curv")
+# grad T, the averaged curvature and the viscous force of the jump in mu (owned-only arrays)
+Owned = namedtuple("Owned", "drho dv dT dshift gT curv vjump")
 
 
 # the fields of Model that are `static` (the form); a stage's loop compiles for those it reads
@@ -87,6 +89,19 @@ def restricted(M, form):
     return M._replace(**{k: static(0) for k in STATICS if k not in form})
 
 
+def interface_means(values, form):
+    """The tables of the mean of `values` (one per phase) between phases a and b, harmonic,
+    2 q_a q_b / (q_a + q_b) (eq. 2), or arithmetic, (q_a + q_b) / 2, and of that mean over q_a."""
+    q = np.asarray(values, dtype=np.float64)
+    a, b = q[:, None], q[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):     # a case without q (no energy: kappa 0)
+        if form == "harmonic":
+            mean, over_a = 2.0 * a * b / (a + b), 2.0 * b / (a + b)
+        else:
+            mean, over_a = 0.5 * (a + b), (a + b) / (2.0 * a)
+    return np.nan_to_num(mean), np.nan_to_num(over_a)
+
+
 def model_of(case):
     """The Model of a case.  The background pressure acts in the momentum equation only without
     the transport velocity (eq. 3); with it, on the particles' transport (mpsph.solver)."""
@@ -94,6 +109,8 @@ def model_of(case):
     return Model(
         rho0_ph=np.asarray(case.rho0_ph), P0_ph=np.asarray(case.P0_ph), mu_ph=np.asarray(case.mu_ph),
         kappa_ph=np.asarray(case.kappa_ph), cp_ph=np.asarray(case.cp_ph),
+        mu_x=interface_means(case.mu_ph, nm.interface_mean)[0],
+        kappa_x=interface_means(case.kappa_ph, nm.interface_mean)[1],
         gravity=np.asarray(case.gravity, dtype=np.float64), buoyancy=np.asarray(case.buoyancy, dtype=np.float64),
         T_ref=float(case.T_ref), rho0=float(case.rho0), P0=float(case.P0),
         pb=0.0 if nm.transport else case.P0 * case.background,
@@ -184,8 +201,8 @@ def number_density(items, P, L, M, O):
 # -- stage B -------------------------------------------------------------------------------
 @njit(inline="always", cache=True)
 def walls_at(i, P, L, M):
-    """(p, v0, v1, v2, T, rho, V) of dummy wall particle i from the fluid around it (a field the
-    case does not evolve comes back as it is).
+    """(p, v0, v1, v2, T, rho, V, phase) of dummy wall particle i from the fluid around it (a
+    field the case does not evolve comes back as it is).
 
     Pressure (Adami 2012): p_w = sum_f (p_f + rho_f b_f . (x_w - x_f)) W / sum_f W, with b_f the
     body acceleration of fluid particle f.  Velocity and a Dirichlet temperature are extrapolated
@@ -193,7 +210,10 @@ def walls_at(i, P, L, M):
     d_f the kernel-weighted mean distance of the fluid in front of the wall and the ratio
     capped (Morris et al. 1997); an adiabatic wall copies the fluid temperature.  A mirror
     (symmetry face) extrapolates only the normal velocity and copies the tangential one.
-    """
+    Bi-phase, the dummy takes the phase of most of the fluid around it (kernel-weighted), so that
+    an interface meeting the face goes on through it (the colour gradient sees the whole kernel:
+    a mirror for a symmetry face, a right contact angle at a wall), and its density from that
+    phase's EOS."""
     x, v, vw, wn, wd, T, rho, p, kind = P.x, P.v, P.vw, P.wn, P.wd, P.T, P.rho, P.p, P.kind
     d, kid = value(M.dim), value(M.kernel)
     h = L.h
@@ -210,6 +230,7 @@ def walls_at(i, P, L, M):
     sv0 = 0.0
     sv1 = 0.0
     sv2 = 0.0
+    sc = 0.0
     for k in range(L.start[i], L.start[i + 1]):
         j = L.nbr[k]
         if kind[j] != FLUID:
@@ -219,6 +240,8 @@ def walls_at(i, P, L, M):
             continue
         wij = kw(kid, math.sqrt(rr) * hinv, L.s)
         sw += wij
+        if value(M.biphase) and P.phase[j] != 0:
+            sc += wij
         sdist += (-(d0 * n0 + d1 * n1 + d2 * n2) - wd[i]) * wij
         sT += T[j] * wij
         if value(M.flow):
@@ -253,17 +276,22 @@ def walls_at(i, P, L, M):
         pi, v0, v1, v2 = 0.0, vw[i, 0], vw[i, 1], comp(vw, i, 2, d)
         if value(M.energy):
             Ti = P.Tw[i] if P.tbc[i] == T_DIRICHLET else T_ref
-    rhoi = eos_inverse(pi, M.rho0, M.P0) if value(M.flow) else M.rho0
-    return pi, v0, v1, v2, Ti, rhoi, P.m[i] / rhoi
+    ph = 1 if value(M.biphase) and sc > 0.5 * sw else 0
+    rho0 = M.rho0_ph[ph]
+    rhoi = eos_inverse(pi, rho0, M.P0_ph[ph]) if value(M.flow) else rho0
+    # the dummy's mass is the ambient phase's: its volume is that of the lattice either way
+    return pi, v0, v1, v2, Ti, rhoi, P.m[i] / rhoi * (rho0 / M.rho0), ph
 
 
 @njit(parallel=True, cache=True)
 def walls(items, P, L, M, O):
-    p, v, T, rho, V = P.p, P.v, P.T, P.rho, P.V
+    p, v, T, rho, V, phase = P.p, P.v, P.T, P.rho, P.V, P.phase
     d = value(M.dim)
     for k in prange(items.shape[0]):
         i = items[k]
-        pi, v0, v1, v2, Ti, rhoi, Vi = walls_at(i, P, L, M)
+        pi, v0, v1, v2, Ti, rhoi, Vi, ph = walls_at(i, P, L, M)
+        if value(M.biphase):
+            phase[i] = ph
         p[i] = pi
         T[i] = Ti
         rho[i] = rhoi
@@ -281,8 +309,8 @@ def interface_at(i, P, L, M):
     colour gradient of eq. (8),
     grad C_i = (1/V_i) sum_{j other phase} (V_i^2 + V_j^2) rho_i / (rho_i + rho_j) grad_i W_ij,
     pointing into the other phase, and grad T_i = sum_j (T_j - T_i) V_j grad_i W_ij (for the
-    Marangoni stress).  Wall particles carry no colour."""
-    x, V, rho, T, kind, phase = P.x, P.V, P.rho, P.T, P.kind, P.phase
+    Marangoni stress).  Wall particles count with the phase the walls stage gave them."""
+    x, V, rho, T, phase = P.x, P.V, P.rho, P.T, P.phase
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
@@ -297,7 +325,7 @@ def interface_at(i, P, L, M):
         j = L.near[k]
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         fij = dwdq(kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr)
-        if kind[j] == FLUID and phase[j] != phi:
+        if phase[j] != phi:
             f = (Vi2 + V[j] * V[j]) / Vi * rhoi / (rhoi + rho[j]) * fij
             c0 += f * d0
             c1 += f * d1
@@ -310,9 +338,50 @@ def interface_at(i, P, L, M):
     return c0, c1, c2, t0, t1, t2
 
 
+@njit(inline="always", cache=True)
+def viscous_jump_at(i, P, L, M):
+    """(grad v)^T . grad mu at fluid particle i, three components (the third 0 in 2D): the part of
+    the viscous force div(mu (grad v + grad v^T)) of an incompressible fluid that the rates' pair
+    form, div(mu grad v), leaves out where mu varies, which is across the interface alone.
+    Without it the interface carries the tangential stress mu dv_t/dn instead of
+    mu (dv_t/dn + dv_n/dt): a drop of viscosity ratio mu_r migrates (4 + 4 mu_r)/(2 + 6 mu_r)
+    times too fast in Stokes flow, 1.2 at mu_r = 0.5 (docs/validation/droplet.md).  Both
+    gradients are the SPH sums sum_j (q_j - q_i) V_j grad_i W_ij over every neighbour, the walls
+    with the velocity and the phase the walls stage gave them."""
+    x, v, V, phase = P.x, P.v, P.V, P.phase
+    mu_ph = M.mu_ph
+    d, kid = value(M.dim), value(M.kernel)
+    hinv = 1.0 / L.h
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
+    vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2, d)
+    mui = mu_ph[phase[i]]
+    # g_ab = d v_b / d x_a and m_b = d mu / d x_b
+    g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
+    m0 = m1 = m2 = 0.0
+    for k in range(L.start[i], L.start[i] + L.n_near[i]):
+        j = L.near[k]
+        d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
+        fV = dwdq(kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr) * V[j]
+        u0, u1, u2 = (v[j, 0] - vi0) * fV, (v[j, 1] - vi1) * fV, (comp(v, j, 2, d) - vi2) * fV
+        dmu = (mu_ph[phase[j]] - mui) * fV
+        m0 += dmu * d0
+        m1 += dmu * d1
+        m2 += dmu * d2
+        g00 += d0 * u0
+        g01 += d0 * u1
+        g02 += d0 * u2
+        g10 += d1 * u0
+        g11 += d1 * u1
+        g12 += d1 * u2
+        g20 += d2 * u0
+        g21 += d2 * u1
+        g22 += d2 * u2
+    return (g00 * m0 + g01 * m1 + g02 * m2, g10 * m0 + g11 * m1 + g12 * m2, g20 * m0 + g21 * m1 + g22 * m2)
+
+
 @njit(parallel=True, cache=True)
 def interface(items, P, L, M, O):
-    gc, gT = P.gc, O.gT
+    gc, gT, vjump = P.gc, O.gT, O.vjump
     d = value(M.dim)
     for k in prange(items.shape[0]):
         i = items[k]
@@ -324,6 +393,14 @@ def interface(items, P, L, M, O):
         if d > 2:
             gc[i, 2] = c2
             gT[i, 2] = t2
+        # mu varies only where a neighbour has the other phase, where grad C does not vanish
+        j0 = j1 = j2 = 0.0
+        if value(M.flow) and (c0 != 0.0 or c1 != 0.0 or c2 != 0.0):
+            j0, j1, j2 = viscous_jump_at(i, P, L, M)
+        vjump[i, 0] = j0
+        vjump[i, 1] = j1
+        if d > 2:
+            vjump[i, 2] = j2
 
 
 @njit(inline="always", cache=True)
@@ -569,9 +646,8 @@ def rates_at(i, P, L, M, O):
         vt = Vi2 + V[j] * V[j]
         cross = biphase and phase[j] != phi and kind[j] == FLUID
         vij = visc
-        if cross:                              # eq. (2): harmonic means across the interface
-            muj = mu_ph[phase[j]]
-            vij = vfac * 2.0 * mui * muj / (mui + muj)
+        if cross:                              # eq. (2): the means across the interface
+            vij = vfac * M.mu_x[phi, phase[j]]
             vf = vt * fij
             th0 += vf * d0
             th1 += vf * d1
@@ -597,8 +673,7 @@ def rates_at(i, P, L, M, O):
             s2 += vf * d2
         if do_energy:
             if cross:
-                kj = kappa_ph[phase[j]]
-                acc_T += 2.0 * kj / (kappai + kj) * (Ti - T[j]) * vt * fs
+                acc_T += M.kappa_x[phi, phase[j]] * (Ti - T[j]) * vt * fs
             else:
                 acc_T += (Ti - T[j]) * vt * fs
     mi = P.m[i]
@@ -613,14 +688,14 @@ def rates_at(i, P, L, M, O):
             # per unit mass as the pressure term has it, V_i / m_i: with 1 / rho_i the drop's
             # compression (rho / rho0 = 1 + dp / (rho c^2)) would weaken the force against it
             q0, q1, q2 = csf(i, P.gc, O.gT, O.curv, Ti, mi / V[i], M.sigma0, M.sigma_T, M.T_ref, d)
-            sharpness = M.sharpness
-            f0 += q0 - sharpness * th0 / mi
-            f1 += q1 - sharpness * th1 / mi
-            f2 += q2 - sharpness * th2 / mi
+            sharpness, Vm = M.sharpness, V[i] / mi
+            f0 += q0 - sharpness * th0 / mi + O.vjump[i, 0] * Vm
+            f1 += q1 - sharpness * th1 / mi + O.vjump[i, 1] * Vm
+            f2 += q2 - sharpness * th2 / mi + (O.vjump[i, 2] * Vm if d > 2 else 0.0)
         heavy = M.rho0_ph[phi] / M.rho0_ph[0]
         h0, h1, h2 = -s0 / mi * heavy, -s1 / mi * heavy, -s2 / mi * heavy
     if do_energy:
-        # one phase: the harmonic mean of equal conductivities is the conductivity itself
+        # one phase: the mean of equal conductivities is the conductivity itself
         dTi = kappai * acc_T / (mi * M.cp_ph[phi])
     return drhoi, f0, f1, f2, dTi, h0, h1, h2
 

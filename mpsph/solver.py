@@ -139,6 +139,7 @@ class Simulation:
         n_own, d = self.p.n_own, self.dim
         self.curv = np.zeros(n_own)
         self.gT = np.zeros((n_own, d))
+        self.vjump = np.zeros((n_own, d))
 
     def _mine(self, x):
         y = x.copy()
@@ -191,7 +192,7 @@ class Simulation:
         P = scheme.Parts(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m, p.phase, p.gc,
                          p.curv)
         L = scheme.Pairs(nl.start, nl.nbr, nl.near, nl.n_near, c.h, self.sigma, self.r2max)
-        return P, L, self.model, scheme.Owned(p.drho, p.dv, p.dT, p.dshift, self.gT, self.curv)
+        return P, L, self.model, scheme.Owned(p.drho, p.dv, p.dT, p.dshift, self.gT, self.curv, self.vjump)
 
     def state_changed(self, moved=True):
         """The integrator wrote the state (`moved`: the positions among it): the derived fields

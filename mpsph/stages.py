@@ -36,13 +36,14 @@ def for_case(case):
     """The stages of an evaluation of `case`, in order."""
     nm = case.model.numerics
     geometric = ("dim", "kernel")
+    colour = ("phase",) if case.biphase else ()    # the walls' phase (scheme.walls_at)
     out = [Stage("number density", scheme.number_density, "fluid", ("x",),
                  ("V", "p", "rho") if nm.density == "summation" else ("V", "p"), geometric),
-           Stage("walls", scheme.walls, "walls", ("x", "kind", "T", "p", "rho", "v"), ("p", "v", "T", "rho", "V"),
-                 geometric + ("flow", "energy"))]
+           Stage("walls", scheme.walls, "walls", ("x", "kind", "T", "p", "rho", "v") + colour,
+                 ("p", "v", "T", "rho", "V") + colour, geometric + ("flow", "energy", "biphase"))]
     if case.biphase:
-        out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "kind", "phase", "rho", "V", "T"), ("gc",),
-                      geometric + ("energy",)),
+        out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "phase", "rho", "V", "T", "v"), ("gc",),
+                      geometric + ("energy", "flow")),
                 Stage("curvature", scheme.curvature, "fluid", ("x", "kind", "phase", "V", "gc"), ("curv",),
                       geometric + ("curv_form",))]
         for k in range(nm.curvature_passes):   # each pass averages the last one's curvature

@@ -2,14 +2,18 @@
 
     python -m mpsph.surface_check cases/droplet2d.toml                  # the case's drop
     python -m mpsph.surface_check cases/droplet2d.toml --shape flat     # the plane x = 1 instead
+    python -m mpsph.surface_check cases/droplet2d.toml --set geometry.drop.center=[0,1]   # a half drop
     mpirun -n 2 python -m mpsph.surface_check cases/droplet3d.toml --json out.json --set ...
 
 The temperature is the case's initial linear field T(y) between its walls (initial.T_linear),
-so grad T = G e_y.  `circle`: the case's drop, a circle or sphere of radius R; `flat`: the fluid
-on the side x > 1 becomes phase 1, so that the interface is the plane x = 1 with T linear
-along it, and the totals cover the particles with 0.5 < y (and z) < 1.5, one unit of interface
-length (area) away from the walls.  The totals (surface_forces) are those of the rates stage's
-own CSF term, scheme.csf; the exact integrals of a sharp interface:
+so grad T = G e_y.  `circle`: the case's drop, a circle or sphere of radius R, or the part of it
+in the box when its centre lies on symmetry faces normal to x (and z); `flat`: the fluid on the
+side x > 1 becomes phase 1, so that the interface is the plane x = 1 with T linear along it, and
+the totals cover the particles with 0.5 < y (and z) < 1.5, one unit of interface length (area)
+away from the walls; `flat-walls`: the same plane, the totals over all of it, to the y walls (and
+the z faces) that it meets.  The totals (surface_forces) are those of the rates stage's own CSF
+term, scheme.csf; the exact integrals of a sharp interface (the part of the drop in the box:
+these times its share, the normal force along y as well):
 
 - colour band, sum |grad C| V: the perimeter 2 pi R (area 4 pi R^2; flat: the length or area);
 - Marangoni force, (I - n n) sigma_T grad T over the interface: sigma_T G (2 pi R - pi R) e_y
@@ -35,7 +39,7 @@ from .scheme import csf
 
 FLAT_AT = 1.0            # the plane x = FLAT_AT
 WINDOW = (0.5, 1.5)      # the stretch of y (and z) the flat totals cover
-SHAPES = ("circle", "flat")
+SHAPES = ("circle", "flat", "flat-walls")
 
 
 @njit(cache=True)
@@ -88,7 +92,7 @@ def build(case, shape):
     from .solver import Simulation
     sim = Simulation(case)
     select = None
-    if shape == "flat":
+    if shape.startswith("flat"):
         p, n = sim.p, sim.p.n_own
         fluid = p.kind[:n] == FLUID
         phase = np.where(fluid & (p.x[:n, 0] > FLAT_AT), 1, 0).astype(p.phase.dtype)
@@ -98,7 +102,7 @@ def build(case, shape):
         p.rho[:n] = np.where(fluid, rho0, p.rho[:n])
         sim.rebuild()                  # the ghosts take the new phases
         select = np.ones(sim.fluid.size, dtype=bool)
-        for a in range(1, case.dim):
+        for a in range(1, case.dim if shape == "flat" else 1):
             y = p.x[sim.fluid, a]
             select &= (y > WINDOW[0]) & (y < WINDOW[1])
     sim.refresh()
@@ -109,12 +113,39 @@ def exact(case, shape):
     """The sharp interface's integrals: {"colour": ..., "marangoni": vector, "normal": vector}."""
     d, G, R = case.dim, gradient(case), case.radius
     ey = np.eye(d)[1]
-    if shape == "flat":
-        size = (WINDOW[1] - WINDOW[0]) ** (d - 1)
+    if shape.startswith("flat"):
+        size = (WINDOW[1] - WINDOW[0]) ** (d - 1) if shape == "flat" else math.prod(case.size[1:])
         return {"colour": size, "marangoni": case.sigma_T * G * size * ey, "normal": np.zeros(d)}
+    share, cuts = drop_share(case)
     colour, marangoni = (2 * math.pi * R, math.pi * R) if d == 2 else (4 * math.pi * R**2, 8 / 3 * math.pi * R**2)
-    m = case.sigma_T * G * marangoni * ey
-    return {"colour": colour, "marangoni": m, "normal": -m}
+    m = case.sigma_T * G * marangoni * share * ey
+    normal = -m
+    # a cut drop: the pull toward its centre, on the face, sigma (d - 1)/R over the drop's shadow
+    # on the face (2 share times its cross-section), sigma that at the centre's temperature
+    centre = case.model.geometry.drop.center
+    sigma = case.sigma0 + case.sigma_T * (float(case.face("y_lo").temperature) + G * centre[1] - case.T_ref)
+    cross = 2 * R if d == 2 else math.pi * R**2
+    for a, sign in cuts:
+        normal[a] = -sign * sigma * (d - 1) / R * 2 * share * cross
+    return {"colour": colour * share, "marangoni": m, "normal": normal}
+
+
+def drop_share(case):
+    """The share of the drop inside the box, 1/2 for each face normal to x (or z) that its centre
+    lies on, which must be a symmetry face (the mirror makes the rest), and those faces as (axis,
+    +1 on the low side, -1 on the high)."""
+    share, cuts = 1.0, []
+    centre = case.model.geometry.drop.center
+    for a in range(case.dim):
+        for name, at in (("_lo", 0.0), ("_hi", case.size[a])):
+            if abs(centre[a] - at) < 1e-12:
+                face = "xyz"[a] + name
+                if a == 1 or case.face(face).type != "symmetry":
+                    raise CaseError(f"geometry.drop.center: lies on boundary.{face}; a drop cut by the box must "
+                                    "be cut by symmetry faces normal to x or z")
+                share *= 0.5
+                cuts.append((a, 1.0 if name == "_lo" else -1.0))
+    return share, cuts
 
 
 def band_curvature(sim):
@@ -151,7 +182,8 @@ def compare(case, shape):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m mpsph.surface_check", description=__doc__.splitlines()[0])
     ap.add_argument("case", help="a drop case file with initial.T_linear, e.g. cases/droplet2d.toml")
-    ap.add_argument("--shape", choices=SHAPES, default="circle", help="the case's drop, or the plane x = 1")
+    ap.add_argument("--shape", choices=SHAPES, default="circle",
+                    help="the case's drop, or the plane x = 1 (away from the walls, or all of it)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a case key")
     ap.add_argument("--json", help="write the comparison to this file (rank 0)")
     a = ap.parse_args(argv)

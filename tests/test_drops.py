@@ -1,11 +1,13 @@
 """Bi-phase drops (docs/model.md §4, §9): the Laplace pressure of a drop at rest in 2D and 3D, the
 oscillation of a drop released deformed, and the thermocapillary migration of a drop with its
-controls (no Marangoni stress: no motion; all property ratios 1: the rate the ratios give)."""
+controls (no Marangoni stress: no motion; all property ratios 1: the rate the ratios give) and
+against the reference simulation of the same scene (Ma 2013, mpsph.reference)."""
 import numpy as np
 import pytest
 
 from mpsph import drops
 from mpsph.case import load
+from mpsph.reference import MA_2013_U_STAR
 from mpsph.runner import run
 
 
@@ -95,3 +97,19 @@ def test_equal_properties_migrate_at_the_rate_the_ratios_give(case_path, migrati
     assert s["u_star"] > 0.05
     ratio = s["u_star"] / migration["u_star"]
     assert ratio == pytest.approx(0.125 / (1 / (2 * 1.5 * 1.5)), rel=0.15), ratio
+
+
+@pytest.mark.slow
+def test_migration_plateau_against_the_reference_simulation(case_path):
+    """cases/droplet2d.toml at R/dx 10 to t U_R/R = 2: the mean U* over t U_R/R 1 to 2 against Ma
+    (2013)'s 0.1412 over the same window, within 10%.  Measured +6.7% (R/dx 15: +2.7%,
+    docs/validation/droplet.md); +21% before the viscous force of the viscosity jump
+    (scheme.viscous_jump_at), which this test exists to keep."""
+    s = summary(case_path, "droplet2d", "geometry.resolution=20", "run.end_time=1.0")
+    t, u = np.array(s["u_star_history"]).T
+    t = t / s["radius"]
+    t_ref, u_ref = np.array(MA_2013_U_STAR).T
+    window, ref_window = (t >= 1.0) & (t <= 2.0), (t_ref >= 1.0) & (t_ref <= 2.0)
+    plateau, reference = u[window].mean(), u_ref[ref_window].mean()
+    assert reference == pytest.approx(0.1412, abs=1e-4)
+    assert plateau == pytest.approx(reference, rel=0.10), plateau

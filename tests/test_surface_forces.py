@@ -7,6 +7,12 @@ at the start of the drop cases: the lattice, the initial linear temperature T = 
 - a circle and a sphere in the uniform gradient: the Marangoni force against its integral
   (pi R sigma_T G, 8/3 pi R^2 sigma_T G); the normal force of a uniform surface tension
   vanishes;
+- where the interface meets a face: the plane through the y walls (and the z symmetry faces in
+  3D), and a drop cut in half (a quarter) by symmetry faces through its centre; the wall and
+  mirror particles take the phase of the fluid before them (scheme.walls_at), so the colour
+  band and the Marangoni force are as in the interior (before that, the plane's band and force
+  fell 1-4% short near the walls with a spurious normal force of 0.84 of the Marangoni force,
+  and the half drop's normal force was 9.5-17% too large);
 - the totals are the same on 2 ranks as on 1 (exact sums).
 The totals are those of the rates stage's own CSF term (scheme.csf).  Scaling its Marangoni
 part by 1.1 fails the flat and the curved tests (tried: the flat totals come out 1.102, the
@@ -35,6 +41,38 @@ def test_flat_interface_colour_and_marangoni_force_per_length(resolution, rho):
     fx, fy = r["marangoni"]
     assert abs(fy - 1.0) < 0.01 and abs(fx) < 1e-6, (fx, fy)
     assert np.all(np.abs(r["normal"]) < 1e-9), r["normal"]
+
+
+@pytest.mark.parametrize("resolution", [20, 30])            # R/dx 10, 15
+@pytest.mark.parametrize("rho", [1.0, 0.5, 0.1])
+def test_flat_interface_through_the_walls(resolution, rho):
+    """The plane x = 1 over the whole height, to the y walls: measured colour 1.0009, Marangoni
+    1.0016 and no normal force, as away from the walls (without the walls' phase: 0.987-0.991,
+    0.982-0.989 and a normal force along x of -0.84)."""
+    r = _check("droplet2d", "flat-walls", [f"geometry.resolution={resolution}", f"physics.ratios.rho={rho}"])
+    assert abs(r["colour"] - 1.0) < 0.005, r["colour"]
+    assert abs(r["marangoni"][1] - 1.0) < 0.005, r["marangoni"]
+    assert np.all(np.abs(r["normal"]) < 1e-3), r["normal"]
+
+
+@pytest.mark.parametrize("rho", [1.0, 0.5, 0.1])
+def test_half_drop_on_a_symmetry_face_has_half_the_drops_colour_and_marangoni_force(rho):
+    """A drop centred on the symmetry face x = 0 (R/dx 15): its colour band and Marangoni force
+    are those of the whole drop (each against its own exact integral) to 0.1% (measured equal to
+    4 digits)."""
+    half = _check("droplet2d", "circle", ["geometry.drop.center=[0,1]", f"physics.ratios.rho={rho}"])
+    whole = _check("droplet2d", "circle", [f"physics.ratios.rho={rho}"])
+    assert abs(half["colour"] / whole["colour"] - 1.0) < 1e-3, (half["colour"], whole["colour"])
+    assert abs(half["marangoni"][1] / whole["marangoni"][1] - 1.0) < 1e-3, (half["marangoni"], whole["marangoni"])
+
+
+@pytest.mark.parametrize("resolution,within", [(30, 0.06), (60, 0.025)])   # R/dx 15, 30
+def test_half_drop_normal_force_against_its_integral(resolution, within):
+    """The normal force along y of the half drop (exact: minus its Marangoni force): measured
+    -1.053 and -0.981 at R/dx 15 and 30, the face's error falling with dx (the whole drop's
+    -0.995 and -0.962; without the mirror's phase -1.155 and -1.095)."""
+    r = _check("droplet2d", "circle", ["geometry.drop.center=[0,1]", f"geometry.resolution={resolution}"])
+    assert abs(-r["normal"][1] - 1.0) < within, r["normal"]
 
 
 @pytest.mark.parametrize("resolution", [20, 30, 40])        # R/dx 10, 15, 20
@@ -82,12 +120,24 @@ def test_sphere_marangoni_force_against_its_integral():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("shape", ["flat", "circle"])
-def test_totals_on_two_ranks_are_the_one_rank_totals(tmp_path, shape):
+def test_plane_through_walls_and_symmetry_faces_in_3d():
+    """The plane x = 1 of droplet3d (R/dx 6) meets the y walls and the z symmetry faces: measured
+    colour 1.0004, Marangoni 0.9994 of their integrals over the whole plane, no normal force
+    (without the faces' phase: 0.954, 0.946 and -1.63 along x)."""
+    r = _check("droplet3d", "flat-walls", ["geometry.resolution=12"])
+    assert abs(r["colour"] - 1.0) < 0.005 and abs(r["marangoni"][1] - 1.0) < 0.005, r
+    assert np.all(np.abs(r["normal"]) < 1e-3), r["normal"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("shape,sets", [("flat", []), ("circle", []), ("flat-walls", []),
+                                        ("circle", ["geometry.drop.center=[0,1]"])])
+def test_totals_on_two_ranks_are_the_one_rank_totals(tmp_path, shape, sets):
     out = {}
     for n in (1, 2):
         r = mpirun(n, ["-m", "mpsph.surface_check", str(CASES / "droplet2d.toml"), "--shape", shape,
-                       "--json", str(tmp_path / f"{n}.json"), "--set", "geometry.resolution=20"])
+                       "--json", str(tmp_path / f"{n}.json"), "--set", "geometry.resolution=20",
+                       *(a for s in sets for a in ("--set", s))])
         assert r.returncode == 0, r.stderr[-2000:]
         out[n] = json.loads((tmp_path / f"{n}.json").read_text())
     assert out[1] == out[2]
