@@ -18,7 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from mpsph.case import load  # noqa: E402
-from mpsph.surface_check import compare  # noqa: E402
+from mpsph.surface_check import compare, drop_share  # noqa: E402
 
 DOC = ROOT / "docs" / "validation" / "surface-forces.md"
 DATA = ROOT / "docs" / "validation" / "data" / "surface-forces.json"
@@ -30,7 +30,14 @@ RUNS = ([("droplet2d", "flat", [f"geometry.resolution={n}", f"physics.ratios.rho
            for n in (20, 30, 40, 60) for shake in ([], ["initial.perturb=0.1"])]
         + [("droplet2d", "circle", [f"geometry.resolution={n}", f"physics.ratios.rho={r}"])
            for n in (30, 60) for r in (1.0, 0.1)]
-        + [("droplet3d", "flat", ["geometry.resolution=12"])]
+        + [("droplet2d", "flat-walls", [f"geometry.resolution={n}", f"physics.ratios.rho={r}"])
+           for n in (20, 30, 60) for r in (1.0, 0.5, 0.1)]
+        + [("droplet2d", "circle", [f"geometry.resolution={n}", "geometry.drop.center=[0,1]"]) for n in (20, 30, 60)]
+        + [("droplet2d", "circle", ["geometry.resolution=30", "geometry.drop.center=[0,1]", f"physics.ratios.rho={r}"])
+           for r in (1.0, 0.1)]
+        + [("droplet3d", "flat", ["geometry.resolution=12"]), ("droplet3d", "flat-walls", ["geometry.resolution=12"])]
+        + [("droplet3d", "circle", ["geometry.resolution=16", f"geometry.drop.center={c}"])
+           for c in ("[0,1,1]", "[0,1,0]")]
         + [("droplet3d", "circle", [f"geometry.resolution={n}"] + shake)
            for n in (12, 16) for shake in ([], ["initial.perturb=0.1"])])
 
@@ -39,7 +46,8 @@ def campaign():
     out = []
     for case, shape, sets in RUNS:
         r = compare(load(ROOT / "cases" / f"{case}.toml", sets), shape)
-        r.update(case=case, sets=sets, perturb=next((float(s.split("=")[1]) for s in sets if "perturb" in s), 0.0))
+        r.update(case=case, sets=sets, perturb=next((float(s.split("=")[1]) for s in sets if "perturb" in s), 0.0),
+                 share=drop_share(load(ROOT / "cases" / f"{case}.toml", sets))[0] if shape == "circle" else 1.0)
         print(f"{case} {shape:6s} {' '.join(sets):45s} colour {r['colour']:.4f}  Marangoni {r['marangoni'][1]:+.4f}  "
               f"normal {r['normal'][1]:+.4f}  total {r['total'][1]:+.4f}", flush=True)
         out.append(r)
@@ -65,10 +73,16 @@ def report():
              "components vanish to roundoff on the lattice and are left out.", "",
              "The curvature column is the band's mean of kappa R / (d - 1), weighted by |grad C| V, kappa for the "
              "outward normal (mpsph.surface_check.band_curvature): 1 for the sharp circle or sphere.", "",
-             "| case | shape | R/dx | density ratio | shaken | colour / exact | Marangoni (exact 1) | normal | "
-             "total (exact: flat 1, closed 0) | curvature (exact 1) |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "Where the interface meets a face. *flat-walls*: the same plane, totals over all of it, to the y walls "
+             "(no-slip, fixed T) and in 3D the z symmetry faces that it meets. *Cut drops*: the drop centred on "
+             "the symmetry face x = 0 (a half; 3D also on z = 0, a quarter), whose exact integrals are that share "
+             "of the whole drop's (the normal force along y too; along x it pulls the drop onto the face, "
+             "checked in tests/test_surface_forces.py). The wall and mirror particles take the phase of most "
+             "of the fluid within their kernel (docs/model.md §4).", "",
+             "| case | shape | share of the drop | R/dx | density ratio | shaken | colour / exact | Marangoni (exact 1) | "
+             "normal | total (exact: flat 1, closed 0) | curvature (exact 1) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
-        lines.append(f"| {r['case']} | {r['shape']} | {r['R_over_dx']:g} | {r['ratios']['rho']:g} | "
+        lines.append(f"| {r['case']} | {r['shape']} | {r.get('share', 1.0):g} | {r['R_over_dx']:g} | {r['ratios']['rho']:g} | "
                      f"{r['perturb']:g} | {r['colour']:.4f} | {r['marangoni'][1]:.4f} | {r['normal'][1]:+.4f} | "
                      f"{r['total'][1]:+.4f} | {'' if r['curvature'] is None else format(r['curvature'], '.4f')} |")
     def totals(pred):
@@ -76,15 +90,21 @@ def report():
 
     def lattice(case, rho):
         return lambda r: (r["shape"] == "circle" and r["case"] == case and not r["perturb"]
-                          and r["ratios"]["rho"] == rho)
-    m = [r["marangoni"][1] for r in runs if r["shape"] == "circle"]
+                          and r["ratios"]["rho"] == rho and r.get("share", 1.0) == 1.0)
+
+    def cut(case, share, rho=0.5):
+        return [r for r in runs if r["case"] == case and r["shape"] == "circle" and r.get("share", 1.0) == share
+                and r["ratios"]["rho"] == rho]
+    walls = [r for r in runs if r["shape"] == "flat-walls"]
+    whole = {r["R_over_dx"]: r for r in cut("droplet2d", 1.0) if not r["perturb"]}
+    m = [r["marangoni"][1] for r in runs if r["shape"] == "circle" and r.get("share", 1.0) == 1.0]
     lines += ["", "## What it shows", "",
               f"- The Marangoni force has its exact size on the flat interface to "
               f"{100 * max(abs(r['marangoni'][1] - 1) for r in runs if r['shape'] == 'flat'):.2f}% at every "
               f"resolution and density ratio; on the circle and the sphere it is {100 * (min(m) - 1):.1f}% to "
               f"{100 * (max(m) - 1):.1f}% high, the same excess as the colour band's own integral over the "
-              "perimeter (largest at the density ratio 0.1). Not the 20% by which the migrating drop runs fast "
-              "(docs/validation/droplet.md).",
+              "perimeter (largest at the density ratio 0.1). Not the 20% by which the migrating drop ran fast "
+              "before the viscous force of the viscosity jump was added (docs/validation/droplet.md).",
               "- On the closed interface the normal force with sigma(T) does not cancel the Marangoni force: the "
               "total along y, in units of the Marangoni force (positive: the direction of migration), is "
               f"{totals(lattice('droplet2d', 0.5))} for the circle at the density ratio 0.5 on the lattice, "
@@ -96,9 +116,33 @@ def report():
               "vanishes to 0.3%; at 0.5 and 0.1 the curvature is "
               + ", ".join(f"{r['curvature']:.3f} (ratio {r['ratios']['rho']:g}, R/dx {r['R_over_dx']:g})"
                           for r in runs if r["case"] == "droplet2d" and r["shape"] == "circle" and not r["perturb"]
-                          and r["ratios"]["rho"] < 1 and r["R_over_dx"] in (15, 30))
-              + ". The density weighting of the colour gradient (eq. 8) is where to look next; its share of the "
-              "fast migrating drop is still to be measured (issue 14).", ""]
+                          and r["ratios"]["rho"] < 1 and r["R_over_dx"] in (15, 30) and r.get("share", 1.0) == 1.0)
+              + ". It is not what made the migrating drop fast: with the averaging weights of the curvature "
+              "scaled to the band's density the curvature comes to 1.00 at the ratios 0.5 and 0.1 and the drop's "
+              "plateau moves by 0.1% (R/dx 15; a one-off run on revision 483a45c, not kept). The cause was the "
+              "viscous force at the viscosity jump (docs/model.md §4, docs/validation/droplet.md).",
+              "- Where the plane meets the walls (and in 3D the symmetry faces) the colour band and the Marangoni "
+              "force are as in the interior: colour "
+              + ", ".join(sorted({f"{r['colour']:.4f}" for r in walls})) + ", Marangoni "
+              + ", ".join(sorted({f"{r['marangoni'][1]:.4f}" for r in walls})) + ", no normal force (largest "
+              f"{max(abs(v) for r in walls for v in r['normal']):.1e}). Before the wall and mirror particles took "
+              "the fluid's phase they carried none (revision 483a45c, `python -m mpsph.surface_check "
+              "cases/droplet2d.toml --shape flat-walls --set geometry.resolution=N`): colour 0.987, 0.991, 0.996 "
+              "and Marangoni 0.982, 0.989, 0.995 at R/dx 10, 15, 30, and a normal force along x of -0.84 of the "
+              "Marangoni force at every resolution (3D, R/dx 6: 0.954, 0.946 and -1.63).",
+              "- The half drop on the symmetry face has the whole drop's colour band and Marangoni force to "
+              + f"{max(abs(r['marangoni'][1] / whole[r['R_over_dx']]['marangoni'][1] - 1) for r in cut('droplet2d', 0.5) if r['R_over_dx'] in whole):.1e}"
+              + "; its normal force along y is "
+              + ", ".join(f"{r['normal'][1]:+.3f} (R/dx {r['R_over_dx']:g}; whole drop {whole[r['R_over_dx']]['normal'][1]:+.3f})"
+                          for r in cut("droplet2d", 0.5) if r["R_over_dx"] in whole)
+              + ": the face adds an error that falls with dx (the curvature next to it sees the fluid's normals "
+              "alone). Before (revision 483a45c): -1.172, -1.155, -1.095 at R/dx 10, 15, 30. The 3D half and "
+              "quarter drops at R/dx 8: normal "
+              + ", ".join(f"{r['normal'][1]:+.3f} (share {r['share']:g})" for r in runs
+                          if r["case"] == "droplet3d" and r.get("share", 1.0) < 1.0)
+              + " against the whole sphere's "
+              + ", ".join(f"{r['normal'][1]:+.3f}" for r in runs if lattice("droplet3d", 0.5)(r) and r["R_over_dx"] == 8)
+              + ", the same colour band and Marangoni force to 0.2%.", ""]
     DOC.write_text("\n".join(lines))
     print(f"wrote {DOC.relative_to(ROOT)}")
 
