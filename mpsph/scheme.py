@@ -688,7 +688,8 @@ def rates_at(i, P, L, M, O):
             # per unit mass as the pressure term has it, V_i / m_i: with 1 / rho_i the drop's
             # compression (rho / rho0 = 1 + dp / (rho c^2)) would weaken the force against it
             q0, q1, q2 = csf(i, P.gc, O.gT, O.curv, Ti, mi / V[i], M.sigma0, M.sigma_T, M.T_ref, d)
-            sharpness, Vm = M.sharpness, V[i] / mi
+            # eq. (3)'s central pair form carries the jump's force itself; Hu & Adams' needs it added
+            sharpness, Vm = M.sharpness, (0.0 if paper else V[i] / mi)
             f0 += q0 - sharpness * th0 / mi + O.vjump[i, 0] * Vm
             f1 += q1 - sharpness * th1 / mi + O.vjump[i, 1] * Vm
             f2 += q2 - sharpness * th2 / mi + (O.vjump[i, 2] * Vm if d > 2 else 0.0)

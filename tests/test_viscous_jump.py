@@ -45,3 +45,11 @@ def test_no_jump_no_force():
     exactly, the jump term's too)."""
     (fx, fy), want = _total_force(["physics.ratios.mu=1.0"])
     assert want == 0.0 and abs(fy) < 1e-12 and abs(fx) < 1e-12, (fx, fy)
+
+
+def test_the_paper_form_carries_the_jump_itself():
+    """Eq. (3)'s central pair form (numerics.viscosity = "paper") has the jump's shear force in it
+    and gets no jump term added: measured 0.9465 of b (mu_1 - mu_0) at R/dx 10-30 (its lattice
+    anisotropy, as its Poiseuille flow's); 1.95 if the term were added to it as well."""
+    (_, fy), want = _total_force(["numerics.viscosity=paper"])
+    assert fy == pytest.approx(want, rel=0.06), (fy, want)
