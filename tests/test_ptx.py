@@ -50,6 +50,7 @@ BODIES = {
     "scheme.number_density_at": (scheme.number_density_at, (int64, P_T, L_T, M_T)),
     "scheme.walls_at": (scheme.walls_at, (int64, P_T, L_T, M_T)),
     "scheme.interface_at": (scheme.interface_at, (int64, P_T, L_T, M_T)),
+    "scheme.viscous_jump_at": (scheme.viscous_jump_at, (int64, P_T, L_T, M_T)),
     "scheme.curvature_at": (scheme.curvature_at, (int64, P_T, L_T, M_T)),
     "scheme.smooth_curvature_at": (scheme.smooth_curvature_at, (int64, P_T, L_T, M_T)),
     "scheme.continuity_at": (scheme.continuity_at, (int64, P_T, L_T, M_T)),
