@@ -16,7 +16,8 @@ at the start of the drop cases: the lattice, the initial linear temperature T = 
 - the totals are the same on 2 ranks as on 1 (exact sums).
 The totals are those of the rates stage's own CSF term (scheme.csf).  Scaling its Marangoni
 part by 1.1 fails the flat and the curved tests (tried: the flat totals come out 1.102, the
-circles 1.119-1.123, the sphere 1.127)."""
+circles 1.119-1.123, the sphere 1.127), and the plane through the walls in 2D and 3D (tried: all 7
+fail); the cut-drop tests compare against the whole drop or the normal force and pass either way."""
 import json
 
 import numpy as np
