@@ -65,6 +65,7 @@ CANDIDATES = {
     "h16": (["numerics.h_factor=1.6"], "h = 1.6 dx (a wider interface band)"),
     "eq3": (["numerics.transport=false"], "no transport velocity: P0 in the momentum equation, as eq. (3)"),
     "summation": (["numerics.density=summation"], "density by summation"),
+    "ca4": (["physics.Ca=0.2304"], "a quarter of σ0 (Ca = 0.2304; Ca enters the physics only through the drop's shape)"),
     "dt2": (["numerics.cfl=0.125", "numerics.viscous_number=0.0625", "numerics.diffusion_number=0.0625",
              "numerics.capillary_number=0.125"], "half the time step"),
 }
@@ -80,10 +81,17 @@ CAMPAIGN = {
     "m2_r60": ("migration2d", "droplet2d", ["geometry.resolution=60", "run.end_time=1.0"]),
     **{f"k2_r30_{name}": ("candidates", "droplet2d", ["geometry.resolution=30", "run.end_time=1.0", *change])
        for name, (change, _) in CANDIDATES.items()},
+    # eq. (3)'s viscous form at R/dx 20 too: how it converges against the reference
+    "k2_r40_paper": ("candidates", "droplet2d", ["geometry.resolution=40", "run.end_time=1.0", *CANDIDATES["paper"][0]]),
     # the Stokes limit: Re = Ma = 0.01 in boxes of side k R (walls at T = 0 and k R, so U_R stays 1),
     # to t = 0.01 L^2, two viscous times (L/2)^2 / nu; R/dx = 10
     **{f"s2_L{k}{tag}": ("stokes", "droplet2d", stokes_settings(k, rat))
        for k, tag, rat in ((8, "", 0.5), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0), (4, "", 0.5), (4, "_r1", 1.0))},
+    # the 4R box at R/dx 15 (what the resolution does), run four times as long (what the time does),
+    # and the 6R box with a quarter of sigma0 (what the surface tension's size does)
+    "s2_L4_r1_dx15": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30"]),
+    "s2_L4_r1_long": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["run.end_time=0.16"]),
+    "s2_L6_r1_ca4": ("stokes", "droplet2d", stokes_settings(6, 1.0) + ["physics.Ca=0.2304"]),
     "d3_r12": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5"]),
     "d3_r16": ("migration3d", "droplet3d", ["geometry.resolution=16", "run.end_time=1.0"]),
     **{f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"]) for r in (20, 30, 40, 60)},
@@ -203,7 +211,8 @@ def keep(name):
 
 
 def load_all():
-    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("*.json"))}
+    """The kept run summaries (stokes_box.json, jobs/stokes_box.py's figures, is not one)."""
+    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("*.json")) if p.stem != "stokes_box"}
 
 
 def column(s, name):
@@ -220,6 +229,176 @@ def plateau(s):
     t, u = column(s, "t") / s["radius"], column(s, "u_star")
     w = (t >= PLATEAU[0]) & (t <= PLATEAU[1])
     return float(u[-1]), (float(u[w].mean()) if t[-1] >= 0.95 * PLATEAU[1] else float("nan"))
+
+
+# -- the fast drop's account, and the Stokes limit measured ----------------------------------
+def migration_before_after(runs, ref):
+    """The plateaus before the viscous force of the viscosity jump (the kept summaries m0_*, d0_*,
+    k0_*, s0_*: runs of revision 483a45c, whose code is no longer here) and after, and each
+    candidate setting at R/dx 15 against the case, before (k0_r30_*) and after (k2_r30_*)."""
+    before2 = sorted((s for n, s in runs.items() if n.startswith("m0_") and "_pass" not in n), key=lambda s: s["R_over_dx"])
+    before3 = sorted((s for n, s in runs.items() if n.startswith("d0_")), key=lambda s: s["R_over_dx"])
+    if not before2:
+        return []
+    out = ["", "### Why the drop ran 20% fast", "",
+           "Before the viscous force of the viscosity jump was added (docs/model.md §4), the 2D plateaus were "
+           + ", ".join(f"{plateau(s)[1]:.4f} ({100 * (plateau(s)[1] / ref - 1):+.0f}%, R/dx {s['R_over_dx']:.0f})" for s in before2)
+           + " against the reference" + (", and the 3D ones " + ", ".join(
+               f"{plateau(s)[1]:.4f} (R/dx {s['R_over_dx']:.0f})" for s in before3) if before3 else "")
+           + ": resolution did not move them. The runs are kept (`m0_*`, `d0_*`, `k0_*`, `s0_*` in "
+           "docs/validation/data/droplet/, made by revision 483a45c, whose code this job no longer runs).", "",
+           "Issue 14's candidates, each a run at R/dx 15 to t U_R/R = 2 with one setting changed against the "
+           "case (`k0_r30_*` before the fix, `k2_r30_*` after), the plateau and its change against the case's "
+           "own run at that revision:", "",
+           "| candidate | plateau before | against the case, before | plateau after | against the case, after |",
+           "|---|---|---|---|---|"]
+    base0, base1 = runs.get("m0_r30"), runs.get("m2_r30")
+    for name, (_, what) in CANDIDATES.items():
+        a, b = runs.get(f"k0_r30_{name}"), runs.get(f"k2_r30_{name}")
+        if a is None and b is None:
+            continue
+        cells = []
+        for q, base in ((a, base0), (b, base1)):
+            if q is None or base is None:
+                cells += ["", ""]
+            else:
+                cells += [f"{plateau(q)[1]:.4f}", f"{100 * (plateau(q)[1] / plateau(base)[1] - 1):+.1f}%"]
+        out.append(f"| {what} | " + " | ".join(cells) + " |")
+    p3 = runs.get("m0_r30_pass3")
+    if p3 is not None and base0 is not None:
+        out.append(f"| three passes of the curvature average | {plateau(p3)[1]:.4f} | "
+                   f"{100 * (plateau(p3)[1] / plateau(base0)[1] - 1):+.1f}% |  |  |")
+    out += ["", "None of them accounts for +18%: the sound speed, the band's width, the time step and the "
+            "interface mean move the plateau by a few per cent; without the transport velocity the particles "
+            "lose their order and U* decays after t U_R/R = 1.5 (its mean over the window is no measure); the "
+            "density by summation smears the density across the interface. The size of the surface force was "
+            "ruled out before (docs/validation/surface-forces.md), and so was its curvature: scaling the "
+            "curvature average's weights to the band's density brings the band's curvature to 1.00 and moves "
+            "the plateau by 0.1% (a one-off run, not kept).", "",
+            "The cause is the viscous term. The Hu & Adams pair form tends to ∇·(μ∇v), which is the viscous "
+            "force of an incompressible fluid only where μ is uniform; across the interface it leaves out "
+            "(∇v)ᵀ·∇μ, and the interface carries the shear stress μ ∂v_t/∂n instead of μ(∂v_t/∂n + ∂v_n/∂t). "
+            "In Stokes flow that makes the drop (4 + 4μ_r)/(2 + 6μ_r) = 1.20 times too fast at μ_r = 0.5 (the "
+            "derivation below; 3D 1.17), which is the benchmark's +18% to +21%, and changes nothing at μ_r = 1. "
+            "The Stokes runs below show it directly, and eq. (3)'s viscous form, a central pair force that "
+            "carries the transposed gradient, gave the reference's plateau before the fix "
+            "(`numerics.viscosity = \"paper\"`, the table's first row). mpsph now adds (∇v)ᵀ·∇μ/ρ at the "
+            "interface (scheme.viscous_jump_at), keeping the Hu & Adams form, whose Poiseuille flow is 0.25% "
+            "off against eq. (3)'s 3.9%; tests/test_viscous_jump.py checks its shear force on a flat interface "
+            "(1.0018 of the exact, 0 without the term), and tests/test_drops.py the plateau at R/dx 10 against "
+            "the reference (within 10%)."]
+    after = {name: runs.get(f"k2_r30_{name}") for name in CANDIDATES}
+    if base1 is not None and after.get("paper") is not None:
+        b1 = plateau(base1)[1]
+        out += ["", f"After the fix the case's plateau at R/dx 15 is {b1:.4f} ({100 * (b1 / ref - 1):+.1f}% from the "
+                f"reference); eq. (3)'s viscous form gives {plateau(after['paper'])[1]:.4f} "
+                f"({100 * (plateau(after['paper'])[1] / ref - 1):+.1f}%"
+                + (f"; at R/dx 20 {plateau(runs['k2_r40_paper'])[1]:.4f}, "
+                   f"{100 * (plateau(runs['k2_r40_paper'])[1] / ref - 1):+.1f}%" if "k2_r40_paper" in runs else "")
+                + "): the two viscous forms, which differ in "
+                "their lattice error (their Poiseuille flows are 0.25% and 3.9% off), differ by about as much here"
+                + (f"; a quarter of σ0 moves the case's by {100 * (plateau(after['ca4'])[1] / b1 - 1):+.1f}%, so the "
+                   "drift with σ0 that the Stokes runs below show does not reach the benchmark over its window"
+                   if after.get("ca4") is not None else "")
+                + ". The candidates not rerun after the fix are left blank; `jobs/validate_droplet.py --only "
+                "candidates` runs them."]
+    return out + [""]
+
+
+STOKES_WINDOW = 0.5    # the mean over the second half of a Stokes run (two viscous times of the box)
+
+
+def stokes_u(s):
+    """The Stokes run's mean U* over its second half, and the drift of its last quarter against
+    its third (the diffusion of the walls' effect from the drop is slow in 2D)."""
+    t, u = column(s, "t"), column(s, "u_star")
+    T = t[-1]
+    q3, q4 = u[(t >= 0.5 * T) & (t < 0.75 * T)].mean(), u[t >= 0.75 * T].mean()
+    return float(u[t >= STOKES_WINDOW * T].mean()), float(q4 / q3 - 1.0)
+
+
+def stokes_runs(runs):
+    def code(name):
+        if not name.startswith("s0_"):
+            return "this revision"
+        return "483a45c" + (", `numerics.viscosity = \"paper\"`" if name.endswith("_paper") else " (before the fix)")
+
+    def variant(name):
+        return "to 0.04 L², four times as long" if name.endswith("_long") else (
+            "σ0 / 4 (Ca 0.2304)" if name.endswith("_ca4") else "to 0.01 L²")
+
+    def side(s):            # the box side in units of R: the drop stays on the box's vertical midline
+        return 2 * column(s, "cx")[0] / s["radius"]
+    box_file = KEPT / "stokes_box.json"
+    box = json.loads(box_file.read_text())["rows"] if box_file.exists() else []
+    rows = sorted(((n, s) for n, s in runs.items() if n.startswith("s2_") or n.startswith("s0_")),
+                  key=lambda q: (q[0].startswith("s0_"), -q[1]["ratios"]["mu"], side(q[1])))
+    if not rows:
+        return []
+    out = ["", "### The Stokes limit, measured", "",
+           "cases/droplet2d.toml at Re = Ma = 0.01 (Ca = 0.0576, R/dx 10), the drop at the centre of a square box "
+           "of side L with the case's walls (y: no-slip at T = 0 and T = L, so that U_R = 1; x: symmetry), run "
+           "to t = 0.01 L², two viscous times of the half box, (L/2)²/ν. U* is the mean over the run's second "
+           "half; the particle noise on it is about ±0.01.", "",
+           "The *second method* (ratios 1 only) is jobs/stokes_box.py: the same box, single-fluid Stokes flow "
+           "driven by the surface force on the circle, by finite differences of the stream function (its finest "
+           "grid for that box); its larger boxes give "
+           + ", ".join(f"{q['u_star']:.4f} ({q['side_over_R']}R)" for q in box if q["side_over_R"] > 8)
+           + " against the unbounded 0.1250, which checks it.", "",
+           "| box side / R | ratios | R/dx | run | particles | steps | U* | drift, last quarter against the third | "
+           "U* / unbounded limit | second method | mpsph / second method | code | wall s |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for n, s in rows:
+        u, drift = stokes_u(s)
+        r = s["ratios"]["mu"]
+        lim = stokes_2d(r, s["ratios"]["kappa"])
+        other = [q for q in box if q["side_over_R"] == round(side(s))] if r == 1.0 else []
+        ref = max(other, key=lambda q: q["cells_per_R"])["u_star"] if other else None
+        out.append(f"| {side(s):.0f} | {r:g} | {s['R_over_dx']:.0f} | {variant(n)} | {s['particles']} | {s['steps']} | {u:.4f} | "
+                   f"{100 * drift:+.1f}% | {u / lim:.3f} | {'' if ref is None else format(ref, '.4f')} | "
+                   f"{'' if ref is None else format(u / ref, '.3f')} | {code(n)} | {s['wall_time_s']:.0f} |")
+
+    def ratio_to_box(name):
+        s = runs.get(name)
+        if s is None:
+            return float("nan")
+        ref = max((q for q in box if q["side_over_R"] == round(side(s))), key=lambda q: q["cells_per_R"])["u_star"]
+        return stokes_u(s)[0] / ref - 1.0
+
+    def pct(name):
+        return f"{100 * ratio_to_box(name):+.1f}%"
+    new, old_, paper = runs.get("s2_L4"), runs.get("s0_L4"), runs.get("s0_L4_paper")
+    out += ["", "What the runs show:", "",
+            f"- Ratios 1 in the benchmark's 4R box: mpsph gives the second method's speed, {pct('s2_L4_r1')} at R/dx 10 "
+            f"and {pct('s2_L4_r1_dx15')} at R/dx 15. In the larger boxes it runs faster than the second method, "
+            f"{pct('s2_L6_r1')} (6R) and {pct('s2_L8_r1')} (8R), and in 8R faster than the unbounded limit, which "
+            "walls cannot allow (confinement slows a force-free drop).",
+            "- That excess grows with σ0 and with time, not with the box as such: the 4R box run four times "
+            f"as long ends {pct('s2_L4_r1_long')} off, where the 0.01 L² run is {pct('s2_L4_r1')}; the 6R box with "
+            f"a quarter of σ0 is {pct('s2_L6_r1_ca4')} off, where the case's σ0 gives {pct('s2_L6_r1')}; and U* "
+            "drifts up through the runs with the case's σ0 (the drift column). The likely carrier is the CSF normal "
+            "force σ0κ∇C, which sums to "
+            "zero on the lattice but not on the particles once the spurious currents have moved them (a lattice "
+            "shaken by 0.1 dx gives a net surface force of -1% to +12% of the Marangoni force, "
+            "docs/validation/surface-forces.md), σ0 is 17 times the Marangoni stress's scale here (1/Ca), and a "
+            "2D drop answers a net force with a speed that grows with the box as ln(L/R) (the Stokes paradox), "
+            "so the larger and the longer runs show more of it. A surface force that conserves momentum pair by "
+            "pair would remove it; that is the next step of issue 14.",
+            ]
+    if new and old_:
+        out += [f"- Ratios 0.5, 4R box: {stokes_u(new)[0]:.4f} with the jump term against {stokes_u(old_)[0]:.4f} "
+                f"before it, a ratio of {stokes_u(new)[0] / stokes_u(old_)[0]:.3f} (the missing stress predicts "
+                f"{(2 + 6 * 0.5) / (4 + 4 * 0.5):.3f} unbounded)"
+                + (f", and eq. (3)'s form gave {stokes_u(paper)[0]:.4f}." if paper else ".")]
+    out += ["- The absolute target of issue 14, U* within 3% of 0.2222 (ratios 0.5) and 0.1250 (ratios 1) in a "
+            "box whose walls change U by under 2%, is not met here: by the second method the walls still take "
+            f"{100 * (1 - max(q['u_star'] for q in box if q['side_over_R'] == 8) / 0.125):.0f}% in the 8R box "
+            "(ratios 1), a 12R box would cost about an hour of this machine per run, and the σ0 drift above "
+            "grows with the box. What is shown instead: mpsph matches an independent solution of the same "
+            "bounded problem to 0.2% where the drift has not set in (the benchmark's box), and the jump term "
+            "removes most of the factor the missing stress predicts (in a bounded box that factor need not be "
+            "the unbounded one)."]
+    return out
 
 
 # -- the 2D Stokes limit, checked numerically ----------------------------------------------
@@ -305,23 +484,30 @@ def report(runs, argv):
         lines += [f"With the curvature averaged in three passes (`numerics.curvature_passes = 3`, the oscillating "
                   "drop's setting) the plateaus are "
                   + ", ".join(f"{p:.4f} at R/dx = {r:.0f} ({100 * d:+.1f}%)" for r, p, d in three)
-                  + " against one pass. The difference does not fall with dx, and no reference here settles which "
-                  "is nearer the converged drop, so the case keeps one pass, with which the table was made."]
+                  + " against one pass; the case keeps one pass, with which the table was made."]
     if len(mig3) >= 2:
         a, b = plateau(mig3[-2])[1], plateau(mig3[-1])[1]
-        lines += [f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {mig3[-1]['R_over_dx']:.0f} differ by "
-                  f"{100 * abs(a - b) / b:.1f}% (the 3D runs end at different times; see the plot)."]
+        top = mig3[-1]
+        cost = top["wall_time_s"] * (10 / top["R_over_dx"]) ** 5 * (2.0 * top["radius"] / top["t_end"])
+        lines += [f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {top['R_over_dx']:.0f} differ by "
+                  f"{100 * abs(a - b) / b:.1f}%. R/dx = 10 in the 4R cube, the resolution issue 14 asks for, would "
+                  f"take about {cost / 3600:.1f} hours of one core here to t U_R/R = 2 (particles as (R/dx)³, "
+                  "steps as (R/dx)², from the finest run's wall time): not run; the CUDA path (issue 16) is for it."]
+    near = [s for s in mig2 if abs(plateau(s)[1] / ref - 1) < 0.03]
+
+    def resolutions(sel):
+        return ", ".join(f"R/dx {s['R_over_dx']:.0f}" for s in sel) or "no resolution"
     lines += ["", f"The walls at 2R: the unbounded Stokes limits are {s2:.4f} (2D, below) and {s3:.4f} (3D, Young, "
               "Goldstein & Block 1959); the ratio column is how much of that speed the drop keeps between the "
-              "walls of the benchmark box, with its finite Re and Ma (inertia and the convected temperature "
-              "field slow it further); after the plateau the hot wall, 1.5R above the drop's top at the start, "
-              "slows it more as it comes nearer.", "",
+              "walls of the benchmark box, with its finite Re and Ma; after the plateau the hot wall, 1.5R above "
+              "the drop's top at the start, slows it as it comes nearer.", "",
               f"The reference simulation (the plot, and the column against it): U*(t) for exactly this scene from {MA_2013_SOURCE}. "
               f"Its plateau, over the same window t U_R/R 1 to 2, is {ref:.4f}. mpsph's 2D plateaus are "
-              + ", ".join(f"{100 * (plateau(s)[1] / ref - 1):+.0f}% (R/dx {s['R_over_dx']:.0f})" for s in mig2)
-              + " from it, and mpsph's U* peaks near t U_R/R = 1.3 and falls after, where the reference stays flat "
-              "to 1.9. Why is issue 14's open question: the surface force's size is not the reason "
-              "(docs/validation/surface-forces.md: the Marangoni force within 1-3% of its exact integral).", ""]
+              + ", ".join(f"{100 * (plateau(s)[1] / ref - 1):+.1f}% (R/dx {s['R_over_dx']:.0f})" for s in mig2)
+              + " from it: the target, within 3%, is met at " + resolutions(near)
+              + (f" and missed at {resolutions([s for s in mig2 if s not in near])}" if len(near) < len(mig2) else "")
+              + "."]
+    lines += migration_before_after(runs, ref)
     lim, res = check_stokes_2d()
     lines += ["### The 2D Stokes limit", "",
               "A circular drop of radius R, viscosity μ_i = μ_r μ_o and conductivity k_r k_o in an unbounded fluid "
@@ -340,11 +526,18 @@ def report(runs, argv):
               "- Hence U/U_R = 1 / (2(1 + μ_r)(1 + k_r)), U_R = |σ_T| G R/μ_o: "
               f"{stokes_2d(0.5, 0.5):.4f} for ratios 0.5 and {stokes_2d(1, 1):.4f} for ratios 1 "
               f"(3D: {stokes_3d(0.5, 0.5):.4f} and {stokes_3d(1, 1):.4f}). Like its 3D counterpart it vanishes for a "
-              "rigid drop (μ_r → ∞) and a perfect conductor (k_r → ∞).", "",
+              "rigid drop (μ_r → ∞) and a perfect conductor (k_r → ∞).",
+              "- With the shear stress μ ∂u_θ/∂r alone (what a viscous operator that tends to ∇·(μ∇v) imposes at "
+              "the interface) the same flow gives −2μ_o U sin θ/R outside and +6μ_i U sin θ/R inside, so "
+              "U = −σ_T A R/(2μ_o + 6μ_i): (4 + 4μ_r)/(2 + 6μ_r) times the speed above, "
+              f"{(4 + 4 * 0.5) / (2 + 6 * 0.5):.3f} at μ_r = 0.5 and 1 at μ_r = 1. In 3D, from Young, Goldstein & "
+              "Block's flow in the same way (τ_o = −3μ_o U sin θ/R, τ_i = 4.5μ_i U sin θ/R against −1.5 and 6 "
+              f"with ∂u_θ/∂r alone): (3 + 4.5μ_r)/(1.5 + 6μ_r), {(3 + 4.5 * 0.5) / (1.5 + 6 * 0.5):.3f} at μ_r = 0.5.", "",
               f"Check (`check_stokes_2d` in the job): the closed forms evaluated by finite differences give U/U_R = "
               f"{lim:.6f} for ratios 0.5 and the residuals below (all at rounding and truncation level):", "",
               "| condition | largest residual |", "|---|---|"]
     lines += [f"| {k} | {v:.1e} |" for k, v in res.items()]
+    lines += stokes_runs(runs)
     lap = sorted((s for n, s in runs.items() if n.startswith("l2_") and "rho" not in n), key=lambda s: (s["sharpness"], s["R_over_dx"]))
     rat = sorted((s for n, s in runs.items() if n.startswith("l2_r30_rho") or n == "l2_r30"), key=lambda s: s["ratios"]["rho"])
     lines += ["", "## Laplace pressure and spurious currents", "",
@@ -501,7 +694,11 @@ def plot(runs):
             continue
         t = column(s, "t") / s["radius"]
         ax.plot(t, column(s, "u_star"), ("-" if n.startswith("m2_") else "--"),
-                label=f"{s['dim'] if 'dim' in s else ('2D' if n.startswith('m2_') else '3D')}, R/dx = {s['R_over_dx']:.0f}")
+                label=f"{'2D' if n.startswith('m2_') else '3D'}, R/dx = {s['R_over_dx']:.0f}")
+    if "m0_r30" in runs:
+        s = runs["m0_r30"]
+        ax.plot(column(s, "t") / s["radius"], column(s, "u_star"), color="0.6", lw=0.8,
+                label="2D, R/dx = 15, before the viscous jump term (483a45c)")
     t, u = np.asarray(MA_2013_U_STAR).T
     ax.plot(t, u, "ko", ms=3.5, label="Ma (2013), 2D, digitised (secondary)")
     ax.axhline(stokes_2d(0.5, 0.5), color="k", lw=0.8, ls=":", label="2D Stokes, unbounded")
