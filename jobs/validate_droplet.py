@@ -58,7 +58,7 @@ def stokes_settings(k, ratio):
 
 # the migrating drop at R/dx = 15: what might make it faster than the reference, one setting at a time
 CANDIDATES = {
-    "paper": (["numerics.viscosity=paper"], "eq. (3)'s viscous form (a central pair force) instead of Hu & Adams' with the jump term"),
+    "paper": (["numerics.viscosity=paper"], "eq. (3)'s viscous form (a central pair force) instead of Hu & Adams'"),
     "c2": (["numerics.delta_rho=0.0125"], "twice the sound speed (δρ/ρ of the light phase / 4)"),
     "arith": (["numerics.interface_mean=arithmetic"], "arithmetic means of μ and κ across the interface"),
     "h115": (["numerics.h_factor=1.15"], "h = 1.15 dx (a narrower interface band)"),
@@ -688,7 +688,7 @@ def plot(runs):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = plt.subplots(figsize=(7.5, 5.2))
     for n, s in sorted(runs.items()):
         if not (n.startswith("m2_") or n.startswith("d3_")) or "_pass" in n:
             continue
@@ -706,7 +706,7 @@ def plot(runs):
     ax.set_xlabel("t U_R / R")
     ax.set_ylabel("U* = |v_drop| / U_R")
     ax.set_ylim(0, 0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     ax.set_title("Thermocapillary migration, Re = Ma = 0.72, Ca = 0.0576, ratios 0.5")
     fig.tight_layout()
     fig.savefig(DOC.with_suffix(".png"), dpi=120)

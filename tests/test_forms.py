@@ -75,4 +75,4 @@ def test_every_stage_declares_the_statics_its_loop_reads(case_path):
         body = getattr(scheme, st.run.__name__ + "_at")
         found[st.name] = _statics_read(st.run) | _statics_read(body)
         assert found[st.name] <= set(st.form), (st.name, found[st.name], st.form)
-    assert found["walls"] == {"dim", "kernel", "flow", "energy"}
+    assert found["walls"] == {"dim", "kernel", "flow", "energy", "biphase"}
