@@ -264,10 +264,12 @@ def migration_before_after(runs, ref):
             else:
                 cells += [f"{plateau(q)[1]:.4f}", f"{100 * (plateau(q)[1] / plateau(base)[1] - 1):+.1f}%"]
         out.append(f"| {what} | " + " | ".join(cells) + " |")
-    p3 = runs.get("m0_r30_pass3")
+    p3, q3 = runs.get("m0_r30_pass3"), runs.get("m2_r30_pass3")
     if p3 is not None and base0 is not None:
+        after3 = (f"{plateau(q3)[1]:.4f} | {100 * (plateau(q3)[1] / plateau(base1)[1] - 1):+.1f}%"
+                  if q3 is not None and base1 is not None else " | ")
         out.append(f"| three passes of the curvature average | {plateau(p3)[1]:.4f} | "
-                   f"{100 * (plateau(p3)[1] / plateau(base0)[1] - 1):+.1f}% |  |  |")
+                   f"{100 * (plateau(p3)[1] / plateau(base0)[1] - 1):+.1f}% | {after3} |")
     out += ["", "None of them accounts for +18%: the sound speed, the band's width, the time step and the "
             "interface mean move the plateau by a few per cent; without the transport velocity the particles "
             "lose their order and U* decays after t U_R/R = 1.5 (its mean over the window is no measure); the "
@@ -300,8 +302,12 @@ def migration_before_after(runs, ref):
                 + (f"; a quarter of σ0 moves the case's by {100 * (plateau(after['ca4'])[1] / b1 - 1):+.1f}%, so the "
                    "drift with σ0 that the Stokes runs below show does not reach the benchmark over its window"
                    if after.get("ca4") is not None else "")
-                + ". The candidates not rerun after the fix are left blank; `jobs/validate_droplet.py --only "
-                "candidates` runs them."]
+                + ". With three passes of the curvature average (the oscillating drop's setting, which cuts the "
+                "spurious currents) the plateaus are "
+                + ", ".join(f"{plateau(q)[1]:.4f} ({100 * (plateau(q)[1] / ref - 1):+.1f}%, R/dx {q['R_over_dx']:.0f})"
+                            for q in (runs.get("m2_r30_pass3"), runs.get("m2_r40_pass3")) if q is not None)
+                + " from the reference: within 3%, where one pass, the case's setting with which the table above "
+                "was made, is +2.7% and +4.3%."]
     return out + [""]
 
 
