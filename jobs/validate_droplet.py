@@ -337,6 +337,13 @@ def stokes_runs(runs):
         return 2 * column(s, "cx")[0] / s["radius"]
     box_file = KEPT / "stokes_box.json"
     box = json.loads(box_file.read_text())["rows"] if box_file.exists() else []
+
+    def finest(side_R):     # jobs/stokes_box.py's U* on its finest grid for that box
+        other = [q for q in box if q["side_over_R"] == side_R]
+        return max(other, key=lambda q: q["cells_per_R"])["u_star"] if other else None
+
+    def second_method(s):   # for the run's box (ratios 1 only)
+        return finest(round(side(s))) if s["ratios"]["mu"] == 1.0 else None
     rows = sorted(((n, s) for n, s in runs.items() if n.startswith("s2_") or n.startswith("s0_")),
                   key=lambda q: (q[0].startswith("s0_"), -q[1]["ratios"]["mu"], side(q[1])))
     if not rows:
@@ -358,8 +365,7 @@ def stokes_runs(runs):
         u, drift = stokes_u(s)
         r = s["ratios"]["mu"]
         lim = stokes_2d(r, s["ratios"]["kappa"])
-        other = [q for q in box if q["side_over_R"] == round(side(s))] if r == 1.0 else []
-        ref = max(other, key=lambda q: q["cells_per_R"])["u_star"] if other else None
+        ref = second_method(s)
         out.append(f"| {side(s):.0f} | {r:g} | {s['R_over_dx']:.0f} | {variant(n)} | {s['particles']} | {s['steps']} | {u:.4f} | "
                    f"{100 * drift:+.1f}% | {u / lim:.3f} | {'' if ref is None else format(ref, '.4f')} | "
                    f"{'' if ref is None else format(u / ref, '.3f')} | {code(n)} | {s['wall_time_s']:.0f} |")
@@ -368,8 +374,7 @@ def stokes_runs(runs):
         s = runs.get(name)
         if s is None:
             return float("nan")
-        ref = max((q for q in box if q["side_over_R"] == round(side(s))), key=lambda q: q["cells_per_R"])["u_star"]
-        return stokes_u(s)[0] / ref - 1.0
+        return stokes_u(s)[0] / second_method(s) - 1.0
 
     def pct(name):
         return f"{100 * ratio_to_box(name):+.1f}%"
@@ -398,7 +403,7 @@ def stokes_runs(runs):
                 + (f", and eq. (3)'s form gave {stokes_u(paper)[0]:.4f}." if paper else ".")]
     out += ["- The absolute target of issue 14, U* within 3% of 0.2222 (ratios 0.5) and 0.1250 (ratios 1) in a "
             "box whose walls change U by under 2%, is not met here: by the second method the walls still take "
-            f"{100 * (1 - max(q['u_star'] for q in box if q['side_over_R'] == 8) / 0.125):.0f}% in the 8R box "
+            f"{100 * (1 - finest(8) / 0.125):.0f}% in the 8R box "
             "(ratios 1), a 12R box would cost about an hour of this machine per run, and the σ0 drift above "
             "grows with the box. What is shown instead: mpsph matches an independent solution of the same "
             "bounded problem to 0.2% where the drift has not set in (the benchmark's box), and the jump term "

@@ -393,9 +393,10 @@ def interface(items, P, L, M, O):
         if d > 2:
             gc[i, 2] = c2
             gT[i, 2] = t2
-        # mu varies only where a neighbour has the other phase, where grad C does not vanish
+        # mu varies only where a neighbour has the other phase, where grad C does not vanish; eq.
+        # (3)'s central pair form carries the jump's force itself, Hu & Adams' needs it added
         j0 = j1 = j2 = 0.0
-        if value(M.flow) and (c0 != 0.0 or c1 != 0.0 or c2 != 0.0):
+        if value(M.flow) and value(M.visc_form) == VISC_HU_ADAMS and (c0 != 0.0 or c1 != 0.0 or c2 != 0.0):
             j0, j1, j2 = viscous_jump_at(i, P, L, M)
         vjump[i, 0] = j0
         vjump[i, 1] = j1
@@ -688,8 +689,7 @@ def rates_at(i, P, L, M, O):
             # per unit mass as the pressure term has it, V_i / m_i: with 1 / rho_i the drop's
             # compression (rho / rho0 = 1 + dp / (rho c^2)) would weaken the force against it
             q0, q1, q2 = csf(i, P.gc, O.gT, O.curv, Ti, mi / V[i], M.sigma0, M.sigma_T, M.T_ref, d)
-            # eq. (3)'s central pair form carries the jump's force itself; Hu & Adams' needs it added
-            sharpness, Vm = M.sharpness, (0.0 if paper else V[i] / mi)
+            sharpness, Vm = M.sharpness, V[i] / mi
             f0 += q0 - sharpness * th0 / mi + O.vjump[i, 0] * Vm
             f1 += q1 - sharpness * th1 / mi + O.vjump[i, 1] * Vm
             f2 += q2 - sharpness * th2 / mi + (O.vjump[i, 2] * Vm if d > 2 else 0.0)

@@ -43,7 +43,7 @@ def for_case(case):
                  ("p", "v", "T", "rho", "V") + colour, geometric + ("flow", "energy", "biphase"))]
     if case.biphase:
         out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "phase", "rho", "V", "T", "v"), ("gc",),
-                      geometric + ("energy", "flow")),
+                      geometric + ("energy", "flow", "visc_form")),
                 Stage("curvature", scheme.curvature, "fluid", ("x", "kind", "phase", "V", "gc"), ("curv",),
                       geometric + ("curv_form",))]
         for k in range(nm.curvature_passes):   # each pass averages the last one's curvature
