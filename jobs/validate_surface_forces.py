@@ -23,6 +23,8 @@ from mpsph.surface_check import compare, drop_share  # noqa: E402
 DOC = ROOT / "docs" / "validation" / "surface-forces.md"
 DATA = ROOT / "docs" / "validation" / "data" / "surface-forces.json"
 
+STRESS = "numerics.surface_force=stress"
+
 # (case, shape, settings)
 RUNS = ([("droplet2d", "flat", [f"geometry.resolution={n}", f"physics.ratios.rho={r}"])
          for n in (20, 30, 60) for r in (1.0, 0.5, 0.1)]
@@ -39,7 +41,12 @@ RUNS = ([("droplet2d", "flat", [f"geometry.resolution={n}", f"physics.ratios.rho
         + [("droplet3d", "circle", ["geometry.resolution=16", f"geometry.drop.center={c}"])
            for c in ("[0,1,1]", "[0,1,0]")]
         + [("droplet3d", "circle", [f"geometry.resolution={n}"] + shake)
-           for n in (12, 16) for shake in ([], ["initial.perturb=0.1"])])
+           for n in (12, 16) for shake in ([], ["initial.perturb=0.1"])]
+        # the surface stress's form (numerics.surface_force = "stress"): the plane, and the circle on
+        # the lattice and shaken
+        + [("droplet2d", "flat", ["geometry.resolution=30", STRESS])]
+        + [("droplet2d", "circle", [f"geometry.resolution={n}", STRESS] + shake)
+           for n in (30, 60) for shake in ([], ["initial.perturb=0.1"])])
 
 
 def campaign():
@@ -47,6 +54,7 @@ def campaign():
     for case, shape, sets in RUNS:
         r = compare(load(ROOT / "cases" / f"{case}.toml", sets), shape)
         r.update(case=case, sets=sets, perturb=next((float(s.split("=")[1]) for s in sets if "perturb" in s), 0.0),
+                 form="stress" if STRESS in sets else "csf",
                  share=drop_share(load(ROOT / "cases" / f"{case}.toml", sets))[0] if shape == "circle" else 1.0)
         print(f"{case} {shape:6s} {' '.join(sets):45s} colour {r['colour']:.4f}  Marangoni {r['marangoni'][1]:+.4f}  "
               f"normal {r['normal'][1]:+.4f}  total {r['total'][1]:+.4f}", flush=True)
@@ -57,7 +65,9 @@ def campaign():
 
 
 def report():
-    runs = json.loads(DATA.read_text())["runs"]
+    every = json.loads(DATA.read_text())["runs"]
+    runs = [r for r in every if r["form"] == "csf"]          # the bullets below but the last are CSF's
+    stress = [r for r in every if r["form"] == "stress"]
     lines = ["# The interface's forces on their own", "",
              "Regenerate: `.venv/bin/python jobs/validate_surface_forces.py` (about a minute), or `--report-only` "
              "from `docs/validation/data/surface-forces.json`.", "",
@@ -79,10 +89,13 @@ def report():
              "of the whole drop's (the normal force along y too; along x it pulls the drop onto the face, "
              "checked in tests/test_surface_forces.py). The wall and mirror particles take the phase of most "
              "of the fluid within their kernel (docs/model.md §4).", "",
-             "| case | shape | share of the drop | R/dx | density ratio | shaken | colour / exact | Marangoni (exact 1) | "
-             "normal | total (exact: flat 1, closed 0) | curvature (exact 1) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in runs:
-        lines.append(f"| {r['case']} | {r['shape']} | {r.get('share', 1.0):g} | {r['R_over_dx']:g} | {r['ratios']['rho']:g} | "
+             "The form column is numerics.surface_force: CSF (the default) or the divergence of the surface "
+             "stress (docs/model.md §4), whose Marangoni column is the part of its force tangential to the "
+             "interface on each particle.", "",
+             "| case | form | shape | share of the drop | R/dx | density ratio | shaken | colour / exact | Marangoni (exact 1) | "
+             "normal | total (exact: flat 1, closed 0) | curvature (exact 1) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in every:
+        lines.append(f"| {r['case']} | {r['form']} | {r['shape']} | {r.get('share', 1.0):g} | {r['R_over_dx']:g} | {r['ratios']['rho']:g} | "
                      f"{r['perturb']:g} | {r['colour']:.4f} | {r['marangoni'][1]:.4f} | {r['normal'][1]:+.4f} | "
                      f"{r['total'][1]:+.4f} | {'' if r['curvature'] is None else format(r['curvature'], '.4f')} |")
     def totals(pred):
@@ -112,8 +125,10 @@ def report():
               f"{totals(lattice('droplet3d', 0.5))} for the sphere. The sharp interface has no such net force. "
               "A shaken lattice (0.1 dx) adds noise of the same order.",
               "- It follows the curvature, which falls short as the density ratio falls and does not recover "
-              "with resolution: at the density ratio 1 the band's curvature is exact to 0.3% and the net force "
-              "vanishes to 0.3%; at 0.5 and 0.1 the curvature is "
+              "with resolution: at the density ratio 1 the band's curvature is exact to "
+              f"{100 * max(abs(r['curvature'] - 1) for r in runs if lattice('droplet2d', 1.0)(r)):.1f}% and the net "
+              f"force vanishes to {100 * max(abs(r['total'][1]) for r in runs if lattice('droplet2d', 1.0)(r)):.1f}%; "
+              "at 0.5 and 0.1 the curvature is "
               + ", ".join(f"{r['curvature']:.3f} (ratio {r['ratios']['rho']:g}, R/dx {r['R_over_dx']:g})"
                           for r in runs if r["case"] == "droplet2d" and r["shape"] == "circle" and not r["perturb"]
                           and r["ratios"]["rho"] < 1 and r["R_over_dx"] in (15, 30) and r.get("share", 1.0) == 1.0)
@@ -142,7 +157,22 @@ def report():
                           if r["case"] == "droplet3d" and r.get("share", 1.0) < 1.0)
               + " against the whole sphere's "
               + ", ".join(f"{r['normal'][1]:+.3f}" for r in runs if lattice("droplet3d", 0.5)(r) and r["R_over_dx"] == 8)
-              + ", the same colour band and Marangoni force to 0.2%.", ""]
+              + ", the same colour band and Marangoni force to 0.2%."]
+    closed = [r for r in stress if r["shape"] == "circle"]
+    if closed:
+        lines += ["- The surface stress's form exerts no net force on the closed interface, on the lattice and "
+                  "shaken alike: largest total "
+                  f"{max(abs(v) for r in closed for v in r['total']):.1e} of the Marangoni force, where CSF's is "
+                  + totals(lambda r: r["shape"] == "circle" and r["case"] == "droplet2d" and r["perturb"] > 0
+                           and r.get("share", 1.0) == 1.0)
+                  + " shaken. On the plane its Marangoni force is "
+                  + ", ".join(f"{r['marangoni'][1]:.4f}" for r in stress if r["shape"] == "flat")
+                  + ", as CSF's; on the circle the part tangential to the interface is "
+                  + ", ".join(f"{r['marangoni'][1]:.4f} (R/dx {r['R_over_dx']:g}{', shaken' if r['perturb'] else ''})"
+                              for r in closed)
+                  + " of the Marangoni force: its normal and tangential parts do not separate particle by particle "
+                  "as CSF's do, and the drop's speed, not this split, is its measure (docs/validation/droplet.md)."]
+    lines += [""]
     DOC.write_text("\n".join(lines))
     print(f"wrote {DOC.relative_to(ROOT)}")
 

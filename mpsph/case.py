@@ -142,6 +142,9 @@ class Numerics(_Strict):
     delta_rho: float = Field(0.05, gt=0, le=0.1, description="allowed density variation from body forces")
     skin: float = Field(0.25, ge=0.0, le=2.0, description="neighbour-list skin in units of dx")
     curvature: Literal["corrected", "paper"] = Field("corrected", description="interface curvature: eq. (9) with a corrected kernel gradient (default), or as printed")
+    surface_force: Literal["csf", "stress"] = Field(
+        "csf", description="surface tension: CSF, sigma curv grad C plus the Marangoni stress (default), or the "
+                           "divergence of the surface stress sigma (I - n n)|grad C| as a pair sum (momentum-conserving)")
     curvature_passes: int = Field(1, ge=1, le=8, description="passes of the curvature average over the interface particles (each reaches a kernel support further along it; fewer spurious currents, a wider filter)")
     sharpness: float = Field(0.0, ge=0.0, le=1.0, description="interface sharpness pressure epsilon of Theta between phases, in units of P0 (0 = off)")
 
@@ -535,6 +538,20 @@ def _value_of(m: CaseModel, key):
     return node
 
 
+def _check_clear_of_faces(c: Case):
+    """The surface stress's form needs an interface that meets no wall or symmetry face (their
+    particles carry no stress): the drop's bounding box two kernel supports inside each of them."""
+    centre, reach = c.model.geometry.drop.center, geometry.drop_axes(c)
+    for a, ax in enumerate("xyz"[:c.dim]):
+        if c.periodic[a]:
+            continue
+        gap = min(centre[a] - reach[a], c.size[a] - centre[a] - reach[a])
+        if gap < 2.0 * c.support:
+            raise CaseError(f"numerics.surface_force = 'stress': the drop comes within {gap:.4g} of the {ax} faces; "
+                            f"it needs {2.0 * c.support:.4g} (two kernel supports), or 'csf', which handles walls and "
+                            "symmetry faces")
+
+
 def _check_derived(c: Case):
     """Refuse, with the keys they come from, derived numbers the model needs positive and finite
     (a viscosity that underflows, a sound speed that overflows), a dt that is not, an end time
@@ -558,6 +575,8 @@ def _check_derived(c: Case):
     end = m.run.end_time
     if end is not None and not math.isfinite(end / dt):
         raise CaseError(f"run.end_time = {end!r} at dt = {dt:.3g} is not a finite number of steps")
+    if c.biphase and m.numerics.surface_force == "stress":
+        _check_clear_of_faces(c)
     if c.biphase:
         ambient, drop = geometry.phase_counts(c)[0]
         if min(ambient, drop) == 0:

@@ -132,7 +132,7 @@ def _initial_T(case, x):
     return float(lo) + (float(hi) - float(lo)) * np.clip(x[:, 1] / case.size[1], 0.0, 1.0)
 
 
-def _drop_axes(case):
+def drop_axes(case):
     """Semi-axes of the drop: R each for a circle or sphere, else the given ones scaled to the
     same volume."""
     drop = case.model.geometry.drop
@@ -146,7 +146,7 @@ def _in_drop(case, x):
     """Lattice points inside the drop."""
     if case.model.geometry.drop is None:
         return np.zeros(len(x), dtype=bool)
-    return np.sum(((x - np.asarray(case.model.geometry.drop.center)) / _drop_axes(case)) ** 2, axis=1) < 1.0
+    return np.sum(((x - np.asarray(case.model.geometry.drop.center)) / drop_axes(case)) ** 2, axis=1) < 1.0
 
 
 def kind_counts(case):
@@ -183,7 +183,7 @@ def phase_counts(case, max_points=2e7):
     drop = case.model.geometry.drop
     if drop is None:
         return (fluid, 0), True
-    axes, centre = _drop_axes(case), np.asarray(drop.center)
+    axes, centre = drop_axes(case), np.asarray(drop.center)
     ranges = [np.arange(max(0, int(np.floor((centre[a] - axes[a]) / dx)) - 1),
                         min(n[a], int(np.ceil((centre[a] + axes[a]) / dx)) + 1)) for a in range(d)]
     points = float(np.prod([len(r) for r in ranges]))

@@ -55,6 +55,10 @@ CURV_CORRECTED = 0
 CURV_PAPER = 1
 CURVATURE_FORMS = {"corrected": CURV_CORRECTED, "paper": CURV_PAPER}
 
+SURF_CSF = 0
+SURF_STRESS = 1
+SURFACE_FORMS = {"csf": SURF_CSF, "stress": SURF_STRESS}
+
 # the particle arrays the stages read and write (mpsph.particles.FIELDS), owned rows then ghosts
 Parts = namedtuple("Parts", "x v vw wn wd kind tbc Tw T rho p V m phase gc curv")
 # the neighbour lists (CSR: the neighbours of i are nbr[start[i]:start[i+1]], within the support
@@ -73,14 +77,14 @@ Pairs = namedtuple("Pairs", "start nbr near n_near h s r2max")
 # `static` value
 Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph mu_x kappa_x gravity buoyancy T_ref rho0 P0 pb "
                             "sigma0 sigma_T sharpness ratio_cap threshold summation "
-                            "dim kernel visc_form curv_form flow energy biphase")
+                            "dim kernel visc_form curv_form surf_form flow energy biphase")
 # outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
 # grad T, the averaged curvature and the viscous force of the jump in mu (owned-only arrays)
 Owned = namedtuple("Owned", "drho dv dT dshift gT curv vjump")
 
 
 # the fields of Model that are `static` (the form); a stage's loop compiles for those it reads
-STATICS = ("dim", "kernel", "visc_form", "curv_form", "flow", "energy", "biphase")
+STATICS = ("dim", "kernel", "visc_form", "curv_form", "surf_form", "flow", "energy", "biphase")
 
 
 def restricted(M, form):
@@ -117,7 +121,8 @@ def model_of(case):
         sigma0=float(case.sigma0), sigma_T=float(case.sigma_T),
         sharpness=float(case.sharpness), ratio_cap=WALL_RATIO_CAP, threshold=CURVATURE_THRESHOLD / case.h,
         dim=static(case.dim), kernel=static(case.kernel_id), visc_form=static(VISCOSITY_FORMS[nm.viscosity]),
-        curv_form=static(CURVATURE_FORMS[nm.curvature]), summation=nm.density == "summation",
+        curv_form=static(CURVATURE_FORMS[nm.curvature]), surf_form=static(SURFACE_FORMS[nm.surface_force]),
+        summation=nm.density == "summation",
         flow=static(case.do_flow), energy=static(case.do_energy), biphase=static(case.biphase))
 
 
@@ -601,8 +606,9 @@ def rates_at(i, P, L, M, O):
     acceleration per unit background pressure (the same for both phases: the background pressure
     of a phase scales with its density).  M.pb is the background pressure acting in the momentum
     equation.  Properties are per phase; across phases mu and kappa take the harmonic means of
-    eq. (2).  Bi-phase (M.biphase): the CSF force (sigma_i curv_i n_i + (I - n_i n_i) sigma_T grad T_i)
-    |grad C_i| V_i / m_i, sigma_i = sigma0 + sigma_T (T_i - T_ref), and the sharpness term
+    eq. (2).  Bi-phase (M.biphase): the surface force (surface_force: by default CSF,
+    (sigma_i curv_i n_i + (I - n_i n_i) sigma_T grad T_i) |grad C_i| V_i / m_i,
+    sigma_i = sigma0 + sigma_T (T_i - T_ref)), the viscous force of the jump in mu, and the sharpness term
     Theta_i = -(sharpness / m_i) sum_{j other phase} (V_i^2 + V_j^2) grad_i W_ij.
 
     M.visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris
@@ -686,9 +692,7 @@ def rates_at(i, P, L, M, O):
         f1 = a1 / mi + gravity[1] + buoyancy[1] * dTb
         f2 = a2 / mi + g2 + b2 * dTb
         if biphase:
-            # per unit mass as the pressure term has it, V_i / m_i: with 1 / rho_i the drop's
-            # compression (rho / rho0 = 1 + dp / (rho c^2)) would weaken the force against it
-            q0, q1, q2 = csf(i, P.gc, O.gT, O.curv, Ti, mi / V[i], M.sigma0, M.sigma_T, M.T_ref, d)
+            q0, q1, q2 = surface_force(i, P, L, M, O)
             sharpness, Vm = M.sharpness, V[i] / mi
             f0 += q0 - sharpness * th0 / mi + O.vjump[i, 0] * Vm
             f1 += q1 - sharpness * th1 / mi + O.vjump[i, 1] * Vm
@@ -720,6 +724,69 @@ def rates(items, P, L, M, O):
                 dshift[i, 2] = h2
         if do_energy:
             dT[i] = dTi
+
+
+@njit(inline="always", cache=True)
+def surface_stress_dot(i, gc, Ti, sigma0, sigma_T, T_ref, e0, e1, e2, d):
+    """Pi_i . e for the surface stress Pi = sigma (I - n n)|grad C| of particle i (Lafaurie et al.
+    1994; Hu & Adams 2006), sigma = sigma0 + sigma_T (T_i - T_ref): its divergence is the CSF
+    force and the Marangoni stress together, and as a pair sum it conserves momentum pair by pair."""
+    c0, c1, c2 = gc[i, 0], gc[i, 1], comp(gc, i, 2, d)
+    g2 = c0 * c0 + c1 * c1 + c2 * c2
+    if g2 == 0.0:
+        return 0.0, 0.0, 0.0
+    w = (sigma0 + sigma_T * (Ti - T_ref)) / math.sqrt(g2)
+    ce = c0 * e0 + c1 * e1 + c2 * e2
+    return w * (g2 * e0 - c0 * ce), w * (g2 * e1 - c1 * ce), w * (g2 * e2 - c2 * ce)
+
+
+@njit(inline="always", cache=True)
+def surface_force(i, P, L, M, O):
+    """The surface force per unit mass on fluid particle i of a bi-phase case, in the form of
+    numerics.surface_force: CSF with the Marangoni stress (csf; per unit mass as the pressure
+    term has it, V_i / m_i: with 1 / rho_i the drop's compression, rho / rho0 = 1 + dp / (rho c^2),
+    would weaken the force against it), or the divergence of the surface stress."""
+    mi = P.m[i]
+    if value(M.surf_form) == SURF_STRESS:
+        q0, q1, q2 = surface_stress_force(i, P, L, M)
+        return q0 / mi, q1 / mi, q2 / mi
+    return csf(i, P.gc, O.gT, O.curv, P.T[i], mi / P.V[i], M.sigma0, M.sigma_T, M.T_ref, value(M.dim))
+
+
+@njit(inline="always", cache=True)
+def surface_stress_force(i, P, L, M):
+    """The surface force on fluid particle i as the divergence of the surface stress,
+    sum_j (V_i^2 Pi_i + V_j^2 Pi_j) . grad_i W_ij over its fluid neighbours (Pi_i alone against
+    the walls, which carry none): the same pair form as the pressure's, so that pair by pair the
+    force on i is minus that on j and the interface exerts no net force on the fluid.  A
+    separate pass over the neighbours: only the particles within a kernel support of the colour
+    band have work in it."""
+    x, V, gc, T, kind = P.x, P.V, P.gc, P.T, P.kind
+    d, kid = value(M.dim), value(M.kernel)
+    hinv = 1.0 / L.h
+    eps2 = 1e-4 * L.h * L.h
+    xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
+    e0 = e1 = e2 = 0.0      # sum_j V_j^2 Pi_j . grad W
+    w0 = w1 = w2 = 0.0      # sum_j grad W
+    for k in range(L.start[i], L.start[i] + L.n_near[i]):
+        j = L.near[k]
+        own = kind[j] == FLUID and (gc[j, 0] != 0.0 or gc[j, 1] != 0.0 or comp(gc, j, 2, d) != 0.0)
+        if own or gc[i, 0] != 0.0 or gc[i, 1] != 0.0 or comp(gc, i, 2, d) != 0.0:
+            d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
+            fij = gradient_factors(kid, rr, hinv, L.s, eps2)[0]
+            g0, g1, g2 = fij * d0, fij * d1, fij * d2
+            w0 += g0
+            w1 += g1
+            w2 += g2
+            if own:
+                q0, q1, q2 = surface_stress_dot(j, gc, T[j], M.sigma0, M.sigma_T, M.T_ref, g0, g1, g2, d)
+                Vj2 = V[j] * V[j]
+                e0 += Vj2 * q0
+                e1 += Vj2 * q1
+                e2 += Vj2 * q2
+    Vi2 = V[i] * V[i]
+    q0, q1, q2 = surface_stress_dot(i, gc, T[i], M.sigma0, M.sigma_T, M.T_ref, w0, w1, w2, d)
+    return Vi2 * q0 + e0, Vi2 * q1 + e1, Vi2 * q2 + e2
 
 
 @njit(inline="always", cache=True)

@@ -51,8 +51,9 @@ def for_case(case):
                 out.append(Stage("curvature pass", _keep_average, "fluid", (), ("curv",), ()))
             out.append(Stage("curvature average", scheme.smooth_curvature, "fluid",
                              ("x", "kind", "phase", "V", "gc", "curv"), (), geometric))
-    out.append(Stage("rates", scheme.rates, "fluid", ("x", "v", "vw", "kind", "phase", "rho", "p", "T", "V"), (),
-                     geometric + ("visc_form", "flow", "energy", "biphase"), derived=False))
+    stress = ("gc",) if case.biphase and nm.surface_force == "stress" else ()   # the neighbours' surface stress
+    out.append(Stage("rates", scheme.rates, "fluid", ("x", "v", "vw", "kind", "phase", "rho", "p", "T", "V") + stress, (),
+                     geometric + ("visc_form", "surf_form", "flow", "energy", "biphase"), derived=False))
     return out
 
 

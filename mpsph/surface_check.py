@@ -11,8 +11,9 @@ in the box when its centre lies on symmetry faces normal to x (and z); `flat`: t
 side x > 1 becomes phase 1, so that the interface is the plane x = 1 with T linear along it, and
 the totals cover the particles with 0.5 < y (and z) < 1.5, one unit of interface length (area)
 away from the walls; `flat-walls`: the same plane, the totals over all of it, to the y walls (and
-the z faces) that it meets.  The totals (surface_forces) are those of the rates stage's own CSF
-term, scheme.csf; the exact integrals of a sharp interface (the part of the drop in the box:
+the z faces) that it meets.  The totals (surface_forces) are those of the rates stage's own surface
+force, scheme.surface_force (numerics.surface_force: CSF or the surface stress's divergence),
+split on each particle into its parts along and across the interface normal; the exact integrals of a sharp interface (the part of the drop in the box:
 these times its share, the normal force along y as well):
 
 - colour band, sum |grad C| V: the perimeter 2 pi R (area 4 pi R^2; flat: the length or area);
@@ -35,7 +36,8 @@ from mpsph.decomposition import comm as mpi
 
 from .case import CaseError, load
 from .particles import FLUID
-from .scheme import csf
+from .scheme import surface_force
+from .static import value
 
 FLAT_AT = 1.0            # the plane x = FLAT_AT
 WINDOW = (0.5, 1.5)      # the stretch of y (and z) the flat totals cover
@@ -43,24 +45,27 @@ SHAPES = ("circle", "flat", "flat-walls")
 
 
 @njit(cache=True)
-def _surface_forces(items, gc, gT, curv, T, m, V, sigma0, sigma_T, T_ref, d):
-    """Per particle of `items`: the surface force of the rates stage (scheme.csf times m), its
-    Marangoni part alone (the curvature set to 0) and |grad C| V."""
+def _surface_forces(items, P, L, M, O):
+    """Per particle of `items`: the surface force of the rates stage (scheme.surface_force times
+    m), its part tangential to the interface, (I - n n) times it, and |grad C| V.  For CSF that
+    part is the Marangoni stress alone (the curvature's force is along n)."""
+    d = value(M.dim)
     n = items.shape[0]
     full, tangential, colour = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
-    flat = np.zeros(curv.shape[0])
+    gc = P.gc
     for k in range(n):
         i = items[k]
-        rhoi = m[i] / V[i]
-        q = csf(i, gc, gT, curv, T[i], rhoi, sigma0, sigma_T, T_ref, d)
-        t = csf(i, gc, gT, flat, T[i], rhoi, sigma0, sigma_T, T_ref, d)
-        for a in range(3):
-            full[k, a] = m[i] * q[a]
-            tangential[k, a] = m[i] * t[a]
+        q = surface_force(i, P, L, M, O)
         g2 = 0.0
         for a in range(d):
             g2 += gc[i, a] * gc[i, a]
-        colour[k] = np.sqrt(g2) * V[i]
+        qn = 0.0
+        for a in range(d):
+            full[k, a] = P.m[i] * q[a]
+            qn += full[k, a] * gc[i, a]
+        for a in range(d):
+            tangential[k, a] = full[k, a] - (qn * gc[i, a] / g2 if g2 > 0.0 else 0.0)
+        colour[k] = np.sqrt(g2) * P.V[i]
     return full, tangential, colour
 
 
@@ -69,12 +74,10 @@ def surface_forces(sim, select=None):
     summed exactly over ranks, from the derived fields of the state held (sim.refresh() first):
     {"colour": sum |grad C| V, the length (2D) or area (3D) of interface the colour band stands
     for; "force": the total surface force the momentum equation receives; "marangoni": its
-    tangential part (I - n n) sigma_T grad T; "normal": the rest, sigma kappa grad C}."""
-    c, p = sim.case, sim.p
+    part tangential to the interface, (I - n n) sigma_T grad T for CSF; "normal": the rest}."""
     items = sim.fluid if select is None else sim.fluid[select]
-    full, tang, colour = _surface_forces(items, p.gc, sim.gT, sim.curv, p.T, p.m, p.V, c.sigma0, c.sigma_T,
-                                         c.T_ref, c.dim)
-    d = c.dim
+    full, tang, colour = _surface_forces(items, *sim.bundles())
+    d = sim.case.dim
     tot = mpi.exact_sum(sim.comm, np.column_stack([full[:, :d], tang[:, :d], colour]))
     return {"colour": float(tot[-1]), "force": tot[:d], "marangoni": tot[d:2 * d], "normal": tot[:d] - tot[d:2 * d]}
 

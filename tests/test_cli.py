@@ -46,6 +46,13 @@ def test_missing_case_file(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_stress_form_refuses_a_drop_that_meets_a_face(case_path):
+    """The surface stress's form needs an interface clear of walls and symmetry faces."""
+    with pytest.raises(CaseError, match="surface_force = 'stress': the drop comes within -0.5 of the x faces"):
+        load(case_path("droplet2d"), ["numerics.surface_force=stress", "geometry.drop.center=[0,1]"])
+    load(case_path("droplet2d"), ["numerics.surface_force=stress"])       # the case's drop, R from each face
+
+
 def test_flow_needs_its_groups(case_path):
     with pytest.raises(CaseError, match="flow 'taylor-green' needs Re"):
         load(case_path("cavity2d"), ["physics.flow=taylor-green"])

@@ -57,6 +57,10 @@ BODIES = {
     "scheme.rates_at": (scheme.rates_at, (int64, P_T, L_T, M_T, O_T)),
 }
 DEVICE_BODIES.update(BODIES)
+# the surface force's two forms (the stress form's loop compiles whatever form the model's static names)
+DEVICE_BODIES["scheme.surface_force"] = (scheme.surface_force, (int64, P_T, L_T, M_T, O_T))
+DEVICE_BODIES["scheme.surface_stress_force"] = (scheme.surface_stress_force, (int64, P_T, L_T, M_T))
+DEVICE_BODIES["scheme.surface_stress_dot"] = (scheme.surface_stress_dot, (int64, ARRAY2) + (float64,) * 7 + (int64,))
 DEVICE_BODIES["scheme.continuity_term"] = (scheme.continuity_term, (P_T, int64) + (float64,) * 10 + (int64,))
 
 

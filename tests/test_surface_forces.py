@@ -14,7 +14,10 @@ at the start of the drop cases: the lattice, the initial linear temperature T = 
   fell 1-4% short near the walls with a spurious normal force of 0.84 of the Marangoni force,
   and the half drop's normal force was 9.5-17% too large);
 - the totals are the same on 2 ranks as on 1 (exact sums).
-The totals are those of the rates stage's own CSF term (scheme.csf).  Scaling its Marangoni
+- the surface stress's form (numerics.surface_force = "stress"): no net force on a shaken
+  lattice, where CSF's is a few per cent of the Marangoni force, and the flat interface's
+  Marangoni force as CSF's.
+The totals are those of the rates stage's own surface force (scheme.surface_force).  Scaling CSF's Marangoni
 part by 1.1 fails the flat and the curved tests (tried: the flat totals come out 1.102, the
 circles 1.119-1.123, the sphere 1.127), and the plane through the walls in 2D and 3D (tried: all 7
 fail); the cut-drop tests compare against the whole drop or the normal force and pass either way."""
@@ -67,11 +70,12 @@ def test_half_drop_on_a_symmetry_face_has_half_the_drops_colour_and_marangoni_fo
     assert abs(half["marangoni"][1] / whole["marangoni"][1] - 1.0) < 1e-3, (half["marangoni"], whole["marangoni"])
 
 
-@pytest.mark.parametrize("resolution,within", [(30, 0.06), (60, 0.025)])   # R/dx 15, 30
+@pytest.mark.parametrize("resolution,within", [(30, 0.06), (60, 0.03)])   # R/dx 15, 30
 def test_half_drop_normal_force_against_its_integral(resolution, within):
     """The normal force along y of the half drop (exact: minus its Marangoni force): measured
-    -1.053 and -0.981 at R/dx 15 and 30, the face's error falling with dx (the whole drop's
-    -0.995 and -0.962; without the mirror's phase -1.155 and -1.095)."""
+    -1.047 and -0.974 at R/dx 15 and 30 with the case's three passes of the curvature average,
+    the face's error falling with dx (the whole drop's -0.982 and -0.947; one pass -1.053 and
+    -0.981 against -0.995 and -0.962; without the mirror's phase -1.155 and -1.095)."""
     r = _check("droplet2d", "circle", ["geometry.drop.center=[0,1]", f"geometry.resolution={resolution}"])
     assert abs(-r["normal"][1] - 1.0) < within, r["normal"]
 
@@ -96,9 +100,9 @@ def test_circle_marangoni_force_at_other_density_ratios(rho, within):
 
 @pytest.mark.parametrize("resolution", [30, 60])
 def test_circle_band_curvature_and_net_force_at_equal_densities(resolution):
-    """At the density ratio 1 the band's mean curvature is 1/R to 1% (measured 0.9975, 0.9972 at
-    R/dx 15, 30) and the Marangoni and normal forces cancel to 1% of either (measured -0.3%,
-    +0.2%).  At the ratios 0.5 and 0.1 they do not (docs/validation/surface-forces.md, issue 14)."""
+    """At the density ratio 1 the band's mean curvature is 1/R to 1% (measured 0.9976, 0.9975 at
+    R/dx 15, 30 with the case's three passes of the curvature average) and the Marangoni and
+    normal forces cancel to 1% of either (measured +0.1%, +0.6%; one pass -0.3%, +0.2%).  At the ratios 0.5 and 0.1 they do not (docs/validation/surface-forces.md, issue 14)."""
     r = _check("droplet2d", "circle", [f"geometry.resolution={resolution}", "physics.ratios.rho=1.0"])
     assert abs(r["curvature"] - 1.0) < 0.01, r["curvature"]
     assert abs(r["total"][1]) < 0.01, r["total"]
@@ -111,6 +115,27 @@ def test_circle_normal_force_of_a_uniform_tension_vanishes():
     sim, _ = build(case, "circle")
     total = surface_forces(sim)["force"]
     assert np.all(np.abs(total) < 1e-6 * case.sigma0 * 2 * np.pi * case.radius), total
+
+
+STRESS = "numerics.surface_force=stress"
+
+
+@pytest.mark.parametrize("resolution", [20, 30])            # R/dx 10, 15
+def test_stress_form_flat_interface_marangoni_force_per_length(resolution):
+    """Away from the walls the stress's divergence gives CSF's Marangoni force (measured 1.0018)."""
+    r = _check("droplet2d", "flat", [f"geometry.resolution={resolution}", STRESS])
+    fx, fy = r["marangoni"]
+    assert abs(fy - 1.0) < 0.01 and abs(fx) < 1e-6, (fx, fy)
+    assert np.all(np.abs(np.subtract(r["total"], r["marangoni"])) < 1e-9), r
+
+
+@pytest.mark.parametrize("form,conserves", [("stress", True), ("csf", False)])
+def test_stress_form_exerts_no_net_force_on_a_shaken_lattice(form, conserves):
+    """The drop on a lattice shaken by 0.1 dx (R/dx 15): the stress form's pair sum cancels to
+    roundoff (1e-9 of the Marangoni force), CSF's total is a few per cent of it (the control)."""
+    r = _check("droplet2d", "circle", ["initial.perturb=0.1", f"numerics.surface_force={form}"])
+    net = float(np.max(np.abs(r["total"])))
+    assert (net < 1e-9) == conserves and (conserves or net > 0.01), r["total"]
 
 
 @pytest.mark.slow
@@ -132,7 +157,8 @@ def test_plane_through_walls_and_symmetry_faces_in_3d():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("shape,sets", [("flat", []), ("circle", []), ("flat-walls", []),
-                                        ("circle", ["geometry.drop.center=[0,1]"])])
+                                        ("circle", ["geometry.drop.center=[0,1]"]),
+                                        ("circle", ["initial.perturb=0.1", STRESS])])
 def test_totals_on_two_ranks_are_the_one_rank_totals(tmp_path, shape, sets):
     out = {}
     for n in (1, 2):
