@@ -47,12 +47,18 @@ SENSITIVITY = {
     "eq3": (["numerics.transport=false"], "no transport velocity: P0 in the momentum equation, as eq. (3)"),
 }
 
+# the Stokes runs and the candidates were made with the curvature averaged once, before the case
+# took three passes
+ONE_PASS = "numerics.curvature_passes=1"
+STRESS = "numerics.surface_force=stress"
+
+
 def stokes_settings(k, ratio):
     """The migrating drop at Re = Ma = 0.01 in a box of side k R (R = 0.5), every ratio `ratio`."""
     L = k / 2
     return ["geometry.resolution=20", "physics.Re=0.01", "physics.Ma=0.01", f"geometry.size=[{L},{L}]",
             f"geometry.drop.center=[{L / 2},{L / 2}]", f"boundary.y_hi.temperature={L}", f"physics.T_ref={L / 2}",
-            f"run.end_time={0.01 * L * L:.6g}", "run.check_every=20",
+            f"run.end_time={0.01 * L * L:.6g}", "run.check_every=20", ONE_PASS,
             *(f"physics.ratios.{q}={ratio}" for q in ("rho", "mu", "kappa", "cp"))]
 
 
@@ -73,16 +79,17 @@ CANDIDATES = {
 
 # name -> (group, case, settings)
 CAMPAIGN = {
-    **{f"m2_r{r}": ("migration2d", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0"]) for r in (20, 30, 40)},
-    # the oscillating drop's three passes of the curvature average, against the case's one
-    **{f"m2_r{r}_pass3": ("migration2d", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0",
-                                                       "numerics.curvature_passes=3"]) for r in (30, 40)},
-    # R/dx = 30 to t U_R/R = 2, the end of the plateau window
-    "m2_r60": ("migration2d", "droplet2d", ["geometry.resolution=60", "run.end_time=1.0"]),
-    **{f"k2_r30_{name}": ("candidates", "droplet2d", ["geometry.resolution=30", "run.end_time=1.0", *change])
+    # R/dx = 10, 15, 20 to t U_R/R = 4, and 30 to 2, the end of the plateau window; the case averages
+    # the curvature in three passes, and each row is run with one pass as well (the code's default,
+    # with which the candidates below were run)
+    **{f"m2_r{r}{tag}": ("migration2d", "droplet2d", [f"geometry.resolution={r}", f"run.end_time={2.0 if r < 60 else 1.0}",
+                                                      *change])
+       for r in (20, 30, 40, 60) for tag, change in (("", []), ("_pass1", [ONE_PASS]))},
+    **{f"k2_r30_{name}": ("candidates", "droplet2d", ["geometry.resolution=30", "run.end_time=1.0", ONE_PASS, *change])
        for name, (change, _) in CANDIDATES.items()},
     # eq. (3)'s viscous form at R/dx 20 too: how it converges against the reference
-    "k2_r40_paper": ("candidates", "droplet2d", ["geometry.resolution=40", "run.end_time=1.0", *CANDIDATES["paper"][0]]),
+    "k2_r40_paper": ("candidates", "droplet2d", ["geometry.resolution=40", "run.end_time=1.0", ONE_PASS,
+                                                   *CANDIDATES["paper"][0]]),
     # the Stokes limit: Re = Ma = 0.01 in boxes of side k R (walls at T = 0 and k R, so U_R stays 1),
     # to t = 0.01 L^2, two viscous times (L/2)^2 / nu; R/dx = 10
     **{f"s2_L{k}{tag}": ("stokes", "droplet2d", stokes_settings(k, rat))
@@ -92,7 +99,21 @@ CAMPAIGN = {
     "s2_L4_r1_dx15": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30"]),
     "s2_L4_r1_long": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["run.end_time=0.16"]),
     "s2_L6_r1_ca4": ("stokes", "droplet2d", stokes_settings(6, 1.0) + ["physics.Ca=0.2304"]),
+    # the same with the surface force as the divergence of the surface stress, which conserves
+    # momentum pair by pair (numerics.surface_force = "stress")
+    **{f"s2_L{k}{tag}_stress": ("stokes", "droplet2d", stokes_settings(k, rat) + [STRESS])
+       for k, tag, rat in ((12, "_r1", 1.0), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0), (4, "", 0.5),
+                           (4, "_r1", 1.0))},
+    "s2_L4_r1_dx15_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30", STRESS]),
+    "s2_L4_r1_long_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["run.end_time=0.16", STRESS]),
+    **{f"m2_r{r}_stress": ("stress", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0", STRESS])
+       for r in (30, 40)},
+    **{f"l2_r{r}_stress": ("stress", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0", STRESS])
+       for r in (30, 60)},
     "d3_r12": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5"]),
+    # the 2D case's three passes of the curvature average, in 3D
+    "d3_r12_pass3": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5",
+                                                  "numerics.curvature_passes=3"]),
     "d3_r16": ("migration3d", "droplet3d", ["geometry.resolution=16", "run.end_time=1.0"]),
     **{f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"]) for r in (20, 30, 40, 60)},
     **{f"l2_r{r}_theta": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0",
@@ -252,7 +273,7 @@ def migration_before_after(runs, ref):
            "own run at that revision:", "",
            "| candidate | plateau before | against the case, before | plateau after | against the case, after |",
            "|---|---|---|---|---|"]
-    base0, base1 = runs.get("m0_r30"), runs.get("m2_r30")
+    base0, base1 = runs.get("m0_r30"), runs.get("m2_r30_pass1")
     for name, (_, what) in CANDIDATES.items():
         a, b = runs.get(f"k0_r30_{name}"), runs.get(f"k2_r30_{name}")
         if a is None and b is None:
@@ -264,7 +285,7 @@ def migration_before_after(runs, ref):
             else:
                 cells += [f"{plateau(q)[1]:.4f}", f"{100 * (plateau(q)[1] / plateau(base)[1] - 1):+.1f}%"]
         out.append(f"| {what} | " + " | ".join(cells) + " |")
-    p3, q3 = runs.get("m0_r30_pass3"), runs.get("m2_r30_pass3")
+    p3, q3 = runs.get("m0_r30_pass3"), runs.get("m2_r30")
     if p3 is not None and base0 is not None:
         after3 = (f"{plateau(q3)[1]:.4f} | {100 * (plateau(q3)[1] / plateau(base1)[1] - 1):+.1f}%"
                   if q3 is not None and base1 is not None else " | ")
@@ -303,11 +324,12 @@ def migration_before_after(runs, ref):
                    "drift with σ0 that the Stokes runs below show does not reach the benchmark over its window"
                    if after.get("ca4") is not None else "")
                 + ". With three passes of the curvature average (the oscillating drop's setting, which cuts the "
-                "spurious currents) the plateaus are "
+                "spurious currents, and now the case's) the plateaus are "
                 + ", ".join(f"{plateau(q)[1]:.4f} ({100 * (plateau(q)[1] / ref - 1):+.1f}%, R/dx {q['R_over_dx']:.0f})"
-                            for q in (runs.get("m2_r30_pass3"), runs.get("m2_r40_pass3")) if q is not None)
-                + " from the reference: within 3%, where one pass, the case's setting with which the table above "
-                "was made, is +2.7% and +4.3%."]
+                            for q in (runs.get(f"m2_r{r}") for r in (30, 40, 60)) if q is not None)
+                + " from the reference, where one pass, with which the table above was made, gives "
+                + ", ".join(f"{100 * (plateau(q)[1] / ref - 1):+.1f}%"
+                            for q in (runs.get(f"m2_r{r}_pass1") for r in (30, 40, 60)) if q is not None) + "."]
     return out + [""]
 
 
@@ -330,8 +352,10 @@ def stokes_runs(runs):
         return "483a45c" + (", `numerics.viscosity = \"paper\"`" if name.endswith("_paper") else " (before the fix)")
 
     def variant(name):
-        return "to 0.04 L², four times as long" if name.endswith("_long") else (
-            "σ0 / 4 (Ca 0.2304)" if name.endswith("_ca4") else "to 0.01 L²")
+        base = name.removesuffix("_stress")
+        what = "to 0.04 L², four times as long" if base.endswith("_long") else (
+            "σ0 / 4 (Ca 0.2304)" if base.endswith("_ca4") else "to 0.01 L²")
+        return what + (", **surface stress**" if name.endswith("_stress") else "")
 
     def side(s):            # the box side in units of R: the drop stays on the box's vertical midline
         return 2 * column(s, "cx")[0] / s["radius"]
@@ -380,35 +404,71 @@ def stokes_runs(runs):
         return f"{100 * ratio_to_box(name):+.1f}%"
     new, old_, paper = runs.get("s2_L4"), runs.get("s0_L4"), runs.get("s0_L4_paper")
     out += ["", "What the runs show:", "",
-            f"- Ratios 1 in the benchmark's 4R box: mpsph gives the second method's speed, {pct('s2_L4_r1')} at R/dx 10 "
-            f"and {pct('s2_L4_r1_dx15')} at R/dx 15. In the larger boxes it runs faster than the second method, "
-            f"{pct('s2_L6_r1')} (6R) and {pct('s2_L8_r1')} (8R), and in 8R faster than the unbounded limit, which "
-            "walls cannot allow (confinement slows a force-free drop).",
-            "- That excess grows with σ0 and with time, not with the box as such: the 4R box run four times "
-            f"as long ends {pct('s2_L4_r1_long')} off, where the 0.01 L² run is {pct('s2_L4_r1')}; the 6R box with "
-            f"a quarter of σ0 is {pct('s2_L6_r1_ca4')} off, where the case's σ0 gives {pct('s2_L6_r1')}; and U* "
-            "drifts up through the runs with the case's σ0 (the drift column). The likely carrier is the CSF normal "
-            "force σ0κ∇C, which sums to "
-            "zero on the lattice but not on the particles once the spurious currents have moved them (a lattice "
-            "shaken by 0.1 dx gives a net surface force of -1% to +12% of the Marangoni force, "
-            "docs/validation/surface-forces.md), σ0 is 17 times the Marangoni stress's scale here (1/Ca), and a "
-            "2D drop answers a net force with a speed that grows with the box as ln(L/R) (the Stokes paradox), "
-            "so the larger and the longer runs show more of it. A surface force that conserves momentum pair by "
-            "pair would remove it; that is the next step of issue 14.",
-            ]
+            f"- CSF (the default), ratios 1, in the benchmark's 4R box: mpsph gives the second method's speed, "
+            f"{pct('s2_L4_r1')} at R/dx 10 and {pct('s2_L4_r1_dx15')} at R/dx 15. In the larger boxes it runs "
+            f"faster than the second method, {pct('s2_L6_r1')} (6R) and {pct('s2_L8_r1')} (8R), and in 8R faster "
+            "than the unbounded limit, which walls cannot allow (confinement slows a force-free drop). The excess "
+            f"grows with time and with σ0: the 4R box run four times as long ends {pct('s2_L4_r1_long')} off, the 6R "
+            f"box with a quarter of σ0 {pct('s2_L6_r1_ca4')} where the case's σ0 gives {pct('s2_L6_r1')}, and U* "
+            "drifts up through the runs (the drift column)."]
+    out += net_force_account()
+    if "s2_L8_r1_stress" in runs:
+        out += [f"- The surface stress's form (`numerics.surface_force = \"stress\"`), ratios 1: {pct('s2_L4_r1_stress')} "
+                f"(4R, R/dx 10), {pct('s2_L4_r1_dx15_stress')} (4R, R/dx 15), {pct('s2_L6_r1_stress')} (6R), "
+                f"{pct('s2_L8_r1_stress')} (8R) against the second method"
+                + (f", and {pct('s2_L4_r1_long_stress')} in the 4R box run four times as long" if "s2_L4_r1_long_stress" in runs else "")
+                + ": the box's effect is the second method's, and from 6R up U* holds steady over the run's second "
+                "half (the drift column; the 4R runs to 0.01 L² end at t = 0.04, in the ringing of the start)."]
+    big = runs.get("s2_L12_r1_stress")
+    if big is not None:
+        u = stokes_u(big)[0]
+        walls = 1 - finest(12) / 0.125
+        out += [f"- **The absolute Stokes limit, ratios 1**: in the 12R box, where by the second method the walls take "
+                f"{100 * walls:.1f}% of the speed, the stress form's U* is {u:.4f}, {100 * (u / 0.125 - 1):+.1f}% from "
+                f"the unbounded 0.1250 (target 3%: {'met' if abs(u / 0.125 - 1) < 0.03 else 'not met'}; against the "
+                f"second method for that box {pct('s2_L12_r1_stress')})."]
     if new and old_:
         out += [f"- Ratios 0.5, 4R box: {stokes_u(new)[0]:.4f} with the jump term against {stokes_u(old_)[0]:.4f} "
                 f"before it, a ratio of {stokes_u(new)[0] / stokes_u(old_)[0]:.3f} (the missing stress predicts "
                 f"{(2 + 6 * 0.5) / (4 + 4 * 0.5):.3f} unbounded)"
-                + (f", and eq. (3)'s form gave {stokes_u(paper)[0]:.4f}." if paper else ".")]
-    out += ["- The absolute target of issue 14, U* within 3% of 0.2222 (ratios 0.5) and 0.1250 (ratios 1) in a "
-            "box whose walls change U by under 2%, is not met here: by the second method the walls still take "
-            f"{100 * (1 - finest(8) / 0.125):.0f}% in the 8R box "
-            "(ratios 1), a 12R box would cost about an hour of this machine per run, and the σ0 drift above "
-            "grows with the box. What is shown instead: mpsph matches an independent solution of the same "
-            "bounded problem to 0.2% where the drift has not set in (the benchmark's box), and the jump term "
-            "removes most of the factor the missing stress predicts (in a bounded box that factor need not be "
-            "the unbounded one)."]
+                + (f", and eq. (3)'s form gave {stokes_u(paper)[0]:.4f}" if paper else "")
+                + (f"; the stress form gives {stokes_u(runs['s2_L4_stress'])[0]:.4f} (4R) and "
+                   f"{stokes_u(runs['s2_L6_stress'])[0]:.4f} (6R), against CSF's {stokes_u(new)[0]:.4f} and "
+                   f"{stokes_u(runs['s2_L6'])[0]:.4f}" if all(k in runs for k in ("s2_L4_stress", "s2_L6_stress", "s2_L6")) else "")
+                + "."]
+    out += ["- Ratios 0.5 against their unbounded limit, 0.2222, is not met: the second method here is single-fluid "
+            "(ratios 1), so no run says how much of the speed the walls of a given box take at ratios 0.5, and a "
+            "box whose walls take under 2% (12R at ratios 1) costs twice the 12R run above at these ratios (the "
+            "drop's thermal diffusivity, twice the ambient's, halves the time step)."]
+    return out
+
+
+def net_force_account():
+    """The bullet on what makes CSF's drop speed up, from jobs/stokes_net_force.py's histories."""
+    path = KEPT / "net_force.json"
+    if not path.exists():
+        return []
+    h = json.loads(path.read_text())
+
+    def at(form, k):
+        rows = h[form]["rows"]
+        return rows[k][0], (rows[k][1] - rows[0][1]) / h[form]["dx"], rows[k][2], rows[k][3]
+    t1, moved, u1, f1 = at("csf", -1)
+    _, _, _, f0 = at("csf", 0)
+    mid = at("csf", len(h["csf"]["rows"]) // 2)
+    s = [r[3] for r in h["stress"]["rows"]]
+    us = [r[2] for r in h["stress"]["rows"] if r[0] >= 0.25 * t1]
+    return [f"- What makes CSF's drop speed up, measured (jobs/stokes_net_force.py: the 4R box, ratios 1, to t = {t1:g}, "
+            "the total surface force on the drop's own particles along y in units of the exact Marangoni force, "
+            "positive toward the cold wall): with CSF it starts at "
+            f"{f0:+.3f} on the lattice and falls steadily as the drop moves, {mid[3]:+.3f} at t = {mid[0]:.2f} and "
+            f"{f1:+.3f} at t = {t1:g}, when the drop has moved {moved:.2f} dx: a net push toward the hot wall, the way "
+            "the drop moves, which grows as the particles around the interface move off the lattice. σ0κ∇C sums "
+            "to zero over a closed interface only on the lattice, σ0 is 17 times the Marangoni stress's scale "
+            "here (1/Ca), and a 2D drop answers a net force with a speed that grows with the box as ln(L/R) (the "
+            f"Stokes paradox), so the larger and the longer runs show more of it (U* {mid[2]:.4f} at t = {mid[0]:.2f}, "
+            f"{u1:.4f} at t = {t1:g}). With the surface stress's form the same force stays between {min(s):+.3f} and "
+            f"{max(s):+.3f}, and U* between {min(us):.4f} and {max(us):.4f} after t = {0.25 * t1:g}."]
     return out
 
 
@@ -467,7 +527,7 @@ def report(runs, argv):
              "`docs/validation/data/droplet/`).", "",
              f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run.", ""]
     mig2 = sorted((s for n, s in runs.items() if n.startswith("m2_") and "_pass" not in n), key=lambda s: s["R_over_dx"])
-    mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_")), key=lambda s: s["R_over_dx"])
+    mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_") and "_pass" not in n), key=lambda s: s["R_over_dx"])
     s2, s3 = stokes_2d(0.5, 0.5), stokes_3d(0.5, 0.5)
     lines += ["## Thermocapillary migration", "",
               "The benchmark of docs/model.md §9 (cases/droplet2d.toml, droplet3d.toml): Re = Ma = 0.72, Ca = 0.0576, "
@@ -489,21 +549,27 @@ def report(runs, argv):
         verdict = "met" if abs(a - b) / b < 0.03 else "not met"
         lines += ["", f"Convergence, 2D: the plateaus of the two finest runs (R/dx = {mig2[-2]['R_over_dx']:.0f}, "
                   f"{mig2[-1]['R_over_dx']:.0f}) differ by {100 * abs(a - b) / b:.1f}% (target 3%: {verdict})."]
-    three = [(s, runs.get(f"m2_r{round(2 * s['R_over_dx'])}_pass3")) for s in mig2]
-    three = [(s["R_over_dx"], plateau(q)[1], plateau(q)[1] / plateau(s)[1] - 1) for s, q in three if q is not None]
-    if three:
-        lines += [f"With the curvature averaged in three passes (`numerics.curvature_passes = 3`, the oscillating "
-                  "drop's setting) the plateaus are "
-                  + ", ".join(f"{p:.4f} at R/dx = {r:.0f} ({100 * d:+.1f}%)" for r, p, d in three)
-                  + " against one pass; the case keeps one pass, with which the table was made."]
+    one = [(s, runs.get(f"m2_r{round(2 * s['R_over_dx'])}_pass1")) for s in mig2]
+    one = [(s["R_over_dx"], plateau(q)[1], plateau(q)[1] / ref - 1) for s, q in one if q is not None]
+    if one:
+        lines += ["", "The case averages the curvature in three passes (`numerics.curvature_passes = 3`, the oscillating "
+                  "drop's setting). With one pass, the code's default, with which the candidates below were run, "
+                  "the plateaus are " + ", ".join(f"{p:.4f} at R/dx = {r:.0f} ({100 * d:+.1f}% from the reference)"
+                                                  for r, p, d in one) + "."]
     if len(mig3) >= 2:
         a, b = plateau(mig3[-2])[1], plateau(mig3[-1])[1]
         top = mig3[-1]
         cost = top["wall_time_s"] * (10 / top["R_over_dx"]) ** 5 * (2.0 * top["radius"] / top["t_end"])
-        lines += [f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {top['R_over_dx']:.0f} differ by "
+        lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {top['R_over_dx']:.0f} differ by "
                   f"{100 * abs(a - b) / b:.1f}%. R/dx = 10 in the 4R cube, the resolution issue 14 asks for, would "
                   f"take about {cost / 3600:.1f} hours of one core here to t U_R/R = 2 (particles as (R/dx)³, "
                   "steps as (R/dx)², from the finest run's wall time): not run; the CUDA path (issue 16) is for it."]
+        p3 = runs.get("d3_r12_pass3")
+        if p3 is not None:
+            one3 = next(s for s in mig3 if s["R_over_dx"] == p3["R_over_dx"])
+            lines += [f"With the 2D case's three passes of the curvature average the 3D plateau at R/dx "
+                      f"{p3['R_over_dx']:.0f} is {plateau(p3)[1]:.4f}, {100 * (plateau(p3)[1] / plateau(one3)[1] - 1):+.1f}% "
+                      "against one pass (the 3D case keeps one)."]
     near = [s for s in mig2 if abs(plateau(s)[1] / ref - 1) < 0.03]
 
     def resolutions(sel):
@@ -518,6 +584,12 @@ def report(runs, argv):
               + " from it: the target, within 3%, is met at " + resolutions(near)
               + (f" and missed at {resolutions([s for s in mig2 if s not in near])}" if len(near) < len(mig2) else "")
               + "."]
+    stress = [runs[f"m2_r{r}_stress"] for r in (30, 40) if f"m2_r{r}_stress" in runs]
+    if stress:
+        lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, the Stokes runs below) "
+                  "the plateaus are " + ", ".join(
+                      f"{plateau(s)[1]:.4f} at R/dx {s['R_over_dx']:.0f} ({100 * (plateau(s)[1] / ref - 1):+.1f}%)"
+                      for s in stress) + " from the reference."]
     lines += migration_before_after(runs, ref)
     lim, res = check_stokes_2d()
     lines += ["### The 2D Stokes limit", "",
@@ -549,7 +621,10 @@ def report(runs, argv):
               "| condition | largest residual |", "|---|---|"]
     lines += [f"| {k} | {v:.1e} |" for k, v in res.items()]
     lines += stokes_runs(runs)
-    lap = sorted((s for n, s in runs.items() if n.startswith("l2_") and "rho" not in n), key=lambda s: (s["sharpness"], s["R_over_dx"]))
+    lap = sorted((s for n, s in runs.items() if n.startswith("l2_") and "rho" not in n and "_stress" not in n),
+                 key=lambda s: (s["sharpness"], s["R_over_dx"]))
+    lap_stress = sorted((s for n, s in runs.items() if n.startswith("l2_") and n.endswith("_stress")),
+                        key=lambda s: s["R_over_dx"])
     rat = sorted((s for n, s in runs.items() if n.startswith("l2_r30_rho") or n == "l2_r30"), key=lambda s: s["ratios"]["rho"])
     lines += ["", "## Laplace pressure and spurious currents", "",
               "cases/laplace2d.toml: a drop of R = 0.5 at rest in a periodic box of 4R, Re = 10, Ca = 1 "
@@ -565,6 +640,10 @@ def report(runs, argv):
         f = finest[-1]
         lines += ["", f"Target, Laplace error under 1% at the finest resolution (R/dx = {f['R_over_dx']:.0f}): "
                   f"{100 * f['dp_error']:+.2f}%, {'met' if abs(f['dp_error']) < 0.01 else 'not met'}."]
+    if lap_stress:
+        lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, no Θ): "
+                  + ", ".join(f"dp / (σ/R) − 1 = {100 * s['dp_error']:+.2f}% and max |v| {s['v_spurious_max']:.2e} at "
+                              f"R/dx = {s['R_over_dx']:.0f}" for s in lap_stress) + "."]
     lines += ["", "Density ratio (drop/ambient; R/dx = 15, no Θ):", "",
               "| ρ_d/ρ_o | dp / (σ/R) − 1 | max \\|v\\| | steps |", "|---|---|---|---|"]
     for s in rat:
@@ -647,8 +726,8 @@ def report(runs, argv):
                   f"pressure jump over that time is {jump(st1)} and {jump(st3)} off Laplace's. That noise lengthens "
                   f"the period: one pass gives {periods(one)[0]:.4f}, three {periods(base)[0]:.4f}. Each pass "
                   "averages over the interface particles within a kernel support, so more passes filter the "
-                  "curvature along the interface further; the other drop cases keep the default, one pass, with "
-                  "which their results above were made."]
+                  "curvature along the interface further; the migrating drop (cases/droplet2d.toml) averages in three "
+                  "passes too, the 3D drop and the drop at rest keep the default, one pass."]
     las = {name: sens.get(name) for name in ("la1e4", "la3e5", "la1e6")}
     if base is not None and periods(base) and all(s is not None and periods(s) for s in las.values()):
         p0 = periods(base)[0]
@@ -685,7 +764,12 @@ def report(runs, argv):
               "interface particles (the other phase's with its sign reversed).",
               "- The surface force per unit mass uses V_i/m_i, as the pressure term does, not 1/ρ_i: with 1/ρ_i "
               "the drop's own compression (ρ/ρ0 = 1.04 under the Laplace pressure at c = 1.4) weakened the "
-              "force by 4% against the pressure gradient.", ""]
+              "force by 4% against the pressure gradient.",
+              "- The viscous force of the viscosity jump, (∇v)ᵀ·∇μ/ρ, which the Hu & Adams pair form leaves out "
+              "(above, \"Why the drop ran 20% fast\").",
+              "- An option, not in the paper: the surface force as the divergence of the surface stress "
+              "σ(I − nn)|∇C| (`numerics.surface_force = \"stress\"`), which exerts no net force (the Stokes runs "
+              "above).", ""]
     return "\n".join(lines)
 
 
