@@ -444,32 +444,34 @@ def stokes_runs(runs):
 
 
 def net_force_account():
-    """The bullet on what makes CSF's drop speed up, from jobs/stokes_net_force.py's histories."""
+    """The bullet and table on what makes CSF's drop speed up, from jobs/stokes_net_force.py's
+    histories."""
     path = KEPT / "net_force.json"
     if not path.exists():
         return []
     h = json.loads(path.read_text())
-
-    def at(form, k):
-        rows = h[form]["rows"]
-        return rows[k][0], (rows[k][1] - rows[0][1]) / h[form]["dx"], rows[k][2], rows[k][3]
-    t1, moved, u1, f1 = at("csf", -1)
-    _, _, _, f0 = at("csf", 0)
-    mid = at("csf", len(h["csf"]["rows"]) // 2)
-    s = [r[3] for r in h["stress"]["rows"]]
-    us = [r[2] for r in h["stress"]["rows"] if r[0] >= 0.25 * t1]
-    return [f"- What makes CSF's drop speed up, measured (jobs/stokes_net_force.py: the 4R box, ratios 1, to t = {t1:g}, "
-            "the total surface force on the drop's own particles along y in units of the exact Marangoni force, "
-            "positive toward the cold wall): with CSF it starts at "
-            f"{f0:+.3f} on the lattice and falls steadily as the drop moves, {mid[3]:+.3f} at t = {mid[0]:.2f} and "
-            f"{f1:+.3f} at t = {t1:g}, when the drop has moved {moved:.2f} dx: a net push toward the hot wall, the way "
-            "the drop moves, which grows as the particles around the interface move off the lattice. σ0κ∇C sums "
-            "to zero over a closed interface only on the lattice, σ0 is 17 times the Marangoni stress's scale "
-            "here (1/Ca), and a 2D drop answers a net force with a speed that grows with the box as ln(L/R) (the "
-            f"Stokes paradox), so the larger and the longer runs show more of it (U* {mid[2]:.4f} at t = {mid[0]:.2f}, "
-            f"{u1:.4f} at t = {t1:g}). With the surface stress's form the same force stays between {min(s):+.3f} and "
-            f"{max(s):+.3f}, and U* between {min(us):.4f} and {max(us):.4f} after t = {0.25 * t1:g}."]
-    return out
+    csf, stress = h["csf"]["rows"], h["stress"]["rows"]
+    low = min(range(len(csf)), key=lambda k: csf[k][3])
+    s = [r[3] for r in stress[1:]]
+    us = [r[2] for r in stress if r[0] >= 0.25 * stress[-1][0]]
+    out = [f"- What makes CSF's drop speed up, measured (jobs/stokes_net_force.py: the 4R box, ratios 1, to t = "
+           f"{csf[-1][0]:.2f}; the total surface force on the drop's own particles along y in units of the exact "
+           "Marangoni force, positive toward the cold wall, the table below): with CSF it starts at "
+           f"{csf[0][3]:+.3f} on the lattice and falls as the drop moves, to {csf[low][3]:+.3f} at t = {csf[low][0]:.3f}, "
+           "a net push toward the hot wall, the way the drop moves, and U* rises with it; when the particles around "
+           "the interface rearrange both fall back together. σ0κ∇C sums to zero over a closed interface only on "
+           "the lattice; σ0 is 17 times the Marangoni stress's scale here (1/Ca); and a 2D drop answers a net force "
+           "with a speed that grows with the box as ln(L/R) (the Stokes paradox), so the larger and the longer "
+           f"runs show more of it. With the surface stress's form the force stays between {min(s):+.4f} and "
+           f"{max(s):+.4f} after the start, and U* between {min(us):.4f} and {max(us):.4f} after t = "
+           f"{0.25 * stress[-1][0]:.2f}.", "",
+           "  | t | drop moved / dx, CSF | U*, CSF | net force, CSF | U*, stress | net force, stress |",
+           "  |---|---|---|---|---|---|"]
+    dx = h["csf"]["dx"]
+    for k in range(0, len(csf), 4):
+        a, b = csf[k], stress[k]
+        out.append(f"  | {a[0]:.3f} | {(a[1] - csf[0][1]) / dx:.2f} | {a[2]:.4f} | {a[3]:+.4f} | {b[2]:.4f} | {b[3]:+.4f} |")
+    return out + [""]
 
 
 # -- the 2D Stokes limit, checked numerically ----------------------------------------------

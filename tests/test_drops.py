@@ -102,7 +102,8 @@ def test_equal_properties_migrate_at_the_rate_the_ratios_give(case_path, migrati
 @pytest.mark.slow
 def test_migration_plateau_against_the_reference_simulation(case_path):
     """cases/droplet2d.toml at R/dx 10 to t U_R/R = 2: the mean U* over t U_R/R 1 to 2 against Ma
-    (2013)'s 0.1412 over the same window, within 10%.  Measured +6.7% (R/dx 15: +2.7%,
+    (2013)'s 0.1412 over the same window, within 10%.  Measured +7.5% with the case's three
+    passes of the curvature average, +6.7% with one (R/dx 15: -1.6%, +2.7%;
     docs/validation/droplet.md); +21% before the viscous force of the viscosity jump
     (scheme.viscous_jump_at), which this test exists to keep."""
     s = summary(case_path, "droplet2d", "geometry.resolution=20", "run.end_time=1.0")
@@ -113,3 +114,18 @@ def test_migration_plateau_against_the_reference_simulation(case_path):
     plateau, reference = u[window].mean(), u_ref[ref_window].mean()
     assert reference == pytest.approx(0.1412, abs=1e-4)
     assert plateau == pytest.approx(reference, rel=0.10), plateau
+
+
+@pytest.mark.slow
+def test_stokes_limit_with_the_surface_stress_against_the_second_method(case_path):
+    """The drop at Re = Ma = 0.01, ratios 1, in the 4R box at R/dx 10 to t = 0.04 (two viscous
+    times of the half box) with the surface stress's form: the mean U* over the second half
+    against jobs/stokes_box.py's Stokes solution of the same box, 0.0926 (its finest grid;
+    docs/validation/data/droplet/stokes_box.json), within 5%.  Measured -3.0% (R/dx 15: -2.0%);
+    with sigma_T scaled by 1.1 in the stress (tried) it is +6.7%."""
+    L = 2.0
+    s = summary(case_path, "droplet2d", "physics.Re=0.01", "physics.Ma=0.01", "physics.T_ref=1.0",
+                "physics.ratios={rho=1.0, mu=1.0, kappa=1.0, cp=1.0}", "numerics.surface_force=stress",
+                "geometry.resolution=20", f"run.end_time={0.01 * L * L}", "run.check_every=20")
+    t, u = np.array(s["u_star_history"]).T
+    assert u[t >= 0.5 * t[-1]].mean() == pytest.approx(0.0926, rel=0.05)
