@@ -2,7 +2,7 @@
 method: the speed the walls leave it, against which docs/validation/droplet.md compares mpsph's
 Stokes runs.
 
-    .venv/bin/python jobs/stokes_box.py          # about two minutes; writes docs/validation/data/droplet/stokes_box.json
+    .venv/bin/python jobs/stokes_box.py          # about five minutes; writes docs/validation/data/droplet/stokes_box.json
 
 With every ratio 1 the drop is the ambient fluid itself and the temperature stays linear, so the
 flow is single-fluid Stokes flow driven by the surface force on the circle of radius R,
@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "validation" / "data" / "droplet" / "stokes_box.json"
 # (box side / R, grid cells per R): the boxes of the validation's Stokes runs, two grids each where
 # the dense solve allows, and larger boxes for the unbounded limit
-GRIDS = ((4, 10), (4, 15), (6, 10), (6, 15), (8, 10), (8, 15), (12, 7), (16, 5), (24, 4))
+GRIDS = ((4, 10), (4, 15), (6, 10), (6, 15), (8, 10), (8, 15), (12, 7), (12, 10), (16, 5), (16, 7), (24, 4))
 # the 13-point stencil of lap^2 (times h^4)
 STENCIL = {(0, 0): 20.0, (1, 0): -8.0, (-1, 0): -8.0, (0, 1): -8.0, (0, -1): -8.0,
            (1, 1): 2.0, (1, -1): 2.0, (-1, 1): 2.0, (-1, -1): 2.0,

@@ -380,8 +380,11 @@ def stokes_runs(runs):
            "The *second method* (ratios 1 only) is jobs/stokes_box.py: the same box, single-fluid Stokes flow "
            "driven by the surface force on the circle, by finite differences of the stream function (its finest "
            "grid for that box); its larger boxes give "
-           + ", ".join(f"{q['u_star']:.4f} ({q['side_over_R']}R)" for q in box if q["side_over_R"] > 8)
-           + " against the unbounded 0.1250, which checks it.", "",
+           + ", ".join(f"{q['u_star']:.4f} ({q['side_over_R']}R, {q['cells_per_R']} cells per R)"
+                       for q in box if q["side_over_R"] > 8)
+           + " against the unbounded 0.1250: within 2.5% of it, and on grids this coarse (the dense solve "
+           "bounds them) good to about 1.5% (8R moves by 1.0% from 10 to 15 cells per R, 12R by 1.5% from 7 to "
+           "10), so its wall share for a box beyond 8R is known to that much.", "",
            "| box side / R | ratios | R/dx | run | particles | steps | U* | drift, last quarter against the third | "
            "U* / unbounded limit | second method | mpsph / second method | code | wall s |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -425,8 +428,13 @@ def stokes_runs(runs):
         walls = 1 - finest(12) / 0.125
         out += [f"- **The absolute Stokes limit, ratios 1**: in the 12R box, where by the second method the walls take "
                 f"{100 * walls:.1f}% of the speed, the stress form's U* is {u:.4f}, {100 * (u / 0.125 - 1):+.1f}% from "
-                f"the unbounded 0.1250 (target 3%: {'met' if abs(u / 0.125 - 1) < 0.03 else 'not met'}; against the "
-                f"second method for that box {pct('s2_L12_r1_stress')})."]
+                f"the unbounded 0.1250 (target 3%: {'met' if abs(u / 0.125 - 1) < 0.03 else 'not met'}), "
+                f"{pct('s2_L12_r1_stress')} from the second method for that box: the walls' share and mpsph's own "
+                f"error at R/dx 10 ({pct('s2_L4_r1_stress')} in the 4R box, {pct('s2_L4_r1_dx15_stress')} at R/dx 15) "
+                "together. A box whose walls take under 2% "
+                "is 16R or more by the second method (to its 1.5%), about "
+                f"{big['wall_time_s'] * (16 / 12) ** 4 / 3600:.1f} hours of one core here at R/dx 10 "
+                "(particles and steps each as L²): not run."]
     if new and old_:
         out += [f"- Ratios 0.5, 4R box: {stokes_u(new)[0]:.4f} with the jump term against {stokes_u(old_)[0]:.4f} "
                 f"before it, a ratio of {stokes_u(new)[0] / stokes_u(old_)[0]:.3f} (the missing stress predicts "
@@ -438,8 +446,8 @@ def stokes_runs(runs):
                 + "."]
     out += ["- Ratios 0.5 against their unbounded limit, 0.2222, is not met: the second method here is single-fluid "
             "(ratios 1), so no run says how much of the speed the walls of a given box take at ratios 0.5, and a "
-            "box whose walls take under 2% (12R at ratios 1) costs twice the 12R run above at these ratios (the "
-            "drop's thermal diffusivity, twice the ambient's, halves the time step)."]
+            "box whose walls take under 2% (16R or more at ratios 1) costs twice as much again at these ratios "
+            "(the drop's thermal diffusivity, twice the ambient's, halves the time step)."]
     return out
 
 
@@ -591,7 +599,11 @@ def report(runs, argv):
         lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, the Stokes runs below) "
                   "the plateaus are " + ", ".join(
                       f"{plateau(s)[1]:.4f} at R/dx {s['R_over_dx']:.0f} ({100 * (plateau(s)[1] / ref - 1):+.1f}%)"
-                      for s in stress) + " from the reference."]
+                      for s in stress) + " from the reference: further from it than CSF's, and rising with "
+                  "resolution where CSF's settles. The benchmark keeps CSF; its drift with σ0 does not reach the "
+                  "benchmark over the window (a quarter of σ0, the candidates below). Why the stress form runs faster "
+                  "than CSF here (Re = Ma = 0.72) and not in the Stokes runs at the same ratios (4R box: slower, "
+                  "6R: the same) is not found here."]
     lines += migration_before_after(runs, ref)
     lim, res = check_stokes_2d()
     lines += ["### The 2D Stokes limit", "",
