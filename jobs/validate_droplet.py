@@ -244,6 +244,11 @@ def column(s, name):
 PLATEAU = (1.0, 2.0)   # t U_R / R: past the start-up, before the hot wall slows the drop
 
 
+def case_row(name):
+    """Whether a migration run has the case's own settings (not a variant: one pass, the stress form)."""
+    return "_pass" not in name and "_stress" not in name
+
+
 def plateau(s):
     """U* at the end of the run and its mean over PLATEAU (the particle noise on U* is about
     +-0.01, so a mean, not a peak)."""
@@ -536,8 +541,8 @@ def report(runs, argv):
              "(runs what is missing; `--report-only` rebuilds this page from the summaries kept in "
              "`docs/validation/data/droplet/`).", "",
              f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run.", ""]
-    mig2 = sorted((s for n, s in runs.items() if n.startswith("m2_") and "_pass" not in n), key=lambda s: s["R_over_dx"])
-    mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_") and "_pass" not in n), key=lambda s: s["R_over_dx"])
+    mig2 = sorted((s for n, s in runs.items() if n.startswith("m2_") and case_row(n)), key=lambda s: s["R_over_dx"])
+    mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_") and case_row(n)), key=lambda s: s["R_over_dx"])
     s2, s3 = stokes_2d(0.5, 0.5), stokes_3d(0.5, 0.5)
     lines += ["## Thermocapillary migration", "",
               "The benchmark of docs/model.md §9 (cases/droplet2d.toml, droplet3d.toml): Re = Ma = 0.72, Ca = 0.0576, "
@@ -799,7 +804,7 @@ def plot(runs):
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(7.5, 5.2))
     for n, s in sorted(runs.items()):
-        if not (n.startswith("m2_") or n.startswith("d3_")) or "_pass" in n:
+        if not (n.startswith("m2_") or n.startswith("d3_")) or not case_row(n):
             continue
         t = column(s, "t") / s["radius"]
         ax.plot(t, column(s, "u_star"), ("-" if n.startswith("m2_") else "--"),
