@@ -102,12 +102,12 @@ CAMPAIGN = {
     # the same with the surface force as the divergence of the surface stress, which conserves
     # momentum pair by pair (numerics.surface_force = "stress")
     **{f"s2_L{k}{tag}_stress": ("stokes", "droplet2d", stokes_settings(k, rat) + [STRESS])
-       for k, tag, rat in ((12, "_r1", 1.0), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0), (4, "", 0.5),
-                           (4, "_r1", 1.0))},
+       for k, tag, rat in ((12, "_r1", 1.0), (8, "", 0.5), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0),
+                           (4, "", 0.5), (4, "_r1", 1.0))},
     "s2_L4_r1_dx15_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30", STRESS]),
     "s2_L4_r1_long_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["run.end_time=0.16", STRESS]),
     **{f"m2_r{r}_stress": ("stress", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0", STRESS])
-       for r in (30, 40)},
+       for r in (20, 30, 40)},
     **{f"l2_r{r}_stress": ("stress", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0", STRESS])
        for r in (30, 60)},
     "d3_r12": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5"]),
@@ -448,6 +448,9 @@ def stokes_runs(runs):
                 + (f"; the stress form gives {stokes_u(runs['s2_L4_stress'])[0]:.4f} (4R) and "
                    f"{stokes_u(runs['s2_L6_stress'])[0]:.4f} (6R), against CSF's {stokes_u(new)[0]:.4f} and "
                    f"{stokes_u(runs['s2_L6'])[0]:.4f}" if all(k in runs for k in ("s2_L4_stress", "s2_L6_stress", "s2_L6")) else "")
+                + (f", and {stokes_u(runs['s2_L8_stress'])[0]:.4f} in the 8R box "
+                   f"({stokes_u(runs['s2_L8_stress'])[0] / stokes_2d(0.5, 0.5):.3f} of the unbounded limit, where the 8R box at "
+                   f"ratios 1 keeps {finest(8) / 0.125:.3f} of it by the second method)" if "s2_L8_stress" in runs else "")
                 + "."]
     out += ["- Ratios 0.5 against their unbounded limit, 0.2222, is not met: the second method here is single-fluid "
             "(ratios 1), so no run says how much of the speed the walls of a given box take at ratios 0.5, and a "
@@ -599,7 +602,7 @@ def report(runs, argv):
               + " from it: the target, within 3%, is met at " + resolutions(near)
               + (f" and missed at {resolutions([s for s in mig2 if s not in near])}" if len(near) < len(mig2) else "")
               + "."]
-    stress = [runs[f"m2_r{r}_stress"] for r in (30, 40) if f"m2_r{r}_stress" in runs]
+    stress = [runs[f"m2_r{r}_stress"] for r in (20, 30, 40) if f"m2_r{r}_stress" in runs]
     if stress:
         lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, the Stokes runs below) "
                   "the plateaus are " + ", ".join(
