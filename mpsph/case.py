@@ -575,9 +575,9 @@ def _check_derived(c: Case):
     end = m.run.end_time
     if end is not None and not math.isfinite(end / dt):
         raise CaseError(f"run.end_time = {end!r} at dt = {dt:.3g} is not a finite number of steps")
-    if c.biphase and m.numerics.surface_force == "stress":
-        _check_clear_of_faces(c)
     if c.biphase:
+        if m.numerics.surface_force == "stress":
+            _check_clear_of_faces(c)
         ambient, drop = geometry.phase_counts(c)[0]
         if min(ambient, drop) == 0:
             side = "drop" if drop == 0 else "ambient fluid"

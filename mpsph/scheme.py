@@ -43,6 +43,9 @@ from .static import static, value
 # against 1.1% at dx = 1/30)
 WALL_RATIO_CAP = 3.0
 
+# eps^2 = (0.01 h)^2 in units of h^2: keeps the 1/(r^2 + eps^2) of the pair gradients finite
+EPS2_OVER_H2 = 1e-4
+
 # a normal enters the curvature (eq. 9) where |grad C| exceeds this, in units of 1/h: farther
 # from the interface the colour gradient is the tail of the kernel and its direction noise
 CURVATURE_THRESHOLD = 0.03
@@ -576,7 +579,7 @@ def continuity_at(i, P, L, M):
     x, v = P.x, P.v
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
-    eps2 = 1e-4 * L.h * L.h
+    eps2 = EPS2_OVER_H2 * L.h * L.h
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
     vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2, d)
     acc = 0.0
@@ -623,7 +626,7 @@ def rates_at(i, P, L, M, O):
     do_flow, do_energy, biphase, pb = value(M.flow) > 0, value(M.energy) > 0, value(M.biphase) > 0, M.pb
     d, kid = value(M.dim), value(M.kernel)
     h = L.h
-    eps2 = 1e-4 * h * h                 # (0.01 h)^2
+    eps2 = EPS2_OVER_H2 * h * h
     hinv = 1.0 / h
     paper = value(M.visc_form) == VISC_PAPER
     vfac = (2.0 + d) if paper else 1.0
@@ -764,14 +767,15 @@ def surface_stress_force(i, P, L, M):
     x, V, gc, T, kind = P.x, P.V, P.gc, P.T, P.kind
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
-    eps2 = 1e-4 * L.h * L.h
+    eps2 = EPS2_OVER_H2 * L.h * L.h
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
     e0 = e1 = e2 = 0.0      # sum_j V_j^2 Pi_j . grad W
-    w0 = w1 = w2 = 0.0      # sum_j grad W
+    w0 = w1 = w2 = 0.0      # sum_j grad W (what Pi_i multiplies; only where it is not 0)
+    band = gc[i, 0] != 0.0 or gc[i, 1] != 0.0 or comp(gc, i, 2, d) != 0.0
     for k in range(L.start[i], L.start[i] + L.n_near[i]):
         j = L.near[k]
         own = kind[j] == FLUID and (gc[j, 0] != 0.0 or gc[j, 1] != 0.0 or comp(gc, j, 2, d) != 0.0)
-        if own or gc[i, 0] != 0.0 or gc[i, 1] != 0.0 or comp(gc, i, 2, d) != 0.0:
+        if own or band:
             d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
             fij = gradient_factors(kid, rr, hinv, L.s, eps2)[0]
             g0, g1, g2 = fij * d0, fij * d1, fij * d2
