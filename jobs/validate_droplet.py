@@ -9,9 +9,9 @@ drop against Lamb's (resolution, box, and one setting at a time).
     .venv/bin/python jobs/validate_droplet.py --report-only    # rebuild the report from the kept summaries
 
 Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
-thread each; its output lands in runs/validation/droplet/, its summary.json is kept (committed)
+thread each (`--threads`); its output lands in runs/validation/droplet/, its summary.json is kept (committed)
 in docs/validation/data/droplet/, and the report is written from all kept summaries to
-docs/validation/droplet.md (+ droplet.png).
+docs/validation/droplet.md (+ droplet.png, droplet_stokes.png).
 """
 import argparse
 import functools
@@ -102,8 +102,13 @@ CAMPAIGN = {
     # the same with the surface force as the divergence of the surface stress, which conserves
     # momentum pair by pair (numerics.surface_force = "stress")
     **{f"s2_L{k}{tag}_stress": ("stokes", "droplet2d", stokes_settings(k, rat) + [STRESS])
-       for k, tag, rat in ((12, "_r1", 1.0), (8, "", 0.5), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0),
+       for k, tag, rat in ((16, "_r1", 1.0), (12, "_r1", 1.0), (8, "", 0.5), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0),
                            (4, "", 0.5), (4, "_r1", 1.0))},
+    # the absolute limit at mu_r = k_r = 0.5 in an 18R box, whose walls take under 2%; rho_r = cp_r = 1
+    # (neither enters the Stokes limit; the drop's diffusivity, twice the ambient's at ratios 0.5,
+    # would halve the step), to 0.004 L² (U* settles by 0.002 L² in every box)
+    "s2_L18_mk_stress": ("stokes", "droplet2d", stokes_settings(18, 1.0) + [
+        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", STRESS, "run.end_time=0.324"]),
     "s2_L4_r1_dx15_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30", STRESS]),
     "s2_L4_r1_long_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["run.end_time=0.16", STRESS]),
     **{f"m2_r{r}_stress": ("stress", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0", STRESS])
@@ -209,17 +214,17 @@ def stokes_3d(mu_r, k_r):
     return 2.0 / ((2.0 + 3.0 * mu_r) * (2.0 + k_r))
 
 
-def one(name):
+def one(name, threads=1):
     group, case, sets = CAMPAIGN[name]
     out = RUNS / name
-    cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads", "1",
+    cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads", str(threads),
            "--out", str(out), "--set", "run.log_every=2000", "--set", "output.interval=0"]
     for s in sets:
         cmd += ["--set", s]
     t0 = time.time()
     RUNS.mkdir(parents=True, exist_ok=True)
     with open(str(out) + ".log", "w") as log:
-        r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ, NUMBA_NUM_THREADS="1"))
+        r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))
     print(f"{name}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
     if r.returncode == 0:
         keep(name)
@@ -350,67 +355,95 @@ def stokes_u(s):
     return float(u[t >= STOKES_WINDOW * T].mean()), float(q4 / q3 - 1.0)
 
 
+def box_side(s):
+    """A Stokes run's box side in units of R: the drop stays on the box's vertical midline."""
+    return 2 * column(s, "cx")[0] / s["radius"]
+
+
+def ratios_label(s):
+    """The run's drop/ambient ratios: one figure where all four agree."""
+    r = s["ratios"]
+    if len(set(r.values())) == 1:
+        return f"{r['mu']:g}"
+    return f"μ, κ {r['mu']:g}; ρ, c_p {r['rho']:g}"
+
+
+def stokes_boxes():
+    """jobs/stokes_box.py's figures per (ratios, box side / R)."""
+    path = KEPT / "stokes_box.json"
+    if not path.exists():
+        return {}, []
+    kept = json.loads(path.read_text())
+    return {(q["ratios"], q["side_over_R"]): q for q in kept["boxes"]}, kept["rows"]
+
+
+def second_method(s, boxes):
+    """The second method's U* (extrapolated) for the run's box and ratios, None where it has none."""
+    r = s["ratios"]
+    q = boxes.get((r["mu"], round(box_side(s)))) if r["mu"] == r["kappa"] else None
+    return None if q is None else q["extrapolated"]
+
+
 def stokes_runs(runs):
     def code(name):
         if not name.startswith("s0_"):
             return "this revision"
         return "483a45c" + (", `numerics.viscosity = \"paper\"`" if name.endswith("_paper") else " (before the fix)")
 
-    def variant(name):
-        base = name.removesuffix("_stress")
-        what = "to 0.04 L², four times as long" if base.endswith("_long") else (
-            "σ0 / 4 (Ca 0.2304)" if base.endswith("_ca4") else "to 0.01 L²")
+    def variant(name, s):
+        L = box_side(s) * s["radius"]
+        what = "σ0 / 4 (Ca 0.2304)" if name.endswith("_ca4") else f"to {s['t_end'] / L**2:.2g} L²"
         return what + (", **surface stress**" if name.endswith("_stress") else "")
-
-    def side(s):            # the box side in units of R: the drop stays on the box's vertical midline
-        return 2 * column(s, "cx")[0] / s["radius"]
-    box_file = KEPT / "stokes_box.json"
-    box = json.loads(box_file.read_text())["rows"] if box_file.exists() else []
-
-    def finest(side_R):     # jobs/stokes_box.py's U* on its finest grid for that box
-        other = [q for q in box if q["side_over_R"] == side_R]
-        return max(other, key=lambda q: q["cells_per_R"])["u_star"] if other else None
-
-    def second_method(s):   # for the run's box (ratios 1 only)
-        return finest(round(side(s))) if s["ratios"]["mu"] == 1.0 else None
+    boxes, grid_rows = stokes_boxes()
     rows = sorted(((n, s) for n, s in runs.items() if n.startswith("s2_") or n.startswith("s0_")),
-                  key=lambda q: (q[0].startswith("s0_"), -q[1]["ratios"]["mu"], side(q[1])))
+                  key=lambda q: (q[0].startswith("s0_"), -q[1]["ratios"]["mu"], box_side(q[1])))
     if not rows:
         return []
+
+    def walls(r, side):     # the share of the unbounded speed the box's walls take, by the second method
+        return 1.0 - boxes[(r, side)]["extrapolated"] / stokes_2d(r, r)
+    largest = max(side for _, side in boxes) if boxes else None
     out = ["", "### The Stokes limit, measured", "",
            "cases/droplet2d.toml at Re = Ma = 0.01 (Ca = 0.0576, R/dx 10), the drop at the centre of a square box "
            "of side L with the case's walls (y: no-slip at T = 0 and T = L, so that U_R = 1; x: symmetry), run "
            "to t = 0.01 L², two viscous times of the half box, (L/2)²/ν. U* is the mean over the run's second "
            "half; the particle noise on it is about ±0.01.", "",
-           "The *second method* (ratios 1 only) is jobs/stokes_box.py: the same box, single-fluid Stokes flow "
-           "driven by the surface force on the circle, by finite differences of the stream function (its finest "
-           "grid for that box); its larger boxes give "
-           + ", ".join(f"{q['u_star']:.4f} ({q['side_over_R']}R, {q['cells_per_R']} cells per R)"
-                       for q in box if q["side_over_R"] > 8)
-           + " against the unbounded 0.1250: within 2.5% of it, and on grids this coarse (the dense solve "
-           "bounds them) good to about 1.5% (8R moves by 1.0% from 10 to 15 cells per R, 12R by 1.5% from 7 to "
-           "10), so its wall share for a box beyond 8R is known to that much.", "",
-           "| box side / R | ratios | R/dx | run | particles | steps | U* | drift, last quarter against the third | "
-           "U* / unbounded limit | second method | mpsph / second method | code | wall s |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "The *second method* is jobs/stokes_box.py: the same box and ratios by finite differences, the "
+           "temperature with the drop's conductivity, then the variable-viscosity Stokes equation for the stream "
+           "function, driven by the surface force on the circle; each box on grids of 10, 20 and 40 cells per R "
+           "and extrapolated to zero cell size (first order: the properties jump across one cell). Its table:", "",
+           "| ratios | box side / R | U*, 10 cells per R | 20 | 40 | extrapolated | U* / unbounded | walls' share |",
+           "|---|---|---|---|---|---|---|---|"]
+    for (r, side), q in sorted(boxes.items(), key=lambda kv: (-kv[0][0], kv[0][1])):
+        us = {g["cells_per_R"]: g["u_star"] for g in grid_rows if g["ratios"] == r and g["side_over_R"] == side}
+        out.append(f"| {r:g} | {side} | " + " | ".join(f"{us[k]:.5f}" if k in us else "" for k in (10, 20, 40))
+                   + f" | {q['extrapolated']:.5f} | {q['extrapolated'] / stokes_2d(r, r):.4f} | "
+                   f"{100 * walls(r, side):.1f}% |")
+    if boxes:
+        out += ["", f"In its largest box, {largest}R, the second method comes within "
+                f"{100 * abs(walls(1.0, largest)):.1f}% (ratios 1) and {100 * abs(walls(0.5, largest)):.1f}% "
+                "(ratios 0.5) of the unbounded limits derived above, which checks it; the walls' share falls "
+                "about as (R/L)², the potential dipole's decay. At ratios 1 the grids agree to a few parts in "
+                "1e3; at ratios 0.5 the error about halves with the cell, and the extrapolation is good to about "
+                "0.3%. The plot below (droplet_stokes.png) sets mpsph's runs beside it."]
+    out += ["", "![U* of the Stokes-limit drop against the box](droplet_stokes.png)", "",
+            "mpsph's runs:", "",
+            "| box side / R | ratios | R/dx | run | particles | steps | U* | drift, last quarter against the third | "
+            "U* / unbounded limit | second method | mpsph / second method | code | wall s |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for n, s in rows:
         u, drift = stokes_u(s)
         r = s["ratios"]["mu"]
         lim = stokes_2d(r, s["ratios"]["kappa"])
-        ref = second_method(s)
-        out.append(f"| {side(s):.0f} | {r:g} | {s['R_over_dx']:.0f} | {variant(n)} | {s['particles']} | {s['steps']} | {u:.4f} | "
-                   f"{100 * drift:+.1f}% | {u / lim:.3f} | {'' if ref is None else format(ref, '.4f')} | "
+        ref = second_method(s, boxes)
+        out.append(f"| {box_side(s):.0f} | {ratios_label(s)} | {s['R_over_dx']:.0f} | {variant(n, s)} | {s['particles']} | {s['steps']} | "
+                   f"{u:.4f} | {100 * drift:+.1f}% | {u / lim:.3f} | {'' if ref is None else format(ref, '.4f')} | "
                    f"{'' if ref is None else format(u / ref, '.3f')} | {code(n)} | {s['wall_time_s']:.0f} |")
 
-    def ratio_to_box(name):
-        s = runs.get(name)
-        if s is None:
-            return float("nan")
-        return stokes_u(s)[0] / second_method(s) - 1.0
-
     def pct(name):
-        return f"{100 * ratio_to_box(name):+.1f}%"
-    new, old_, paper = runs.get("s2_L4"), runs.get("s0_L4"), runs.get("s0_L4_paper")
+        s = runs.get(name)
+        ref = None if s is None else second_method(s, boxes)
+        return "not run" if ref is None else f"{100 * (stokes_u(s)[0] / ref - 1.0):+.1f}%"
     out += ["", "What the runs show:", "",
             f"- CSF (the default), ratios 1, in the benchmark's 4R box: mpsph gives the second method's speed, "
             f"{pct('s2_L4_r1')} at R/dx 10 and {pct('s2_L4_r1_dx15')} at R/dx 15. In the larger boxes it runs "
@@ -420,43 +453,88 @@ def stokes_runs(runs):
             f"box with a quarter of σ0 {pct('s2_L6_r1_ca4')} where the case's σ0 gives {pct('s2_L6_r1')}, and U* "
             "drifts up through the runs (the drift column)."]
     out += net_force_account()
-    if "s2_L8_r1_stress" in runs:
-        out += [f"- The surface stress's form (`numerics.surface_force = \"stress\"`), ratios 1: {pct('s2_L4_r1_stress')} "
-                f"(4R, R/dx 10), {pct('s2_L4_r1_dx15_stress')} (4R, R/dx 15), {pct('s2_L6_r1_stress')} (6R), "
-                f"{pct('s2_L8_r1_stress')} (8R) against the second method"
-                + (f", and {pct('s2_L4_r1_long_stress')} in the 4R box run four times as long" if "s2_L4_r1_long_stress" in runs else "")
-                + ": the box's effect is the second method's, and from 6R up U* holds steady over the run's second "
-                "half (the drift column; the 4R runs to 0.01 L² end at t = 0.04, in the ringing of the start)."]
-    big = runs.get("s2_L12_r1_stress")
-    if big is not None:
+    out += [f"- The surface stress's form (`numerics.surface_force = \"stress\"`), ratios 1, against the second "
+            f"method: {pct('s2_L4_r1_stress')} (4R, R/dx 10), {pct('s2_L4_r1_dx15_stress')} (4R, R/dx 15), "
+            f"{pct('s2_L6_r1_stress')} (6R), {pct('s2_L8_r1_stress')} (8R), {pct('s2_L12_r1_stress')} (12R), "
+            f"{pct('s2_L16_r1_stress')} (16R), and {pct('s2_L4_r1_long_stress')} in the 4R box run four times as "
+            "long; ratios 0.5: "
+            f"{pct('s2_L4_stress')} (4R), {pct('s2_L6_stress')} (6R), {pct('s2_L8_stress')} (8R) (CSF: "
+            f"{pct('s2_L4')}, {pct('s2_L6')}). From 6R up U* holds steady over "
+            "the run's second half (the drift column; the 4R runs to 0.01 L² end at t = 0.04, in the ringing of "
+            "the start), and the box's effect is the second method's: mpsph's own error at R/dx 10 is the "
+            "1–3% left."]
+    big = runs.get("s2_L16_r1_stress")
+    if big is not None and (1.0, 16) in boxes:
         u = stokes_u(big)[0]
-        walls = 1 - finest(12) / 0.125
-        out += [f"- **The absolute Stokes limit, ratios 1**: in the 12R box, where by the second method the walls take "
-                f"{100 * walls:.1f}% of the speed, the stress form's U* is {u:.4f}, {100 * (u / 0.125 - 1):+.1f}% from "
-                f"the unbounded 0.1250 (target 3%: {'met' if abs(u / 0.125 - 1) < 0.03 else 'not met'}), "
-                f"{pct('s2_L12_r1_stress')} from the second method for that box: the walls' share and mpsph's own "
-                f"error at R/dx 10 ({pct('s2_L4_r1_stress')} in the 4R box, {pct('s2_L4_r1_dx15_stress')} at R/dx 15) "
-                "together. A box whose walls take under 2% "
-                "is 16R or more by the second method (to its 1.5%), about "
-                f"{big['wall_time_s'] * (16 / 12) ** 4 / 3600:.1f} hours of one core here at R/dx 10 "
-                "(particles and steps each as L²): not run."]
+        out.append(f"- **The absolute Stokes limit, ratios 1**: in the 16R box, whose walls take "
+                   f"{100 * walls(1.0, 16):.1f}% of the speed by the second method, the stress form's U* is {u:.4f}, "
+                   f"{100 * (u / 0.125 - 1):+.1f}% from the unbounded 0.1250 (target 3%: "
+                   f"{'met' if abs(u / 0.125 - 1) < 0.03 else 'not met'}), {pct('s2_L16_r1_stress')} from the second "
+                   f"method for that box ({big['wall_time_s'] / 3600:.1f} hours with {big['threads']} threads).")
+    mk = runs.get("s2_L18_mk_stress")
+    if (0.5, 18) in boxes:
+        lim = stokes_2d(0.5, 0.5)
+        head = (f"- **The absolute Stokes limit, μ_r = κ_r = 0.5**: the walls' share is larger at these ratios, "
+                f"{100 * walls(0.5, 16):.1f}% at 16R, so the run is `s2_L18_mk_stress`, the 18R box, whose walls "
+                f"take {100 * walls(0.5, 18):.1f}% by the second method, with ρ_r = c_p,r = 1 (neither enters the "
+                "Stokes limit; at 0.5 the drop's thermal diffusivity, twice the ambient's, halves the step) and to "
+                "0.004 L² (U* settles by 0.002 L² in every box)")
+        if mk is not None:
+            u = stokes_u(mk)[0]
+            out.append(head + f": the stress form's U* is {u:.4f}, {100 * (u / lim - 1):+.1f}% from the unbounded "
+                       f"{lim:.4f} (target 3%: {'met' if abs(u / lim - 1) < 0.03 else 'not met'}), "
+                       f"{pct('s2_L18_mk_stress')} from the second method for that box "
+                       f"({mk['wall_time_s'] / 3600:.1f} hours with {mk['threads']} thread(s)).")
+        elif "s2_L12_r1_stress" in runs:
+            cost = runs["s2_L12_r1_stress"]["wall_time_s"] * (18 / 12) ** 4 * 0.4 / 3600
+            out.append(head + f": **not run yet** (about {cost:.1f} hours of one core here, from the 12R run: "
+                       "particles and steps each as L², to 0.4 of its time). What the runs show so far is the "
+                       f"chain: mpsph is {pct('s2_L8_stress')} from the second method in the 8R box, closer the "
+                       f"larger the box, and the second method is {100 * walls(0.5, 32):.1f}% from 0.2222 in "
+                       "its 32R box.")
+    new, old_, paper = runs.get("s2_L4"), runs.get("s0_L4"), runs.get("s0_L4_paper")
     if new and old_:
-        out += [f"- Ratios 0.5, 4R box: {stokes_u(new)[0]:.4f} with the jump term against {stokes_u(old_)[0]:.4f} "
+        out += [f"- Ratios 0.5, 4R box, CSF: {stokes_u(new)[0]:.4f} with the jump term against {stokes_u(old_)[0]:.4f} "
                 f"before it, a ratio of {stokes_u(new)[0] / stokes_u(old_)[0]:.3f} (the missing stress predicts "
                 f"{(2 + 6 * 0.5) / (4 + 4 * 0.5):.3f} unbounded)"
-                + (f", and eq. (3)'s form gave {stokes_u(paper)[0]:.4f}" if paper else "")
-                + (f"; the stress form gives {stokes_u(runs['s2_L4_stress'])[0]:.4f} (4R) and "
-                   f"{stokes_u(runs['s2_L6_stress'])[0]:.4f} (6R), against CSF's {stokes_u(new)[0]:.4f} and "
-                   f"{stokes_u(runs['s2_L6'])[0]:.4f}" if all(k in runs for k in ("s2_L4_stress", "s2_L6_stress", "s2_L6")) else "")
-                + (f", and {stokes_u(runs['s2_L8_stress'])[0]:.4f} in the 8R box "
-                   f"({stokes_u(runs['s2_L8_stress'])[0] / stokes_2d(0.5, 0.5):.3f} of the unbounded limit, where the 8R box at "
-                   f"ratios 1 keeps {finest(8) / 0.125:.3f} of it by the second method)" if "s2_L8_stress" in runs else "")
-                + "."]
-    out += ["- Ratios 0.5 against their unbounded limit, 0.2222, is not met: the second method here is single-fluid "
-            "(ratios 1), so no run says how much of the speed the walls of a given box take at ratios 0.5, and a "
-            "box whose walls take under 2% (16R or more at ratios 1) costs twice as much again at these ratios "
-            "(the drop's thermal diffusivity, twice the ambient's, halves the time step)."]
+                + (f", and eq. (3)'s form gave {stokes_u(paper)[0]:.4f}" if paper else "") + "."]
     return out
+
+
+def plot_stokes(runs):
+    """U* / unbounded limit against the box: the second method's lines, mpsph's runs as points."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    boxes, _ = stokes_boxes()
+    fig, ax = plt.subplots(figsize=(6.5, 4.4))
+    for r, colour in ((1.0, "C0"), (0.5, "C3")):
+        sides = sorted(side for q, side in boxes if q == r)
+        ax.plot(sides, [boxes[(r, k)]["extrapolated"] / stokes_2d(r, r) for k in sides], "-", color=colour,
+                lw=1.0, label=f"second method, ratios {r:g}")
+        series = {}
+        for n, s in runs.items():
+            if (n.startswith("s2_") and s["ratios"]["mu"] == r and s["R_over_dx"] == 10
+                    and "_long" not in n and "_ca4" not in n):
+                series.setdefault((n.endswith("_stress"), ratios_label(s)), []).append(
+                    (box_side(s), stokes_u(s)[0] / stokes_2d(r, r)))
+        for (stress, label), pts in sorted(series.items()):
+            marker = ("o" if label == f"{r:g}" else "s") if stress else "x"
+            x, y = np.asarray(sorted(pts)).T
+            ax.plot(x, y, marker, color=colour, ls="none", ms=6, mfc="none" if stress else colour,
+                    label=f"mpsph, {'surface stress' if stress else 'CSF'}, ratios {label}")
+    ax.axhspan(0.97, 1.03, color="0.9", label="unbounded limit ± 3%")
+    ax.axhline(1.0, color="k", lw=0.6)
+    ax.set_xscale("log")
+    ax.minorticks_off()
+    sides = [4, 6, 8, 12, 16, 24, 32]
+    ax.set_xticks(sides, labels=[str(k) for k in sides])
+    ax.set_xlabel("box side / R")
+    ax.set_ylabel("U* / unbounded Stokes limit")
+    ax.set_title("Stokes-limit drop (2D, Re = Ma = 0.01) against the box, R/dx = 10")
+    ax.legend(fontsize=7.5, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(DOC.with_name("droplet_stokes.png"), dpi=120)
 
 
 def net_force_account():
@@ -834,6 +912,7 @@ def main():
     ap.add_argument("--only", nargs="+", choices=sorted({g for g, _, _ in CAMPAIGN.values()} | set(CAMPAIGN)),
                     metavar="GROUP|RUN", help="run only these groups or runs")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=1, help="threads per run (a long run alone: --jobs 1 --threads 2)")
     ap.add_argument("--force", action="store_true", help="rerun runs whose summaries are kept")
     ap.add_argument("--report-only", action="store_true")
     a = ap.parse_args()
@@ -841,12 +920,13 @@ def main():
         todo = [n for n, (g, _, _) in CAMPAIGN.items() if (a.only is None or g in a.only or n in a.only)
                 and (a.force or not (KEPT / f"{n}.json").exists())]
         with ThreadPoolExecutor(a.jobs) as pool:
-            codes = list(pool.map(one, todo))
+            codes = list(pool.map(functools.partial(one, threads=a.threads), todo))
         if any(codes):
             print("some runs failed; see their logs in runs/validation/droplet/", file=sys.stderr)
     runs = load_all()
     DOC.write_text(report(runs, sys.argv[1:]))
     plot(runs)
+    plot_stokes(runs)
     print(f"wrote {DOC}")
 
 
