@@ -16,7 +16,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Optional, Union
+from typing import Annotated, Literal, Optional, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -118,6 +118,9 @@ class Initial(_Strict):
     T: Optional[float] = Field(None, description="initial temperature (default: T_ref)")
     T_linear: bool = Field(False, description="initial temperature linear in y between the y_lo and y_hi wall temperatures")
     perturb: float = Field(0.0, ge=0.0, le=0.5, description="random displacement of the initial lattice, in units of dx (fixed seed, drawn in global-id order)")
+    T_perturb: float = Field(0.0, ge=0.0, le=0.5, description="amplitude of a temperature perturbation of the fluid, times sin(pi y/H) (it vanishes at both y faces)")
+    T_mode: Union[Literal["random"], list[Annotated[int, Field(ge=0)]]] = Field(
+        "random", description='its shape: "random" (uniform in [-1, 1], fixed seed, by global id) or the mode numbers along the horizontal axes (x; x and z in 3D), cos(k x) with k = 2 pi m/L across periodic faces, pi m/L between walls')
 
 
 class Numerics(_Strict):
@@ -240,6 +243,9 @@ class CaseModel(_Strict):
                 raise ValueError("geometry.drop.semi_axes: every entry must be > 0")
         if self.initial.T_linear and not {"y_lo", "y_hi"} <= set(self.fixed_temperatures()):
             raise ValueError("initial.T_linear: needs fixed temperatures on y_lo and y_hi (it runs between them)")
+        if isinstance(self.initial.T_mode, list) and len(self.initial.T_mode) != d - 1:
+            raise ValueError(f"initial.T_mode: one mode number per horizontal axis ({'x' if d == 2 else 'x and z'}), "
+                             f"got {self.initial.T_mode}")
         scene.validate(self)
         return self
 
@@ -511,10 +517,11 @@ def derive(m: CaseModel, source="<dict>", overrides=None) -> Case:
     scene = SCENES[ph.flow]
     rho0, cp = RHO0, CP
     u = scene.units(m, size)
-    Lmax = max(size)
+    # the body force's pressure grows over the box's extent along it: a 5 x 1 Benard box's height, not 5
+    along = max((size[a] for a in range(d) if u.gravity[a] != 0.0 or u.buoyancy[a] != 0.0), default=max(size))
     # what bounds the sound speed from below: the expected speed at the Mach number, the density
     # variation the body force may cause, and the scene's own (a drop's Laplace pressure)
-    c_bounds = {"velocity scale / mach": u.v_ref / nm.mach, "body force": math.sqrt(u.body * Lmax / nm.delta_rho),
+    c_bounds = {"velocity scale / mach": u.v_ref / nm.mach, "body force": math.sqrt(u.body * along / nm.delta_rho),
                 **scene.sound_bounds(m, u, nm.delta_rho)}
     c = max(c_bounds.values()) if u.do_flow else 0.0
     background = nm.background if nm.background is not None else (TRANSPORT_BACKGROUND if nm.transport else 1.0)

@@ -1,8 +1,11 @@
-"""Diagnostics of the heated cavity (docs/model.md §1) and generic flow measures.
+"""Diagnostics of the heated cavity (docs/model.md §1), of the layer heated from below, and
+generic flow measures.
 
 - Nu-bar, the whole-cavity Nusselt number: volume average over fluid particles of the
   horizontal heat flux (u (T - T0) / alpha - dT/dx) in units of alpha dT / L, with dT/dx
   from a kernel-gradient-corrected SPH gradient (walls carry their extrapolated T).
+- The layer heated from below (Rayleigh-Benard) the same way along y: Nu-bar of the vertical heat
+  flux, each plate's Nu(x) from the fit below, and the rolls counted on the mid-height line.
 - Nu(y) on the hot and cold walls from a kernel-weighted least-squares fit of T across the
   first particle layers, T = T0 + a s + b s^2 + (c + e s) (y - y_k) [+ (c' + e' s)(z - z_k)],
   s the distance from the wall, so Nu = -dT/dx at the wall without differencing the wall and
@@ -16,6 +19,7 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from scipy.spatial import cKDTree
 
 from .kernels import Kernel
 from .kernels import f as kf
@@ -92,57 +96,79 @@ def _fluid_near(sim, select):
     return x, v, T, V
 
 
-def nusselt_mean(sim):
+def nusselt_mean(sim, axis=0):
+    """The volume average of the heat flux along `axis` (u_a (T - T0)/alpha - dT/dx_a) over the
+    fluid, in units of alpha dT / L with L the box along that axis and dT its faces' difference."""
     c, p, nl = sim.case, sim.p, sim.nl
     grad = corrected_gradient(p.x, p.T, p.V, p.kind, nl.start, nl.nbr, sim.fluid, c.kernel_id, c.h,
                               sim.sigma, sim.r2max)
     f = sim.fluid
-    flux = p.v[f, 0] * (p.T[f] - c.T_ref) / c.alpha - grad[f, 0]
+    flux = p.v[f, axis] * (p.T[f] - c.T_ref) / c.alpha - grad[f, axis]
     # summed exactly: Nu-bar drives the steady-state stop, which must not depend on the rank count
     sums = mpi.exact_sum(sim.comm, np.column_stack([p.V[f] * flux, p.V[f]]))
-    return float(sums[0] / sums[1]) * c.size[0] / _delta_T(c)
+    return float(sums[0] / sums[1]) * c.size[axis] / _delta_T(c, axis)
 
 
-def _delta_T(c):
-    return abs(float(c.face("x_lo").temperature) - float(c.face("x_hi").temperature))
+def _delta_T(c, axis):
+    n = "xyz"[axis]
+    return abs(float(c.face(f"{n}_lo").temperature) - float(c.face(f"{n}_hi").temperature))
 
 
-def wall_nusselt(sim, side):
-    """Local Nu at the wall points (midpoints of a dx-spaced grid on the wall), their average,
-    and Nu(y): the local values averaged over z in 3D, with the y of each row."""
+def wall_nusselt(sim, face):
+    """Local Nu at the points of a dx-spaced grid on `face` (a wall at a fixed temperature: x_lo,
+    x_hi, y_lo or y_hi), their average, and the profile along the face's first tangential axis
+    (the local values averaged over the other in 3D), with that axis' coordinate of each row.
+    Each point's fit takes the fluid particles within a kernel support of it (pairs from a k-d
+    tree, periodic along periodic faces), weighted by W, and is solved with the others at once."""
     c = sim.case
-    d, dx = c.dim, c.dx
-    radius = c.support
-    if side == "hot":
-        x, _, T, _ = _fluid_near(sim, lambda x: x[:, 0] < radius)
-        s = x[:, 0] - 0.0
-        Tw = float(c.face("x_lo").temperature)
-    else:
-        x, _, T, _ = _fluid_near(sim, lambda x: c.size[0] - x[:, 0] < radius)
-        s = c.size[0] - x[:, 0]
-        Tw = float(c.face("x_hi").temperature)
-    s, xt, Tt = s, x, T - Tw
-    kern = Kernel(c.model.numerics.kernel, d, c.h)
-    tang = list(range(1, d))
-    ns = [int(round(c.size[a] / dx)) for a in tang]
+    d, dx, radius = c.dim, c.dx, c.support
+    a, hi = "xyz".index(face[0]), face.endswith("_hi")
+    L = c.size[a]
+    x, _, T, _ = _fluid_near(sim, (lambda x: L - x[:, a] < radius) if hi else (lambda x: x[:, a] < radius))
+    s = (L - x[:, a] if hi else x[:, a]) / dx          # distance from the wall, in dx (the fit's scale)
+    Tt = T - float(c.face(face).temperature)
+    tang = [b for b in range(d) if b != a]
+    ns = [int(round(c.size[b] / dx)) for b in tang]
     grids = np.meshgrid(*[(np.arange(n) + 0.5) * dx for n in ns], indexing="ij")
     targets = np.stack([g.ravel() for g in grids], axis=1)
-    nu = np.empty(len(targets))
-    sign = -1.0 if side == "hot" else 1.0
-    sgn_dt = 1.0 if float(c.face("x_lo").temperature) >= float(c.face("x_hi").temperature) else -1.0
-    for k, yk in enumerate(targets):
-        dy = xt[:, tang] - yk
-        r = np.sqrt(s**2 + np.sum(dy**2, axis=1))
-        sel = r < radius
-        wgt = np.sqrt(kern.w(r[sel]))
-        ss = s[sel]
-        A = np.column_stack([ss, ss * ss] + [ss * dy[sel, q] for q in range(d - 1)]
-                            + [np.ones_like(ss)] + [dy[sel, q] for q in range(d - 1)])
-        coef = np.linalg.lstsq(A * wgt[:, None], Tt[sel] * wgt, rcond=None)[0]
-        nu[k] = sign * sgn_dt * coef[0] * c.size[0] / _delta_T(c)
+    # periodic tangential axes wrap; the others get a box too large to wrap within a support
+    box = np.array([c.size[b] if c.periodic[b] else 4.0 * c.size[b] for b in tang])
+    k, j = _pairs(targets, np.mod(x[:, tang], box), box, radius)
+    dy = (x[j][:, tang] - targets[k])
+    for q, b in enumerate(tang):
+        if c.periodic[b]:
+            dy[:, q] -= c.size[b] * np.round(dy[:, q] / c.size[b])
+    dy /= dx
+    sj = s[j]
+    r = np.sqrt(sj**2 + np.sum(dy**2, axis=1)) * dx
+    keep = r < radius
+    k, sj, dy, Tj = k[keep], sj[keep], dy[keep], Tt[j[keep]]
+    w = Kernel(c.model.numerics.kernel, d, c.h).w(r[keep])
+    # T - T_wall = T0 + a s + b s^2 + (c + e s) . dy: a, the wall-normal gradient, is coefficient 0
+    A = np.column_stack([sj, sj * sj, *(sj * dy[:, q] for q in range(d - 1)), np.ones_like(sj),
+                         *(dy[:, q] for q in range(d - 1))])
+    n_t, n_c = len(targets), A.shape[1]
+    M = np.empty((n_t, n_c, n_c))
+    for p_ in range(n_c):
+        for q in range(p_, n_c):
+            M[:, p_, q] = M[:, q, p_] = np.bincount(k, weights=w * A[:, p_] * A[:, q], minlength=n_t)
+    rhs = np.stack([np.bincount(k, weights=w * A[:, q] * Tj, minlength=n_t) for q in range(n_c)], axis=1)
+    grad = np.linalg.solve(M, rhs[..., None])[:, 0, 0] / dx
+    other = "xyz"[a] + ("_lo" if hi else "_hi")
+    hotter = float(c.face(face).temperature) >= float(c.face(other).temperature)
+    nu = (-grad if hotter else grad) * L / _delta_T(c, a)
     rows = nu.reshape(ns[0], -1).mean(axis=1)
-    y = (np.arange(ns[0]) + 0.5) * dx
-    return nu, float(np.mean(nu)), np.stack([y, rows], axis=1)
+    coord = (np.arange(ns[0]) + 0.5) * dx
+    return nu, float(np.mean(nu)), np.stack([coord, rows], axis=1)
+
+
+def _pairs(targets, points, box, radius):
+    """(target, point) index pairs closer than radius along the tangential axes, in a fixed order
+    (by target, then point), whatever the tree's."""
+    m = cKDTree(targets, boxsize=box).sparse_distance_matrix(cKDTree(points, boxsize=box), radius,
+                                                             output_type="coo_matrix")
+    order = np.lexsort((m.col, m.row))
+    return m.row[order].astype(np.int64), m.col[order].astype(np.int64)
 
 
 def line_profile(sim, axis_along, comp, n=201):
@@ -183,13 +209,13 @@ def cavity(sim):
     """Nusselt numbers and midline velocity maxima of the heated cavity.  Reads the particles as
     they are: their ghosts and wall fields must be current for the state held (sim.refresh)."""
     c = sim.case
-    out = {"nu_mean": nusselt_mean(sim)}
-    local, out["nu_hot"], out["nu_hot_y"] = wall_nusselt(sim, "hot")
+    out = {"nu_mean": nusselt_mean(sim, 0)}
+    local, out["nu_hot"], out["nu_hot_y"] = wall_nusselt(sim, "x_lo")
     if c.dim == 3:   # the hot wall's Nu along the symmetry plane z = size_z / 2, mean over y
         cols = local.reshape(len(out["nu_hot_y"]), -1)
         nz = cols.shape[1]
         out["nu_hot_mid"] = float(np.mean(cols[:, (nz - 1) // 2:nz // 2 + 1]))
-    _, out["nu_cold"], out["nu_cold_y"] = wall_nusselt(sim, "cold")
+    _, out["nu_cold"], out["nu_cold_y"] = wall_nusselt(sim, "x_hi")
     unit = c.alpha / c.size[0]
     y, u = line_profile(sim, 1, 0)
     umax, yu = _peak(y, u)
@@ -197,6 +223,32 @@ def cavity(sim):
     vmax, xv = _peak(x, v)
     out.update(u_max=umax / unit, u_max_y=yu, v_max=vmax / unit, v_max_x=xv)
     return out
+
+
+def benard(sim):
+    """The layer heated from below: Nu of the vertical heat flux (volume average; each plate's
+    fit, with Nu(x)), the kinetic energy and the rolls on the mid-height line."""
+    out = {"nu_mean": nusselt_mean(sim, 1)}
+    _, out["nu_hot"], out["nu_hot_x"] = wall_nusselt(sim, "y_lo")
+    _, out["nu_cold"], out["nu_cold_x"] = wall_nusselt(sim, "y_hi")
+    out["kinetic_energy"] = kinetic_energy(sim)
+    _, v = line_profile(sim, 0, 1)
+    out["rolls"] = count_rolls(v, sim.case.periodic[0])
+    return out
+
+
+def count_rolls(v, periodic, floor=0.01):
+    """Rolls along a line from the sign changes of the vertical velocity v sampled on it (both
+    ends included), ignoring samples under `floor` times the largest |v|: across a periodic box
+    each change bounds a roll (the wrap counted once), between walls the rolls are one more."""
+    vmax = float(np.max(np.abs(v), initial=0.0))
+    if vmax == 0.0:
+        return 0
+    sig = np.sign(v[np.abs(v) > floor * vmax])
+    if periodic:
+        sig = np.append(sig, sig[0])
+    changes = int(np.count_nonzero(sig[1:] != sig[:-1]))
+    return changes if periodic else changes + 1
 
 
 def kinetic_energy(sim):

@@ -109,6 +109,7 @@ def _particles(case, x, fluid, gid):
             if face.velocity is not None:
                 vw[sel] = face.velocity
     T = np.where(tbc == T_DIRICHLET, Tw, _initial_T(case, x))
+    T[fluid] += _T_perturbation(case, x[fluid], gid[fluid])
     phase = np.where(fluid & _in_drop(case, x), 1, 0).astype(np.int8)
     rho0 = np.asarray(case.rho0_ph)[phase]
     return {"x": x, "kind": kind, "tbc": tbc, "Tw": Tw, "vw": vw, "phase": phase,
@@ -125,11 +126,45 @@ def _behind(case, x):
     return below, above, axis, above[np.arange(len(x)), axis] > 0.0
 
 
+def linear_start(case):
+    """The initial temperature runs linearly in y between the y walls' (initial.T_linear, or a
+    scene that starts from conduction), else it is uniform."""
+    return case.model.initial.T_linear or case.scene.conduction_start
+
+
 def _initial_T(case, x):
-    if not case.model.initial.T_linear:
+    if not linear_start(case):
         return np.full(len(x), case.T_init)
     lo, hi = case.face("y_lo").temperature, case.face("y_hi").temperature   # both fixed (validated)
     return float(lo) + (float(hi) - float(lo)) * np.clip(x[:, 1] / case.size[1], 0.0, 1.0)
+
+
+def _T_perturbation(case, x, gid):
+    """initial.T_perturb times sin(pi y/H) times the shape initial.T_mode names: a uniform random
+    number in [-1, 1] per particle, a function of its global id alone (the same on any rank
+    count), or cos(k x) (3D: times cos(k' z)) of the mode numbers given."""
+    ini = case.model.initial
+    if ini.T_perturb == 0.0:
+        return 0.0
+    H = case.size[1]
+    envelope = ini.T_perturb * np.sin(np.pi * np.clip(x[:, 1] / H, 0.0, 1.0))
+    if ini.T_mode == "random":
+        return envelope * (2.0 * uniform(gid) - 1.0)
+    shape = np.ones(len(x))
+    for m, a in zip(ini.T_mode, (0, 2)):
+        k = (2.0 if case.periodic[a] else 1.0) * np.pi * m / case.size[a]
+        shape *= np.cos(k * x[:, a])
+    return envelope * shape
+
+
+def uniform(gid, seed=12345):
+    """A uniform number in [0, 1) per global id: splitmix64 of (gid, seed), vectorised; the same
+    for an id on any rank and in any order."""
+    z = gid.astype(np.uint64) + np.uint64((seed * 0x9E3779B97F4A7C15) % 2**64)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z ^= z >> np.uint64(31)
+    return (z >> np.uint64(11)).astype(np.float64) * 2.0**-53
 
 
 def drop_axes(case):

@@ -1,12 +1,14 @@
 """What a scene is: the hooks the case, the set-up, the monitor, the summary, the command's
 result line and `mpsph.compare` call, with the defaults of a scene that has none of its own
-(a single-phase flow started at rest, monitored by its kinetic energy).  A scene module in
+(a single-phase flow started at rest at its hydrostatic pressure, monitored by its kinetic
+energy).  A scene module in
 this package defines one `SCENE`, an instance of a Scene subclass; mpsph.scenes finds it."""
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import diagnostics
+from ..geometry import linear_start
 
 
 class NoReference(ValueError):
@@ -23,6 +25,23 @@ def up(dim):
     e = np.zeros(dim)
     e[1] = 1.0
     return e
+
+
+def hydrostatic_pressure(case, y):
+    """The pressure that balances the body forces along y in the fluid at rest, for the initial
+    temperature (uniform, or linear in y: linear_start), zero in the mean over the height
+    so that the fluid keeps the lattice's mass to first order:
+    p = rho0 int_{H/2}^{y} (g_y + b_y (T(y') - T_ref)) dy'.  Body forces along other axes drive
+    flow (along periodic axes) and are not balanced."""
+    H = case.size[1]
+    g, b = case.gravity[1], case.buoyancy[1]
+    if linear_start(case):
+        lo, hi = float(case.face("y_lo").temperature), float(case.face("y_hi").temperature)
+        T_mid, slope = 0.5 * (lo + hi), (hi - lo) / H
+    else:
+        T_mid, slope = case.T_init, 0.0
+    s = y - 0.5 * H
+    return case.rho0 * ((g + b * (T_mid - case.T_ref)) * s + b * slope * (0.5 * s * s - H * H / 24.0))
 
 
 @dataclass
@@ -45,6 +64,7 @@ class Scene:
     needs = ()         # the physics groups it must be given
     sources = ()       # the case keys its dimensional numbers come from (named when one is unusable)
     biphase = False    # two phases: geometry.drop, the interface stages, the bi-phase fields
+    conduction_start = False   # the initial temperature is the conduction profile between the y walls
 
     # -- the case -----------------------------------------------------------------
     def validate(self, m):
@@ -64,8 +84,9 @@ class Scene:
     # -- the initial state ------------------------------------------------------------
     def initial(self, case, p, n_f):
         """Set the initial velocity of the first n_f (fluid) particles of p; return their initial
-        pressure (the density follows from the EOS)."""
-        return np.zeros(n_f)
+        pressure (the density follows from the EOS): here at rest, the hydrostatic pressure of
+        the body forces (zero without), so that no acoustic transient starts the run."""
+        return hydrostatic_pressure(case, p.x[:n_f, 1])
 
     # -- measures: they read the state held, never advance it -------------------------------
     def measure(self, sim):

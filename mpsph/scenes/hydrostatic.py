@@ -1,5 +1,6 @@
 """A fluid column at rest under gravity (flow 'hydrostatic'): g = 1, height H, velocity scale
-sqrt(g H), damping set by Re; started from the hydrostatic pressure (tests/test_hydrostatic.py)."""
+sqrt(g H), damping set by Re; started from the hydrostatic pressure, as every scene with body
+forces (mpsph.scenes.base; tests/test_hydrostatic.py)."""
 import math
 
 import numpy as np
@@ -16,11 +17,6 @@ class Hydrostatic(Scene):
         d, H = m.case.dim, size[1]
         return Units(nu=math.sqrt(H) * H / m.physics.Re, alpha=0.0, v_ref=math.sqrt(H), gravity=-up(d) * 1.0,
                      buoyancy=np.zeros(d), body=1.0)
-
-    def initial(self, case, p, n_f):
-        # the hydrostatic profile about mid-height, which conserves mass to first order
-        mid = 0.5 * np.asarray(case.size)
-        return case.rho0 * ((p.x[:n_f] - mid) @ np.asarray(case.gravity))
 
 
 SCENE = Hydrostatic()

@@ -1,0 +1,90 @@
+"""Rayleigh-Benard convection (flow 'benard'): a layer heated from below (y_lo hotter than y_hi),
+gravity along -y, in the cavity's free-fall units with the layer's height H = 1 as the length
+(Ra on H).  Started at rest from the conduction profile at its hydrostatic pressure; convection
+grows from a small temperature perturbation (initial.T_perturb, initial.T_mode).  Measured by the
+Nusselt number of the vertical heat flux (volume average, and each plate's fit), the kinetic
+energy and its growth rate, and the rolls on the mid-height line; compared with Clever & Busse
+(1974) for 2D rolls in a periodic box."""
+import numpy as np
+
+from .. import diagnostics, reference
+from .base import NoReference
+from .cavity import NaturalConvection
+
+# the history rows: a check's measures
+COLUMNS = ("t", "kinetic_energy", "nu_mean", "nu_hot", "nu_cold", "rolls")
+
+
+class Benard(NaturalConvection):
+    flow = "benard"
+    conduction_start = True
+
+    def validate(self, m):
+        lo, hi = m.boundary.y_lo, m.boundary.y_hi
+        fixed = lo.type == "wall" == hi.type and "adiabatic" not in (lo.temperature, hi.temperature)
+        if not fixed or not float(lo.temperature) > float(hi.temperature):
+            raise ValueError(f"benard needs walls at fixed temperatures on y_lo and y_hi, the lower hotter (heated "
+                             f"from below): got y_lo {lo.type} at {lo.temperature}, y_hi {hi.type} at {hi.temperature}")
+        if m.geometry.size[1] != 1.0:
+            raise ValueError(f"benard: geometry.size[1] is the layer's height, the unit of length: must be 1.0, "
+                             f"got {m.geometry.size[1]}")
+        for name in ("x_lo", "x_hi", "z_lo", "z_hi")[:2 * (m.case.dim - 1)]:
+            face = getattr(m.boundary, name)
+            if face.type == "wall" and face.temperature != "adiabatic":
+                raise ValueError(f"benard: boundary.{name} must be adiabatic (the side walls of the layer), "
+                                 f"got temperature = {face.temperature}")
+
+    def measure(self, sim):
+        return diagnostics.benard(sim)
+
+    def monitor(self, sim, diag):
+        return diag["nu_mean"], f"Nu {diag['nu_mean']:.4f} KE {diag['kinetic_energy']:.3g}"
+
+    history_columns = COLUMNS
+
+    def history_row(self, sim, diag):
+        return [sim.t, *(float(diag[k]) for k in COLUMNS[1:])]
+
+    def summary(self, case, diag, history):
+        out = {k: diag[k] for k in ("nu_mean", "nu_hot", "nu_cold", "kinetic_energy", "rolls")}
+        out.update(nu_local_hot=diag["nu_hot_x"].tolist(), nu_local_cold=diag["nu_cold_x"].tolist(),   # [x, Nu(x)]
+                   scene_history_columns=list(COLUMNS), scene_history=history,
+                   growth_rate=growth_rate(history))
+        return out
+
+    def result(self, s):
+        g = s.get("growth_rate")
+        return (f"; Nu_mean {s['nu_mean']:.4f}, Nu_hot {s['nu_hot']:.4f}, Nu_cold {s['nu_cold']:.4f}, "
+                f"rolls {s['rolls']}, KE {s['kinetic_energy']:.4g}"
+                + ("" if g is None else f", growth rate {g:.4g}") + f", steady {s['steady']}")
+
+    def compare(self, s):
+        ra = s.get("Ra")
+        key = reference.nearest_ra(ra, reference.CLEVER_BUSSE) if ra else None
+        if s.get("dim") != 2 or key is None:
+            listed = ", ".join(f"{k:.0f}" for k in reference.CLEVER_BUSSE)
+            raise NoReference(f"{s.get('case', '?')}: Clever & Busse tabulate 2D rolls at Ra {listed}; this is a "
+                              f"{s.get('dim')}D run at Ra {ra}")
+        ref = reference.CLEVER_BUSSE[key]
+        lines = [f"{s['case']} (2D) at Ra = {key:.0f}, dx = 1/{round(1 / s['dx'])}, {s['steps']} steps, "
+                 f"t = {s['t_end']:.4g}, steady = {s['steady']}, rolls {s['rolls']}",
+                 f"{'quantity':22s} {'mpsph':>10s} {'Clever-Busse':>12s} {'error':>8s}"]
+        for k, label in (("nu_mean", "Nu (volume)"), ("nu_hot", "Nu (hot plate)"), ("nu_cold", "Nu (cold plate)")):
+            lines.append(f"{label:22s} {s[k]:10.4f} {ref:12.4f} {100 * (s[k] - ref) / ref:7.2f}%")
+        lines.append(f"reference: {reference.CLEVER_BUSSE_SOURCE}")
+        return "\n".join(lines)
+
+
+def growth_rate(history, window=0.5):
+    """sigma of the kinetic energy's exponential growth or decay, KE ~ exp(2 sigma t) (the
+    amplitude's rate), by least squares on ln KE over the last `window` of the history's time;
+    None with fewer than three positive rows."""
+    rows = np.asarray(history, dtype=np.float64).reshape(-1, len(COLUMNS))
+    t, ke = rows[:, 0], rows[:, 1]
+    sel = (t >= t[-1] - window * (t[-1] - t[0])) & (ke > 0) if len(t) else np.zeros(0, dtype=bool)
+    if np.count_nonzero(sel) < 3:
+        return None
+    return 0.5 * float(np.polyfit(t[sel], np.log(ke[sel]), 1)[0])
+
+
+SCENE = Benard()

@@ -1,0 +1,81 @@
+"""The layer heated from below (flow 'benard', cases/benard2d_periodic.toml): the hydrostatic,
+conduction start stays at rest, the sound speed comes from the height, the perturbation grows
+above onset and decays below it at the linear solver's rate, and the diagnostics read the
+conduction state exactly."""
+import math
+
+import numpy as np
+import pytest
+
+from mpsph import diagnostics, linear_stability
+from mpsph.case import CaseError, load
+from mpsph.runner import run
+from mpsph.solver import Simulation
+
+COARSE = ["geometry.resolution=16", "run.check_every=50"]
+
+
+def benard(case_path, *sets):
+    return run(load(case_path("benard2d_periodic"), [*COARSE, *sets]), progress=False)
+
+
+def test_sound_speed_comes_from_the_height_not_the_width(case_path):
+    """The paper's 5 x 1 box: c = sqrt(0.5 H / 0.05) = 3.162, not sqrt(0.5 * 5 / 0.05) = 7.07."""
+    case = load(case_path("benard2d_periodic"), ["geometry.size=[5.0,1.0]"])
+    assert case.c == pytest.approx(math.sqrt(10.0), rel=1e-12)
+    assert case.c_bounds["body force"] == pytest.approx(math.sqrt(10.0), rel=1e-12)
+
+
+@pytest.mark.slow
+def test_hydrostatic_start_stays_at_rest_below_onset(case_path):
+    """Ra 1000, no perturbation, to t = 2: max |v| under 3e-4 free-fall velocities (measured
+    9e-5 at resolution 20; started at zero pressure instead, the acoustic transient gives 3.9e-3)."""
+    s = benard(case_path, "physics.Ra=1000.0", "initial.T_perturb=0.0", "run.end_time=2.0")
+    assert s["max_speed"] < 3e-4, s["max_speed"]
+
+
+def test_conduction_state_reads_nu_one(case_path):
+    """On the initial conduction profile the volume average and both plates' fits give Nu = 1."""
+    sim = Simulation(load(case_path("benard2d_periodic"), [*COARSE, "initial.T_perturb=0.0"]))
+    sim.refresh()
+    d = diagnostics.benard(sim)
+    assert d["nu_mean"] == pytest.approx(1.0, abs=1e-3)
+    assert d["nu_hot"] == pytest.approx(1.0, abs=1e-9)
+    assert d["nu_cold"] == pytest.approx(1.0, abs=1e-9)
+    assert d["kinetic_energy"] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ra", [1500.0, 3000.0])
+def test_mode_grows_above_onset_and_decays_below_at_the_linear_rate(case_path, ra):
+    """The box's mode k = pi seeded at amplitude 0.01, t = 4..12: the kinetic energy's rate
+    against the linear solver's sigma(Ra, pi, 0.71) (-0.044 at Ra 1500, +0.163 at 3000), within
+    0.03 free-fall rates at resolution 16 (measured -0.029 and +0.183)."""
+    s = benard(case_path, f"physics.Ra={ra}", "run.end_time=12.0")
+    sigma = linear_stability.growth_rate(ra, math.pi, 0.71)
+    rows = np.asarray(s["scene_history"])
+    t, ke = rows[:, 0], rows[:, 1]
+    sel = t >= 4.0
+    measured = 0.5 * np.polyfit(t[sel], np.log(ke[sel]), 1)[0]
+    assert np.sign(measured) == np.sign(sigma)
+    assert measured == pytest.approx(sigma, abs=0.03), (measured, sigma)
+
+
+def test_rolls_are_counted_from_sign_changes():
+    x = np.linspace(0.0, 2.0, 201)
+    assert diagnostics.count_rolls(np.sin(np.pi * x), periodic=True) == 2
+    assert diagnostics.count_rolls(np.sin(2 * np.pi * x), periodic=True) == 4
+    assert diagnostics.count_rolls(np.sin(np.pi * x / 2.0 * 3), periodic=False) == 3
+    assert diagnostics.count_rolls(np.zeros_like(x), periodic=True) == 0
+
+
+@pytest.mark.parametrize("sets, expect", [
+    (["boundary.y_hi.temperature=2.0"], "benard needs walls at fixed temperatures on y_lo and y_hi, the lower hotter"),
+    (["geometry.size=[2.0,2.0]"], "benard: geometry.size[1] is the layer's height"),
+    (["initial.T_mode=[1,2]"], "initial.T_mode: one mode number per horizontal axis (x)"),
+    (["initial.T_mode=[-1]"], "initial.T_mode"),
+])
+def test_bad_benard_cases_are_refused_in_one_line(case_path, sets, expect):
+    with pytest.raises(CaseError) as e:
+        load(case_path("benard2d_periodic"), sets)
+    assert expect in str(e.value) and "\n" not in str(e.value)
