@@ -46,6 +46,7 @@ SCENES = [("cavity2d", ["geometry.resolution=20"]), ("cavity3d", ["geometry.reso
           ("droplet2d", ["geometry.resolution=16"]),
           # the random temperature perturbation, a function of the global id
           ("benard2d_periodic", ["geometry.resolution=16", "initial.T_mode=random"]),
+          ("benard3d", ["geometry.resolution=8", "geometry.size=[1.0,1.0,1.0]"]),
           # three passes of the curvature average, each reading the ghosts' last one
           ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"]),
           # the one-evaluation integrator: rates carried from step to step, through migrations; with
