@@ -1,8 +1,11 @@
 """Rayleigh-Benard linear stability (mpsph.linear_stability) against the textbook onset and analytic free plates."""
+import itertools
 import math
+from pathlib import Path
 
 import pytest
 
+from mpsph.case import load
 from mpsph.linear_stability import (admitted_wavenumbers, critical_point, critical_rayleigh, growth_rate,
                                     onset_rayleigh)
 
@@ -81,3 +84,18 @@ def test_free_plates_growth_rate_is_analytic(Ra, k, Pr):
 def test_rejects_unknown_plates():
     with pytest.raises(ValueError, match="plates"):
         critical_rayleigh(3.0, plates="slippery")
+
+
+@pytest.mark.parametrize("name, k_expect", [("benard2d_periodic", math.pi), ("benard3d_layer", math.pi)])
+def test_periodic_case_files_admit_a_wavenumber_at_onset(name, k_expect):
+    """The periodic Benard cases: the wavenumbers their boxes admit, |k| = 2 pi |(m/L_x, n/L_z)|,
+    include pi (width 2; the 8 x 8 layer at (4, 0)), whose onset is within 0.01% of the layer's."""
+    case = load(Path(__file__).resolve().parents[1] / "cases" / f"{name}.toml")
+    axes = [a for a in (0, 2)[:case.dim - 1] if case.periodic[a]]
+    assert axes, f"{name} has no periodic horizontal axis"
+    ranges = [range(0, 9) for _ in axes]
+    ks = {round(2 * math.pi * math.hypot(*(m / case.size[a] for m, a in zip(ms, axes))), 12)
+          for ms in itertools.product(*ranges) if any(ms)}
+    ra, k = min((critical_rayleigh(k), k) for k in ks if 2.0 < k < 4.5)
+    assert k == pytest.approx(k_expect)
+    assert ra == pytest.approx(RA_C, rel=1e-4)
