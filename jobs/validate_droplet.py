@@ -13,22 +13,19 @@ thread each (`--threads`); its output lands in runs/validation/droplet/, its sum
 in docs/validation/data/droplet/, and the report is written from all kept summaries to
 docs/validation/droplet.md (+ droplet.png, droplet_stokes.png).
 """
-import argparse
 import functools
 import json
 import math
 import os
 import platform
-import subprocess
 import sys
-import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from campaigns import main, run_case  # noqa: E402
 from mpsph.reference import MA_2013_SOURCE, MA_2013_U_STAR  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "droplet"
@@ -215,25 +212,8 @@ def stokes_3d(mu_r, k_r):
 
 
 def one(name, threads=1):
-    group, case, sets = CAMPAIGN[name]
-    out = RUNS / name
-    cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads", str(threads),
-           "--out", str(out), "--set", "run.log_every=2000", "--set", "output.interval=0"]
-    for s in sets:
-        cmd += ["--set", s]
-    t0 = time.time()
-    RUNS.mkdir(parents=True, exist_ok=True)
-    with open(str(out) + ".log", "w") as log:
-        r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))
-    print(f"{name}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
-    if r.returncode == 0:
-        keep(name)
-    return r.returncode
-
-
-def keep(name):
-    KEPT.mkdir(parents=True, exist_ok=True)
-    (KEPT / f"{name}.json").write_text((RUNS / name / "summary.json").read_text())
+    _, case, sets = CAMPAIGN[name]
+    return run_case(RUNS, KEPT, name, case, sets, threads)
 
 
 def load_all():
@@ -907,28 +887,13 @@ def plot(runs):
     fig.savefig(DOC.with_suffix(".png"), dpi=120)
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="+", choices=sorted({g for g, _, _ in CAMPAIGN.values()} | set(CAMPAIGN)),
-                    metavar="GROUP|RUN", help="run only these groups or runs")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--threads", type=int, default=1, help="threads per run (a long run alone: --jobs 1 --threads 2)")
-    ap.add_argument("--force", action="store_true", help="rerun runs whose summaries are kept")
-    ap.add_argument("--report-only", action="store_true")
-    a = ap.parse_args()
-    if not a.report_only:
-        todo = [n for n, (g, _, _) in CAMPAIGN.items() if (a.only is None or g in a.only or n in a.only)
-                and (a.force or not (KEPT / f"{n}.json").exists())]
-        with ThreadPoolExecutor(a.jobs) as pool:
-            codes = list(pool.map(functools.partial(one, threads=a.threads), todo))
-        if any(codes):
-            print("some runs failed; see their logs in runs/validation/droplet/", file=sys.stderr)
+def write_report(argv):
     runs = load_all()
-    DOC.write_text(report(runs, sys.argv[1:]))
+    DOC.write_text(report(runs, argv))
     plot(runs)
     plot_stokes(runs)
     print(f"wrote {DOC}")
 
 
 if __name__ == "__main__":
-    main()
+    main(__doc__, CAMPAIGN, KEPT, one, write_report)

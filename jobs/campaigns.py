@@ -1,0 +1,55 @@
+"""What the validation campaigns (jobs/validate_droplet.py, jobs/validate_benard.py) share: a named
+run of a case file with its settings, whose summary.json is kept when it completes, and the
+command line that runs what is missing and rebuilds the report."""
+import argparse
+import functools
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_case(runs, kept, name, case, sets, threads=1, log_every=2000):
+    """`mpsph run cases/<case>.toml --set ...` into runs/<name> (its log beside it) with `threads`
+    numba threads and no field output; runs/<name>/summary.json is copied to kept/<name>.json
+    when the run completes.  Returns the exit code."""
+    out = runs / name
+    cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads", str(threads),
+           "--out", str(out), "--set", f"run.log_every={log_every}", "--set", "output.interval=0"]
+    for s in sets:
+        cmd += ["--set", s]
+    t0 = time.time()
+    runs.mkdir(parents=True, exist_ok=True)
+    with open(str(out) + ".log", "w") as log:
+        r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))
+    print(f"{name}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
+    if r.returncode == 0:
+        kept.mkdir(parents=True, exist_ok=True)
+        (kept / f"{name}.json").write_text((out / "summary.json").read_text())
+    return r.returncode
+
+
+def main(doc, campaign, kept, one, write_report):
+    """The campaign's command line: run the runs of `campaign` (name -> (group, ...)) that --only
+    names and that have no kept summary (all of them with --force), `one(name, threads)` each,
+    --jobs at a time; then `write_report(argv)`."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--only", nargs="+", choices=sorted({v[0] for v in campaign.values()} | set(campaign)),
+                    metavar="GROUP|RUN", help="run only these groups or runs")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=1, help="threads per run (a long run alone: --jobs 1 --threads 2)")
+    ap.add_argument("--force", action="store_true", help="rerun runs whose summaries are kept")
+    ap.add_argument("--report-only", action="store_true")
+    a = ap.parse_args()
+    if not a.report_only:
+        todo = [n for n, v in campaign.items() if (a.only is None or v[0] in a.only or n in a.only)
+                and (a.force or not (kept / f"{n}.json").exists())]
+        with ThreadPoolExecutor(a.jobs) as pool:
+            codes = list(pool.map(functools.partial(one, threads=a.threads), todo))
+        if any(codes):
+            print("some runs failed; see their logs beside their output folders", file=sys.stderr)
+    write_report(sys.argv[1:])

@@ -1,0 +1,242 @@
+"""Validation campaign for Rayleigh-Benard convection (flow 'benard'): onset from the growth rates
+of cases/benard2d_periodic.toml against mpsph.linear_stability, the Nusselt number of steady 2D
+rolls against Clever & Busse (1974) at three resolutions, and the paper's boxes (benard2d,
+benard3d) with pictures.
+
+    .venv/bin/python jobs/validate_benard.py                   # run what is missing, 2 at a time
+    .venv/bin/python jobs/validate_benard.py --only onset      # a group (onset, clever-busse, boxes) or a run
+    .venv/bin/python jobs/validate_benard.py --report-only     # rebuild the report from the kept summaries
+
+Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba thread
+each (`--threads`); its output lands in runs/validation/benard/, its summary.json is kept
+(committed) in docs/validation/data/benard/ with, for the boxes, the final state's T, v and
+positions on the pictures' planes (`<run>_planes.npz`), and the report is written from what is
+kept to docs/validation/benard.md (+ benard_onset.png, benard_<run>.png).
+"""
+import glob
+import json
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from campaigns import main, run_case
+from mpsph.particles import FLUID
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "runs" / "validation" / "benard"
+KEPT = ROOT / "docs" / "validation" / "data" / "benard"
+DOC = ROOT / "docs" / "validation" / "benard.md"
+
+ONSET_RA = (1500.0, 1650.0, 1700.0, 1750.0, 1800.0, 2000.0)
+ONSET_WINDOW = (20.0, 60.0)     # free-fall times: past the seed's adjustment to the mode, still linear
+CB_RESOLUTIONS = (20, 30, 40)
+
+# name -> (group, case, settings)
+CAMPAIGN = {
+    # the box's mode k = pi seeded at 0.01, to t = 60: the kinetic energy's rate against sigma(Ra, pi)
+    **{f"on_ra{ra:.0f}_r{r}": ("onset", "benard2d_periodic",
+                               [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
+                                "run.steady_tol=0", "run.check_every=50"])
+       for ra in ONSET_RA for r in (20, 30)},
+    # steady rolls, to the steady-state stop (Nu's window means within 1e-4) or t = 200
+    **{f"cb_ra{ra:.0f}_r{r}": ("clever-busse", "benard2d_periodic", [f"physics.Ra={ra}", f"geometry.resolution={r}"])
+       for ra in (2000.0, 3000.0, 5000.0, 10000.0, 20000.0) for r in CB_RESOLUTIONS},
+    # the paper's boxes
+    "box2d_ra1e4": ("boxes", "benard2d", ["physics.Ra=1e4"]),
+    "box2d_ra1e5": ("boxes", "benard2d", ["physics.Ra=1e5", "geometry.resolution=30", "run.end_time=100.0"]),
+    "box3d_ra1e4": ("boxes", "benard3d", ["physics.Ra=1e4", "geometry.resolution=12", "run.end_time=60.0"]),
+    "box3d_ra5e4": ("boxes", "benard3d", ["physics.Ra=5e4", "geometry.resolution=12", "run.end_time=60.0"]),
+}
+
+
+def one(name, threads=1):
+    group, case, sets = CAMPAIGN[name]
+    code = run_case(RUNS, KEPT, name, case, sets, threads, log_every=5000)
+    if code == 0 and group == "boxes":
+        keep_planes(name, RUNS / name)
+    return code
+
+
+def keep_planes(name, out):
+    """The final state's fluid particles on the pictures' planes (2D: all of them; 3D: within dx/2
+    of z = 1/2 and of y = 1/2), read from the run's last checkpoint with h5py."""
+    path = sorted(glob.glob(str(out / "checkpoints" / "*.h5")))[-1]
+    with h5py.File(path, "r") as f:
+        g = f["particles"]
+        fluid = g["kind"][:] == FLUID
+        x, v, T = g["x"][:][fluid], g["v"][:][fluid], g["T"][:][fluid]
+        dx = 1.0 / json.loads(f.attrs["case_json"])["geometry"]["resolution"]
+    planes = {}
+    if x.shape[1] == 2:
+        planes["xy"] = np.column_stack([x, v, T])
+    else:
+        for tag, a, at in (("xy", 2, 0.5), ("xz", 1, 0.5)):
+            sel = np.abs(x[:, a] - at) < 0.5 * dx + 1e-12
+            planes[tag] = np.column_stack([x[sel], v[sel], T[sel]])
+    np.savez_compressed(KEPT / f"{name}_planes.npz", **planes)
+
+
+def load_all():
+    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("*.json"))}
+
+
+def history(s, column):
+    cols = s["scene_history_columns"]
+    return np.array([r[cols.index(column)] for r in s["scene_history"]])
+
+
+def rate(s):
+    """The kinetic energy's rate over the onset window, sigma = d ln(KE)/dt / 2."""
+    t, ke = history(s, "t"), history(s, "kinetic_energy")
+    sel = (t >= ONSET_WINDOW[0]) & (ke > 0)
+    return 0.5 * float(np.polyfit(t[sel], np.log(ke[sel]), 1)[0])
+
+
+def onset_section(runs):
+    from mpsph import linear_stability as ls
+    ra_box, k_box = ls.onset_rayleigh(2.0)
+    rows = [(n, s) for n, s in runs.items() if n.startswith("on_")]
+    out = ["## Onset", "",
+           f"cases/benard2d_periodic.toml (width 2, periodic; it admits k = π, whose onset is Ra {ra_box:.2f}, "
+           f"within {100 * (ra_box / 1707.762 - 1):.4f}% of the infinite layer's 1707.76), the mode k = π seeded at "
+           f"0.01 and run to t = {ONSET_WINDOW[1]:g}; σ is the rate of the kinetic energy's amplitude, "
+           f"d ln(KE)/dt / 2, fitted over t = {ONSET_WINDOW[0]:g}–{ONSET_WINDOW[1]:g}, beside the linear solver's "
+           "σ(Ra, π, 0.71) (mpsph.linear_stability, free-fall units).", ""]
+    if not rows:
+        return out + ["Not run yet: `jobs/validate_benard.py --only onset`.", ""]
+    out += ["| Ra | resolution | σ, mpsph | σ, linear | difference | wall s |", "|---|---|---|---|---|---|"]
+    by_res = {}
+    for n, s in sorted(rows, key=lambda q: (round(1 / q[1]["dx"]), q[1]["Ra"])):
+        r, lin = rate(s), ls.growth_rate(s["Ra"], math.pi, s["Pr"])
+        by_res.setdefault(round(1 / s["dx"]), []).append((s["Ra"], r))
+        out.append(f"| {s['Ra']:.0f} | {round(1 / s['dx'])} | {r:+.5f} | {lin:+.5f} | {r - lin:+.5f} | "
+                   f"{s['wall_time_s']:.0f} |")
+    out.append("")
+    for res, pts in sorted(by_res.items()):
+        ra, sig = np.asarray(sorted(pts)).T
+        if len(ra) < 2 or not (sig.min() < 0 < sig.max()):
+            out.append(f"- Resolution {res}: the runs do not bracket onset.")
+            continue
+        k = int(np.flatnonzero(sig > 0)[0])          # the first run above onset and the one below it
+        zero = ra[k - 1] - sig[k - 1] * (ra[k] - ra[k - 1]) / (sig[k] - sig[k - 1])
+        err = zero / ra_box - 1
+        out.append(f"- Resolution {res}: onset at Ra {zero:.1f} (σ interpolated between Ra {ra[k - 1]:.0f} and "
+                   f"{ra[k]:.0f}), {100 * err:+.2f}% from the linear {ra_box:.2f} (target 1%: "
+                   f"{'met' if abs(err) < 0.01 else 'not met'}).")
+    plot_onset(by_res, ls)
+    return out + ["", "![growth rates against Ra](benard_onset.png)", ""]
+
+
+def plot_onset(by_res, ls):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    ra = np.linspace(min(ONSET_RA), max(ONSET_RA), 60)
+    ax.plot(ra, [ls.growth_rate(q, math.pi, 0.71) for q in ra], "k-", lw=1, label="linear, k = π, rigid plates")
+    for res, pts in sorted(by_res.items()):
+        x, y = np.asarray(sorted(pts)).T
+        ax.plot(x, y, "o", mfc="none", label=f"mpsph, resolution {res}")
+    ax.axhline(0.0, color="0.6", lw=0.6)
+    ax.set_xlabel("Ra")
+    ax.set_ylabel("growth rate σ (free-fall units)")
+    ax.set_title("Onset of convection, periodic box of width 2, Pr 0.71")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(DOC.with_name("benard_onset.png"), dpi=120)
+    plt.close(fig)
+
+
+def clever_busse_section(runs):
+    from mpsph import reference
+    rows = {(s["Ra"], round(1 / s["dx"])): s for n, s in runs.items() if n.startswith("cb_")}
+    out = ["## Nu of steady rolls against Clever & Busse (1974)", "",
+           "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average Nu "
+           "within 1e-4) or t = 200. Nu is the volume average of the vertical heat flux (vT − α∂T/∂y) and each "
+           "plate's least-squares fit (the spread column is their largest difference, relative). Reference: "
+           f"{reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, 0.8% above their 3.117.", ""]
+    if not rows:
+        return out + ["Not run yet: `jobs/validate_benard.py --only clever-busse`.", ""]
+    out += ["| Ra | Clever–Busse | " + " | ".join(f"Nu, resolution {r}" for r in CB_RESOLUTIONS)
+            + " | error at the finest | spread at the finest | steady | rolls |",
+            "|---|---|" + "---|" * len(CB_RESOLUTIONS) + "---|---|---|---|"]
+    for ra, ref in reference.CLEVER_BUSSE.items():
+        have = [rows.get((ra, r)) for r in CB_RESOLUTIONS]
+        fine = next((s for s in reversed(have) if s is not None), None)
+        if fine is None:
+            continue
+        cells = [f"{s['nu_mean']:.4f}" if s else "" for s in have]
+        nus = [fine["nu_mean"], fine["nu_hot"], fine["nu_cold"]]
+        out.append(f"| {ra:.0f} | {ref:.3f} | " + " | ".join(cells) + f" | {100 * (fine['nu_mean'] / ref - 1):+.2f}% | "
+                   f"{100 * (max(nus) - min(nus)) / fine['nu_mean']:.2f}% | {fine['steady']} | {fine['rolls']} |")
+    return out + ["", "Target: within 2% at the finest resolution, converging.", ""]
+
+
+def boxes_section(runs):
+    out = ["## The paper's boxes", "",
+           "benard2d (the paper's 1 × 5 box, Fig. 1b) and benard3d (its 5 × 1 × 1 parallelepiped, Fig. 4a), "
+           "adiabatic no-slip sides, a random seed of 0.01; the final state's temperature with velocity arrows "
+           "(3D: the planes z = 1/2 and y = 1/2).", ""]
+    rows = [(n, s) for n, s in runs.items() if n.startswith("box")]
+    if not rows:
+        return out + ["Not run yet: `jobs/validate_benard.py --only boxes`.", ""]
+    out += ["| run | Ra | resolution | particles | t | steady | rolls | Nu (volume) | Nu (hot plate) | Nu (cold plate) | "
+            "wall s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for n, s in rows:
+        out.append(f"| {n} | {s['Ra']:.0e} | {round(1 / s['dx'])} | {s['particles']} | {s['t_end']:.1f} | {s['steady']} | "
+                   f"{s['rolls']} | {s['nu_mean']:.4f} | {s['nu_hot']:.4f} | {s['nu_cold']:.4f} | "
+                   f"{s['wall_time_s']:.0f} |")
+    out.append("")
+    for n, _ in rows:
+        if plot_box(n):
+            out += [f"![{n}](benard_{n}.png)", ""]
+    return out
+
+
+def plot_box(name):
+    path = KEPT / f"{name}_planes.npz"
+    if not path.exists():
+        return False
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    planes = np.load(path)
+    spans = [np.ptp(planes[t][:, 2 if t == "xz" and planes[t].shape[1] == 7 else 1]) / np.ptp(planes[t][:, 0])
+             for t in planes.files]
+    fig, axes = plt.subplots(len(planes.files), 1, figsize=(9.0, sum(7.0 * r + 1.0 for r in spans)), squeeze=False)
+    for ax, tag in zip(axes[:, 0], planes.files):
+        q = planes[tag]
+        d = (q.shape[1] - 1) // 2
+        a, b = (0, 1) if tag == "xy" else (0, 2)
+        x, v, T = q[:, :d], q[:, d:2 * d], q[:, -1]
+        im = ax.tricontourf(x[:, a], x[:, b], T, levels=21, cmap="coolwarm")
+        step = max(1, len(x) // 600)
+        ax.quiver(x[::step, a], x[::step, b], v[::step, a], v[::step, b], color="k", width=0.0015)
+        ax.set_aspect("equal")
+        ax.set_title(f"{name}: T on the {tag} plane" + ("" if d == 2 else (" (z = 1/2)" if tag == "xy" else " (y = 1/2)")),
+                     fontsize=9)
+        fig.colorbar(im, ax=ax, shrink=0.8)
+    fig.tight_layout()
+    fig.savefig(DOC.with_name(f"benard_{name}.png"), dpi=110)
+    plt.close(fig)
+    return True
+
+
+def report(runs, argv):
+    lines = ["# Rayleigh–Bénard convection", "",
+             f"Regenerated by `{' '.join(['.venv/bin/python jobs/validate_benard.py', *argv])}` from the summaries "
+             "kept in docs/validation/data/benard/. Free-fall units: H = ΔT = 1, velocities in √(gβΔT H), times in "
+             "H/√(gβΔT H); Pr = 0.71.", ""]
+    lines += onset_section(runs) + clever_busse_section(runs) + boxes_section(runs)
+    return "\n".join(lines) + "\n"
+
+
+def write_report(argv):
+    DOC.write_text(report(load_all(), argv))
+    print(f"wrote {DOC}")
+
+
+if __name__ == "__main__":
+    main(__doc__, CAMPAIGN, KEPT, one, write_report)
