@@ -94,6 +94,14 @@ def rate(s):
     return 0.5 * float(np.polyfit(t[sel], np.log(ke[sel]), 1)[0])
 
 
+def ke_dip(s):
+    """The smallest kinetic energy in the onset window over its first value there, and when."""
+    t, ke = history(s, "t"), history(s, "kinetic_energy")
+    sel = t >= ONSET_WINDOW[0]
+    k = int(np.argmin(ke[sel]))
+    return float(ke[sel][k] / ke[sel][0]), float(t[sel][k])
+
+
 def onset_section(runs):
     from mpsph import linear_stability as ls
     ra_box, k_box = ls.onset_rayleigh(2.0)
@@ -106,23 +114,34 @@ def onset_section(runs):
            "σ(Ra, π, 0.71) (mpsph.linear_stability, free-fall units).", ""]
     if not rows:
         return out + ["Not run yet: `jobs/validate_benard.py --only onset`.", ""]
-    out += ["| Ra | resolution | σ, mpsph | σ, linear | difference | wall s |", "|---|---|---|---|---|---|"]
+    out += ["| Ra | resolution | σ, mpsph | σ, linear | difference | KE's smallest / first in the window, at t | "
+            "wall s |", "|---|---|---|---|---|---|---|"]
     by_res = {}
     for n, s in sorted(rows, key=lambda q: (round(1 / q[1]["dx"]), q[1]["Ra"])):
         r, lin = rate(s), ls.growth_rate(s["Ra"], math.pi, s["Pr"])
+        dip, t_dip = ke_dip(s)
         by_res.setdefault(round(1 / s["dx"]), []).append((s["Ra"], r))
         out.append(f"| {s['Ra']:.0f} | {round(1 / s['dx'])} | {r:+.5f} | {lin:+.5f} | {r - lin:+.5f} | "
-                   f"{s['wall_time_s']:.0f} |")
-    out.append("")
+                   f"{dip:.3g} at {t_dip:.1f} | {s['wall_time_s']:.0f} |")
+    out += ["", "Below onset the rates are not yet a measurement. Where the kinetic energy falls inside the "
+            "window to a small fraction of its first value and rises again (the KE column: Ra 1500 at both "
+            "resolutions, 1650 and 1700 at resolution 30), the amplitude of the two-roll pattern (the rolls stay "
+            "2) has crossed zero: what decays at first, near the linear rate (−0.029 against −0.044 at Ra 1500, "
+            "resolution 16, t = 4–12: tests/test_benard.py), is overtaken by a part of the same pattern of "
+            "opposite sign that decays more slowly or grows. The linear problem has no such mode (at Ra 1500 its "
+            "slowest k = π rate is −0.044), so it is the method's, not yet explained; one exponential does not "
+            "describe these windows. Above onset (Ra 1750–2000) the rates at resolution 30 are within 0.009 of "
+            "the linear ones.", ""]
     for res, pts in sorted(by_res.items()):
         ra, sig = np.asarray(sorted(pts)).T
-        if len(ra) < 2 or not (sig.min() < 0 < sig.max()):
+        below = np.flatnonzero(sig < 0)
+        if len(below) == 0 or below[-1] + 1 >= len(ra):
             out.append(f"- Resolution {res}: the runs do not bracket onset.")
             continue
-        k = int(np.flatnonzero(sig > 0)[0])          # the first run above onset and the one below it
+        k = int(below[-1]) + 1          # the first run above the last one that decays
         zero = ra[k - 1] - sig[k - 1] * (ra[k] - ra[k - 1]) / (sig[k] - sig[k - 1])
         err = zero / ra_box - 1
-        out.append(f"- Resolution {res}: onset at Ra {zero:.1f} (σ interpolated between Ra {ra[k - 1]:.0f} and "
+        out.append(f"- Resolution {res}: onset at Ra {zero:.1f} (σ interpolated between the last run that decays, Ra {ra[k - 1]:.0f}, and "
                    f"{ra[k]:.0f}), {100 * err:+.2f}% from the linear {ra_box:.2f} (target 1%: "
                    f"{'met' if abs(err) < 0.01 else 'not met'}).")
     plot_onset(by_res, ls)
