@@ -16,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def run_case(runs, kept, name, case, sets, threads=1, log_every=2000):
     """`mpsph run cases/<case>.toml --set ...` into runs/<name> (its log beside it) with `threads`
     numba threads and no field output; runs/<name>/summary.json is copied to kept/<name>.json
-    when the run completes.  Returns the exit code."""
+    when the run completes, and a run that does not leaves kept/<name>.failed.txt, its exit code
+    and error line, for the report.  Returns the exit code."""
     out = runs / name
     cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads", str(threads),
            "--out", str(out), "--set", f"run.log_every={log_every}", "--set", "output.interval=0"]
@@ -27,9 +28,15 @@ def run_case(runs, kept, name, case, sets, threads=1, log_every=2000):
     with open(str(out) + ".log", "w") as log:
         r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))
     print(f"{name}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
+    kept.mkdir(parents=True, exist_ok=True)
+    failed = kept / f"{name}.failed.txt"
     if r.returncode == 0:
-        kept.mkdir(parents=True, exist_ok=True)
         (kept / f"{name}.json").write_text((out / "summary.json").read_text())
+        failed.unlink(missing_ok=True)
+    else:
+        lines = Path(str(out) + ".log").read_text(errors="replace").splitlines()
+        error = next((ln for ln in reversed(lines) if ln.startswith("mpsph: error")), lines[-1] if lines else "")
+        failed.write_text(f"exit {r.returncode}: {error}\n")
     return r.returncode
 
 

@@ -43,6 +43,9 @@ CAMPAIGN = {
     # steady rolls, to the steady-state stop (Nu's window means within 1e-4) or t = 200
     **{f"cb_ra{ra:.0f}_r{r}": ("clever-busse", "benard2d_periodic", [f"physics.Ra={ra}", f"geometry.resolution={r}"])
        for ra in (2000.0, 3000.0, 5000.0, 10000.0, 20000.0) for r in CB_RESOLUTIONS},
+    # the density by summation instead of the continuity equation (the case's), which drifts
+    "cb_ra3000_r20_summation": ("clever-busse", "benard2d_periodic",
+                                ["physics.Ra=3000.0", "geometry.resolution=20", "numerics.density=summation"]),
     # the paper's boxes
     "box2d_ra1e4": ("boxes", "benard2d", ["physics.Ra=1e4"]),
     "box2d_ra1e5": ("boxes", "benard2d", ["physics.Ra=1e5", "geometry.resolution=30", "run.end_time=100.0"]),
@@ -170,17 +173,18 @@ def plot_onset(by_res, ls):
 
 def clever_busse_section(runs):
     from mpsph import reference
-    rows = {(s["Ra"], round(1 / s["dx"])): s for n, s in runs.items() if n.startswith("cb_")}
+    rows = {(s["Ra"], round(1 / s["dx"])): s for n, s in runs.items() if n.startswith("cb_") and "_summation" not in n}
     out = ["## Nu of steady rolls against Clever & Busse (1974)", "",
            "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average Nu "
            "within 1e-4) or t = 200. Nu is the volume average of the vertical heat flux (vT − α∂T/∂y) and each "
            "plate's least-squares fit (the spread column is their largest difference, relative). Reference: "
            f"{reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, 0.8% above their 3.117.", ""]
-    if not rows:
+    failed = {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(KEPT.glob("cb_*.failed.txt"))}
+    if not rows and not failed:
         return out + ["Not run yet: `jobs/validate_benard.py --only clever-busse`.", ""]
     out += ["| Ra | Clever–Busse | " + " | ".join(f"Nu, resolution {r}" for r in CB_RESOLUTIONS)
-            + " | error at the finest | spread at the finest | steady | rolls |",
-            "|---|---|" + "---|" * len(CB_RESOLUTIONS) + "---|---|---|---|"]
+            + " | error at the finest | spread at the finest | its volume Nu's peak after t = 20 → at the end | steady "
+            "| rolls |", "|---|---|" + "---|" * len(CB_RESOLUTIONS) + "---|---|---|---|---|"]
     for ra, ref in reference.CLEVER_BUSSE.items():
         have = [rows.get((ra, r)) for r in CB_RESOLUTIONS]
         fine = next((s for s in reversed(have) if s is not None), None)
@@ -189,8 +193,27 @@ def clever_busse_section(runs):
         cells = [f"{s['nu_mean']:.4f}" if s else "" for s in have]
         nus = [fine["nu_mean"], fine["nu_hot"], fine["nu_cold"]]
         out.append(f"| {ra:.0f} | {ref:.3f} | " + " | ".join(cells) + f" | {100 * (fine['nu_mean'] / ref - 1):+.2f}% | "
-                   f"{100 * (max(nus) - min(nus)) / fine['nu_mean']:.2f}% | {fine['steady']} | {fine['rolls']} |")
+                   f"{100 * (max(nus) - min(nus)) / fine['nu_mean']:.2f}% | {drift(fine)} | {fine['steady']} | "
+                   f"{fine['rolls']} |")
+    out += ["", "With the density from the continuity equation (the case's), these runs drift: the volume Nu "
+            "falls after its peak (the peak column) and the plates' faster, the mean density rises (11% at Ra 3000 "
+            "by t = 200, read from the final checkpoint) and fluid particles cross the plates, which stops the runs "
+            "at the higher Ra (below). The table is therefore not yet a measurement of the method's accuracy."]
+    if failed:
+        out += ["", "Runs that did not complete: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
+    summ = runs.get("cb_ra3000_r20_summation")
+    if summ is not None:
+        out += ["", f"The same box at Ra 3000, resolution 20, with the density by summation "
+                f"(`numerics.density = \"summation\"`): Nu {summ['nu_mean']:.4f} (volume), {summ['nu_hot']:.4f} and "
+                f"{summ['nu_cold']:.4f} (plates), {100 * (summ['nu_mean'] / reference.CLEVER_BUSSE[3e3] - 1):+.1f}% "
+                f"from Clever & Busse; its volume Nu's peak after t = 20 → at the end: {drift(summ)}."]
     return out + ["", "Target: within 2% at the finest resolution, converging.", ""]
+
+
+def drift(s):
+    t, nu = history(s, "t"), history(s, "nu_mean")
+    late = nu[t >= 20.0]
+    return f"{late.max():.4f} → {nu[-1]:.4f}" if late.size else ""
 
 
 def boxes_section(runs):
