@@ -92,9 +92,8 @@ def history(s, column):
 
 def rate(s):
     """The kinetic energy's rate over the onset window, sigma = d ln(KE)/dt / 2."""
-    t, ke = history(s, "t"), history(s, "kinetic_energy")
-    sel = (t >= ONSET_WINDOW[0]) & (ke > 0)
-    return 0.5 * float(np.polyfit(t[sel], np.log(ke[sel]), 1)[0])
+    from mpsph.scenes.benard import growth_rate
+    return growth_rate(s["scene_history"], start=ONSET_WINDOW[0])
 
 
 def ke_dip(s):
@@ -178,7 +177,8 @@ def clever_busse_section(runs):
            "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average Nu "
            "within 1e-4) or t = 200. Nu is the volume average of the vertical heat flux (vT − α∂T/∂y) and each "
            "plate's least-squares fit (the spread column is their largest difference, relative). Reference: "
-           f"{reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, 0.8% above their 3.117.", ""]
+           f"{reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, "
+           f"{100 * (math.pi / reference.CLEVER_BUSSE_K - 1):.1f}% above their {reference.CLEVER_BUSSE_K}.", ""]
     failed = {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(KEPT.glob("cb_*.failed.txt"))}
     if not rows and not failed:
         return out + ["Not run yet: `jobs/validate_benard.py --only clever-busse`.", ""]

@@ -40,8 +40,6 @@ class Benard(NaturalConvection):
     def monitor(self, sim, diag):
         return diag["nu_mean"], f"Nu {diag['nu_mean']:.4f} KE {diag['kinetic_energy']:.3g}"
 
-    history_columns = COLUMNS
-
     def history_row(self, sim, diag):
         return [sim.t, *(float(diag[k]) for k in COLUMNS[1:])]
 
@@ -75,13 +73,15 @@ class Benard(NaturalConvection):
         return "\n".join(lines)
 
 
-def growth_rate(history, window=0.5):
+def growth_rate(history, start=None):
     """sigma of the kinetic energy's exponential growth or decay, KE ~ exp(2 sigma t) (the
-    amplitude's rate), by least squares on ln KE over the last `window` of the history's time;
-    None with fewer than three positive rows."""
+    amplitude's rate), by least squares on ln KE over the history's rows from time `start` on
+    (default: its second half); None with fewer than three positive rows."""
     rows = np.asarray(history, dtype=np.float64).reshape(-1, len(COLUMNS))
     t, ke = rows[:, 0], rows[:, 1]
-    sel = (t >= t[-1] - window * (t[-1] - t[0])) & (ke > 0) if len(t) else np.zeros(0, dtype=bool)
+    if start is None and len(t):
+        start = t[-1] - 0.5 * (t[-1] - t[0])
+    sel = (t >= start) & (ke > 0) if len(t) else np.zeros(0, dtype=bool)
     if np.count_nonzero(sel) < 3:
         return None
     return 0.5 * float(np.polyfit(t[sel], np.log(ke[sel]), 1)[0])
