@@ -1,6 +1,6 @@
 # mpsph -- developer entry points.
 #
-#   make test              build the venv if needed, then run pytest: the full suite  (PYTEST_ARGS=...)
+#   make test              build the venv if needed, then run pytest: the full suite, 2 workers  (PYTEST_ARGS=..., TEST_WORKERS=0|N)
 #   make test-quick        the same without the tests marked slow (under 2 minutes on 2 cores)
 #   make run               run the heated cavity (cases/cavity2d.toml) and compare with de Vahl Davis  (ARGS=..., LAUNCH="mpirun -n 4")
 #   make info              print `mpsph info`
@@ -22,6 +22,8 @@ VENV        := .venv
 PY          := $(VENV)/bin/python
 PIP         := $(PY) -m pip --disable-pip-version-check
 PYTEST_ARGS ?=
+# pytest-xdist workers of `make test` (each one numba thread; tests/conftest.py); 0 = in one process
+TEST_WORKERS ?= 2
 ARGS        ?=
 # Optional launcher for `make run`, e.g. LAUNCH="mpirun -n 4".
 LAUNCH      ?=
@@ -127,7 +129,7 @@ run: venv
 	$(PY) -m mpsph.compare runs/cavity2d/summary.json
 
 test: venv
-	$(PY) -m pytest $(PYTEST_ARGS)
+	$(PY) -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadscope) $(PYTEST_ARGS)
 
 test-quick: venv
 	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)

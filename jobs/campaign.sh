@@ -1,8 +1,9 @@
 #!/bin/bash
 # The validation campaign: jobs/verify.py (verification scenes against analytic solutions),
-# jobs/validate_cavity2d.py (heated cavity against de Vahl Davis) and jobs/validate_droplet.py
-# (drops: migration against the Stokes limits, Laplace pressure), which regenerate the reports in
-# docs/validation/.  Locally they run one after the other; with --slurm each is one sbatch job.
+# jobs/validate_cavity2d.py (heated cavity against de Vahl Davis), jobs/validate_droplet.py
+# (drops: migration against the Stokes limits, Laplace pressure), jobs/validate_benard.py
+# (Rayleigh-Benard: onset, Clever & Busse, the paper's boxes) and jobs/validate_cube.py (the heated
+# cube), which regenerate the reports in docs/validation/.  Locally they run one after the other; with --slurm each is one sbatch job.
 #
 #   jobs/campaign.sh [--slurm] [-- VALIDATE_ARGS...]
 #   jobs/campaign.sh                                   # locally, the default campaign
@@ -32,7 +33,7 @@ while (($#)); do
 done
 PYTHON=${PYTHON:-$ROOT/.venv/bin/python}
 [[ -x $PYTHON ]] || die "python '$PYTHON' not found: run 'make venv' or set PYTHON"
-reports="docs/validation/verification.md, docs/validation/cavity2d.md, docs/validation/droplet.md (+ their .png; kept summaries in docs/validation/data/)"
+reports="docs/validation/verification.md, cavity2d.md, droplet.md, benard.md, cube.md (+ their .png; kept summaries in docs/validation/data/)"
 
 if ((slurm)); then
   submit=${MPSPH_SUBMIT:-sbatch}
@@ -48,7 +49,12 @@ if ((slurm)); then
     --wrap="$(printf '%q ' "$PYTHON" jobs/validate_cavity2d.py --jobs "$cpus" "$@")")
   drops=$($submit "${opts[@]}" --job-name=mpsph-validate-droplet \
     --wrap="$(printf '%q ' "$PYTHON" jobs/validate_droplet.py --jobs "$cpus")")
-  echo "submitted jobs $verify (verify.py), $validate (validate_cavity2d.py) and $drops (validate_droplet.py); logs in $logs/"
+  benard=$($submit "${opts[@]}" --job-name=mpsph-validate-benard \
+    --wrap="$(printf '%q ' "$PYTHON" jobs/validate_benard.py --jobs "$cpus")")
+  cube=$($submit "${opts[@]}" --job-name=mpsph-validate-cube \
+    --wrap="$(printf '%q ' "$PYTHON" jobs/validate_cube.py --jobs 1 --threads "$cpus")")
+  echo "submitted jobs $verify (verify.py), $validate (validate_cavity2d.py), $drops (validate_droplet.py)," \
+       "$benard (validate_benard.py) and $cube (validate_cube.py); logs in $logs/"
   echo "when they finish, the reports are in $reports"
   exit 0
 fi
@@ -57,5 +63,7 @@ status=0
 "$PYTHON" jobs/verify.py || { echo "campaign.sh: jobs/verify.py failed" >&2; status=1; }
 "$PYTHON" jobs/validate_cavity2d.py "$@" || { echo "campaign.sh: jobs/validate_cavity2d.py failed" >&2; status=1; }
 "$PYTHON" jobs/validate_droplet.py || { echo "campaign.sh: jobs/validate_droplet.py failed" >&2; status=1; }
+"$PYTHON" jobs/validate_benard.py || { echo "campaign.sh: jobs/validate_benard.py failed" >&2; status=1; }
+"$PYTHON" jobs/validate_cube.py --jobs 1 --threads 2 || { echo "campaign.sh: jobs/validate_cube.py failed" >&2; status=1; }
 echo "reports: $reports"
 exit "$status"

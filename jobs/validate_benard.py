@@ -32,20 +32,24 @@ DOC = ROOT / "docs" / "validation" / "benard.md"
 ONSET_RA = (1500.0, 1650.0, 1700.0, 1750.0, 1800.0, 2000.0)
 ONSET_WINDOW = (20.0, 60.0)     # free-fall times: past the seed's adjustment to the mode, still linear
 CB_RESOLUTIONS = (20, 30, 40)
+CB_RA = (2000.0, 3000.0, 5000.0, 10000.0, 20000.0)
 
 # name -> (group, case, settings)
 CAMPAIGN = {
-    # the box's mode k = pi seeded at 0.01, to t = 60: the kinetic energy's rate against sigma(Ra, pi)
+    # the box's mode k = pi seeded at 0.01, to t = 60: the kinetic energy's rate against sigma(Ra, pi),
+    # with the continuity density: by summation the kinetic energy near onset falls by a third
+    # between t = 32 and 41 at Ra 1800 (resolution 20) where the continuity one's grows throughout
     **{f"on_ra{ra:.0f}_r{r}": ("onset", "benard2d_periodic",
                                [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
-                                "run.steady_tol=0", "run.check_every=50"])
+                                "run.steady_tol=0", "run.check_every=50", "numerics.density=continuity"])
        for ra in ONSET_RA for r in (20, 30)},
-    # steady rolls, to the steady-state stop (Nu's window means within 1e-4) or t = 200
+    # steady rolls, to the steady-state stop (the window means of Nu - 1 within 1e-4) or t = 200
     **{f"cb_ra{ra:.0f}_r{r}": ("clever-busse", "benard2d_periodic", [f"physics.Ra={ra}", f"geometry.resolution={r}"])
-       for ra in (2000.0, 3000.0, 5000.0, 10000.0, 20000.0) for r in CB_RESOLUTIONS},
-    # the density by summation instead of the continuity equation (the case's), which drifts
-    "cb_ra3000_r20_summation": ("clever-busse", "benard2d_periodic",
-                                ["physics.Ra=3000.0", "geometry.resolution=20", "numerics.density=summation"]),
+       for ra in CB_RA for r in CB_RESOLUTIONS},
+    # the same with the continuity density, which drifts (kept from revision c0eb269, whose case it was)
+    **{f"cbcont_ra{ra:.0f}_r20": ("continuity", "benard2d_periodic",
+                                  [f"physics.Ra={ra}", "geometry.resolution=20", "numerics.density=continuity"])
+       for ra in CB_RA},
     # the paper's boxes
     "box2d_ra1e4": ("boxes", "benard2d", ["physics.Ra=1e4"]),
     "box2d_ra1e5": ("boxes", "benard2d", ["physics.Ra=1e5", "geometry.resolution=30", "run.end_time=100.0"]),
@@ -174,7 +178,7 @@ def clever_busse_section(runs):
     from mpsph import reference
     rows = {(s["Ra"], round(1 / s["dx"])): s for n, s in runs.items() if n.startswith("cb_") and "_summation" not in n}
     out = ["## Nu of steady rolls against Clever & Busse (1974)", "",
-           "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average Nu "
+           "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average Nu − 1 "
            "within 1e-4) or t = 200. Nu is the volume average of the vertical heat flux (vT − α∂T/∂y) and each "
            "plate's least-squares fit (the spread column is their largest difference, relative). Reference: "
            f"{reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, "
@@ -195,19 +199,29 @@ def clever_busse_section(runs):
         out.append(f"| {ra:.0f} | {ref:.3f} | " + " | ".join(cells) + f" | {100 * (fine['nu_mean'] / ref - 1):+.2f}% | "
                    f"{100 * (max(nus) - min(nus)) / fine['nu_mean']:.2f}% | {drift(fine)} | {fine['steady']} | "
                    f"{fine['rolls']} |")
-    out += ["", "With the density from the continuity equation (the case's), these runs drift: the volume Nu "
-            "falls after its peak (the peak column) and the plates' faster, the mean density rises (11% at Ra 3000 "
-            "by t = 200, read from the final checkpoint) and fluid particles cross the plates, which stops the runs "
-            "at the higher Ra (below). The table is therefore not yet a measurement of the method's accuracy."]
     if failed:
         out += ["", "Runs that did not complete: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
-    summ = runs.get("cb_ra3000_r20_summation")
-    if summ is not None:
-        out += ["", f"The same box at Ra 3000, resolution 20, with the density by summation "
-                f"(`numerics.density = \"summation\"`): Nu {summ['nu_mean']:.4f} (volume), {summ['nu_hot']:.4f} and "
-                f"{summ['nu_cold']:.4f} (plates), {100 * (summ['nu_mean'] / reference.CLEVER_BUSSE[3e3] - 1):+.1f}% "
-                f"from Clever & Busse; its volume Nu's peak after t = 20 → at the end: {drift(summ)}."]
-    return out + ["", "Target: within 2% at the finest resolution, converging.", ""]
+    return out + ["", "Target: within 2% at the finest resolution, converging.", ""] + continuity_section(runs)
+
+
+def continuity_section(runs):
+    """The resolution-20 runs with the continuity density (the case's before the summation one)."""
+    rows = [(n, s) for n, s in runs.items() if n.startswith("cbcont_")]
+    failed = {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(KEPT.glob("cbcont_*.failed.txt"))}
+    if not rows and not failed:
+        return []
+    out = ["### Why the density is by summation", "",
+           "With the density from the continuity equation, the case's until this report's revision (`cbcont_*`, "
+           "resolution 20, made by revision c0eb269), the long runs drift: the volume Nu falls after its peak "
+           "and the plates' faster, the mean density rises (11% at Ra 3000 by t = 200, read from the final "
+           "checkpoint) and fluid particles cross the plates, which stops the runs at the higher Ra.", "",
+           "| run | Ra | t | volume Nu's peak after t = 20 → at the end | Nu, hot plate | Nu, cold plate |",
+           "|---|---|---|---|---|---|"]
+    for n, s in sorted(rows, key=lambda q: q[1]["Ra"]):
+        out.append(f"| {n} | {s['Ra']:.0f} | {s['t_end']:.0f} | {drift(s)} | {s['nu_hot']:.4f} | {s['nu_cold']:.4f} |")
+    if failed:
+        out += ["", "Stopped: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
+    return out + [""]
 
 
 def drift(s):
@@ -266,12 +280,42 @@ def plot_box(name):
     return True
 
 
+def layer_section():
+    """The large 3D run of jobs/benard_layer.py, from its kept figures."""
+    path = KEPT / "layer.json"
+    out = ["## A large 3D run", ""]
+    if not path.exists():
+        return out + ["Not run yet: `jobs/benard_layer.py`.", ""]
+    q = json.loads(path.read_text())
+    gb = 1e9
+    cost_h = q["steps_to_t200"] * q["s_per_step"] / 3600
+    out += [f"cases/benard3d_layer.toml (8 × 1 × 8, periodic sides, Ra 1e5) at resolution {q['resolution']}: "
+            f"{q['particles']:,} particles ({q['fluid_particles']:,} fluid) on {q['ranks']} ranks of one thread, "
+            f"{q['steps']} steps with {q['output_files']} field files and a checkpoint every {q['steps'] // 2} steps; "
+            f"then steps {q['steps'] // 2}–{q['steps']} again, restarted from {q['restarted_from']} "
+            f"(`{q['command']}`, revision {q['git_revision']}{' with changes' if q['git_dirty'] else ''}).", "",
+            "| measure | value |", "|---|---|",
+            f"| wall time per step | {q['s_per_step']:.2f} s |",
+            f"| wall time per particle-step (all ranks' cores together: × {q['ranks']}) | {q['us_per_particle_step']:.2f} µs |",
+            f"| peak resident memory per rank | " + ", ".join(f"{r / gb:.2f} GB" for r in q["maxrss_per_rank_bytes"])
+            + f" (`mpsph check`: {q['check_estimate_per_rank_bytes'] / gb:.2f} GB) |",
+            f"| memory per particle | {q['memory_per_particle_bytes']:.0f} bytes |",
+            f"| I/O share of the wall time (fields {q['output_time_s']:.1f} s, checkpoints {q['checkpoint_time_s']:.1f} s) "
+            f"| {100 * q['io_share']:.1f}% |",
+            f"| restart: final checkpoints bitwise equal | {'yes' if q['bitwise'] else 'no: ' + ', '.join(q['fields_differing'])} "
+            f"({len(q['fields_compared'])} fields) |", "",
+            f"A steady Ra 1e5 run to t = 200 takes about {q['steps_to_t200']:,} steps (`mpsph check`, at the acoustic "
+            f"dt): {cost_h:.0f} hours on these 2 cores at the rate above. The GPU path (issue 16) is to be measured "
+            "against the same case.", ""]
+    return out
+
+
 def report(runs, argv):
     lines = ["# Rayleigh–Bénard convection", "",
              f"Regenerated by `{' '.join(['.venv/bin/python jobs/validate_benard.py', *argv])}` from the summaries "
              "kept in docs/validation/data/benard/. Free-fall units: H = ΔT = 1, velocities in √(gβΔT H), times in "
              "H/√(gβΔT H); Pr = 0.71.", ""]
-    lines += onset_section(runs) + clever_busse_section(runs) + boxes_section(runs)
+    lines += onset_section(runs) + clever_busse_section(runs) + boxes_section(runs) + layer_section()
     return "\n".join(lines) + "\n"
 
 

@@ -227,14 +227,24 @@ def cavity(sim):
 
 def benard(sim):
     """The layer heated from below: Nu of the vertical heat flux (volume average; each plate's
-    fit, with Nu(x)), the kinetic energy and the rolls on the mid-height line."""
+    fit, with Nu(x)), the kinetic energy, the mean density and the rolls on the mid-height line."""
     out = {"nu_mean": nusselt_mean(sim, 1)}
     _, out["nu_hot"], out["nu_hot_x"] = wall_nusselt(sim, "y_lo")
     _, out["nu_cold"], out["nu_cold_x"] = wall_nusselt(sim, "y_hi")
     out["kinetic_energy"] = kinetic_energy(sim)
+    out["rho_mean"] = mean_density(sim)
     _, v = line_profile(sim, 0, 1)
     out["rolls"] = count_rolls(v, sim.case.periodic[0])
     return out
+
+
+def mean_density(sim):
+    """The fluid's mean density in units of each phase's rho0, summed exactly: a density that
+    drifts in a closed box (the continuity equation's, over long runs) shows here."""
+    p, f = sim.p, sim.fluid
+    rel = p.rho[f] / np.asarray(sim.case.rho0_ph)[p.phase[f]]
+    total, n = mpi.exact_sum(sim.comm, np.column_stack([rel, np.ones_like(rel)]))
+    return float(total / n)
 
 
 def count_rolls(v, periodic, floor=0.01):

@@ -69,6 +69,9 @@ def build(case, keep=None) -> Particles:
             shake = amp * dx * (rng.random((int(fluid.sum()), d)) - 0.5)
             x = x.copy()
             x[fluid] += shake
+        if case.model.numerics.density == "summation" and case.do_flow:
+            x = x.copy()
+            x[:, 1] = case.scene.lattice_heights(case, x[:, 1])
         sel = np.ones(len(x), dtype=bool) if keep is None else keep(x)
         if sel.any():
             blocks.append(_particles(case, x[sel], fluid[sel], gid[sel]))

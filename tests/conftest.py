@@ -4,6 +4,11 @@ from pathlib import Path
 
 import pytest
 
+# pytest-xdist's workers (`make test` runs two): one numba thread each, so that they share the
+# cores instead of oversubscribing them; numba reads this when it is first imported
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
 

@@ -10,6 +10,7 @@ import pytest
 from mpsph import diagnostics, linear_stability
 from mpsph.case import CaseError, load
 from mpsph.runner import run
+from mpsph.scenes.base import hydrostatic_pressure
 from mpsph.solver import Simulation
 
 COARSE = ["geometry.resolution=16", "run.check_every=50"]
@@ -27,11 +28,31 @@ def test_sound_speed_comes_from_the_height_not_the_width(case_path):
 
 
 @pytest.mark.slow
-def test_hydrostatic_start_stays_at_rest_below_onset(case_path):
-    """Ra 1000, no perturbation, to t = 2: max |v| under 3e-4 free-fall velocities (measured
-    9e-5 at resolution 20; started at zero pressure instead, the acoustic transient gives 3.9e-3)."""
-    s = benard(case_path, "physics.Ra=1000.0", "initial.T_perturb=0.0", "run.end_time=2.0")
-    assert s["max_speed"] < 3e-4, s["max_speed"]
+@pytest.mark.parametrize("density, bound", [("continuity", 3e-4), ("summation", 2e-3)])
+def test_hydrostatic_start_stays_at_rest_below_onset(case_path, density, bound):
+    """Ra 1000, no perturbation, to t = 2 at resolution 16: max |v| under the bound, in free-fall
+    velocities.  Measured 2.0e-4 with the continuity density (the pressure carried by the
+    density), 1.0e-3 by summation (the lattice at the hydrostatic spacing: the next test); the
+    continuity density started at zero pressure gives 3.9e-3."""
+    s = benard(case_path, "physics.Ra=1000.0", "initial.T_perturb=0.0", "run.end_time=2.0",
+               f"numerics.density={density}")
+    assert s["max_speed"] < bound, s["max_speed"]
+
+
+def test_summation_density_starts_at_the_hydrostatic_pressure(case_path):
+    """By summation the pressure comes from the particles' spacing: on the lattice at the
+    hydrostatic spacing (scenes.base.hydrostatic_heights) it departs from the hydrostatic
+    pressure, less a uniform offset (the lattice's kernel sum), by under 10% of the latter's
+    largest magnitude in every fluid row (measured 7.0%, at the plates; 1.2% two rows in); an
+    even lattice is off by 100%."""
+    case = load(case_path("benard2d_periodic"), [*COARSE, "initial.T_perturb=0.0", "numerics.density=summation"])
+    sim = Simulation(case)
+    sim.refresh()
+    f = sim.fluid
+    want = hydrostatic_pressure(case, sim.p.x[f, 1])
+    dev = sim.p.p[f] - want
+    dev -= dev.mean()
+    assert np.abs(dev).max() < 0.10 * np.abs(want).max(), np.abs(dev).max() / np.abs(want).max()
 
 
 def test_conduction_state_reads_nu_one(case_path):

@@ -138,13 +138,15 @@ def test_campaign_submits_every_job(tmp_path):
     r = run(["bash", "jobs/campaign.sh", "--slurm", "--", "--ra", "1e3"], env)
     assert r.returncode == 0, r.stderr
     subs = log.read_text().splitlines()
-    assert len(subs) == 3
+    assert len(subs) == 5
     assert "--wrap=" in subs[0] and subs[0].rstrip().endswith("jobs/verify.py")
     assert subs[1].rstrip().endswith("jobs/validate_cavity2d.py --jobs 3 --ra 1e3")
     assert subs[2].rstrip().endswith("jobs/validate_droplet.py --jobs 3")
+    assert subs[3].rstrip().endswith("jobs/validate_benard.py --jobs 3")
+    assert subs[4].rstrip().endswith("jobs/validate_cube.py --jobs 1 --threads 3")
     assert all("--cpus-per-task=3" in s and "--export=ALL,NUMBA_NUM_THREADS=3" in s for s in subs)
     assert (tmp_path / "logs").is_dir()
-    assert all(f"docs/validation/{d}.md" in r.stdout for d in ("verification", "cavity2d", "droplet"))
+    assert all(f"{d}.md" in r.stdout for d in ("verification", "cavity2d", "droplet", "benard", "cube"))
 
 
 def test_scripts_parse():

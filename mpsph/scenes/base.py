@@ -44,6 +44,24 @@ def hydrostatic_pressure(case, y):
     return case.rho0 * ((g + b * (T_mid - case.T_ref)) * s + b * slope * (0.5 * s * s - H * H / 24.0))
 
 
+def hydrostatic_heights(case, y, samples=4097):
+    """The lattice's heights y moved so that equal-mass particles stand as densely as the EOS
+    density of hydrostatic_pressure: the summation density reads the pressure off the spacing,
+    so an even lattice would start out of balance (an acoustic transient of about 0.04
+    free-fall velocities in a layer heated from below).  Each height keeps its share of the
+    fluid's mass below it, so the plates stay where they are; the walls' layers beyond them
+    take the spacing of the fluid at their plate, which the fluid next to it sums."""
+    if case.periodic[1] or (case.gravity[1] == 0.0 and case.buoyancy[1] == 0.0):
+        return y
+    H = case.size[1]
+    s = np.linspace(0.0, H, samples)
+    rho = np.maximum(hydrostatic_pressure(case, s) / case.P0 + 1.0, 0.98**7) ** (1.0 / 7.0)
+    below = np.concatenate(([0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(s))))
+    rho *= H / below[-1]
+    below *= H / below[-1]
+    return np.where(y < 0.0, y / rho[0], np.where(y > H, H + (y - H) / rho[-1], np.interp(y, below, s)))
+
+
 @dataclass
 class Units:
     """The dimensional inputs a scene derives from its groups, in units where the reference
@@ -87,6 +105,11 @@ class Scene:
         pressure (the density follows from the EOS): here at rest, the hydrostatic pressure of
         the body forces (zero without), so that no acoustic transient starts the run."""
         return hydrostatic_pressure(case, p.x[:n_f, 1])
+
+    def lattice_heights(self, case, y):
+        """The heights of the lattice's points (fluid and walls) with the density by summation:
+        the hydrostatic spacing of the pressure initial() gives."""
+        return hydrostatic_heights(case, y)
 
     # -- measures: they read the state held, never advance it -------------------------------
     def measure(self, sim):

@@ -12,7 +12,7 @@ from .base import NoReference
 from .cavity import NaturalConvection
 
 # the history rows: a check's measures
-COLUMNS = ("t", "kinetic_energy", "nu_mean", "nu_hot", "nu_cold", "rolls")
+COLUMNS = ("t", "kinetic_energy", "nu_mean", "nu_hot", "nu_cold", "rolls", "rho_mean")
 
 
 class Benard(NaturalConvection):
@@ -38,13 +38,16 @@ class Benard(NaturalConvection):
         return diagnostics.benard(sim)
 
     def monitor(self, sim, diag):
-        return diag["nu_mean"], f"Nu {diag['nu_mean']:.4f} KE {diag['kinetic_energy']:.3g}"
+        # Nu - 1, the convective part of the heat flux: while the rolls grow from the seed Nu
+        # stays within 1e-3 of 1 for tens of free-fall times, which the steady test (a relative
+        # drift) would take for steady (Ra 2000: stopped at t = 16); Nu - 1 grows with them
+        return diag["nu_mean"] - 1.0, f"Nu {diag['nu_mean']:.4f} KE {diag['kinetic_energy']:.3g}"
 
     def history_row(self, sim, diag):
         return [sim.t, *(float(diag[k]) for k in COLUMNS[1:])]
 
     def summary(self, case, diag, history):
-        out = {k: diag[k] for k in ("nu_mean", "nu_hot", "nu_cold", "kinetic_energy", "rolls")}
+        out = {k: diag[k] for k in ("nu_mean", "nu_hot", "nu_cold", "kinetic_energy", "rolls", "rho_mean")}
         out.update(nu_local_hot=diag["nu_hot_x"].tolist(), nu_local_cold=diag["nu_cold_x"].tolist(),   # [x, Nu(x)]
                    scene_history_columns=list(COLUMNS), scene_history=history,
                    growth_rate=growth_rate(history))
@@ -53,7 +56,7 @@ class Benard(NaturalConvection):
     def result(self, s):
         g = s.get("growth_rate")
         return (f"; Nu_mean {s['nu_mean']:.4f}, Nu_hot {s['nu_hot']:.4f}, Nu_cold {s['nu_cold']:.4f}, "
-                f"rolls {s['rolls']}, KE {s['kinetic_energy']:.4g}"
+                f"rolls {s['rolls']}, KE {s['kinetic_energy']:.4g}, mean density {s['rho_mean']:.4f}"
                 + ("" if g is None else f", growth rate {g:.4g}") + f", steady {s['steady']}")
 
     def compare(self, s):
@@ -77,7 +80,7 @@ def growth_rate(history, start=None):
     """sigma of the kinetic energy's exponential growth or decay, KE ~ exp(2 sigma t) (the
     amplitude's rate), by least squares on ln KE over the history's rows from time `start` on
     (default: its second half); None with fewer than three positive rows."""
-    rows = np.asarray(history, dtype=np.float64).reshape(-1, len(COLUMNS))
+    rows = np.asarray(history, dtype=np.float64).reshape(len(history), -1)
     t, ke = rows[:, 0], rows[:, 1]
     if start is None and len(t):
         start = t[-1] - 0.5 * (t[-1] - t[0])
