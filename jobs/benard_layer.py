@@ -4,7 +4,7 @@ checkpoint in the middle; then the second half again, restarted from that checkp
 final state must equal the straight run's to the bit.
 
     .venv/bin/python jobs/benard_layer.py                 # about 15 minutes on 2 cores
-    .venv/bin/python jobs/benard_layer.py --steps 4       # a quick try of the job itself
+    .venv/bin/python jobs/benard_layer.py --steps 4 --resolution 8   # a quick try of the job itself
 
 Measured: wall seconds per step and per particle-step (the summary's timings, set-up aside),
 each rank's peak resident memory (/usr/bin/time) per particle beside `mpsph check`'s estimate,
@@ -30,7 +30,6 @@ KEPT = ROOT / "docs" / "validation" / "data" / "benard" / "layer.json"
 CASE = ROOT / "cases" / "benard3d_layer.toml"
 MPSPH = ROOT / ".venv" / "bin" / "mpsph"
 RANKS = 2
-RESOLUTION = 25
 
 
 def launch(out, sets, log, restart=None):
@@ -63,15 +62,17 @@ def final_state(out):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=40, help="steps of the straight run (even; default 40)")
+    ap.add_argument("--resolution", type=int, default=25, help="particles per unit height (default 25: 1.32 M)")
     a = ap.parse_args()
     if a.steps < 2 or a.steps % 2:
         sys.exit(f"benard_layer: --steps must be even and at least 2, not {a.steps}")
     half = a.steps // 2
-    check = subprocess.run([str(MPSPH), "check", str(CASE), "--set", f"geometry.resolution={RESOLUTION}",
+    check = subprocess.run([str(MPSPH), "check", str(CASE), "--set", f"geometry.resolution={a.resolution}",
                             "--ranks", str(RANKS)], capture_output=True, text=True, check=True).stdout
-    estimate = float(re.search(r"memory about ([\d.]+) GB per rank", check).group(1)) * 1e9
+    size, unit = re.search(r"memory about ([\d.,]+) (MB|GB|TB) per rank", check).groups()
+    estimate = float(size.replace(",", "")) * 1024.0 ** {"MB": 2, "GB": 3, "TB": 4}[unit]
     dt = float(re.search(r"at dt = ([\d.e-]+)", check).group(1))
-    sets = [f"geometry.resolution={RESOLUTION}", f"run.max_steps={a.steps}", f"checkpoint.every_steps={half}",
+    sets = [f"geometry.resolution={a.resolution}", f"run.max_steps={a.steps}", f"checkpoint.every_steps={half}",
             f"output.interval={round(a.steps * dt / 4, 6)}", f"run.check_every={half}", "run.log_every=5"]
     RUNS.mkdir(parents=True, exist_ok=True)
     straight, restarted = RUNS / "layer", RUNS / "layer_restarted"
@@ -84,7 +85,7 @@ def main():
     differ = sorted(k for k in a_fields if k not in b_fields or a_fields[k].tobytes() != b_fields[k].tobytes())
     steps = s["steps"]
     out = {
-        "case": "benard3d_layer", "resolution": RESOLUTION, "ranks": RANKS, "threads_per_rank": 1,
+        "case": "benard3d_layer", "resolution": a.resolution, "ranks": RANKS, "threads_per_rank": 1,
         "particles": s["particles"], "fluid_particles": s["fluid_particles"], "steps": steps,
         "t_end": s["t_end"], "dt_last": s["dt_last"], "wall_time_s": s["wall_time_s"],
         "s_per_step": s["wall_time_s"] / steps,
@@ -97,7 +98,8 @@ def main():
         "final_checkpoints": [name_a, name_b], "fields_compared": sorted(a_fields), "fields_differing": differ,
         "bitwise": not differ, "steps_to_t200": int(re.search(r"about ([\d,]+) at dt", check).group(1).replace(",", "")),
         "git_revision": s.get("git_revision"), "git_dirty": s.get("git_dirty"),
-        "command": "jobs/benard_layer.py" + ("" if a.steps == 40 else f" --steps {a.steps}"),
+        "command": "jobs/benard_layer.py" + ("" if a.steps == 40 else f" --steps {a.steps}")
+                   + ("" if a.resolution == 25 else f" --resolution {a.resolution}"),
     }
     KEPT.parent.mkdir(parents=True, exist_ok=True)
     KEPT.write_text(json.dumps(out, indent=1) + "\n")

@@ -43,6 +43,17 @@ CAMPAIGN = {
                                [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
                                 "run.steady_tol=0", "run.check_every=50", "numerics.density=continuity"])
        for ra in ONSET_RA for r in (20, 30)},
+    # the same by summation, on both sides of onset
+    **{f"onsum_ra{ra:.0f}_r{r}": ("onset-summation", "benard2d_periodic",
+                                   [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
+                                    "run.steady_tol=0", "run.check_every=50"])
+       for ra in ONSET_RA for r in (20, 30)},
+    # by summation from a lattice shaken by 0.1 dx: the regular lattice's rearrangement near t = 32-41
+    # (the kinetic energy falls by a third at Ra 1800) is then much weaker
+    **{f"onshake_ra{ra:.0f}_r{r}": ("onset-shaken", "benard2d_periodic",
+                                     [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
+                                      "run.steady_tol=0", "run.check_every=50", "initial.perturb=0.1"])
+       for ra in ONSET_RA for r in (20, 30)},
     # steady rolls, to the steady-state stop (the window means of Nu - 1 within 1e-4) or t = 200
     **{f"cb_ra{ra:.0f}_r{r}": ("clever-busse", "benard2d_periodic", [f"physics.Ra={ra}", f"geometry.resolution={r}"])
        for ra in CB_RA for r in CB_RESOLUTIONS},
@@ -53,7 +64,8 @@ CAMPAIGN = {
     # the paper's boxes
     "box2d_ra1e4": ("boxes", "benard2d", ["physics.Ra=1e4"]),
     "box2d_ra1e5": ("boxes", "benard2d", ["physics.Ra=1e5", "geometry.resolution=30", "run.end_time=100.0"]),
-    "box3d_ra1e4": ("boxes", "benard3d", ["physics.Ra=1e4", "geometry.resolution=12", "run.end_time=60.0"]),
+    "box3d_ra1e4": ("boxes", "benard3d", ["physics.Ra=1e4", "geometry.resolution=10", "run.end_time=60.0"]),
+    # at resolution 10 a particle crossed a side wall at t = 14 (kept: box3d_ra5e4_r10.failed.txt)
     "box3d_ra5e4": ("boxes", "benard3d", ["physics.Ra=5e4", "geometry.resolution=12", "run.end_time=60.0"]),
 }
 
@@ -108,50 +120,87 @@ def ke_dip(s):
     return float(ke[sel][k] / ke[sel][0]), float(t[sel][k])
 
 
+ONSET_DENSITIES = (("on_", "continuity"), ("onsum_", "summation"), ("onshake_", "summation, shaken lattice"))
+
+
 def onset_section(runs):
     from mpsph import linear_stability as ls
     ra_box, k_box = ls.onset_rayleigh(2.0)
-    rows = [(n, s) for n, s in runs.items() if n.startswith("on_")]
+    rows = [(label, s) for prefix, label in ONSET_DENSITIES for n, s in runs.items() if n.startswith(prefix)]
     out = ["## Onset", "",
            f"cases/benard2d_periodic.toml (width 2, periodic; it admits k = π, whose onset is Ra {ra_box:.2f}, "
            f"within {100 * (ra_box / 1707.762 - 1):.4f}% of the infinite layer's 1707.76), the mode k = π seeded at "
-           f"0.01 and run to t = {ONSET_WINDOW[1]:g}; σ is the rate of the kinetic energy's amplitude, "
-           f"d ln(KE)/dt / 2, fitted over t = {ONSET_WINDOW[0]:g}–{ONSET_WINDOW[1]:g}, beside the linear solver's "
-           "σ(Ra, π, 0.71) (mpsph.linear_stability, free-fall units).", ""]
+           f"0.01 and run to t = {ONSET_WINDOW[1]:g}, with the density from the continuity equation and by summation "
+           f"(the case's); σ is the rate of the kinetic energy's amplitude, d ln(KE)/dt / 2, fitted over "
+           f"t = {ONSET_WINDOW[0]:g}–{ONSET_WINDOW[1]:g}, beside the linear solver's σ(Ra, π, 0.71) "
+           "(mpsph.linear_stability, free-fall units).", ""]
     if not rows:
-        return out + ["Not run yet: `jobs/validate_benard.py --only onset`.", ""]
-    out += ["| Ra | resolution | σ, mpsph | σ, linear | difference | KE's smallest / first in the window, at t | "
-            "wall s |", "|---|---|---|---|---|---|---|"]
+        return out + ["Not run yet: `jobs/validate_benard.py --only onset onset-summation`.", ""]
+    out += ["| Ra | density | resolution | σ, mpsph | σ, linear | difference | KE's smallest / first in the window, at t | "
+            "mean density at the end | wall s |", "|---|---|---|---|---|---|---|---|---|"]
     by_res = {}
-    for n, s in sorted(rows, key=lambda q: (round(1 / q[1]["dx"]), q[1]["Ra"])):
+    for label, s in sorted(rows, key=lambda q: (q[0], round(1 / q[1]["dx"]), q[1]["Ra"])):
         r, lin = rate(s), ls.growth_rate(s["Ra"], math.pi, s["Pr"])
         dip, t_dip = ke_dip(s)
-        by_res.setdefault(round(1 / s["dx"]), []).append((s["Ra"], r))
-        out.append(f"| {s['Ra']:.0f} | {round(1 / s['dx'])} | {r:+.5f} | {lin:+.5f} | {r - lin:+.5f} | "
-                   f"{dip:.3g} at {t_dip:.1f} | {s['wall_time_s']:.0f} |")
-    out += ["", "Below onset the rates are not yet a measurement. Where the kinetic energy falls inside the "
-            "window to a small fraction of its first value and rises again (the KE column: Ra 1500 at both "
-            "resolutions, 1650 and 1700 at resolution 30), the amplitude of the two-roll pattern (the rolls stay "
-            "2) has crossed zero: what decays at first, near the linear rate (−0.029 against −0.044 at Ra 1500, "
-            "resolution 16, t = 4–12: tests/test_benard.py), is overtaken by a part of the same pattern of "
-            "opposite sign that decays more slowly or grows. The linear problem has no such mode (at Ra 1500 its "
-            "slowest k = π rate is −0.044), so it is the method's, not yet explained; one exponential does not "
-            "describe these windows. Above onset (Ra 1750–2000) the rates at resolution 30 are within 0.009 of "
-            "the linear ones.", ""]
-    for res, pts in sorted(by_res.items()):
+        res = round(1 / s["dx"])
+        by_res.setdefault((label, res), []).append((s["Ra"], r))
+        rho = f"{history(s, 'rho_mean')[-1]:.5f}" if "rho_mean" in s["scene_history_columns"] else ""
+        out.append(f"| {s['Ra']:.0f} | {label} | {res} | {r:+.5f} | {lin:+.5f} | {r - lin:+.5f} | "
+                   f"{dip:.3g} at {t_dip:.1f} | {rho} | {s['wall_time_s']:.0f} |")
+    out.append("")
+    for (label, res), pts in sorted(by_res.items()):
         ra, sig = np.asarray(sorted(pts)).T
         below = np.flatnonzero(sig < 0)
         if len(below) == 0 or below[-1] + 1 >= len(ra):
-            out.append(f"- Resolution {res}: the runs do not bracket onset.")
+            out.append(f"- {label.capitalize()}, resolution {res}: the runs do not bracket onset.")
             continue
         k = int(below[-1]) + 1          # the first run above the last one that decays
         zero = ra[k - 1] - sig[k - 1] * (ra[k] - ra[k - 1]) / (sig[k] - sig[k - 1])
         err = zero / ra_box - 1
-        out.append(f"- Resolution {res}: onset at Ra {zero:.1f} (σ interpolated between the last run that decays, Ra {ra[k - 1]:.0f}, and "
-                   f"{ra[k]:.0f}), {100 * err:+.2f}% from the linear {ra_box:.2f} (target 1%: "
-                   f"{'met' if abs(err) < 0.01 else 'not met'}).")
+        out.append(f"- {label.capitalize()}, resolution {res}: onset at Ra {zero:.1f} (σ interpolated between the last "
+                   f"run that decays, Ra {ra[k - 1]:.0f}, and {ra[k]:.0f}), {100 * err:+.2f}% from the linear "
+                   f"{ra_box:.2f} (target 1%: {'met' if abs(err) < 0.01 else 'not met'}).")
     plot_onset(by_res, ls)
-    return out + ["", "![growth rates against Ra](benard_onset.png)", ""]
+    return out + ["", "![growth rates against Ra](benard_onset.png)", ""] + ONSET_NOTES + onset_density_section(runs)
+
+
+# what the onset runs show, written from the table above (revisit when it changes)
+ONSET_NOTES = [
+    "With the continuity density the rates below onset are not a measurement of the method. Its mean density "
+    "rises steadily through the runs (the table below), and where the kinetic energy falls inside the window to "
+    "a small fraction of its first value and rises again (the KE column: Ra 1500 at both resolutions, 1650 and "
+    "1700 at resolution 30) the amplitude of the two-roll pattern (the rolls stay 2) has crossed zero: what "
+    "decays at first, near the linear rate (tests/test_benard.py: resolution 16, t = 4–12), is overtaken by a "
+    "flow of the same pattern that grows with the drift, which the linear problem does not have (at Ra 1500 its "
+    "slowest k = π rate is −0.044). By summation the mean density stays within 7e-4 of 1, but on the even lattice the "
+    "runs near onset are disturbed by the particles' rearrangement between t ≈ 30 and 45 (at Ra 1800 the "
+    "kinetic energy falls by a third and both plates' Nu dip to 0.992), and their rates scatter: at resolution "
+    "20 Ra 1700 decays faster than 1650. From a lattice shaken by 0.1 dx (`initial.perturb = 0.1`) the "
+    "rearrangement is spread over the start instead, and the rates follow the linear ones in order: at "
+    "resolution 30 within 0.0012 of them from Ra 1700 to 2000, the decay below onset slower than linear (by "
+    "0.005 at Ra 1650, 0.012 at 1500), and the onset interpolated between them within 1% of the box's. That is "
+    "the onset this report stands on; the case file keeps the even lattice, with which the Nusselt runs below "
+    "were made.", ""]
+
+
+def onset_density_section(runs):
+    """What the density's drift does to the onset runs: the continuity runs' mean density against
+    the summation runs' (onsum_*), at resolution 20."""
+    pairs = [(runs.get(f"on_ra{ra}_r20"), runs.get(f"onsum_ra{ra}_r20")) for ra in (1500, 1800)]
+    pairs = [(c, m) for c, m in pairs if c is not None and m is not None and "rho_mean" in c["scene_history_columns"]]
+    if not pairs:
+        return []
+    out = ["The continuity density's drift against the summation density's, at resolution 20:", "",
+           "| Ra | density | mean density at t = 20 → 60 | KE at t = 20 → its smallest (at t) → at 60 | σ over t = 20–60 | σ, linear |",
+           "|---|---|---|---|---|---|"]
+    from mpsph import linear_stability as ls
+    for c, m in pairs:
+        for s, label in ((c, "continuity"), (m, "summation")):
+            t, ke, rho = history(s, "t"), history(s, "kinetic_energy"), history(s, "rho_mean")
+            a, k = int(np.argmin(np.abs(t - ONSET_WINDOW[0]))), int(np.argmin(ke[t >= ONSET_WINDOW[0]])) + int(np.argmax(t >= ONSET_WINDOW[0]))
+            out.append(f"| {s['Ra']:.0f} | {label} | {rho[a]:.5f} → {rho[-1]:.5f} | {ke[a]:.3g} → {ke[k]:.3g} (t = {t[k]:.1f}) → "
+                       f"{ke[-1]:.3g} | {rate(s):+.4f} | {ls.growth_rate(s['Ra'], math.pi, s['Pr']):+.4f} |")
+    return out + [""]
 
 
 def plot_onset(by_res, ls):
@@ -161,14 +210,16 @@ def plot_onset(by_res, ls):
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
     ra = np.linspace(min(ONSET_RA), max(ONSET_RA), 60)
     ax.plot(ra, [ls.growth_rate(q, math.pi, 0.71) for q in ra], "k-", lw=1, label="linear, k = π, rigid plates")
-    for res, pts in sorted(by_res.items()):
+    for (label, res), pts in sorted(by_res.items()):
         x, y = np.asarray(sorted(pts)).T
-        ax.plot(x, y, "o", mfc="none", label=f"mpsph, resolution {res}")
+        mark = {"continuity": "o", "summation": "s"}.get(label, "^")
+        ax.plot(x, y, mark + ("--" if res == 20 else "-"), mfc="none", lw=0.6,
+                label=f"mpsph ({label}), resolution {res}")
     ax.axhline(0.0, color="0.6", lw=0.6)
     ax.set_xlabel("Ra")
     ax.set_ylabel("growth rate σ (free-fall units)")
     ax.set_title("Onset of convection, periodic box of width 2, Pr 0.71")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(DOC.with_name("benard_onset.png"), dpi=120)
     plt.close(fig)
@@ -187,8 +238,8 @@ def clever_busse_section(runs):
     if not rows and not failed:
         return out + ["Not run yet: `jobs/validate_benard.py --only clever-busse`.", ""]
     out += ["| Ra | Clever–Busse | " + " | ".join(f"Nu, resolution {r}" for r in CB_RESOLUTIONS)
-            + " | error at the finest | spread at the finest | its volume Nu's peak after t = 20 → at the end | steady "
-            "| rolls |", "|---|---|" + "---|" * len(CB_RESOLUTIONS) + "---|---|---|---|---|"]
+            + " | error at the finest | spread at the finest | its volume Nu's peak after t = 20 → at the end | "
+            "its mean density at the end | steady | rolls |", "|---|---|" + "---|" * len(CB_RESOLUTIONS) + "---|---|---|---|---|---|"]
     for ra, ref in reference.CLEVER_BUSSE.items():
         have = [rows.get((ra, r)) for r in CB_RESOLUTIONS]
         fine = next((s for s in reversed(have) if s is not None), None)
@@ -197,10 +248,20 @@ def clever_busse_section(runs):
         cells = [f"{s['nu_mean']:.4f}" if s else "" for s in have]
         nus = [fine["nu_mean"], fine["nu_hot"], fine["nu_cold"]]
         out.append(f"| {ra:.0f} | {ref:.3f} | " + " | ".join(cells) + f" | {100 * (fine['nu_mean'] / ref - 1):+.2f}% | "
-                   f"{100 * (max(nus) - min(nus)) / fine['nu_mean']:.2f}% | {drift(fine)} | {fine['steady']} | "
+                   f"{100 * (max(nus) - min(nus)) / fine['nu_mean']:.2f}% | {drift(fine)} | "
+                   f"{fine.get('rho_mean', float('nan')):.4f} | {fine['steady']} | "
                    f"{fine['rolls']} |")
     if failed:
         out += ["", "Runs that did not complete: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
+    trend = []
+    for ra, ref in reference.CLEVER_BUSSE.items():
+        have = [(r, rows[(ra, r)]) for r in CB_RESOLUTIONS if (ra, r) in rows]
+        if len(have) > 1:
+            trend.append(f"Ra {ra:.0f}: " + " → ".join(
+                f"{100 * (s['nu_mean'] / ref - 1):+.1f}% (volume), {100 * (0.5 * (s['nu_hot'] + s['nu_cold']) / ref - 1):+.1f}% "
+                f"(plates' mean) at {r}" for r, s in have))
+    if trend:
+        out += ["", "Convergence, error against Clever & Busse by resolution: " + "; ".join(trend) + "."]
     return out + ["", "Target: within 2% at the finest resolution, converging.", ""] + continuity_section(runs)
 
 
@@ -244,6 +305,9 @@ def boxes_section(runs):
         out.append(f"| {n} | {s['Ra']:.0e} | {round(1 / s['dx'])} | {s['particles']} | {s['t_end']:.1f} | {s['steady']} | "
                    f"{s['rolls']} | {s['nu_mean']:.4f} | {s['nu_hot']:.4f} | {s['nu_cold']:.4f} | "
                    f"{s['wall_time_s']:.0f} |")
+    failed = {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(KEPT.glob("box*.failed.txt"))}
+    if failed:
+        out += ["", "Runs that did not complete: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
     out.append("")
     for n, _ in rows:
         if plot_box(n):
@@ -287,13 +351,13 @@ def layer_section():
     if not path.exists():
         return out + ["Not run yet: `jobs/benard_layer.py`.", ""]
     q = json.loads(path.read_text())
-    gb = 1e9
+    gb = 1024.0 ** 3
     cost_h = q["steps_to_t200"] * q["s_per_step"] / 3600
     out += [f"cases/benard3d_layer.toml (8 × 1 × 8, periodic sides, Ra 1e5) at resolution {q['resolution']}: "
             f"{q['particles']:,} particles ({q['fluid_particles']:,} fluid) on {q['ranks']} ranks of one thread, "
             f"{q['steps']} steps with {q['output_files']} field files and a checkpoint every {q['steps'] // 2} steps; "
             f"then steps {q['steps'] // 2}–{q['steps']} again, restarted from {q['restarted_from']} "
-            f"(`{q['command']}`, revision {q['git_revision']}{' with changes' if q['git_dirty'] else ''}).", "",
+            f"(`{q['command']}`, revision {(q['git_revision'] or '?')[:7]}{' with changes' if q['git_dirty'] else ''}).", "",
             "| measure | value |", "|---|---|",
             f"| wall time per step | {q['s_per_step']:.2f} s |",
             f"| wall time per particle-step (all ranks' cores together: × {q['ranks']}) | {q['us_per_particle_step']:.2f} µs |",

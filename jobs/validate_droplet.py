@@ -472,6 +472,18 @@ def stokes_runs(runs):
                        f"chain: mpsph is {pct('s2_L8_stress')} from the second method in the 8R box, closer the "
                        f"larger the box, and the second method is {100 * walls(0.5, 32):.1f}% from 0.2222 in "
                        "its 32R box.")
+    if mk is not None:
+        # 3D: an 8R cube at R/dx 10, the steps as (L/dx)^2 from the 18R run, the particles a cube of
+        # 80 plus 4 wall layers on the two plates, at production.md's 3D rate of one thread
+        steps = mk["steps"] * (80 / 180) ** 2
+        particles = 80 ** 3 + 2 * 4 * 80 ** 2
+        hours = steps * particles / 0.067e6 / 3600
+        out.append(f"- **3D, against Young, Goldstein & Block's 0.2286 (ratios 0.5)**: not run. The dipole decays as "
+                   "1/r³ there, so a box smaller than 2D's 18R should do; an 8R cube at R/dx 10 holds about "
+                   f"{particles / 1e6:.2f} M particles and takes about {steps:,.0f} steps to 0.004 L² (the steps as "
+                   f"(L/dx)² from the 18R run): about {hours:.0f} hours of one core at the 3D rate of "
+                   "docs/performance/production.md (0.067 M particle-steps/s), for one box, whose walls' share "
+                   "no second method measures in 3D. It waits for the GPU path (issue 16).")
     new, old_, paper = runs.get("s2_L4"), runs.get("s0_L4"), runs.get("s0_L4_paper")
     if new and old_:
         out += [f"- Ratios 0.5, 4R box, CSF: {stokes_u(new)[0]:.4f} with the jump term against {stokes_u(old_)[0]:.4f} "

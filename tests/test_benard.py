@@ -64,6 +64,7 @@ def test_conduction_state_reads_nu_one(case_path):
     assert d["nu_hot"] == pytest.approx(1.0, abs=1e-9)
     assert d["nu_cold"] == pytest.approx(1.0, abs=1e-9)
     assert d["kinetic_energy"] == 0.0
+    assert d["rho_mean"] == pytest.approx(1.0, abs=1e-3)   # the hydrostatic spacing keeps the mean
 
 
 @pytest.mark.slow
@@ -71,7 +72,8 @@ def test_conduction_state_reads_nu_one(case_path):
 def test_mode_grows_above_onset_and_decays_below_at_the_linear_rate(case_path, ra):
     """The box's mode k = pi seeded at amplitude 0.01, t = 4..12: the kinetic energy's rate
     against the linear solver's sigma(Ra, pi, 0.71) (-0.044 at Ra 1500, +0.163 at 3000), within
-    0.03 free-fall rates at resolution 16 (measured -0.029 and +0.183)."""
+    0.03 free-fall rates at resolution 16 (measured -0.026 and +0.183 with the case's summation
+    density; -0.030 and +0.183 with the continuity one)."""
     s = benard(case_path, f"physics.Ra={ra}", "run.end_time=12.0")
     sigma = linear_stability.growth_rate(ra, math.pi, 0.71)
     rows = np.asarray(s["scene_history"])
