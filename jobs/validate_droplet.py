@@ -106,6 +106,14 @@ CAMPAIGN = {
     # would halve the step), to 0.004 L² (U* settles by 0.002 L² in every box)
     "s2_L18_mk_stress": ("stokes", "droplet2d", stokes_settings(18, 1.0) + [
         "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", STRESS, "run.end_time=0.324"]),
+    # the same ratios in the 8R box, beside s2_L8_stress (every ratio 0.5): what rho_r = cp_r = 1 changes
+    "s2_L8_mk_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
+        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", STRESS]),
+    # and one of the two at a time
+    "s2_L8_rho_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
+        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.rho=0.5", STRESS]),
+    "s2_L8_cp_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
+        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.cp=0.5", STRESS]),
     "s2_L4_r1_dx15_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30", STRESS]),
     "s2_L4_r1_long_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["run.end_time=0.16", STRESS]),
     **{f"m2_r{r}_stress": ("stress", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0", STRESS])
@@ -465,6 +473,20 @@ def stokes_runs(runs):
                        f"{lim:.4f} (target 3%: {'met' if abs(u / lim - 1) < 0.03 else 'not met'}), "
                        f"{pct('s2_L18_mk_stress')} from the second method for that box "
                        f"({mk['wall_time_s'] / 3600:.1f} hours with {mk['threads']} thread(s)).")
+            if "s2_L8_mk_stress" in runs and "s2_L8_stress" in runs:
+                a, b = stokes_u(runs["s2_L8_mk_stress"])[0], stokes_u(runs["s2_L8_stress"])[0]
+                line = (f"  Why: in the 8R box the same ratios (ρ_r = c_p,r = 1) give {a:.4f}, {pct('s2_L8_mk_stress')} from "
+                        f"the second method, where every ratio 0.5 gives {b:.4f}, {pct('s2_L8_stress')}. The density and "
+                        "heat-capacity ratios do not enter the Stokes limit (the flow is steady and inertia-free, the "
+                        f"temperature steady), yet they change mpsph's drop by {100 * (a / b - 1):+.1f}%: an error of "
+                        "mpsph's, not found yet, which the 18R run carries; the box itself takes what the second "
+                        "method says.")
+                split = [(n, tag) for n, tag in (("s2_L8_rho_stress", "ρ_r = 0.5, c_p,r = 1"),
+                                                 ("s2_L8_cp_stress", "ρ_r = 1, c_p,r = 0.5")) if n in runs]
+                if split:
+                    line += " One ratio at a time (μ_r = κ_r = 0.5): " + "; ".join(
+                        f"{tag}: {stokes_u(runs[n])[0]:.4f} ({pct(n)})" for n, tag in split) + "."
+                out.append(line)
         elif "s2_L12_r1_stress" in runs:
             cost = runs["s2_L12_r1_stress"]["wall_time_s"] * (18 / 12) ** 4 * 0.4 / 3600
             out.append(head + f": **not run yet** (about {cost:.1f} hours of one core here, from the 12R run: "
