@@ -360,7 +360,7 @@ def layer_section():
             f"(`{q['command']}`, revision {(q['git_revision'] or '?')[:7]}{' with changes' if q['git_dirty'] else ''}).", "",
             "| measure | value |", "|---|---|",
             f"| wall time per step | {q['s_per_step']:.2f} s |",
-            f"| wall time per particle-step (all ranks' cores together: × {q['ranks']}) | {q['us_per_particle_step']:.2f} µs |",
+            f"| wall time per particle-step (core time: {q['ranks']} times this) | {q['us_per_particle_step']:.2f} µs |",
             f"| peak resident memory per rank | " + ", ".join(f"{r / gb:.2f} GB" for r in q["maxrss_per_rank_bytes"])
             + f" (`mpsph check`: {q['check_estimate_per_rank_bytes'] / gb:.2f} GB) |",
             f"| memory per particle | {q['memory_per_particle_bytes']:.0f} bytes |",
