@@ -22,7 +22,8 @@ VENV        := .venv
 PY          := $(VENV)/bin/python
 PIP         := $(PY) -m pip --disable-pip-version-check
 PYTEST_ARGS ?=
-# pytest-xdist workers of `make test` (each one numba thread; tests/conftest.py); 0 = in one process
+# pytest-xdist workers of `make test` (each one numba thread; tests/conftest.py), tests handed out as
+# workers free up (worksteal: the long oscillation test does not hold back a module); 0 = in one process
 TEST_WORKERS ?= 2
 ARGS        ?=
 # Optional launcher for `make run`, e.g. LAUNCH="mpirun -n 4".
@@ -129,7 +130,7 @@ run: venv
 	$(PY) -m mpsph.compare runs/cavity2d/summary.json
 
 test: venv
-	$(PY) -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadscope) $(PYTEST_ARGS)
+	$(PY) -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist worksteal) $(PYTEST_ARGS)
 
 test-quick: venv
 	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
