@@ -40,6 +40,11 @@ def run_case(runs, kept, name, case, sets, threads=1, log_every=2000):
     return r.returncode
 
 
+def failed_runs(kept, prefix):
+    """The runs starting with `prefix` that run_case kept as failed: name -> their error line."""
+    return {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(kept.glob(f"{prefix}*.failed.txt"))}
+
+
 def main(doc, campaign, kept, one, write_report):
     """The campaign's command line: run the runs of `campaign` (name -> (group, ...)) that --only
     names and that have no kept summary (all of them with --force), `one(name, threads)` each,

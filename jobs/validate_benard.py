@@ -21,7 +21,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from campaigns import main, run_case
+from campaigns import failed_runs, main, run_case
 from mpsph.particles import FLUID
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -234,7 +234,7 @@ def clever_busse_section(runs):
            "plate's least-squares fit (the spread column is their largest difference, relative). Reference: "
            f"{reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, "
            f"{100 * (math.pi / reference.CLEVER_BUSSE_K - 1):.1f}% above their {reference.CLEVER_BUSSE_K}.", ""]
-    failed = {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(KEPT.glob("cb_*.failed.txt"))}
+    failed = failed_runs(KEPT, "cb_")
     if not rows and not failed:
         return out + ["Not run yet: `jobs/validate_benard.py --only clever-busse`.", ""]
     out += ["| Ra | Clever–Busse | " + " | ".join(f"Nu, resolution {r}" for r in CB_RESOLUTIONS)
@@ -268,7 +268,7 @@ def clever_busse_section(runs):
 def continuity_section(runs):
     """The resolution-20 runs with the continuity density (the case's before the summation one)."""
     rows = [(n, s) for n, s in runs.items() if n.startswith("cbcont_")]
-    failed = {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(KEPT.glob("cbcont_*.failed.txt"))}
+    failed = failed_runs(KEPT, "cbcont_")
     if not rows and not failed:
         return []
     out = ["### Why the density is by summation", "",
@@ -305,7 +305,7 @@ def boxes_section(runs):
         out.append(f"| {n} | {s['Ra']:.0e} | {round(1 / s['dx'])} | {s['particles']} | {s['t_end']:.1f} | {s['steady']} | "
                    f"{s['rolls']} | {s['nu_mean']:.4f} | {s['nu_hot']:.4f} | {s['nu_cold']:.4f} | "
                    f"{s['wall_time_s']:.0f} |")
-    failed = {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(KEPT.glob("box*.failed.txt"))}
+    failed = failed_runs(KEPT, "box")
     if failed:
         out += ["", "Runs that did not complete: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
     out.append("")
