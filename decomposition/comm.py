@@ -1,5 +1,6 @@
 """The MPI communicator and the few collectives the solver needs (exact ones for the dynamics:
 min and max; sums only for diagnostics)."""
+import math
 import os
 
 import numpy as np
@@ -67,7 +68,7 @@ def exact_sum(comm, values):
     exact sum: the same bits however the rows are split among ranks, so a decision taken on it
     (the steady-state stop) does not depend on the rank count.  Non-finite input gives nan."""
     a = np.asarray(values, dtype=np.float64)
-    cols = a.reshape(len(a), -1)
+    cols = a.reshape(a.shape[0], math.prod(a.shape[1:]))     # -1 fails on a rank with no rows
     finite = bool(np.all(np.isfinite(cols)))
     local = _exact_columns(cols) if finite else None
     parts = comm.allgather(local) if comm.Get_size() > 1 else [local]

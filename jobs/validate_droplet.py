@@ -114,6 +114,10 @@ CAMPAIGN = {
         "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.rho=0.5", STRESS]),
     "s2_L8_cp_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
         "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.cp=0.5", STRESS]),
+    # and a drop heavier than the ambient: before the Marangoni stress's split by viscosity the
+    # density ratio moved the drop (kept as s1_*, revision ed10358)
+    "s2_L8_rho2_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
+        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.rho=2.0", STRESS]),
     "s2_L4_r1_dx15_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30", STRESS]),
     "s2_L4_r1_long_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["run.end_time=0.16", STRESS]),
     **{f"m2_r{r}_stress": ("stress", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0", STRESS])
@@ -353,7 +357,9 @@ def ratios_label(s):
     r = s["ratios"]
     if len(set(r.values())) == 1:
         return f"{r['mu']:g}"
-    return f"μ, κ {r['mu']:g}; ρ, c_p {r['rho']:g}"
+    if r["rho"] == r["cp"]:
+        return f"μ, κ {r['mu']:g}; ρ, c_p {r['rho']:g}"
+    return f"μ, κ {r['mu']:g}; ρ {r['rho']:g}; c_p {r['cp']:g}"
 
 
 def stokes_boxes():
@@ -373,18 +379,19 @@ def second_method(s, boxes):
 
 
 def stokes_runs(runs):
-    def code(name):
-        if not name.startswith("s0_"):
-            return "this revision"
-        return "483a45c" + (", `numerics.viscosity = \"paper\"`" if name.endswith("_paper") else " (before the fix)")
+    def code(name, s):
+        if name.startswith("s0_"):
+            return "483a45c" + (", `numerics.viscosity = \"paper\"`" if name.endswith("_paper") else " (before the fix)")
+        rev = (s.get("git_revision") or "?")[:7] + (" with changes" if s.get("git_dirty") else "")
+        return rev + (" (before the split)" if name.startswith("s1_") else "")
 
     def variant(name, s):
         L = box_side(s) * s["radius"]
         what = "σ0 / 4 (Ca 0.2304)" if name.endswith("_ca4") else f"to {s['t_end'] / L**2:.2g} L²"
         return what + (", **surface stress**" if name.endswith("_stress") else "")
     boxes, grid_rows = stokes_boxes()
-    rows = sorted(((n, s) for n, s in runs.items() if n.startswith("s2_") or n.startswith("s0_")),
-                  key=lambda q: (q[0].startswith("s0_"), -q[1]["ratios"]["mu"], box_side(q[1])))
+    rows = sorted(((n, s) for n, s in runs.items() if n[:3] in ("s2_", "s1_", "s0_")),
+                  key=lambda q: (q[0][:3] != "s2_", q[0].startswith("s0_"), -q[1]["ratios"]["mu"], box_side(q[1])))
     if not rows:
         return []
 
@@ -426,7 +433,7 @@ def stokes_runs(runs):
         ref = second_method(s, boxes)
         out.append(f"| {box_side(s):.0f} | {ratios_label(s)} | {s['R_over_dx']:.0f} | {variant(n, s)} | {s['particles']} | {s['steps']} | "
                    f"{u:.4f} | {100 * drift:+.1f}% | {u / lim:.3f} | {'' if ref is None else format(ref, '.4f')} | "
-                   f"{'' if ref is None else format(u / ref, '.3f')} | {code(n)} | {s['wall_time_s']:.0f} |")
+                   f"{'' if ref is None else format(u / ref, '.3f')} | {code(n, s)} | {s['wall_time_s']:.0f} |")
 
     def pct(name):
         s = runs.get(name)
@@ -473,20 +480,7 @@ def stokes_runs(runs):
                        f"{lim:.4f} (target 3%: {'met' if abs(u / lim - 1) < 0.03 else 'not met'}), "
                        f"{pct('s2_L18_mk_stress')} from the second method for that box "
                        f"({mk['wall_time_s'] / 3600:.1f} hours with {mk['threads']} thread(s)).")
-            if "s2_L8_mk_stress" in runs and "s2_L8_stress" in runs:
-                a, b = stokes_u(runs["s2_L8_mk_stress"])[0], stokes_u(runs["s2_L8_stress"])[0]
-                line = (f"  Why: in the 8R box the same ratios (ρ_r = c_p,r = 1) give {a:.4f}, {pct('s2_L8_mk_stress')} from "
-                        f"the second method, where every ratio 0.5 gives {b:.4f}, {pct('s2_L8_stress')}. The density and "
-                        "heat-capacity ratios do not enter the Stokes limit (the flow is steady and inertia-free, the "
-                        f"temperature steady), yet they change mpsph's drop by {100 * (a / b - 1):+.1f}%: an error of "
-                        "mpsph's, not found yet, which the 18R run carries; the box itself takes what the second "
-                        "method says.")
-                split = [(n, tag) for n, tag in (("s2_L8_rho_stress", "ρ_r = 0.5, c_p,r = 1"),
-                                                 ("s2_L8_cp_stress", "ρ_r = 1, c_p,r = 0.5")) if n in runs]
-                if split:
-                    line += " One ratio at a time (μ_r = κ_r = 0.5): " + "; ".join(
-                        f"{tag}: {stokes_u(runs[n])[0]:.4f} ({pct(n)})" for n, tag in split) + "."
-                out.append(line)
+            out += split_account(runs, pct)
         elif "s2_L12_r1_stress" in runs:
             cost = runs["s2_L12_r1_stress"]["wall_time_s"] * (18 / 12) ** 4 * 0.4 / 3600
             out.append(head + f": **not run yet** (about {cost:.1f} hours of one core here, from the 12R run: "
@@ -512,6 +506,37 @@ def stokes_runs(runs):
                 f"before it, a ratio of {stokes_u(new)[0] / stokes_u(old_)[0]:.3f} (the missing stress predicts "
                 f"{(2 + 6 * 0.5) / (4 + 4 * 0.5):.3f} unbounded)"
                 + (f", and eq. (3)'s form gave {stokes_u(paper)[0]:.4f}" if paper else "") + "."]
+    return out
+
+
+# the 8R runs at mu_r = kappa_r = 0.5 that vary what the Stokes limit does not contain
+SPLIT_RUNS = (("L8_mk_stress", "ρ_r = c_p,r = 1"), ("L8_rho_stress", "ρ_r = 0.5, c_p,r = 1"),
+              ("L8_cp_stress", "ρ_r = 1, c_p,r = 0.5"), ("L8_rho2_stress", "ρ_r = 2, c_p,r = 1"))
+
+
+def split_account(runs, pct):
+    """The density ratio's effect on the Stokes drop before the Marangoni stress's split by
+    viscosity (s1_*) and after (s2_*), beside every ratio 0.5 (s2_L8_stress)."""
+    if "s2_L8_stress" not in runs:
+        return []
+
+    def listing(prefix):
+        return "; ".join(f"{tag}: {stokes_u(runs[prefix + n])[0]:.4f} ({pct(prefix + n)})"
+                         for n, tag in SPLIT_RUNS if prefix + n in runs)
+    b = stokes_u(runs["s2_L8_stress"])[0]
+    out = [f"  In the 8R box at μ_r = κ_r = 0.5, against every ratio 0.5 ({b:.4f}, {pct('s2_L8_stress')} from the "
+           "second method), the ratios the Stokes limit does not contain (the flow is steady and inertia-free, the "
+           "temperature steady), one at a time:"]
+    if any("s1_" + n in runs for n, _ in SPLIT_RUNS):
+        out.append(f"  - before the split (`s1_*`): {listing('s1_')}. The density ratio moved the drop and the "
+                   "heat capacity did not: the Marangoni stress took eq. 8's density weights, 1/2 on each side "
+                   "at ρ_r = 1, where a tangential force across a step in μ must split by viscosity to carry the "
+                   "sharp interface's shear (docs/model.md §4)"
+                   + (f"; the 18R run then gave {stokes_u(runs['s1_L18_mk_stress'])[0]:.4f} "
+                      f"({100 * (stokes_u(runs['s1_L18_mk_stress'])[0] / stokes_2d(0.5, 0.5) - 1):+.1f}% from the "
+                      f"unbounded limit, {pct('s1_L18_mk_stress')} from the second method)"
+                      if "s1_L18_mk_stress" in runs else "") + ";")
+    out.append(f"  - with the split by viscosity: {listing('s2_')}.")
     return out
 
 

@@ -72,13 +72,14 @@ Parts = namedtuple("Parts", "x v vw wn wd kind tbc Tw T rho p V m phase gc curv"
 Pairs = namedtuple("Pairs", "start nbr near n_near h s r2max")
 # the model's constants: per-phase tables (indexed by the phase label) and the tables of the mean
 # across phases (mu_x[a, b] between phases a and b; kappa_x[a, b] that mean over kappa of phase a,
-# numerics.interface_mean), the body forces, the
+# numerics.interface_mean), the colour gradient's weights colour_x[a, b] and the share of the
+# Marangoni stress per phase (interface_weights), the body forces, the
 # ambient phase's rho0 and P0 (the wall EOS), the background pressure of the momentum equation,
 # the surface tension, the stage constants above and whether the density is the summation one (a
 # test per particle, not per pair); then its form, what the loops compile for: the dimension, the
 # kernel id, the viscosity and curvature forms and the switches (flow, energy, bi-phase), each a
 # `static` value
-Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph mu_x kappa_x gravity buoyancy T_ref rho0 P0 pb "
+Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph mu_x kappa_x colour_x marangoni_ph gravity buoyancy T_ref rho0 P0 pb "
                             "sigma0 sigma_T sharpness ratio_cap threshold summation "
                             "dim kernel visc_form curv_form surf_form flow energy biphase")
 # outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
@@ -109,6 +110,21 @@ def interface_means(values, form):
     return np.nan_to_num(mean), np.nan_to_num(over_a)
 
 
+def interface_weights(case):
+    """The colour gradient's weights colour_x[a, b] = rho0_a / (rho0_a + rho0_b) (eq. 8, at the
+    phases' reference densities: the weights of a pair sum to 1 whatever the compression, and
+    are constants of the phases) and marangoni_ph[a], what the Marangoni stress of a particle
+    of phase a takes of the colour gradient's weight: its viscosity's share mu_a / (mu_a + mu_b)
+    over colour_x[a, b], b the other phase (docs/model.md §4, the split of a tangential force
+    across the interface)."""
+    rho0, mu = np.asarray(case.rho0_ph, dtype=np.float64), np.asarray(case.mu_ph, dtype=np.float64)
+    colour = rho0[:, None] / (rho0[:, None] + rho0[None, :])
+    other = np.arange(len(mu))[::-1]          # two phases: the other one; one phase: itself
+    with np.errstate(divide="ignore", invalid="ignore"):     # a case without flow: mu 0
+        share = np.nan_to_num(mu / (mu + mu[other]), nan=0.5) / colour[np.arange(len(mu)), other]
+    return colour, share
+
+
 def model_of(case):
     """The Model of a case.  The background pressure acts in the momentum equation only without
     the transport velocity (eq. 3); with it, on the particles' transport (mpsph.solver)."""
@@ -118,6 +134,7 @@ def model_of(case):
         kappa_ph=np.asarray(case.kappa_ph), cp_ph=np.asarray(case.cp_ph),
         mu_x=interface_means(case.mu_ph, nm.interface_mean)[0],
         kappa_x=interface_means(case.kappa_ph, nm.interface_mean)[1],
+        colour_x=interface_weights(case)[0], marangoni_ph=interface_weights(case)[1],
         gravity=np.asarray(case.gravity, dtype=np.float64), buoyancy=np.asarray(case.buoyancy, dtype=np.float64),
         T_ref=float(case.T_ref), rho0=float(case.rho0), P0=float(case.P0),
         pb=0.0 if nm.transport else case.P0 * case.background,
@@ -315,14 +332,15 @@ def walls(items, P, L, M, O):
 def interface_at(i, P, L, M):
     """(grad C, grad T) of fluid particle i, three components each (the third 0 in 2D): the
     colour gradient of eq. (8),
-    grad C_i = (1/V_i) sum_{j other phase} (V_i^2 + V_j^2) rho_i / (rho_i + rho_j) grad_i W_ij,
-    pointing into the other phase, and grad T_i = sum_j (T_j - T_i) V_j grad_i W_ij (for the
-    Marangoni stress).  Wall particles count with the phase the walls stage gave them."""
-    x, V, rho, T, phase = P.x, P.V, P.rho, P.T, P.phase
+    grad C_i = (1/V_i) sum_{j other phase} (V_i^2 + V_j^2) rho0_i / (rho0_i + rho0_j) grad_i W_ij,
+    pointing into the other phase (rho0 the phases' reference densities, M.colour_x), and
+    grad T_i = sum_j (T_j - T_i) V_j grad_i W_ij (for the Marangoni stress).  Wall particles
+    count with the phase the walls stage gave them."""
+    x, V, T, phase = P.x, P.V, P.T, P.phase
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
-    Vi, Vi2, rhoi, Ti, phi = V[i], V[i] * V[i], rho[i], T[i], phase[i]
+    Vi, Vi2, Ti, phi = V[i], V[i] * V[i], T[i], phase[i]
     c0 = 0.0
     c1 = 0.0
     c2 = 0.0
@@ -334,7 +352,7 @@ def interface_at(i, P, L, M):
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         fij = dwdq(kid, math.sqrt(rr) * hinv, L.s) * hinv / math.sqrt(rr)
         if phase[j] != phi:
-            f = (Vi2 + V[j] * V[j]) / Vi * rhoi / (rhoi + rho[j]) * fij
+            f = (Vi2 + V[j] * V[j]) / Vi * M.colour_x[phi, phase[j]] * fij
             c0 += f * d0
             c1 += f * d1
             c2 += f * d2
@@ -730,15 +748,18 @@ def rates(items, P, L, M, O):
 
 
 @njit(inline="always", cache=True)
-def surface_stress_dot(i, gc, Ti, sigma0, sigma_T, T_ref, e0, e1, e2, d):
+def surface_stress_dot(i, P, M, e0, e1, e2, d):
     """Pi_i . e for the surface stress Pi = sigma (I - n n)|grad C| of particle i (Lafaurie et al.
     1994; Hu & Adams 2006), sigma = sigma0 + sigma_T (T_i - T_ref): its divergence is the CSF
-    force and the Marangoni stress together, and as a pair sum it conserves momentum pair by pair."""
+    force and the Marangoni stress together, and as a pair sum it conserves momentum pair by pair.
+    The part sigma_T (T_i - T_ref), whose variation along the interface is the Marangoni stress,
+    takes the phase's share of it (M.marangoni_ph); its normal force keeps its total."""
+    gc = P.gc
     c0, c1, c2 = gc[i, 0], gc[i, 1], comp(gc, i, 2, d)
     g2 = c0 * c0 + c1 * c1 + c2 * c2
     if g2 == 0.0:
         return 0.0, 0.0, 0.0
-    w = (sigma0 + sigma_T * (Ti - T_ref)) / math.sqrt(g2)
+    w = (M.sigma0 + M.sigma_T * (P.T[i] - M.T_ref) * M.marangoni_ph[P.phase[i]]) / math.sqrt(g2)
     ce = c0 * e0 + c1 * e1 + c2 * e2
     return w * (g2 * e0 - c0 * ce), w * (g2 * e1 - c1 * ce), w * (g2 * e2 - c2 * ce)
 
@@ -753,7 +774,7 @@ def surface_force(i, P, L, M, O):
     if value(M.surf_form) == SURF_STRESS:
         q0, q1, q2 = surface_stress_force(i, P, L, M)
         return q0 / mi, q1 / mi, q2 / mi
-    return csf(i, P.gc, O.gT, O.curv, P.T[i], mi / P.V[i], M.sigma0, M.sigma_T, M.T_ref, value(M.dim))
+    return csf(i, P, M, O, mi / P.V[i])
 
 
 @njit(inline="always", cache=True)
@@ -764,7 +785,7 @@ def surface_stress_force(i, P, L, M):
     force on i is minus that on j and the interface exerts no net force on the fluid.  A
     separate pass over the neighbours: only the particles within a kernel support of the colour
     band have work in it."""
-    x, V, gc, T, kind = P.x, P.V, P.gc, P.T, P.kind
+    x, V, gc, kind = P.x, P.V, P.gc, P.kind
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
     eps2 = EPS2_OVER_H2 * L.h * L.h
@@ -783,32 +804,35 @@ def surface_stress_force(i, P, L, M):
             w1 += g1
             w2 += g2
             if own:
-                q0, q1, q2 = surface_stress_dot(j, gc, T[j], M.sigma0, M.sigma_T, M.T_ref, g0, g1, g2, d)
+                q0, q1, q2 = surface_stress_dot(j, P, M, g0, g1, g2, d)
                 Vj2 = V[j] * V[j]
                 e0 += Vj2 * q0
                 e1 += Vj2 * q1
                 e2 += Vj2 * q2
     Vi2 = V[i] * V[i]
-    q0, q1, q2 = surface_stress_dot(i, gc, T[i], M.sigma0, M.sigma_T, M.T_ref, w0, w1, w2, d)
+    q0, q1, q2 = surface_stress_dot(i, P, M, w0, w1, w2, d)
     return Vi2 * q0 + e0, Vi2 * q1 + e1, Vi2 * q2 + e2
 
 
 @njit(inline="always", cache=True)
-def csf(i, gc, gT, curv, Ti, rhoi, sigma0, sigma_T, T_ref, d):
+def csf(i, P, M, O, rhoi):
     """The surface force per unit mass on particle i: CSF (eq. 6) with sigma(T) of eq. (11) plus
-    the Marangoni stress (I - n n) sigma_T grad T, both times |grad C_i| / rho_i, rho_i = m_i / V_i."""
+    the Marangoni stress (I - n n) sigma_T grad T, both times |grad C_i| / rho_i, rho_i = m_i / V_i,
+    the Marangoni stress times the phase's share of it (M.marangoni_ph)."""
+    gc, gT, d = P.gc, O.gT, value(M.dim)
+    sigma_T = M.sigma_T
     c0, c1, c2 = gc[i, 0], gc[i, 1], comp(gc, i, 2, d)
     g = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
     if g == 0.0:
         return 0.0, 0.0, 0.0
-    sig = sigma0 + sigma_T * (Ti - T_ref)
-    k = sig * curv[i] / rhoi
+    sig = M.sigma0 + sigma_T * (P.T[i] - M.T_ref)
+    k = sig * O.curv[i] / rhoi
     q0, q1, q2 = k * c0, k * c1, k * c2
     if sigma_T != 0.0:
         n0, n1, n2 = c0 / g, c1 / g, c2 / g
         t0, t1, t2 = gT[i, 0], gT[i, 1], comp(gT, i, 2, d)
         tn = t0 * n0 + t1 * n1 + t2 * n2
-        m = sigma_T * g / rhoi
+        m = sigma_T * g * M.marangoni_ph[P.phase[i]] / rhoi
         q0 += m * (t0 - tn * n0)
         q1 += m * (t1 - tn * n1)
         q2 += m * (t2 - tn * n2)

@@ -42,7 +42,7 @@ def for_case(case):
            Stage("walls", scheme.walls, "walls", ("x", "kind", "T", "p", "rho", "v") + colour,
                  ("p", "v", "T", "rho", "V") + colour, geometric + ("flow", "energy", "biphase"))]
     if case.biphase:
-        out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "phase", "rho", "V", "T", "v"), ("gc",),
+        out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "phase", "V", "T", "v"), ("gc",),
                       geometric + ("energy", "flow", "visc_form")),
                 Stage("curvature", scheme.curvature, "fluid", ("x", "kind", "phase", "V", "gc"), ("curv",),
                       geometric + ("curv_form",))]

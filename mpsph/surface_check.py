@@ -22,7 +22,9 @@ these times its share, the normal force along y as well):
   or area);
 - normal force sigma(T) kappa n: minus the Marangoni force on a closed interface (the total
   force of surface tension on a closed interface vanishes), 0 on the plane (where the total is
-  the Marangoni force).
+  the Marangoni force);
+- the drop's share of the Marangoni force (on the particles of phase 1): mu_1 / (mu_0 + mu_1),
+  the split of a tangential force across a band whose viscosity steps (docs/model.md §4).
 """
 import argparse
 import json
@@ -172,6 +174,9 @@ def compare(case, shape):
     for a drop its band curvature against the exact one."""
     sim, select = build(case, shape)
     got, want = surface_forces(sim, select), exact(case, shape)
+    drop = sim.p.phase[sim.fluid] == 1
+    inside = surface_forces(sim, drop if select is None else drop & select)
+    mu = case.mu_ph
     curvature = band_curvature(sim) / (case.dim - 1) if shape == "circle" else None
     scale = want["marangoni"][1] or 1.0     # the exact Marangoni force along y, signed (sigma_T < 0 usually)
     return {"shape": shape, "R_over_dx": case.radius / case.dx, "ratios": case.model.physics.ratios.model_dump(),
@@ -179,7 +184,8 @@ def compare(case, shape):
             "marangoni": (got["marangoni"] / scale).tolist(), "normal": (got["normal"] / scale).tolist(),
             "total": (got["force"] / scale).tolist(),
             "exact_marangoni": (want["marangoni"] / scale).tolist(), "exact_normal": (want["normal"] / scale).tolist(),
-            "exact_total": ((want["marangoni"] + want["normal"]) / scale).tolist(), "curvature": curvature}
+            "exact_total": ((want["marangoni"] + want["normal"]) / scale).tolist(), "curvature": curvature,
+            "marangoni_share": inside["marangoni"][1] / got["marangoni"][1], "exact_marangoni_share": mu[1] / (mu[0] + mu[1])}
 
 
 def main(argv=None):
@@ -204,7 +210,8 @@ def main(argv=None):
               f"  colour band  {r['colour']:.4f} of its exact integral\n"
               f"  Marangoni    {vec(r['marangoni'])}  exact {vec(r['exact_marangoni'])}\n"
               f"  normal       {vec(r['normal'])}  exact {vec(r['exact_normal'])}\n"
-              f"  total        {vec(r['total'])}  exact {vec(r['exact_total'])}"
+              f"  total        {vec(r['total'])}  exact {vec(r['exact_total'])}\n"
+              f"  drop's share {r['marangoni_share']:.4f} of the Marangoni force  exact {r['exact_marangoni_share']:.4f}"
               + (f"\n  curvature    {r['curvature']:.4f} of (d - 1)/R, the band's mean" if r["curvature"] else ""))
         if a.json:
             with open(a.json, "w") as f:

@@ -34,7 +34,6 @@ DEVICE_BODIES = {
     "scheme.trace_solve2": (scheme.trace_solve2, (float64,) * 8),
     "scheme.trace_solve3": (scheme.trace_solve3, (float64,) * 18),
     "scheme.gradient_factors": (scheme.gradient_factors, (int64, float64, float64, float64, float64)),
-    "scheme.csf": (scheme.csf, (int64, ARRAY2, ARRAY2, float64[:], float64, float64, float64, float64, float64, int64)),
 }
 
 
@@ -60,7 +59,8 @@ DEVICE_BODIES.update(BODIES)
 # the surface force's two forms (the stress form's loop compiles whatever form the model's static names)
 DEVICE_BODIES["scheme.surface_force"] = (scheme.surface_force, (int64, P_T, L_T, M_T, O_T))
 DEVICE_BODIES["scheme.surface_stress_force"] = (scheme.surface_stress_force, (int64, P_T, L_T, M_T))
-DEVICE_BODIES["scheme.surface_stress_dot"] = (scheme.surface_stress_dot, (int64, ARRAY2) + (float64,) * 7 + (int64,))
+DEVICE_BODIES["scheme.surface_stress_dot"] = (scheme.surface_stress_dot, (int64, P_T, M_T) + (float64,) * 3 + (int64,))
+DEVICE_BODIES["scheme.csf"] = (scheme.csf, (int64, P_T, M_T, O_T, float64))
 DEVICE_BODIES["scheme.continuity_term"] = (scheme.continuity_term, (P_T, int64) + (float64,) * 10 + (int64,))
 
 

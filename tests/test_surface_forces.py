@@ -14,6 +14,7 @@ at the start of the drop cases: the lattice, the initial linear temperature T = 
   fell 1-4% short near the walls with a spurious normal force of 0.84 of the Marangoni force,
   and the half drop's normal force was 9.5-17% too large);
 - the totals are the same on 2 ranks as on 1 (exact sums).
+- the split of the Marangoni force between the phases, by their viscosities, in both forms;
 - the surface stress's form (numerics.surface_force = "stress"): no net force on a shaken
   lattice, where CSF's is a few per cent of the Marangoni force, and the flat interface's
   Marangoni force as CSF's.
@@ -45,6 +46,24 @@ def test_flat_interface_colour_and_marangoni_force_per_length(resolution, rho):
     fx, fy = r["marangoni"]
     assert abs(fy - 1.0) < 0.01 and abs(fx) < 1e-6, (fx, fy)
     assert np.all(np.abs(r["normal"]) < 1e-9), r["normal"]
+
+
+@pytest.mark.parametrize("form", ["csf", "stress"])
+@pytest.mark.parametrize("rho,mu", [(1.0, 0.5), (0.5, 0.5), (0.1, 1.0), (1.0, 2.0)])
+def test_flat_interface_splits_the_marangoni_force_by_viscosity(form, rho, mu):
+    """R/dx 10: the drop's particles take mu_1 / (mu_0 + mu_1) of the Marangoni force whatever
+    the density ratio, the total staying 1.0018.  CSF's force is the particle's own: measured
+    exact to 4 digits.  The stress form's is the divergence of the stress of the neighbours, on
+    both sides: measured 1/2 + 0.538 (mu_1 / (mu_0 + mu_1) - 1/2), at every density ratio.
+    Before the split the share was the colour gradient's density weight's, 1/2 at rho_r = 1
+    whatever mu_r, and the Stokes drop at mu_r = 0.5 migrated 5.7% slow at rho_r = 1, 1.1% at
+    rho_r = 0.5 (docs/validation/droplet.md)."""
+    r = _check("droplet2d", "flat", ["geometry.resolution=20", f"physics.ratios.rho={rho}", f"physics.ratios.mu={mu}",
+                                     f"numerics.surface_force={form}"])
+    exact = mu / (1.0 + mu)
+    want = exact if form == "csf" else 0.5 + 0.538 * (exact - 0.5)
+    assert abs(r["marangoni_share"] - want) < 1e-3, (r["marangoni_share"], exact)
+    assert abs(r["marangoni"][1] - 1.0) < 0.01, r["marangoni"]
 
 
 @pytest.mark.parametrize("resolution", [20, 30])            # R/dx 10, 15
@@ -100,10 +119,14 @@ def test_circle_marangoni_force_at_other_density_ratios(rho, within):
 
 @pytest.mark.parametrize("resolution", [30, 60])
 def test_circle_band_curvature_and_net_force_at_equal_densities(resolution):
-    """At the density ratio 1 the band's mean curvature is 1/R to 1% (measured 0.9976, 0.9975 at
-    R/dx 15, 30 with the case's three passes of the curvature average) and the Marangoni and
-    normal forces cancel to 1% of either (measured +0.1%, +0.6%; one pass -0.3%, +0.2%).  At the ratios 0.5 and 0.1 they do not (docs/validation/surface-forces.md, issue 14)."""
-    r = _check("droplet2d", "circle", [f"geometry.resolution={resolution}", "physics.ratios.rho=1.0"])
+    """At the density and viscosity ratios 1 the band's mean curvature is 1/R to 1% (measured
+    0.9976, 0.9975 at R/dx 15, 30 with the case's three passes of the curvature average) and the
+    Marangoni and normal forces cancel to 1% of either (measured +0.3%, +0.6%; one pass -0.3%,
+    +0.2%).  Where the phases' weights differ (the density ratios 0.5 and 0.1, or mu_r = 0.5
+    at rho_r = 1, whose Marangoni stress takes a third on the drop's side: +1.1% at R/dx 15)
+    they do not (docs/validation/surface-forces.md, issue 14)."""
+    r = _check("droplet2d", "circle", [f"geometry.resolution={resolution}", "physics.ratios.rho=1.0",
+                                       "physics.ratios.mu=1.0"])
     assert abs(r["curvature"] - 1.0) < 0.01, r["curvature"]
     assert abs(r["total"][1]) < 0.01, r["total"]
 
