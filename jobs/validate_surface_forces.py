@@ -127,7 +127,9 @@ def report():
               "- It follows the curvature, which falls short as the density ratio falls and does not recover "
               "with resolution: at the density ratio 1 the band's curvature is exact to "
               f"{100 * max(abs(r['curvature'] - 1) for r in runs if lattice('droplet2d', 1.0)(r)):.1f}% and the net "
-              f"force vanishes to {100 * max(abs(r['total'][1]) for r in runs if lattice('droplet2d', 1.0)(r)):.1f}%; "
+              f"force vanishes to {100 * max(abs(r['total'][1]) for r in runs if lattice('droplet2d', 1.0)(r)):.1f}% "
+              "(μ_r is the case's 0.5, so the Marangoni stress takes a third on the drop's side and the band's "
+              "weights are not even: with μ_r = 1 as well, +0.3% at R/dx 15, tests/test_surface_forces.py); "
               "at 0.5 and 0.1 the curvature is "
               + ", ".join(f"{r['curvature']:.3f} (ratio {r['ratios']['rho']:g}, R/dx {r['R_over_dx']:g})"
                           for r in runs if r["case"] == "droplet2d" and r["shape"] == "circle" and not r["perturb"]
