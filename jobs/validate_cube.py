@@ -11,7 +11,7 @@ what is kept to docs/validation/cube.md (+ cube.png).
 """
 from pathlib import Path
 
-from campaigns import main, run_case
+from campaigns import failed_runs, main, run_case
 from mpsph import reference
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,6 +47,9 @@ def report(runs, argv):
            f"references are different numbers ({reference.CUBE_SOURCE}): the whole wall "
            + ", ".join(f"{s} {v}" for s, v in ref["nu_hot"]) + "; z = 1/2 "
            + ", ".join(f"{s} {v}" for s, v in ref["nu_hot_midplane"]) + ".", ""]
+    failed = failed_runs(KEPT, "cube_")
+    if failed:
+        out += ["Runs that did not complete: " + "; ".join(f"`{n}` ({why})" for n, why in failed.items()) + ".", ""]
     if not runs:
         return "\n".join(out + ["Not run yet: `jobs/validate_cube.py`.", ""])
     out += ["| resolution | particles | steps | t | steady | " + " | ".join(f"{label} | against {ref[t][0][0]}"
@@ -66,6 +69,23 @@ def report(runs, argv):
         err = fine[k] / ref[t][0][1] - 1
         out.append(f"- {label}, at the finest resolution ({round(1 / fine['dx'])}): {100 * err:+.2f}% from "
                    f"{ref[t][0][0]}'s {ref[t][0][1]} (target 2%: {'met' if abs(err) < 0.02 else 'not met'}).")
+    if len(rows) >= 2:
+        a, b = rows[-2], rows[-1]
+        ra, rb = round(1 / a["dx"]), round(1 / b["dx"])
+        # Richardson's extrapolation of the two finest at an assumed second order: an estimate
+        # of where the resolutions are heading, not a measurement
+        g = (rb / ra) ** 2 - 1.0
+        est = {k: b[k] + (b[k] - a[k]) / g for k, _, _ in MEASURES}
+        out.append(f"- From resolution {ra} to {rb}: " + "; ".join(
+            f"{label} {a[k]:.4f} → {b[k]:.4f}" for k, label, _ in MEASURES) + ". Extrapolated from these two at an "
+            "assumed second order (an estimate of where the resolutions head, not a result): " + "; ".join(
+            f"{label} {est[k]:.4f} ({100 * (est[k] / ref[t][0][1] - 1):+.1f}% from {ref[t][0][0]})"
+            for k, label, t in MEASURES) + ".")
+        hours = b["wall_time_s"] * b["threads"] / 3600
+        out.append(f"- Cost: resolution {rb} took {b['wall_time_s']:.0f} s on {b['threads']} thread(s) "
+                   f"({b['steps']} steps); the steps grow as the resolution (dt by the sound speed's CFL) and the "
+                   f"particles as its cube, so 30 would take about {hours * (30 / rb) ** 4:.1f} and 40 about "
+                   f"{hours * (40 / rb) ** 4:.1f} core-hours here: for the GPU path (issue 16).")
     plot(rows, ref)
     return "\n".join(out + ["", "![Nu against resolution](cube.png)", ""])
 
