@@ -378,12 +378,16 @@ def second_method(s, boxes):
     return None if q is None else q["extrapolated"]
 
 
+def revision(s):
+    """The code revision a run's summary was made by ("with changes": from a modified tree)."""
+    return (s.get("git_revision") or "?")[:7] + (" with changes" if s.get("git_dirty") else "")
+
+
 def stokes_runs(runs):
     def code(name, s):
         if name.startswith("s0_"):
             return "483a45c" + (", `numerics.viscosity = \"paper\"`" if name.endswith("_paper") else " (before the fix)")
-        rev = (s.get("git_revision") or "?")[:7] + (" with changes" if s.get("git_dirty") else "")
-        return rev + (" (before the split)" if name.startswith("s1_") else "")
+        return revision(s) + (" (before the split)" if name.startswith("s1_") else "")
 
     def variant(name, s):
         L = box_side(s) * s["radius"]
@@ -671,14 +675,14 @@ def report(runs, argv):
               "Units: U_R = |σ_T||∇T|R/μ = 1, times in R/U_R. U* = |v_drop|/U_R, v_drop the mass-weighted mean "
               "velocity of the drop's particles.", "",
               "![U*(t)](droplet.png)", "",
-              "| scene | R/dx | particles | steps | t U_R/R at the end | U* at the end | U* plateau (mean, t U_R/R 1 to 2) | plateau / unbounded Stokes limit | plateau / Ma (2013), 2D | wall s |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "| scene | R/dx | particles | steps | t U_R/R at the end | U* at the end | U* plateau (mean, t U_R/R 1 to 2) | plateau / unbounded Stokes limit | plateau / Ma (2013), 2D | code | wall s |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     ref = ma_2013_plateau()
     for s, lim in [(s, s2) for s in mig2] + [(s, s3) for s in mig3]:
         end, mean = plateau(s)
         vs = f"{mean / ref:.3f}" if s in mig2 else ""
         lines.append(f"| {s['case']} | {s['R_over_dx']:.0f} | {s['particles']} | {s['steps']} | {s['t_end'] / s['radius']:.2f} "
-                     f"| {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {vs} | {s['wall_time_s']:.0f} |")
+                     f"| {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {vs} | {revision(s)} | {s['wall_time_s']:.0f} |")
     if len(mig2) >= 2:
         a, b = plateau(mig2[-2])[1], plateau(mig2[-1])[1]
         verdict = "met" if abs(a - b) / b < 0.03 else "not met"
