@@ -129,12 +129,13 @@ def model_of(case):
     """The Model of a case.  The background pressure acts in the momentum equation only without
     the transport velocity (eq. 3); with it, on the particles' transport (mpsph.solver)."""
     nm = case.model.numerics
+    colour_x, marangoni_ph = interface_weights(case)
     return Model(
         rho0_ph=np.asarray(case.rho0_ph), P0_ph=np.asarray(case.P0_ph), mu_ph=np.asarray(case.mu_ph),
         kappa_ph=np.asarray(case.kappa_ph), cp_ph=np.asarray(case.cp_ph),
         mu_x=interface_means(case.mu_ph, nm.interface_mean)[0],
         kappa_x=interface_means(case.kappa_ph, nm.interface_mean)[1],
-        colour_x=interface_weights(case)[0], marangoni_ph=interface_weights(case)[1],
+        colour_x=colour_x, marangoni_ph=marangoni_ph,
         gravity=np.asarray(case.gravity, dtype=np.float64), buoyancy=np.asarray(case.buoyancy, dtype=np.float64),
         T_ref=float(case.T_ref), rho0=float(case.rho0), P0=float(case.P0),
         pb=0.0 if nm.transport else case.P0 * case.background,
@@ -628,8 +629,8 @@ def rates_at(i, P, L, M, O):
     of a phase scales with its density).  M.pb is the background pressure acting in the momentum
     equation.  Properties are per phase; across phases mu and kappa take the harmonic means of
     eq. (2).  Bi-phase (M.biphase): the surface force (surface_force: by default CSF,
-    (sigma_i curv_i n_i + (I - n_i n_i) sigma_T grad T_i) |grad C_i| V_i / m_i,
-    sigma_i = sigma0 + sigma_T (T_i - T_ref)), the viscous force of the jump in mu, and the sharpness term
+    (sigma_i curv_i n_i + s_i (I - n_i n_i) sigma_T grad T_i) |grad C_i| V_i / m_i, s_i the
+    phase's share of the Marangoni stress (M.marangoni_ph), sigma_i = sigma0 + sigma_T (T_i - T_ref)), the viscous force of the jump in mu, and the sharpness term
     Theta_i = -(sharpness / m_i) sum_{j other phase} (V_i^2 + V_j^2) grad_i W_ij.
 
     M.visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris
