@@ -228,9 +228,13 @@ def one(name, threads=1):
     return run_case(RUNS, KEPT, name, case, sets, threads)
 
 
+# the figures other than run summaries kept beside them
+NOT_RUNS = ("stokes_box", "before_split")
+
+
 def load_all():
-    """The kept run summaries (stokes_box.json, jobs/stokes_box.py's figures, is not one)."""
-    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("*.json")) if p.stem != "stokes_box"}
+    """The kept run summaries (not stokes_box.json, jobs/stokes_box.py's figures, nor before_split.json)."""
+    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("*.json")) if p.stem not in NOT_RUNS}
 
 
 def column(s, name):
@@ -376,6 +380,77 @@ def second_method(s, boxes):
     r = s["ratios"]
     q = boxes.get((r["mu"], round(box_side(s)))) if r["mu"] == r["kappa"] else None
     return None if q is None else q["extrapolated"]
+
+
+def headline(name, s):
+    """(what, value): the figure the report reads off run `name` (a CAMPAIGN row), for the table of
+    what the Marangoni split changed."""
+    group = CAMPAIGN[name][0]
+    if group == "stokes":
+        return "U* (mean, second half)", stokes_u(s)[0]
+    if name.startswith("l2_"):
+        return "dp / (σ/R) − 1", s["dp_error"]
+    if group == "oscillation":
+        ps = periods(s)
+        return ("first period / Lamb's", ps[0] if ps else math.nan) if "static" not in name else \
+            ("max |v|, t > 1", float(column(s, "v_max")[column(s, "t") > 1.0].max()))
+    return "U* plateau (t U_R/R 1 to 2)", plateau(s)[1]
+
+
+# the Marangoni stress's split by viscosity (docs/model.md §4) came with revision 37dc8c6; the
+# rows' figures as kept at the revision before it, ed10358
+BEFORE_SPLIT = KEPT / "before_split.json"
+BEFORE_SPLIT_REVISION = "ed10358"
+
+
+def snapshot_before_split():
+    """Writes BEFORE_SPLIT: each CAMPAIGN row's headline as kept at BEFORE_SPLIT_REVISION (read with
+    `git show`), its revision and wall time.  Made once:
+    .venv/bin/python -c "import sys; sys.path[:0] = ['jobs']; import validate_droplet as v; v.snapshot_before_split()"
+    """
+    import subprocess
+    rows = {}
+    for name in CAMPAIGN:
+        r = subprocess.run(["git", "-C", str(ROOT), "show", f"{BEFORE_SPLIT_REVISION}:{KEPT.relative_to(ROOT)}/{name}.json"],
+                           capture_output=True, text=True)
+        if r.returncode == 0:
+            s = json.loads(r.stdout)
+            what, value = headline(name, s)
+            rows[name] = {"what": what, "value": value, "revision": revision(s), "wall_time_s": s["wall_time_s"]}
+    BEFORE_SPLIT.write_text(json.dumps({"source": f"the summaries kept in {KEPT.relative_to(ROOT)} at revision "
+                                        f"{BEFORE_SPLIT_REVISION}, the last before the split (validate_droplet.snapshot_before_split)",
+                                        "rows": rows}, indent=1, ensure_ascii=False) + "\n")
+
+
+def split_reruns(runs):
+    """The report's table of every row before the split and now: rerun on the split's code or not."""
+    if not BEFORE_SPLIT.exists():
+        return []
+    before = json.loads(BEFORE_SPLIT.read_text())["rows"]
+    out, left = [], []
+    for name, b in before.items():
+        s = runs.get(name)
+        if s is None or revision(s) == b["revision"]:
+            left.append((name, b["wall_time_s"]))
+            continue
+        what, value = headline(name, s)
+        if name.startswith("l2_"):
+            cells = f"{100 * b['value']:+.2f}% | {b['revision']} | {100 * value:+.2f}% | {revision(s)} | " \
+                    f"{100 * (value - b['value']):+.2f} points"
+        else:
+            cells = f"{b['value']:.4f} | {b['revision']} | {value:.4f} | {revision(s)} | {100 * (value / b['value'] - 1):+.2f}%"
+        out.append(f"| {name} | {what} | {cells} |")
+    lines = ["", "### Every row after the Marangoni split", "",
+             "The split (docs/model.md §4) changes the colour gradient's weights in every two-phase run (the "
+             "phases' reference densities instead of the particles' current ones) and, where μ_r ≠ ρ_r, the "
+             "Marangoni stress's share. Each row of this page before the split (its figure as kept at revision "
+             f"{BEFORE_SPLIT_REVISION}, `{BEFORE_SPLIT.relative_to(ROOT)}`) and rerun on the split's code:", "",
+             "| run | figure | before | code | now | code | change |", "|---|---|---|---|---|---|---|", *out]
+    if left:
+        lines += ["", f"Not rerun yet ({len(left)} rows, about {sum(w for _, w in left) / 3600:.1f} hours of one core "
+                  "at their last wall times; the tables above show them as they were): "
+                  + ", ".join(f"{n} ({w:.0f} s)" for n, w in left) + "."]
+    return lines
 
 
 def revision(s):
@@ -664,7 +739,10 @@ def report(runs, argv):
              f"Regenerate: `.venv/bin/python jobs/validate_droplet.py{' ' + ' '.join(argv) if argv else ''}` "
              "(runs what is missing; `--report-only` rebuilds this page from the summaries kept in "
              "`docs/validation/data/droplet/`).", "",
-             f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run.", ""]
+             f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run.", "",
+             "The code columns give the revision each run was made by; \"with changes\": the tree had modified "
+             "tracked files when it started (until 2026-12-17 an edit to the docs or the jobs counted too; since "
+             "then only the package's code, `mpsph/`).", ""]
     mig2 = sorted((s for n, s in runs.items() if n.startswith("m2_") and case_row(n)), key=lambda s: s["R_over_dx"])
     mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_") and case_row(n)), key=lambda s: s["R_over_dx"])
     s2, s3 = stokes_2d(0.5, 0.5), stokes_3d(0.5, 0.5)
@@ -734,6 +812,7 @@ def report(runs, argv):
                   "than CSF here (Re = Ma = 0.72) and not in the Stokes runs at the same ratios (4R box: slower, "
                   "6R: the same) is not found here."]
     lines += migration_before_after(runs, ref)
+    lines += split_reruns(runs) + [""]
     lim, res = check_stokes_2d()
     lines += ["### The 2D Stokes limit", "",
               "A circular drop of radius R, viscosity μ_i = μ_r μ_o and conductivity k_r k_o in an unbounded fluid "

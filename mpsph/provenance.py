@@ -1,5 +1,7 @@
 """What made an output: the mpsph version (from the package metadata, its one source) and, when
-mpsph runs from a git checkout of itself, the revision and whether tracked files differ from it."""
+mpsph runs from a git checkout of itself, the revision and whether the package's tracked files
+differ from it (the code; what else makes a run, the resolved case, is recorded beside it, and an
+edit to the docs or the jobs does not make a run's code modified)."""
 import functools
 import subprocess
 from importlib import metadata
@@ -7,6 +9,7 @@ from pathlib import Path
 
 # the checkout mpsph would be running from: the folder holding the package folder
 SOURCE_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = Path(__file__).resolve().parent.name
 
 
 def version():
@@ -30,7 +33,7 @@ def git_state():
         if top.returncode != 0 or Path(top.stdout.strip()).resolve() != SOURCE_ROOT:
             return None, None
         rev = _git("rev-parse", "HEAD").stdout.strip() or None
-        status = _git("status", "--porcelain", "--untracked-files=no")
+        status = _git("status", "--porcelain", "--untracked-files=no", "--", PACKAGE)
         return rev, (bool(status.stdout.strip()) if status.returncode == 0 else None)
     except (OSError, subprocess.SubprocessError):
         return None, None

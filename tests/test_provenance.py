@@ -42,7 +42,7 @@ def test_summary_fields_and_checkpoints_record_what_made_them(first_run):
     head = _git("rev-parse", "HEAD")
     if head.returncode == 0:      # a git checkout that git will read
         assert s["git_revision"] == head.stdout.strip()
-        assert s["git_dirty"] == bool(_git("status", "--porcelain", "--untracked-files=no").stdout.strip())
+        assert s["git_dirty"] == bool(_git("status", "--porcelain", "--untracked-files=no", "--", "mpsph").stdout.strip())
     assert s["dim"] == 2
     expect = load(ROOT / "cases" / "cavity2d.toml", [a for a in SETS if a != "--set"]).resolved()
     assert s["case_resolved"] == expect
@@ -55,6 +55,27 @@ def test_summary_fields_and_checkpoints_record_what_made_them(first_run):
             assert a["mpsph_version"] == version and int(a["dim"]) == 2, path
             assert a["git_revision"] == (s["git_revision"] or "") and int(a["git_dirty"]) == int(s["git_dirty"])
             assert _resolved_of(a["case_resolved"]) == expect, path
+
+
+def test_only_an_edit_to_the_package_makes_a_run_modified(tmp_path, monkeypatch):
+    """A checkout whose docs are edited still runs its revision's code; one whose package is edited does not."""
+    from mpsph import provenance
+    repo = tmp_path / "checkout"
+    (repo / "mpsph").mkdir(parents=True)
+    (repo / "docs").mkdir()
+    (repo / "mpsph" / "solver.py").write_text("x = 1\n")
+    (repo / "docs" / "notes.md").write_text("notes\n")
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    for args in (["init", "-q"], ["add", "."], ["commit", "-q", "-m", "one"]):
+        subprocess.run(git + args, check=True, capture_output=True)
+    monkeypatch.setattr(provenance, "SOURCE_ROOT", repo.resolve())
+    state = provenance.git_state.__wrapped__
+    assert state()[1] is False
+    (repo / "docs" / "notes.md").write_text("edited\n")
+    assert state()[1] is False
+    (repo / "mpsph" / "solver.py").write_text("x = 2\n")
+    rev, dirty = state()
+    assert dirty is True and len(rev) == 40
 
 
 def test_the_resolved_case_file_reproduces_the_run(first_run, tmp_path):
