@@ -17,11 +17,12 @@ Each stage is a particle body, `<stage>_at(i, P, L, M[, O])`: what particle i ga
 neighbours, the same function for the CPU and (issue 16) the GPU, compiled to PTX by
 tests/test_ptx.py.  Bodies take scalars and arrays only, bundled by name: P the particle arrays
 (`Parts`), L the neighbour lists and the kernel (`Pairs`), M the model's constants (`Model`), O
-the owned-only outputs (`Owned`); they allocate nothing.  The CPU loop of a stage,
-`<stage>(items, P, L, M, O)`, runs the body over `items` (the particles it updates) in
-parallel.  Sums over j run in the neighbour list's canonical order and never use fastmath, so
-they are bitwise reproducible on any rank count.  One definition serves 2D and 3D: vectors are
-carried as three scalars, the third zero in 2D.  The loops compile once per form of the model
+the owned-only outputs (`Owned`); they allocate nothing.  `<stage>_item(k, items, P, L, M, O)`
+stores the body's values for particle items[k]: the one piece that the CPU loop of a stage,
+`<stage>(items, P, L, M, O)`, runs over `items` (the particles it updates) in parallel and
+that a GPU kernel runs in one thread per item.  Sums over j run in the neighbour list's
+canonical order and never use fastmath, so they are bitwise reproducible on any rank count.
+One definition serves 2D and 3D: vectors are carried as three scalars, the third zero in 2D.  The loops compile once per form of the model
 (dimension, kernel, the case's switches: `Model`), with those known at compile time, so that a 2D
 scene does no third-component arithmetic and a single-phase isothermal one carries no interface
 or energy branch.  What each stage reads and writes, and so the halo updates between them, is
@@ -212,16 +213,25 @@ def number_density_at(i, P, L, M):
     return 1.0 / acc, rhoi, eos(rhoi, M.rho0_ph[ph], M.P0_ph[ph]), c
 
 
+# the CPU loops call the items, not inline them: inlined into a prange loop, numba drops their
+# stores through the bundles (p, V, n_near left unwritten), as it does a body's (docs/architecture.md);
+# inlined into a serial loop, as the GPU kernels inline them, every store stays
+@njit(cache=True)
+def number_density_item(k, items, P, L, M, O):
+    """Stage number_density at particle items[k]: the body of its CPU loop and of its GPU kernel."""
+    V, rho, p, n_near = P.V, P.rho, P.p, L.n_near
+    i = items[k]
+    Vi, rhoi, pi, c = number_density_at(i, P, L, M)
+    V[i] = Vi
+    rho[i] = rhoi
+    p[i] = pi
+    n_near[i] = c
+
+
 @njit(parallel=True, cache=True)
 def number_density(items, P, L, M, O):
-    V, rho, p, n_near = P.V, P.rho, P.p, L.n_near
     for k in prange(items.shape[0]):
-        i = items[k]
-        Vi, rhoi, pi, c = number_density_at(i, P, L, M)
-        V[i] = Vi
-        rho[i] = rhoi
-        p[i] = pi
-        n_near[i] = c
+        number_density_item(k, items, P, L, M, O)
 
 
 # -- stage B -------------------------------------------------------------------------------
@@ -309,23 +319,29 @@ def walls_at(i, P, L, M):
     return pi, v0, v1, v2, Ti, rhoi, P.m[i] / rhoi * (rho0 / M.rho0), ph
 
 
-@njit(parallel=True, cache=True)
-def walls(items, P, L, M, O):
+@njit(cache=True)
+def walls_item(k, items, P, L, M, O):
+    """Stage walls at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     p, v, T, rho, V, phase = P.p, P.v, P.T, P.rho, P.V, P.phase
     d = value(M.dim)
+    i = items[k]
+    pi, v0, v1, v2, Ti, rhoi, Vi, ph = walls_at(i, P, L, M)
+    if value(M.biphase):
+        phase[i] = ph
+    p[i] = pi
+    T[i] = Ti
+    rho[i] = rhoi
+    V[i] = Vi
+    v[i, 0] = v0
+    v[i, 1] = v1
+    if d > 2:
+        v[i, 2] = v2
+
+
+@njit(parallel=True, cache=True)
+def walls(items, P, L, M, O):
     for k in prange(items.shape[0]):
-        i = items[k]
-        pi, v0, v1, v2, Ti, rhoi, Vi, ph = walls_at(i, P, L, M)
-        if value(M.biphase):
-            phase[i] = ph
-        p[i] = pi
-        T[i] = Ti
-        rho[i] = rhoi
-        V[i] = Vi
-        v[i, 0] = v0
-        v[i, 1] = v1
-        if d > 2:
-            v[i, 2] = v2
+        walls_item(k, items, P, L, M, O)
 
 
 # -- stage C -------------------------------------------------------------------------------
@@ -406,29 +422,35 @@ def viscous_jump_at(i, P, L, M):
     return (g00 * m0 + g01 * m1 + g02 * m2, g10 * m0 + g11 * m1 + g12 * m2, g20 * m0 + g21 * m1 + g22 * m2)
 
 
-@njit(parallel=True, cache=True)
-def interface(items, P, L, M, O):
+@njit(cache=True)
+def interface_item(k, items, P, L, M, O):
+    """Stage interface at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     gc, gT, vjump = P.gc, O.gT, O.vjump
     d = value(M.dim)
+    i = items[k]
+    c0, c1, c2, t0, t1, t2 = interface_at(i, P, L, M)
+    gc[i, 0] = c0
+    gc[i, 1] = c1
+    gT[i, 0] = t0
+    gT[i, 1] = t1
+    if d > 2:
+        gc[i, 2] = c2
+        gT[i, 2] = t2
+    # mu varies only where a neighbour has the other phase, where grad C does not vanish; eq.
+    # (3)'s central pair form carries the jump's force itself, Hu & Adams' needs it added
+    j0 = j1 = j2 = 0.0
+    if value(M.flow) and value(M.visc_form) == VISC_HU_ADAMS and (c0 != 0.0 or c1 != 0.0 or c2 != 0.0):
+        j0, j1, j2 = viscous_jump_at(i, P, L, M)
+    vjump[i, 0] = j0
+    vjump[i, 1] = j1
+    if d > 2:
+        vjump[i, 2] = j2
+
+
+@njit(parallel=True, cache=True)
+def interface(items, P, L, M, O):
     for k in prange(items.shape[0]):
-        i = items[k]
-        c0, c1, c2, t0, t1, t2 = interface_at(i, P, L, M)
-        gc[i, 0] = c0
-        gc[i, 1] = c1
-        gT[i, 0] = t0
-        gT[i, 1] = t1
-        if d > 2:
-            gc[i, 2] = c2
-            gT[i, 2] = t2
-        # mu varies only where a neighbour has the other phase, where grad C does not vanish; eq.
-        # (3)'s central pair form carries the jump's force itself, Hu & Adams' needs it added
-        j0 = j1 = j2 = 0.0
-        if value(M.flow) and value(M.visc_form) == VISC_HU_ADAMS and (c0 != 0.0 or c1 != 0.0 or c2 != 0.0):
-            j0, j1, j2 = viscous_jump_at(i, P, L, M)
-        vjump[i, 0] = j0
-        vjump[i, 1] = j1
-        if d > 2:
-            vjump[i, 2] = j2
+        interface_item(k, items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -498,12 +520,18 @@ def curvature_at(i, P, L, M):
     return -trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m01, m11, m12, m02, m12, m22)
 
 
+@njit(cache=True)
+def curvature_item(k, items, P, L, M, O):
+    """Stage curvature at particle items[k]: the body of its CPU loop and of its GPU kernel."""
+    curv = P.curv
+    i = items[k]
+    curv[i] = curvature_at(i, P, L, M)
+
+
 @njit(parallel=True, cache=True)
 def curvature(items, P, L, M, O):
-    curv = P.curv
     for k in prange(items.shape[0]):
-        i = items[k]
-        curv[i] = curvature_at(i, P, L, M)
+        curvature_item(k, items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -534,12 +562,18 @@ def smooth_curvature_at(i, P, L, M):
     return num / den
 
 
+@njit(cache=True)
+def smooth_curvature_item(k, items, P, L, M, O):
+    """Stage smooth_curvature at particle items[k]: the body of its CPU loop and of its GPU kernel."""
+    out = O.curv
+    i = items[k]
+    out[i] = smooth_curvature_at(i, P, L, M)
+
+
 @njit(parallel=True, cache=True)
 def smooth_curvature(items, P, L, M, O):
-    out = O.curv
     for k in prange(items.shape[0]):
-        i = items[k]
-        out[i] = smooth_curvature_at(i, P, L, M)
+        smooth_curvature_item(k, items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -611,12 +645,18 @@ def continuity_at(i, P, L, M):
     return P.rho[i] * acc
 
 
+@njit(cache=True)
+def continuity_item(k, items, P, L, M, O):
+    """Stage continuity at particle items[k]: the body of its CPU loop and of its GPU kernel."""
+    drho = O.drho
+    i = items[k]
+    drho[i] = continuity_at(i, P, L, M)
+
+
 @njit(parallel=True, cache=True)
 def continuity(items, P, L, M, O):
-    drho = O.drho
     for k in prange(items.shape[0]):
-        i = items[k]
-        drho[i] = continuity_at(i, P, L, M)
+        continuity_item(k, items, P, L, M, O)
 
 
 # -- stage D -------------------------------------------------------------------------------
@@ -727,25 +767,31 @@ def rates_at(i, P, L, M, O):
     return drhoi, f0, f1, f2, dTi, h0, h1, h2
 
 
-@njit(parallel=True, cache=True)
-def rates(items, P, L, M, O):
+@njit(cache=True)
+def rates_item(k, items, P, L, M, O):
+    """Stage rates at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     drho, dv, dT, dshift = O.drho, O.dv, O.dT, O.dshift
     d = value(M.dim)
     do_flow, do_energy = value(M.flow) > 0, value(M.energy) > 0
+    i = items[k]
+    drhoi, f0, f1, f2, dTi, h0, h1, h2 = rates_at(i, P, L, M, O)
+    if do_flow:
+        drho[i] = drhoi
+        dv[i, 0] = f0
+        dv[i, 1] = f1
+        dshift[i, 0] = h0
+        dshift[i, 1] = h1
+        if d > 2:
+            dv[i, 2] = f2
+            dshift[i, 2] = h2
+    if do_energy:
+        dT[i] = dTi
+
+
+@njit(parallel=True, cache=True)
+def rates(items, P, L, M, O):
     for k in prange(items.shape[0]):
-        i = items[k]
-        drhoi, f0, f1, f2, dTi, h0, h1, h2 = rates_at(i, P, L, M, O)
-        if do_flow:
-            drho[i] = drhoi
-            dv[i, 0] = f0
-            dv[i, 1] = f1
-            dshift[i, 0] = h0
-            dshift[i, 1] = h1
-            if d > 2:
-                dv[i, 2] = f2
-                dshift[i, 2] = h2
-        if do_energy:
-            dT[i] = dTi
+        rates_item(k, items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)

@@ -66,13 +66,13 @@ def _statics_read(fn):
 def test_every_stage_declares_the_statics_its_loop_reads(case_path):
     """A stage's loop is given the model with the statics outside its declared form set to 0
     (scheme.restricted), so one it reads undeclared would silently take the wrong branch: the
-    loop and its particle body may read only the declared ones.  The walls' set shows the scan
+    loop, its item and its particle body may read only the declared ones.  The walls' set shows the scan
     finds what it looks for."""
     found = {}
     for st in stages.for_case(load(case_path("droplet2d"))) + [stages.CONTINUITY]:
         if not hasattr(st.run, "py_func"):     # a Python step between loops (the curvature pass)
             continue
-        body = getattr(scheme, st.run.__name__ + "_at")
-        found[st.name] = _statics_read(st.run) | _statics_read(body)
+        body, item = (getattr(scheme, st.run.__name__ + suffix) for suffix in ("_at", "_item"))
+        found[st.name] = _statics_read(st.run) | _statics_read(item) | _statics_read(body)
         assert found[st.name] <= set(st.form), (st.name, found[st.name], st.form)
     assert found["walls"] == {"dim", "kernel", "flow", "energy", "biphase"}

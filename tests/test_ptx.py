@@ -1,8 +1,7 @@
-"""The CUDA path's guard, without a GPU: the target-neutral functions the stages are built from
-compile as CUDA device functions to PTX for sm_80 and sm_90 (numba.cuda.compile_ptx needs
-numba-cuda, the `cuda` extra that `make test` installs, and no GPU): every stage's particle
-body (`mpsph.scheme.*_at`, with the bundles of arrays and constants the solver binds by name,
-typed from a real Simulation) and the helpers they call.  A body that calls a function with no
+"""The CUDA path's guard, without a GPU: the target-neutral helpers the stages' particle bodies
+are built from compile as CUDA device functions to PTX for sm_80 and sm_90 (numba.cuda.compile_ptx
+needs numba-cuda, the `cuda` extra that `make test` installs, and no GPU); the bodies themselves
+compile inside the stages' kernels (tests/test_cuda_stages.py).  A body that calls a function with no
 CUDA implementation (math.fsum) must not compile: the control shows that the test can fail.
 (An array allocation or a dict fails too, but once numba has compiled for the CPU in the same
 process its error is the missing CUDA driver, which makes no control.)"""
@@ -11,10 +10,7 @@ import math
 import numba
 import pytest
 
-from conftest import CASES
 from mpsph import kernels, scheme, static
-from mpsph.case import load
-from mpsph.solver import Simulation
 
 cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
 from numba import float64, int64  # noqa: E402
@@ -35,38 +31,6 @@ DEVICE_BODIES = {
     "scheme.trace_solve3": (scheme.trace_solve3, (float64,) * 18),
     "scheme.gradient_factors": (scheme.gradient_factors, (int64, float64, float64, float64, float64)),
 }
-
-
-def _bundle_types():
-    """The numba types of the bundles (Parts, Pairs, Model, Owned) the solver passes to the stages
-    of a bi-phase case with energy, where every field is in use."""
-    sim = Simulation(load(CASES / "droplet2d.toml", ["geometry.resolution=16"]))
-    return tuple(numba.typeof(b) for b in sim.bundles())
-
-
-P_T, L_T, M_T, O_T = _bundle_types()
-BODIES = {
-    "scheme.number_density_at": (scheme.number_density_at, (int64, P_T, L_T, M_T)),
-    "scheme.walls_at": (scheme.walls_at, (int64, P_T, L_T, M_T)),
-    "scheme.interface_at": (scheme.interface_at, (int64, P_T, L_T, M_T)),
-    "scheme.viscous_jump_at": (scheme.viscous_jump_at, (int64, P_T, L_T, M_T)),
-    "scheme.curvature_at": (scheme.curvature_at, (int64, P_T, L_T, M_T)),
-    "scheme.smooth_curvature_at": (scheme.smooth_curvature_at, (int64, P_T, L_T, M_T)),
-    "scheme.continuity_at": (scheme.continuity_at, (int64, P_T, L_T, M_T)),
-    "scheme.rates_at": (scheme.rates_at, (int64, P_T, L_T, M_T, O_T)),
-}
-DEVICE_BODIES.update(BODIES)
-# the surface force's two forms (the stress form's loop compiles whatever form the model's static names)
-DEVICE_BODIES["scheme.surface_force"] = (scheme.surface_force, (int64, P_T, L_T, M_T, O_T))
-DEVICE_BODIES["scheme.surface_stress_force"] = (scheme.surface_stress_force, (int64, P_T, L_T, M_T))
-DEVICE_BODIES["scheme.surface_stress_dot"] = (scheme.surface_stress_dot, (int64, P_T, M_T) + (float64,) * 3 + (int64,))
-DEVICE_BODIES["scheme.csf"] = (scheme.csf, (int64, P_T, M_T, O_T, float64))
-DEVICE_BODIES["scheme.continuity_term"] = (scheme.continuity_term, (P_T, int64) + (float64,) * 10 + (int64,))
-
-
-def test_every_stage_body_is_on_the_list():
-    """A stage added to mpsph.scheme without its body here would escape the PTX check."""
-    assert sorted(n for n in dir(scheme) if n.endswith("_at")) == sorted(k.split(".")[1] for k in BODIES)
 
 
 def _ptx(fn, types, cc):

@@ -1,0 +1,70 @@
+"""The stages on a GPU (issue 16, first step): a stage's CUDA kernel runs, in one thread per item,
+the same `scheme.<stage>_item` that its CPU loop runs in a `prange`, so no term of the model has
+a second copy.  numba-cuda compiles the item and the bodies it calls from their Python source
+for the device; under its simulator (NUMBA_ENABLE_CUDASIM=1) the kernel's threads run the
+item's Python source, which calls the CPU-compiled bodies: that is how the tests check the
+launches without a GPU.
+
+The arguments travel as one bundle (`Launch`) of the stage's items and the bundles of
+mpsph.scheme: the simulator passes a tuple's arrays through as they are (a bare array argument
+it would wrap in a simulated device array, which a CPU-compiled item cannot take), and the GPU
+takes a tuple of device arrays as it does a bare one.  Not yet used by the solver: the particle
+arrays, the neighbour build and the integrator still live on the host.
+"""
+import functools
+from collections import namedtuple
+
+import numba
+import numpy as np
+from numba import cuda
+
+from . import scheme
+
+THREADS_PER_BLOCK = 128
+
+Launch = namedtuple("Launch", "items P L M O")
+
+
+def item_of(loop):
+    """The item (scheme.<stage>_item) of a stage's CPU loop (scheme.<stage>)."""
+    return getattr(scheme, loop.__name__ + "_item")
+
+
+def kernel_source(item):
+    """The Python kernel that runs `item` for items 0..n-1 of a Launch bundle, one thread each.
+    The item is compiled from its source as a device function inlined into the kernel (a call
+    the kernel did not inline would need a CUDA driver to compile, so no PTX without a GPU)."""
+    body = cuda.jit(device=True, inline="always")(item.py_func)
+
+    def run(n, B):
+        k = cuda.grid(1)
+        if k < n:
+            body(k, B.items, B.P, B.L, B.M, B.O)
+    return run
+
+
+@functools.cache
+def kernel(item):
+    return cuda.jit(kernel_source(item))
+
+
+def launch(loop, items, P, L, M, O):
+    """Runs the stage whose CPU loop is `loop` over `items` on the device: the bundles hold
+    device arrays (host arrays under the simulator, device_bundle)."""
+    n = items.shape[0]
+    if n:
+        kernel(item_of(loop))[(n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK](
+            n, Launch(items, P, L, M, O))
+
+
+def device_bundle(bundle):
+    """The bundle with its arrays copied to the device (under the simulator, to host copies: the
+    kernels' threads read and write them as a GPU would its own memory)."""
+    move = np.array if numba.config.ENABLE_CUDASIM else cuda.to_device
+    return type(bundle)(*(move(a) if isinstance(a, np.ndarray) else a for a in bundle))
+
+
+def host_arrays(bundle):
+    """The bundle's arrays as host arrays (copied from the device; as they are under the simulator)."""
+    return type(bundle)(*(a if isinstance(a, np.ndarray) or not hasattr(a, "copy_to_host") else a.copy_to_host()
+                          for a in bundle))
