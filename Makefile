@@ -130,7 +130,7 @@ run: venv
 	$(PY) -m mpsph.compare runs/cavity2d/summary.json
 
 test: venv
-	$(PY) -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist worksteal) $(PYTEST_ARGS)
+	$(PY) -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist worksteal) --durations=15 $(PYTEST_ARGS)
 
 test-quick: venv
 	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)

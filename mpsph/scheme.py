@@ -19,7 +19,7 @@ tests/test_ptx.py.  Bodies take scalars and arrays only, bundled by name: P the 
 (`Parts`), L the neighbour lists and the kernel (`Pairs`), M the model's constants (`Model`), O
 the owned-only outputs (`Owned`); they allocate nothing.  `<stage>_item(k, items, P, L, M, O)`
 stores the body's values for particle items[k]: the one piece that the CPU loop of a stage,
-`<stage>(items, P, L, M, O)`, runs over `items` (the particles it updates) in parallel and
+`<stage>(items, P, L, M, O)`, runs over `items` (the particles it updates) in parallel spans and
 that a GPU kernel runs in one thread per item.  Sums over j run in the neighbour list's
 canonical order and never use fastmath, so they are bitwise reproducible on any rank count.
 One definition serves 2D and 3D: vectors are carried as three scalars, the third zero in 2D.  The loops compile once per form of the model
@@ -213,10 +213,23 @@ def number_density_at(i, P, L, M):
     return 1.0 / acc, rhoi, eos(rhoi, M.rho0_ph[ph], M.P0_ph[ph]), c
 
 
-# the CPU loops call the items, not inline them: inlined into a prange loop, numba drops their
-# stores through the bundles (p, V, n_near left unwritten), as it does a body's (docs/architecture.md);
-# inlined into a serial loop, as the GPU kernels inline them, every store stays
-@njit(cache=True)
+# A stage's CPU loop runs its items in spans of SPAN, one serial loop (`<stage>_span`) per
+# prange iteration, the item inlined into it, as the GPU kernels inline it too.  Inlined into the
+# prange loop itself, numba drops an item's stores through the bundles (p, V, n_near left
+# unwritten), as it does a body's (docs/architecture.md); called per particle, the bundles passed
+# each time made the run 2.4 times slower.  The spans compile without numba's reference counting
+# (`_nrt=False`: they allocate nothing), whose increments and decrements of every array taken
+# from a bundle, per item, made the run 1.3 times slower (the prange loops prune them).
+SPAN = 64
+
+
+@njit(inline="always", cache=True)
+def spans(items):
+    """The number of spans of SPAN that cover `items`."""
+    return (items.shape[0] + SPAN - 1) // SPAN
+
+
+@njit(inline="always", cache=True)
 def number_density_item(k, items, P, L, M, O):
     """Stage number_density at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     V, rho, p, n_near = P.V, P.rho, P.p, L.n_near
@@ -228,10 +241,16 @@ def number_density_item(k, items, P, L, M, O):
     n_near[i] = c
 
 
+@njit(cache=True, _nrt=False)
+def number_density_span(c, items, P, L, M, O):
+    for k in range(SPAN * c, min(SPAN * c + SPAN, items.shape[0])):
+        number_density_item(k, items, P, L, M, O)
+
+
 @njit(parallel=True, cache=True)
 def number_density(items, P, L, M, O):
-    for k in prange(items.shape[0]):
-        number_density_item(k, items, P, L, M, O)
+    for c in prange(spans(items)):
+        number_density_span(c, items, P, L, M, O)
 
 
 # -- stage B -------------------------------------------------------------------------------
@@ -319,7 +338,7 @@ def walls_at(i, P, L, M):
     return pi, v0, v1, v2, Ti, rhoi, P.m[i] / rhoi * (rho0 / M.rho0), ph
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def walls_item(k, items, P, L, M, O):
     """Stage walls at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     p, v, T, rho, V, phase = P.p, P.v, P.T, P.rho, P.V, P.phase
@@ -338,10 +357,16 @@ def walls_item(k, items, P, L, M, O):
         v[i, 2] = v2
 
 
+@njit(cache=True, _nrt=False)
+def walls_span(c, items, P, L, M, O):
+    for k in range(SPAN * c, min(SPAN * c + SPAN, items.shape[0])):
+        walls_item(k, items, P, L, M, O)
+
+
 @njit(parallel=True, cache=True)
 def walls(items, P, L, M, O):
-    for k in prange(items.shape[0]):
-        walls_item(k, items, P, L, M, O)
+    for c in prange(spans(items)):
+        walls_span(c, items, P, L, M, O)
 
 
 # -- stage C -------------------------------------------------------------------------------
@@ -422,7 +447,7 @@ def viscous_jump_at(i, P, L, M):
     return (g00 * m0 + g01 * m1 + g02 * m2, g10 * m0 + g11 * m1 + g12 * m2, g20 * m0 + g21 * m1 + g22 * m2)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def interface_item(k, items, P, L, M, O):
     """Stage interface at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     gc, gT, vjump = P.gc, O.gT, O.vjump
@@ -447,10 +472,16 @@ def interface_item(k, items, P, L, M, O):
         vjump[i, 2] = j2
 
 
+@njit(cache=True, _nrt=False)
+def interface_span(c, items, P, L, M, O):
+    for k in range(SPAN * c, min(SPAN * c + SPAN, items.shape[0])):
+        interface_item(k, items, P, L, M, O)
+
+
 @njit(parallel=True, cache=True)
 def interface(items, P, L, M, O):
-    for k in prange(items.shape[0]):
-        interface_item(k, items, P, L, M, O)
+    for c in prange(spans(items)):
+        interface_span(c, items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -520,7 +551,7 @@ def curvature_at(i, P, L, M):
     return -trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m01, m11, m12, m02, m12, m22)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def curvature_item(k, items, P, L, M, O):
     """Stage curvature at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     curv = P.curv
@@ -528,10 +559,16 @@ def curvature_item(k, items, P, L, M, O):
     curv[i] = curvature_at(i, P, L, M)
 
 
+@njit(cache=True, _nrt=False)
+def curvature_span(c, items, P, L, M, O):
+    for k in range(SPAN * c, min(SPAN * c + SPAN, items.shape[0])):
+        curvature_item(k, items, P, L, M, O)
+
+
 @njit(parallel=True, cache=True)
 def curvature(items, P, L, M, O):
-    for k in prange(items.shape[0]):
-        curvature_item(k, items, P, L, M, O)
+    for c in prange(spans(items)):
+        curvature_span(c, items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -562,7 +599,7 @@ def smooth_curvature_at(i, P, L, M):
     return num / den
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def smooth_curvature_item(k, items, P, L, M, O):
     """Stage smooth_curvature at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     out = O.curv
@@ -570,10 +607,16 @@ def smooth_curvature_item(k, items, P, L, M, O):
     out[i] = smooth_curvature_at(i, P, L, M)
 
 
+@njit(cache=True, _nrt=False)
+def smooth_curvature_span(c, items, P, L, M, O):
+    for k in range(SPAN * c, min(SPAN * c + SPAN, items.shape[0])):
+        smooth_curvature_item(k, items, P, L, M, O)
+
+
 @njit(parallel=True, cache=True)
 def smooth_curvature(items, P, L, M, O):
-    for k in prange(items.shape[0]):
-        smooth_curvature_item(k, items, P, L, M, O)
+    for c in prange(spans(items)):
+        smooth_curvature_span(c, items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -645,7 +688,7 @@ def continuity_at(i, P, L, M):
     return P.rho[i] * acc
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def continuity_item(k, items, P, L, M, O):
     """Stage continuity at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     drho = O.drho
@@ -653,10 +696,16 @@ def continuity_item(k, items, P, L, M, O):
     drho[i] = continuity_at(i, P, L, M)
 
 
+@njit(cache=True, _nrt=False)
+def continuity_span(c, items, P, L, M, O):
+    for k in range(SPAN * c, min(SPAN * c + SPAN, items.shape[0])):
+        continuity_item(k, items, P, L, M, O)
+
+
 @njit(parallel=True, cache=True)
 def continuity(items, P, L, M, O):
-    for k in prange(items.shape[0]):
-        continuity_item(k, items, P, L, M, O)
+    for c in prange(spans(items)):
+        continuity_span(c, items, P, L, M, O)
 
 
 # -- stage D -------------------------------------------------------------------------------
@@ -767,7 +816,7 @@ def rates_at(i, P, L, M, O):
     return drhoi, f0, f1, f2, dTi, h0, h1, h2
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def rates_item(k, items, P, L, M, O):
     """Stage rates at particle items[k]: the body of its CPU loop and of its GPU kernel."""
     drho, dv, dT, dshift = O.drho, O.dv, O.dT, O.dshift
@@ -788,10 +837,16 @@ def rates_item(k, items, P, L, M, O):
         dT[i] = dTi
 
 
+@njit(cache=True, _nrt=False)
+def rates_span(c, items, P, L, M, O):
+    for k in range(SPAN * c, min(SPAN * c + SPAN, items.shape[0])):
+        rates_item(k, items, P, L, M, O)
+
+
 @njit(parallel=True, cache=True)
 def rates(items, P, L, M, O):
-    for k in prange(items.shape[0]):
-        rates_item(k, items, P, L, M, O)
+    for c in prange(spans(items)):
+        rates_span(c, items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
