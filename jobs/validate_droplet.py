@@ -802,15 +802,19 @@ def report(runs, argv):
               + (f" and missed at {resolutions([s for s in mig2 if s not in near])}" if len(near) < len(mig2) else "")
               + "."]
     stress = [runs[f"m2_r{r}_stress"] for r in (20, 30, 40) if f"m2_r{r}_stress" in runs]
+    csf = [next(c for c in mig2 if c["R_over_dx"] == s["R_over_dx"]) for s in stress]
+    closer = [s for s, c in zip(stress, csf) if abs(plateau(s)[1] / ref - 1) < abs(plateau(c)[1] / ref - 1)]
     if stress:
         lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, the Stokes runs below) "
                   "the plateaus are " + ", ".join(
                       f"{plateau(s)[1]:.4f} at R/dx {s['R_over_dx']:.0f} ({100 * (plateau(s)[1] / ref - 1):+.1f}%)"
-                      for s in stress) + " from the reference: further from it than CSF's, and rising with "
-                  "resolution where CSF's settles. The benchmark keeps CSF; its drift with σ0 does not reach the "
+                      for s in stress) + " from the reference, where CSF's, at the same resolutions, are "
+                  + ", ".join(f"{100 * (plateau(c)[1] / ref - 1):+.1f}%" for c in csf)
+                  + f": the stress form is the closer at {resolutions(closer) if closer else 'none of them'}. "
+                  "The benchmark keeps CSF; its drift with σ0 does not reach the "
                   "benchmark over the window (a quarter of σ0, the candidates below). Why the stress form runs faster "
-                  "than CSF here (Re = Ma = 0.72) and not in the Stokes runs at the same ratios (4R box: slower, "
-                  "6R: the same) is not found here."]
+                  "than CSF here (Re = Ma = 0.72) from R/dx 15 and not in the Stokes runs at the same ratios (4R box: "
+                  "slower, 6R: the same) is not found here."]
     lines += migration_before_after(runs, ref)
     lines += split_reruns(runs) + [""]
     lim, res = check_stokes_2d()
