@@ -44,7 +44,7 @@ def _parser():
     c.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a case key, as for run (repeatable)")
     c.add_argument("--ranks", type=int, default=1, metavar="N", help="rank count to size the memory for (default 1)")
-    sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads")
+    sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads, CUDA devices")
     return ap
 
 
@@ -208,11 +208,13 @@ def cmd_info(_args):
     print(provenance.describe(provenance.stamp()))
     print(f"python {platform.python_version()} ({sys.executable})")
     print(f"numpy {numpy.__version__}, numba {numba.__version__}")
+    ranks = 1
     try:
         import mpi4py
         from mpi4py import MPI
         lib = MPI.Get_library_version().strip().splitlines()[0]
-        print(f"mpi4py {mpi4py.__version__}; MPI library: {lib}; ranks in this job: {MPI.COMM_WORLD.size}")
+        ranks = MPI.COMM_WORLD.size
+        print(f"mpi4py {mpi4py.__version__}; MPI library: {lib}; ranks in this job: {ranks}")
     except ImportError as exc:
         print(f"mpi4py: not importable ({exc})")
     try:
@@ -224,6 +226,8 @@ def cmd_info(_args):
     print(f"numba threads: {numba.get_num_threads()} of {numba.config.NUMBA_NUM_THREADS} "
           f"(layer {numba.config.THREADING_LAYER}); cores: {os.cpu_count()}")
     print(f"numba cache: {os.environ.get('NUMBA_CACHE_DIR')}")
+    from . import devices
+    print("\n".join(devices.describe(ranks)))
     return 0
 
 

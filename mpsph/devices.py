@@ -1,0 +1,73 @@
+"""The CUDA devices this process sees (numba-cuda, the `cuda` extra), which of them each rank of a
+node takes (its local rank modulo their number), and whether the MPI library can send device
+buffers itself (CUDA-aware) or they go through the host; `mpsph info` prints them."""
+import shutil
+import subprocess
+
+
+def cuda_devices():
+    """([(id, name, (major, minor), total memory in bytes)], why there are none ("" when some)).
+    Under numba-cuda's simulator (NUMBA_ENABLE_CUDASIM=1) the one simulated device, its memory
+    unbounded."""
+    try:
+        from numba import cuda
+    except ImportError as exc:
+        return [], f"numba-cuda is not installed ({exc}); pip install -e '.[cuda]'"
+    try:
+        if not cuda.is_available():
+            return [], "no CUDA driver or device is visible to numba-cuda"
+        out = []
+        for gpu in cuda.gpus:
+            with gpu:
+                ctx = cuda.current_context()
+                name = getattr(ctx.device, "name", b"simulated (NUMBA_ENABLE_CUDASIM)")
+                out.append((gpu.id, name.decode() if isinstance(name, bytes) else str(name),
+                            tuple(ctx.device.compute_capability), ctx.get_memory_info().total))
+        return out, ""
+    except Exception as exc:            # a driver that is there but fails to start
+        return [], "the CUDA driver failed: " + (str(exc).strip().splitlines() or ["?"])[0]
+
+
+def device_of(local_rank, n_devices):
+    """The device a rank takes: its rank among the ranks of its node, modulo the devices there."""
+    return local_rank % n_devices
+
+
+def cuda_aware_mpi():
+    """Whether Open MPI was built with CUDA support (ompi_info's opal_built_with_cuda_support,
+    or mpi_built_with_cuda_support in older releases); None when that cannot be read."""
+    exe = shutil.which("ompi_info")
+    if exe is None:
+        return None
+    try:
+        r = subprocess.run([exe, "--parsable", "--all"], capture_output=True, text=True, timeout=60,
+                           stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    for line in r.stdout.splitlines():
+        if "built_with_cuda_support:value:" in line:
+            return line.rsplit(":", 1)[1].strip() == "true"
+    return None
+
+
+def describe(ranks):
+    """The lines `mpsph info` prints about the GPUs, for a job of `ranks` ranks on one node."""
+    found, why = cuda_devices()
+    if not found:
+        lines = [f"CUDA devices: none ({why})"]
+    else:
+        lines = [f"CUDA devices: {len(found)}"]
+        lines += [f"  GPU {i}: {name}, compute capability {cc[0]}.{cc[1]}, "
+                  + (f"{total / 2**30:.1f} GiB" if total != float("inf") else "memory unbounded")
+                  for i, name, cc, total in found]
+        shown = max(ranks, len(found))
+        lines.append("  each rank takes GPU (its local rank mod the node's GPUs): "
+                     + ", ".join(f"rank {r} -> GPU {found[device_of(r, len(found))][0]}" for r in range(min(shown, 8)))
+                     + (", ..." if shown > 8 else ""))
+    aware = cuda_aware_mpi()
+    lines.append("CUDA-aware MPI: " + {True: "yes (device buffers would go to MPI directly)",
+                                       False: "no (halo and migration buffers would be staged through the host)",
+                                       None: "unknown (no ompi_info)"}[aware])
+    lines.append("the solver runs its stages on the CPU: the GPU kernels (mpsph/cuda_stages.py) are compiled and "
+                 "tested but not yet used by it")
+    return lines
