@@ -1,10 +1,11 @@
 """The stages' GPU kernels (mpsph.cuda_stages), without a GPU: each compiles to PTX for sm_80
 and sm_90 (numba.cuda.compile_ptx, the `cuda` extra), and under numba-cuda's simulator each
 launch leaves every array of its bundles as the stage's CPU loop does, to the bit, over a step
-of a bi-phase case with walls and energy, of a drop at rest in 3D and of a case with the
-kick-drift-kick integrator's continuity stage (the simulator runs the bodies as the CPU compiled
-them, so one surface-force form checks the launches of both); the control, a launch that leaves
-out the last item, differs."""
+of a bi-phase case with walls and energy and of a case with the kick-drift-kick integrator's
+continuity stage (the simulator runs the bodies as the CPU compiled them, so one form of each
+checks the launches of all: a 3D case or the other surface force would compile the CPU loops
+once more, minutes of a CI's two cores, for the same launches); the control, a launch that
+leaves out the last item, differs."""
 import json
 import os
 import subprocess
@@ -65,7 +66,6 @@ def test_stage_kernel_compiles_to_ptx(name, cc):
 
 SIMULATED = {
     "droplet2d": ("droplet2d", ["geometry.resolution=8"]),
-    "laplace3d": ("laplace3d", ["geometry.resolution=8"]),
     "benard2d_periodic": ("benard2d_periodic", ["geometry.resolution=8", "numerics.integrator=kdk",
                                                 "numerics.density=continuity"]),
 }

@@ -41,7 +41,7 @@ def job_env(tmp_path, **extra):
     return env
 
 
-def run(cmd, env, timeout=120):
+def run(cmd, env, timeout=600):     # a hang guard: a cold numba cache on a busy machine compiles for minutes
     return subprocess.run(cmd, cwd=ROOT, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True,
                           timeout=timeout)
 
