@@ -66,5 +66,4 @@ def device_bundle(bundle):
 
 def host_arrays(bundle):
     """The bundle's arrays as host arrays (copied from the device; as they are under the simulator)."""
-    return type(bundle)(*(a if isinstance(a, np.ndarray) or not hasattr(a, "copy_to_host") else a.copy_to_host()
-                          for a in bundle))
+    return type(bundle)(*(a.copy_to_host() if hasattr(a, "copy_to_host") else a for a in bundle))

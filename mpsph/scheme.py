@@ -22,10 +22,10 @@ stores the body's values for particle items[k]: the one piece that the CPU loop 
 `<stage>(items, P, L, M, O)`, runs over `items` (the particles it updates) in parallel spans and
 that a GPU kernel runs in one thread per item.  Sums over j run in the neighbour list's
 canonical order and never use fastmath, so they are bitwise reproducible on any rank count.
-One definition serves 2D and 3D: vectors are carried as three scalars, the third zero in 2D.  The loops compile once per form of the model
-(dimension, kernel, the case's switches: `Model`), with those known at compile time, so that a 2D
-scene does no third-component arithmetic and a single-phase isothermal one carries no interface
-or energy branch.  What each stage reads and writes, and so the halo updates between them, is
+One definition serves 2D and 3D: vectors are carried as three scalars, the third zero in 2D.
+The loops compile once per form of the model (dimension, kernel, the case's switches: `Model`),
+with those known at compile time, so that a 2D scene does no third-component arithmetic and a
+single-phase isothermal one carries no interface or energy branch.  What each stage reads and writes, and so the halo updates between them, is
 declared in mpsph.stages.
 """
 import math
