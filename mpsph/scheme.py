@@ -219,7 +219,9 @@ def number_density_at(i, P, L, M):
 # unwritten), as it does a body's (docs/architecture.md); called per particle, the bundles passed
 # each time made the run 2.4 times slower.  The spans compile without numba's reference counting
 # (`_nrt=False`: they allocate nothing), whose increments and decrements of every array taken
-# from a bundle, per item, made the run 1.3 times slower (the prange loops prune them).
+# from a bundle, per item, made the run 1.3 times slower (the prange loops prune them).  The span
+# index is cast to int64: numba types a prange index as int64 before the loop becomes parallel
+# and as uint64 after, and would compile every span for both.
 SPAN = 64
 
 
@@ -250,7 +252,7 @@ def number_density_span(c, items, P, L, M, O):
 @njit(parallel=True, cache=True)
 def number_density(items, P, L, M, O):
     for c in prange(spans(items)):
-        number_density_span(c, items, P, L, M, O)
+        number_density_span(np.int64(c), items, P, L, M, O)
 
 
 # -- stage B -------------------------------------------------------------------------------
@@ -366,7 +368,7 @@ def walls_span(c, items, P, L, M, O):
 @njit(parallel=True, cache=True)
 def walls(items, P, L, M, O):
     for c in prange(spans(items)):
-        walls_span(c, items, P, L, M, O)
+        walls_span(np.int64(c), items, P, L, M, O)
 
 
 # -- stage C -------------------------------------------------------------------------------
@@ -481,7 +483,7 @@ def interface_span(c, items, P, L, M, O):
 @njit(parallel=True, cache=True)
 def interface(items, P, L, M, O):
     for c in prange(spans(items)):
-        interface_span(c, items, P, L, M, O)
+        interface_span(np.int64(c), items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -568,7 +570,7 @@ def curvature_span(c, items, P, L, M, O):
 @njit(parallel=True, cache=True)
 def curvature(items, P, L, M, O):
     for c in prange(spans(items)):
-        curvature_span(c, items, P, L, M, O)
+        curvature_span(np.int64(c), items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -616,7 +618,7 @@ def smooth_curvature_span(c, items, P, L, M, O):
 @njit(parallel=True, cache=True)
 def smooth_curvature(items, P, L, M, O):
     for c in prange(spans(items)):
-        smooth_curvature_span(c, items, P, L, M, O)
+        smooth_curvature_span(np.int64(c), items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)
@@ -705,7 +707,7 @@ def continuity_span(c, items, P, L, M, O):
 @njit(parallel=True, cache=True)
 def continuity(items, P, L, M, O):
     for c in prange(spans(items)):
-        continuity_span(c, items, P, L, M, O)
+        continuity_span(np.int64(c), items, P, L, M, O)
 
 
 # -- stage D -------------------------------------------------------------------------------
@@ -846,7 +848,7 @@ def rates_span(c, items, P, L, M, O):
 @njit(parallel=True, cache=True)
 def rates(items, P, L, M, O):
     for c in prange(spans(items)):
-        rates_span(c, items, P, L, M, O)
+        rates_span(np.int64(c), items, P, L, M, O)
 
 
 @njit(inline="always", cache=True)

@@ -76,3 +76,14 @@ def test_every_stage_declares_the_statics_its_loop_reads(case_path):
         found[st.name] = _statics_read(st.run) | _statics_read(item) | _statics_read(body)
         assert found[st.name] <= set(st.form), (st.name, found[st.name], st.form)
     assert found["walls"] == {"dim", "kernel", "flow", "energy", "biphase"}
+
+
+def test_each_span_compiles_once_per_form():
+    """numba types a prange index as int64 before the loop becomes parallel and as uint64 after:
+    a span called with it would compile twice per form (the heaviest compile of a stage).  The
+    loops cast it; a parallel loop compiled afresh asks its span for int64 alone."""
+    sim = Simulation(load(CASES / "tgv2d.toml", ["geometry.resolution=12"]))
+    P, L, M, O = sim.bundles()
+    M = scheme.restricted(M, stages.for_case(sim.case)[0].form)
+    numba.njit(parallel=True)(scheme.number_density.py_func)(sim.fluid, P, L, M, O)
+    assert {sig[0] for sig in scheme.number_density_span.signatures} == {numba.int64}
