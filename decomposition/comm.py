@@ -89,10 +89,19 @@ def allgather_rows(comm, gid, *arrays):
     return (gid[order],) + tuple(a[order] for a in arrays)
 
 
+def _node(comm):
+    from mpi4py import MPI
+    return comm.Split_type(MPI.COMM_TYPE_SHARED)
+
+
 def local_ranks(comm):
     """Ranks of this job on this node."""
-    from mpi4py import MPI
-    return comm.Split_type(MPI.COMM_TYPE_SHARED).Get_size() if comm.Get_size() > 1 else 1
+    return _node(comm).Get_size() if comm.Get_size() > 1 else 1
+
+
+def local_rank(comm):
+    """This rank's rank among the ranks of its node."""
+    return _node(comm).Get_rank() if comm.Get_size() > 1 else 0
 
 
 def default_threads(comm):

@@ -150,6 +150,9 @@ class Numerics(_Strict):
                            "divergence of the surface stress sigma (I - n n)|grad C| as a pair sum (momentum-conserving)")
     curvature_passes: int = Field(1, ge=1, le=8, description="passes of the curvature average over the interface particles (each reaches a kernel support further along it; fewer spurious currents, a wider filter)")
     sharpness: float = Field(0.0, ge=0.0, le=1.0, description="interface sharpness pressure epsilon of Theta between phases, in units of P0 (0 = off)")
+    backend: Literal["cpu", "cuda"] = Field(
+        "cpu", description="where the stages run: the CPU loops, or their CUDA kernels on this rank's GPU (the `cuda` "
+                           "extra; the same results to rounding: docs/architecture.md); a restart may change it")
 
 
 class Run(_Strict):
@@ -374,7 +377,8 @@ class Case:
 
 
 # sections a restart may change: when and how the run stops, writes and balances
-RESTART_MUTABLE = ("run", "output", "checkpoint", "parallel")
+# what a restart may change: sections, and keys by their dotted names
+RESTART_MUTABLE = ("run", "output", "checkpoint", "parallel", "numerics.backend")
 
 
 def _toml_value(v):
@@ -407,6 +411,8 @@ def restart_mismatch(written: dict, case: "Case"):
     was written for (its validated form) and `case`, both resolved, as 'key: old -> new'; None
     when they agree.  Resolved, a default and its explicit value are the same case."""
     def walk(a, b, path):
+        if path in RESTART_MUTABLE:
+            return None
         if isinstance(a, dict) and isinstance(b, dict):
             for k in sorted(set(a) | set(b)):
                 found = walk(a.get(k), b.get(k), f"{path}.{k}" if path else k)
@@ -418,8 +424,7 @@ def restart_mismatch(written: dict, case: "Case"):
         then = from_dict(written).resolved()
     except CaseError as exc:
         return f"(its case no longer validates: {exc})"
-    strip = lambda d: {k: v for k, v in d.items() if k not in RESTART_MUTABLE}  # noqa: E731
-    return walk(strip(then), strip(case.resolved()), "")
+    return walk(then, case.resolved(), "")
 
 
 def _parse_value(text):

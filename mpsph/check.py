@@ -85,15 +85,36 @@ def per_rank(case, ranks):
     return worst
 
 
+def neighbours_per_particle(case, counts):
+    """Neighbours of an owned particle, fluid and walls averaged by their counts."""
+    wall_share = (counts["wall"] + counts["mirror"]) / sum(counts.values())
+    nf, nw = lattice_neighbours(case)
+    return (1 - wall_share) * nf + wall_share * nw
+
+
+def device_memory(case, ranks, counts):
+    """Estimated bytes on the GPU of the busiest rank with backend 'cuda' (mpsph.backends): the
+    particle arrays the stages take, owned and ghost (scheme.Parts and the rates), the owned-only
+    outputs (grad T, the averaged curvature, the viscous jump), one neighbour list with its
+    within-support part (int32 each), offsets and counts, and the item rows."""
+    return device_bytes(case, counts, *per_rank(case, ranks))
+
+
+def device_bytes(case, counts, own, ghosts):
+    """device_memory for `own` owned and `ghosts` ghost particles."""
+    from . import scheme
+    from .particles import RATES
+    d = case.dim
+    per_own = 8 * (1 + 2 * d) + (4 + 4) * neighbours_per_particle(case, counts) + 8 + 8 + 8
+    return (own + ghosts) * field_bytes(scheme.Parts._fields + RATES, d) + own * per_own
+
+
 def memory(case, ranks, counts):
     """Estimated peak bytes on the busiest rank, by part."""
     from .solver import Simulation
     d = case.dim
     own, ghosts = per_rank(case, ranks)
-    total = sum(counts.values())
-    wall_share = (counts["wall"] + counts["mirror"]) / total
-    nf, nw = lattice_neighbours(case)
-    per_own_nbrs = (1 - wall_share) * nf + wall_share * nw
+    per_own_nbrs = neighbours_per_particle(case, counts)
     cells = int(np.prod(Simulation.partition_grid_of(case).dims))
     return {
         "particles": (own + ghosts) * particle_bytes(d) + own * owned_bytes(d),
@@ -167,6 +188,11 @@ def report(case, ranks=1):
     lines.append(f"on {ranks} rank{'s' if ranks > 1 else ''}: about {_n(own)} owned and {_n(ghosts)} ghost particles "
                  f"on the busiest rank; memory about {_mb(sum(parts.values()))} per rank ("
                  + ", ".join(f"{k} {_mb(v)}" for k, v in parts.items()) + ")")
+    each = device_bytes(case, counts, 1, 0)
+    lines.append(f"on a GPU per rank (backend 'cuda'): about {_mb(device_memory(case, ranks, counts))}; {each:.0f} "
+                 "bytes per particle (ghosts aside), so a GPU of 40 GB holds about "
+                 + " and one of 80 GB about ".join(f"{g * 1024**3 / each / 1e6:.3g} million" for g in (40, 80))
+                 + " of this case's particles")
     interval = case.output_interval
     frames = (int(math.floor(rc.end_time / interval + 1e-9)) + 1) if interval > 0 and rc.end_time else 0
     ff = field_file_bytes(case, counts)

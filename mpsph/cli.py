@@ -27,6 +27,9 @@ def _parser():
                         "(default: runs/<case name>; created with its missing parents)")
     r.add_argument("--threads", type=int, default=None, metavar="N",
                    help="numba threads per rank (default: NUMBA_NUM_THREADS, else the node's cores / its ranks)")
+    r.add_argument("--backend", choices=("cpu", "cuda"), default=None,
+                   help="where the stages run, as --set numerics.backend=...: the CPU loops, or their CUDA kernels on "
+                        "each rank's GPU (its local rank mod the node's GPUs; the `cuda` extra)")
     r.add_argument("--restart", default=None, metavar="latest|PATH",
                    help="continue from a checkpoint: the newest good one in OUT/checkpoints, or a file; "
                         "on any rank count; run.max_steps and run.end_time count from the start of the run")
@@ -83,11 +86,16 @@ def _prepare_out(path):
 
 
 def cmd_run(args):
+    from .backends import BackendError, unavailable
     from .case import CaseError, load
+    sets = args.sets + ([f"numerics.backend={args.backend}"] if args.backend else [])
     try:
-        case = load(args.case, args.sets)
+        case = load(args.case, sets)
     except CaseError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
+    problem = unavailable(case.model.numerics.backend)
+    if problem:
+        return _fail(problem, EXIT_BAD_INPUT)
     if args.threads is not None and args.threads < 1:
         return _fail(f"--threads: must be >= 1, got {args.threads}", EXIT_BAD_INPUT)
     from mpi4py import MPI
@@ -131,6 +139,8 @@ def cmd_run(args):
                 resume_command=again)
     except Unstable as exc:
         return _fail(f"run unstable: {exc}", EXIT_UNSTABLE)
+    except BackendError as exc:        # every rank meets it (backends.CUDA._check_memory)
+        return _fail(str(exc), EXIT_BAD_INPUT)
     if not _root():
         return 0
     if s["stopped_by"]:

@@ -8,8 +8,8 @@ launches without a GPU.
 The arguments travel as one bundle (`Launch`) of the stage's items and the bundles of
 mpsph.scheme: the simulator passes a tuple's arrays through as they are (a bare array argument
 it would wrap in a simulated device array, which a CPU-compiled item cannot take), and the GPU
-takes a tuple of device arrays as it does a bare one.  Not yet used by the solver: the particle
-arrays, the neighbour build and the integrator still live on the host.
+takes a tuple of device arrays as it does a bare one.  The solver's CUDA backend
+(mpsph.backends) launches them; the neighbour build and the integrator still run on the host.
 """
 import functools
 from collections import namedtuple
@@ -57,11 +57,37 @@ def launch(loop, items, P, L, M, O):
             n, Launch(items, P, L, M, O))
 
 
+def select(gpu):
+    """Make GPU `gpu` this process's device (under the simulator there is one)."""
+    if not numba.config.ENABLE_CUDASIM:
+        cuda.select_device(gpu)
+
+
+def to_device(a):
+    """A device copy of host array `a` (under the simulator, a host copy: the kernels' threads read
+    and write it as a GPU would its own memory)."""
+    return np.array(a) if numba.config.ENABLE_CUDASIM else cuda.to_device(a)
+
+
+def upload(dev, a):
+    """Host array `a` into its device copy."""
+    if numba.config.ENABLE_CUDASIM:
+        np.copyto(dev, a)
+    else:
+        dev.copy_to_device(a)
+
+
+def download(dev, a):
+    """A device copy back into its host array `a`."""
+    if numba.config.ENABLE_CUDASIM:
+        np.copyto(a, dev)
+    else:
+        dev.copy_to_host(a)
+
+
 def device_bundle(bundle):
-    """The bundle with its arrays copied to the device (under the simulator, to host copies: the
-    kernels' threads read and write them as a GPU would its own memory)."""
-    move = np.array if numba.config.ENABLE_CUDASIM else cuda.to_device
-    return type(bundle)(*(move(a) if isinstance(a, np.ndarray) else a for a in bundle))
+    """The bundle with its arrays copied to the device."""
+    return type(bundle)(*(to_device(a) if isinstance(a, np.ndarray) else a for a in bundle))
 
 
 def host_arrays(bundle):

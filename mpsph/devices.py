@@ -68,6 +68,6 @@ def describe(ranks):
     lines.append("CUDA-aware MPI: " + {True: "yes (device buffers would go to MPI directly)",
                                        False: "no (halo and migration buffers would be staged through the host)",
                                        None: "unknown (no ompi_info)"}[aware])
-    lines.append("the solver runs its stages on the CPU: the GPU kernels (mpsph/cuda_stages.py) are compiled and "
-                 "tested but not yet used by it")
+    lines.append("backend 'cuda' (--backend cuda) runs the stages on the GPU; the neighbour build, the integrator "
+                 "and the halo stay on the host")
     return lines

@@ -54,7 +54,7 @@ def find_checkpoint(case, spec, out_dir, comm, warn=print):
         if bad:
             raise checkpoint.CheckpointError(
                 f"checkpoint {path} was written for another case ({bad}); a restart may change only "
-                f"the sections {', '.join(RESTART_MUTABLE)}")
+                f"{', '.join(RESTART_MUTABLE)}")
         if head["version"] != __version__ and comm.Get_rank() == 0:
             warn(f"mpsph: warning: checkpoint {path} was written by mpsph {head['version']}, this is "
                  f"{__version__}: the continuation may differ in the last bits from an unbroken run")

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from . import geometry, integrator, neighbours, scheme, stability, stages, timestep
+from . import backends, geometry, integrator, neighbours, scheme, stability, stages, timestep
 from .kernels import sigma
 from .particles import FLUID
 from mpsph.decomposition import comm as mpi
@@ -94,6 +94,7 @@ class Simulation:
         self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
         self.continuity_model = scheme.restricted(self.model, stages.CONTINUITY.form)
         self.integrator = integrator.INTEGRATORS[nm.integrator]()
+        self.backend = backends.make(nm.backend, self.comm)   # where the stages run
         self.have_rates = False        # the particles carry the rates of an evaluation of this run
         self.derived_current = False   # the derived fields and every ghost are those of the state held
         self.volumes_current = False   # V and the ghosts' V are those of the positions held
@@ -199,6 +200,7 @@ class Simulation:
         and the ghosts are out of date."""
         self.derived_current = False
         self.volumes_current = self.volumes_current and not moved
+        self.backend.changed(stages.STATE)
 
     def _run(self, derived_only):
         """The stages in order, each after the halo updates its declarations call for.  The
@@ -215,10 +217,10 @@ class Simulation:
             todo = zip(self.stages, self.halo_plan)
         for st, update in todo:
             if update:
-                self.halo.update(self.p, update)
+                self._update_ghosts(update)
             if derived_only and not st.derived:
                 break
-            st.run(items[st.items], P, L, self.stage_models[st.form], O)
+            self.backend.run(st, items[st.items], P, L, self.stage_models[st.form], O)
         self.derived_current = self.volumes_current = True
         self.have_rates = self.have_rates or not derived_only
 
@@ -237,11 +239,16 @@ class Simulation:
         the particles have not moved since, and only the velocity's ghosts are updated; after a
         rebuild the derived fields are computed again first."""
         if self.volumes_current:
-            self.halo.update(self.p, ("v",))
+            self._update_ghosts(("v",))
         else:                   # then the derived fields are out of date too (see _run, rebuild)
             self.refresh()
         P, L, _, O = self.bundles()
-        stages.CONTINUITY.run(self.fluid, P, L, self.continuity_model, O)
+        self.backend.run(stages.CONTINUITY, self.fluid, P, L, self.continuity_model, O)
+
+    def _update_ghosts(self, fields):
+        """The ghosts' `fields` from their owners (and so new on the host, for the backend)."""
+        self.halo.update(self.p, fields)
+        self.backend.changed(fields)
 
     # -- time step ---------------------------------------------------------------
     def time_step(self):

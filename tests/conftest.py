@@ -2,6 +2,8 @@ import os
 import sys
 from pathlib import Path
 
+import h5py
+import numpy as np
 import pytest
 
 # pytest-xdist's workers (`make test` runs two): one numba thread each, so that they share the
@@ -78,3 +80,21 @@ def mpirun(n, args, timeout=300, env=None):
 def mpsph(n, args, timeout=300, env=None):
     """`mpsph ARGS` on n ranks (0: one process without mpirun)."""
     return mpirun(n, ["-m", "mpsph.cli", *args], timeout=timeout, env=env)
+
+
+def final_state(out):
+    """Every particle field of the newest checkpoint in out, rows in global-id order (plain h5py)."""
+    paths = sorted((out / "checkpoints").glob("ckpt_*.h5"))
+    with h5py.File(paths[-1], "r") as f:
+        g = f["particles"]
+        order = np.argsort(g["gid"][:])
+        return {k: g[k][:][order] for k in g}, float(f.attrs["time"]), int(f.attrs["step"])
+
+
+def first_difference(a, b):
+    """(field, global id) of the first difference between two final_state dicts; None if none."""
+    for name in a:
+        bad = np.flatnonzero(np.any((a[name] != b[name]).reshape(len(a[name]), -1), axis=1))
+        if bad.size:
+            return name, int(a["gid"][bad[0]])
+    return None

@@ -1,6 +1,6 @@
 """`mpsph check`: the particle counts are those of the lattice a run builds, the step count is
-the one a run takes where dt is known in advance, and the memory estimate is near what the
-solver allocates."""
+the one a run takes where dt is known in advance, and the memory estimates are near what the
+solver allocates and what the CUDA backend copies to the GPU."""
 import tracemalloc
 
 import numpy as np
@@ -65,6 +65,18 @@ def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
     assert own == pytest.approx(sim.p.n_own)
     assert ghosts == pytest.approx(sim.p.n_ghost, rel=0.15)
     assert sum(parts.values()) == pytest.approx(peak, rel=0.25)
+
+
+@pytest.mark.parametrize("name,sets", [("cavity3d", ["geometry.resolution=24"]), ("droplet2d", [])])
+def test_gpu_memory_estimate_within_8_percent_of_the_backends_arrays(name, sets):
+    """check.device_memory against the arrays the CUDA backend copies to the GPU (every array of
+    the stages' bundles and their item rows, mpsph.backends), on one rank; the estimate counts
+    every owned particle as deep inside the box, so it is high by the boundary's share."""
+    case = load(CASES / f"{name}.toml", sets)
+    sim = Simulation(case)
+    P, L, _, O = sim.bundles()
+    held = sum(a.nbytes for b in (P, L, O) for a in b if hasattr(a, "nbytes")) + sim.fluid.nbytes + sim.walls.nbytes
+    assert check.device_memory(case, 1, geometry.kind_counts(case)) == pytest.approx(held, rel=0.08)
 
 
 def test_ghosts_of_a_split_box_are_a_neighbour_radius_deep():

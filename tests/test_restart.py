@@ -3,29 +3,9 @@ rank count, and any other: docs/model.md §7), its output series continues, and 
 checkpoint of another case."""
 import json
 
-import h5py
-import numpy as np
 import pytest
 
-from conftest import mpsph
-
-
-def final_state(out):
-    """Every particle field of the newest checkpoint in out, rows in global-id order (plain h5py)."""
-    paths = sorted((out / "checkpoints").glob("ckpt_*.h5"))
-    with h5py.File(paths[-1], "r") as f:
-        g = f["particles"]
-        order = np.argsort(g["gid"][:])
-        return {k: g[k][:][order] for k in g}, float(f.attrs["time"]), int(f.attrs["step"])
-
-
-def first_difference(a, b):
-    for name in a:
-        bad = np.flatnonzero(np.any((a[name] != b[name]).reshape(len(a[name]), -1), axis=1))
-        if bad.size:
-            return name, int(a["gid"][bad[0]])
-    return None
-
+from conftest import final_state, first_difference, mpsph
 
 SCENES = {  # case, extra settings, steps straight, ranks before and after the restart
     "cavity2d": ("cavity2d", ["geometry.resolution=20"], 200),

@@ -1,0 +1,101 @@
+"""The CUDA backend (numerics.backend = "cuda", mpsph.backends) without a GPU: under numba-cuda's
+simulator its kernels' threads run the stages' items on device copies of the arrays, so a run on
+it must be bitwise the CPU backend's run, in every scene, at every step (the issue asks 1e-12
+relative); a 2-rank run bitwise the 1-rank one; a restart may move a run from one backend to the
+other.  The control, a backend never told what the host wrote, differs.  Without a device the
+backend is refused with a one-line error, and a run too large for its GPU names its size."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import CASES, ROOT, final_state, first_difference, mpsph
+
+pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
+
+SIM = dict(NUMBA_ENABLE_CUDASIM="1")
+
+# every scene, tiny: a few hundred particles (the 3D cavity a few thousand), a few steps; midpoint and
+# kdk; the forms are those other tests compile, so that this one finds them in numba's cache
+SCENES = [
+    ("droplet2d", 3, ["geometry.resolution=8"]),                      # drop: two phases, walls, energy
+    ("benard2d_periodic", 3, ["geometry.resolution=8", "numerics.integrator=kdk"]),   # continuity pass
+    ("cavity3d", 1, ["geometry.resolution=8"]),
+    ("channel2d", 3, ["geometry.resolution=30"]),
+    ("conduction2d", 3, []),
+    ("hydrostatic2d", 3, ["geometry.resolution=10"]),
+    ("tgv2d", 3, ["geometry.resolution=12", "numerics.density=summation"]),
+    # the neighbours' surface stress (the colour gradient's ghosts) and a host step between stages
+    ("laplace2d", 2, ["geometry.resolution=8", "numerics.surface_force=stress", "numerics.curvature_passes=2"]),
+]
+
+
+def _driver(cases, *extra):
+    spec = json.dumps([[str(CASES / f"{c}.toml"), steps, sets] for c, steps, sets in cases])
+    r = subprocess.run([sys.executable, str(ROOT / "tests" / "backend_driver.py"), spec, *extra],
+                       env=dict(os.environ, **SIM), cwd=ROOT, stdin=subprocess.DEVNULL,
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_the_cuda_backend_is_the_cpu_backend_in_every_scene():
+    report = _driver(SCENES)
+    assert len(report) == len(SCENES)
+    for case, sets, entry in report:
+        assert entry["backends"] == ["cpu", "cuda"]
+        assert max(entry["worst"].values()) <= 1e-12 and entry["first"] is None, (case, sets, entry)
+
+
+def test_a_backend_not_told_what_the_host_wrote_differs():
+    (_, _, entry), = _driver(SCENES[:1], "--stale")
+    assert entry["first"] is not None and max(entry["worst"].values()) > 1e-3
+
+
+def _run(n, out, steps, *extra, env=SIM):
+    args = ["run", str(CASES / "droplet2d.toml"), "--out", str(out), "--quiet", "--set", "geometry.resolution=8",
+            "--set", f"run.max_steps={steps}", "--set", "output.interval=0", *extra]
+    r = mpsph(n, args, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return final_state(out)
+
+
+def test_two_simulated_gpu_ranks_are_bitwise_one(tmp_path):
+    one = _run(0, tmp_path / "one", 4, "--backend", "cuda")
+    two = _run(2, tmp_path / "two", 4, "--backend", "cuda")
+    assert one[1:] == two[1:] and first_difference(one[0], two[0]) is None, first_difference(one[0], two[0])
+
+
+def test_a_restart_moves_a_run_between_backends_bitwise(tmp_path):
+    straight = _run(0, tmp_path / "cpu", 4)
+    _run(0, tmp_path / "to_cuda", 2)
+    on_cuda = _run(0, tmp_path / "to_cuda", 4, "--restart", "latest", "--backend", "cuda")
+    _run(0, tmp_path / "to_cpu", 2, "--backend", "cuda")
+    on_cpu = _run(0, tmp_path / "to_cpu", 4, "--restart", "latest", "--backend", "cpu")
+    for moved in (on_cuda, on_cpu):
+        assert moved[1:] == straight[1:] and first_difference(moved[0], straight[0]) is None
+
+
+def test_without_a_device_the_cuda_backend_is_refused(tmp_path):
+    from mpsph import devices
+    if devices.cuda_devices()[0]:
+        pytest.skip("a CUDA device is visible")
+    r = mpsph(0, ["run", str(CASES / "droplet2d.toml"), "--out", str(tmp_path / "o"), "--backend", "cuda"],
+              env={"NUMBA_ENABLE_CUDASIM": None})
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "numerics.backend = 'cuda'" in lines[0], r.stderr
+    assert "use backend 'cpu'" in lines[0] and not (tmp_path / "o").exists()
+
+
+def test_a_run_too_large_for_its_gpu_says_how_large():
+    code = ("from mpsph.case import load\nfrom mpsph.solver import Simulation\n"
+            f"sim = Simulation(load({str(CASES / 'droplet2d.toml')!r}, ['geometry.resolution=8', 'numerics.backend=cuda']))\n"
+            "sim.backend.memory = 2**16\n"
+            "try:\n    sim.step()\nexcept Exception as e:\n    print(type(e).__name__, e)\nelse:\n    print('fits')\n")
+    r = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, **SIM), cwd=ROOT, capture_output=True,
+                       text=True, timeout=600, stdin=subprocess.DEVNULL)
+    out = r.stdout.strip()
+    assert out.startswith("BackendError numerics.backend = 'cuda': the 576 particles of rank 0"), out + r.stderr[-2000:]
+    assert "GiB on GPU 0" in out and "which has 6.1e-05 GiB" in out
