@@ -50,10 +50,10 @@ def test_lamb_period_and_measured_periods():
 @pytest.mark.slow
 def test_oscillation_period_within_5_percent_of_lamb(case_path):
     """The n = 2 oscillation of a drop released from an ellipse, the case's settings at its
-    R/dx = 20 in a 6R box (its 10R box costs three times more and changes the period by 0.5%):
-    the first full period longer than Lamb's inviscid one, by less than 5% (measured +4.2%;
-    docs/validation/droplet.md)."""
-    s = summary(case_path, "oscillation2d", "geometry.size=[3.0,3.0]", "geometry.drop.center=[1.5,1.5]",
+    R/dx = 20 in a 4R box (its 10R box costs six times more): the first full period longer than
+    Lamb's inviscid one, by less than 5% (measured +4.6%; in the 6R box +4.0%, in the 10R box
+    +3.4%: docs/validation/droplet.md)."""
+    s = summary(case_path, "oscillation2d", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]",
                 "run.end_time=8.0")
     assert s["period_lamb"] == pytest.approx(2 * np.pi / np.sqrt(1.2))
     assert len(s["periods"]) >= 1, s["periods"]
