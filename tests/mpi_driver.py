@@ -68,7 +68,7 @@ def main():
         imb = sim.balance.measure(sim.p)
         if comm.Get_rank() == 0:
             np.savez(a.out, t=sim.t, steps=sim.step_count, imbalance_start=first_imbalance,
-                     imbalance_end=imb, rebalances=sim.balance.rebalances, **snaps)
+                     imbalance_end=imb, rebalances=sim.balance.rebalances, rebuilds=sim.rebuilds, **snaps)
         return 0
 
     sys.exit(run_collectively(body))

@@ -41,28 +41,38 @@ def first_difference(a, b, steps, every):
 
 KDK = ["numerics.integrator=kdk"]
 SUMMATION = ["numerics.density=summation"]
-SCENES = [("cavity2d", ["geometry.resolution=20"]), ("cavity3d", ["geometry.resolution=10"]),
-          ("tgv2d", ["geometry.resolution=24"]), ("laplace2d", ["geometry.resolution=20"]),
-          ("droplet2d", ["geometry.resolution=16"]),
+# case, settings, the rank counts beside one, steps.  Three ranks (an uneven cut, a rank between
+# two others) where the stages or the geometry differ most; 200 steps hold two or more rebuilds
+# (migrations) of each moving scene; the Benard layers stay at rest that long (no rebuild), so
+# 50 steps test what they test, the halo of the start.
+SCENES = [("cavity2d", ["geometry.resolution=20"], (2,), 200),
+          ("cavity3d", ["geometry.resolution=10"], (2, 3), 200),
+          ("tgv2d", ["geometry.resolution=24"], (2, 3), 200),
+          ("laplace2d", ["geometry.resolution=20"], (2,), 200),
+          ("droplet2d", ["geometry.resolution=16"], (2, 3), 200),
           # the random temperature perturbation, a function of the global id
-          ("benard2d_periodic", ["geometry.resolution=16", "initial.T_mode=random"]),
-          ("benard3d", ["geometry.resolution=8", "geometry.size=[1.0,1.0,1.0]"]),
+          ("benard2d_periodic", ["geometry.resolution=16", "initial.T_mode=random"], (2, 3), 50),
+          ("benard3d", ["geometry.resolution=8", "geometry.size=[1.0,1.0,1.0]"], (2,), 50),
           # three passes of the curvature average, each reading the ghosts' last one
-          ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"]),
+          ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"],
+           (2, 3), 200),
           # the one-evaluation integrator: rates carried from step to step, through migrations; with
           # the continuity equation its density pass uses the ghosts' volumes of the last evaluation
-          ("cavity2d", ["geometry.resolution=20"] + KDK), ("droplet2d", ["geometry.resolution=16"] + KDK + SUMMATION)]
+          ("cavity2d", ["geometry.resolution=20"] + KDK, (2,), 200),
+          ("droplet2d", ["geometry.resolution=16"] + KDK + SUMMATION, (2,), 200)]
 IDS = [c + ("-kdk" if "numerics.integrator=kdk" in sets else "") + ("-summation" if SUMMATION[0] in sets else "")
-       for c, sets in SCENES]
+       for c, sets, _, _ in SCENES]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case,sets", SCENES, ids=IDS)
-def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, tmp_path):
-    one = drive(1, case, tmp_path / "r1.npz", sets)
-    for n in (2, 3):
-        other = drive(n, case, tmp_path / f"r{n}.npz", sets)
-        diff = first_difference(one, other, 200, 50)
+@pytest.mark.parametrize("case,sets,ranks,steps", SCENES, ids=IDS)
+def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, ranks, steps, tmp_path):
+    every = steps // 4
+    one = drive(1, case, tmp_path / "r1.npz", sets, steps=steps, every=every)
+    assert int(one["rebuilds"]) >= (3 if steps == 200 else 1)    # the set-up's build, then the migrations
+    for n in ranks:
+        other = drive(n, case, tmp_path / f"r{n}.npz", sets, steps=steps, every=every)
+        diff = first_difference(one, other, steps, every)
         assert diff is None, f"{case}, {n} ranks: first difference at step {diff[0]}, field {diff[1]}, gid {diff[2]}"
         assert float(one["t"]) == float(other["t"])
 
