@@ -8,7 +8,8 @@
 #
 # `make venv` (a dependency of run/test/info) bootstraps a fresh Debian machine:
 # system MPI + parallel HDF5 via apt (when root), a .venv with mpi4py built against
-# the system mpicc, h5py built against parallel HDF5, and `pip install -e '.[test]'`.
+# the system mpicc, h5py built against parallel HDF5 (both built once per machine into
+# WHEELS, ~/.cache/mpsph/wheels, and installed from there), and `pip install -e '.[test,cuda]'`.
 # Progress is recorded in stamp files inside .venv/, so a finished venv is a no-op.
 
 SHELL := /bin/bash
@@ -37,6 +38,8 @@ APT_PKGS := openmpi-bin libopenmpi-dev libhdf5-openmpi-dev pkg-config gcc
 # ---------------------------------------------------------------------------
 # Numba's on-disk cache lives outside the clone so `make clean` / fresh clones reuse it.
 export NUMBA_CACHE_DIR ?= $(HOME)/.cache/mpsph/numba
+# mpi4py and h5py built against this system's MPI and parallel HDF5, kept across clones
+WHEELS ?= $(HOME)/.cache/mpsph/wheels
 # Let mpirun run as root (CI containers), and allow more ranks than cores.
 # Open MPI 4.x (Debian 12 ships 4.1.4) reads OMPI_MCA_rmaps_*; Open MPI 5 moved the
 # mapper into PRRTE (PRTE_MCA_*). Each ignores the other's name, so set both.
@@ -108,11 +111,28 @@ $(STAMP_MPI): $(STAMP_BASE)
 	[ -n "$$lib" ] || lib=/usr/lib/$$multiarch/hdf5/openmpi
 	[ -f "$$inc/H5pubconf.h" ] || { echo "error: parallel HDF5 headers not found in $$inc" >&2; exit 1; }
 	grep -q '^#define H5_HAVE_PARALLEL 1' "$$inc/H5pubconf.h" || { echo "error: HDF5 in $$inc is not a parallel build" >&2; exit 1; }
-	echo ">> building mpi4py with $$(command -v mpicc)"
-	CC=mpicc $(PIP) install --no-binary=mpi4py --no-build-isolation --no-cache-dir "mpi4py>=4.0"
-	echo ">> building h5py against parallel HDF5 (include=$$inc lib=$$lib)"
-	CC=mpicc HDF5_MPI=ON HDF5_INCLUDEDIR="$$inc" HDF5_LIBDIR="$$lib" \
-	  $(PIP) install --no-binary=h5py --no-build-isolation --no-cache-dir "h5py>=3.10"
+	# The two wheels are built once per system (Python, MPI, HDF5 and the numpy they compile
+	# against) into WHEELS, so that a fresh clone on the same machine installs them in seconds.
+	key=$$( { $(PY) -c 'import sys, numpy; print(sys.version, numpy.__version__)'; mpicc -show; mpirun --version; \
+	          grep -E '^#define H5_VERSION ' "$$inc/H5pubconf.h"; echo "$$inc $$lib"; } | sha256sum | cut -c1-16)
+	wheels="$(WHEELS)/$$key"
+	mkdir -p "$$wheels"
+	# (each is built in a folder of its own and moved in whole, so an interrupted build leaves none)
+	if ! ls "$$wheels"/mpi4py-*.whl >/dev/null 2>&1; then
+	  echo ">> building mpi4py with $$(command -v mpicc) into $$wheels"
+	  tmp=$$(mktemp -d "$$wheels/.build.XXXXXX")
+	  CC=mpicc $(PIP) wheel --no-deps --no-binary=mpi4py --no-build-isolation --no-cache-dir -w "$$tmp" "mpi4py>=4.0"
+	  mv "$$tmp"/mpi4py-*.whl "$$wheels"/ && rm -rf "$$tmp"
+	fi
+	$(PIP) install -q --no-deps --no-index --find-links "$$wheels" mpi4py
+	if ! ls "$$wheels"/h5py-*.whl >/dev/null 2>&1; then
+	  echo ">> building h5py against parallel HDF5 (include=$$inc lib=$$lib) into $$wheels"
+	  tmp=$$(mktemp -d "$$wheels/.build.XXXXXX")
+	  CC=mpicc HDF5_MPI=ON HDF5_INCLUDEDIR="$$inc" HDF5_LIBDIR="$$lib" \
+	    $(PIP) wheel --no-deps --no-binary=h5py --no-build-isolation --no-cache-dir -w "$$tmp" "h5py>=3.10"
+	  mv "$$tmp"/h5py-*.whl "$$wheels"/ && rm -rf "$$tmp"
+	fi
+	$(PIP) install -q --no-deps --no-index --find-links "$$wheels" h5py
 	$(PY) -c "import h5py, sys; c = h5py.get_config(); sys.exit(0 if c.mpi else 'error: h5py was built WITHOUT MPI support')"
 	$(PY) -c "import mpi4py.MPI as M, h5py; print('>> mpi4py', M.Get_library_version().splitlines()[0], '| h5py', h5py.version.version, 'HDF5', h5py.version.hdf5_version, 'mpi =', h5py.get_config().mpi)"
 	touch $@
