@@ -10,11 +10,10 @@ after a rebuild); what a stage writes crosses back after it, for the halo, the i
 dt limits and the checks, which still run on the host.  So a step moves the state and the
 rates across once per evaluation, and a rebuild moves everything.
 """
-from collections import namedtuple
-
 from mpsph.decomposition import comm as mpi
 
 from . import devices
+from .particles import RATES
 
 BACKENDS = ("cpu", "cuda")
 
@@ -35,10 +34,9 @@ class CUDA:
 
     def __init__(self, comm):
         from . import cuda_stages
-        problem = unavailable("cuda")
-        if problem:
-            raise BackendError(problem)
-        found, _ = devices.cuda_devices()
+        found, why = devices.cuda_devices()
+        if not found:
+            raise BackendError(_no_device(why))
         self.cs = cuda_stages
         self.comm = comm
         self.gpu, self.gpu_name, _, self.memory = found[devices.device_of(mpi.local_rank(comm), len(found))]
@@ -49,10 +47,10 @@ class CUDA:
 
     def changed(self, fields):
         self.stale.update(("P", f) for f in fields)
-        self.stale.update(("O", f) for f in fields if f in RATE_FIELDS)
+        self.stale.update(("O", f) for f in fields if f in RATES)
 
     def run(self, st, items, P, L, M, O):
-        if not hasattr(self.cs.scheme, getattr(st.run, "__name__", "") + "_item"):
+        if self.cs.item_of(st.run) is None:
             st.run(items, P, L, M, O)       # a host step between stages (the curvature passes' copy)
             self.changed(st.writes)
             return
@@ -61,7 +59,7 @@ class CUDA:
         if id(M) not in self.models:
             self.models[id(M)] = (M, self.cs.device_bundle(M))
         dev = [self._current(tag, b) for tag, b in (("P", P), ("L", L), ("O", O))]
-        rows = getattr(self._current("items", _Rows(**{st.items: items})), st.items)
+        rows = self._copy(("items", st.items), items)
         self.cs.launch(st.run, rows, dev[0], dev[1], self.models[id(M)][1], dev[2])
         # back to the host: what the stage may write (its declared fields, the number density's
         # near lists, the outputs), for the halo, the integrator and the checks
@@ -72,19 +70,18 @@ class CUDA:
     def _current(self, tag, bundle):
         """The bundle with device copies of its arrays, made current where the host changed: a
         host array that is a new one (a rebuild replaces them all) gets a new copy."""
-        out = []
-        for field, a in zip(bundle._fields, bundle):
-            key = (tag, field)
-            if hasattr(a, "shape"):
-                host, dev = self.dev.get(key, (None, None))
-                if host is not a:
-                    self.dev[key] = a, self.cs.to_device(a)
-                elif key in self.stale:
-                    self.cs.upload(dev, a)
-                self.stale.discard(key)
-                a = self.dev[key][1]
-            out.append(a)
-        return type(bundle)(*out)
+        return type(bundle)(*(self._copy((tag, field), a) if hasattr(a, "shape") else a
+                              for field, a in zip(bundle._fields, bundle)))
+
+    def _copy(self, key, a):
+        """The device copy of host array `a` under `key`, current."""
+        host, dev = self.dev.get(key, (None, None))
+        if host is not a:
+            self.dev[key] = a, self.cs.to_device(a)
+        elif key in self.stale:
+            self.cs.upload(dev, a)
+        self.stale.discard(key)
+        return self.dev[key][1]
 
     def _check_memory(self, P, L, O):
         """After a rebuild, before its arrays are copied: a clear error on every rank when those of
@@ -105,18 +102,16 @@ class BackendError(RuntimeError):
     pass
 
 
-_Rows = namedtuple("_Rows", "fluid walls", defaults=(None, None))   # a stage's items, by their name
-
-# the particle fields that the rates (Owned) also hold
-RATE_FIELDS = ("drho", "dv", "dT", "dshift")
-
-
 def unavailable(name):
     """Why backend `name` cannot run here (a one-line error), or None when it can."""
     if name != "cuda":
         return None
     found, why = devices.cuda_devices()
-    return None if found else f"numerics.backend = 'cuda': {why}; use backend 'cpu'"
+    return None if found else _no_device(why)
+
+
+def _no_device(why):
+    return f"numerics.backend = 'cuda': {why}; use backend 'cpu'"
 
 
 def make(name, comm):

@@ -26,8 +26,9 @@ Launch = namedtuple("Launch", "items P L M O")
 
 
 def item_of(loop):
-    """The item (scheme.<stage>_item) of a stage's CPU loop (scheme.<stage>)."""
-    return getattr(scheme, loop.__name__ + "_item")
+    """The item (scheme.<stage>_item) of a stage's CPU loop (scheme.<stage>); None for a host
+    step between stages, which has none."""
+    return getattr(scheme, loop.__name__ + "_item", None)
 
 
 def kernel_source(item):
