@@ -5,6 +5,7 @@ every field of the last field file (sorted by global id) and every number of sum
 
     .venv/bin/python jobs/bitwise.py --against 9d6c711            # all cases, 1 and 2 ranks
     .venv/bin/python jobs/bitwise.py --against 9d6c711 --only cavity2d tgv2d --steps 5
+    .venv/bin/python jobs/bitwise.py --against 9d6c711 --only tgv2d --set numerics.integrator=kdk
 
 The baseline's code is taken with `git archive` into a temporary folder laid out as the package
 is installed (io/ and decomposition/ under mpsph/), and put first on PYTHONPATH, so both trees
@@ -59,7 +60,7 @@ def fingerprint(out):
     return {"fields": fields, "summary": {k: v for k, v in summary.items() if k not in NOT_RESULTS}}
 
 
-def run_case(case, ranks, steps, out, pythonpath):
+def run_case(case, ranks, steps, out, pythonpath, sets=()):
     env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMPI_ALLOW_RUN_AS_ROOT": "1",
            "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1", "OMPI_MCA_rmaps_base_oversubscribe": "1"}
     if pythonpath:
@@ -69,7 +70,7 @@ def run_case(case, ranks, steps, out, pythonpath):
            "--set", f"run.max_steps={steps}", "--set", "run.end_time=1e6", "--set", "run.steady_tol=0",
            "--set", f"run.check_every={max(1, steps // 2)}", "--set", "output.interval=1e-12",
            "--set", "output.fields=[" + ", ".join(f'"{f}"' for f in fields.split()) + "]",
-           "--set", "checkpoint.at_end=false"]
+           "--set", "checkpoint.at_end=false", *(w for kv in sets for w in ("--set", kv))]
     if ranks > 1:
         cmd = ["mpirun", "--oversubscribe", "-n", str(ranks), *cmd]
     # not from ROOT: `python -m` puts the working folder first on sys.path, ahead of PYTHONPATH
@@ -92,6 +93,8 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*", default=None, metavar="CASE", help="case names (default: all of cases/)")
     ap.add_argument("--steps", type=int, default=10, help="steps per run (default 10)")
     ap.add_argument("--ranks", type=int, nargs="*", default=[1, 2], help="rank counts (default 1 2)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a case option for both trees' runs (repeatable), as mpsph run --set takes it")
     a = ap.parse_args(argv)
     cases = [p for p in sorted((ROOT / "cases").glob("*.toml")) if a.only is None or p.stem in a.only]
     failed = 0
@@ -100,8 +103,8 @@ def main(argv=None):
         base = baseline_tree(a.against, tmp)
         for case in cases:
             for ranks in a.ranks:
-                old = run_case(case, ranks, a.steps, tmp / f"{case.stem}-{ranks}-old", base)
-                new = run_case(case, ranks, a.steps, tmp / f"{case.stem}-{ranks}-new", None)
+                old = run_case(case, ranks, a.steps, tmp / f"{case.stem}-{ranks}-old", base, a.set)
+                new = run_case(case, ranks, a.steps, tmp / f"{case.stem}-{ranks}-new", None, a.set)
                 bad = differences(old, new)
                 failed += bool(bad)
                 print(f"{case.stem:14s} {ranks} rank(s): " + ("identical" if not bad else "DIFFERS: " + "; ".join(bad[:4])),

@@ -96,7 +96,8 @@ def device_memory(case, ranks, counts):
     """Estimated bytes on the GPU of the busiest rank with backend 'cuda' (mpsph.backends): the
     particle arrays the stages take, owned and ghost (scheme.Parts and the rates), the owned-only
     outputs (grad T, the averaged curvature, the viscous jump), one neighbour list with its
-    within-support part (int32 each), offsets and counts, and the item rows."""
+    within-support part (int32 each), offsets and counts, the item rows (fluid or walls, and all
+    owned), the integrator's copy of the state and the reductions' values (mpsph.updates)."""
     return device_bytes(case, counts, *per_rank(case, ranks))
 
 
@@ -105,8 +106,10 @@ def device_bytes(case, counts, own, ghosts):
     from . import scheme
     from .particles import RATES
     d = case.dim
-    per_own = 8 * (1 + 2 * d) + (4 + 4) * neighbours_per_particle(case, counts) + 8 + 8 + 8
-    return (own + ghosts) * field_bytes(scheme.Parts._fields + RATES, d) + own * per_own
+    per_own = (8 * (1 + 2 * d) + (4 + 4) * neighbours_per_particle(case, counts) + 8 + 8 + 8 + 8
+               + 8 * (2 * d + 2) + 8)
+    fields = scheme.Parts._fields + RATES + ("xr",)
+    return (own + ghosts) * field_bytes(fields, d) + own * per_own
 
 
 def memory(case, ranks, counts):

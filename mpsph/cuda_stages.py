@@ -8,8 +8,10 @@ launches without a GPU.
 The arguments travel as one bundle (`Launch`) of the stage's items and the bundles of
 mpsph.scheme: the simulator passes a tuple's arrays through as they are (a bare array argument
 it would wrap in a simulated device array, which a CPU-compiled item cannot take), and the GPU
-takes a tuple of device arrays as it does a bare one.  The solver's CUDA backend
-(mpsph.backends) launches them; the neighbour build and the integrator still run on the host.
+takes a tuple of device arrays as it does a bare one.  The per-particle updates of a step
+(mpsph.updates: the integrator, the values the step's reductions take the largest of) run the
+same way, from `updates.update_item`.  The solver's CUDA backend (mpsph.backends) launches them;
+the neighbour build and the halo's copies still run on the host.
 """
 import functools
 from collections import namedtuple
@@ -18,11 +20,12 @@ import numba
 import numpy as np
 from numba import cuda
 
-from . import scheme
+from . import scheme, updates
 
 THREADS_PER_BLOCK = 128
 
 Launch = namedtuple("Launch", "items P L M O")
+Update = namedtuple("Update", "items U C")
 
 
 def item_of(loop):
@@ -56,6 +59,40 @@ def launch(loop, items, P, L, M, O):
     if n:
         kernel(item_of(loop))[(n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK](
             n, Launch(items, P, L, M, O))
+
+
+def update_source():
+    """The Python kernel that runs update `op` of mpsph.updates for items 0..n-1 of an Update
+    bundle, one thread each (inlined as kernel_source's items are)."""
+    body = cuda.jit(device=True, inline="always")(updates.update_item.py_func)
+
+    def run(n, op, B):
+        k = cuda.grid(1)
+        if k < n:
+            body(k, op, B.items, B.U, B.C)
+    return run
+
+
+@functools.cache
+def update_kernel():
+    return cuda.jit(update_source())
+
+
+def update(op, items, U, C):
+    """Update `op` (mpsph.updates) at every particle of `items` on the device."""
+    n = items.shape[0]
+    if n:
+        update_kernel()[(n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK](n, op, Update(items, U, C))
+
+
+@functools.cache
+def _max():
+    return cuda.reduce(lambda a, b: max(a, b))
+
+
+def largest(out, n):
+    """The largest of device array out[:n], 0 when n is 0 (the values are never negative)."""
+    return float(_max()(out[:n], init=0.0)) if n else 0.0
 
 
 def select(gpu):

@@ -150,6 +150,7 @@ class Checkpoints:
             return 0.0
         self.saved_step = sim.step_count
         t0 = time.perf_counter()
+        sim.sync()
         # the slowest rank's wall time: the state is a file attribute, and parallel HDF5 needs
         # every rank to write the same value (rank-local clocks differ in the last digits)
         wall_so_far = mpi.allmax(sim.comm, time.perf_counter() - self.wall0)

@@ -1,8 +1,10 @@
 """Time integrators (numerics.integrator): how a step advances the state (x, v, rho, T of the
 owned fluid) from the rates of the stages (docs/model.md §5).  An integrator calls
 sim.evaluate() for the rates of the state held (they land in the particle fields drho, dv, dT,
-dshift) and sim.time_step() for dt, and tells the solver through sim.state_changed() whenever
-it has written the state, so that the derived fields are computed again."""
+dshift), sim.time_step() for dt and sim.apply() for its arithmetic on the state (the updates of
+mpsph.updates, which run where the stages do), and tells the solver through sim.state_changed()
+whenever it has changed the state, so that the derived fields are computed again."""
+from .updates import CORRECT, DENSITY, DRIFT, KICK, PREDICT, SAVE
 
 
 class Midpoint:
@@ -13,28 +15,13 @@ class Midpoint:
     carries_rates = False     # a step needs no rates from the one before (checkpoints keep none)
 
     def advance(self, sim, dt_max):
-        c, p, f = sim.case, sim.p, sim.fsel
         sim.evaluate()
         dt = min(sim.time_step(), dt_max)
-        x0, v0, rho0, T0 = p.x[f].copy(), p.v[f].copy(), p.rho[f].copy(), p.T[f].copy()
-        h = 0.5 * dt
-        if c.do_flow:
-            p.x[f] = x0 + h * v0
-            p.v[f] = v0 + h * p.dv[f]
-            p.rho[f] = rho0 + h * p.drho[f]
-        if c.do_energy:
-            p.T[f] = T0 + h * p.dT[f]
+        sim.apply(SAVE)
+        sim.apply(PREDICT, 0.5 * dt)
         sim.state_changed()
         sim.evaluate()
-        if c.do_flow:
-            v1 = v0 + dt * p.dv[f]
-            p.x[f] = x0 + (0.5 * dt) * (v0 + v1)
-            if sim.transport:
-                p.x[f] += (0.5 * dt * dt * sim.pb_shift) * p.dshift[f]
-            p.v[f] = v1
-            p.rho[f] = rho0 + dt * p.drho[f]
-        if c.do_energy:
-            p.T[f] = T0 + dt * p.dT[f]
+        sim.apply(CORRECT, dt, 0.5 * dt * dt * sim.pb_shift)
         sim.state_changed()
         return dt
 
@@ -55,29 +42,20 @@ class KickDriftKick:
     carries_rates = True
 
     def advance(self, sim, dt_max):
-        c, p, f = sim.case, sim.p, sim.fsel
         if not sim.have_rates:          # the first step, or a checkpoint that kept no rates
             sim.evaluate()
         dt = min(sim.time_step(), dt_max)
         h = 0.5 * dt
-        if c.do_flow:
-            p.v[f] += h * p.dv[f]
-        if c.do_energy:
-            p.T[f] += h * p.dT[f]
+        sim.apply(KICK, h)
         sim.state_changed(moved=False)
-        if c.do_flow:
+        if sim.case.do_flow:
             if not sim.model.summation:
                 sim.density_rate()
-                p.rho[f] += dt * p.drho[f]
-            p.x[f] += dt * p.v[f]
-            if sim.transport:
-                p.x[f] += (h * dt * sim.pb_shift) * p.dshift[f]
+                sim.apply(DENSITY, dt)
+            sim.apply(DRIFT, dt, h * dt * sim.pb_shift)
             sim.state_changed()
         sim.evaluate()
-        if c.do_flow:
-            p.v[f] += h * p.dv[f]
-        if c.do_energy:
-            p.T[f] += h * p.dT[f]
+        sim.apply(KICK, h)
         sim.state_changed(moved=False)
         return dt
 

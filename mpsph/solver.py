@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from . import backends, geometry, integrator, neighbours, scheme, stability, stages, timestep
+from . import backends, geometry, integrator, neighbours, scheme, stability, stages, timestep, updates
 from .kernels import sigma
 from .particles import FLUID
 from mpsph.decomposition import comm as mpi
@@ -68,6 +68,9 @@ class Simulation:
         self.pb_shift = case.P0 * case.background if self.transport else 0.0
         self.lo = np.zeros(d)
         self.hi = np.asarray(case.size, dtype=np.float64)
+        # the box the stability check holds the fluid in, open along the periodic axes
+        self.box_lo = np.where(case.periodic[:d], -np.inf, self.lo)
+        self.box_hi = np.where(case.periodic[:d], np.inf, self.hi)
         self.grid = self.grid_of(case)
         self.pgrid = self.partition_grid_of(case)
         self.halo = Halo(self.comm, self.pgrid, self.lo, case.size, case.periodic, self.radius)
@@ -142,6 +145,14 @@ class Simulation:
         self.gT = np.zeros((n_own, d))
         self.vjump = np.zeros((n_own, d))
 
+    def _alloc_updates(self):
+        """The arrays of the step's updates (mpsph.updates.Arrays) beside the particles': the
+        integrator's copy of the fluid's state, the reductions' values, the check's box."""
+        nf, d = self.fluid.size, self.dim
+        self.saved = (np.zeros((nf, d)), np.zeros((nf, d)), np.zeros(nf), np.zeros(nf))
+        self.owned = np.arange(self.p.n_own)
+        self.out = np.zeros(self.p.n_own)
+
     def _mine(self, x):
         y = x.copy()
         self.halo.wrap(y)
@@ -164,6 +175,7 @@ class Simulation:
         (`reference`) take the positions as the reference of the skin test.  The rates of the
         previous evaluation are invalid afterwards: evaluate() follows."""
         p = self.p
+        self.backend.to_host()
         self.halo.migrate(p, everyone=everyone)
         if reference:
             p.xr[:] = p.x
@@ -175,15 +187,15 @@ class Simulation:
         self.nl = neighbours.build(p.x, p.gid, p.kind, p.n_own, self.grid, self.radius)
         self.fluid, self.fsel = p.fluid_rows()
         self.walls = np.flatnonzero(p.kind[: p.n_own] != FLUID)
+        self._alloc_updates()
+        self.backend.rebuilt(*self.bundles(), self.update_arrays())
         self.rebuilds += 1
         self.derived_current = self.volumes_current = False   # new neighbour lists: the sums are taken again
 
     def _needs_rebuild(self):
         if not self.case.do_flow:
             return False
-        disp = self.p.x[: self.p.n_own] - self.p.xr[: self.p.n_own]
-        local = float(np.max(np.einsum("ij,ij->i", disp, disp), initial=0.0))
-        return mpi.allmax(self.comm, local) > (0.5 * self.skin) ** 2
+        return mpi.allmax(self.comm, self.largest(updates.DISP2, rows="owned")) > (0.5 * self.skin) ** 2
 
     # -- one evaluation of the rates ----------------------------------------------
     def bundles(self):
@@ -195,12 +207,36 @@ class Simulation:
         L = scheme.Pairs(nl.start, nl.nbr, nl.near, nl.n_near, c.h, self.sigma, self.r2max)
         return P, L, self.model, scheme.Owned(p.drho, p.dv, p.dT, p.dshift, self.gT, self.curv, self.vjump)
 
+    def update_arrays(self):
+        """The arrays of the step's updates (mpsph.updates.Arrays)."""
+        p = self.p
+        return updates.Arrays(p.x, p.xr, p.v, p.rho, p.T, p.dv, p.drho, p.dT, p.dshift, *self.saved, self.out,
+                              self.box_lo, self.box_hi)
+
+    def _factors(self, a, b):
+        c = self.case
+        return updates.Factors(float(a), float(b), bool(c.do_flow), bool(c.do_energy), bool(self.transport))
+
+    def apply(self, op, a=0.0, b=0.0):
+        """Update `op` of mpsph.updates at the owned fluid, with factors a, b (updates.Factors)."""
+        self.backend.update(op, "fluid", self.fluid, self.update_arrays(), self._factors(a, b))
+
+    def largest(self, op, a=0.0, b=0.0, rows="fluid"):
+        """The largest value of reduction `op` of mpsph.updates over this rank's owned fluid (or,
+        rows="owned", every owned particle); 0 when there are none."""
+        items = self.fluid if rows == "fluid" else self.owned
+        return self.backend.largest(op, rows, items, self.update_arrays(), self._factors(a, b))
+
     def state_changed(self, moved=True):
         """The integrator wrote the state (`moved`: the positions among it): the derived fields
         and the ghosts are out of date."""
         self.derived_current = False
         self.volumes_current = self.volumes_current and not moved
-        self.backend.changed(stages.STATE)
+
+    def sync(self):
+        """The host's particle arrays and outputs those of the state held (the CUDA backend keeps
+        them on the device): before anything on the host reads them."""
+        self.backend.to_host()
 
     def _run(self, derived_only):
         """The stages in order, each after the halo updates its declarations call for.  The
@@ -226,8 +262,10 @@ class Simulation:
 
     def refresh(self):
         """The derived fields (volumes, pressure, wall fields, the interface) and every ghost
-        current for the state held; nothing to do when they are."""
+        current for the state held, on the host too (sync), for a measure or an output; the
+        stages run only when they are not current."""
         self._run(derived_only=True)
+        self.sync()
 
     def evaluate(self):
         """The rates of the state held (every stage; the derived ones unless current)."""
@@ -241,12 +279,14 @@ class Simulation:
         if self.volumes_current:
             self._update_ghosts(("v",))
         else:                   # then the derived fields are out of date too (see _run, rebuild)
-            self.refresh()
+            self._run(derived_only=True)
         P, L, _, O = self.bundles()
         self.backend.run(stages.CONTINUITY, self.fluid, P, L, self.continuity_model, O)
 
     def _update_ghosts(self, fields):
-        """The ghosts' `fields` from their owners (and so new on the host, for the backend)."""
+        """The ghosts' `fields` from their owners, on the host (so the owners' values are brought
+        there first, and the ghosts' are new there, for the backend)."""
+        self.backend.to_host(fields)
         self.halo.update(self.p, fields)
         self.backend.changed(fields)
 
@@ -256,9 +296,7 @@ class Simulation:
         acceleration on any rank (exact max reductions)."""
         vmax = amax = 0.0
         if self.case.do_flow:
-            f = self.fsel
-            v2 = float(np.max(np.einsum("ij,ij->i", self.p.v[f], self.p.v[f]), initial=0.0))
-            a2 = float(np.max(np.einsum("ij,ij->i", self.p.dv[f], self.p.dv[f]), initial=0.0))
+            v2, a2 = self.largest(updates.SPEED2), self.largest(updates.ACCEL2)
             if self.nranks > 1:
                 v2, a2 = (float(q) for q in mpi.allmax(self.comm, np.array([v2, a2])))
             vmax, amax = math.sqrt(v2), math.sqrt(a2)

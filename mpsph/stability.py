@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 
+from .updates import UNSTABLE
+
 
 class Unstable(RuntimeError):
     """The run broke a stability limit; the message names step, time, particle and limit."""
@@ -11,9 +13,14 @@ class Unstable(RuntimeError):
 
 def check(sim):
     """Stop with a diagnosis, on every rank, when a field is not finite, a particle outruns
-    the sound speed or leaves the box on any rank (the lowest rank's finding is reported)."""
+    the sound speed or leaves the box on any rank (the lowest rank's finding is reported).  The
+    particles are flagged where they are held (mpsph.updates.UNSTABLE, the conditions of _local);
+    the diagnosis, on the host, follows only when one is."""
+    c = sim.case
     try:
-        _local(sim)
+        if sim.largest(UNSTABLE, c.c**2, 0.5 * c.dx) > 0:
+            sim.sync()
+            _local(sim)
         msg = None
     except Unstable as exc:
         msg = str(exc)

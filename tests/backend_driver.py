@@ -37,6 +37,7 @@ def compare(case_file, steps, sets, stale):
             if step == 2:
                 sim.rebuild()      # new host arrays (a rebuild's): the device takes new copies
             sim.step()
+            sim.sync()
         cpu, gpu = sims
         pairs = [(f, getattr(cpu.p, f), getattr(gpu.p, f)) for f in FIELDS]
         pairs += [(f, getattr(cpu, f), getattr(gpu, f)) for f in ("curv", "gT", "vjump")]

@@ -70,12 +70,13 @@ def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
 @pytest.mark.parametrize("name,sets", [("cavity3d", ["geometry.resolution=24"]), ("droplet2d", [])])
 def test_gpu_memory_estimate_within_8_percent_of_the_backends_arrays(name, sets):
     """check.device_memory against the arrays the CUDA backend copies to the GPU (every array of
-    the stages' bundles and their item rows, mpsph.backends), on one rank; the estimate counts
+    the stages' and the updates' bundles, once, and their item rows, mpsph.backends), on one rank; the estimate counts
     every owned particle as deep inside the box, so it is high by the boundary's share."""
     case = load(CASES / f"{name}.toml", sets)
     sim = Simulation(case)
     P, L, _, O = sim.bundles()
-    held = sum(a.nbytes for b in (P, L, O) for a in b if hasattr(a, "nbytes")) + sim.fluid.nbytes + sim.walls.nbytes
+    arrays = {id(a): a for b in (P, L, O, sim.update_arrays()) for a in b if hasattr(a, "nbytes")}
+    held = sum(a.nbytes for a in arrays.values()) + sim.fluid.nbytes + sim.walls.nbytes + sim.owned.nbytes
     assert check.device_memory(case, 1, geometry.kind_counts(case)) == pytest.approx(held, rel=0.08)
 
 

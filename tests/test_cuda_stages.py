@@ -1,12 +1,12 @@
-"""The stages' GPU kernels (mpsph.cuda_stages), without a GPU: each compiles to PTX for sm_80
-and sm_90 (numba.cuda.compile_ptx, the `cuda` extra).  What the kernels compute, run under
+"""The stages' GPU kernels and the step's update kernel (mpsph.cuda_stages), without a GPU: each
+compiles to PTX for sm_80 and sm_90 (numba.cuda.compile_ptx, the `cuda` extra).  What the kernels compute, run under
 numba-cuda's simulator, is tested by tests/test_backends.py: whole runs of every scene on the
 CUDA backend, bitwise those of the CPU backend."""
 import numba
 import pytest
 
 from conftest import CASES
-from mpsph import scheme, stages
+from mpsph import scheme, stages, updates
 from mpsph.case import load
 from mpsph.solver import Simulation
 from mpsph.static import static
@@ -27,11 +27,10 @@ def test_every_stage_loop_has_an_item():
     assert all(cuda_stages.item_of(getattr(scheme, n)) is getattr(scheme, n + "_item") for n in LOOPS)
 
 
-def _launch_types():
+def _launch_types(sim):
     """Per kernel, its CPU loop and the numba type of its Launch bundle for the droplet case
     (bi-phase, energy, walls; the model restricted as the solver restricts it for the stage),
     and the rates with the surface stress's form.  Every body (scheme.*_at) is in one of them."""
-    sim = Simulation(load(CASES / "droplet2d.toml", ["geometry.resolution=16"]))
     P, L, _, O = sim.bundles()
     out = {}
     for st in [*sim.stages, stages.CONTINUITY]:
@@ -44,7 +43,8 @@ def _launch_types():
     return out
 
 
-KERNELS = _launch_types()
+SIM = Simulation(load(CASES / "droplet2d.toml", ["geometry.resolution=16"]))
+KERNELS = _launch_types(SIM)
 
 
 @pytest.mark.parametrize("cc", [(8, 0), (9, 0)], ids=["sm_80", "sm_90"])
@@ -52,4 +52,12 @@ KERNELS = _launch_types()
 def test_stage_kernel_compiles_to_ptx(name, cc):
     loop, launch_type = KERNELS[name]
     ptx = cuda.compile_ptx(cuda_stages.kernel_source(cuda_stages.item_of(loop)), (int64, launch_type), cc=cc)[0]
+    assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx
+
+
+@pytest.mark.parametrize("cc", [(8, 0), (9, 0)], ids=["sm_80", "sm_90"])
+def test_update_kernel_compiles_to_ptx(cc):
+    """Every update of mpsph.updates (the integrator's, the reductions' values) in one kernel."""
+    launch = cuda_stages.Update(SIM.fluid, SIM.update_arrays(), SIM._factors(0.5, 0.25))
+    ptx = cuda.compile_ptx(cuda_stages.update_source(), (int64, int64, numba.typeof(launch)), cc=cc)[0]
     assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx
