@@ -117,10 +117,12 @@ def report(rows, a, gpu_line):
             lines.append(f"| {SCENES[scene]} | {n:,} | {name} | {m['per_step_s']:.4g} | {m['particle_steps_per_s']:.3g} "
                          f"| {m['pairs_per_s']:.3g} | {ratio} |")
     lines += ["", "## What the CUDA backend runs where", "",
-              "Every stage runs as its CUDA kernel on device copies of the arrays (mpsph/backends.py); the neighbour "
-              "build, the integrator, the dt reductions and the halo still run on the host, so the state and the "
-              "rates cross to the GPU and back once per evaluation and every array after a rebuild. Without a GPU, "
-              "tests/test_cuda_stages.py compiles every stage's kernel to PTX for sm_80 and sm_90, and "
+              "Every stage, the integrator's updates, the dt limits' and the skin test's reductions, the stability "
+              "check and the halo's copies run as CUDA kernels on the rank's device arrays (mpsph/backends.py, "
+              "mpsph/updates.py), which hold the state between rebuilds: in a step only the halo's blocks for other "
+              "ranks cross to the host and back, for MPI. The neighbour build and the migration still run on the "
+              "host, so a rebuild brings every field to the host and sends every array back. Without a GPU, "
+              "tests/test_cuda_stages.py compiles every kernel to PTX for sm_80 and sm_90, and "
               "tests/test_backends.py runs every scene on both backends under numba-cuda's simulator: bitwise equal "
               "at every step, on 2 ranks as on 1, and across a restart from one backend to the other."]
     return "\n".join(lines) + "\n"

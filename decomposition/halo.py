@@ -127,16 +127,18 @@ class Halo:
         p.set_owned_and_ghosts(slice(0, n), [], [got[r] for r in self.partners])
 
     # -- field updates ---------------------------------------------------------------------
-    def update(self, particles, names):
+    def update(self, particles, names, rows=None):
         """Refresh the ghost copies of the named fields from their owners; this rank's own
-        periodic images are copied in place, without packing."""
+        periodic images are copied in place, without packing.  `rows` makes the copies (the
+        particles' own arrays, HostRows, by default; the CUDA backend's make them on the device)."""
         p = particles
         if not self.partners:
             return
+        rows = rows if rows is not None else HostRows(p)
         others = [r for r in self.partners if r != self.rank]
-        send = {r: p.pack(self.send_idx[r], names, shift=self.send_shift[r] if "x" in names else None)
+        send = {r: rows.pack(self.send_idx[r], names, self.send_shift[r] if "x" in names else None)
                 for r in others}
-        cols, ncol = p.columns(names)
+        ncol = p.columns(names)[1]
         t0 = time.perf_counter()
         got = exchange(self.comm, others, send, ncol, counts=self.recv_count)
         self.comm_time += time.perf_counter() - t0
@@ -145,16 +147,34 @@ class Halo:
         for r in self.partners:
             k = self.recv_count[r]
             if k and r == self.rank:
-                idx = self.send_idx[r]
-                for name, _, _ in cols:
-                    a = getattr(p, name)
-                    a[start:start + k] = a[idx] + self.send_shift[r] if name == "x" else a[idx]
+                rows.image(start, self.send_idx[r], names, self.send_shift[r])
             elif k:
-                blk = got[r]
-                for name, c, w in cols:
-                    a = getattr(p, name)
-                    a[start:start + k] = blk[:, c] if w == 1 else blk[:, c:c + w]
+                rows.place(start, got[r], names)
             start += k
+
+
+class HostRows:
+    """The halo's copies of rows on the particles' host arrays."""
+
+    def __init__(self, p):
+        self.p = p
+
+    def pack(self, idx, names, shift):
+        """Rows idx of the named fields as one block (positions shifted: shift, rows x dim)."""
+        return self.p.pack(idx, names, shift=shift)
+
+    def image(self, start, idx, names, shift):
+        """Rows idx of the named fields into rows start.. (positions shifted), in place."""
+        k = len(idx)
+        for name in names:
+            a = getattr(self.p, name)
+            a[start:start + k] = a[idx] + shift if name == "x" else a[idx]
+
+    def place(self, start, block, names):
+        """A received block of the named fields into rows start.."""
+        k = len(block)
+        for name, c, w in self.p.columns(names)[0]:
+            getattr(self.p, name)[start:start + k] = block[:, c] if w == 1 else block[:, c:c + w]
 
 
 @njit(cache=True)

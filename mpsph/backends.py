@@ -4,12 +4,13 @@ loop (mpsph.scheme) and the loop of mpsph.updates; with "cuda", their CUDA kerne
 the particle arrays, the neighbour lists and the model's tables.
 
 What this step of issue 16 keeps on the device: the whole state between rebuilds.  The stages,
-the integrator's updates and the step's reductions (the dt limits, the skin test, the stability
-check) run there; a device copy is sent again only where the host wrote (the ghosts after a
-halo update, everything after a rebuild), and a field crosses back only when the host reads it:
-the fields of a halo update before it (the halo's copies still run on the host), everything
-before a rebuild, a measure, an output or a checkpoint (Simulation.sync), and everything when
-the check flags a particle, for the host's diagnosis.
+the integrator's updates, the step's reductions (the dt limits, the skin test, the stability
+check) and the halo's copies (DeviceRows) run there, and only the halo's blocks for other ranks
+cross to the host and back, for MPI.  The neighbour build and the migration still run on the
+host: a rebuild brings every field the device wrote to the host first, and its new arrays get
+new device copies.  A field also crosses back when the host reads it: before a measure, an
+output or a checkpoint (Simulation.sync), and when the check flags a particle, for the host's
+diagnosis.
 """
 import numpy as np
 
@@ -40,11 +41,13 @@ class CPU:
     def rebuilt(self, *bundles):
         """The solver replaced its arrays (a rebuild): `bundles` are all of them."""
 
-    def changed(self, fields):
-        """The host wrote these particle fields (names of mpsph.particles.FIELDS) in place."""
+    def halo_rows(self, p):
+        """What makes the halo's copies of rows (decomposition.halo.Halo.update): None, the
+        particles' host arrays."""
+        return None
 
-    def to_host(self, fields=None):
-        """The host's copies of `fields` (particle fields; None: every array) current."""
+    def to_host(self):
+        """The host's arrays current: what the device wrote since it last did, copied back."""
 
 
 class CUDA:
@@ -65,29 +68,24 @@ class CUDA:
         self.newer = set()      # the keys whose device copy was written since the host's
         self.models = {}        # id of a restricted Model the solver holds -> (it, its device copy)
         self.need = None        # bytes of the arrays of the last rebuild, until checked
+        self.plans = {}         # id of a halo plan's host array -> (it, its device copy), until a rebuild
 
     def rebuilt(self, *bundles):
         self.need = sum({id(a): a.nbytes for b in bundles for a in b if hasattr(a, "nbytes")}.values())
         self.count = bundles[0].x.shape[0]
         self.stale.update(("P", f) for f in FIELDS)   # a field kept in place was rewritten too
+        self.plans.clear()
 
-    def changed(self, fields):
-        assert not self.newer.intersection(("P", f) for f in fields), "host wrote a field the device holds newer"
-        self.stale.update(("P", f) for f in fields)
+    def halo_rows(self, p):
+        return DeviceRows(self, p)
 
-    def to_host(self, fields=None):
-        keys = self.newer if fields is None else self.newer.intersection(("P", f) for f in fields)
-        for key in sorted(keys):
+    def to_host(self):
+        for key in sorted(self.newer):
             host, dev = self.dev[key]
             self.cs.download(dev, host)
-        self.newer -= keys
+        self.newer.clear()
 
     def run(self, st, items, P, L, M, O):
-        if self.cs.item_of(st.run) is None:
-            self.to_host()                  # a host step between stages (the curvature passes' copy)
-            st.run(items, P, L, M, O)
-            self.changed(st.writes)
-            return
         if id(M) not in self.models:
             self.models[id(M)] = (M, self.cs.device_bundle(M))
         dev = [self._current(tag, b) for tag, b in (("P", P), ("L", L), ("O", O))]
@@ -137,6 +135,53 @@ class CUDA:
                     f"{need / 2**30:.3g} GiB on GPU {self.gpu} ({self.gpu_name}), which has {self.memory / 2**30:.3g} GiB"
                     if mine else f"another rank's particles need {worst:.2f} times its GPU's memory")
                 + ": run on more ranks or GPUs, or at a coarser resolution")
+
+
+class DeviceRows:
+    """The halo's copies of rows (decomposition.halo.Halo.update) on a CUDA backend's device
+    copies of the particle fields: a periodic image is copied on the device, and only the blocks
+    another rank sends or receives cross to the host, for MPI (staged: the exchange takes host
+    buffers)."""
+
+    def __init__(self, backend, p):
+        self.be, self.cs, self.p = backend, backend.cs, p
+
+    def _field(self, name):
+        dev = self.be._copy(("P", name), getattr(self.p, name))
+        return dev.reshape(dev.shape[0], 1) if dev.ndim == 1 else dev
+
+    def _plan(self, a):
+        """The device copy of a halo plan's array (rows, shifts), made once per rebuild."""
+        if a is None:
+            return None
+        host, dev = self.be.plans.get(id(a), (None, None))
+        if host is not a:
+            host, dev = self.be.plans[id(a)] = a, self.cs.to_device(np.ascontiguousarray(a))
+        return dev
+
+    def pack(self, idx, names, shift):
+        cols, ncol = self.p.columns(names)
+        out = np.empty((len(idx), ncol))
+        if len(idx):
+            buf = self.cs.device_empty(out.shape)
+            for name, c, w in cols:
+                self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, self._plan(idx),
+                                  self._plan(shift) if name == "x" else None)
+            self.cs.download(buf, out)
+        return out
+
+    def image(self, start, idx, names, shift):
+        for name in names:
+            a = self._field(name)
+            self.cs.copy_rows(len(idx), a, start, 0, a, 0, a.shape[1], self._plan(idx),
+                              self._plan(shift) if name == "x" else None)
+        self.be.newer.update(("P", f) for f in names)
+
+    def place(self, start, block, names):
+        blk = self.cs.to_device(np.ascontiguousarray(block))
+        for name, c, w in self.p.columns(names)[0]:
+            self.cs.copy_rows(len(block), self._field(name), start, 0, blk, c, w)
+        self.be.newer.update(("P", f) for f in names)
 
 
 def _key(tag, field):

@@ -10,8 +10,8 @@ mpsph.scheme: the simulator passes a tuple's arrays through as they are (a bare 
 it would wrap in a simulated device array, which a CPU-compiled item cannot take), and the GPU
 takes a tuple of device arrays as it does a bare one.  The per-particle updates of a step
 (mpsph.updates: the integrator, the values the step's reductions take the largest of) run the
-same way, from `updates.update_item`.  The solver's CUDA backend (mpsph.backends) launches them;
-the neighbour build and the halo's copies still run on the host.
+same way, from `updates.update_item`, and the halo's copies of rows (copy_rows).  The solver's
+CUDA backend (mpsph.backends) launches them; the neighbour build still runs on the host.
 """
 import functools
 from collections import namedtuple
@@ -29,9 +29,8 @@ Update = namedtuple("Update", "items U C")
 
 
 def item_of(loop):
-    """The item (scheme.<stage>_item) of a stage's CPU loop (scheme.<stage>); None for a host
-    step between stages, which has none."""
-    return getattr(scheme, loop.__name__ + "_item", None)
+    """The item (scheme.<stage>_item) of a stage's CPU loop (scheme.<stage>)."""
+    return getattr(scheme, loop.__name__ + "_item")
 
 
 def kernel_source(item):
@@ -93,6 +92,42 @@ def _max():
 def largest(out, n):
     """The largest of device array out[:n], 0 when n is 0 (the values are never negative)."""
     return float(_max()(out[:n], init=0.0)) if n else 0.0
+
+
+Rows = namedtuple("Rows", "dst src idx shift")
+
+
+@cuda.jit
+def _rows(n, A, d0, dc, sc, w, gather, shifted):
+    j = cuda.grid(1)
+    if j < n:
+        r = A.idx[j] if gather else j
+        for c in range(w):
+            v = A.src[r, sc + c]
+            if shifted:
+                v += A.shift[j, c]
+            A.dst[d0 + j, dc + c] = v
+
+
+def copy_rows(n, dst, d0, dc, src, sc, w, idx=None, shift=None):
+    """The halo's copies on the device: for j < n, columns dc.. of row d0 + j of `dst` take the
+    w columns sc.. of row idx[j] (or j) of `src`, plus shift[j] (the positions of a periodic
+    image); the arrays are 2D (a field of one column as n x 1), and travel as one bundle (a
+    periodic image's src is its dst, which the simulator would copy twice if passed bare)."""
+    if n:
+        A = Rows(dst, src, idx if idx is not None else _no_rows(), shift if shift is not None else dst)
+        _rows[(n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK](
+            n, A, d0, dc, sc, w, idx is not None, shift is not None)
+
+
+@functools.cache
+def _no_rows():
+    """The row list copy_rows takes when it gathers none (an int64 array, so one kernel types)."""
+    return to_device(np.zeros(1, dtype=np.int64))
+
+
+def device_empty(shape):
+    return np.empty(shape) if numba.config.ENABLE_CUDASIM else cuda.device_array(shape)
 
 
 def select(gpu):

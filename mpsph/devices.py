@@ -65,9 +65,9 @@ def describe(ranks):
                      + ", ".join(f"rank {r} -> GPU {found[device_of(r, len(found))][0]}" for r in range(min(shown, 8)))
                      + (", ..." if shown > 8 else ""))
     aware = cuda_aware_mpi()
-    lines.append("CUDA-aware MPI: " + {True: "yes (device buffers would go to MPI directly)",
-                                       False: "no (halo and migration buffers would be staged through the host)",
+    lines.append("CUDA-aware MPI: " + {True: "yes (mpsph still stages the halo's blocks through the host)",
+                                       False: "no (the halo's blocks are staged through the host)",
                                        None: "unknown (no ompi_info)"}[aware])
-    lines.append("backend 'cuda' (--backend cuda) runs the stages on the GPU; the neighbour build, the integrator "
-                 "and the halo stay on the host")
+    lines.append("backend 'cuda' (--backend cuda) runs the stages, the integrator, the dt limits, the checks and "
+                 "the halo's copies on the GPU; the neighbour build and the migration stay on the host")
     return lines

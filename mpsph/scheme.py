@@ -622,6 +622,27 @@ def smooth_curvature(items, P, L, M, O):
 
 
 @njit(inline="always", cache=True)
+def keep_average_item(k, items, P, L, M, O):
+    """Between two passes of the curvature average: the averaged curvature of particle items[k]
+    becomes the one the next pass averages (a copy: the stage gathers nothing, so has no body)."""
+    curv = P.curv
+    i = items[k]
+    curv[i] = O.curv[i]
+
+
+@njit(cache=True, _nrt=False)
+def keep_average_span(c, items, P, L, M, O):
+    for k in range(SPAN * c, min(SPAN * c + SPAN, items.shape[0])):
+        keep_average_item(k, items, P, L, M, O)
+
+
+@njit(parallel=True, cache=True)
+def keep_average(items, P, L, M, O):
+    for c in prange(spans(items)):
+        keep_average_span(np.int64(c), items, P, L, M, O)
+
+
+@njit(inline="always", cache=True)
 def trace_solve2(a00, a01, a10, a11, m00, m01, m10, m11):
     """tr(A M^-1) of 2 x 2 matrices, by the adjugate."""
     det = m00 * m11 - m01 * m10

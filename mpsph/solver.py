@@ -284,11 +284,8 @@ class Simulation:
         self.backend.run(stages.CONTINUITY, self.fluid, P, L, self.continuity_model, O)
 
     def _update_ghosts(self, fields):
-        """The ghosts' `fields` from their owners, on the host (so the owners' values are brought
-        there first, and the ghosts' are new there, for the backend)."""
-        self.backend.to_host(fields)
-        self.halo.update(self.p, fields)
-        self.backend.changed(fields)
+        """The ghosts' `fields` from their owners, copied where the backend holds them."""
+        self.halo.update(self.p, fields, self.backend.halo_rows(self.p))
 
     # -- time step ---------------------------------------------------------------
     def time_step(self):

@@ -27,11 +27,6 @@ class Stage(NamedTuple):
     derived: bool = True   # a stage of the derived fields (V, p, the walls, the interface), before the rates
 
 
-def _keep_average(items, P, L, M, O):
-    """The averaged curvature becomes the one the next pass averages."""
-    P.curv[: O.curv.shape[0]] = O.curv
-
-
 def for_case(case):
     """The stages of an evaluation of `case`, in order."""
     nm = case.model.numerics
@@ -48,7 +43,7 @@ def for_case(case):
                       geometric + ("curv_form",))]
         for k in range(nm.curvature_passes):   # each pass averages the last one's curvature
             if k:
-                out.append(Stage("curvature pass", _keep_average, "fluid", (), ("curv",), ()))
+                out.append(Stage("curvature pass", scheme.keep_average, "fluid", (), ("curv",), ()))
             out.append(Stage("curvature average", scheme.smooth_curvature, "fluid",
                              ("x", "kind", "phase", "V", "gc", "curv"), (), geometric))
     stress = ("gc",) if case.biphase and nm.surface_force == "stress" else ()   # the neighbours' surface stress

@@ -4,9 +4,10 @@ owned-only outputs and the time after each step.  Prints one JSON line: per case
 count, the largest relative difference of each field over the steps, and the first (step,
 field) that differed (null: none).
 
-    NUMBA_ENABLE_CUDASIM=1 python tests/backend_driver.py '[[CASE_FILE, STEPS, [KEY=VALUE, ...]], ...]' [--stale]
+    NUMBA_ENABLE_CUDASIM=1 python tests/backend_driver.py '[[CASE_FILE, STEPS, [KEY=VALUE, ...]], ...]' [--no-sync]
 
---stale: the CUDA backend is never told what the host wrote (the control, which must differ).
+--no-sync: the CUDA backend never brings what the device wrote to the host (the control, which
+must differ).
 """
 import argparse
 import json
@@ -22,15 +23,15 @@ def relative(x, y):
     return float(np.max(np.abs(x - y)[scale > 0] / scale[scale > 0], initial=0.0))
 
 
-def compare(case_file, steps, sets, stale):
+def compare(case_file, steps, sets, no_sync):
     from mpsph import backends
     from mpsph.case import load
     from mpsph.particles import FIELDS
     from mpsph.solver import Simulation
 
     sims = [Simulation(load(case_file, [*sets, f"numerics.backend={b}"])) for b in backends.BACKENDS]
-    if stale:
-        sims[1].backend.changed = lambda fields: None
+    if no_sync:
+        sims[1].backend.to_host = lambda: None
     worst, first = {}, None
     for step in range(1, steps + 1):
         for sim in sims:
@@ -53,11 +54,11 @@ def compare(case_file, steps, sets, stale):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("cases", type=json.loads)
-    ap.add_argument("--stale", action="store_true")
+    ap.add_argument("--no-sync", action="store_true")
     a = ap.parse_args()
     import numba
     assert numba.config.ENABLE_CUDASIM, "run with NUMBA_ENABLE_CUDASIM=1"
-    print(json.dumps([[case, sets, compare(case, steps, sets, a.stale)] for case, steps, sets in a.cases]))
+    print(json.dumps([[case, sets, compare(case, steps, sets, a.no_sync)] for case, steps, sets in a.cases]))
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 simulator its kernels' threads run the stages' items on device copies of the arrays, so a run on
 it must be bitwise the CPU backend's run, in every scene, at every step (the issue asks 1e-12
 relative); a 2-rank run bitwise the 1-rank one; a restart may move a run from one backend to the
-other.  The control, a backend never told what the host wrote, differs.  Without a device the
+other.  The control, a backend that never brings what the device wrote back to the host, differs.  Without a device the
 backend is refused with a one-line error, and a run too large for its GPU names its size."""
 import json
 import os
@@ -27,7 +27,7 @@ SCENES = [
     ("conduction2d", 3, []),
     ("hydrostatic2d", 3, ["geometry.resolution=10"]),
     ("tgv2d", 3, ["geometry.resolution=12", "numerics.density=summation"]),
-    # the neighbours' surface stress (the colour gradient's ghosts) and a host step between stages
+    # the neighbours' surface stress (the colour gradient's ghosts) and the curvature passes' copy
     ("laplace2d", 2, ["geometry.resolution=8", "numerics.surface_force=stress", "numerics.curvature_passes=2"]),
 ]
 
@@ -49,8 +49,8 @@ def test_the_cuda_backend_is_the_cpu_backend_in_every_scene():
         assert max(entry["worst"].values()) <= 1e-12 and entry["first"] is None, (case, sets, entry)
 
 
-def test_a_backend_not_told_what_the_host_wrote_differs():
-    (_, _, entry), = _driver(SCENES[:1], "--stale")
+def test_a_backend_that_never_brings_the_device_fields_back_differs():
+    (_, _, entry), = _driver(SCENES[:1], "--no-sync")
     assert entry["first"] is not None and max(entry["worst"].values()) > 1e-3
 
 

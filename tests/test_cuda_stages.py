@@ -16,7 +16,8 @@ from numba import int64  # noqa: E402
 
 from mpsph import cuda_stages  # noqa: E402
 
-LOOPS = ("number_density", "walls", "interface", "curvature", "smooth_curvature", "continuity", "rates")
+LOOPS = ("number_density", "walls", "interface", "curvature", "smooth_curvature", "keep_average", "continuity",
+         "rates")
 
 
 def test_every_stage_loop_has_an_item():
@@ -60,4 +61,14 @@ def test_update_kernel_compiles_to_ptx(cc):
     """Every update of mpsph.updates (the integrator's, the reductions' values) in one kernel."""
     launch = cuda_stages.Update(SIM.fluid, SIM.update_arrays(), SIM._factors(0.5, 0.25))
     ptx = cuda.compile_ptx(cuda_stages.update_source(), (int64, int64, numba.typeof(launch)), cc=cc)[0]
+    assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx
+
+
+@pytest.mark.parametrize("cc", [(8, 0), (9, 0)], ids=["sm_80", "sm_90"])
+def test_halo_row_kernel_compiles_to_ptx(cc):
+    """The halo's copies on the device (cuda_stages.copy_rows), gathering and shifting."""
+    a = SIM.p.x
+    rows = numba.typeof(cuda_stages.Rows(a, a, SIM.fluid, a))
+    ptx = cuda.compile_ptx(cuda_stages._rows.py_func, (int64, rows, int64, int64, int64, int64, numba.boolean,
+                                                      numba.boolean), cc=cc)[0]
     assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx

@@ -70,10 +70,9 @@ def test_every_stage_declares_the_statics_its_loop_reads(case_path):
     finds what it looks for."""
     found = {}
     for st in stages.for_case(load(case_path("droplet2d"))) + [stages.CONTINUITY]:
-        if not hasattr(st.run, "py_func"):     # a Python step between loops (the curvature pass)
-            continue
-        body, item = (getattr(scheme, st.run.__name__ + suffix) for suffix in ("_at", "_item"))
-        found[st.name] = _statics_read(st.run) | _statics_read(item) | _statics_read(body)
+        item = getattr(scheme, st.run.__name__ + "_item")
+        body = getattr(scheme, st.run.__name__ + "_at", None)    # none where a stage gathers nothing
+        found[st.name] = _statics_read(st.run) | _statics_read(item) | (_statics_read(body) if body else set())
         assert found[st.name] <= set(st.form), (st.name, found[st.name], st.form)
     assert found["walls"] == {"dim", "kernel", "flow", "energy", "biphase"}
 
