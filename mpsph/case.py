@@ -151,8 +151,9 @@ class Numerics(_Strict):
     curvature_passes: int = Field(1, ge=1, le=8, description="passes of the curvature average over the interface particles (each reaches a kernel support further along it; fewer spurious currents, a wider filter)")
     sharpness: float = Field(0.0, ge=0.0, le=1.0, description="interface sharpness pressure epsilon of Theta between phases, in units of P0 (0 = off)")
     backend: Literal["cpu", "cuda"] = Field(
-        "cpu", description="where the stages run: the CPU loops, or their CUDA kernels on this rank's GPU (the `cuda` "
-                           "extra; the same results to rounding: docs/architecture.md); a restart may change it")
+        "cpu", description="where the stages and the step's updates run: the CPU loops, or their CUDA kernels on this "
+                           "rank's GPU, which holds the state between rebuilds (the `cuda` extra; the same results to "
+                           "rounding: docs/architecture.md); a restart may change it")
 
 
 class Run(_Strict):
