@@ -106,13 +106,13 @@ class CUDA:
     def _current(self, tag, bundle):
         """The bundle with device copies of its arrays, made current where the host changed: a
         host array that is a new one (a rebuild replaces them all) gets a new copy."""
-        if self.need is not None:
-            self._check_memory()
         return type(bundle)(*(self._copy(_key(tag, field), a) if hasattr(a, "shape") else a
                               for field, a in zip(bundle._fields, bundle)))
 
     def _copy(self, key, a):
         """The device copy of host array `a` under `key`, current."""
+        if self.need is not None:       # the first copy after a rebuild
+            self._check_memory()
         host, dev = self.dev.get(key, (None, None))
         if host is not a:
             self.dev[key] = a, self.cs.to_device(a)

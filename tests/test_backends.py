@@ -41,12 +41,12 @@ def _driver(cases, *extra):
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def test_the_cuda_backend_is_the_cpu_backend_in_every_scene():
-    report = _driver(SCENES)
-    assert len(report) == len(SCENES)
-    for case, sets, entry in report:
-        assert entry["backends"] == ["cpu", "cuda"]
-        assert max(entry["worst"].values()) <= 1e-12 and entry["first"] is None, (case, sets, entry)
+@pytest.mark.parametrize("scene", SCENES, ids=[f"{c}-{i}" for i, (c, _, _) in enumerate(SCENES)])
+def test_the_cuda_backend_is_the_cpu_backend_in_every_scene(scene):
+    """One driver per scene, so that the test workers share them out."""
+    (case, sets, entry), = _driver([scene])
+    assert entry["backends"] == ["cpu", "cuda"]
+    assert max(entry["worst"].values()) <= 1e-12 and entry["first"] is None, (case, sets, entry)
 
 
 def test_a_backend_that_never_brings_the_device_fields_back_differs():
