@@ -127,14 +127,13 @@ class Halo:
         p.set_owned_and_ghosts(slice(0, n), [], [got[r] for r in self.partners])
 
     # -- field updates ---------------------------------------------------------------------
-    def update(self, particles, names, rows=None):
+    def update(self, particles, names, rows):
         """Refresh the ghost copies of the named fields from their owners; this rank's own
-        periodic images are copied in place, without packing.  `rows` makes the copies (the
-        particles' own arrays, HostRows, by default; the CUDA backend's make them on the device)."""
+        periodic images are copied in place, without packing.  `rows` makes the copies: HostRows
+        on the particles' own arrays, or the CUDA backend's on the device (mpsph.backends)."""
         p = particles
         if not self.partners:
             return
-        rows = rows if rows is not None else HostRows(p)
         others = [r for r in self.partners if r != self.rank]
         send = {r: rows.pack(self.send_idx[r], names, self.send_shift[r] if "x" in names else None)
                 for r in others}

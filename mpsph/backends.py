@@ -15,6 +15,7 @@ diagnosis.
 import numpy as np
 
 from mpsph.decomposition import comm as mpi
+from mpsph.decomposition.halo import HostRows
 
 from . import devices, updates
 from .particles import FIELDS, RATES
@@ -42,9 +43,9 @@ class CPU:
         """The solver replaced its arrays (a rebuild): `bundles` are all of them."""
 
     def halo_rows(self, p):
-        """What makes the halo's copies of rows (decomposition.halo.Halo.update): None, the
-        particles' host arrays."""
-        return None
+        """What makes the halo's copies of rows (decomposition.halo.Halo.update): the particles'
+        host arrays."""
+        return HostRows(p)
 
     def to_host(self):
         """The host's arrays current: what the device wrote since it last did, copied back."""
@@ -64,7 +65,6 @@ class CUDA:
         self.gpu, self.gpu_name, _, self.memory = found[devices.device_of(mpi.local_rank(comm), len(found))]
         cuda_stages.select(self.gpu)
         self.dev = {}           # key -> (the host array, its device copy); keys: _key
-        self.stale = set()      # the keys whose host array was written since it was copied
         self.newer = set()      # the keys whose device copy was written since the host's
         self.models = {}        # id of a restricted Model the solver holds -> (it, its device copy)
         self.need = None        # bytes of the arrays of the last rebuild, until checked
@@ -73,7 +73,6 @@ class CUDA:
     def rebuilt(self, *bundles):
         self.need = sum({id(a): a.nbytes for b in bundles for a in b if hasattr(a, "nbytes")}.values())
         self.count = bundles[0].x.shape[0]
-        self.stale.update(("P", f) for f in FIELDS)   # a field kept in place was rewritten too
         self.plans.clear()
 
     def halo_rows(self, p):
@@ -99,27 +98,22 @@ class CUDA:
         self.newer.update(_key("U", f) for f in updates.WRITES.get(op, ()))
 
     def largest(self, op, rows, items, U, C):
-        dev = self._current("U", U)
-        self.cs.update(op, self._copy(("items", rows), items), dev, C)
-        return self.cs.largest(dev.out, items.shape[0])
+        self.update(op, rows, items, U, C)
+        return self.cs.largest(self.dev[("U", "out")][1], items.shape[0])
 
     def _current(self, tag, bundle):
-        """The bundle with device copies of its arrays, made current where the host changed: a
-        host array that is a new one (a rebuild replaces them all) gets a new copy."""
+        """The bundle with device copies of its arrays.  The host writes no array in place between
+        rebuilds, and a rebuild replaces them all: a host array that is a new one gets a new copy."""
         return type(bundle)(*(self._copy(_key(tag, field), a) if hasattr(a, "shape") else a
                               for field, a in zip(bundle._fields, bundle)))
 
     def _copy(self, key, a):
-        """The device copy of host array `a` under `key`, current."""
+        """The device copy of host array `a` under `key` (a new one for a new host array)."""
         if self.need is not None:       # the first copy after a rebuild
             self._check_memory()
-        host, dev = self.dev.get(key, (None, None))
-        if host is not a:
+        if self.dev.get(key, (None,))[0] is not a:
             self.dev[key] = a, self.cs.to_device(a)
             self.newer.discard(key)
-        elif key in self.stale:
-            self.cs.upload(dev, a)
-        self.stale.discard(key)
         return self.dev[key][1]
 
     def _check_memory(self):

@@ -28,6 +28,11 @@ Launch = namedtuple("Launch", "items P L M O")
 Update = namedtuple("Update", "items U C")
 
 
+def _blocks(n):
+    """The blocks of THREADS_PER_BLOCK threads that cover n items."""
+    return (n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK
+
+
 def item_of(loop):
     """The item (scheme.<stage>_item) of a stage's CPU loop (scheme.<stage>)."""
     return getattr(scheme, loop.__name__ + "_item")
@@ -56,7 +61,7 @@ def launch(loop, items, P, L, M, O):
     device arrays (host arrays under the simulator, device_bundle)."""
     n = items.shape[0]
     if n:
-        kernel(item_of(loop))[(n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK](
+        kernel(item_of(loop))[_blocks(n), THREADS_PER_BLOCK](
             n, Launch(items, P, L, M, O))
 
 
@@ -81,7 +86,7 @@ def update(op, items, U, C):
     """Update `op` (mpsph.updates) at every particle of `items` on the device."""
     n = items.shape[0]
     if n:
-        update_kernel()[(n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK](n, op, Update(items, U, C))
+        update_kernel()[_blocks(n), THREADS_PER_BLOCK](n, op, Update(items, U, C))
 
 
 @functools.cache
@@ -116,7 +121,7 @@ def copy_rows(n, dst, d0, dc, src, sc, w, idx=None, shift=None):
     periodic image's src is its dst, which the simulator would copy twice if passed bare)."""
     if n:
         A = Rows(dst, src, idx if idx is not None else _no_rows(), shift if shift is not None else dst)
-        _rows[(n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK](
+        _rows[_blocks(n), THREADS_PER_BLOCK](
             n, A, d0, dc, sc, w, idx is not None, shift is not None)
 
 
@@ -140,14 +145,6 @@ def to_device(a):
     """A device copy of host array `a` (under the simulator, a host copy: the kernels' threads read
     and write it as a GPU would its own memory)."""
     return np.array(a) if numba.config.ENABLE_CUDASIM else cuda.to_device(a)
-
-
-def upload(dev, a):
-    """Host array `a` into its device copy."""
-    if numba.config.ENABLE_CUDASIM:
-        np.copyto(dev, a)
-    else:
-        dev.copy_to_device(a)
 
 
 def download(dev, a):
