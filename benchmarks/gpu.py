@@ -69,6 +69,7 @@ def one(case_name, res, backend, steps):
         sim.step()
     comm.Barrier()
     per_step = (time.perf_counter() - t0) / steps
+    sim.sync()      # the number density's counts, which the CUDA backend keeps on the device
     pairs = comm.allreduce(int(sim.nl.n_near[sim.fluid].sum()))
     n = comm.allreduce(int(sim.p.n_own))
     evaluations = 1 if sim.case.model.numerics.integrator == "kdk" else 2
@@ -120,8 +121,9 @@ def report(rows, a, gpu_line):
               "Every stage, the integrator's updates, the dt limits' and the skin test's reductions, the stability "
               "check and the halo's copies run as CUDA kernels on the rank's device arrays (mpsph/backends.py, "
               "mpsph/updates.py), which hold the state between rebuilds: in a step only the halo's blocks for other "
-              "ranks cross to the host and back, for MPI. The neighbour build and the migration still run on the "
-              "host, so a rebuild brings every field to the host and sends every array back. Without a GPU, "
+              "ranks cross to the host and back, for MPI. The neighbour lists are built there too (mpsph/cuda_neighbours.py); "
+              "the migration, the order in memory and the ghosts' plan still run on the host, so a rebuild brings "
+              "every field to the host and sends the particles' arrays back. Without a GPU, "
               "tests/test_cuda_stages.py compiles every kernel to PTX for sm_80 and sm_90, and "
               "tests/test_backends.py runs every scene on both backends under numba-cuda's simulator: bitwise equal "
               "at every step, on 2 ranks as on 1, and across a restart from one backend to the other."]

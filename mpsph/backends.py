@@ -6,9 +6,10 @@ the particle arrays, the neighbour lists and the model's tables.
 What this step of issue 16 keeps on the device: the whole state between rebuilds.  The stages,
 the integrator's updates, the step's reductions (the dt limits, the skin test, the stability
 check) and the halo's copies (DeviceRows) run there, and only the halo's blocks for other ranks
-cross to the host and back, for MPI.  The neighbour build and the migration still run on the
-host: a rebuild brings every field the device wrote to the host first, and its new arrays get
-new device copies.  A field also crosses back when the host reads it: before a measure, an
+cross to the host and back, for MPI.  A rebuild's migration, order in memory and ghosts' plan
+still run on the host: it brings every field the device wrote to the host first, and its new
+arrays get new device copies; the neighbour lists are then built on the device
+(mpsph.cuda_neighbours) and come to the host only at a sync, for a measure that reads them.  A field also crosses back when the host reads it: before a measure, an
 output or a checkpoint (Simulation.sync), and when the check flags a particle, for the host's
 diagnosis.
 """
@@ -17,7 +18,7 @@ import numpy as np
 from mpsph.decomposition import comm as mpi
 from mpsph.decomposition.halo import HostRows
 
-from . import devices, updates
+from . import devices, neighbours, updates
 from .particles import FIELDS, RATES
 
 BACKENDS = ("cpu", "cuda")
@@ -39,6 +40,13 @@ class CPU:
         updates.update(op, items, U, C)
         return float(np.max(U.out[: items.shape[0]], initial=0.0))
 
+    def rebuilding(self):
+        """The solver is about to replace its arrays (a rebuild): they must be current on the host."""
+
+    def neighbours(self, p, grid, radius):
+        """The neighbour lists of particles p (mpsph.neighbours.build)."""
+        return neighbours.build(p.x, p.gid, p.kind, p.n_own, grid, radius)
+
     def rebuilt(self, *bundles):
         """The solver replaced its arrays (a rebuild): `bundles` are all of them."""
 
@@ -56,11 +64,11 @@ class CUDA:
     name = "cuda"
 
     def __init__(self, comm):
-        from . import cuda_stages
+        from . import cuda_neighbours, cuda_stages
         found, why = devices.cuda_devices()
         if not found:
             raise BackendError(_no_device(why))
-        self.cs = cuda_stages
+        self.cs, self.cn = cuda_stages, cuda_neighbours
         self.comm = comm
         self.gpu, self.gpu_name, _, self.memory = found[devices.device_of(mpi.local_rank(comm), len(found))]
         cuda_stages.select(self.gpu)
@@ -69,6 +77,29 @@ class CUDA:
         self.models = {}        # id of a restricted Model the solver holds -> (it, its device copy)
         self.need = None        # bytes of the arrays of the last rebuild, until checked
         self.plans = {}         # id of a halo plan's host array -> (it, its device copy), until a rebuild
+
+    def rebuilding(self):
+        """Every field the device wrote brought to the host, for the host's part of the rebuild (the
+        migration, the order in memory, the ghosts), but the neighbour lists, which it replaces;
+        then the device's copies are let go, so that the new arrays' do not come beside them."""
+        self.newer = {key for key in self.newer if key[0] != "L"}
+        self.to_host()
+        self.dev.clear()
+
+    def neighbours(self, p, grid, radius):
+        """The neighbour lists built on the device (mpsph.cuda_neighbours) from the particles'
+        positions and kinds there, which the stages then use; the host's NeighbourList holds
+        arrays of their shapes, which a sync fills (the host reads them only for a measure)."""
+        self.count = p.x.shape[0]
+        start, nbr = self.cn.build(p.x, p.gid, p.kind, self._copy(("P", "x"), p.x), self.cs.to_device(p.gid),
+                                   self._copy(("P", "kind"), p.kind), p.n_own, grid, radius,
+                                   lambda pairs: self._check_memory(_lists_bytes(p, pairs)))
+        nl = neighbours.NeighbourList(np.empty(start.shape, start.dtype), np.empty(nbr.shape, nbr.dtype))
+        for field, dev in (("start", start), ("nbr", nbr), ("near", self.cs.device_empty(nbr.shape, nbr.dtype)),
+                           ("n_near", self.cs.to_device(nl.n_near))):
+            self.dev[("L", field)] = getattr(nl, field), dev
+        self.newer.update((("L", "start"), ("L", "nbr")))
+        return nl
 
     def rebuilt(self, *bundles):
         self.need = sum({id(a): a.nbytes for b in bundles for a in b if hasattr(a, "nbytes")}.values())
@@ -110,16 +141,17 @@ class CUDA:
     def _copy(self, key, a):
         """The device copy of host array `a` under `key` (a new one for a new host array)."""
         if self.need is not None:       # the first copy after a rebuild
-            self._check_memory()
+            need, self.need = self.need, None
+            self._check_memory(need)
         if self.dev.get(key, (None,))[0] is not a:
             self.dev[key] = a, self.cs.to_device(a)
             self.newer.discard(key)
         return self.dev[key][1]
 
-    def _check_memory(self):
-        """After a rebuild, before its arrays are copied: a clear error on every rank when those of
-        some rank would not fit its GPU's memory (the largest share of it is named)."""
-        need, self.need = self.need, None
+    def _check_memory(self, need):
+        """Before a rebuild's arrays are made or copied on the device (`need` bytes): a clear error
+        on every rank when those of some rank would not fit its GPU's memory (the largest share
+        of it is named)."""
         worst = mpi.allmax(self.comm, need / self.memory)
         if worst > 1.0:
             mine = need / self.memory == worst
@@ -176,6 +208,12 @@ class DeviceRows:
         for name, c, w in self.p.columns(names)[0]:
             self.cs.copy_rows(len(block), self._field(name), start, 0, blk, c, w)
         self.be.newer.update(("P", f) for f in names)
+
+
+def _lists_bytes(p, pairs):
+    """The device bytes of particles p's fields and of neighbour lists of `pairs` entries."""
+    return (sum(getattr(p, f).nbytes for f in FIELDS) + (p.n_own + 1) * 8 + p.n_own * 8
+            + 2 * pairs * np.dtype(neighbours.NBR).itemsize)
 
 
 def _key(tag, field):

@@ -11,7 +11,8 @@ it would wrap in a simulated device array, which a CPU-compiled item cannot take
 takes a tuple of device arrays as it does a bare one.  The per-particle updates of a step
 (mpsph.updates: the integrator, the values the step's reductions take the largest of) run the
 same way, from `updates.update_item`, and the halo's copies of rows (copy_rows).  The solver's
-CUDA backend (mpsph.backends) launches them; the neighbour build still runs on the host.
+CUDA backend (mpsph.backends) launches them; the neighbour build's kernels are in
+mpsph.cuda_neighbours.
 """
 import functools
 from collections import namedtuple
@@ -131,8 +132,8 @@ def _no_rows():
     return to_device(np.zeros(1, dtype=np.int64))
 
 
-def device_empty(shape):
-    return np.empty(shape) if numba.config.ENABLE_CUDASIM else cuda.device_array(shape)
+def device_empty(shape, dtype=np.float64):
+    return np.empty(shape, dtype) if numba.config.ENABLE_CUDASIM else cuda.device_array(shape, dtype)
 
 
 def select(gpu):

@@ -6,11 +6,16 @@ particle's neighbours are listed by increasing global cell index, and by
 global id within a cell: any rank that holds the same particles lists them in
 the same order, which makes N-rank sums bitwise equal to 1-rank sums.
 """
+import math
+from collections import namedtuple
+
 import numpy as np
 from numba import njit, prange
 
 from .particles import FLUID
 from .static import static, value
+
+NBR = np.int32      # the lists hold local indices: half the memory traffic of int64
 
 
 class Grid:
@@ -57,16 +62,23 @@ class NeighbourList:
         return self.nbr.size
 
 
+@njit(inline="always", cache=True)
+def cell_of(i, x, origin, cell, dims, cc):
+    """Cell coordinates of particle i into cc[i]; False when it lies outside the grid."""
+    for a in range(x.shape[1]):
+        c = int(math.floor((x[i, a] - origin[a]) / cell))
+        if c < 0 or c >= dims[a]:
+            return False
+        cc[i, a] = c
+    return True
+
+
 @njit(cache=True)
 def _cell_coords(x, origin, cell, dims):
-    n, d = x.shape
-    cc = np.zeros((n, 3), dtype=np.int64)
-    for i in range(n):
-        for a in range(d):
-            c = int(np.floor((x[i, a] - origin[a]) / cell))
-            if c < 0 or c >= dims[a]:
-                return cc, i
-            cc[i, a] = c
+    cc = np.zeros((x.shape[0], 3), dtype=np.int64)
+    for i in range(x.shape[0]):
+        if not cell_of(i, x, origin, cell, dims, cc):
+            return cc, i
     return cc, -1
 
 
@@ -97,55 +109,69 @@ def _fill_run(cand, slot, a, b, xi0, xi1, xi2, r2, d, i, nbr, k):
     return k
 
 
-@njit(parallel=True, cache=True)
-def _pairs(x, kind, n_own, cc, lo, ldims, xs, order, cstart, xs_f, order_f, cstart_f, r2, start, nbr, fill, dim):
-    """Count (fill=False, into start[i + 1]) or list (fill=True) the neighbours of each owned particle.
+# What the pair scan reads (pairs_item): the positions, kinds and cell coordinates of the local
+# particles; the local cell grid (its first cell and size per axis); the positions sorted by
+# (cell, gid) as (3, n) rows, their local indices and each cell's first slot, the same of the
+# fluid alone; the squared radius and the dimension (static, mpsph.static).
+Cells = namedtuple("Cells", "x kind cc lo ldims xs order cstart xs_f order_f cstart_f r2 dim")
 
-    xs holds the positions sorted by (cell, gid), order maps a sorted slot back to its local
-    index and cstart[c] is the first slot of cell c: the three cells of a row along x are one
+
+@njit(inline="always", cache=True)
+def pairs_item(i, fill, C, start, out):
+    """Count (fill=False, into out[i + 1]) or list (fill=True, into out from start[i]) the
+    neighbours of owned particle i.
+
+    C.xs holds the positions sorted by (cell, gid), C.order maps a sorted slot back to its local
+    index and C.cstart[c] is the first slot of cell c: the three cells of a row along x are one
     contiguous run of candidates.  A wall particle lists fluid neighbours only, all its stages
     need, so it scans the same arrays of the fluid alone (xs_f, order_f, cstart_f), which hold
     them in the same order, and skips the other wall particles around it.  A fluid particle
-    counts itself among its candidates; the count takes it off afterwards.  `dim`: the
-    dimension, static (mpsph.static)."""
-    d = value(dim)
+    counts itself among its candidates; the count takes it off afterwards."""
+    d = value(C.dim)
+    lo, ldims, cc = C.lo, C.ldims, C.cc
     nz = 3 if ldims[2] > 1 else 1
     oz = 1 if ldims[2] > 1 else 0
-    for i in prange(n_own):
-        k = start[i] if fill else 0
-        wall = kind[i] != FLUID
-        cand, slot, first = (xs_f, order_f, cstart_f) if wall else (xs, order, cstart)
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2] if d > 2 else 0.0
-        cx = cc[i, 0] - lo[0]
-        cy0 = cc[i, 1] - lo[1]
-        cz0 = cc[i, 2] - lo[2]
-        x_first = max(cx - 1, 0)
-        x_last = min(cx + 1, ldims[0] - 1)
-        for dz in range(nz):
-            cz = cz0 + dz - oz
-            if cz < 0 or cz >= ldims[2]:
+    k = start[i] if fill else 0
+    wall = C.kind[i] != FLUID
+    cand, slot, first = (C.xs_f, C.order_f, C.cstart_f) if wall else (C.xs, C.order, C.cstart)
+    xi0 = C.x[i, 0]
+    xi1 = C.x[i, 1]
+    xi2 = C.x[i, 2] if d > 2 else 0.0
+    cx = cc[i, 0] - lo[0]
+    cy0 = cc[i, 1] - lo[1]
+    cz0 = cc[i, 2] - lo[2]
+    x_first = max(cx - 1, 0)
+    x_last = min(cx + 1, ldims[0] - 1)
+    for dz in range(nz):
+        cz = cz0 + dz - oz
+        if cz < 0 or cz >= ldims[2]:
+            continue
+        for dy in range(3):
+            cy = cy0 + dy - 1
+            if cy < 0 or cy >= ldims[1]:
                 continue
-            for dy in range(3):
-                cy = cy0 + dy - 1
-                if cy < 0 or cy >= ldims[1]:
-                    continue
-                row = ldims[0] * (cy + ldims[1] * cz)
-                a, b = first[row + x_first], first[row + x_last + 1]
-                if fill:
-                    k = _fill_run(cand, slot, a, b, xi0, xi1, xi2, r2, d, i, nbr, k)
-                else:
-                    k += _count_run(cand, a, b, xi0, xi1, xi2, r2, d)
-        if not fill:
-            start[i + 1] = k - (0 if wall else 1)
+            row = ldims[0] * (cy + ldims[1] * cz)
+            a, b = first[row + x_first], first[row + x_last + 1]
+            if fill:
+                k = _fill_run(cand, slot, a, b, xi0, xi1, xi2, C.r2, d, i, out, k)
+            else:
+                k += _count_run(cand, a, b, xi0, xi1, xi2, C.r2, d)
+    if not fill:
+        out[i + 1] = k - (0 if wall else 1)
+
+
+@njit(parallel=True, cache=True)
+def _pairs(n_own, fill, C, start, out):
+    """pairs_item for every owned particle (the GPU's kernel: mpsph.cuda_neighbours)."""
+    for i in prange(n_own):
+        pairs_item(i, fill, C, start, out)
 
 
 def build(x, gid, kind, n_own, grid: Grid, radius):
     """Neighbour list of the owned particles among all local particles (owned and ghosts) within
     `radius`: every neighbour for fluid particles, the fluid ones for wall particles."""
     if x.shape[0] == 0:  # a rank may own nothing (before a rebalance)
-        return NeighbourList(np.zeros(n_own + 1, dtype=np.int64), np.zeros(0, dtype=np.int32))
+        return NeighbourList(np.zeros(n_own + 1, dtype=np.int64), np.zeros(0, dtype=NBR))
     cc = grid.cells(x, gid)
     lo = cc.min(axis=0)
     ldims = cc.max(axis=0) - lo + 1
@@ -157,14 +183,13 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     order_f = order[fluid]
     cstart = np.searchsorted(local[order], cells, side="left").astype(np.int64)
     cstart_f = np.searchsorted(local[order_f], cells, side="left").astype(np.int64)
-    sorted_cells = (np.ascontiguousarray(x[order].T), order, cstart, np.ascontiguousarray(x[order_f].T), order_f, cstart_f)
-    r2 = radius * radius
+    C = Cells(x, kind, cc, lo, ldims, np.ascontiguousarray(x[order].T), order, cstart,
+              np.ascontiguousarray(x[order_f].T), order_f, cstart_f, radius * radius, static(x.shape[1]))
     start = np.zeros(n_own + 1, dtype=np.int64)
-    dim = static(x.shape[1])
-    _pairs(x, kind, n_own, cc, lo, ldims, *sorted_cells, r2, start, start, False, dim)
+    _pairs(n_own, False, C, start, start)
     np.cumsum(start, out=start)
-    nbr = np.empty(start[-1], dtype=np.int32)   # local indices: half the memory traffic of int64
-    _pairs(x, kind, n_own, cc, lo, ldims, *sorted_cells, r2, start, nbr, True, dim)
+    nbr = np.empty(start[-1], dtype=NBR)
+    _pairs(n_own, True, C, start, nbr)
     return NeighbourList(start, nbr)
 
 

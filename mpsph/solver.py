@@ -175,7 +175,7 @@ class Simulation:
         (`reference`) take the positions as the reference of the skin test.  The rates of the
         previous evaluation are invalid afterwards: evaluate() follows."""
         p = self.p
-        self.backend.to_host()
+        self.backend.rebuilding()
         self.halo.migrate(p, everyone=everyone)
         if reference:
             p.xr[:] = p.x
@@ -184,7 +184,7 @@ class Simulation:
         self.halo.plan_ghosts(p)
         if self.curv.shape[0] != p.n_own:
             self._alloc_owned()
-        self.nl = neighbours.build(p.x, p.gid, p.kind, p.n_own, self.grid, self.radius)
+        self.nl = self.backend.neighbours(p, self.grid, self.radius)
         self.fluid, self.fsel = p.fluid_rows()
         self.walls = np.flatnonzero(p.kind[: p.n_own] != FLUID)
         self._alloc_updates()

@@ -1,6 +1,6 @@
 """Run by tests/test_backends.py with NUMBA_ENABLE_CUDASIM=1: each case on the CPU backend and on
 the CUDA backend (simulated) side by side, a step at a time, comparing every particle field, the
-owned-only outputs and the time after each step.  Prints one JSON line: per case, the particle
+owned-only outputs, the neighbour lists and the time after each step.  Prints one JSON line: per case, the particle
 count, the largest relative difference of each field over the steps, and the first (step,
 field) that differed (null: none).
 
@@ -42,6 +42,7 @@ def compare(case_file, steps, sets, no_sync):
         cpu, gpu = sims
         pairs = [(f, getattr(cpu.p, f), getattr(gpu.p, f)) for f in FIELDS]
         pairs += [(f, getattr(cpu, f), getattr(gpu, f)) for f in ("curv", "gT", "vjump")]
+        pairs += [(f"nl.{f}", getattr(cpu.nl, f), getattr(gpu.nl, f)) for f in ("start", "nbr", "n_near")]
         pairs += [("t", np.array(cpu.t), np.array(gpu.t))]
         for f, x, y in pairs:
             rel = relative(x, y)

@@ -1,0 +1,208 @@
+"""The neighbour build on a GPU (issue 16): the cell sort in the canonical order (cell, then global
+id) and the pair scan of mpsph.neighbours, on device copies of the positions, kinds and global ids.
+
+The lists are those neighbours.build makes on the host, entry for entry.  The pair scan is the
+same item (neighbours.pairs_item) in one thread per owned particle.  The sort is a counting sort,
+since (cell, gid) keys allow one order only: count each cell's particles, place them at their
+cell's slots in any order (atomics), then order each cell's few by gid, one thread per cell.  The
+offsets (each cell's first slot, each particle's first neighbour) are prefix sums on the device
+(`scan`); only the grid's bounds and the number of pairs cross to the host, to size arrays.
+
+As in mpsph.cuda_stages, the kernels take their arrays in one bundle, which the simulator passes
+through as host arrays to the CPU-compiled bodies they call (cell_of, pairs_item's runs).
+"""
+import functools
+from collections import namedtuple
+
+import numpy as np
+from numba import cuda
+
+from . import neighbours
+from .cuda_stages import THREADS_PER_BLOCK, _blocks, device_empty, download, to_device
+from .particles import FLUID
+from .static import static
+
+# the cell coordinates of the particles and their grid; the bounds found (lo 0..2, hi 3..5) and
+# the first particle outside the grid (n when none)
+Locate = namedtuple("Locate", "x origin cell dims cc bounds bad")
+# each particle's local cell, the cells' counts then first slots (index c + 1: the prefix sums
+# make them the first slots of cells c + 1), the slots taken so far, the sorted local indices;
+# each also of the fluid alone (_f)
+Sort = namedtuple("Sort", "x gid kind cc lo ldims local cstart taken order cstart_f taken_f order_f xs xs_f")
+# an array prefix-summed in chunks and the chunks' sums
+Scan = namedtuple("Scan", "a sums")
+# the pair scan's offsets and what its pass writes (start itself when counting, nbr when listing)
+Out = namedtuple("Out", "start out")
+
+CHUNK = 256     # entries one thread of the prefix sum adds up
+
+
+@cuda.jit
+def _locate(n, A):
+    i = cuda.grid(1)
+    if i < n:
+        if neighbours.cell_of(i, A.x, A.origin, A.cell, A.dims, A.cc):
+            for a in range(3):
+                cuda.atomic.min(A.bounds, a, A.cc[i, a])
+                cuda.atomic.max(A.bounds, 3 + a, A.cc[i, a])
+        else:
+            cuda.atomic.min(A.bad, 0, i)
+
+
+@cuda.jit
+def _count(n, S):
+    i = cuda.grid(1)
+    if i < n:
+        c = (S.cc[i, 0] - S.lo[0]) + S.ldims[0] * ((S.cc[i, 1] - S.lo[1]) + S.ldims[1] * (S.cc[i, 2] - S.lo[2]))
+        S.local[i] = c
+        cuda.atomic.add(S.cstart, c + 1, 1)
+        if S.kind[i] == FLUID:
+            cuda.atomic.add(S.cstart_f, c + 1, 1)
+
+
+@cuda.jit
+def _place(n, S):
+    i = cuda.grid(1)
+    if i < n:
+        c = S.local[i]
+        S.order[S.cstart[c] + cuda.atomic.add(S.taken, c, 1)] = i
+        if S.kind[i] == FLUID:
+            S.order_f[S.cstart_f[c] + cuda.atomic.add(S.taken_f, c, 1)] = i
+
+
+@cuda.jit(device=True, inline="always")
+def _by_gid(order, a, b, gid):
+    """order[a:b] by increasing gid (insertion sort: a cell holds a few tens of particles)."""
+    for t in range(a + 1, b):
+        j = order[t]
+        s = t
+        while s > a and gid[order[s - 1]] > gid[j]:
+            order[s] = order[s - 1]
+            s -= 1
+        order[s] = j
+
+
+@cuda.jit
+def _sort_cells(ncell, S):
+    c = cuda.grid(1)
+    if c < ncell:
+        _by_gid(S.order, S.cstart[c], S.cstart[c + 1], S.gid)
+        _by_gid(S.order_f, S.cstart_f[c], S.cstart_f[c + 1], S.gid)
+
+
+@cuda.jit
+def _gather(n, nf, S):
+    t = cuda.grid(1)
+    if t < n:
+        for a in range(S.xs.shape[0]):
+            S.xs[a, t] = S.x[S.order[t], a]
+            if t < nf:
+                S.xs_f[a, t] = S.x[S.order_f[t], a]
+
+
+@cuda.jit
+def _chunk_sums(n, A):
+    j = cuda.grid(1)
+    if j * CHUNK < n:
+        s = 0
+        for t in range(j * CHUNK, min(n, j * CHUNK + CHUNK)):
+            s += A.a[t]
+        A.sums[j] = s
+
+
+@cuda.jit
+def _chunk_scan(n, A):
+    j = cuda.grid(1)
+    if j * CHUNK < n:
+        s = A.sums[j - 1] if j > 0 else 0
+        for t in range(j * CHUNK, min(n, j * CHUNK + CHUNK)):
+            s += A.a[t]
+            A.a[t] = s
+
+
+def scan(a, n):
+    """a[:n] (int64, on the device) replaced by its inclusive prefix sums: each thread sums a chunk,
+    the chunks' sums are prefix-summed the same way, and each thread adds its chunk up from
+    the sum before it.  Integer sums: exact in any order."""
+    m = (n + CHUNK - 1) // CHUNK
+    sums = device_empty((m,), np.int64) if m > 1 else a
+    if m > 1:
+        _chunk_sums[_blocks(m), THREADS_PER_BLOCK](n, Scan(a, sums))
+        scan(sums, m)
+    _chunk_scan[_blocks(m), THREADS_PER_BLOCK](n, Scan(a, sums))
+
+
+def pairs_source():
+    """The Python kernel that runs neighbours.pairs_item for owned particles 0..n-1, one thread
+    each (the item inlined, as mpsph.cuda_stages' are)."""
+    body = cuda.jit(device=True, inline="always")(neighbours.pairs_item.py_func)
+
+    def run(n, fill, C, O):
+        i = cuda.grid(1)
+        if i < n:
+            body(i, fill, C, O.start, O.out)
+    return run
+
+
+@functools.cache
+def pairs_kernel():
+    return cuda.jit(pairs_source())
+
+
+def _scalar(dev, i):
+    """Entry i of an int64 device array, on the host."""
+    out = np.zeros(1, dtype=np.int64)
+    download(dev[i:i + 1], out)
+    return out[0]
+
+
+def build(x, gid, kind, dx, dgid, dkind, n_own, grid, radius, room):
+    """The neighbour lists (start, nbr) of neighbours.build, entry for entry, as device arrays, from
+    device copies dx, dgid, dkind of the local particles' positions, global ids and kinds.  The
+    host's arrays x, gid, kind size the sort and name a particle outside the grid (the host's
+    error).  room(pairs) is called with the number of pairs before the list is allocated (the
+    backend's memory check)."""
+    n, d = x.shape
+    start = to_device(np.zeros(n_own + 1, dtype=np.int64))
+    if n == 0:
+        room(0)
+        return start, device_empty((0,), neighbours.NBR)
+    big = np.iinfo(np.int64).max
+    bounds = to_device(np.array([big] * 3 + [-big] * 3, dtype=np.int64))
+    bad = to_device(np.array([n], dtype=np.int64))
+    cc = to_device(np.zeros((n, 3), dtype=np.int64))
+    _locate[_blocks(n), THREADS_PER_BLOCK](n, Locate(dx, to_device(grid.origin), grid.cell, to_device(grid.dims),
+                                                       cc, bounds, bad))
+    first = _scalar(bad, 0)
+    if first < n:
+        grid.cells(x[first:first + 1], gid[first:first + 1])     # raises, naming the particle
+    b = np.zeros(6, dtype=np.int64)
+    download(bounds, b)
+    lo, ldims = b[:3], b[3:] - b[:3] + 1
+    ncell = int(np.prod(ldims))
+    nf = int(np.count_nonzero(kind == FLUID))
+
+    def zeros(m):
+        return to_device(np.zeros(m, dtype=np.int64))
+    S = Sort(dx, dgid, dkind, cc, to_device(lo), to_device(ldims), device_empty((n,), np.int64),
+             zeros(ncell + 1), zeros(ncell), device_empty((n,), np.int64),
+             zeros(ncell + 1), zeros(ncell), device_empty((max(nf, 1),), np.int64),
+             device_empty((d, n)), device_empty((d, max(nf, 1))))
+    _count[_blocks(n), THREADS_PER_BLOCK](n, S)
+    scan(S.cstart, ncell + 1)
+    scan(S.cstart_f, ncell + 1)
+    _place[_blocks(n), THREADS_PER_BLOCK](n, S)
+    _sort_cells[_blocks(ncell), THREADS_PER_BLOCK](ncell, S)
+    _gather[_blocks(n), THREADS_PER_BLOCK](n, nf, S)
+    C = neighbours.Cells(dx, dkind, cc, S.lo, S.ldims, S.xs, S.order, S.cstart, S.xs_f, S.order_f, S.cstart_f,
+                         radius * radius, to_device(static(d)))
+    kernel = pairs_kernel()
+    if n_own:
+        kernel[_blocks(n_own), THREADS_PER_BLOCK](n_own, False, C, Out(start, start))
+    scan(start, n_own + 1)
+    pairs = int(_scalar(start, n_own))
+    room(pairs)
+    nbr = device_empty((pairs,), neighbours.NBR)
+    if n_own:
+        kernel[_blocks(n_own), THREADS_PER_BLOCK](n_own, True, C, Out(start, nbr))
+    return start, nbr

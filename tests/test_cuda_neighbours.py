@@ -1,0 +1,132 @@
+"""The neighbour build on the device (mpsph.cuda_neighbours) without a GPU: under numba-cuda's
+simulator its lists are the host's (mpsph.neighbours.build), entry for entry, for two-phase 2D
+particles with walls and symmetry mirrors and for 3D ones, with ghosts; its prefix sum is
+numpy's over several levels of chunks; a particle outside the grid is the host's error; and its
+kernels compile to PTX for sm_80 and sm_90.  Whole runs on the device's lists are
+tests/test_backends.py's."""
+import json
+import os
+import subprocess
+import sys
+
+import numba
+import numpy as np
+import pytest
+
+from conftest import CASES, ROOT
+
+cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
+
+DRIVER = """
+import json, sys
+import numpy as np
+from mpsph import cuda_neighbours as cn, neighbours
+from mpsph.case import load
+from mpsph.cuda_stages import to_device
+from mpsph.solver import Simulation
+
+out = {}
+for name, sets in json.loads(sys.argv[1]):
+    sim = Simulation(load(name, sets))
+    p = sim.p
+    # the rows shuffled (owned ones among themselves, ghosts among themselves), so that no cell's
+    # particles come in gid order by their place in memory
+    mix = np.random.default_rng(3)
+    rows = np.concatenate([mix.permutation(p.n_own), p.n_own + mix.permutation(p.n - p.n_own)])
+    x, gid, kind = p.x[rows], p.gid[rows], p.kind[rows]
+    host = neighbours.build(x, gid, kind, p.n_own, sim.grid, sim.radius)
+    rooms = []
+    start, nbr = cn.build(x, gid, kind, to_device(x), to_device(gid), to_device(kind), p.n_own,
+                          sim.grid, sim.radius, rooms.append)
+    out[name] = dict(n=int(p.n), ghosts=int(p.n - p.n_own), pairs=int(host.nbr.size), rooms=rooms,
+                     start=bool(np.array_equal(start, host.start)), nbr=bool(np.array_equal(nbr, host.nbr)),
+                     dtype=str(nbr.dtype) == str(host.nbr.dtype))
+rng = np.random.default_rng(7)
+for n in (1, 255, 256, 257, 70000):
+    a = rng.integers(0, 50, n).astype(np.int64)
+    d = to_device(a)
+    cn.scan(d, n)
+    out[f"scan {n}"] = bool(np.array_equal(d, np.cumsum(a)))
+x = sim.p.x.copy()
+x[3, 0] = 1e6
+errors = []
+for build in (lambda: neighbours.build(x, p.gid, p.kind, p.n_own, sim.grid, sim.radius),
+              lambda: cn.build(x, p.gid, p.kind, to_device(x), to_device(p.gid), to_device(p.kind), p.n_own,
+                               sim.grid, sim.radius, lambda pairs: None)):
+    try:
+        build()
+    except RuntimeError as e:
+        errors.append(str(e))
+out["errors"] = errors
+print(json.dumps(out))
+"""
+
+SCENES = [(str(CASES / "droplet2d.toml"), ["geometry.resolution=8"]),              # two phases, walls, mirrors
+          (str(CASES / "cavity3d.toml"), ["geometry.resolution=8"]),              # 3D, walls
+          (str(CASES / "tgv2d.toml"), ["geometry.resolution=12"])]                # periodic images (ghosts)
+
+
+@pytest.fixture(scope="module")
+def simulated():
+    r = subprocess.run([sys.executable, "-c", DRIVER, json.dumps(SCENES)], env=dict(os.environ, NUMBA_ENABLE_CUDASIM="1"),
+                       cwd=ROOT, capture_output=True, text=True, timeout=900, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("scene", [s[0] for s in SCENES], ids=lambda s: os.path.basename(s))
+def test_the_device_lists_are_the_hosts(simulated, scene):
+    got = simulated[scene]
+    assert got["start"] and got["nbr"] and got["dtype"], got
+    assert got["rooms"] == [got["pairs"]] and got["pairs"] > 10 * got["n"] // 2, got
+
+
+def test_the_periodic_scene_has_ghosts(simulated):
+    assert simulated[SCENES[2][0]]["ghosts"] > 0
+
+
+@pytest.mark.parametrize("n", [1, 255, 256, 257, 70000])
+def test_the_device_prefix_sum_is_numpys(simulated, n):
+    """70000 entries take three levels of chunks (cuda_neighbours.CHUNK = 256)."""
+    assert simulated[f"scan {n}"]
+
+
+def test_a_particle_outside_the_grid_is_the_hosts_error(simulated):
+    host, device = simulated["errors"]
+    assert host == device and "is outside the cell grid" in host and "particle gid" in host
+
+
+def _types():
+    from mpsph import cuda_neighbours as cn, neighbours
+    from mpsph.case import load
+    from mpsph.solver import Simulation
+    from mpsph.static import static
+    sim = Simulation(load(CASES / "droplet2d.toml", ["geometry.resolution=8"]))
+    p, i64 = sim.p, numba.int64
+    cc = p.x.astype("int64")
+    col, xs = p.gid, np.ascontiguousarray(p.x.T)
+    S = cn.Sort(p.x, p.gid, p.kind, cc, col, col, col, col, col, col, col, col, col, xs, xs)
+    C = neighbours.Cells(p.x, p.kind, cc, col, col, xs, col, col, xs, col, col, 1.0, static(2))
+    ty = numba.typeof
+    return {
+        "locate": (cn._locate.py_func, (i64, ty(cn.Locate(p.x, p.x[0], 1.0, col, cc, col, col)))),
+        "count": (cn._count.py_func, (i64, ty(S))),
+        "place": (cn._place.py_func, (i64, ty(S))),
+        "sort_cells": (cn._sort_cells.py_func, (i64, ty(S))),
+        "gather": (cn._gather.py_func, (i64, i64, ty(S))),
+        "chunk_sums": (cn._chunk_sums.py_func, (i64, ty(cn.Scan(col, col)))),
+        "chunk_scan": (cn._chunk_scan.py_func, (i64, ty(cn.Scan(col, col)))),
+        "pairs, count": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col)))),
+        "pairs, list": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col.astype(neighbours.NBR))))),
+    }
+
+
+TYPES = _types()
+
+
+@pytest.mark.parametrize("cc", [(8, 0), (9, 0)], ids=["sm_80", "sm_90"])
+@pytest.mark.parametrize("name", sorted(TYPES))
+def test_the_build_kernels_compile_to_ptx(name, cc):
+    fn, sig = TYPES[name]
+    ptx = cuda.compile_ptx(fn, sig, cc=cc)[0]
+    assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx
