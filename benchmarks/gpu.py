@@ -120,10 +120,10 @@ def report(rows, a, gpu_line):
     lines += ["", "## What the CUDA backend runs where", "",
               "Every stage, the integrator's updates, the dt limits' and the skin test's reductions, the stability "
               "check and the halo's copies run as CUDA kernels on the rank's device arrays (mpsph/backends.py, "
-              "mpsph/updates.py), which hold the state between rebuilds: in a step only the halo's blocks for other "
-              "ranks cross to the host and back, for MPI. The neighbour lists are built there too (mpsph/cuda_neighbours.py); "
-              "the migration, the order in memory and the ghosts' plan still run on the host, so a rebuild brings "
-              "every field to the host and sends the particles' arrays back. Without a GPU, "
+              "mpsph/updates.py), which hold the state for the whole run: in a step only the halo's blocks for other "
+              "ranks cross to the host and back, for MPI. In a rebuild only the positions come to the host, which "
+              "decides what migrates, the order in memory and the ghosts; the device moves the rows of every field "
+              "and builds the neighbour lists (mpsph/cuda_neighbours.py). Without a GPU, "
               "tests/test_cuda_stages.py compiles every kernel to PTX for sm_80 and sm_90, and "
               "tests/test_backends.py runs every scene on both backends under numba-cuda's simulator: bitwise equal "
               "at every step, on 2 ranks as on 1, and across a restart from one backend to the other."]

@@ -15,6 +15,8 @@ import time
 import numpy as np
 from numba import njit
 
+from mpsph.particles import FIELDS, Image
+
 from .exchange import exchange
 from .partition import owner_map
 
@@ -77,9 +79,11 @@ class Halo:
                 xa[xa < lo] += L
                 xa[xa >= lo + L] -= L
 
-    def migrate(self, particles, everyone=False):
+    def migrate(self, particles, rows, everyone=False):
         """Wrap, then move owned particles that left this rank's box to their owner (a partner;
-        any rank when `everyone`, after a new partition).  Drops the ghosts."""
+        any rank when `everyone`, after a new partition).  Drops the ghosts.  The decisions come
+        from the host's positions; `rows` moves the particles' rows (HostRows, or the CUDA
+        backend's on its GPU)."""
         p = particles
         n = p.n_own
         self.wrap(p.x[:n])
@@ -90,20 +94,21 @@ class Halo:
         for r in partners:
             if r != self.rank:
                 idx = np.flatnonzero(dest == r)
-                send[r] = p.pack(idx)
+                send[r] = rows.pack(idx, FIELDS, None)
         gone = n - len(keep) - sum(len(b) for b in send.values())
         if gone:
             raise RuntimeError(f"rank {self.rank}: {gone} particles moved beyond the neighbouring ranks")
-        ncol = p.pack(np.zeros(0, dtype=np.int64)).shape[1]
+        ncol = p.columns(FIELDS)[1]
         t0 = time.perf_counter()
         got = exchange(self.comm, partners, send, ncol) if self.nranks > 1 else {}
         self.comm_time += time.perf_counter() - t0
         incoming = [got[r] for r in sorted(got) if r != self.rank]
-        p.set_owned_and_ghosts(keep, incoming, [])
+        rows.assemble(keep, incoming, [])
 
-    def plan_ghosts(self, p):
+    def plan_ghosts(self, p, rows):
         """Send each partner copies of the owned particles within `width` of its box; the
-        received rows become the ghost block, in partner order."""
+        received rows become the ghost block, in partner order (this rank's own periodic images
+        copied by `rows`, not packed)."""
         n = p.n_own
         x = p.x[:n]
         self.send_idx, self.send_shift = {}, {}
@@ -118,13 +123,16 @@ class Halo:
                 sh.append(np.broadcast_to(s, (len(sel), len(s))))
             self.send_idx[r] = np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
             self.send_shift[r] = np.concatenate(sh) if sh else np.zeros((0, len(self.size)))
-        send = {r: p.pack(self.send_idx[r], p.ghost_fields, shift=self.send_shift[r]) for r in self.partners}
+        send = {r: rows.pack(self.send_idx[r], p.ghost_fields, self.send_shift[r]) for r in self.partners
+                if r != self.rank}
         ncol = p.columns(p.ghost_fields)[1]
         t0 = time.perf_counter()
         got = exchange(self.comm, self.partners, send, ncol)
         self.comm_time += time.perf_counter() - t0
+        if self.rank in got:
+            got[self.rank] = Image(self.send_idx[self.rank], self.send_shift[self.rank])
         self.recv_count = {r: len(got[r]) for r in self.partners}
-        p.set_owned_and_ghosts(slice(0, n), [], [got[r] for r in self.partners])
+        rows.assemble(slice(0, n), [], [got[r] for r in self.partners])
 
     # -- field updates ---------------------------------------------------------------------
     def update(self, particles, names, rows):
@@ -153,10 +161,22 @@ class Halo:
 
 
 class HostRows:
-    """The halo's copies of rows on the particles' host arrays."""
+    """The halo's copies of rows, and a rebuild's moves of them, on the particles' host arrays."""
 
     def __init__(self, p):
         self.p = p
+
+    def assemble(self, keep, incoming, ghosts):
+        """The new layout of Particles.set_owned_and_ghosts."""
+        self.p.set_owned_and_ghosts(keep, incoming, ghosts)
+
+    def reorder(self, idx):
+        """The owned particles idx (in that order), no ghosts (Particles.keep_owned)."""
+        self.p.keep_owned(idx)
+
+    def reference(self):
+        """The positions taken as the skin test's reference (xr)."""
+        self.p.xr[:] = self.p.x
 
     def pack(self, idx, names, shift):
         """Rows idx of the named fields as one block (positions shifted: shift, rows x dim)."""

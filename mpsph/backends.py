@@ -3,15 +3,17 @@ loop (mpsph.scheme) and the loop of mpsph.updates; with "cuda", their CUDA kerne
 (mpsph.cuda_stages), which run the same items in one thread per particle, on device copies of
 the particle arrays, the neighbour lists and the model's tables.
 
-What this step of issue 16 keeps on the device: the whole state between rebuilds.  The stages,
-the integrator's updates, the step's reductions (the dt limits, the skin test, the stability
-check) and the halo's copies (DeviceRows) run there, and only the halo's blocks for other ranks
-cross to the host and back, for MPI.  A rebuild's migration, order in memory and ghosts' plan
-still run on the host: it brings every field the device wrote to the host first, and its new
-arrays get new device copies; the neighbour lists are then built on the device
-(mpsph.cuda_neighbours) and come to the host only at a sync, for a measure that reads them.  A field also crosses back when the host reads it: before a measure, an
-output or a checkpoint (Simulation.sync), and when the check flags a particle, for the host's
-diagnosis.
+What issue 16 keeps on the device: the whole state, for the whole run.  The stages, the
+integrator's updates, the step's reductions (the dt limits, the skin test, the stability check)
+and the halo's copies run there, and only the halo's blocks for other ranks cross to the host
+and back, for MPI.  In a rebuild the host decides from the positions alone (HOST_FIELDS: the
+positions come over, and gid and kind, which never change, are kept there): which rows stay,
+go to another rank or arrive, their order in memory, the ghosts; the device moves the rows of
+every other field (DeviceRows: kept rows gathered, migrated and ghost blocks placed, periodic
+images copied) and builds the neighbour lists (mpsph.cuda_neighbours).  A field crosses back
+only when the host reads it: before a measure, an output or a checkpoint (Simulation.sync),
+and when the check flags a particle, for the host's diagnosis; the host's arrays of the others
+are arrays of their shape that a sync fills.
 """
 import numpy as np
 
@@ -19,7 +21,7 @@ from mpsph.decomposition import comm as mpi
 from mpsph.decomposition.halo import HostRows
 
 from . import devices, neighbours, updates
-from .particles import FIELDS, RATES
+from .particles import FIELDS, GHOST_FIELDS, RATES, Image
 
 BACKENDS = ("cpu", "cuda")
 
@@ -40,8 +42,9 @@ class CPU:
         updates.update(op, items, U, C)
         return float(np.max(U.out[: items.shape[0]], initial=0.0))
 
-    def rebuilding(self):
-        """The solver is about to replace its arrays (a rebuild): they must be current on the host."""
+    def rebuilding(self, p):
+        """A rebuild (or a rebalance's measure) follows: the host's positions of particles p must
+        be current, for its decisions (ownership, order in memory, ghosts)."""
 
     def neighbours(self, p, grid, radius):
         """The neighbour lists of particles p (mpsph.neighbours.build)."""
@@ -75,35 +78,39 @@ class CUDA:
         self.dev = {}           # key -> (the host array, its device copy); keys: _key
         self.newer = set()      # the keys whose device copy was written since the host's
         self.models = {}        # id of a restricted Model the solver holds -> (it, its device copy)
-        self.need = None        # bytes of the arrays of the last rebuild, until checked
         self.plans = {}         # id of a halo plan's host array -> (it, its device copy), until a rebuild
 
-    def rebuilding(self):
-        """Every field the device wrote brought to the host, for the host's part of the rebuild (the
-        migration, the order in memory, the ghosts), but the neighbour lists, which it replaces;
-        then the device's copies are let go, so that the new arrays' do not come beside them."""
-        self.newer = {key for key in self.newer if key[0] != "L"}
-        self.to_host()
-        self.dev.clear()
+    def rebuilding(self, p):
+        """The positions alone come to the host, for its decisions; the host wraps them into the
+        periodic box, so the device takes them anew from the host (HOST_FIELDS: what the host
+        moves itself in a rebuild, DeviceRows).  The rest stays here and moves here.  First the
+        memory check, for the rows the rebuild makes on the device before its lists."""
+        key = ("P", "x")
+        if key in self.newer:
+            self.cs.download(self.dev[key][1], p.x)
+            self.newer.discard(key)
+        self.dev.pop(key, None)
+        self.count = p.x.shape[0]
+        self._check_memory(_lists_bytes(p, 0))
 
     def neighbours(self, p, grid, radius):
         """The neighbour lists built on the device (mpsph.cuda_neighbours) from the particles'
         positions and kinds there, which the stages then use; the host's NeighbourList holds
         arrays of their shapes, which a sync fills (the host reads them only for a measure)."""
-        self.count = p.x.shape[0]
         start, nbr = self.cn.build(p.x, p.gid, p.kind, self._copy(("P", "x"), p.x), self.cs.to_device(p.gid),
                                    self._copy(("P", "kind"), p.kind), p.n_own, grid, radius,
                                    lambda pairs: self._check_memory(_lists_bytes(p, pairs)))
         nl = neighbours.NeighbourList(np.empty(start.shape, start.dtype), np.empty(nbr.shape, nbr.dtype))
+        self.newer = {key for key in self.newer if key[0] != "L"}      # the old lists' marks
         for field, dev in (("start", start), ("nbr", nbr), ("near", self.cs.device_empty(nbr.shape, nbr.dtype)),
-                           ("n_near", self.cs.to_device(nl.n_near))):
+                           ("n_near", self.cs.device_zeros(nl.n_near.shape, nl.n_near.dtype))):
             self.dev[("L", field)] = getattr(nl, field), dev
         self.newer.update((("L", "start"), ("L", "nbr")))
         return nl
 
     def rebuilt(self, *bundles):
-        self.need = sum({id(a): a.nbytes for b in bundles for a in b if hasattr(a, "nbytes")}.values())
         self.count = bundles[0].x.shape[0]
+        self._check_memory(sum({id(a): a.nbytes for b in bundles for a in b if hasattr(a, "nbytes")}.values()))
         self.plans.clear()
 
     def halo_rows(self, p):
@@ -140,18 +147,17 @@ class CUDA:
 
     def _copy(self, key, a):
         """The device copy of host array `a` under `key` (a new one for a new host array)."""
-        if self.need is not None:       # the first copy after a rebuild
-            need, self.need = self.need, None
-            self._check_memory(need)
         if self.dev.get(key, (None,))[0] is not a:
             self.dev[key] = a, self.cs.to_device(a)
             self.newer.discard(key)
         return self.dev[key][1]
 
     def _check_memory(self, need):
-        """Before a rebuild's arrays are made or copied on the device (`need` bytes): a clear error
-        on every rank when those of some rank would not fit its GPU's memory (the largest share
-        of it is named)."""
+        """In a rebuild, where every rank comes (it is collective: never where a rank's data decide),
+        before its rows are made on the device (rebuilding), before the neighbour lists are
+        (their room) and with every array of the step counted (rebuilt): a clear error on every
+        rank when `need` bytes of some rank would not fit its GPU's memory (the largest share of
+        it is named)."""
         worst = mpi.allmax(self.comm, need / self.memory)
         if worst > 1.0:
             mine = need / self.memory == worst
@@ -164,9 +170,10 @@ class CUDA:
 
 
 class DeviceRows:
-    """The halo's copies of rows (decomposition.halo.Halo.update) on a CUDA backend's device
-    copies of the particle fields: a periodic image is copied on the device, and only the blocks
-    another rank sends or receives cross to the host, for MPI (staged: the exchange takes host
+    """The halo's copies of rows (decomposition.halo.Halo.update) and a rebuild's moves of them
+    (Halo.migrate, plan_ghosts; the solver's order in memory) on a CUDA backend's device copies
+    of the particle fields: a periodic image is copied on the device, and only the blocks another
+    rank sends or receives cross to the host, for MPI (staged: the exchange takes host
     buffers)."""
 
     def __init__(self, backend, p):
@@ -208,6 +215,68 @@ class DeviceRows:
         for name, c, w in self.p.columns(names)[0]:
             self.cs.copy_rows(len(block), self._field(name), start, 0, blk, c, w)
         self.be.newer.update(("P", f) for f in names)
+
+    # -- a rebuild's moves: the host moves HOST_FIELDS on its own arrays, the device the rest --
+    def assemble(self, keep, incoming, ghosts):
+        """The new layout of Particles.set_owned_and_ghosts: kept rows gathered on the device,
+        migrated blocks (all fields) and other ranks' ghost blocks placed from the host, this
+        rank's periodic images (Image) copied on the device, the rates' ghost rows zero."""
+        p = self.p
+        old = {f: self._field(f) for f in DEVICE_FIELDS}
+        n_keep = len(range(p.n_own)[keep]) if isinstance(keep, slice) else len(keep)
+        keep_dev = None if isinstance(keep, slice) else self._plan(keep)
+        p.set_owned_and_ghosts(keep, incoming, ghosts, fields=HOST_FIELDS)
+        blocks = [(self.cs.to_device(np.ascontiguousarray(b)), p.columns(FIELDS)[0]) for b in incoming if len(b)]
+        blocks += [b if isinstance(b, Image) else (self.cs.to_device(np.ascontiguousarray(b)),
+                                                   p.columns(GHOST_FIELDS)[0]) for b in ghosts if len(b)]
+        for f in DEVICE_FIELDS:
+            src = old[f]
+            new = self.cs.device_zeros((p.n, src.shape[1]), src.dtype)
+            self.cs.copy_rows(n_keep, new, 0, 0, src, 0, src.shape[1], keep_dev)
+            start = n_keep
+            for b in blocks:
+                if isinstance(b, Image):
+                    if f in GHOST_FIELDS:
+                        self.cs.copy_rows(len(b), new, start, 0, src, 0, src.shape[1], self._plan(b.idx))
+                    start += len(b)
+                    continue
+                blk, cols = b
+                for name, c, w in cols:
+                    if name == f:
+                        self.cs.copy_rows(blk.shape[0], new, start, 0, blk, c, w)
+                start += blk.shape[0]
+            self._replace(f, new)
+
+    def reorder(self, idx):
+        """The owned particles idx, in that order, and no ghosts (Particles.keep_owned)."""
+        p = self.p
+        rows = self._plan(np.ascontiguousarray(idx))
+        old = {f: self._field(f) for f in DEVICE_FIELDS}
+        p.keep_owned(idx, fields=HOST_FIELDS)
+        for f in DEVICE_FIELDS:
+            new = self.cs.device_empty((p.n, old[f].shape[1]), old[f].dtype)
+            self.cs.copy_rows(p.n, new, 0, 0, old[f], 0, new.shape[1], rows)
+            self._replace(f, new)
+
+    def reference(self):
+        """xr = x on the device, from the host's positions (the truth in a rebuild)."""
+        x = self._field("x")
+        self.cs.copy_rows(x.shape[0], self._field("xr"), 0, 0, x, 0, x.shape[1])
+        self.be.newer.add(("P", "xr"))
+
+    def _replace(self, f, new):
+        """Field f's device array replaced by `new` (n x columns); the host's becomes an array of
+        its shape, filled at a sync."""
+        shape = (self.p.n, self.p.dim) if FIELDS[f][1] else (self.p.n,)
+        host = np.empty(shape, FIELDS[f][0])
+        setattr(self.p, f, host)
+        self.be.dev[("P", f)] = host, new.reshape(shape)
+        self.be.newer.add(("P", f))
+
+
+# what the host moves itself in a rebuild (its decisions read them); the device moves the rest
+HOST_FIELDS = ("x", "gid", "kind")
+DEVICE_FIELDS = tuple(f for f in FIELDS if f not in HOST_FIELDS)
 
 
 def _lists_bytes(p, pairs):

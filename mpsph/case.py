@@ -152,7 +152,7 @@ class Numerics(_Strict):
     sharpness: float = Field(0.0, ge=0.0, le=1.0, description="interface sharpness pressure epsilon of Theta between phases, in units of P0 (0 = off)")
     backend: Literal["cpu", "cuda"] = Field(
         "cpu", description="where the stages and the step's updates run: the CPU loops, or their CUDA kernels on this "
-                           "rank's GPU, which holds the state between rebuilds (the `cuda` extra; the same results to "
+                           "rank's GPU, which holds the state for the whole run (the `cuda` extra; the same results to "
                            "rounding: docs/architecture.md); a restart may change it")
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from numba import cuda
 
 from . import neighbours
-from .cuda_stages import THREADS_PER_BLOCK, _blocks, device_empty, download, to_device
+from .cuda_stages import THREADS_PER_BLOCK, _blocks, device_empty, device_zeros, download, to_device
 from .particles import FLUID
 from .static import static
 
@@ -163,14 +163,14 @@ def build(x, gid, kind, dx, dgid, dkind, n_own, grid, radius, room):
     error).  room(pairs) is called with the number of pairs before the list is allocated (the
     backend's memory check)."""
     n, d = x.shape
-    start = to_device(np.zeros(n_own + 1, dtype=np.int64))
+    start = device_zeros((n_own + 1,), np.int64)
     if n == 0:
         room(0)
         return start, device_empty((0,), neighbours.NBR)
     big = np.iinfo(np.int64).max
     bounds = to_device(np.array([big] * 3 + [-big] * 3, dtype=np.int64))
     bad = to_device(np.array([n], dtype=np.int64))
-    cc = to_device(np.zeros((n, 3), dtype=np.int64))
+    cc = device_zeros((n, 3), np.int64)
     _locate[_blocks(n), THREADS_PER_BLOCK](n, Locate(dx, to_device(grid.origin), grid.cell, to_device(grid.dims),
                                                        cc, bounds, bad))
     first = _scalar(bad, 0)
@@ -183,7 +183,7 @@ def build(x, gid, kind, dx, dgid, dkind, n_own, grid, radius, room):
     nf = int(np.count_nonzero(kind == FLUID))
 
     def zeros(m):
-        return to_device(np.zeros(m, dtype=np.int64))
+        return device_zeros((m,), np.int64)
     S = Sort(dx, dgid, dkind, cc, to_device(lo), to_device(ldims), device_empty((n,), np.int64),
              zeros(ncell + 1), zeros(ncell), device_empty((n,), np.int64),
              zeros(ncell + 1), zeros(ncell), device_empty((max(nf, 1),), np.int64),

@@ -136,6 +136,24 @@ def device_empty(shape, dtype=np.float64):
     return np.empty(shape, dtype) if numba.config.ENABLE_CUDASIM else cuda.device_array(shape, dtype)
 
 
+@cuda.jit
+def _zero(n, a):
+    i = cuda.grid(1)
+    if i < n:
+        a[i] = 0
+
+
+def device_zeros(shape, dtype=np.float64):
+    """A device array of zeros, made on the device (no host array copied)."""
+    if numba.config.ENABLE_CUDASIM:
+        return np.zeros(shape, dtype)
+    a = cuda.device_array(shape, dtype)
+    flat = a.reshape(a.size)
+    if a.size:
+        _zero[_blocks(a.size), THREADS_PER_BLOCK](a.size, flat)
+    return a
+
+
 def select(gpu):
     """Make GPU `gpu` this process's device (under the simulator there is one)."""
     if not numba.config.ENABLE_CUDASIM:

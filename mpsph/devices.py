@@ -69,5 +69,6 @@ def describe(ranks):
                                        False: "no (the halo's blocks are staged through the host)",
                                        None: "unknown (no ompi_info)"}[aware])
     lines.append("backend 'cuda' (--backend cuda) runs the stages, the integrator, the dt limits, the checks and "
-                 "the halo's copies and the neighbour build on the GPU; the migration and the ghosts' plan stay on the host")
+                 "the halo's copies, a rebuild's moves and the neighbour build on the GPU; the host decides a rebuild from "
+                 "the positions")
     return lines

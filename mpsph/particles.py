@@ -48,6 +48,18 @@ RATES = ("drho", "dv", "dT", "dshift")
 GHOST_FIELDS = tuple(name for name in FIELDS if name not in RATES)
 
 
+class Image:
+    """A ghost block that is this rank's own periodic image: owned rows idx with their positions
+    shifted (rows x dim), copied where the particles are (on the host, or a GPU) instead of
+    through a packed block."""
+
+    def __init__(self, idx, shift):
+        self.idx, self.shift = idx, shift
+
+    def __len__(self):
+        return len(self.idx)
+
+
 def checkpoint_fields(integrator):
     """The fields a checkpoint keeps: all, the rates only for an integrator that starts a step
     from them (mpsph.integrator)."""
@@ -86,9 +98,10 @@ class Particles:
         block = idx.size == 0 or (idx[0] == 0 and idx[-1] == idx.size - 1)
         return idx, (slice(0, idx.size) if block else idx)
 
-    def keep_owned(self, idx):
-        """Keep the owned particles `idx` (in that order) and drop every ghost."""
-        for name in FIELDS:
+    def keep_owned(self, idx, fields=tuple(FIELDS)):
+        """Keep the owned particles `idx` (in that order) and drop every ghost (of the named fields;
+        the CUDA backend moves the others on its GPU)."""
+        for name in fields:
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[idx]))
         self.n_own = len(idx)
 
@@ -123,22 +136,30 @@ class Particles:
             out[name] = (a if vec else a[:, 0]).astype(dt)
         return out
 
-    def set_owned_and_ghosts(self, owned_idx, extra_owned, ghosts):
+    def set_owned_and_ghosts(self, owned_idx, extra_owned, ghosts, fields=tuple(FIELDS)):
         """New layout: owned rows owned_idx (indices, or a slice: no gather), then the packed
-        blocks extra_owned (migrated in, all fields), as owned; then the packed ghost blocks
-        (GHOST_FIELDS; the others zero)."""
-        fields = {name: getattr(self, name)[owned_idx] for name in FIELDS}
+        blocks extra_owned (migrated in, all fields), as owned; then the ghost blocks, packed
+        (GHOST_FIELDS; the others zero) or an Image of owned rows.  Only the named fields (the
+        CUDA backend moves the others on its GPU)."""
+        kept = {name: getattr(self, name)[owned_idx] for name in fields}
         blocks = [self.unpack(b) for b in extra_owned if len(b)]
-        n_own = len(fields["x"]) + sum(len(b) for b in extra_owned)
-        gblocks = [self.unpack(b, GHOST_FIELDS) for b in ghosts if len(b)]
+        n_own = len(kept["x"]) + sum(len(b) for b in extra_owned)
+        gblocks = [self._ghost_block(b, [n for n in fields if n in GHOST_FIELDS]) for b in ghosts if len(b)]
         n_ghost = sum(len(b) for b in ghosts)
-        for name in FIELDS:
+        for name in fields:
             dt, vec = FIELDS[name]
             ghost_parts = ([b[name] for b in gblocks] if name in GHOST_FIELDS
                            else [np.zeros((n_ghost, self.dim) if vec else n_ghost, dtype=dt)])
-            parts = [fields[name]] + [b[name] for b in blocks] + ghost_parts
+            parts = [kept[name]] + [b[name] for b in blocks] + ghost_parts
             setattr(self, name, np.ascontiguousarray(np.concatenate(parts)))
         self.n_own = n_own
+
+    def _ghost_block(self, b, names):
+        """The named fields of a ghost block: a packed one unpacked, an Image's rows gathered (the
+        values packing and unpacking them would give)."""
+        if not isinstance(b, Image):
+            return self.unpack(b, GHOST_FIELDS)
+        return {n: getattr(self, n)[b.idx] + b.shift if n == "x" else getattr(self, n)[b.idx] for n in names}
 
     @classmethod
     def concatenate(cls, dim, blocks):

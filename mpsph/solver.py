@@ -122,6 +122,7 @@ class Simulation:
         rows.x, rows.xr = rows.xr, rows.x
         boxes = state["boxes"] if state["ranks"] == comm.Get_size() else None
         sim = cls(case, particles=rows, comm=comm, boxes=boxes, scattered=True)
+        sim.sync()                     # the host's arrays are the truth for the swap (a backend on a GPU)
         p = sim.p
         p.x, p.xr = p.xr, p.x          # ghosts carried both, so they swap back alike
         sim.t, sim.step_count, sim.dt = state["t"], state["step"], state["dt"]
@@ -161,6 +162,7 @@ class Simulation:
     def rebalance(self):
         """Repartition by recursive bisection of the current global work when the imbalance
         measured now exceeds the tolerance; returns whether it did."""
+        self.backend.rebuilding(self.p)       # the host's positions current
         if self.balance.measure(self.p) <= self.balance.tolerance:
             return False
         self.halo.wrap(self.p.x[: self.p.n_own])
@@ -175,13 +177,14 @@ class Simulation:
         (`reference`) take the positions as the reference of the skin test.  The rates of the
         previous evaluation are invalid afterwards: evaluate() follows."""
         p = self.p
-        self.backend.rebuilding()
-        self.halo.migrate(p, everyone=everyone)
+        self.backend.rebuilding(p)
+        rows = self.backend.halo_rows(p)
+        self.halo.migrate(p, rows, everyone=everyone)
         if reference:
-            p.xr[:] = p.x
+            rows.reference()
         if self.reorder:
-            p.keep_owned(neighbours.spatial_order(p.x[: p.n_own], p.gid[: p.n_own], p.kind[: p.n_own], self.grid))
-        self.halo.plan_ghosts(p)
+            rows.reorder(neighbours.spatial_order(p.x[: p.n_own], p.gid[: p.n_own], p.kind[: p.n_own], self.grid))
+        self.halo.plan_ghosts(p, rows)
         if self.curv.shape[0] != p.n_own:
             self._alloc_owned()
         self.nl = self.backend.neighbours(p, self.grid, self.radius)

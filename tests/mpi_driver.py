@@ -1,7 +1,8 @@
 """Run under mpirun by tests/test_parallel.py: a case for N steps, then every owned particle's
 fields gathered to rank 0 in global-id order and saved (npz), with the summary.
 
-    mpirun -n R python tests/mpi_driver.py CASE STEPS OUT.npz [--set k=v ...] [--bad-start] [--fail-rank R --fail-step S]
+    mpirun -n R python tests/mpi_driver.py CASE STEPS OUT.npz [--set k=v ...] [--bad-start [--rebalance-now]]
+        [--fail-rank R --fail-step S]
 """
 import argparse
 import faulthandler
@@ -19,6 +20,7 @@ def main():
     ap.add_argument("out")
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--bad-start", action="store_true", help="start from a lopsided partition")
+    ap.add_argument("--rebalance-now", action="store_true", help="rebalance before the first step")
     ap.add_argument("--every", type=int, default=0, help="also save the fields every this many steps")
     ap.add_argument("--fail-rank", type=int, default=-1)
     ap.add_argument("--fail-step", type=int, default=-1)
@@ -46,9 +48,12 @@ def main():
                 boxes[r, 1, 0] = cut + r
         sim = Simulation(case, boxes=boxes)
         first_imbalance = sim.balance.measure(sim.p)
+        if a.rebalance_now:
+            sim.rebalance()
         snaps = {}
 
         def snapshot(tag):
+            sim.sync()          # the host's fields current (a backend on a GPU)
             p, n = sim.p, sim.p.n_own
             parts = comm.gather((p.gid[:n], p.x[:n], p.v[:n], p.T[:n], p.rho[:n]), root=0)
             if comm.Get_rank() == 0:

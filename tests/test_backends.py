@@ -9,9 +9,10 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from conftest import CASES, ROOT, final_state, first_difference, mpsph
+from conftest import CASES, ROOT, final_state, first_difference, mpirun, mpsph
 
 pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
 
@@ -68,6 +69,23 @@ def test_two_simulated_gpu_ranks_are_bitwise_one(tmp_path):
     assert one[1:] == two[1:] and first_difference(one[0], two[0]) is None, first_difference(one[0], two[0])
 
 
+def test_a_rebalance_on_two_simulated_gpu_ranks_is_the_cpus(tmp_path):
+    """From a lopsided start (rank 0 holds nearly everything) a rebalance before the first step
+    migrates most particles: their rows move on the device (DeviceRows), in blocks between the
+    ranks; then two steps.  The CUDA backend's particles are bitwise the CPU backend's."""
+    out = {}
+    for backend in ("cpu", "cuda"):
+        path = tmp_path / f"{backend}.npz"
+        r = mpirun(2, [str(ROOT / "tests" / "mpi_driver.py"), str(CASES / "droplet2d.toml"), "2", str(path),
+                       "--set", "geometry.resolution=8", "--set", f"numerics.backend={backend}", "--bad-start",
+                       "--rebalance-now"], env=SIM, timeout=600)
+        assert r.returncode == 0, r.stderr[-3000:]
+        out[backend] = np.load(path)
+    assert int(out["cuda"]["rebalances"]) == 1 and float(out["cuda"]["imbalance_start"]) > 0.5
+    for name in ("gid", "x", "v", "T", "rho"):
+        assert np.array_equal(out["cpu"][name], out["cuda"][name]), name
+
+
 def test_a_restart_moves_a_run_between_backends_bitwise(tmp_path):
     straight = _run(0, tmp_path / "cpu", 4)
     _run(0, tmp_path / "to_cuda", 2)
@@ -93,9 +111,53 @@ def test_a_run_too_large_for_its_gpu_says_how_large():
     code = ("from mpsph.case import load\nfrom mpsph.solver import Simulation\n"
             f"sim = Simulation(load({str(CASES / 'droplet2d.toml')!r}, ['geometry.resolution=8', 'numerics.backend=cuda']))\n"
             "sim.backend.memory = 2**16\n"
-            "try:\n    sim.step()\nexcept Exception as e:\n    print(type(e).__name__, e)\nelse:\n    print('fits')\n")
+            "try:\n    sim.rebuild()\nexcept Exception as e:\n    print(type(e).__name__, e)\nelse:\n    print('fits')\n")
     r = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, **SIM), cwd=ROOT, capture_output=True,
                        text=True, timeout=600, stdin=subprocess.DEVNULL)
     out = r.stdout.strip()
     assert out.startswith("BackendError numerics.backend = 'cuda': the 576 particles of rank 0"), out + r.stderr[-2000:]
     assert "GiB on GPU 0" in out and "which has 6.1e-05 GiB" in out
+
+
+CROSSINGS = """
+import json, sys
+import numpy as np
+from mpsph import cuda_stages
+from mpsph.case import load
+from mpsph.particles import FIELDS
+from mpsph.solver import Simulation
+
+moved = {"down": 0, "up": 0}
+download, to_device = cuda_stages.download, cuda_stages.to_device
+def counted_download(dev, a):
+    moved["down"] += a.nbytes
+    download(dev, a)
+def counted_upload(a):
+    moved["up"] += np.asarray(a).nbytes
+    return to_device(a)
+cuda_stages.download, cuda_stages.to_device = counted_download, counted_upload
+out = {}
+for name, sets in json.loads(sys.argv[1]):
+    sim = Simulation(load(name, [*sets, "numerics.backend=cuda"]))
+    sim.step()
+    moved.update(down=0, up=0)
+    sim.rebuild()
+    p = sim.p
+    out[name] = dict(moved, x=p.x.nbytes, n=int(p.n), fields=sum(getattr(p, f).nbytes for f in FIELDS))
+print(json.dumps(out))
+"""
+
+
+def test_a_rebuild_moves_only_the_positions_across():
+    """On one rank a rebuild brings the positions to the host (its decisions read them) and sends
+    them back with the decisions (the rows kept, their order, the periodic images); every other
+    field moves on the device: a periodic scene (images) and the drop (walls, two phases)."""
+    scenes = [(str(CASES / "tgv2d.toml"), ["geometry.resolution=12"]),
+              (str(CASES / "droplet2d.toml"), ["geometry.resolution=8"])]
+    r = subprocess.run([sys.executable, "-c", CROSSINGS, json.dumps(scenes)], env=dict(os.environ, **SIM), cwd=ROOT,
+                       capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stderr[-3000:]
+    for name, m in json.loads(r.stdout.strip().splitlines()[-1]).items():
+        assert m["down"] <= m["x"] + 256, (name, m)             # x, and the grid's bounds and the pair count
+        # x, gid and kind, and index arrays (kept rows, order, images): under a third of the fields
+        assert m["x"] < m["up"] < m["fields"] / 3, (name, m)

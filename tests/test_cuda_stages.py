@@ -65,10 +65,22 @@ def test_update_kernel_compiles_to_ptx(cc):
 
 
 @pytest.mark.parametrize("cc", [(8, 0), (9, 0)], ids=["sm_80", "sm_90"])
-def test_halo_row_kernel_compiles_to_ptx(cc):
-    """The halo's copies on the device (cuda_stages.copy_rows), gathering and shifting."""
+@pytest.mark.parametrize("dst, src", [("float64", "float64"), ("float64", "int8"), ("int8", "float64")],
+                         ids=["copy", "pack an int8 field", "place an int8 field"])
+def test_halo_row_kernel_compiles_to_ptx(cc, dst, src):
+    """The halo's copies and a rebuild's moves on the device (cuda_stages.copy_rows), gathering and
+    shifting, between fields and packed float64 blocks."""
     a = SIM.p.x
-    rows = numba.typeof(cuda_stages.Rows(a, a, SIM.fluid, a))
+    rows = numba.typeof(cuda_stages.Rows(a.astype(dst), a.astype(src), SIM.fluid, a))
     ptx = cuda.compile_ptx(cuda_stages._rows.py_func, (int64, rows, int64, int64, int64, int64, numba.boolean,
                                                       numba.boolean), cc=cc)[0]
+    assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx
+
+
+@pytest.mark.parametrize("cc", [(8, 0), (9, 0)], ids=["sm_80", "sm_90"])
+@pytest.mark.parametrize("dtype", ["float64", "int64", "int8"])
+def test_zero_kernel_compiles_to_ptx(cc, dtype):
+    """cuda_stages.device_zeros: the rates' ghost rows of a rebuild, the neighbour build's counters."""
+    ptx = cuda.compile_ptx(cuda_stages._zero.py_func, (int64, numba.types.Array(getattr(numba, dtype), 1, "C")),
+                           cc=cc)[0]
     assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx
