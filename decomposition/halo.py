@@ -143,11 +143,11 @@ class Halo:
         if not self.partners:
             return
         others = [r for r in self.partners if r != self.rank]
-        send = {r: rows.pack(self.send_idx[r], names, self.send_shift[r] if "x" in names else None)
+        send = {r: rows.send(self.send_idx[r], names, self.send_shift[r] if "x" in names else None)
                 for r in others}
         ncol = p.columns(names)[1]
         t0 = time.perf_counter()
-        got = exchange(self.comm, others, send, ncol, counts=self.recv_count)
+        got = exchange(self.comm, others, send, ncol, counts=self.recv_count, empty=rows.empty)
         self.comm_time += time.perf_counter() - t0
         self.messages += sum(1 for r in others if len(send[r]))
         start = p.n_own
@@ -179,8 +179,13 @@ class HostRows:
         self.p.xr[:] = self.p.x
 
     def pack(self, idx, names, shift):
-        """Rows idx of the named fields as one block (positions shifted: shift, rows x dim)."""
+        """Rows idx of the named fields as one host block (positions shifted: shift, rows x dim),
+        for a rebuild, whose decisions read the blocks that arrive."""
         return self.p.pack(idx, names, shift=shift)
+
+    # a field update's blocks for MPI (Halo.update), and its receive buffers: on the host here
+    send = pack
+    empty = staticmethod(np.empty)
 
     def image(self, start, idx, names, shift):
         """Rows idx of the named fields into rows start.. (positions shifted), in place."""

@@ -6,7 +6,8 @@ the particle arrays, the neighbour lists and the model's tables.
 What issue 16 keeps on the device: the whole state, for the whole run.  The stages, the
 integrator's updates, the step's reductions (the dt limits, the skin test, the stability check)
 and the halo's copies run there, and only the halo's blocks for other ranks cross to the host
-and back, for MPI.  In a rebuild the host decides from the positions alone (HOST_FIELDS: the
+and back, for MPI (a step's field updates not even those where MPI takes device buffers:
+devices.gpu_mpi).  In a rebuild the host decides from the positions alone (HOST_FIELDS: the
 positions come over, and gid and kind, which never change, are kept there): which rows stay,
 go to another rank or arrive, their order in memory, the ghosts; the device moves the rows of
 every other field (DeviceRows: kept rows gathered, migrated and ghost blocks placed, periodic
@@ -79,6 +80,8 @@ class CUDA:
         self.newer = set()      # the keys whose device copy was written since the host's
         self.models = {}        # id of a restricted Model the solver holds -> (it, its device copy)
         self.plans = {}         # id of a halo plan's host array -> (it, its device copy), until a rebuild
+        # a field update's blocks for other ranks go from device buffers (devices.gpu_mpi)
+        self.direct = devices.gpu_mpi()[0] == "device"
 
     def rebuilding(self, p):
         """The positions alone come to the host, for its decisions; the host wraps them into the
@@ -172,9 +175,10 @@ class CUDA:
 class DeviceRows:
     """The halo's copies of rows (decomposition.halo.Halo.update) and a rebuild's moves of them
     (Halo.migrate, plan_ghosts; the solver's order in memory) on a CUDA backend's device copies
-    of the particle fields: a periodic image is copied on the device, and only the blocks another
-    rank sends or receives cross to the host, for MPI (staged: the exchange takes host
-    buffers)."""
+    of the particle fields.  A periodic image is copied on the device.  A field update's blocks
+    for other ranks are device buffers that MPI sends and receives itself where it can
+    (devices.gpu_mpi: a CUDA-aware MPI), else they are staged through the host; a rebuild's
+    always cross to the host, whose decisions read their positions, gids and kinds."""
 
     def __init__(self, backend, p):
         self.be, self.cs, self.p = backend, backend.cs, p
@@ -193,15 +197,31 @@ class DeviceRows:
         return dev
 
     def pack(self, idx, names, shift):
-        cols, ncol = self.p.columns(names)
-        out = np.empty((len(idx), ncol))
+        out = np.empty((len(idx), self.p.columns(names)[1]))
         if len(idx):
             buf = self.cs.device_empty(out.shape)
-            for name, c, w in cols:
-                self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, self._plan(idx),
-                                  self._plan(shift) if name == "x" else None)
+            self._gather(buf, idx, names, shift)
             self.cs.download(buf, out)
         return out
+
+    def send(self, idx, names, shift):
+        """A field update's block for another rank: on the device when MPI takes device buffers."""
+        if not self.be.direct or not len(idx):
+            return self.pack(idx, names, shift)
+        buf = self.cs.device_empty((len(idx), self.p.columns(names)[1]))
+        self._gather(buf, idx, names, shift)
+        self.cs.synchronize()
+        return buf
+
+    def empty(self, shape, dtype):
+        """A receive buffer of a field update's block (see send)."""
+        return self.cs.device_empty(shape, dtype) if self.be.direct else np.empty(shape, dtype)
+
+    def _gather(self, buf, idx, names, shift):
+        """Rows idx of the named fields into the device block buf (positions shifted)."""
+        for name, c, w in self.p.columns(names)[0]:
+            self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, self._plan(idx),
+                              self._plan(shift) if name == "x" else None)
 
     def image(self, start, idx, names, shift):
         for name in names:
@@ -211,7 +231,7 @@ class DeviceRows:
         self.be.newer.update(("P", f) for f in names)
 
     def place(self, start, block, names):
-        blk = self.cs.to_device(np.ascontiguousarray(block))
+        blk = block if self.be.direct else self.cs.to_device(np.ascontiguousarray(block))   # see empty
         for name, c, w in self.p.columns(names)[0]:
             self.cs.copy_rows(len(block), self._field(name), start, 0, blk, c, w)
         self.be.newer.update(("P", f) for f in names)
@@ -301,7 +321,13 @@ def unavailable(name):
     if name != "cuda":
         return None
     found, why = devices.cuda_devices()
-    return None if found else _no_device(why)
+    if not found:
+        return _no_device(why)
+    try:
+        devices.gpu_mpi()
+    except ValueError as exc:
+        return f"numerics.backend = 'cuda': {exc}"
+    return None
 
 
 def _no_device(why):

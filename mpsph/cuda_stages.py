@@ -166,6 +166,12 @@ def to_device(a):
     return np.array(a) if numba.config.ENABLE_CUDASIM else cuda.to_device(a)
 
 
+def synchronize():
+    """Wait for the kernels launched so far (before MPI reads a device buffer they wrote)."""
+    if not numba.config.ENABLE_CUDASIM:
+        cuda.synchronize()
+
+
 def download(dev, a):
     """A device copy back into its host array `a`."""
     if numba.config.ENABLE_CUDASIM:

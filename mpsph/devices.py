@@ -1,8 +1,15 @@
 """The CUDA devices this process sees (numba-cuda, the `cuda` extra), which of them each rank of a
 node takes (its local rank modulo their number), and whether the MPI library can send device
-buffers itself (CUDA-aware) or they go through the host; `mpsph info` prints them."""
+buffers itself (CUDA-aware), so that the halo's blocks go from GPU to GPU, or they go through the
+host; `mpsph info` prints them."""
+import ctypes
+import os
 import shutil
 import subprocess
+
+# MPSPH_GPU_MPI: where the halo's blocks wait for MPI with backend 'cuda' (auto: on the device
+# where the MPI library says it takes device buffers)
+GPU_MPI = ("auto", "device", "host")
 
 
 def cuda_devices():
@@ -34,8 +41,18 @@ def device_of(local_rank, n_devices):
 
 
 def cuda_aware_mpi():
-    """Whether Open MPI was built with CUDA support (ompi_info's opal_built_with_cuda_support,
-    or mpi_built_with_cuda_support in older releases); None when that cannot be read."""
+    """Whether the MPI library takes device buffers: MPIX_Query_cuda_support(), the run-time
+    answer of Open MPI's and MPICH's extension (a library built with CUDA can have it switched
+    off); else whether Open MPI was built with CUDA support (ompi_info's
+    opal_built_with_cuda_support, or mpi_built_with_cuda_support in older releases); None when
+    neither can be read."""
+    try:
+        from mpi4py import MPI  # noqa: F401  (the library loaded, and initialised)
+        query = getattr(ctypes.CDLL(None), "MPIX_Query_cuda_support", None)
+    except ImportError:
+        query = None
+    if query is not None:
+        return bool(query())
     exe = shutil.which("ompi_info")
     if exe is None:
         return None
@@ -48,6 +65,21 @@ def cuda_aware_mpi():
         if "built_with_cuda_support:value:" in line:
             return line.rsplit(":", 1)[1].strip() == "true"
     return None
+
+
+def gpu_mpi():
+    """("device" or "host", why): where the CUDA backend's halo blocks are when MPI sends and
+    receives them; MPSPH_GPU_MPI (GPU_MPI) overrides what the library says of itself."""
+    asked = os.environ.get("MPSPH_GPU_MPI", "auto").strip().lower() or "auto"
+    if asked not in GPU_MPI:
+        raise ValueError(f"MPSPH_GPU_MPI = {asked!r}: allowed are {', '.join(GPU_MPI)}")
+    if asked != "auto":
+        return asked, f"MPSPH_GPU_MPI={asked}"
+    aware = cuda_aware_mpi()
+    return ("device" if aware else "host"), {True: "the MPI library is CUDA-aware",
+                                             False: "the MPI library is not CUDA-aware",
+                                             None: "whether the MPI library is CUDA-aware is unknown"}[aware] \
+        + "; MPSPH_GPU_MPI=device|host overrides"
 
 
 def describe(ranks):
@@ -65,9 +97,14 @@ def describe(ranks):
                      + ", ".join(f"rank {r} -> GPU {found[device_of(r, len(found))][0]}" for r in range(min(shown, 8)))
                      + (", ..." if shown > 8 else ""))
     aware = cuda_aware_mpi()
-    lines.append("CUDA-aware MPI: " + {True: "yes (mpsph still stages the halo's blocks through the host)",
-                                       False: "no (the halo's blocks are staged through the host)",
-                                       None: "unknown (no ompi_info)"}[aware])
+    lines.append("CUDA-aware MPI: " + {True: "yes", False: "no", None: "unknown (no MPIX_Query_cuda_support, no ompi_info)"}[aware])
+    try:
+        where, why = gpu_mpi()
+        lines.append("  the halo's blocks for other ranks: " + (
+            "sent and received in device buffers (" if where == "device" else "staged through the host (")
+            + why + "); a rebuild's blocks go through the host, which reads their positions")
+    except ValueError as exc:
+        lines.append(f"  {exc}")
     lines.append("backend 'cuda' (--backend cuda) runs the stages, the integrator, the dt limits, the checks and "
                  "the halo's copies, a rebuild's moves and the neighbour build on the GPU; the host decides a rebuild from "
                  "the positions")

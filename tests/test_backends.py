@@ -63,10 +63,70 @@ def _run(n, out, steps, *extra, env=SIM):
     return final_state(out)
 
 
-def test_two_simulated_gpu_ranks_are_bitwise_one(tmp_path):
+@pytest.mark.parametrize("buffers", ["host", "device"])
+def test_two_simulated_gpu_ranks_are_bitwise_one(tmp_path, buffers):
+    """The halo's blocks staged through the host, or in device buffers that MPI sends itself
+    (MPSPH_GPU_MPI=device: a CUDA-aware MPI; under the simulator a device array is a host one)."""
     one = _run(0, tmp_path / "one", 4, "--backend", "cuda")
-    two = _run(2, tmp_path / "two", 4, "--backend", "cuda")
+    two = _run(2, tmp_path / "two", 4, "--backend", "cuda", env=dict(SIM, MPSPH_GPU_MPI=buffers))
     assert one[1:] == two[1:] and first_difference(one[0], two[0]) is None, first_difference(one[0], two[0])
+
+
+# a script's prelude: `counting(True)` counts the bytes the CUDA backend moves between host and device
+COUNTED = """
+import json, sys
+import numpy as np
+from mpsph import cuda_stages
+from mpsph.case import load
+from mpsph.solver import Simulation
+
+moved = {"down": 0, "up": 0}
+download, to_device = cuda_stages.download, cuda_stages.to_device
+def counted_download(dev, a):
+    moved["down"] += a.nbytes
+    download(dev, a)
+def counted_upload(a):
+    moved["up"] += np.asarray(a).nbytes
+    return to_device(a)
+def counting(on):
+    cuda_stages.download, cuda_stages.to_device = (counted_download, counted_upload) if on else (download, to_device)
+"""
+
+UPDATES = COUNTED + """
+from mpi4py import MPI
+from mpsph.decomposition.halo import Halo
+
+update = Halo.update
+def counted_update(self, *args):
+    counting(True)
+    moved["updates"] = moved.get("updates", 0) + 1
+    try:
+        update(self, *args)
+    finally:
+        counting(False)
+Halo.update = counted_update
+sim = Simulation(load(sys.argv[1], ["geometry.resolution=8", "numerics.backend=cuda"]), comm=MPI.COMM_WORLD)
+sim.step()                     # its first updates take the halo plan's rows to the device, once per rebuild
+moved.update(down=0, up=0, updates=0)
+rebuilds = sim.rebuilds
+sim.step()
+assert sim.halo.partners
+print(json.dumps(MPI.COMM_WORLD.allgather(dict(moved, rebuilt=sim.rebuilds - rebuilds))))
+"""
+
+
+@pytest.mark.parametrize("buffers", ["host", "device"])
+def test_with_a_cuda_aware_mpi_the_field_updates_cross_nothing(buffers):
+    """On 2 ranks the ghosts' field updates (Halo.update) move no byte between host and device
+    when MPI takes device buffers; staged through the host, they do (the control)."""
+    r = mpirun(2, ["-c", UPDATES, str(CASES / "droplet2d.toml")], env=dict(SIM, MPSPH_GPU_MPI=buffers), timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    ranks = json.loads(r.stdout.strip().splitlines()[-1])
+    assert all(m["updates"] > 0 and m["rebuilt"] == 0 for m in ranks), ranks
+    if buffers == "device":
+        assert all(m["down"] == m["up"] == 0 for m in ranks), ranks
+    else:
+        assert all(m["down"] > 0 and m["up"] > 0 for m in ranks), ranks
 
 
 def test_a_rebalance_on_two_simulated_gpu_ranks_is_the_cpus(tmp_path):
@@ -107,6 +167,15 @@ def test_without_a_device_the_cuda_backend_is_refused(tmp_path):
     assert "use backend 'cpu'" in lines[0] and not (tmp_path / "o").exists()
 
 
+def test_an_unknown_gpu_mpi_mode_is_refused(tmp_path):
+    r = mpsph(0, ["run", str(CASES / "droplet2d.toml"), "--out", str(tmp_path / "o"), "--backend", "cuda"],
+              env=dict(SIM, MPSPH_GPU_MPI="gpu"))
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and lines == ["mpsph: error: numerics.backend = 'cuda': MPSPH_GPU_MPI = 'gpu': "
+                                           "allowed are auto, device, host"], r.stderr
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_run_too_large_for_its_gpu_says_how_large():
     code = ("from mpsph.case import load\nfrom mpsph.solver import Simulation\n"
             f"sim = Simulation(load({str(CASES / 'droplet2d.toml')!r}, ['geometry.resolution=8', 'numerics.backend=cuda']))\n"
@@ -119,23 +188,10 @@ def test_a_run_too_large_for_its_gpu_says_how_large():
     assert "GiB on GPU 0" in out and "which has 6.1e-05 GiB" in out
 
 
-CROSSINGS = """
-import json, sys
-import numpy as np
-from mpsph import cuda_stages
-from mpsph.case import load
+CROSSINGS = COUNTED + """
 from mpsph.particles import FIELDS
-from mpsph.solver import Simulation
 
-moved = {"down": 0, "up": 0}
-download, to_device = cuda_stages.download, cuda_stages.to_device
-def counted_download(dev, a):
-    moved["down"] += a.nbytes
-    download(dev, a)
-def counted_upload(a):
-    moved["up"] += np.asarray(a).nbytes
-    return to_device(a)
-cuda_stages.download, cuda_stages.to_device = counted_download, counted_upload
+counting(True)
 out = {}
 for name, sets in json.loads(sys.argv[1]):
     sim = Simulation(load(name, [*sets, "numerics.backend=cuda"]))

@@ -39,6 +39,20 @@ def test_info_says_why_there_is_no_device_or_lists_them():
 
 @pytest.mark.skipif(shutil.which("ompi_info") is None, reason="no ompi_info")
 def test_info_reads_cuda_awareness_as_ompi_info_says():
+    """A library built without CUDA takes no device buffers (one built with it may have it
+    switched off at run time, which MPIX_Query_cuda_support tells)."""
     dump = subprocess.run(["ompi_info", "--parsable", "--all"], capture_output=True, text=True).stdout
     built = re.search(r"built_with_cuda_support:value:(\w+)", dump).group(1)
-    assert ("CUDA-aware MPI: yes" if built == "true" else "CUDA-aware MPI: no") in _info()
+    out = _info(NUMBA_ENABLE_CUDASIM="1")
+    if built != "true":
+        assert "CUDA-aware MPI: no" in out
+        assert "the halo's blocks for other ranks: staged through the host (the MPI library is not CUDA-aware" in out
+    else:
+        assert re.search(r"^CUDA-aware MPI: (yes|no)$", out, re.M), out
+
+
+def test_info_says_where_the_halo_blocks_wait_for_mpi_when_told():
+    out = _info(NUMBA_ENABLE_CUDASIM="1", MPSPH_GPU_MPI="device")
+    assert "the halo's blocks for other ranks: sent and received in device buffers (MPSPH_GPU_MPI=device)" in out
+    assert "the halo's blocks for other ranks: staged through the host (MPSPH_GPU_MPI=host)" in _info(
+        NUMBA_ENABLE_CUDASIM="1", MPSPH_GPU_MPI="host")
