@@ -7,6 +7,7 @@ from . import __version__, diagnostics, provenance
 from .handlers import Checkpoints, Monitor, Progress
 from .case import RESTART_MUTABLE, restart_mismatch
 from .solver import Simulation
+from .stability import Unstable
 from .stopping import StopRequests
 from mpsph.decomposition import comm as mpi
 from mpsph.io import checkpoint
@@ -67,7 +68,9 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         resume_command=None):
     """Run a case to its stop criterion, or until asked to stop early (signals, a STOP file,
     `max_walltime` seconds since `started`), with field output and checkpoints in out_dir (none
-    without it); write summary.json and return it.  `resume`: a Resume to continue from.
+    without it); write summary.json and return it.  A run that goes unstable writes its summary
+    too ("completed": false, "unstable": the diagnosis) and raises stability.Unstable.
+    `resume`: a Resume to continue from.
     `resume_command`: the command line that continues the run, printed when it stops early."""
     rc = case.model.run
     comm = sim.comm if sim is not None else mpi.world()
@@ -94,6 +97,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     def state():   # what a checkpoint keeps beside the solver's own state
         return {**monitor.state(), "frames": writer.frames if writer else []}
 
+    unstable = None
     try:
         if writer and not writer.frames and writer.enabled:
             sim.refresh()
@@ -120,6 +124,8 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
                 stops.checkpoint_time = max(stops.checkpoint_time, ckpts.save(sim, state()))
         if ckpts is not None and (stopped_by or case.model.checkpoint.at_end):
             ckpts.save(sim, state())
+    except Unstable as exc:     # on every rank (stability.check): its summary, then the error
+        unstable = exc
     finally:
         stops.uninstall()
         prog.close()
@@ -127,7 +133,6 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     fluid_steps = mpi.allsum(sim.comm, fluid_steps)
     out_time = mpi.allmax(sim.comm, writer.write_time) if writer else 0.0
     ckpt_time = mpi.allmax(sim.comm, ckpts.time if ckpts else 0.0)
-    sim.refresh()   # the last measures read the derived fields of the final state
     history = monitor.history
     summary = {
         "case": case.name,
@@ -143,8 +148,10 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "steps": int(sim.step_count),
         "t_end": sim.t,
         "dt_last": sim.dt,
-        "completed": stopped_by is None,
-        "stopped_by": stopped_by,
+        "completed": stopped_by is None and unstable is None,
+        "stopped_by": "unstable" if unstable else stopped_by,
+        # what broke, where and when (stability.Unstable), for maps built from the summaries
+        "unstable": {"message": str(unstable), **unstable.diagnosis} if unstable else None,
         "restarts": prior.get("restarts", -1) + 1 if resume else 0,
         "resumed_from": prior.get("path"),
         "checkpoint": ckpts.path if ckpts else prior.get("path"),
@@ -163,14 +170,15 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "Re": case.model.physics.Re,
         "dx": case.dx,
         "sound_speed": case.c,
-        "kinetic_energy": diagnostics.kinetic_energy(sim),
-        "max_speed": diagnostics.max_speed(sim),
         "steady": monitor.steady,
         "monitor_history": [list(hv) for hv in history],
         "case_resolved": case.resolved(),
-        # the scene's own keys, from its last measures and its history rows
-        **case.scene.summary(case, case.scene.measure(sim), monitor.rows),
     }
+    if unstable is None:     # the last measures, of the final state's derived fields
+        sim.refresh()
+        summary.update(kinetic_energy=diagnostics.kinetic_energy(sim), max_speed=diagnostics.max_speed(sim),
+                       # the scene's own keys, from its last measures and its history rows
+                       **case.scene.summary(case, case.scene.measure(sim), monitor.rows))
     if out_dir is not None and root:
         summary_io.write(os.path.join(out_dir, "summary.json"), summary)
         marker = os.path.join(out_dir, RESUME_FILE)
@@ -179,6 +187,8 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
                 fh.write((resume_command or "") + "\n")
         elif os.path.exists(marker):
             os.remove(marker)
+    if unstable is not None:
+        raise unstable
     return summary
 
 

@@ -8,7 +8,16 @@ from .updates import UNSTABLE
 
 
 class Unstable(RuntimeError):
-    """The run broke a stability limit; the message names step, time, particle and limit."""
+    """The run broke a stability limit; the message names step, time, particle and limit, and
+    `diagnosis` holds them for summary.json: step, t, gid, x, limit (LIMITS) and what broke it."""
+
+    def __init__(self, message, **diagnosis):
+        super().__init__(message)
+        self.diagnosis = diagnosis
+
+
+# the limits a run can break, as summary.json's "unstable.limit" names them
+LIMITS = ("finite", "sound_speed", "wall")
 
 
 def check(sim):
@@ -21,14 +30,13 @@ def check(sim):
         if sim.largest(UNSTABLE, c.c**2, 0.5 * c.dx) > 0:
             sim.sync()
             _local(sim)
-        msg = None
+        found = None
     except Unstable as exc:
-        msg = str(exc)
+        found = str(exc), exc.diagnosis
     if sim.nranks > 1:
-        found = [m for m in sim.comm.allgather(msg) if m is not None]
-        msg = found[0] if found else None
-    if msg is not None:
-        raise Unstable(msg)
+        found = next((f for f in sim.comm.allgather(found) if f is not None), None)
+    if found is not None:
+        raise Unstable(found[0], **found[1])
 
 
 def _local(sim):
@@ -36,20 +44,25 @@ def _local(sim):
     if sim.fluid.size == 0:
         return
     where = f"step {sim.step_count}, t = {sim.t:.6g}"
+
+    def at(i, limit, **what):
+        return dict(step=sim.step_count, t=sim.t, gid=int(p.gid[i]), x=p.x[i].tolist(), limit=limit, **what)
+
     for name in ("x", "v", "rho", "T"):
         a = getattr(p, name)[f]
         bad = ~np.isfinite(a if a.ndim == 1 else a.sum(axis=1))
         if bad.any():
             i = sim.fluid[np.flatnonzero(bad)[0]]
             raise Unstable(f"{where}: {name} is not finite at particle gid {p.gid[i]}, "
-                           f"x = {p.x[i].tolist()} (limit: finite fields)")
+                           f"x = {p.x[i].tolist()} (limit: finite fields)", **at(i, "finite", field=name))
     if c.do_flow:
         speed2 = np.einsum("ij,ij->i", p.v[f], p.v[f])
         k = int(np.argmax(speed2))
         if speed2[k] > c.c**2:
             i = sim.fluid[k]
             raise Unstable(f"{where}: |v| = {math.sqrt(speed2[k]):.4g} exceeds the sound speed "
-                           f"c = {c.c:.4g} at particle gid {p.gid[i]}, x = {p.x[i].tolist()}")
+                           f"c = {c.c:.4g} at particle gid {p.gid[i]}, x = {p.x[i].tolist()}",
+                           **at(i, "sound_speed", speed=math.sqrt(speed2[k]), bound=c.c))
         # a particle whose centre passes the first dummy layer (half a spacing behind the wall
         # surface) has left: closer than that the wall pressure still pushes it back
         tol = 0.5 * c.dx
@@ -61,4 +74,5 @@ def _local(sim):
             if out.any():
                 i = sim.fluid[np.flatnonzero(out)[0]]
                 raise Unstable(f"{where}: particle gid {p.gid[i]} left the domain through axis "
-                               f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: within dx/2 of the wall surface)")
+                               f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: within dx/2 of the wall surface)",
+                               **at(i, "wall", axis="xyz"[a], bound=tol))

@@ -7,7 +7,7 @@ import stat
 import numpy as np
 import pytest
 
-from conftest import run_cli
+from conftest import mpsph, run_cli
 from mpsph.case import CaseError, load
 from mpsph.solver import Simulation, Unstable
 
@@ -79,21 +79,47 @@ def test_unstable_run_names_step_time_particle_and_limit(case_path):
         sim.step()
     msg = str(exc.value)
     assert "step 1" in msg and "t = " in msg and f"gid {sim.p.gid[k]}" in msg and "sound speed" in msg
+    d = exc.value.diagnosis
+    assert (d["step"], d["gid"], d["limit"], d["bound"]) == (1, sim.p.gid[k], "sound_speed", sim.case.c)
+    assert 45 < d["speed"] < 55 and d["t"] == sim.t
 
 
-def test_unstable_cli_exit_code(tmp_path, case_path):
+def test_a_particle_behind_a_wall_is_diagnosed_with_its_axis(case_path):
+    sim = Simulation(load(case_path("cavity2d"), ["geometry.resolution=10"]))
+    k = int(sim.fluid[0])
+    sim.p.x[k, 1] = sim.lo[1] - 0.6 * sim.case.dx       # beyond the first dummy layer
+    sim.p.v[k] = 0.0
+    with pytest.raises(Unstable) as exc:
+        sim.step()
+    d = exc.value.diagnosis
+    assert (d["limit"], d["axis"], d["gid"], d["bound"]) == ("wall", "y", sim.p.gid[k], 0.5 * sim.case.dx), d
+    assert "left the domain through axis y" in str(exc.value)
+
+
+@pytest.mark.parametrize("ranks", [0, 2])
+def test_unstable_cli_exit_code(tmp_path, case_path, ranks):
     """Driven past every safeguard (no background pressure, so tensile-unstable; Ra = 1e6 at
     dx = 1/20; the sound speed lowered to Mach 0.3, CFL 0.5) the cavity blows up within a few
-    hundred steps: the run must stop with the diagnosis, exit 3, and write no summary."""
+    hundred steps: the run must stop with the diagnosis, exit 3, and a summary that says so
+    (completed false, the diagnosis as the error line gives it), no RESUME marker; on 2 ranks
+    every rank stops at the same step, with one diagnosis."""
     out = tmp_path / "u"
-    r = run_cli(["run", case_path("cavity2d"), "--out", str(out), "--set", "numerics.transport=false",
-                 "--set", "numerics.background=0", "--set", "physics.Ra=1e6", "--set", "geometry.resolution=20",
-                 "--set", "numerics.mach=0.3", "--set", "numerics.delta_rho=0.1", "--set", "numerics.cfl=0.5",
-                 "--set", "run.end_time=30"], timeout=300)
+    r = mpsph(ranks, ["run", case_path("cavity2d"), "--out", str(out), "--set", "numerics.transport=false",
+                      "--set", "numerics.background=0", "--set", "physics.Ra=1e6", "--set", "geometry.resolution=20",
+                      "--set", "numerics.mach=0.3", "--set", "numerics.delta_rho=0.1", "--set", "numerics.cfl=0.5",
+                      "--set", "run.end_time=30"], timeout=300)
     assert r.returncode == 3, (r.stdout, r.stderr)
-    err = r.stderr.strip().splitlines()[-1]
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("mpsph: error")]   # mpirun adds its own lines
+    assert len(errors) == 1, r.stderr
+    err = errors[0]
     assert "run unstable: step" in err and "gid" in err and "limit" in err
-    assert not (out / "summary.json").exists()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["completed"] is False and s["stopped_by"] == "unstable" and "kinetic_energy" not in s
+    u = s["unstable"]
+    assert err == f"mpsph: error: run unstable: {u['message']}"
+    assert f"step {u['step']}, t = {u['t']:.6g}" in err and f"gid {u['gid']}" in err and u["step"] == s["steps"]
+    assert u["limit"] in ("finite", "sound_speed", "wall") and len(u["x"]) == 2
+    assert not (out / "RESUME").exists()
 
 
 def test_summary_fields(tmp_path, case_path):
