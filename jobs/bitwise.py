@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # summary keys that are not results: timings, where files went, what made them, the machine
 NOT_RESULTS = {"wall_time_s", "wall_time_total_s", "particle_steps_per_s", "output_time_s", "checkpoint_time_s",
                "io_share", "threads", "source", "checkpoint", "resumed_from", "mpsph_version", "git_revision",
-               "git_dirty", "case_resolved"}   # the case as given: new keys with their defaults may join it
+               "git_dirty", "case_resolved", "parts"}   # parts: timings; case_resolved: new keys with their defaults may join it
 
 
 def baseline_tree(rev, dest):

@@ -30,6 +30,7 @@ BACKENDS = ("cpu", "cuda")
 class CPU:
     """The host's arrays are the only ones: nothing to copy."""
     name = "cpu"
+    wait = None     # nothing runs asynchronously (a timer's wait: mpsph.timers)
 
     def run(self, st, items, P, L, M, O):
         st.run(items, P, L, M, O)
@@ -118,6 +119,10 @@ class CUDA:
 
     def halo_rows(self, p):
         return DeviceRows(self, p)
+
+    def wait(self):
+        """Until the kernels launched so far are done (a timer's wait: mpsph.timers)."""
+        self.cs.synchronize()
 
     def to_host(self):
         for key in sorted(self.newer):

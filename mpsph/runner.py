@@ -3,7 +3,7 @@ import math
 import os
 import time
 
-from . import __version__, diagnostics, provenance
+from . import __version__, diagnostics, provenance, timers
 from .handlers import Checkpoints, Monitor, Progress
 from .case import RESTART_MUTABLE, restart_mismatch
 from .solver import Simulation
@@ -82,6 +82,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     if out_dir and root:
         write_resolved(os.path.join(out_dir, RESOLVED_FILE), case, made_by)
     wall0 = time.perf_counter()
+    sim.timers = timers.Timers(sim.backend.wait)    # this run's parts (not the set-up's first rebuild)
     # the handlers, each on its own schedule after every step
     monitor = Monitor(case, prior)
     prog = Progress(progress and root, rc.log_every, rc.end_time, rc.max_steps, (sim.step_count, sim.t))
@@ -133,6 +134,8 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     fluid_steps = mpi.allsum(sim.comm, fluid_steps)
     out_time = mpi.allmax(sim.comm, writer.write_time) if writer else 0.0
     ckpt_time = mpi.allmax(sim.comm, ckpts.time if ckpts else 0.0)
+    sim.timers.add("output", writer.write_time if writer else 0.0, writer.writes if writer else 0)
+    sim.timers.add("checkpoints", ckpts.time if ckpts else 0.0, ckpts.count if ckpts else 0)
     history = monitor.history
     summary = {
         "case": case.name,
@@ -163,6 +166,8 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "checkpoints_written": ckpts.count if ckpts else 0,
         "checkpoint_time_s": ckpt_time,
         "io_share": (out_time + ckpt_time) / wall if wall > 0 else None,
+        # each part of the step (mpsph.timers): calls, seconds and share of the wall time, costliest first
+        "parts": timers.table(sim.comm, sim.timers, wall),
         "kernel": case.model.numerics.kernel,
         "flow": case.model.physics.flow,
         "Ra": case.model.physics.Ra,
@@ -176,9 +181,9 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     }
     if unstable is None:     # the last measures, of the final state's derived fields
         sim.refresh()
-        summary.update(kinetic_energy=diagnostics.kinetic_energy(sim), max_speed=diagnostics.max_speed(sim),
-                       # the scene's own keys, from its last measures and its history rows
-                       **case.scene.summary(case, case.scene.measure(sim), monitor.rows))
+        summary.update(kinetic_energy=diagnostics.kinetic_energy(sim), max_speed=diagnostics.max_speed(sim))
+        # the scene's own keys, from its last measures and its history rows (they may refine the above)
+        summary.update(case.scene.summary(case, case.scene.measure(sim), monitor.rows))
     if out_dir is not None and root:
         summary_io.write(os.path.join(out_dir, "summary.json"), summary)
         marker = os.path.join(out_dir, RESUME_FILE)

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from . import backends, geometry, integrator, neighbours, scheme, stability, stages, timestep, updates
+from . import backends, geometry, integrator, neighbours, scheme, stability, stages, timers, timestep, updates
 from .kernels import sigma
 from .particles import FLUID
 from mpsph.decomposition import comm as mpi
@@ -98,6 +98,7 @@ class Simulation:
         self.continuity_model = scheme.restricted(self.model, stages.CONTINUITY.form)
         self.integrator = integrator.INTEGRATORS[nm.integrator]()
         self.backend = backends.make(nm.backend, self.comm)   # where the stages run
+        self.timers = timers.Timers(self.backend.wait)         # each part's wall time on this rank
         self.have_rates = False        # the particles carry the rates of an evaluation of this run
         self.derived_current = False   # the derived fields and every ghost are those of the state held
         self.volumes_current = False   # V and the ghosts' V are those of the positions held
@@ -177,6 +178,7 @@ class Simulation:
         (`reference`) take the positions as the reference of the skin test.  The rates of the
         previous evaluation are invalid afterwards: evaluate() follows."""
         p = self.p
+        t0 = self.timers.start()
         self.backend.rebuilding(p)
         rows = self.backend.halo_rows(p)
         self.halo.migrate(p, rows, everyone=everyone)
@@ -194,6 +196,7 @@ class Simulation:
         self.backend.rebuilt(*self.bundles(), self.update_arrays())
         self.rebuilds += 1
         self.derived_current = self.volumes_current = False   # new neighbour lists: the sums are taken again
+        self.timers.stop("neighbours", t0)
 
     def _needs_rebuild(self):
         if not self.case.do_flow:
@@ -222,13 +225,18 @@ class Simulation:
 
     def apply(self, op, a=0.0, b=0.0):
         """Update `op` of mpsph.updates at the owned fluid, with factors a, b (updates.Factors)."""
+        t0 = self.timers.start()
         self.backend.update(op, "fluid", self.fluid, self.update_arrays(), self._factors(a, b))
+        self.timers.stop("updates", t0)
 
     def largest(self, op, a=0.0, b=0.0, rows="fluid"):
         """The largest value of reduction `op` of mpsph.updates over this rank's owned fluid (or,
         rows="owned", every owned particle); 0 when there are none."""
         items = self.fluid if rows == "fluid" else self.owned
-        return self.backend.largest(op, rows, items, self.update_arrays(), self._factors(a, b))
+        t0 = self.timers.start()
+        out = self.backend.largest(op, rows, items, self.update_arrays(), self._factors(a, b))
+        self.timers.stop("reductions", t0)
+        return out
 
     def state_changed(self, moved=True):
         """The integrator wrote the state (`moved`: the positions among it): the derived fields
@@ -259,7 +267,8 @@ class Simulation:
                 self._update_ghosts(update)
             if derived_only and not st.derived:
                 break
-            self.backend.run(st, items[st.items], P, L, self.stage_models[st.form], O)
+            if items[st.items].size:      # none: the walls stage of a scene without walls
+                self._stage(st, items[st.items], P, L, self.stage_models[st.form], O)
         self.derived_current = self.volumes_current = True
         self.have_rates = self.have_rates or not derived_only
 
@@ -284,11 +293,18 @@ class Simulation:
         else:                   # then the derived fields are out of date too (see _run, rebuild)
             self._run(derived_only=True)
         P, L, _, O = self.bundles()
-        self.backend.run(stages.CONTINUITY, self.fluid, P, L, self.continuity_model, O)
+        self._stage(stages.CONTINUITY, self.fluid, P, L, self.continuity_model, O)
+
+    def _stage(self, st, items, P, L, M, O):
+        t0 = self.timers.start()
+        self.backend.run(st, items, P, L, M, O)
+        self.timers.stop(st.name, t0)
 
     def _update_ghosts(self, fields):
         """The ghosts' `fields` from their owners, copied where the backend holds them."""
+        t0 = self.timers.start()
         self.halo.update(self.p, fields, self.backend.halo_rows(self.p))
+        self.timers.stop("halo", t0)
 
     # -- time step ---------------------------------------------------------------
     def time_step(self):

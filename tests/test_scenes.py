@@ -5,7 +5,11 @@ import ast
 import tomllib
 from pathlib import Path
 
+import pytest
+
 from conftest import CASES
+from mpsph.case import load
+from mpsph.runner import run
 from mpsph.scenes import SCENES
 from mpsph.scenes.base import Scene
 
@@ -42,3 +46,17 @@ def test_the_scan_finds_a_comparison(tmp_path):
     bad = tmp_path / "bad.py"
     bad.write_text('def f(case):\n    return case.model.physics.flow == "drop"\n')
     assert _flow_comparisons(bad) == [(2, "drop")]
+
+
+# every case file coarse enough for a second or two a step here
+COARSE = {"cavity3d": 8, "benard3d": 8, "benard3d_layer": 8, "droplet3d": 8, "laplace3d": 8}
+
+
+@pytest.mark.parametrize("case", sorted(p.stem for p in CASES.glob("*.toml")))
+def test_a_run_of_one_step_ends_with_its_scenes_summary(case):
+    """A run shorter than its monitor's first rows (a smoke run, a time-limited job's first
+    segment) still ends with the scene's summary: its measures of the state held and the keys
+    its history gives, empty (a Bénard run of 2 steps once failed on the growth rate's fit)."""
+    sets = ["run.max_steps=1", "output.interval=0"] + ([f"geometry.resolution={COARSE[case]}"] if case in COARSE else [])
+    s = run(load(str(CASES / f"{case}.toml"), sets), progress=False)
+    assert s["completed"] and s["steps"] == 1 and s["case"] == case and s["parts"]["rates"]["calls"] >= 1

@@ -80,11 +80,13 @@ def growth_rate(history, start=None):
     """sigma of the kinetic energy's exponential growth or decay, KE ~ exp(2 sigma t) (the
     amplitude's rate), by least squares on ln KE over the history's rows from time `start` on
     (default: its second half); None with fewer than three positive rows."""
+    if len(history) < 3:          # a run shorter than the monitor's first rows
+        return None
     rows = np.asarray(history, dtype=np.float64).reshape(len(history), -1)
     t, ke = rows[:, 0], rows[:, 1]
-    if start is None and len(t):
+    if start is None:
         start = t[-1] - 0.5 * (t[-1] - t[0])
-    sel = (t >= start) & (ke > 0) if len(t) else np.zeros(0, dtype=bool)
+    sel = (t >= start) & (ke > 0)
     if np.count_nonzero(sel) < 3:
         return None
     return 0.5 * float(np.polyfit(t[sel], np.log(ke[sel]), 1)[0])
