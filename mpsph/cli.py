@@ -48,6 +48,14 @@ def _parser():
                    help="override a case key, as for run (repeatable)")
     c.add_argument("--ranks", type=int, default=1, metavar="N", help="rank count to size the memory for (default 1)")
     sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads, CUDA devices")
+    pl = sub.add_parser("plot", help="PNGs of an output folder's histories and a field frame",
+                        description="Write OUT/plots/history.png (the histories of summary.json: the monitored "
+                                    "quantity and the scene's own, such as Nu, kinetic energy, U*, deformation) and "
+                                    "OUT/plots/fields.png (a field frame's T, speed and phase; 3D: the mid-planes "
+                                    "z = 1/2 and y = 1/2).  No MPI; exit 0, or 2 with a one-line error.")
+    pl.add_argument("out", help="the output folder of a run (mpsph run --out)")
+    pl.add_argument("--frame", type=int, default=-1, metavar="K",
+                    help="which field frame: its index, negative from the last (default -1, the last)")
     return ap
 
 
@@ -209,6 +217,19 @@ def cmd_check(args):
     return 0
 
 
+def cmd_plot(args):
+    """PNGs of an output folder; no MPI."""
+    from mpsph.io.frames import NoFrames
+    from .plot import plot
+    try:
+        written = plot(args.out, args.frame)
+    except NoFrames as exc:
+        print(f"mpsph: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print("\n".join(written))
+    return 0
+
+
 def cmd_info(_args):
     import platform
 
@@ -253,6 +274,8 @@ def main(argv=None):
         return run_collectively(cmd_run, args)
     if args.command == "check":
         return cmd_check(args)
+    if args.command == "plot":
+        return cmd_plot(args)
     return cmd_info(args)
 
 

@@ -2,6 +2,7 @@
 that mpsph.scenes found, every scene has a case file, and no code outside mpsph/scenes/ decides
 anything by comparing with a flow's name, so that a new scene touches nothing else."""
 import ast
+import os
 import tomllib
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import pytest
 
 from conftest import CASES
 from mpsph.case import load
+from mpsph.plot import plot
 from mpsph.runner import run
 from mpsph.scenes import SCENES
 from mpsph.scenes.base import Scene
@@ -53,10 +55,12 @@ COARSE = {"cavity3d": 8, "benard3d": 8, "benard3d_layer": 8, "droplet3d": 8, "la
 
 
 @pytest.mark.parametrize("case", sorted(p.stem for p in CASES.glob("*.toml")))
-def test_a_run_of_one_step_ends_with_its_scenes_summary(case):
+def test_a_run_of_one_step_ends_with_its_scenes_summary_and_plots(case, tmp_path):
     """A run shorter than its monitor's first rows (a smoke run, a time-limited job's first
     segment) still ends with the scene's summary: its measures of the state held and the keys
-    its history gives, empty (a Bénard run of 2 steps once failed on the growth rate's fit)."""
-    sets = ["run.max_steps=1", "output.interval=0"] + ([f"geometry.resolution={COARSE[case]}"] if case in COARSE else [])
-    s = run(load(str(CASES / f"{case}.toml"), sets), progress=False)
+    its history gives, empty (a Bénard run of 2 steps once failed on the growth rate's fit);
+    `mpsph plot` draws its field frames (mpsph.plot)."""
+    sets = ["run.max_steps=1", "output.interval=1e-9"] + ([f"geometry.resolution={COARSE[case]}"] if case in COARSE else [])
+    s = run(load(str(CASES / f"{case}.toml"), sets), out_dir=str(tmp_path), progress=False)
     assert s["completed"] and s["steps"] == 1 and s["case"] == case and s["parts"]["rates"]["calls"] >= 1
+    assert [os.path.basename(p) for p in plot(str(tmp_path))] == ["fields.png"]    # no check fell in the step

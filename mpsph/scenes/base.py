@@ -123,6 +123,10 @@ class Scene:
         ke = diagnostics.kinetic_energy(sim)
         return ke, f"KE {ke:.4g}"
 
+    def monitored(self, case):
+        """The name of what monitor() returns, for summary.json ("monitored") and plots."""
+        return "kinetic energy"
+
     def history_row(self, sim, diag):
         """A row of the scene's history at each check, or None."""
         return None

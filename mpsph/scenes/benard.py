@@ -37,6 +37,9 @@ class Benard(NaturalConvection):
     def measure(self, sim):
         return diagnostics.benard(sim)
 
+    def monitored(self, case):
+        return "Nu - 1 (volume)"
+
     def monitor(self, sim, diag):
         # Nu - 1, the convective part of the heat flux: while the rolls grow from the seed Nu
         # stays within 1e-3 of 1 for tens of free-fall times, which the steady test (a relative

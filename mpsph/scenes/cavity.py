@@ -45,6 +45,9 @@ class NaturalConvection(Scene):
     def measure(self, sim):
         return diagnostics.cavity(sim) if is_cavity(sim.case) else None
 
+    def monitored(self, case):
+        return "Nu-bar (volume)" if is_cavity(case) else super().monitored(case)
+
     def monitor(self, sim, diag):
         if diag is None:
             return super().monitor(sim, diag)

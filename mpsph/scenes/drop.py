@@ -60,6 +60,9 @@ class Drop(Scene):
     def measure(self, sim):
         return drops.measure(sim)
 
+    def monitored(self, case):
+        return "kinetic energy" if case.sigma_T == 0.0 else "U*"
+
     def monitor(self, sim, diag):
         if sim.case.sigma_T == 0.0:
             return super().monitor(sim, diag)
