@@ -208,13 +208,17 @@ def cmd_check(args):
     try:
         case = load(args.case, args.sets)
     except CaseError as exc:
-        print(f"mpsph: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _refuse(exc)
     if args.ranks < 1:
-        print(f"mpsph: error: --ranks: must be >= 1, got {args.ranks}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _refuse(f"--ranks: must be >= 1, got {args.ranks}")
     print("\n".join(report(case, args.ranks)))
     return 0
+
+
+def _refuse(msg):
+    """Bad input to a command without MPI: its one-line error, exit 2."""
+    print(f"mpsph: error: {msg}", file=sys.stderr)
+    return EXIT_BAD_INPUT
 
 
 def cmd_plot(args):
@@ -224,8 +228,7 @@ def cmd_plot(args):
     try:
         written = plot(args.out, args.frame)
     except NoFrames as exc:
-        print(f"mpsph: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _refuse(exc)
     print("\n".join(written))
     return 0
 
