@@ -104,6 +104,12 @@ def local_rank(comm):
     return _node(comm).Get_rank() if comm.Get_size() > 1 else 0
 
 
+def sharing(comm, device):
+    """The ranks of this node that take the same `device` as this one (a communicator; None on
+    one rank): what they hold together must fit it."""
+    return _node(comm).Split(device, comm.Get_rank()) if comm.Get_size() > 1 else None
+
+
 def default_threads(comm):
     """numba threads per rank so that the ranks of a node share its cores without oversubscribing:
     NUMBA_NUM_THREADS when set, else cores // ranks on this node (at least 1)."""

@@ -76,6 +76,7 @@ class CUDA:
         self.cs, self.cn = cuda_stages, cuda_neighbours
         self.comm = comm
         self.gpu, self.gpu_name, _, self.memory = found[devices.device_of(mpi.local_rank(comm), len(found))]
+        self.sharing = mpi.sharing(comm, self.gpu)      # the ranks of this node on the same GPU
         cuda_stages.select(self.gpu)
         self.dev = {}           # key -> (the host array, its device copy); keys: _key
         self.newer = set()      # the keys whose device copy was written since the host's
@@ -165,16 +166,23 @@ class CUDA:
         before its rows are made on the device (rebuilding), before the neighbour lists are
         (their room) and with every array of the step counted (rebuilt): a clear error on every
         rank when `need` bytes of some rank would not fit its GPU's memory (the largest share of
-        it is named)."""
+        it is named).  Ranks of a node that take the same GPU must fit it together."""
+        ranks, count = [self.comm.Get_rank()], self.count
+        if self.sharing is not None and self.sharing.Get_size() > 1:
+            ranks = self.sharing.allgather(ranks[0])
+            need, count = self.sharing.allreduce(need), self.sharing.allreduce(count)
         worst = mpi.allmax(self.comm, need / self.memory)
         if worst > 1.0:
-            mine = need / self.memory == worst
-            raise BackendError(
-                "numerics.backend = 'cuda': " + (
-                    f"the {self.count} particles of rank {self.comm.Get_rank()} (ghosts included) need "
-                    f"{need / 2**30:.3g} GiB on GPU {self.gpu} ({self.gpu_name}), which has {self.memory / 2**30:.3g} GiB"
-                    if mine else f"another rank's particles need {worst:.2f} times its GPU's memory")
-                + ": run on more ranks or GPUs, or at a coarser resolution")
+            gpu, size, has = f"GPU {self.gpu} ({self.gpu_name})", f"{need / 2**30:.3g} GiB", f"{self.memory / 2**30:.3g} GiB"
+            if need / self.memory != worst:
+                what = f"another rank's particles need {worst:.2f} times its GPU's memory"
+            elif len(ranks) == 1:
+                what = f"the {count} particles of rank {ranks[0]} (ghosts included) need {size} on {gpu}, which has {has}"
+            else:
+                what = (f"the {count} particles of ranks {', '.join(map(str, ranks))} (ghosts included), which share "
+                        f"{gpu}, need {size} on it, which has {has}")
+            raise BackendError(f"numerics.backend = 'cuda': {what}: run on more GPUs (or fewer ranks on each), "
+                               "or at a coarser resolution")
 
 
 class DeviceRows:

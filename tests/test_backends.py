@@ -188,6 +188,43 @@ def test_a_run_too_large_for_its_gpu_says_how_large():
     assert "GiB on GPU 0" in out and "which has 6.1e-05 GiB" in out
 
 
+SHARED_GPU = """
+import sys
+from mpi4py import MPI
+from mpsph import backends
+from mpsph.case import load
+from mpsph.solver import Simulation
+
+seen = []
+check = backends.CUDA._check_memory
+def recording(self, need):
+    seen.append(need)
+    check(self, need)
+backends.CUDA._check_memory = recording
+comm = MPI.COMM_WORLD
+sim = Simulation(load(sys.argv[1], ["geometry.resolution=8", "numerics.backend=cuda"]), comm=comm)
+sim.backend.memory = 1.2 * comm.allreduce(max(seen), op=MPI.MAX)   # each rank's share would fit alone
+try:
+    sim.rebuild()
+except backends.BackendError as exc:
+    print(comm.Get_rank(), exc)
+else:
+    print(comm.Get_rank(), "fits")
+"""
+
+
+def test_ranks_that_share_a_gpu_must_fit_it_together():
+    """Two ranks of one node take the one (simulated) GPU: each one's particles would fit it,
+    both together do not, and every rank stops with the error that names both."""
+    r = mpirun(2, ["-c", SHARED_GPU, str(CASES / "droplet2d.toml")], env=SIM, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    lines = sorted(ln for ln in r.stdout.splitlines() if ln[:2] in ("0 ", "1 "))
+    assert len(lines) == 2, r.stdout
+    for rank, line in enumerate(lines):
+        assert line.startswith(f"{rank} numerics.backend = 'cuda': the "), line
+        assert "particles of ranks 0, 1 (ghosts included), which share GPU 0 (simulated" in line, line
+
+
 CROSSINGS = COUNTED + """
 from mpsph.particles import FIELDS
 
