@@ -111,7 +111,9 @@ moved.update(down=0, up=0, updates=0)
 rebuilds = sim.rebuilds
 sim.step()
 assert sim.halo.partners
-print(json.dumps(MPI.COMM_WORLD.allgather(dict(moved, rebuilt=sim.rebuilds - rebuilds))))
+ranks = MPI.COMM_WORLD.allgather(dict(moved, rebuilt=sim.rebuilds - rebuilds))
+if MPI.COMM_WORLD.Get_rank() == 0:       # one line: two ranks' prints may land on one line of the pipe
+    print(json.dumps(ranks))
 """
 
 
@@ -189,7 +191,7 @@ def test_a_run_too_large_for_its_gpu_says_how_large():
 
 
 SHARED_GPU = """
-import sys
+import json, sys
 from mpi4py import MPI
 from mpsph import backends
 from mpsph.case import load
@@ -206,10 +208,12 @@ sim = Simulation(load(sys.argv[1], ["geometry.resolution=8", "numerics.backend=c
 sim.backend.memory = 1.2 * comm.allreduce(max(seen), op=MPI.MAX)   # each rank's share would fit alone
 try:
     sim.rebuild()
+    said = "fits"
 except backends.BackendError as exc:
-    print(comm.Get_rank(), exc)
-else:
-    print(comm.Get_rank(), "fits")
+    said = str(exc)
+said = comm.gather(said, root=0)
+if comm.Get_rank() == 0:        # one line: two ranks' prints may land on one line of the pipe
+    print(json.dumps(said))
 """
 
 
@@ -218,10 +222,10 @@ def test_ranks_that_share_a_gpu_must_fit_it_together():
     both together do not, and every rank stops with the error that names both."""
     r = mpirun(2, ["-c", SHARED_GPU, str(CASES / "droplet2d.toml")], env=SIM, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
-    lines = sorted(ln for ln in r.stdout.splitlines() if ln[:2] in ("0 ", "1 "))
-    assert len(lines) == 2, r.stdout
-    for rank, line in enumerate(lines):
-        assert line.startswith(f"{rank} numerics.backend = 'cuda': the "), line
+    said = json.loads(r.stdout.strip().splitlines()[-1])
+    assert len(said) == 2, said
+    for line in said:
+        assert line.startswith("numerics.backend = 'cuda': the "), line
         assert "particles of ranks 0, 1 (ghosts included), which share GPU 0 (simulated" in line, line
 
 
