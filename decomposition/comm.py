@@ -27,6 +27,12 @@ def allmax(comm, value):
     return _allreduce(comm, value, MPI.MAX)
 
 
+def allmin(comm, value):
+    """Minimum over ranks of a number or, elementwise, of an array (exact)."""
+    from mpi4py import MPI
+    return _allreduce(comm, value, MPI.MIN)
+
+
 def allsum(comm, value):
     """Sum over ranks (for counts and reports: with floats the order of the partial sums depends
     on the rank count; what steers a run uses exact_sum)."""

@@ -3,6 +3,7 @@ run of a case file with its settings, whose summary.json is kept when it complet
 command line that runs what is missing and rebuilds the report."""
 import argparse
 import functools
+import json
 import os
 import subprocess
 import sys
@@ -13,11 +14,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run_case(runs, kept, name, case, sets, threads=1, log_every=2000):
+def run_case(runs, kept, name, case, sets, threads=1, log_every=2000, keep=None):
     """`mpsph run cases/<case>.toml --set ...` into runs/<name> (its log beside it) with `threads`
     numba threads and no field output; runs/<name>/summary.json is copied to kept/<name>.json
     when the run completes, and a run that does not leaves kept/<name>.failed.txt, its exit code
-    and error line, for the report.  Returns the exit code."""
+    and error line, for the report.  With `keep` (a function of the summary, returning what to
+    keep of it) the summary of a run that went unstable (exit 3, "completed": false) is kept too,
+    as keep() makes it.  Returns the exit code."""
     out = runs / name
     cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads", str(threads),
            "--out", str(out), "--set", f"run.log_every={log_every}", "--set", "output.interval=0"]
@@ -30,8 +33,12 @@ def run_case(runs, kept, name, case, sets, threads=1, log_every=2000):
     print(f"{name}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
     kept.mkdir(parents=True, exist_ok=True)
     failed = kept / f"{name}.failed.txt"
-    if r.returncode == 0:
+    if r.returncode == 0 and keep is None:
         (kept / f"{name}.json").write_text((out / "summary.json").read_text())
+        failed.unlink(missing_ok=True)
+    elif keep is not None and r.returncode in (0, 3) and (out / "summary.json").exists():
+        kept_summary = keep(json.loads((out / "summary.json").read_text()))
+        (kept / f"{name}.json").write_text(json.dumps(kept_summary, indent=1) + "\n")
         failed.unlink(missing_ok=True)
     else:
         lines = Path(str(out) + ".log").read_text(errors="replace").splitlines()

@@ -15,11 +15,15 @@ def poiseuille(y, H=1.0, u_max=1.0):
     return 4.0 * u_max * y * (H - y) / H**2
 
 
-def taylor_green_amplitude(x, v):
-    """Least-squares amplitude of a velocity field onto the unit-period Taylor-Green mode
-    u = -cos(2 pi x) sin(2 pi y), v = sin(2 pi x) cos(2 pi y)."""
+def taylor_green_mode(x):
+    """The unit-period Taylor-Green mode u = -cos(2 pi x) sin(2 pi y), v = sin(2 pi x) cos(2 pi y) at x."""
     k = 2 * math.pi
-    mode = np.stack([-np.cos(k * x[:, 0]) * np.sin(k * x[:, 1]), np.sin(k * x[:, 0]) * np.cos(k * x[:, 1])], axis=1)
+    return np.stack([-np.cos(k * x[:, 0]) * np.sin(k * x[:, 1]), np.sin(k * x[:, 0]) * np.cos(k * x[:, 1])], axis=1)
+
+
+def taylor_green_amplitude(x, v):
+    """Least-squares amplitude of a velocity field onto the Taylor-Green mode."""
+    mode = taylor_green_mode(x)
     return float(np.sum(v * mode) / np.sum(mode * mode))
 
 

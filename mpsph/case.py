@@ -136,7 +136,7 @@ class Numerics(_Strict):
     integrator: Literal["midpoint", "kdk"] = Field(
         "midpoint", description="time integrator: the midpoint predictor-corrector (two evaluations a step), or "
                                 "kick-drift-kick (one, and with density = 'continuity' a pass of eq. (1) alone)")
-    cfl: float = Field(0.25, gt=0, le=1.0, description="acoustic CFL number: dt <= cfl h / (c + |v|max)")
+    cfl: float = Field(0.25, gt=0, le=4.0, description="acoustic CFL number: dt <= cfl h / (c + |v|max) (where each method fails: docs/validation/stability.md)")
     viscous_number: float = Field(0.125, gt=0, le=1.0, description="viscous dt limit: dt <= viscous_number h^2 / nu_max")
     diffusion_number: float = Field(0.125, gt=0, le=1.0, description="thermal dt limit: dt <= diffusion_number h^2 / alpha_max")
     force_number: float = Field(0.25, gt=0, le=1.0, description="body-force dt limit: dt <= force_number sqrt(h / |a|max)")

@@ -7,6 +7,7 @@ rank keeps its own part without ever holding the whole.
 import numpy as np
 
 from .particles import FLUID, MIRROR, WALL, T_ADIABATIC, T_DIRICHLET, T_NONE, Particles
+from .scheme import CLAMP
 
 
 def _axes(case):
@@ -244,4 +245,4 @@ def _initial_flow(case, p, n_f):
     if case.do_flow:   # eq. (4) inverted, with its clamp, for each particle's phase
         rho0 = np.asarray(case.rho0_ph)[p.phase[:n_f]]
         P0 = np.asarray(case.P0_ph)[p.phase[:n_f]]
-        p.rho[:n_f] = rho0 * np.maximum(pf / P0 + 1.0, 0.98**7) ** (1.0 / 7.0)
+        p.rho[:n_f] = rho0 * np.maximum(pf / P0 + 1.0, CLAMP**7) ** (1.0 / 7.0)

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from .health import Health
 from .particles import checkpoint_fields
 from mpsph.decomposition import comm as mpi
 from mpsph.io import checkpoint
@@ -89,7 +90,8 @@ def is_steady(values, window, tol):
 class Monitor:
     """Every run.check_every steps: the scene's measures (which only read the state), its
     monitored quantity (summed exactly, so the same on any rank count) into `history`, the
-    scene's history row into `rows`, and the steady-state test."""
+    scene's history row into `rows`, the worst of the health values (mpsph.health) and the
+    steady-state test."""
 
     def __init__(self, case, prior):
         self.case = case
@@ -100,6 +102,7 @@ class Monitor:
         rows = prior.get("scene_history", prior.get("drop_history", np.zeros((0, 0))))
         self.rows = [list(r) for r in np.asarray(rows).tolist()]
         self.steady = bool(prior.get("steady", False))
+        self.health = Health(prior.get("health"))
         self.label = ""      # for the progress line
 
     def due(self, sim):
@@ -115,13 +118,15 @@ class Monitor:
         row = self.scene.history_row(sim, diag)
         if row is not None:
             self.rows.append(row)
+        self.health.after_check(sim)
         if rc.steady_tol > 0 and is_steady([h[2] for h in self.history], rc.steady_window, rc.steady_tol):
             self.steady = True
 
     def state(self):
         """What a checkpoint keeps of it."""
         return {"history": np.asarray(self.history, dtype=np.float64).reshape(-1, 3),
-                "scene_history": np.asarray(self.rows, dtype=np.float64), "steady": self.steady}
+                "scene_history": np.asarray(self.rows, dtype=np.float64), "steady": self.steady,
+                "health": self.health.state()}
 
 
 class Checkpoints:

@@ -176,6 +176,8 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "dx": case.dx,
         "sound_speed": case.c,
         "steady": monitor.steady,
+        # the worst of each health value over the run's checks (mpsph.health), with when it was seen
+        "health": monitor.health.state(),
         "monitored": case.scene.monitored(case),      # what monitor_history's third column is
         "monitor_history": [list(hv) for hv in history],
         "case_resolved": case.resolved(),

@@ -167,12 +167,17 @@ def separation(x, xi0, xi1, xi2, j, d):
     return d0, d1, d2, rr
 
 
+# the clamp on the density ratio in the EOS: below it the pressure stops falling, so a fluid
+# pulled apart does not pull itself into clumps (the tensile instability)
+CLAMP = 0.98
+
+
 @njit(inline="always", cache=True)
 def eos(rho, rho0, P0):
-    """Eq. (4) with the 0.98 clamp on the density ratio."""
+    """Eq. (4) with the clamp on the density ratio."""
     r = rho / rho0
-    if r < 0.98:
-        r = 0.98
+    if r < CLAMP:
+        r = CLAMP
     r2 = r * r
     return P0 * (r2 * r2 * r2 * r - 1.0)
 
@@ -180,8 +185,8 @@ def eos(rho, rho0, P0):
 @njit(inline="always", cache=True)
 def eos_inverse(p, rho0, P0):
     r = p / P0 + 1.0
-    if r < 0.98 ** 7:
-        r = 0.98 ** 7
+    if r < CLAMP ** 7:
+        r = CLAMP ** 7
     return rho0 * r ** (1.0 / 7.0)
 
 

@@ -1,29 +1,19 @@
-"""Taylor-Green vortex: velocity decay rate against exp(-8 pi^2 nu t)."""
-import numpy as np
+"""Taylor-Green vortex: velocity decay rate against exp(-8 pi^2 nu t), from summary.json's keys."""
 import pytest
 
-from mpsph.analytic import taylor_green_amplitude, taylor_green_rate
+from mpsph.analytic import taylor_green_amplitude
 from mpsph.case import load
+from mpsph.runner import run
 from mpsph.solver import Simulation
-
-
-def amplitude(sim):
-    return taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid])
 
 
 @pytest.mark.slow
 def test_decay_rate_within_5_percent(case_path):
-    case = load(case_path("tgv2d"))
+    case = load(case_path("tgv2d"), ["run.check_every=20"])
     assert case.dx == 1 / 50 and not case.do_energy
     sim = Simulation(case)
-    ts, amps = [0.0], [amplitude(sim)]
-    while sim.t < case.model.run.end_time - 1e-12:
-        sim.step(case.model.run.end_time - sim.t)
-        if sim.step_count % 20 == 0:
-            ts.append(sim.t)
-            amps.append(amplitude(sim))
-    ts.append(sim.t)
-    amps.append(amplitude(sim))
-    rate = -np.polyfit(ts, np.log(amps), 1)[0]
-    exact = taylor_green_rate(case.nu)
-    assert abs(rate / exact - 1) < 0.05, f"decay rate {rate:.4f}, exact {exact:.4f}"
+    s = run(case, None, progress=False, sim=sim)
+    # the summary's amplitude is the least-squares one of the mode at the final state
+    assert s["amplitude"] == pytest.approx(taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid]), rel=1e-12)
+    assert len(s["amplitude_history"]) == s["steps"] // 20
+    assert abs(s["decay_rate_error"]) < 0.05, f"decay rate {s['decay_rate']:.4f}, exact {s['decay_rate_exact']:.4f}"

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import diagnostics
 from ..geometry import linear_start
+from ..scheme import CLAMP
 
 
 class NoReference(ValueError):
@@ -55,7 +56,7 @@ def hydrostatic_heights(case, y, samples=4097):
         return y
     H = case.size[1]
     s = np.linspace(0.0, H, samples)
-    rho = np.maximum(hydrostatic_pressure(case, s) / case.P0 + 1.0, 0.98**7) ** (1.0 / 7.0)
+    rho = np.maximum(hydrostatic_pressure(case, s) / case.P0 + 1.0, CLAMP**7) ** (1.0 / 7.0)
     below = np.concatenate(([0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(s))))
     rho *= H / below[-1]
     below *= H / below[-1]

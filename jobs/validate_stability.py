@@ -1,0 +1,212 @@
+"""Validation campaign for the stability envelope: coarse runs swept over one pair of axes at a
+time (the CFL factor and the Mach number, the background pressure and the Reynolds number, the
+density and viscosity ratios of a drop, its Laplace number, the Rayleigh number, the resolution
+and h/dx), each with both integrators and both kernels; a map per pair (PNG) of the runs that
+stayed stable and accurate, stable but inaccurate (the error above the map's stated limit) and
+unstable, with the limit each unstable run broke, built from the runs' summary.json files (a run
+that goes unstable writes one too: mpsph.stability).
+
+    .venv/bin/python jobs/validate_stability.py                 # run what is missing, 2 at a time
+    .venv/bin/python jobs/validate_stability.py --only cfl      # one map (cfl, background, ratios, laplace, rayleigh, resolution)
+    .venv/bin/python jobs/validate_stability.py --report-only   # rebuild the report from the kept summaries
+
+Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
+thread each; its output lands in runs/validation/stability/, what the maps need of its summary
+is kept (committed) in docs/validation/data/stability/, and the report is written to
+docs/validation/stability.md (+ stability_<map>.png).
+"""
+import functools
+import json
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from campaigns import main, run_case  # noqa: E402
+
+RUNS = ROOT / "runs" / "validation" / "stability"
+KEPT = ROOT / "docs" / "validation" / "data" / "stability"
+DOC = ROOT / "docs" / "validation" / "stability.md"
+
+METHODS = {    # label -> settings: both integrators with both kernels (h/dx each kernel's default)
+    "midpoint, quintic": ["numerics.integrator=midpoint", "numerics.kernel=quintic"],
+    "midpoint, Wendland": ["numerics.integrator=midpoint", "numerics.kernel=wendland"],
+    "kdk, quintic": ["numerics.integrator=kdk", "numerics.kernel=quintic"],
+    "kdk, Wendland": ["numerics.integrator=kdk", "numerics.kernel=wendland"],
+}
+
+
+def _tgv_error(s):
+    """The Taylor-Green amplitude at the end against exp(-8 pi^2 t / Re)."""
+    return abs(s["amplitude"] / s["amplitude_exact"] - 1.0) if s.get("amplitude_exact") else None
+
+
+def _laplace_error(s):
+    """The drop's pressure jump against Laplace's sigma / R."""
+    return abs(s["dp_error"]) if s.get("dp_error") is not None else None
+
+
+TGV = ["geometry.resolution=30", "run.end_time=0.5", "run.check_every=10"]     # its default methods: 3.4% at t = 0.5
+LAPLACE = ["geometry.resolution=20", "run.end_time=3.0", "run.check_every=25"]    # R/dx 10, two capillary times
+# name -> the scene's case and settings, the two axes (setting, values, label, log scale), the
+# error the map classifies by, its limit and what it is
+MAPS = {
+    "cfl": dict(case="tgv2d", sets=TGV, x=("numerics.cfl", [0.25, 0.5, 0.75, 1.0, 1.5, 2.0], "CFL factor", False),
+                y=("numerics.mach", [0.05, 0.1, 0.2, 0.3], "Mach number (c = U / Ma)", False),
+                error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100, dx = 1/30"),
+    "background": dict(case="tgv2d", sets=TGV, x=("physics.Re", [1e2, 1e3, 1e4, 1e6], "Reynolds number", True),
+                       y=("numerics.background", [0.0, 1.0, 5.0, 15.0, 30.0], "background pressure / P0", False),
+                       error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), dx = 1/30"),
+    "resolution": dict(case="tgv2d", sets=["run.end_time=0.5", "run.check_every=10"],
+                       x=("geometry.resolution", [8, 10, 12, 15, 20, 30], "particles per period (1/dx)", False),
+                       y=("numerics.h_factor", [1.0, 1.2, 1.33, 1.5, 2.0], "h / dx", False),
+                       error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100"),
+    "ratios": dict(case="laplace2d", sets=LAPLACE, x=("physics.ratios.rho", [1e-3, 1e-1, 1.0, 10.0, 1e3], "drop / ambient density", True),
+                   y=("physics.ratios.mu", [0.1, 1.0, 10.0], "drop / ambient viscosity", True),
+                   error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R, La = 10, R/dx 10"),
+    "laplace": dict(case="laplace2d", sets=LAPLACE, x=("physics.Re", [10.0, 100.0, 1e3, 1e4, 1e6], "Laplace number La = Re / Ca (Ca = 1)", True),
+                    y=("physics.ratios.rho", [1e-3, 1.0, 1e3], "drop / ambient density", True),
+                    error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R, R/dx 10"),
+    "rayleigh": dict(case="cavity2d", sets=["geometry.resolution=20", "run.end_time=20", "run.steady_tol=0"],
+                     x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),
+                     y=("numerics.mach", [0.1, 0.3], "Mach number", False),
+                     error=None, limit=None, what="the heated cavity to 20 free-fall times at dx = 1/20 (stability only)"),
+}
+
+
+def _tag(v):
+    return f"{v:g}".replace("+", "").replace(".", "p")
+
+
+def _method_tag(label):
+    return label.replace(", ", "_").lower()
+
+
+CAMPAIGN = {}
+for _m, _spec in MAPS.items():
+    for _label, _msets in METHODS.items():
+        for _xv in _spec["x"][1]:
+            for _yv in _spec["y"][1]:
+                _name = f"{_m}_{_method_tag(_label)}_{_tag(_xv)}_{_tag(_yv)}"
+                CAMPAIGN[_name] = (_m, _spec["case"], [*_spec["sets"], *_msets, f"{_spec['x'][0]}={_xv}", f"{_spec['y'][0]}={_yv}"],
+                                   _label, _xv, _yv)
+
+# what the maps read of a summary (the rest, histories, is left in runs/)
+KEEP = ("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
+        "dt_last", "wall_time_s", "fluid_particles", "sound_speed", "health", "amplitude", "amplitude_exact",
+        "decay_rate_error", "dp_error", "v_spurious_max", "nu_mean")
+
+
+def keep(s):
+    return {k: s[k] for k in KEEP if k in s}
+
+
+def one(name, threads):
+    _, case, sets, *_ = CAMPAIGN[name]
+    return run_case(RUNS, KEPT, name, case, sets, threads, log_every=100000, keep=keep)
+
+
+def classify(s, spec, name=None):
+    """'unstable', 'inaccurate' (the error above the map's limit), 'stable', 'refused' (the case
+    validator refused the settings: exit 2) or None (not run); and the error."""
+    if s is None:
+        failed = KEPT / f"{name}.failed.txt"
+        return ("refused" if name and failed.exists() and failed.read_text().startswith("exit 2") else None), None
+    if not s.get("completed"):
+        return "unstable", None
+    err = spec["error"](s) if spec["error"] else None
+    return ("inaccurate" if err is not None and err > spec["limit"] else "stable"), err
+
+
+LIMIT_MARK = {"finite": "N", "sound_speed": "c", "wall": "W"}   # a letter per stability limit on the maps
+
+
+def _load(name):
+    p = KEPT / f"{name}.json"
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def plot_map(m, spec, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    xk, xs, xl, xlog = spec["x"]
+    yk, ys, yl, ylog = spec["y"]
+    fig, axes = plt.subplots(1, len(METHODS), figsize=(4.2 * len(METHODS), 3.6), sharey=True, constrained_layout=True)
+    colours = {"stable": "tab:green", "inaccurate": "tab:orange", "unstable": "tab:red", "refused": "0.55", None: "0.9"}
+    for ax, label in zip(axes, METHODS):
+        for i, xv in enumerate(xs):
+            for j, yv in enumerate(ys):
+                name = f"{m}_{_method_tag(label)}_{_tag(xv)}_{_tag(yv)}"
+                s = _load(name)
+                kind, _ = classify(s, spec, name)
+                ax.scatter([i], [j], s=260, c=colours[kind], marker="s", edgecolors="k", linewidths=0.5)
+                if kind == "unstable":
+                    ax.text(i, j, LIMIT_MARK.get(s["unstable"].get("limit"), "?"), ha="center", va="center",
+                            color="w", fontsize=9, fontweight="bold")
+        ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
+        ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
+        ax.set_xlim(-0.6, len(xs) - 0.4)
+        ax.set_ylim(-0.6, len(ys) - 0.4)
+        ax.set_xlabel(xl)
+        ax.set_title(label)
+    axes[0].set_ylabel(yl)
+    handles = [plt.Line2D([], [], marker="s", ls="", color=colours[k], markeredgecolor="k", markersize=10, label=t)
+               for k, t in (("stable", "stable"), ("inaccurate", f"stable, error > {100 * spec['limit']:g}%" if spec["limit"] else ""),
+                            ("unstable", "unstable (letter: the limit)"), ("refused", "refused by the case validator"),
+                            (None, "not run"))
+               if t]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
+    fig.suptitle(f"{m}: {spec['what']}", fontsize=10)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_report(argv):
+    lines = ["# The stability envelope: where the methods fail", "",
+             "Regenerate: `.venv/bin/python jobs/validate_stability.py --report-only` (runs what is missing; "
+             "`--report-only` rebuilds this page from the summaries kept in `docs/validation/data/stability/`).", "",
+             f"Machine: {platform.node()}, one numba thread per run. Every run that goes unstable stops with a diagnosis and "
+             "writes summary.json with `\"completed\": false` and `\"unstable\"` (the step, time, particle and the limit "
+             "it broke): the maps below are built from those files. Letters on the maps: " +
+             ", ".join(f"{v} = {k}" for k, v in LIMIT_MARK.items()) + " (docs/architecture.md names the limits).", ""]
+    for m, spec in MAPS.items():
+        png = f"stability_{m}.png"
+        plot_map(m, spec, DOC.parent / png)
+        lines += [f"## {m}", "", f"{spec['what']}; " + (f"stable but inaccurate: error above {100 * spec['limit']:g}%."
+                                                       if spec["limit"] else "accuracy not classified."), "",
+                  f"![{m}]({png})", ""]
+        lines += _table(m, spec)
+    DOC.write_text("\n".join(lines) + "\n")
+    print(f"wrote {DOC.relative_to(ROOT)}")
+
+
+def _table(m, spec):
+    """Per method: how many runs of each kind, and the first unstable setting along x for each y."""
+    xk, xs, xl, _ = spec["x"]
+    yk, ys, yl, _ = spec["y"]
+    out = [f"| method | stable | inaccurate | unstable | refused | not run | unstable from ({xl}) at each {yl} |",
+           "|---|---|---|---|---|---|---|"]
+    for label in METHODS:
+        counts = {"stable": 0, "inaccurate": 0, "unstable": 0, "refused": 0, None: 0}
+        first = []
+        for yv in ys:
+            hit = None
+            for xv in xs:
+                name = f"{m}_{_method_tag(label)}_{_tag(xv)}_{_tag(yv)}"
+                s = _load(name)
+                kind, _ = classify(s, spec, name)
+                counts[kind] += 1
+                if kind == "unstable" and hit is None:
+                    hit = f"{xv:g} ({s['unstable']['limit']}, step {s['unstable']['step']})"
+            first.append(f"{yv:g}: {hit or '—'}")
+        out.append(f"| {label} | {counts['stable']} | {counts['inaccurate']} | {counts['unstable']} | {counts['refused']} | {counts[None]} | "
+                   + "; ".join(first) + " |")
+    return out + [""]
+
+
+if __name__ == "__main__":
+    main(__doc__, {n: (v[0],) for n, v in CAMPAIGN.items()}, KEPT, one, write_report)

@@ -1,0 +1,82 @@
+"""What the state says about a run's health at each check, short of a stability limit
+(mpsph.stability): the closest pair of particles (in dx; particles that clump or interpenetrate
+close it), the largest density deviation from the phase's reference and the share of the fluid
+at the EOS clamp (rho/rho0 < 0.98, where the pressure stops falling: a fluid pulled apart), and,
+in a drop scene, the share of particles with more than three quarters of their fluid neighbours
+of the other phase (the phases mixing: at a resolved interface, even the curved one of a drop at
+R/dx 10, no particle has more than 57%).  summary.json's "health" keeps the worst of each over
+the run, with the step and time it was seen, so a run that went unstable shows what went wrong
+first."""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .particles import FLUID
+from .scheme import CLAMP
+from mpsph.decomposition import comm as mpi
+
+# the worst values summary.json keeps, and in which direction "worse" lies
+WORST = {"closest_pair": min, "density_deviation": max, "eos_clamp_share": max, "mixed_share": max}
+
+
+@njit(parallel=True, cache=True)
+def _pairs(x, phase, kind, items, start, nbr, r2max, closest, mixed):
+    """closest[k]: the squared distance to the nearest listed neighbour of particle items[k];
+    mixed[k]: 1 where more than three quarters of its fluid neighbours within the support are of
+    the other phase."""
+    d = x.shape[1]
+    for k in prange(items.shape[0]):
+        i = items[k]
+        best = math.inf
+        other = same = 0
+        for s in range(start[i], start[i + 1]):
+            j = nbr[s]
+            rr = 0.0
+            for c in range(d):
+                e = x[i, c] - x[j, c]
+                rr += e * e
+            best = min(best, rr)
+            if rr < r2max and kind[j] == FLUID:
+                if phase[j] == phase[i]:
+                    same += 1
+                else:
+                    other += 1
+        closest[k] = best
+        mixed[k] = 1.0 if other > 3 * same else 0.0
+
+
+def measure(sim):
+    """This check's values (the same on every rank), from the host's arrays (after sim.refresh)."""
+    p, c, f = sim.p, sim.case, sim.fluid
+    n = f.size
+    closest, mixed = np.full(n, math.inf), np.zeros(n)
+    if n:
+        nl = sim.nl
+        _pairs(p.x, p.phase, p.kind, f, nl.start, nl.nbr, sim.r2max, closest, mixed)
+    ratio = p.rho[f] / np.asarray(c.rho0_ph)[p.phase[f]] if n else np.zeros(0)
+    total = mpi.allsum(sim.comm, n)
+    share = (lambda count: mpi.allsum(sim.comm, int(count)) / total if total else 0.0)
+    return {"closest_pair": math.sqrt(mpi.allmin(sim.comm, float(closest.min(initial=math.inf)))) / c.dx,
+            "density_deviation": mpi.allmax(sim.comm, float(np.abs(ratio - 1.0).max(initial=0.0))),
+            "eos_clamp_share": share(np.count_nonzero(ratio < CLAMP)),
+            "mixed_share": share(np.count_nonzero(mixed)) if c.biphase else 0.0}
+
+
+class Health:
+    """The worst of each value of measure() over the run, with the step and time it was seen."""
+
+    def __init__(self, prior=None):
+        self.worst = dict(prior or {})
+
+    def after_check(self, sim):
+        for name, value in measure(sim).items():
+            pick = WORST[name]
+            held = self.worst.get(name)
+            if not math.isfinite(value):      # no particle with a neighbour on any rank
+                continue
+            if held is None or pick(value, held["value"]) != held["value"]:
+                self.worst[name] = {"value": value, "step": int(sim.step_count), "t": sim.t}
+
+    def state(self):
+        return {name: dict(v) for name, v in self.worst.items()}

@@ -1,0 +1,58 @@
+"""The health values of mpsph.health against states built to show each: the closest pair, the
+density deviation and the share at the EOS clamp, the phases mixing; and their worst over a
+run in summary.json."""
+import json
+
+import pytest
+
+from conftest import run_cli
+from mpsph import health
+from mpsph.case import load
+from mpsph.solver import Simulation
+
+
+def _fresh(case_path, name, *sets):
+    sim = Simulation(load(case_path(name), list(sets)))
+    sim.refresh()
+    return sim
+
+
+def test_an_unperturbed_lattice_has_its_closest_pair_one_spacing_apart(case_path):
+    # the first wall layer sits dx/2 behind the wall surface, the first fluid layer dx/2 before it
+    h = health.measure(_fresh(case_path, "cavity2d", "geometry.resolution=10"))
+    assert h["closest_pair"] == pytest.approx(1.0, rel=1e-12)
+    assert h["density_deviation"] < 1e-3 and h["eos_clamp_share"] == 0.0 and h["mixed_share"] == 0.0
+
+
+def test_two_particles_pushed_together_and_a_pulled_apart_fluid(case_path):
+    sim = _fresh(case_path, "cavity2d", "geometry.resolution=10")
+    i, j = int(sim.fluid[12]), int(sim.fluid[13])      # neighbours along y
+    sim.p.x[j] = sim.p.x[i] + [0.0, 0.1 * sim.case.dx]
+    sim.p.rho[sim.fluid[:5]] = 0.9 * sim.case.rho0     # five particles below the clamp
+    h = health.measure(sim)
+    assert h["closest_pair"] == pytest.approx(0.1, rel=1e-9)
+    assert h["density_deviation"] == pytest.approx(0.1, rel=1e-9)
+    assert h["eos_clamp_share"] == pytest.approx(5 / sim.fluid.size, rel=1e-12)
+
+
+def test_a_particle_of_the_ambient_inside_the_drop_is_mixed(case_path):
+    sim = _fresh(case_path, "laplace2d", "geometry.resolution=20")
+    assert health.measure(sim)["mixed_share"] == 0.0     # the interface itself is not mixing
+    f = sim.fluid
+    centre = ((sim.p.x[f] - sim.case.model.geometry.drop.center) ** 2).sum(axis=1).argmin()
+    assert sim.p.phase[f[centre]] == 1
+    sim.p.phase[f[centre]] = 0
+    assert health.measure(sim)["mixed_share"] == pytest.approx(1 / f.size, rel=1e-12)
+
+
+def test_the_summary_keeps_the_worst_over_the_run(tmp_path, case_path):
+    out = tmp_path / "h"
+    r = run_cli(["run", case_path("tgv2d"), "--out", str(out), "--quiet", "--set", "geometry.resolution=20",
+                 "--set", "run.max_steps=40", "--set", "run.check_every=10"], timeout=300)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    h = s["health"]
+    assert set(h) == set(health.WORST)
+    # the perturbed lattice (0.2 dx) starts with pairs closer than dx; the worst is at a check
+    assert 0.4 < h["closest_pair"]["value"] < 1.0 and h["closest_pair"]["step"] in (10, 20, 30, 40)
+    assert h["mixed_share"]["value"] == 0.0
