@@ -121,7 +121,7 @@ def classify(s, spec, name=None):
     return ("inaccurate" if err is not None and err > spec["limit"] else "stable"), err
 
 
-LIMIT_MARK = {"finite": "N", "sound_speed": "c", "wall": "W"}   # a letter per stability limit on the maps
+LIMIT_MARK = {"finite": "N", "sound_speed": "c", "wall": "W", "pair_distance": "P"}   # a letter per stability limit on the maps
 
 
 def _load(name):

@@ -6,7 +6,10 @@ in a drop scene, the share of particles with more than three quarters of their f
 of the other phase (the phases mixing: at a resolved interface, even the curved one of a drop at
 R/dx 10, no particle has more than 57%).  summary.json's "health" keeps the worst of each over
 the run, with the step and time it was seen, so a run that went unstable shows what went wrong
-first."""
+first.  One of them is a stability limit of its own, checked at each check: particles closer than
+PAIR_LIMIT dx have collapsed onto each other (the stability map, docs/validation/stability.md:
+past CFL 1 the Taylor-Green runs lose most of their kinetic energy that way without a field
+going bad, while every accurate run keeps its closest pair above 0.05 dx)."""
 import math
 
 import numpy as np
@@ -14,7 +17,10 @@ from numba import njit, prange
 
 from .particles import FLUID
 from .scheme import CLAMP
+from .stability import Unstable
 from mpsph.decomposition import comm as mpi
+
+PAIR_LIMIT = 0.02     # in dx: closer than this two particles have collapsed onto each other
 
 # the worst values summary.json keeps, and in which direction "worse" lies
 WORST = {"closest_pair": min, "density_deviation": max, "eos_clamp_share": max, "mixed_share": max}
@@ -46,8 +52,10 @@ def _pairs(x, phase, kind, items, start, nbr, r2max, closest, mixed):
         mixed[k] = 1.0 if other > 3 * same else 0.0
 
 
-def measure(sim):
-    """This check's values (the same on every rank), from the host's arrays (after sim.refresh)."""
+def measure(sim, where=False):
+    """This check's values (the same on every rank), from the host's arrays (after sim.refresh);
+    with `where`, also "closest_at": (gid, x) of the particle of the closest pair (the lowest gid
+    of those at the smallest distance, on whichever rank holds it)."""
     p, c, f = sim.p, sim.case, sim.fluid
     n = f.size
     closest, mixed = np.full(n, math.inf), np.zeros(n)
@@ -57,10 +65,17 @@ def measure(sim):
     ratio = p.rho[f] / np.asarray(c.rho0_ph)[p.phase[f]] if n else np.zeros(0)
     total = mpi.allsum(sim.comm, n)
     share = (lambda count: mpi.allsum(sim.comm, int(count)) / total if total else 0.0)
-    return {"closest_pair": math.sqrt(mpi.allmin(sim.comm, float(closest.min(initial=math.inf)))) / c.dx,
+    low = mpi.allmin(sim.comm, float(closest.min(initial=math.inf)))
+    out = {"closest_pair": math.sqrt(low) / c.dx,
             "density_deviation": mpi.allmax(sim.comm, float(np.abs(ratio - 1.0).max(initial=0.0))),
             "eos_clamp_share": share(np.count_nonzero(ratio < CLAMP)),
             "mixed_share": share(np.count_nonzero(mixed)) if c.biphase else 0.0}
+    if where:
+        at = f[closest == low]
+        mine = (int(p.gid[at].min()), p.x[at[p.gid[at].argmin()]].tolist()) if at.size else None
+        found = [m for m in (sim.comm.allgather(mine) if sim.nranks > 1 else [mine]) if m is not None]
+        out["closest_at"] = min(found) if found else None
+    return out
 
 
 class Health:
@@ -70,13 +85,25 @@ class Health:
         self.worst = dict(prior or {})
 
     def after_check(self, sim):
-        for name, value in measure(sim).items():
+        """Record this check's values; stop the run (stability.Unstable, on every rank) when its
+        closest pair is under PAIR_LIMIT dx."""
+        now = measure(sim, where=True)
+        at = now.pop("closest_at")
+        for name, value in now.items():
             pick = WORST[name]
             held = self.worst.get(name)
             if not math.isfinite(value):      # no particle with a neighbour on any rank
                 continue
             if held is None or pick(value, held["value"]) != held["value"]:
                 self.worst[name] = {"value": value, "step": int(sim.step_count), "t": sim.t}
+        d = now["closest_pair"]
+        if d < PAIR_LIMIT and at is not None:
+            gid, x = at
+            raise Unstable(f"step {sim.step_count}, t = {sim.t:.6g}: particle gid {gid} at x = {x} is {d:.3g} dx from "
+                           f"its nearest neighbour (limit: closest pair >= {PAIR_LIMIT} dx; particles collapsing onto "
+                           "each other, as too long a time step makes them)",
+                           step=sim.step_count, t=sim.t, gid=gid, x=x, limit="pair_distance", distance=d,
+                           bound=PAIR_LIMIT)
 
     def state(self):
         return {name: dict(v) for name, v in self.worst.items()}

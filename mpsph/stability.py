@@ -16,8 +16,9 @@ class Unstable(RuntimeError):
         self.diagnosis = diagnosis
 
 
-# the limits a run can break, as summary.json's "unstable.limit" names them
-LIMITS = ("finite", "sound_speed", "wall")
+# the limits a run can break, as summary.json's "unstable.limit" names them ("pair_distance":
+# mpsph.health, at each check)
+LIMITS = ("finite", "sound_speed", "wall", "pair_distance")
 
 
 def check(sim):
