@@ -4,6 +4,8 @@
   neighbour rebuild (numpy's allocations; the old neighbour lists are alive during the rebuild).
 - Owned and ghost particles of the busiest rank on 2 to 4 ranks: check.per_rank against real
   ranks (mpirun).
+- Time a step: check.time_estimate (scaled from benchmarks/parts.py's runs, mpsph/step_costs.json)
+  against runs at other resolutions than those it was measured at, on this machine.
 
     .venv/bin/python benchmarks/check_estimate.py      # writes docs/performance/check-estimate.md
 """
@@ -20,6 +22,7 @@ REPORT = ROOT / "docs" / "performance" / "check-estimate.md"
 MEMORY_CASES = ["cavity2d", "tgv2d", "cavity3d", "droplet3d", "laplace3d"]
 GHOST_CASES = ["cavity2d", "tgv2d", "laplace3d"]
 RANKS = [2, 3, 4]
+TIME_CASES = [("cavity2d", 30), ("cavity2d", 80), ("tgv2d", 30), ("droplet2d", 24), ("laplace2d", 40), ("cavity3d", 16)]
 GHOST_CODE = ("import json; from mpi4py import MPI; from mpsph.case import load; from mpsph.solver import Simulation; "
               "sim = Simulation(load({path!r})); "
               "rows = MPI.COMM_WORLD.gather((sim.p.n_own, sim.p.n_ghost), root=0); "
@@ -65,8 +68,21 @@ def ghost_rows():
     return rows
 
 
+def time_rows():
+    from mpsph import check, geometry
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from parts import measure
+    rows = []
+    for name, res in TIME_CASES:
+        case, s = measure(name, res)
+        est = check.time_estimate(case, 1, geometry.kind_counts(case))[0]
+        rows.append((name, res, s["fluid_particles"], 1e3 * est, 1e3 * s["wall_time_s"] / s["steps"]))
+        print(rows[-1], flush=True)
+    return rows
+
+
 def main():
-    mem, gh = memory_rows(), ghost_rows()
+    mem, gh, tm = memory_rows(), ghost_rows(), time_rows()
     lines = ["# How near `mpsph check`'s estimates come", "",
              "Regenerate: `.venv/bin/python benchmarks/check_estimate.py`", "",
              f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}.", "",
@@ -83,7 +99,16 @@ def main():
     lines += [f"| {n} | {k} | {o:,} | {eo:,.0f} | {g:,} | {eg:,.0f} | {100 * (eg / g - 1):+.1f}% |"
               for n, k, o, eo, g, eg in gh]
     worst = max(abs(r[5] / r[4] - 1) for r in gh)
-    lines += ["", f"Largest ghost error: {100 * worst:.1f}% (tests/test_check.py allows 15%).", ""]
+    lines += ["", f"Largest ghost error: {100 * worst:.1f}% (tests/test_check.py allows 15%).", "",
+              "## Time a step", "",
+              "check.time_estimate, scaled from the runs of benchmarks/parts.py (mpsph/step_costs.json) by fluid "
+              "particles, neighbours and curvature passes, against 20 steps after a warm-up at another resolution "
+              "than the one measured, one thread, in one process; both on this machine, which other work may share.", "",
+              "| case | resolution | fluid | estimate (ms a step) | measured (ms a step) | estimate / measured |",
+              "|---|---|---|---|---|---|"]
+    lines += [f"| {n} | {r} | {f:,} | {e:.2f} | {m:.2f} | {e / m:.2f} |" for n, r, f, e, m in tm]
+    worst = max(abs(r[3] / r[4] - 1) for r in tm)
+    lines += ["", f"Largest deviation: {100 * worst:.0f}%.", ""]
     REPORT.write_text("\n".join(lines))
     print(f"wrote {REPORT}")
 

@@ -175,6 +175,7 @@ def write(rows, comp, argv):
     import numpy
     lines = ["# CPU performance", "",
              "Regenerate: `" + " ".join([".venv/bin/python", "benchmarks/cpu.py"] + list(argv)) + "`", "",
+             "Each scene's stages and their share of its step: docs/performance/parts.md (benchmarks/parts.py).", "",
              f"Machine: {platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
              f"(shared, so figures are medians of fresh processes); Python {platform.python_version()}, "
              f"numpy {numpy.__version__}, numba {numba.__version__}.", "",

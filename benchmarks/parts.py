@@ -4,7 +4,12 @@ STEPS steps after a warm-up in the same process (the kernels compiled or loaded 
 cache), one numba thread, no output.
 
     .venv/bin/python benchmarks/parts.py        # writes docs/performance/parts.md
+
+It also writes mpsph/step_costs.json, what `mpsph check` scales its time estimate from: per case,
+each part's microseconds per particle-step (per wall particle for the walls stage, per fluid
+particle for the rest) with the neighbours and curvature passes it was measured at.
 """
+import json
 import os
 import platform
 import sys
@@ -12,6 +17,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "performance" / "parts.md"
+COSTS = ROOT / "mpsph" / "step_costs.json"
 STEPS = 20
 # the 3D cases and the production layer coarser than their files
 RESOLUTION = {"cavity3d": 12, "benard3d": 10, "droplet3d": 12, "laplace3d": 12, "benard3d_layer": 8}
@@ -21,26 +27,45 @@ COLUMNS = [("neighbours", ("neighbours",)), ("halo", ("halo",)), ("number densit
            ("rates", ("rates", "continuity")), ("updates", ("updates",)), ("reductions", ("reductions",))]
 
 
-def measure(name):
+def measure(name, resolution=None):
+    """(the case, its summary) of STEPS steps of cases/<name>.toml after a warm-up, one thread;
+    at `resolution`, else the file's (RESOLUTION's for the coarsened ones)."""
     import numba
     from mpsph.case import load
     from mpsph.runner import run
     numba.set_num_threads(1)
     sets = ["output.interval=0"]
-    if name in RESOLUTION:
-        sets.append(f"geometry.resolution={RESOLUTION[name]}")
+    resolution = resolution or RESOLUTION.get(name)
+    if resolution:
+        sets.append(f"geometry.resolution={resolution}")
     path = ROOT / "cases" / f"{name}.toml"
     run(load(path, sets + ["run.max_steps=2"]), progress=False)            # warm-up
-    s = run(load(path, sets + [f"run.max_steps={STEPS}"]), progress=False)
-    return s
+    case = load(path, sets + [f"run.max_steps={STEPS}"])
+    return case, run(case, progress=False)
+
+
+def costs_row(case, s, shares):
+    """What mpsph.check scales: each part's microseconds per particle of its basis and step."""
+    from mpsph import check, geometry
+    counts = geometry.kind_counts(case)
+    per_step_us = 1e6 * s["wall_time_s"] / s["steps"]
+    basis = {col: (counts["wall"] + counts["mirror"]) if col == "walls" else counts["fluid"] for col in shares}
+    return {"flow": case.model.physics.flow, "dim": case.dim, "resolution": case.model.geometry.resolution,
+            "fluid": counts["fluid"], "walls": counts["wall"] + counts["mirror"],
+            "neighbours": check.neighbours_per_particle(case, counts),
+            "curvature_passes": case.model.numerics.curvature_passes, "us_per_step": per_step_us,
+            "us_per_particle_step": {col: share * per_step_us / basis[col] for col, share in shares.items()
+                                     if share > 0 and basis[col] > 0}}
 
 
 def main():
     names = sys.argv[1:] or sorted(p.stem for p in (ROOT / "cases").glob("*.toml"))
-    rows = []
+    rows, costs = [], {}
     for name in names:
-        s = measure(name)
+        case, s = measure(name)
         shares = {col: sum(s["parts"].get(k, {}).get("share") or 0.0 for k in keys) for col, keys in COLUMNS}
+        shares["other"] = max(0.0, 1.0 - sum(shares.values()))
+        costs[name] = costs_row(case, s, shares)
         ran = {col: any(k in s["parts"] for k in keys) for col, keys in COLUMNS}
         rows.append((name, s["particles"], s["fluid_particles"], 1e3 * s["wall_time_s"] / s["steps"], shares, ran))
         print(name, f"{rows[-1][3]:.1f} ms/step", {k: round(v, 3) for k, v in shares.items()}, flush=True)
@@ -66,10 +91,15 @@ def main():
              "|---|---|---|---|" + "---|" * (len(COLUMNS) + 1)]
     for name, n, nf, ms, shares, ran in rows:
         cells = [f"{100 * shares[c]:.1f}%" if ran[c] else "—" for c, _ in COLUMNS]
-        lines.append(f"| {name} | {n:,} | {nf:,} | {ms:.1f} | " + " | ".join(cells)
-                     + f" | {100 * max(0.0, 1 - sum(shares.values())):.1f}% |")
+        lines.append(f"| {name} | {n:,} | {nf:,} | {ms:.1f} | " + " | ".join(cells) + f" | {100 * shares['other']:.1f}% |")
+    lines += ["", "`mpsph check` scales its time estimate from these runs (mpsph/step_costs.json, written with this page): "
+              "the case of the same name, else the first of the same flow and dimension, by the fluid particles of the "
+              "busiest rank (the walls stage by its wall particles), the neighbours of a particle (the pair stages) "
+              "and the curvature passes (the interface)."]
     REPORT.write_text("\n".join(lines) + "\n")
-    print(f"wrote {REPORT}")
+    COSTS.write_text(json.dumps({"machine": f"{platform.node()} ({platform.machine()})",
+                                 "made_by": "benchmarks/parts.py", "cases": costs}, indent=1) + "\n")
+    print(f"wrote {REPORT} and {COSTS}")
 
 
 if __name__ == "__main__":

@@ -50,7 +50,9 @@ def _laplace_error(s):
 
 
 TGV = ["geometry.resolution=30", "run.end_time=0.5", "run.check_every=10"]     # its default methods: 3.4% at t = 0.5
-LAPLACE = ["geometry.resolution=20", "run.end_time=3.0", "run.check_every=25"]    # R/dx 10, two capillary times
+# R/dx 10, two capillary times; a bubble (drop / ambient density below 1) sets the sound speed by its
+# Laplace pressure (0.1: 4.5 times the drop's), so its runs take that many more steps: none lighter
+LAPLACE = ["geometry.resolution=20", "run.end_time=3.0", "run.check_every=25"]
 # name -> the scene's case and settings, the two axes (setting, values, label, log scale), the
 # error the map classifies by, its limit and what it is
 MAPS = {
@@ -64,11 +66,11 @@ MAPS = {
                        x=("geometry.resolution", [8, 10, 12, 15, 20, 30], "particles per period (1/dx)", False),
                        y=("numerics.h_factor", [1.0, 1.2, 1.33, 1.5, 2.0], "h / dx", False),
                        error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100"),
-    "ratios": dict(case="laplace2d", sets=LAPLACE, x=("physics.ratios.rho", [1e-3, 1e-1, 1.0, 10.0, 1e3], "drop / ambient density", True),
+    "ratios": dict(case="laplace2d", sets=LAPLACE, x=("physics.ratios.rho", [0.1, 1.0, 10.0, 100.0, 1e3], "drop / ambient density", True),
                    y=("physics.ratios.mu", [0.1, 1.0, 10.0], "drop / ambient viscosity", True),
                    error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R, La = 10, R/dx 10"),
     "laplace": dict(case="laplace2d", sets=LAPLACE, x=("physics.Re", [10.0, 100.0, 1e3, 1e4, 1e6], "Laplace number La = Re / Ca (Ca = 1)", True),
-                    y=("physics.ratios.rho", [1e-3, 1.0, 1e3], "drop / ambient density", True),
+                    y=("physics.ratios.rho", [0.1, 1.0, 1e3], "drop / ambient density", True),
                     error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R, R/dx 10"),
     "rayleigh": dict(case="cavity2d", sets=["geometry.resolution=20", "run.end_time=20", "run.steady_tol=0"],
                      x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),

@@ -97,7 +97,7 @@ class Physics(_Strict):
     flow: Literal[FLOWS] = Field(description="which model: " + ", ".join(FLOWS))
     Ra: Optional[float] = Field(None, gt=0, le=1e9, description="Rayleigh number (" + _needed_by("Ra") + ")")
     Pr: Optional[float] = Field(None, gt=0, le=1e4, description="Prandtl number (" + _needed_by("Pr") + ")")
-    Re: Optional[float] = Field(None, gt=0, le=1e5, description="Reynolds number (" + _needed_by("Re") + ")")
+    Re: Optional[float] = Field(None, gt=0, le=1e7, description="Reynolds number (" + _needed_by("Re") + ")")
     Ca: Optional[float] = Field(None, gt=0, le=1e3, description="capillary number mu U / sigma0 (" + _needed_by("Ca") + ")")
     Ma: Optional[float] = Field(None, gt=0, le=1e5, description="Marangoni number U R / alpha (drop; none: isothermal)")
     marangoni: bool = Field(False, description="drop: sigma falls with T at the rate that makes U the thermocapillary velocity |sigma_T| |grad T| R / mu")

@@ -7,9 +7,12 @@ so a 10^8-particle case is sized in a second.  The memory is an estimate: the ar
 keeps per particle (mpsph.particles.FIELDS, the rates among them, the step's copies), the neighbour lists
 (lattice neighbours within the neighbour radius; two lists are alive while one is rebuilt),
 the ghosts of the busiest rank of a recursive bisection of a uniform box, and the dense
-partition maps every rank holds.
+partition maps every rank holds.  The time a step is scaled from runs measured on one core
+(benchmarks/parts.py writes mpsph/step_costs.json), part by part.
 """
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -128,6 +131,48 @@ def memory(case, ranks, counts):
     }, own, ghosts
 
 
+# the parts whose work is a sum over a particle's neighbours
+PAIR_PARTS = ("number density", "walls", "interface", "rates")
+
+
+def step_costs():
+    """What benchmarks/parts.py measured (mpsph/step_costs.json), or None."""
+    path = Path(__file__).with_name("step_costs.json")
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def time_estimate(case, ranks, counts, costs=None):
+    """(seconds a step on the busiest rank, {part: seconds}, the measured case it scales, the
+    machine) from step_costs(): the case of the same name, else the first of the same flow and
+    dimension, by the busiest rank's fluid (walls: wall) particles, a particle's neighbours (the
+    pair parts) and the curvature passes (the interface); None when none was measured."""
+    costs = costs or step_costs()
+    if not costs:
+        return None
+    same = [(n, r) for n, r in costs["cases"].items() if r["flow"] == case.model.physics.flow and r["dim"] == case.dim]
+    ref = next((nr for nr in same if nr[0] == case.name), same[0] if same else None)
+    if ref is None:
+        return None
+    name, r = ref
+    own, _ = per_rank(case, ranks)
+    share = own / sum(counts.values())
+    basis = {"walls": share * (counts["wall"] + counts["mirror"])}
+    nbr = neighbours_per_particle(case, counts) / r["neighbours"]
+    passes = (2 + case.model.numerics.curvature_passes) / (2 + r["curvature_passes"])
+    parts = {}
+    for part, us in r["us_per_particle_step"].items():
+        scale = (nbr if part in PAIR_PARTS else 1.0) * (passes if part == "interface" else 1.0)
+        parts[part] = 1e-6 * us * basis.get(part, share * counts["fluid"]) * scale
+    return sum(parts.values()), parts, f"{name} at resolution {r['resolution']}", costs["machine"]
+
+
+def _duration(seconds):
+    for unit, size in (("days", 86400.0), ("hours", 3600.0), ("min", 60.0)):
+        if seconds >= 2 * size:
+            return f"{seconds / size:,.1f} {unit}"
+    return f"{seconds:.3g} s"
+
+
 def field_file_bytes(case, counts):
     """One field file: the rows it writes times the bytes of each row (vectors as 3 components)."""
     from mpsph.io.fields import FIELD_SPEC
@@ -196,6 +241,16 @@ def report(case, ranks=1):
                  "bytes per particle (ghosts aside), so a GPU of 40 GB holds about "
                  + " and one of 80 GB about ".join(f"{g * 1024**3 / each / 1e6:.3g} million" for g in (40, 80))
                  + " of this case's particles")
+    est = time_estimate(case, ranks, counts)
+    if est is None:
+        lines.append(f"time: no run of flow '{m.physics.flow}' in {d}D measured by benchmarks/parts.py to scale from")
+    else:
+        step, parts, ref, machine = est
+        top = sorted(parts.items(), key=lambda kv: -kv[1])
+        lines.append(f"time: about {1e3 * step:.3g} ms a step on the busiest rank, {_duration(step * min(steps))} to the end "
+                     f"(one core a rank, scaled from {ref} as benchmarks/parts.py measured it on {machine}, its "
+                     f"neighbour rebuilds as often; output and checkpoints not counted): "
+                     + ", ".join(f"{k} {100 * v / step:.0f}%" for k, v in top if v >= 0.005 * step))
     interval = case.output_interval
     frames = (int(math.floor(rc.end_time / interval + 1e-9)) + 1) if interval > 0 and rc.end_time else 0
     ff = field_file_bytes(case, counts)

@@ -19,10 +19,10 @@ class Midpoint:
         dt = min(sim.time_step(), dt_max)
         sim.apply(SAVE)
         sim.apply(PREDICT, 0.5 * dt)
-        sim.state_changed()
+        sim.state_changed(moved=sim.case.do_flow)     # without flow only T advances
         sim.evaluate()
         sim.apply(CORRECT, dt, 0.5 * dt * dt * sim.pb_shift)
-        sim.state_changed()
+        sim.state_changed(moved=sim.case.do_flow)
         return dt
 
 

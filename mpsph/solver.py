@@ -101,7 +101,7 @@ class Simulation:
         self.timers = timers.Timers(self.backend.wait)         # each part's wall time on this rank
         self.have_rates = False        # the particles carry the rates of an evaluation of this run
         self.derived_current = False   # the derived fields and every ghost are those of the state held
-        self.volumes_current = False   # V and the ghosts' V are those of the positions held
+        self.volumes_current = False   # V, p and their ghosts are those of the positions and densities held
         self.reorder = reorder
         self.t = 0.0
         self.step_count = 0
@@ -239,8 +239,8 @@ class Simulation:
         return out
 
     def state_changed(self, moved=True):
-        """The integrator wrote the state (`moved`: the positions among it): the derived fields
-        and the ghosts are out of date."""
+        """The integrator wrote the state (`moved`: the positions or densities among it, not only
+        v and T): the derived fields and the ghosts are out of date."""
         self.derived_current = False
         self.volumes_current = self.volumes_current and not moved
 
@@ -267,6 +267,8 @@ class Simulation:
                 self._update_ghosts(update)
             if derived_only and not st.derived:
                 break
+            if st.positional and self.volumes_current:
+                continue                  # what it would compute is what it left (stages.Stage.positional)
             if items[st.items].size:      # none: the walls stage of a scene without walls
                 self._stage(st, items[st.items], P, L, self.stage_models[st.form], O)
         self.derived_current = self.volumes_current = True

@@ -25,6 +25,10 @@ class Stage(NamedTuple):
     writes: tuple          # particle fields written on the owned particles
     form: tuple            # the statics of the model its loop reads (scheme.STATICS): it compiles for these
     derived: bool = True   # a stage of the derived fields (V, p, the walls, the interface), before the rates
+    # its results follow from the positions and densities alone (with the neighbour lists): it is
+    # skipped while they are those it ran on (Simulation.volumes_current), as in a scene whose
+    # particles never move
+    positional: bool = False
 
 
 def for_case(case):
@@ -33,7 +37,7 @@ def for_case(case):
     geometric = ("dim", "kernel")
     colour = ("phase",) if case.biphase else ()    # the walls' phase (scheme.walls_at)
     out = [Stage("number density", scheme.number_density, "fluid", ("x",),
-                 ("V", "p", "rho") if nm.density == "summation" else ("V", "p"), geometric),
+                 ("V", "p", "rho") if nm.density == "summation" else ("V", "p"), geometric, positional=True),
            Stage("walls", scheme.walls, "walls", ("x", "kind", "T", "p", "rho", "v") + colour,
                  ("p", "v", "T", "rho", "V") + colour, geometric + ("flow", "energy", "biphase"))]
     if case.biphase:

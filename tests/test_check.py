@@ -1,6 +1,7 @@
 """`mpsph check`: the particle counts are those of the lattice a run builds, the step count is
-the one a run takes where dt is known in advance, and the memory estimates are near what the
-solver allocates and what the CUDA backend copies to the GPU."""
+the one a run takes where dt is known in advance, the memory estimates are near what the
+solver allocates and what the CUDA backend copies to the GPU, and the time estimate scales the
+measured runs of mpsph/step_costs.json by particles, neighbours and curvature passes."""
 import tracemalloc
 
 import numpy as np
@@ -21,8 +22,37 @@ def test_the_readme_command_prints_every_figure():
     out = r.stdout
     for part in ("sound speed c = 3.16228", "h = 0.0133333", "dt limits", "(binds)", "viscous", "diffusion",
                  "particles: 1,259,712: fluid 1,000,000, wall 259,712, mirror 0", "on 64 ranks",
-                 "memory about", "steps to run.end_time = 40: about", "field files"):
+                 "memory about", "steps to run.end_time = 40: about", "field files", "ms a step on the busiest rank",
+                 "scaled from cavity3d at resolution"):
         assert part in out, (part, out)
+
+
+@pytest.mark.parametrize("name", sorted(check.step_costs()["cases"]))
+def test_the_time_estimate_of_a_measured_case_is_its_measurement(name):
+    """Every case benchmarks/parts.py measured, at the resolution it measured: the estimate is the
+    time it took, part by part (one rank)."""
+    r = check.step_costs()["cases"][name]
+    case = load(CASES / f"{name}.toml", [f"geometry.resolution={r['resolution']}"])
+    step, parts, ref, _ = check.time_estimate(case, 1, geometry.kind_counts(case))
+    assert ref == f"{name} at resolution {r['resolution']}"
+    assert step == pytest.approx(1e-6 * r["us_per_step"], rel=1e-9)
+    assert set(parts) == set(r["us_per_particle_step"])
+
+
+def test_the_time_estimate_scales_by_particles_neighbours_and_passes():
+    costs = {"machine": "m", "cases": {"a": {"flow": "drop", "dim": 2, "resolution": 20, "fluid": 1000, "walls": 0,
+                                             "neighbours": 40.0, "curvature_passes": 1, "us_per_step": 0.0,
+                                             "us_per_particle_step": {"rates": 2.0, "interface": 1.0, "updates": 0.5}}}}
+    case = load(CASES / "laplace2d.toml", ["geometry.resolution=20", "numerics.curvature_passes=4"])
+    counts = geometry.kind_counts(case)
+    nbr = check.neighbours_per_particle(case, counts) / 40.0
+    step, parts, ref, machine = check.time_estimate(case, 1, counts, costs)
+    n = counts["fluid"]
+    assert ref == "a at resolution 20" and machine == "m"
+    assert parts == pytest.approx({"rates": 2e-6 * n * nbr, "interface": 1e-6 * n * nbr * 6 / 3, "updates": 0.5e-6 * n})
+    on4 = check.time_estimate(case, 4, counts, costs)[0]
+    assert on4 == pytest.approx(step * check.per_rank(case, 4)[0] / sum(counts.values()))
+    assert check.time_estimate(load(CASES / "cavity2d.toml"), 1, counts, costs) is None   # no natural convection measured
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in CASES.glob("*.toml")))

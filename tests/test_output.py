@@ -60,6 +60,30 @@ def test_two_rank_series_read_by_vtk_equals_one_rank_series(tmp_path, case_path,
         assert set(np.unique(f1["kind"])) == ({0, 1} if walls else {0})
 
 
+def test_the_paraview_script_opens_the_series_coloured_by_T(tmp_path, case_path):
+    """jobs/paraview_fields.py --check opens fields.xdmf with the reader ParaView's XDMF Reader
+    wraps: every frame, its particles and T's range as mpsph.io.load reads them from the HDF5
+    files; and a folder without a series gets one line saying so."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    from mpsph.io import load as load_frames
+    out = tmp_path / "pv"
+    r = mpsph(0, ["run", case_path("cavity2d"), "--out", str(out), *CASE])
+    assert r.returncode == 0, r.stderr[-2000:]
+    script = str(Path(__file__).resolve().parents[1] / "jobs" / "paraview_fields.py")
+    r = subprocess.run([sys.executable, script, str(out), "--check"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    frames = load_frames(out)
+    lines = r.stdout.splitlines()
+    assert len(frames) >= 4 and len(lines) == len(frames)
+    for line, fr in zip(lines, frames):
+        T = fr["T"]
+        assert line == f"t = {fr['time']:.6g}: {len(T)} points, T in [{T.min():.6g}, {T.max():.6g}]"
+    r = subprocess.run([sys.executable, script, str(tmp_path), "--check"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1 and r.stderr.strip().endswith("no field series (the run writes one when output.interval > 0)")
+
+
 def test_output_fields_are_validated(case_path):
     with pytest.raises(CaseError, match="unknown field 'vorticity'"):
         load(case_path("cavity2d"), ["output.fields=['x', 'vorticity']"])

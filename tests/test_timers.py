@@ -1,6 +1,6 @@
 """The parts of the step a scene runs, read from summary.json's "parts" (mpsph.timers): a part a
 scene does not need never runs (no walls stage without walls, no interface stages in one
-phase), the counts follow the integrator (two evaluations a step with the midpoint rule, one and
+phase, no number density again where nothing moves), the counts follow the integrator (two evaluations a step with the midpoint rule, one and
 a continuity pass with kick-drift-kick), the parts do not overlap (their shares sum to at most
 the wall time), and 2 ranks run the stages as often as one.  An isothermal scene has no energy
 stage to leave out: the energy terms are compiled out of the rates' loop (tests/test_forms.py)."""
@@ -38,6 +38,13 @@ def test_kick_drift_kick_evaluates_once_a_step_with_a_continuity_pass():
 def test_a_walled_single_phase_scene_runs_the_walls_and_no_interface():
     calls = _parts("cavity2d", "geometry.resolution=10")
     assert calls["walls"] == calls["rates"] == 2 * STEPS and not set(calls) & set(INTERFACE), calls
+
+
+def test_a_scene_whose_particles_never_move_sums_its_volumes_once():
+    """Conduction (no flow): positions and densities never change, so the number density runs at
+    the first evaluation alone (stages.Stage.positional); the walls and rates follow T."""
+    calls = _parts("conduction2d")
+    assert calls["number density"] == 1 and calls["walls"] == calls["rates"] == 2 * STEPS, calls
 
 
 def test_the_drop_runs_the_interface_and_each_curvature_pass():
