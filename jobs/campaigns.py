@@ -14,6 +14,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def tag(value):
+    """A number as it stands in a run's name: 0.25 -> 0p25, 1e+06 -> 1e06."""
+    return f"{value:g}".replace("+", "").replace(".", "p")
+
+
+def slug(label):
+    """A method's label as it stands in a run's name: lower case, words joined by '-', parts by '_'."""
+    return "_".join("-".join("".join(ch for ch in w if ch.isalnum() or ch == ".").replace(".", "p") for w in part.split())
+                    for part in label.lower().split(", "))
+
+
+def keeper(keys):
+    """A `keep` for run_case: the summary's `keys` (those it has)."""
+    return lambda s: {k: s[k] for k in keys if k in s}
+
+
 def run_case(runs, kept, name, case, sets, threads=1, log_every=2000, keep=None):
     """`mpsph run cases/<case>.toml --set ...` into runs/<name> (its log beside it) with `threads`
     numba threads and no field output; runs/<name>/summary.json is copied to kept/<name>.json

@@ -25,7 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from campaigns import main, run_case  # noqa: E402
+from campaigns import keeper, main, run_case, slug, tag  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "stability"
 KEPT = ROOT / "docs" / "validation" / "data" / "stability"
@@ -79,31 +79,19 @@ MAPS = {
 }
 
 
-def _tag(v):
-    return f"{v:g}".replace("+", "").replace(".", "p")
-
-
-def _method_tag(label):
-    return label.replace(", ", "_").lower()
-
-
 CAMPAIGN = {}
 for _m, _spec in MAPS.items():
     for _label, _msets in METHODS.items():
         for _xv in _spec["x"][1]:
             for _yv in _spec["y"][1]:
-                _name = f"{_m}_{_method_tag(_label)}_{_tag(_xv)}_{_tag(_yv)}"
+                _name = f"{_m}_{slug(_label)}_{tag(_xv)}_{tag(_yv)}"
                 CAMPAIGN[_name] = (_m, _spec["case"], [*_spec["sets"], *_msets, f"{_spec['x'][0]}={_xv}", f"{_spec['y'][0]}={_yv}"],
                                    _label, _xv, _yv)
 
 # what the maps read of a summary (the rest, histories, is left in runs/)
-KEEP = ("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
-        "dt_last", "wall_time_s", "fluid_particles", "sound_speed", "health", "amplitude", "amplitude_exact",
-        "decay_rate_error", "dp_error", "v_spurious_max", "nu_mean")
-
-
-def keep(s):
-    return {k: s[k] for k in KEEP if k in s}
+keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
+               "dt_last", "wall_time_s", "fluid_particles", "sound_speed", "health", "amplitude", "amplitude_exact",
+               "decay_rate_error", "dp_error", "v_spurious_max", "nu_mean"))
 
 
 def one(name, threads):
@@ -142,7 +130,7 @@ def plot_map(m, spec, path):
     for ax, label in zip(axes, METHODS):
         for i, xv in enumerate(xs):
             for j, yv in enumerate(ys):
-                name = f"{m}_{_method_tag(label)}_{_tag(xv)}_{_tag(yv)}"
+                name = f"{m}_{slug(label)}_{tag(xv)}_{tag(yv)}"
                 s = _load(name)
                 kind, _ = classify(s, spec, name)
                 ax.scatter([i], [j], s=260, c=colours[kind], marker="s", edgecolors="k", linewidths=0.5)
@@ -198,7 +186,7 @@ def _table(m, spec):
         for yv in ys:
             hit = None
             for xv in xs:
-                name = f"{m}_{_method_tag(label)}_{_tag(xv)}_{_tag(yv)}"
+                name = f"{m}_{slug(label)}_{tag(xv)}_{tag(yv)}"
                 s = _load(name)
                 kind, _ = classify(s, spec, name)
                 counts[kind] += 1

@@ -1,0 +1,211 @@
+"""Validation campaign for speed against accuracy: each scene with a reference run over resolution
+and method (both kernels and integrators, the density by continuity or summation, h/dx, the
+background pressure and where it acts), its error against the reference beside its wall time and
+its particle-steps (which the machine's speed does not change), the Pareto front of each scene
+drawn and its methods named, and the cheapest settings that reach 1% and 0.25%.
+
+    .venv/bin/python jobs/validate_pareto.py                 # run what is missing, 2 at a time
+    .venv/bin/python jobs/validate_pareto.py --only tgv      # one scene: tgv, laplace, cavity
+    .venv/bin/python jobs/validate_pareto.py --report-only   # rebuild the report from the kept summaries
+
+Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
+thread each; its output lands in runs/validation/pareto/, what the report needs of its summary is
+kept (committed) in docs/validation/data/pareto/, and the report is written to
+docs/validation/pareto.md (+ pareto_<scene>.png).  PySPH's Taylor-Green points are those of the
+peer benchmark (docs/performance/data/peer.json), whose error is measured alike.
+"""
+import json
+import math
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from campaigns import keeper, main, run_case, slug  # noqa: E402
+from mpsph.reference import DE_VAHL_DAVIS  # noqa: E402
+
+RUNS = ROOT / "runs" / "validation" / "pareto"
+KEPT = ROOT / "docs" / "validation" / "data" / "pareto"
+DOC = ROOT / "docs" / "validation" / "pareto.md"
+PEER = ROOT / "docs" / "performance" / "data" / "peer.json"
+
+# label -> settings; the first is the case files' own method
+METHODS = {
+    "midpoint, quintic": [],
+    "kdk, quintic": ["numerics.integrator=kdk"],
+    "midpoint, Wendland": ["numerics.kernel=wendland"],
+    "kdk, Wendland": ["numerics.integrator=kdk", "numerics.kernel=wendland"],
+    "midpoint, quintic, summation": ["numerics.density=summation"],
+    "kdk, quintic, summation": ["numerics.integrator=kdk", "numerics.density=summation"],
+    "midpoint, Wendland, summation": ["numerics.kernel=wendland", "numerics.density=summation"],
+    "kdk, Wendland, summation": ["numerics.integrator=kdk", "numerics.kernel=wendland", "numerics.density=summation"],
+    "midpoint, quintic, h 1.2 dx": ["numerics.h_factor=1.2"],
+    "midpoint, quintic, h 1.6 dx": ["numerics.h_factor=1.6"],
+    "midpoint, quintic, background 5 P0": ["numerics.background=5"],
+    "midpoint, quintic, background 30 P0": ["numerics.background=30"],
+    "midpoint, quintic, P0 in the momentum eq.": ["numerics.transport=false"],
+}
+
+
+def _tgv_error(s):
+    """The decay rate of the kinetic energy (the slope of log KE over the checks, halved) against
+    8 pi^2 / Re: the peer benchmark's measure (docs/performance/peer.md)."""
+    h = np.asarray(s.get("monitor_history") or [], dtype=float)
+    if len(h) < 3 or np.any(h[:, 2] <= 0):
+        return None
+    rate = -0.5 * np.polyfit(h[:, 1], np.log(h[:, 2]), 1)[0]
+    return abs(rate / (8 * math.pi**2 / 100.0) - 1.0)
+
+
+def _laplace_error(s):
+    return abs(s["dp_error"]) if s.get("dp_error") is not None else None
+
+
+def _cavity_error(s):
+    return abs(s["nu_mean"] / DE_VAHL_DAVIS[1e4]["nu_mean"] - 1.0) if s.get("nu_mean") else None
+
+
+SCENES = {
+    "tgv": dict(case="tgv2d", sets=["run.check_every=50"], resolutions=[25, 50, 75], error=_tgv_error,
+                what="Taylor–Green vortex, Re 100, t = 1: decay rate of the kinetic energy against 8π²/Re"),
+    "laplace": dict(case="laplace2d", sets=[], resolutions=[20, 30, 40], error=_laplace_error,
+                    what="static drop, La 10, t = 6: pressure jump against Laplace's σ/R (R/dx = resolution / 2)"),
+    "cavity": dict(case="cavity2d", sets=[], resolutions=[20, 30, 40], error=_cavity_error,
+                   what="heated cavity, Ra 1e4, to its steady state: Nu-bar against de Vahl Davis's 2.243"),
+}
+
+CAMPAIGN = {}
+for _s, _spec in SCENES.items():
+    for _label, _msets in METHODS.items():
+        for _res in _spec["resolutions"]:
+            _name = f"{_s}_{_res}_{slug(_label)}"
+            CAMPAIGN[_name] = (_s, _spec["case"], [*_spec["sets"], *_msets, f"geometry.resolution={_res}"], _label, _res)
+
+keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
+               "wall_time_s", "fluid_particles", "particles", "monitor_history", "dp_error", "nu_mean", "health"))
+
+
+def one(name, threads):
+    """The run, after two steps of it in a process of their own: a method's first run compiles its
+    loops (numba caches them), which its wall time should not count."""
+    _, case, sets, *_ = CAMPAIGN[name]
+    run_case(RUNS / "warm-up", RUNS / "warm-up", name, case, [*sets, "run.max_steps=2"], threads, keep=keep)
+    return run_case(RUNS, KEPT, name, case, sets, threads, log_every=100000, keep=keep)
+
+
+def points(scene):
+    """(label, resolution, wall s, particle-steps, error, name) of every kept run of `scene` that
+    completed."""
+    out = []
+    for name, (s_, _, _, label, res) in CAMPAIGN.items():
+        p = KEPT / f"{name}.json"
+        if s_ != scene or not p.exists():
+            continue
+        s = json.loads(p.read_text())
+        err = SCENES[scene]["error"](s) if s.get("completed") else None
+        if err is not None:
+            out.append((label, res, s["wall_time_s"], s["steps"] * s["fluid_particles"], err, name))
+    return out
+
+
+def front(pts, cost):
+    """The points no other point beats in both cost (index `cost`) and error, cheapest first."""
+    best, out = math.inf, []
+    for p in sorted(pts, key=lambda p: (p[cost], p[4])):
+        if p[4] < best:
+            out.append(p)
+            best = p[4]
+    return out
+
+
+def peer_points():
+    if not PEER.exists():
+        return []
+    return [(r["method"], r["nx"], r["loop_s"], r["steps"] * r["particles"], abs(r["error"]))
+            for r in json.loads(PEER.read_text())["records"] if r["code"] == "PySPH"]
+
+
+def plot(scene, pts, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), constrained_layout=True)
+    marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d".split()))
+    for ax, cost, xl in ((axes[0], 2, "wall time (s, one core)"), (axes[1], 3, "fluid particle-steps")):
+        for label in METHODS:
+            mine = [p for p in pts if p[0] == label]
+            if mine:
+                ax.scatter([p[cost] for p in mine], [p[4] for p in mine], marker=marks[label], s=36, label=label, alpha=0.8)
+        f = front(pts, cost)
+        ax.plot([p[cost] for p in f], [p[4] for p in f], "k-", lw=1, zorder=0)
+        for p in f:
+            ax.annotate(f"{p[0]}, res {p[1]}", (p[cost], p[4]), fontsize=6, xytext=(4, 3), textcoords="offset points")
+        if scene == "tgv":
+            peers = peer_points()
+            ax.scatter([p[cost] for p in peers], [p[4] for p in peers], marker="x", c="k", s=50,
+                       label="PySPH (peer benchmark, docs/performance/peer.md)")
+            for p in peers:
+                ax.annotate(f"{p[0].replace('PySPH 1.0b2 ', 'PySPH ')}, nx {p[1]}", (p[cost], p[4]), fontsize=6,
+                            xytext=(4, -8), textcoords="offset points")
+        for lvl in (0.01, 0.0025):
+            ax.axhline(lvl, color="0.6", lw=0.7, ls="--")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(xl)
+        ax.set_ylabel("|error|")
+    axes[1].legend(fontsize=7, loc="lower left")
+    fig.suptitle(SCENES[scene]["what"] + "; the line: the Pareto front", fontsize=10)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def case_lines(label, res, case):
+    """The case-file lines of a method at a resolution."""
+    sets = METHODS[label] + [f"geometry.resolution={res}"]
+    return "; ".join(f"`{s.split('=')[0]} = {_toml(s.split('=')[1])}`" for s in sets)
+
+
+def _toml(v):
+    return v if v.replace(".", "").replace("e", "").isdigit() or v in ("true", "false") else f'"{v}"'
+
+
+def write_report(argv):
+    lines = ["# Speed against accuracy", "",
+             "Regenerate: `.venv/bin/python jobs/validate_pareto.py --report-only` (runs what is missing; "
+             "`--report-only` rebuilds this page from the summaries kept in `docs/validation/data/pareto/`).", "",
+             f"Machine: {platform.node()}, one numba thread per run, two runs at a time beside other work: the wall "
+             "times carry that machine's load; the particle-steps do not. Each scene is its case file with one "
+             "method's settings and a resolution; the case files' own method is the first in the tables "
+             "(midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on the transport velocity).", ""]
+    for scene, spec in SCENES.items():
+        pts = points(scene)
+        png = f"pareto_{scene}.png"
+        if pts:
+            plot(scene, pts, DOC.parent / png)
+        lines += [f"## {scene}: {spec['what']}", "", f"![{scene}]({png})", "",
+                  "| method | resolution | wall s | M particle-steps | error | on the front (wall time) |", "|---|---|---|---|---|---|"]
+        on = {p[5] for p in front(pts, 2)}
+        for p in sorted(pts, key=lambda p: (list(METHODS).index(p[0]), p[1])):
+            lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}% | {'yes' if p[5] in on else ''} |")
+        lines.append("")
+        for lvl in (0.01, 0.0025):
+            ok = [p for p in pts if p[4] <= lvl]
+            if ok:
+                for cost, what in ((3, "particle-steps"), (2, "wall time")):
+                    c = min(ok, key=lambda p: p[cost])
+                    lines.append(f"- Cheapest to {100 * lvl:g}% by {what}: {c[0]} at resolution {c[1]} "
+                                 f"({100 * c[4]:.2f}%, {c[2]:.1f} s, {c[3] / 1e6:.2f} M particle-steps): "
+                                 + case_lines(c[0], c[1], spec["case"]))
+            elif pts:
+                b = min(pts, key=lambda p: p[4])
+                lines.append(f"- {100 * lvl:g}% not reached; the best: {b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%, {b[2]:.1f} s)")
+        lines.append("")
+    DOC.write_text("\n".join(lines) + "\n")
+    print(f"wrote {DOC.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main(__doc__, {n: (v[0],) for n, v in CAMPAIGN.items()}, KEPT, one, write_report)
