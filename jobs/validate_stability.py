@@ -15,8 +15,8 @@ thread each; its output lands in runs/validation/stability/, what the maps need 
 is kept (committed) in docs/validation/data/stability/, and the report is written to
 docs/validation/stability.md (+ stability_<map>.png).
 """
-import functools
 import json
+import math
 import platform
 import sys
 from pathlib import Path
@@ -41,7 +41,10 @@ METHODS = {    # label -> settings: both integrators with both kernels (h/dx eac
 
 def _tgv_error(s):
     """The Taylor-Green amplitude at the end against exp(-8 pi^2 t / Re)."""
-    return abs(s["amplitude"] / s["amplitude_exact"] - 1.0) if s.get("amplitude_exact") else None
+    if s.get("amplitude") is None:
+        return None
+    re = float(s["overrides"].get("physics.Re", 100.0))
+    return abs(s["amplitude"] / math.exp(-8.0 * math.pi**2 * s["t_end"] / re) - 1.0)
 
 
 def _laplace_error(s):
@@ -163,6 +166,7 @@ def write_report(argv):
              "writes summary.json with `\"completed\": false` and `\"unstable\"` (the step, time, particle and the limit "
              "it broke): the maps below are built from those files. Letters on the maps: " +
              ", ".join(f"{v} = {k}" for k, v in LIMIT_MARK.items()) + " (docs/architecture.md names the limits).", ""]
+    lines += _health_lines() + [""]
     for m, spec in MAPS.items():
         png = f"stability_{m}.png"
         plot_map(m, spec, DOC.parent / png)
@@ -172,6 +176,30 @@ def write_report(argv):
         lines += _table(m, spec)
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
+
+
+def _health_lines():
+    """What the runs' health values say about the limit on the closest pair (mpsph.health)."""
+    kinds = {"stable": [], "inaccurate": [], "unstable": []}
+    limits = {}
+    for name, (m, *_rest) in CAMPAIGN.items():
+        s = _load(name)
+        kind, _ = classify(s, MAPS[m], name)
+        if kind in kinds and "closest_pair" in s.get("health", {}):
+            kinds[kind].append(s["health"]["closest_pair"]["value"])
+        if kind == "unstable":
+            limits[s["unstable"]["limit"]] = limits.get(s["unstable"]["limit"], 0) + 1
+    if not kinds["stable"]:
+        return []
+    out = ["The limits the unstable runs broke: " + ", ".join(f"{k} {v}" for k, v in sorted(limits.items(), key=lambda kv: -kv[1]))
+           + ". The closest pair of particles (summary.json's health, in dx) over the runs that stayed within their "
+           f"map's error limit: at least {min(kinds['stable']):.3f} (median {np.median(kinds['stable']):.3f}, "
+           f"{len(kinds['stable'])} runs)"]
+    if kinds["inaccurate"]:
+        out[-1] += (f"; over the stable but inaccurate runs: at least {min(kinds['inaccurate']):.3f} (median "
+                    f"{np.median(kinds['inaccurate']):.3f}, {len(kinds['inaccurate'])} runs)")
+    out[-1] += ". A run stops when it falls below 0.005 dx (the limit `pair_distance`, checked at each check)."
+    return out
 
 
 def _table(m, spec):

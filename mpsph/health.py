@@ -7,9 +7,11 @@ of the other phase (the phases mixing: at a resolved interface, even the curved 
 R/dx 10, no particle has more than 57%).  summary.json's "health" keeps the worst of each over
 the run, with the step and time it was seen, so a run that went unstable shows what went wrong
 first.  One of them is a stability limit of its own, checked at each check: particles closer than
-PAIR_LIMIT dx have collapsed onto each other (the stability map, docs/validation/stability.md:
-past CFL 1 the Taylor-Green runs lose most of their kinetic energy that way without a field
-going bad, while every accurate run keeps its closest pair above 0.05 dx)."""
+PAIR_LIMIT dx have collapsed onto each other.  Past CFL 1 the Taylor-Green runs lose most of
+their kinetic energy that way without a field going bad (their closest pairs 0.003-0.012 dx), but
+the quintic kernel at low viscosity pairs particles as close as 0.014 dx while the mode keeps
+within 3% (docs/validation/stability.md): the limit is set where the particles coincide, below
+every accurate run's, and the closest pair above it is a warning in summary.json, not a stop."""
 import math
 
 import numpy as np
@@ -20,7 +22,7 @@ from .scheme import CLAMP
 from .stability import Unstable
 from mpsph.decomposition import comm as mpi
 
-PAIR_LIMIT = 0.02     # in dx: closer than this two particles have collapsed onto each other
+PAIR_LIMIT = 0.005    # in dx: closer than this two particles have collapsed onto each other
 
 # the worst values summary.json keeps, and in which direction "worse" lies
 WORST = {"closest_pair": min, "density_deviation": max, "eos_clamp_share": max, "mixed_share": max}

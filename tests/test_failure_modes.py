@@ -1,37 +1,43 @@
 """The failure modes the stability map finds (docs/validation/stability.md), each at coarse
-resolution: the run stops with the right diagnosis, exit 3, and a summary.json that says so; on 2
-ranks at the same step, on the same particle."""
+resolution in a second or two: the run stops with the right diagnosis, exit 3, and a
+summary.json that says so; on 2 ranks at the step and particle of 1."""
 import json
 
 import pytest
 
 from conftest import mpsph
 
+TGV = ["geometry.resolution=20", "run.end_time=1", "run.check_every=5"]
+MODES = {
+    # past CFL 1.5 at low Mach every method of the map loses most of its kinetic energy with every
+    # field finite and every particle slower than sound: its particles collapse onto each other
+    "pair_distance": TGV + ["numerics.cfl=2", "numerics.mach=0.05"],
+    # at CFL 1 and Mach 0.05 a particle outruns the sound (the map: from CFL 0.75 with Wendland)
+    "sound_speed": TGV + ["numerics.cfl=1", "numerics.mach=0.05"],
+}
 
-def _unstable(tmp_path, ranks, case, sets, timeout=300):
-    out = tmp_path / f"r{ranks}"
+
+def _unstable(out, ranks, case, sets):
     args = ["run", case, "--out", str(out), "--quiet", "--set", "output.interval=0"]
     for s in sets:
         args += ["--set", s]
-    r = mpsph(ranks, args, timeout=timeout)
+    r = mpsph(ranks, args, timeout=300)
     assert r.returncode == 3, (r.stdout, r.stderr)
     s = json.loads((out / "summary.json").read_text())
     assert s["completed"] is False and s["stopped_by"] == "unstable" and s["steps"] == s["unstable"]["step"]
+    assert f"gid {s['unstable']['gid']}" in s["unstable"]["message"] and s["unstable"]["message"] in r.stderr
     return s
 
 
-@pytest.mark.parametrize("ranks", [0, 2])
-def test_too_long_a_time_step_collapses_particles_onto_each_other(tmp_path, case_path, ranks):
-    """Taylor-Green at CFL 2 (the map: every method past CFL 1.5) loses 90% of its kinetic
-    energy with every field finite and every particle slower than sound: its particles pair up.
-    The run stops at the first check where a pair is closer than 0.02 dx."""
-    s = _unstable(tmp_path, ranks, case_path("tgv2d"), ["geometry.resolution=20", "numerics.cfl=2", "run.end_time=0.5",
-                                                        "run.check_every=5"])
-    u = s["unstable"]
-    assert u["limit"] == "pair_distance" and u["distance"] < u["bound"] == 0.02 and u["step"] % 5 == 0
-    assert "dx from its nearest neighbour" in u["message"] and f"gid {u['gid']}" in u["message"]
-    assert s["health"]["closest_pair"]["value"] == u["distance"] and s["health"]["closest_pair"]["step"] == u["step"]
-    if ranks:    # the same stop as one rank's
-        one = _unstable(tmp_path, 0, case_path("tgv2d"), ["geometry.resolution=20", "numerics.cfl=2",
-                                                          "run.end_time=0.5", "run.check_every=5"])
-        assert {k: one["unstable"][k] for k in ("step", "gid", "distance")} == {k: u[k] for k in ("step", "gid", "distance")}
+@pytest.mark.parametrize("limit", sorted(MODES))
+def test_the_run_stops_on_the_limit_the_map_found_on_1_and_2_ranks(tmp_path, case_path, limit):
+    one = _unstable(tmp_path / "r1", 0, case_path("tgv2d"), MODES[limit])
+    u = one["unstable"]
+    assert u["limit"] == limit, u
+    if limit == "pair_distance":
+        assert u["distance"] < u["bound"] == 0.005 and u["step"] % 5 == 0 and "dx from its nearest neighbour" in u["message"]
+        assert one["health"]["closest_pair"] == {"value": u["distance"], "step": u["step"], "t": u["t"]}
+    else:
+        assert u["speed"] > u["bound"] == one["sound_speed"]
+    two = _unstable(tmp_path / "r2", 2, case_path("tgv2d"), MODES[limit])["unstable"]
+    assert {k: v for k, v in two.items()} == u

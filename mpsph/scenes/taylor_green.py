@@ -33,7 +33,7 @@ class TaylorGreen(Scene):
         mode = analytic.taylor_green_mode(x)
         num = mpi.exact_sum(sim.comm, np.einsum("ij,ij->i", v, mode))
         den = mpi.exact_sum(sim.comm, np.einsum("ij,ij->i", mode, mode))
-        return {"amplitude": num / den if den > 0 else 0.0}
+        return {"amplitude": num / den if den > 0 else 0.0, "t": sim.t}
 
     history_columns = ("t", "amplitude")
 
@@ -42,11 +42,8 @@ class TaylorGreen(Scene):
 
     def summary(self, case, diag, history):
         rate = analytic.taylor_green_rate(case.nu)
-        out = {"amplitude": diag["amplitude"], "amplitude_exact": 1.0, "decay_rate": None, "decay_rate_exact": rate,
-               "decay_rate_error": None, "amplitude_history": history}
-        if history:
-            t = history[-1][0]
-            out["amplitude_exact"] = math.exp(-rate * t)
+        out = {"amplitude": diag["amplitude"], "amplitude_exact": math.exp(-rate * diag["t"]), "decay_rate": None,
+               "decay_rate_exact": rate, "decay_rate_error": None, "amplitude_history": history}
         good = [r for r in history if r[1] > 0]
         if len(good) >= 3:      # the slope of log(amplitude) over the checks
             fit = -np.polyfit([r[0] for r in good], np.log([r[1] for r in good]), 1)[0]
