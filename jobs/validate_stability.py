@@ -53,11 +53,18 @@ def _laplace_error(s):
 
 
 TGV = ["geometry.resolution=30", "run.end_time=0.5", "run.check_every=10"]     # its default methods: 3.4% at t = 0.5
-# R/dx 10, two capillary times; a bubble (drop / ambient density below 1) sets the sound speed by its
-# Laplace pressure (0.1: 4.5 times the drop's), so its runs take that many more steps: none lighter
-LAPLACE = ["geometry.resolution=20", "run.end_time=3.0", "run.check_every=25"]
-# name -> the scene's case and settings, the two axes (setting, values, label, log scale), the
-# error the map classifies by, its limit and what it is
+# R/dx 10, two capillary times sqrt(rho R^3 / sigma) of the denser phase (3 for the ambient: a drop
+# 1000 times denser settles 32 times slower); a bubble (drop / ambient density below 1) sets the
+# sound speed by its Laplace pressure (0.1: 4.5 times the drop's), so its runs take that many more
+# steps: none lighter
+LAPLACE = ["geometry.resolution=20", "run.check_every=25"]
+
+
+def _settle(ratio):
+    return [f"run.end_time={3.0 * max(1.0, ratio) ** 0.5:.6g}"]
+
+# name -> the scene's case and settings (`more`: those that follow from the two values), the two
+# axes (setting, values, label, log scale), the error the map classifies by, its limit and what it is
 MAPS = {
     "cfl": dict(case="tgv2d", sets=TGV, x=("numerics.cfl", [0.25, 0.5, 0.75, 1.0, 1.5, 2.0], "CFL factor", False),
                 y=("numerics.mach", [0.05, 0.1, 0.2, 0.3], "Mach number (c = U / Ma)", False),
@@ -71,10 +78,12 @@ MAPS = {
                        error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100"),
     "ratios": dict(case="laplace2d", sets=LAPLACE, x=("physics.ratios.rho", [0.1, 1.0, 10.0, 100.0, 1e3], "drop / ambient density", True),
                    y=("physics.ratios.mu", [0.1, 1.0, 10.0], "drop / ambient viscosity", True),
-                   error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R, La = 10, R/dx 10"),
+                   more=lambda x, y: _settle(x),
+                   error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser phase, La = 10, R/dx 10"),
     "laplace": dict(case="laplace2d", sets=LAPLACE, x=("physics.Re", [10.0, 100.0, 1e3, 1e4, 1e6], "Laplace number La = Re / Ca (Ca = 1)", True),
                     y=("physics.ratios.rho", [0.1, 1.0, 1e3], "drop / ambient density", True),
-                    error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R, R/dx 10"),
+                    more=lambda x, y: _settle(y),
+                    error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser phase, R/dx 10"),
     "rayleigh": dict(case="cavity2d", sets=["geometry.resolution=20", "run.end_time=20", "run.steady_tol=0"],
                      x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),
                      y=("numerics.mach", [0.1, 0.3], "Mach number", False),
@@ -88,8 +97,8 @@ for _m, _spec in MAPS.items():
         for _xv in _spec["x"][1]:
             for _yv in _spec["y"][1]:
                 _name = f"{_m}_{slug(_label)}_{tag(_xv)}_{tag(_yv)}"
-                CAMPAIGN[_name] = (_m, _spec["case"], [*_spec["sets"], *_msets, f"{_spec['x'][0]}={_xv}", f"{_spec['y'][0]}={_yv}"],
-                                   _label, _xv, _yv)
+                CAMPAIGN[_name] = (_m, _spec["case"], [*_spec["sets"], *_spec.get("more", lambda x, y: [])(_xv, _yv), *_msets,
+                                                        f"{_spec['x'][0]}={_xv}", f"{_spec['y'][0]}={_yv}"], _label, _xv, _yv)
 
 # what the maps read of a summary (the rest, histories, is left in runs/)
 keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
