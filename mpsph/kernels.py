@@ -7,7 +7,8 @@ call `w` and `f`; `f` returns (1/r) dW/dr so that grad_i W_ij = f * r_ij.
 import math
 
 import numpy as np
-from numba import njit
+
+from .static import njit
 
 QUINTIC = 0
 WENDLAND = 1

@@ -32,12 +32,12 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from .kernels import dwdq
 from .kernels import w as kw
 from .particles import FLUID, MIRROR, T_DIRICHLET
-from .static import static, value
+from .static import njit, static, value
 
 # cap on the wall extrapolation ratio d_wall / d_fluid of the wall stage (Morris et al. 1997 use
 # 1.5; 3 keeps the linear extrapolation exact for the first three dummy layers: Poiseuille 0.25%

@@ -51,7 +51,7 @@ def _local(sim):
 
     for name in ("x", "v", "rho", "T"):
         a = getattr(p, name)[f]
-        bad = ~np.isfinite(a if a.ndim == 1 else a.sum(axis=1))
+        bad = ~np.isfinite(a) if a.ndim == 1 else ~np.isfinite(a).all(axis=1)
         if bad.any():
             i = sim.fluid[np.flatnonzero(bad)[0]]
             raise Unstable(f"{where}: {name} is not finite at particle gid {p.gid[i]}, "

@@ -6,8 +6,16 @@ arithmetic removed, and a loop compiles (once, then cached) for each form a run 
 tuple's length would do as well but cannot travel inside a bundle into a parallel loop (numba
 issue 10139).
 """
+import functools
+
+import numba
 import numpy as np
-from numba import njit
+
+# The stages' loops divide by sums over neighbours that a run gone bad can make zero.  With numpy's
+# error model the quotient is inf or nan, which the stability check then reports (a field not
+# finite, with the step and particle); numba's default raises ZeroDivisionError inside a parallel
+# loop, which cannot pass it on: the run died of a SystemError, with no diagnosis.
+njit = functools.partial(numba.njit, error_model="numpy")
 
 
 def static(n):

@@ -12,9 +12,10 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from .scheme import SPAN, spans
+from .static import njit
 
 # the state and rates of mpsph.particles, the integrator's copies of the state at the start of
 # a step (indexed by item), the reductions' values (by item) and the box the check holds the

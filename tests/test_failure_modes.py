@@ -41,3 +41,17 @@ def test_the_run_stops_on_the_limit_the_map_found_on_1_and_2_ranks(tmp_path, cas
         assert u["speed"] > u["bound"] == one["sound_speed"]
     two = _unstable(tmp_path / "r2", 2, case_path("tgv2d"), MODES[limit])["unstable"]
     assert {k: v for k, v in two.items()} == u
+
+
+def test_a_division_by_zero_in_a_stage_is_a_diagnosis_not_a_crash(case_path):
+    """Two particles on one spot divide by their distance (the kernel gradient's 1/r): the stages'
+    loops give inf or nan there (numpy's error model, mpsph.static.njit) and the run stops on the
+    fields that are not finite; numba's default raised inside the parallel loop, a SystemError."""
+    from mpsph.case import load
+    from mpsph.solver import Simulation, Unstable
+    sim = Simulation(load(case_path("tgv2d"), ["geometry.resolution=12"]))
+    i, j = int(sim.fluid[3]), int(sim.fluid[4])
+    sim.p.x[j] = sim.p.x[i]
+    with pytest.raises(Unstable) as exc:
+        sim.step()
+    assert exc.value.diagnosis["limit"] == "finite", exc.value.diagnosis
