@@ -87,7 +87,11 @@ MAPS = {
     "rayleigh": dict(case="cavity2d", sets=["geometry.resolution=20", "run.end_time=20", "run.steady_tol=0"],
                      x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),
                      y=("numerics.mach", [0.1, 0.3], "Mach number", False),
-                     error=None, limit=None, what="the heated cavity to 20 free-fall times at dx = 1/20 (stability only)"),
+                     error=None, limit=None, what="the heated cavity to 20 free-fall times at dx = 1/20 (stability only)",
+                     note="The Mach number does not bind here: the body force sets the sound speed (c = 3.16 against the "
+                          "velocity scale's 0.83 at Mach 0.3), so the two rows are the same runs (their summaries agree). "
+                          "At dx = 1/20 the boundary layers are unresolved from Ra 1e6 (Nu-bar 11.7-12.0 there, against de "
+                          "Vahl Davis's 8.80, with every method): the map says only where a method breaks."),
 }
 
 
@@ -167,6 +171,30 @@ def plot_map(m, spec, path):
     plt.close(fig)
 
 
+# what the maps show, as of the kept runs (read off the maps and tables below; rewrite it when they change)
+CONCLUSIONS = [
+    "- **CFL.** Every method stays stable and within 5% up to CFL 0.5 at every Mach number here, and kick-drift-kick with "
+    "the quintic kernel up to CFL 1. The midpoint rule with Wendland is the first to break: at Mach 0.05 and CFL 0.75 a "
+    "particle outruns the sound. Past CFL 1 the runs collapse: their particles pair up (P) or lose most of the mode. "
+    "The default, 0.25, leaves a margin of 2 to 4.",
+    "- **Background pressure.** Below 15 P0 every method loses more than 5% of the mode at dx = 1/30, at every Reynolds "
+    "number. At 15 (the default) and 30 P0 every method is accurate up to Re 1e6. Without it (0 and 1 P0) 6 of the 24 "
+    "runs from Re 1e3 up collapse (P), with both kernels.",
+    "- **Resolution.** No method goes unstable at any resolution the validator admits (down to 8 particles a period, "
+    "two kernel supports). Within 5% takes 30 particles a period at each kernel's default h, and 15 with h = 2 dx "
+    "(quintic) or 10 (Wendland). h = dx is never within 5%.",
+    "- **Density ratio** (La 10, R/dx 10, two capillary times of the drop). A drop 1000 times denser than its "
+    "ambient goes unstable in 11 of the 12 runs (N: a field not finite; P: particles collapsing), and 100 times "
+    "denser in 6 of 12; the rest are off by more than 5%. Ten times denser stays stable, but 8 of its 12 runs are off "
+    "by more than 5%. A bubble (0.1) holds in all 12, 4 of them inaccurate. The water-in-air ratio is out of reach at "
+    "this resolution, whatever the method.",
+    "- **Laplace number.** With equal densities every method holds and stays within 5% from La 10 to 1e6. A bubble "
+    "(0.1) is off by more than 5% in half its runs. The drop 1000 times denser breaks in 8 of 20 runs, all at "
+    "La 10 and 100, and holds from La 1e3 up, but within 5% only with Wendland at La 1e6.",
+    "- **Rayleigh number.** No method breaks up to Ra 1e8 at dx = 1/20 over 20 free-fall times.",
+]
+
+
 def write_report(argv):
     lines = ["# The stability envelope: where the methods fail", "",
              "Regenerate: `.venv/bin/python jobs/validate_stability.py --report-only` (runs what is missing; "
@@ -175,13 +203,13 @@ def write_report(argv):
              "writes summary.json with `\"completed\": false` and `\"unstable\"` (the step, time, particle and the limit "
              "it broke): the maps below are built from those files. Letters on the maps: " +
              ", ".join(f"{v} = {k}" for k, v in LIMIT_MARK.items()) + " (docs/architecture.md names the limits).", ""]
-    lines += _health_lines() + [""]
+    lines += _health_lines() + ["", "## What the maps show", ""] + CONCLUSIONS + [""]
     for m, spec in MAPS.items():
         png = f"stability_{m}.png"
         plot_map(m, spec, DOC.parent / png)
         lines += [f"## {m}", "", f"{spec['what']}; " + (f"stable but inaccurate: error above {100 * spec['limit']:g}%."
-                                                       if spec["limit"] else "accuracy not classified."), "",
-                  f"![{m}]({png})", ""]
+                                                       if spec["limit"] else "accuracy not classified.")
+                  + (f" {spec['note']}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
         lines += _table(m, spec)
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
