@@ -61,7 +61,15 @@ def _tgv_error(s):
 
 
 def _laplace_error(s):
-    return abs(s["dp_error"]) if s.get("dp_error") is not None else None
+    """The pressure jump against Laplace's, its mean over the run's second half (the jump rings
+    about its value: the end state alone would rank a lucky crossing first), and the standard
+    deviation there as the error bar."""
+    rows, cols = s.get("drop_history"), s.get("drop_history_columns")
+    if not rows or not cols or not s.get("dp_laplace"):
+        return None
+    t = np.array([r[0] for r in rows])
+    dp = np.array([r[cols.index("dp_measured")] for r in rows])[t >= 0.5 * t[-1]]
+    return abs(dp.mean() / s["dp_laplace"] - 1.0), dp.std() / s["dp_laplace"]
 
 
 def _cavity_error(s):
@@ -72,7 +80,8 @@ SCENES = {
     "tgv": dict(case="tgv2d", sets=["run.check_every=50"], resolutions=[25, 50, 75], error=_tgv_error,
                 what="Taylor–Green vortex, Re 100, t = 1: decay rate of the kinetic energy against 8π²/Re"),
     "laplace": dict(case="laplace2d", sets=[], resolutions=[20, 30, 40], error=_laplace_error,
-                    what="static drop, La 10, t = 6: pressure jump against Laplace's σ/R (R/dx = resolution / 2)"),
+                    what="static drop, La 10, t = 3 to 6: the mean pressure jump against Laplace's σ/R, the bars its standard "
+                         "deviation (R/dx = resolution / 2)"),
     "cavity": dict(case="cavity2d", sets=[], resolutions=[20, 30, 40], error=_cavity_error,
                    what="heated cavity, Ra 1e4, to its steady state: Nu-bar against de Vahl Davis's 2.243"),
 }
@@ -85,7 +94,8 @@ for _s, _spec in SCENES.items():
             CAMPAIGN[_name] = (_s, _spec["case"], [*_spec["sets"], *_msets, f"geometry.resolution={_res}"], _label, _res)
 
 keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
-               "wall_time_s", "fluid_particles", "particles", "monitor_history", "dp_error", "nu_mean", "health"))
+               "wall_time_s", "fluid_particles", "particles", "monitor_history", "dp_error", "dp_laplace", "drop_history",
+               "drop_history_columns", "nu_mean", "health"))
 
 
 def one(name, threads):
@@ -97,8 +107,8 @@ def one(name, threads):
 
 
 def points(scene):
-    """(label, resolution, wall s, particle-steps, error, name) of every kept run of `scene` that
-    completed."""
+    """(label, resolution, wall s, particle-steps, error, name, error bar) of every kept run of
+    `scene` that completed."""
     out = []
     for name, (s_, _, _, label, res) in CAMPAIGN.items():
         p = KEPT / f"{name}.json"
@@ -107,17 +117,19 @@ def points(scene):
         s = json.loads(p.read_text())
         err = SCENES[scene]["error"](s) if s.get("completed") else None
         if err is not None:
-            out.append((label, res, s["wall_time_s"], s["steps"] * s["fluid_particles"], err, name))
+            err, bar = err if isinstance(err, tuple) else (err, 0.0)
+            out.append((label, res, s["wall_time_s"], s["steps"] * s["fluid_particles"], err, name, bar))
     return out
 
 
 def front(pts, cost):
-    """The points no other point beats in both cost (index `cost`) and error, cheapest first."""
+    """The points no other point beats in both cost (index `cost`) and error with its bar (a
+    fluctuating error counts at its upper end), cheapest first."""
     best, out = math.inf, []
-    for p in sorted(pts, key=lambda p: (p[cost], p[4])):
-        if p[4] < best:
+    for p in sorted(pts, key=lambda p: (p[cost], p[4] + p[6])):
+        if p[4] + p[6] < best:
             out.append(p)
-            best = p[4]
+            best = p[4] + p[6]
     return out
 
 
@@ -132,15 +144,18 @@ def plot(scene, pts, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(15, 5.2), constrained_layout=True)
     marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d".split()))
     for ax, cost, xl in ((axes[0], 2, "wall time (s, one core)"), (axes[1], 3, "fluid particle-steps")):
         for label in METHODS:
             mine = [p for p in pts if p[0] == label]
             if mine:
-                ax.scatter([p[cost] for p in mine], [p[4] for p in mine], marker=marks[label], s=36, label=label, alpha=0.8)
+                dots = ax.scatter([p[cost] for p in mine], [p[4] for p in mine], marker=marks[label], s=36, label=label, alpha=0.8)
+                if any(p[6] for p in mine):
+                    ax.errorbar([p[cost] for p in mine], [p[4] for p in mine], yerr=[p[6] for p in mine], fmt="none",
+                                ecolor=dots.get_facecolor()[0], elinewidth=0.7, alpha=0.6)
         f = front(pts, cost)
-        ax.plot([p[cost] for p in f], [p[4] for p in f], "k-", lw=1, zorder=0)
+        ax.plot([p[cost] for p in f], [p[4] + p[6] for p in f], "k-", lw=1, zorder=0)
         for p in f:
             ax.annotate(f"{p[0]}, res {p[1]}", (p[cost], p[4]), fontsize=6, xytext=(4, 3), textcoords="offset points")
         if scene == "tgv":
@@ -156,8 +171,9 @@ def plot(scene, pts, path):
         ax.set_yscale("log")
         ax.set_xlabel(xl)
         ax.set_ylabel("|error|")
-    axes[1].legend(fontsize=7, loc="lower left")
-    fig.suptitle(SCENES[scene]["what"] + "; the line: the Pareto front", fontsize=10)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, loc="outside right upper")
+    fig.suptitle(SCENES[scene]["what"] + "; the line: the Pareto front (of the errors' upper ends)", fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
@@ -179,7 +195,10 @@ def write_report(argv):
              f"Machine: {platform.node()}, one numba thread per run, two runs at a time beside other work: the wall "
              "times carry that machine's load; the particle-steps do not. Each scene is its case file with one "
              "method's settings and a resolution; the case files' own method is the first in the tables "
-             "(midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on the transport velocity).", ""]
+             "(midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on the transport velocity). An error that "
+             "changes sign with resolution passes near zero at one of them: a point far below the same method's at the "
+             "other resolutions is such a crossing, not a converged method, so read each method's rows together "
+             "before taking a cheapest line below as a default. No default has been changed on these charts yet.", ""]
     for scene, spec in SCENES.items():
         pts = points(scene)
         png = f"pareto_{scene}.png"
@@ -189,19 +208,24 @@ def write_report(argv):
                   "| method | resolution | wall s | M particle-steps | error | on the front (wall time) |", "|---|---|---|---|---|---|"]
         on = {p[5] for p in front(pts, 2)}
         for p in sorted(pts, key=lambda p: (list(METHODS).index(p[0]), p[1])):
-            lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}% | {'yes' if p[5] in on else ''} |")
+            bar = f" ± {100 * p[6]:.2f}%" if p[6] else ""
+            lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}%{bar} | {'yes' if p[5] in on else ''} |")
         lines.append("")
+        own = [p for p in front(pts, 3) if p[0] == next(iter(METHODS))]
+        lines.append(f"- The case files' own method ({next(iter(METHODS))}) on the particle-step front: "
+                     + (", ".join(f"resolution {p[1]}" for p in own) if own else "nowhere") + ".")
         for lvl in (0.01, 0.0025):
-            ok = [p for p in pts if p[4] <= lvl]
+            ok = [p for p in pts if p[4] + p[6] <= lvl]     # with its error bar
             if ok:
                 for cost, what in ((3, "particle-steps"), (2, "wall time")):
                     c = min(ok, key=lambda p: p[cost])
-                    lines.append(f"- Cheapest to {100 * lvl:g}% by {what}: {c[0]} at resolution {c[1]} "
+                    lines.append(f"- Cheapest to {100 * lvl:g}% (its error bar included) by {what}: {c[0]} at resolution {c[1]} "
                                  f"({100 * c[4]:.2f}%, {c[2]:.1f} s, {c[3] / 1e6:.2f} M particle-steps): "
                                  + case_lines(c[0], c[1], spec["case"]))
             elif pts:
-                b = min(pts, key=lambda p: p[4])
-                lines.append(f"- {100 * lvl:g}% not reached; the best: {b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%, {b[2]:.1f} s)")
+                b = min(pts, key=lambda p: p[4] + p[6])
+                bar = f" ± {100 * b[6]:.2f}%" if b[6] else ""
+                lines.append(f"- {100 * lvl:g}% not reached; the best: {b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%{bar}, {b[2]:.1f} s)")
         lines.append("")
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
