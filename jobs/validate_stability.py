@@ -202,7 +202,7 @@ def write_report(argv):
              f"Machine: {platform.node()}, one numba thread per run. Every run that goes unstable stops with a diagnosis and "
              "writes summary.json with `\"completed\": false` and `\"unstable\"` (the step, time, particle and the limit "
              "it broke): the maps below are built from those files. Letters on the maps: " +
-             ", ".join(f"{v} = {k}" for k, v in LIMIT_MARK.items()) + " (docs/architecture.md names the limits).", ""]
+             ", ".join(f"{v} = {k}" for k, v in LIMIT_MARK.items()) + " (README.md, exit code 3, says what each limit is).", ""]
     lines += _health_lines() + ["", "## What the maps show", ""] + CONCLUSIONS + [""]
     for m, spec in MAPS.items():
         png = f"stability_{m}.png"
