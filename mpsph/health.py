@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, prange
 
 from .particles import FLUID
-from .scheme import CLAMP
+from .scheme import CLAMP, comp, separation
 from .stability import Unstable
 from mpsph.decomposition import comm as mpi
 
@@ -36,14 +36,12 @@ def _pairs(x, phase, kind, items, start, nbr, r2max, closest, mixed):
     d = x.shape[1]
     for k in prange(items.shape[0]):
         i = items[k]
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
         best = math.inf
         other = same = 0
         for s in range(start[i], start[i + 1]):
             j = nbr[s]
-            rr = 0.0
-            for c in range(d):
-                e = x[i, c] - x[j, c]
-                rr += e * e
+            rr = separation(x, xi0, xi1, xi2, j, d)[3]
             best = min(best, rr)
             if rr < r2max and kind[j] == FLUID:
                 if phase[j] == phase[i]:

@@ -47,7 +47,7 @@ class TaylorGreen(Scene):
         good = [r for r in history if r[1] > 0]
         if len(good) >= 3:      # the slope of log(amplitude) over the checks
             fit = -np.polyfit([r[0] for r in good], np.log([r[1] for r in good]), 1)[0]
-            out.update(decay_rate=float(fit), decay_rate_error=float(fit / rate - 1.0) if rate > 0 else None)
+            out.update(decay_rate=float(fit), decay_rate_error=float(fit / rate - 1.0))    # Re > 0: rate > 0
         return out
 
     def result(self, s):
