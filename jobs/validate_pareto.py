@@ -5,7 +5,7 @@ its particle-steps (which the machine's speed does not change), the Pareto front
 drawn and its methods named, and the cheapest settings that reach 1% and 0.25%.
 
     .venv/bin/python jobs/validate_pareto.py                 # run what is missing, 2 at a time
-    .venv/bin/python jobs/validate_pareto.py --only tgv      # one scene: tgv, laplace, cavity
+    .venv/bin/python jobs/validate_pareto.py --only tgv      # one scene: tgv, laplace, cavity, cavity1e5, oscillation
     .venv/bin/python jobs/validate_pareto.py --report-only   # rebuild the report from the kept summaries
 
 Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
@@ -76,6 +76,20 @@ def _cavity_error(s):
     return abs(s["nu_mean"] / DE_VAHL_DAVIS[1e4]["nu_mean"] - 1.0) if s.get("nu_mean") else None
 
 
+def _cavity_ra1e5_error(s):
+    """The larger of Nu-bar's and v_max's errors against de Vahl Davis: at Ra 1e5 the boundary
+    layer, which v_max measures, is thin where Nu-bar is an average."""
+    ref = DE_VAHL_DAVIS[1e5]
+    if not s.get("nu_mean") or not s.get("v_max"):
+        return None
+    return max(abs(s["nu_mean"] / ref["nu_mean"] - 1.0), abs(s["v_max"] / ref["v_max"] - 1.0))
+
+
+def _oscillation_error(s):
+    """The first full period of the n = 2 mode against Lamb's inviscid one."""
+    return abs(s["periods"][0] / s["period_lamb"] - 1.0) if s.get("periods") else None
+
+
 SCENES = {
     "tgv": dict(case="tgv2d", sets=["run.check_every=50"], resolutions=[25, 50, 75], error=_tgv_error,
                 what="Taylor–Green vortex, Re 100, t = 1: decay rate of the kinetic energy against 8π²/Re"),
@@ -84,6 +98,14 @@ SCENES = {
                          "deviation (R/dx = resolution / 2)"),
     "cavity": dict(case="cavity2d", sets=[], resolutions=[20, 30, 40], error=_cavity_error,
                    what="heated cavity, Ra 1e4, to its steady state: Nu-bar against de Vahl Davis's 2.243"),
+    "cavity1e5": dict(case="cavity2d", sets=["physics.Ra=1e5", "run.end_time=70.0"], resolutions=[30, 40, 50],
+                      error=_cavity_ra1e5_error,
+                      what="heated cavity, Ra 1e5, to its steady state: the larger of Nu-bar's and v_max's errors against "
+                           "de Vahl Davis's 4.519 and 68.59"),
+    "oscillation": dict(case="oscillation2d", sets=["geometry.size=[3.0,3.0]", "geometry.drop.center=[1.5,1.5]",
+                                                    "run.end_time=8.0"], resolutions=[20, 30, 40], error=_oscillation_error,
+                        what="oscillating drop, La 1e5, in a 6R periodic box: its first period against Lamb's "
+                             "(R/dx = resolution / 2)"),
 }
 
 CAMPAIGN = {}
@@ -95,7 +117,7 @@ for _s, _spec in SCENES.items():
 
 keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
                "wall_time_s", "fluid_particles", "particles", "monitor_history", "dp_error", "dp_laplace", "drop_history",
-               "drop_history_columns", "nu_mean", "health"))
+               "drop_history_columns", "nu_mean", "v_max", "periods", "period_lamb", "health"))
 
 
 def one(name, threads):
