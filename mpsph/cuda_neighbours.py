@@ -18,7 +18,7 @@ import numpy as np
 from numba import cuda
 
 from . import neighbours
-from .cuda_stages import THREADS_PER_BLOCK, _blocks, device_empty, device_zeros, download, to_device
+from .cuda_stages import device_empty, device_zeros, download, launch_grid, to_device
 from .particles import FLUID
 from .static import static
 
@@ -39,8 +39,7 @@ CHUNK = 256     # entries one thread of the prefix sum adds up
 
 @cuda.jit
 def _locate(n, A):
-    i = cuda.grid(1)
-    if i < n:
+    for i in range(cuda.grid(1), n, cuda.gridsize(1)):
         if neighbours.cell_of(i, A.x, A.origin, A.cell, A.dims, A.cc):
             for a in range(3):
                 cuda.atomic.min(A.bounds, a, A.cc[i, a])
@@ -51,8 +50,7 @@ def _locate(n, A):
 
 @cuda.jit
 def _count(n, S):
-    i = cuda.grid(1)
-    if i < n:
+    for i in range(cuda.grid(1), n, cuda.gridsize(1)):
         c = (S.cc[i, 0] - S.lo[0]) + S.ldims[0] * ((S.cc[i, 1] - S.lo[1]) + S.ldims[1] * (S.cc[i, 2] - S.lo[2]))
         S.local[i] = c
         cuda.atomic.add(S.cstart, c + 1, 1)
@@ -62,8 +60,7 @@ def _count(n, S):
 
 @cuda.jit
 def _place(n, S):
-    i = cuda.grid(1)
-    if i < n:
+    for i in range(cuda.grid(1), n, cuda.gridsize(1)):
         c = S.local[i]
         S.order[S.cstart[c] + cuda.atomic.add(S.taken, c, 1)] = i
         if S.kind[i] == FLUID:
@@ -84,16 +81,14 @@ def _by_gid(order, a, b, gid):
 
 @cuda.jit
 def _sort_cells(ncell, S):
-    c = cuda.grid(1)
-    if c < ncell:
+    for c in range(cuda.grid(1), ncell, cuda.gridsize(1)):
         _by_gid(S.order, S.cstart[c], S.cstart[c + 1], S.gid)
         _by_gid(S.order_f, S.cstart_f[c], S.cstart_f[c + 1], S.gid)
 
 
 @cuda.jit
 def _gather(n, nf, S):
-    t = cuda.grid(1)
-    if t < n:
+    for t in range(cuda.grid(1), n, cuda.gridsize(1)):
         for a in range(S.xs.shape[0]):
             S.xs[a, t] = S.x[S.order[t], a]
             if t < nf:
@@ -102,8 +97,7 @@ def _gather(n, nf, S):
 
 @cuda.jit
 def _chunk_sums(n, A):
-    j = cuda.grid(1)
-    if j * CHUNK < n:
+    for j in range(cuda.grid(1), (n + CHUNK - 1) // CHUNK, cuda.gridsize(1)):
         s = 0
         for t in range(j * CHUNK, min(n, j * CHUNK + CHUNK)):
             s += A.a[t]
@@ -112,8 +106,7 @@ def _chunk_sums(n, A):
 
 @cuda.jit
 def _chunk_scan(n, A):
-    j = cuda.grid(1)
-    if j * CHUNK < n:
+    for j in range(cuda.grid(1), (n + CHUNK - 1) // CHUNK, cuda.gridsize(1)):
         s = A.sums[j - 1] if j > 0 else 0
         for t in range(j * CHUNK, min(n, j * CHUNK + CHUNK)):
             s += A.a[t]
@@ -127,19 +120,18 @@ def scan(a, n):
     m = (n + CHUNK - 1) // CHUNK
     sums = device_empty((m,), np.int64) if m > 1 else a
     if m > 1:
-        _chunk_sums[_blocks(m), THREADS_PER_BLOCK](n, Scan(a, sums))
+        _chunk_sums[launch_grid(m)](n, Scan(a, sums))
         scan(sums, m)
-    _chunk_scan[_blocks(m), THREADS_PER_BLOCK](n, Scan(a, sums))
+    _chunk_scan[launch_grid(m)](n, Scan(a, sums))
 
 
 def pairs_source():
     """The Python kernel that runs neighbours.pairs_item for owned particles 0..n-1, one thread
-    each (the item inlined, as mpsph.cuda_stages' are)."""
+    each on a GPU (the item inlined, as mpsph.cuda_stages' are)."""
     body = cuda.jit(device=True, inline="always")(neighbours.pairs_item.py_func)
 
     def run(n, fill, C, O):
-        i = cuda.grid(1)
-        if i < n:
+        for i in range(cuda.grid(1), n, cuda.gridsize(1)):
             body(i, fill, C, O.start, O.out)
     return run
 
@@ -171,7 +163,7 @@ def build(x, gid, kind, dx, dgid, dkind, n_own, grid, radius, room):
     bounds = to_device(np.array([big] * 3 + [-big] * 3, dtype=np.int64))
     bad = to_device(np.array([n], dtype=np.int64))
     cc = device_zeros((n, 3), np.int64)
-    _locate[_blocks(n), THREADS_PER_BLOCK](n, Locate(dx, to_device(grid.origin), grid.cell, to_device(grid.dims),
+    _locate[launch_grid(n)](n, Locate(dx, to_device(grid.origin), grid.cell, to_device(grid.dims),
                                                        cc, bounds, bad))
     first = _scalar(bad, 0)
     if first < n:
@@ -188,21 +180,21 @@ def build(x, gid, kind, dx, dgid, dkind, n_own, grid, radius, room):
              zeros(ncell + 1), zeros(ncell), device_empty((n,), np.int64),
              zeros(ncell + 1), zeros(ncell), device_empty((max(nf, 1),), np.int64),
              device_empty((d, n)), device_empty((d, max(nf, 1))))
-    _count[_blocks(n), THREADS_PER_BLOCK](n, S)
+    _count[launch_grid(n)](n, S)
     scan(S.cstart, ncell + 1)
     scan(S.cstart_f, ncell + 1)
-    _place[_blocks(n), THREADS_PER_BLOCK](n, S)
-    _sort_cells[_blocks(ncell), THREADS_PER_BLOCK](ncell, S)
-    _gather[_blocks(n), THREADS_PER_BLOCK](n, nf, S)
+    _place[launch_grid(n)](n, S)
+    _sort_cells[launch_grid(ncell)](ncell, S)
+    _gather[launch_grid(n)](n, nf, S)
     C = neighbours.Cells(dx, dkind, cc, S.lo, S.ldims, S.xs, S.order, S.cstart, S.xs_f, S.order_f, S.cstart_f,
                          radius * radius, to_device(static(d)))
     kernel = pairs_kernel()
     if n_own:
-        kernel[_blocks(n_own), THREADS_PER_BLOCK](n_own, False, C, Out(start, start))
+        kernel[launch_grid(n_own)](n_own, False, C, Out(start, start))
     scan(start, n_own + 1)
     pairs = int(_scalar(start, n_own))
     room(pairs)
     nbr = device_empty((pairs,), neighbours.NBR)
     if n_own:
-        kernel[_blocks(n_own), THREADS_PER_BLOCK](n_own, True, C, Out(start, nbr))
+        kernel[launch_grid(n_own)](n_own, True, C, Out(start, nbr))
     return start, nbr

@@ -29,9 +29,19 @@ Launch = namedtuple("Launch", "items P L M O")
 Update = namedtuple("Update", "items U C")
 
 
-def _blocks(n):
-    """The blocks of THREADS_PER_BLOCK threads that cover n items."""
-    return (n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK
+# under the simulator: 2 blocks of 4 threads
+SIM_GRID = (2, 4)
+
+
+def launch_grid(n):
+    """The launch configuration of a kernel over n > 0 items, each kernel a loop striding over them
+    by the grid's size: on a GPU blocks of THREADS_PER_BLOCK threads that cover the items, one
+    each; under the simulator, which runs each thread as a Python thread, SIM_GRID's few threads
+    take many items each (a copy of 576 rows: 4 ms a launch against 0.4 s with a thread each).
+    The items are independent, so the results are the same either way."""
+    if numba.config.ENABLE_CUDASIM:
+        return SIM_GRID
+    return (n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK
 
 
 def item_of(loop):
@@ -40,14 +50,13 @@ def item_of(loop):
 
 
 def kernel_source(item):
-    """The Python kernel that runs `item` for items 0..n-1 of a Launch bundle, one thread each.
-    The item is compiled from its source as a device function inlined into the kernel (a call
+    """The Python kernel that runs `item` for items 0..n-1 of a Launch bundle (one thread each on a
+    GPU, launch_grid).  The item is compiled from its source as a device function inlined into the kernel (a call
     the kernel did not inline would need a CUDA driver to compile, so no PTX without a GPU)."""
     body = cuda.jit(device=True, inline="always")(item.py_func)
 
     def run(n, B):
-        k = cuda.grid(1)
-        if k < n:
+        for k in range(cuda.grid(1), n, cuda.gridsize(1)):
             body(k, B.items, B.P, B.L, B.M, B.O)
     return run
 
@@ -62,7 +71,7 @@ def launch(loop, items, P, L, M, O):
     device arrays (host arrays under the simulator, device_bundle)."""
     n = items.shape[0]
     if n:
-        kernel(item_of(loop))[_blocks(n), THREADS_PER_BLOCK](
+        kernel(item_of(loop))[launch_grid(n)](
             n, Launch(items, P, L, M, O))
 
 
@@ -72,8 +81,7 @@ def update_source():
     body = cuda.jit(device=True, inline="always")(updates.update_item.py_func)
 
     def run(n, op, B):
-        k = cuda.grid(1)
-        if k < n:
+        for k in range(cuda.grid(1), n, cuda.gridsize(1)):
             body(k, op, B.items, B.U, B.C)
     return run
 
@@ -87,7 +95,7 @@ def update(op, items, U, C):
     """Update `op` (mpsph.updates) at every particle of `items` on the device."""
     n = items.shape[0]
     if n:
-        update_kernel()[_blocks(n), THREADS_PER_BLOCK](n, op, Update(items, U, C))
+        update_kernel()[launch_grid(n)](n, op, Update(items, U, C))
 
 
 @functools.cache
@@ -105,8 +113,7 @@ Rows = namedtuple("Rows", "dst src idx shift")
 
 @cuda.jit
 def _rows(n, A, d0, dc, sc, w, gather, shifted):
-    j = cuda.grid(1)
-    if j < n:
+    for j in range(cuda.grid(1), n, cuda.gridsize(1)):
         r = A.idx[j] if gather else j
         for c in range(w):
             v = A.src[r, sc + c]
@@ -122,7 +129,7 @@ def copy_rows(n, dst, d0, dc, src, sc, w, idx=None, shift=None):
     periodic image's src is its dst, which the simulator would copy twice if passed bare)."""
     if n:
         A = Rows(dst, src, idx if idx is not None else _no_rows(), shift if shift is not None else dst)
-        _rows[_blocks(n), THREADS_PER_BLOCK](
+        _rows[launch_grid(n)](
             n, A, d0, dc, sc, w, idx is not None, shift is not None)
 
 
@@ -138,8 +145,7 @@ def device_empty(shape, dtype=np.float64):
 
 @cuda.jit
 def _zero(n, a):
-    i = cuda.grid(1)
-    if i < n:
+    for i in range(cuda.grid(1), n, cuda.gridsize(1)):
         a[i] = 0
 
 
@@ -150,7 +156,7 @@ def device_zeros(shape, dtype=np.float64):
     a = cuda.device_array(shape, dtype)
     flat = a.reshape(a.size)
     if a.size:
-        _zero[_blocks(a.size), THREADS_PER_BLOCK](a.size, flat)
+        _zero[launch_grid(a.size)](a.size, flat)
     return a
 
 
