@@ -56,7 +56,10 @@ def decay_error(t, ke):
 
 
 def run_mpsph(nx, integrator, out):
-    sets = [f"geometry.resolution={nx}", f"run.end_time={END}", "output.interval=0", "checkpoint.at_end=false"]
+    # 15 P0 of background pressure, the code's default, with which the kept figures were measured
+    # (tgv2d.toml's 30 came after them: docs/validation/pareto.md)
+    sets = [f"geometry.resolution={nx}", f"run.end_time={END}", "output.interval=0", "checkpoint.at_end=false",
+            "numerics.background=15"]
     if integrator == "kdk":
         sets += ["numerics.integrator=kdk", "numerics.density=summation"]
     cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / "tgv2d.toml"), "--quiet", "--out", str(out)]

@@ -32,7 +32,9 @@ KEPT = ROOT / "docs" / "validation" / "data" / "pareto"
 DOC = ROOT / "docs" / "validation" / "pareto.md"
 PEER = ROOT / "docs" / "performance" / "data" / "peer.json"
 
-# label -> settings; the first is the case files' own method
+# label -> settings, each against the code's defaults (the first: none changed); a scene's `pin`
+# holds those defaults where its case file has moved off them since its runs were kept, and `own`
+# names the row of its case file's method
 METHODS = {
     "midpoint, quintic": [],
     "kdk, quintic": ["numerics.integrator=kdk"],
@@ -92,6 +94,7 @@ def _oscillation_error(s):
 
 SCENES = {
     "tgv": dict(case="tgv2d", sets=["run.check_every=50"], resolutions=[25, 50, 75], error=_tgv_error,
+                pin=["numerics.background=15"], own="midpoint, quintic, background 30 P0",
                 what="Taylor–Green vortex, Re 100, t = 1: decay rate of the kinetic energy against 8π²/Re"),
     "laplace": dict(case="laplace2d", sets=[], resolutions=[20, 30, 40], error=_laplace_error,
                     what="static drop, La 10, t = 3 to 6: the mean pressure jump against Laplace's σ/R, the bars its standard "
@@ -113,7 +116,8 @@ for _s, _spec in SCENES.items():
     for _label, _msets in METHODS.items():
         for _res in _spec["resolutions"]:
             _name = f"{_s}_{_res}_{slug(_label)}"
-            CAMPAIGN[_name] = (_s, _spec["case"], [*_spec["sets"], *_msets, f"geometry.resolution={_res}"], _label, _res)
+            CAMPAIGN[_name] = (_s, _spec["case"], [*_spec["sets"], *_spec.get("pin", []), *_msets,
+                                                   f"geometry.resolution={_res}"], _label, _res)
 
 keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
                "wall_time_s", "fluid_particles", "particles", "monitor_history", "dp_error", "dp_laplace", "drop_history",
@@ -200,9 +204,30 @@ def plot(scene, pts, path):
     plt.close(fig)
 
 
-def case_lines(label, res, case):
-    """The case-file lines of a method at a resolution."""
-    sets = METHODS[label] + [f"geometry.resolution={res}"]
+# what the charts changed in the case files, and why the others keep the code's defaults
+DEFAULTS = [
+    "- `cases/tgv2d.toml`: `numerics.background = 30` (30 P0 of background pressure). Its decay-rate error is "
+    "2.67%, 0.87%, 0.50% at resolutions 25, 50, 75 against the first row's 8.58%, 3.12%, 1.91%, for the same "
+    "particle-steps; the summation density comes near it (2.14%, 0.69%, 0.66%) but costs more at 75. The runs "
+    "of this page, docs/validation/stability.md and docs/performance/peer.md keep their 15 P0 (pinned in their jobs); "
+    "docs/validation/verification.md's Taylor–Green row is the new default's.",
+    "- `cases/laplace2d.toml` keeps the defaults: no method is below the first row (0.44%, 0.94%, 0.91%) at every "
+    "resolution; Wendland's 0.09% at 20 is a crossing (1.40%, 1.02% at 30, 40).",
+    "- `cases/cavity2d.toml` keeps the defaults: at its resolution of 50 the trend of the first row (3.18%, 1.12%, "
+    "0.53% at 20, 30, 40) beats Wendland's (0.74%, 0.64%, 0.82%), which stops converging.",
+]
+
+
+def own(scene):
+    """The row of the scene's case file's own method."""
+    return SCENES[scene].get("own", next(iter(METHODS)))
+
+
+def case_lines(label, res, scene):
+    """The case-file lines of a method at a resolution, against the scene's case file."""
+    keys = {m.split("=")[0] for m in METHODS[label]}
+    sets = [m for m in SCENES[scene].get("pin", []) if m.split("=")[0] not in keys and label != own(scene)]
+    sets += (METHODS[label] if label != own(scene) else []) + [f"geometry.resolution={res}"]
     return "; ".join(f"`{s.split('=')[0]} = {_toml(s.split('=')[1])}`" for s in sets)
 
 
@@ -216,26 +241,30 @@ def write_report(argv):
              "`--report-only` rebuilds this page from the summaries kept in `docs/validation/data/pareto/`).", "",
              f"Machine: {platform.node()}, one numba thread per run, two runs at a time beside other work: the wall "
              "times carry that machine's load; the particle-steps do not. Each scene is its case file with one "
-             "method's settings and a resolution; the case files' own method is the first in the tables "
-             "(midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on the transport velocity). An error that "
-             "changes sign with resolution passes near zero at one of them: a point far below the same method's at the "
-             "other resolutions is such a crossing, not a converged method, so read each method's rows together "
-             "before taking a cheapest line below as a default. No default has been changed on these charts yet.", ""]
+             "method's settings and a resolution. The methods are set against the code's defaults (midpoint, quintic, "
+             "continuity, h = 4/3 dx, background 15 P0 on the transport velocity: the first row of each table), which "
+             "every case file kept until this page. An error that changes sign with resolution passes near zero at one "
+             "of them: a point far below the same method's at the other resolutions is such a crossing, not a converged "
+             "method, so read each method's rows together before taking a cheapest line below as a default.", "",
+             "## Defaults changed on these charts", "", *DEFAULTS, ""]
     for scene, spec in SCENES.items():
         pts = points(scene)
         png = f"pareto_{scene}.png"
-        if pts:
-            plot(scene, pts, DOC.parent / png)
-        lines += [f"## {scene}: {spec['what']}", "", f"![{scene}]({png})", "",
+        lines += [f"## {scene}: {spec['what']}", ""]
+        if not pts:
+            lines += [f"Not run yet: `.venv/bin/python jobs/validate_pareto.py --only {scene}`.", ""]
+            continue
+        plot(scene, pts, DOC.parent / png)
+        lines += [f"![{scene}]({png})", "",
                   "| method | resolution | wall s | M particle-steps | error | on the front (wall time) |", "|---|---|---|---|---|---|"]
         on = {p[5] for p in front(pts, 2)}
         for p in sorted(pts, key=lambda p: (list(METHODS).index(p[0]), p[1])):
             bar = f" ± {100 * p[6]:.2f}%" if p[6] else ""
             lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}%{bar} | {'yes' if p[5] in on else ''} |")
         lines.append("")
-        own = [p for p in front(pts, 3) if p[0] == next(iter(METHODS))]
-        lines.append(f"- The case files' own method ({next(iter(METHODS))}) on the particle-step front: "
-                     + (", ".join(f"resolution {p[1]}" for p in own) if own else "nowhere") + ".")
+        mine = [p for p in front(pts, 3) if p[0] == own(scene)]
+        lines.append(f"- The case file's own method ({own(scene)}) on the particle-step front: "
+                     + (", ".join(f"resolution {p[1]}" for p in mine) if mine else "nowhere") + ".")
         for lvl in (0.01, 0.0025):
             ok = [p for p in pts if p[4] + p[6] <= lvl]     # with its error bar
             if ok:
@@ -243,7 +272,7 @@ def write_report(argv):
                     c = min(ok, key=lambda p: p[cost])
                     lines.append(f"- Cheapest to {100 * lvl:g}% (its error bar included) by {what}: {c[0]} at resolution {c[1]} "
                                  f"({100 * c[4]:.2f}%, {c[2]:.1f} s, {c[3] / 1e6:.2f} M particle-steps): "
-                                 + case_lines(c[0], c[1], spec["case"]))
+                                 + case_lines(c[0], c[1], scene))
             elif pts:
                 b = min(pts, key=lambda p: p[4] + p[6])
                 bar = f" ± {100 * b[6]:.2f}%" if b[6] else ""

@@ -52,7 +52,9 @@ def _laplace_error(s):
     return abs(s["dp_error"]) if s.get("dp_error") is not None else None
 
 
-TGV = ["geometry.resolution=30", "run.end_time=0.5", "run.check_every=10"]     # its default methods: 3.4% at t = 0.5
+# the code's default methods, 15 P0 of background included (tgv2d.toml's 30 came after these maps):
+# 3.4% at t = 0.5
+TGV = ["geometry.resolution=30", "run.end_time=0.5", "run.check_every=10", "numerics.background=15"]
 # R/dx 10, two capillary times sqrt(rho R^3 / sigma) of the denser phase (3 for the ambient: a drop
 # 1000 times denser settles 32 times slower); a bubble (drop / ambient density below 1) sets the
 # sound speed by its Laplace pressure (0.1: 4.5 times the drop's), so its runs take that many more
@@ -72,7 +74,7 @@ MAPS = {
     "background": dict(case="tgv2d", sets=TGV, x=("physics.Re", [1e2, 1e3, 1e4, 1e6], "Reynolds number", True),
                        y=("numerics.background", [0.0, 1.0, 5.0, 15.0, 30.0], "background pressure / P0", False),
                        error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), dx = 1/30"),
-    "resolution": dict(case="tgv2d", sets=["run.end_time=0.5", "run.check_every=10"],
+    "resolution": dict(case="tgv2d", sets=["run.end_time=0.5", "run.check_every=10", "numerics.background=15"],
                        x=("geometry.resolution", [8, 10, 12, 15, 20, 30], "particles per period (1/dx)", False),
                        y=("numerics.h_factor", [1.0, 1.2, 1.33, 1.5, 2.0], "h / dx", False),
                        error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100"),

@@ -59,18 +59,10 @@ def hydrostatic():
 
 
 def taylor_green():
-    c = case("tgv2d")
-    sim = Simulation(c)
-    end = c.model.run.end_time
-    ts, amps = [0.0], [taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid])]
-    while sim.t < end - 1e-12:
-        sim.step(end - sim.t)
-        if sim.step_count % 20 == 0 or sim.t >= end - 1e-12:
-            ts.append(sim.t)
-            amps.append(taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid]))
-    rate = -np.polyfit(ts, np.log(amps), 1)[0]
+    """The scene's own measure (mpsph.scenes.taylor_green): the slope of the mode's log amplitude."""
+    s = run(case("tgv2d", ["run.check_every=20"]), None, progress=False)     # as tests/test_tgv.py
     return ("Taylor-Green vortex, Re = 100, dx = 1/50, one turnover", "decay rate / exp(-8 pi^2 nu t) rate - 1",
-            rate / taylor_green_rate(c.nu) - 1.0, 0.05)
+            s["decay_rate_error"], 0.02)
 
 
 def cavity_coarse():
