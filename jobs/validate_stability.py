@@ -88,12 +88,12 @@ MAPS = {
                     error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser phase, R/dx 10"),
     "rayleigh": dict(case="cavity2d", sets=["geometry.resolution=20", "run.end_time=20", "run.steady_tol=0"],
                      x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),
-                     y=("numerics.mach", [0.1, 0.3], "Mach number", False),
+                     y=("numerics.cfl", [0.25, 0.5, 1.0], "CFL factor", False),
                      error=None, limit=None, what="the heated cavity to 20 free-fall times at dx = 1/20 (stability only)",
-                     note="The Mach number does not bind here: the body force sets the sound speed (c = 3.16 against the "
-                          "velocity scale's 0.83 at Mach 0.3), so the two rows are the same runs (their summaries agree). "
-                          "At dx = 1/20 the boundary layers are unresolved from Ra 1e6 (Nu-bar 11.7-12.0 there, against de "
-                          "Vahl Davis's 8.80, with every method): the map says only where a method breaks."),
+                     note="The second axis is the CFL factor: the Mach number does not bind here, as the body force sets the "
+                          "sound speed (c = 3.16 against the velocity scale's 0.83 at Mach 0.3). At dx = 1/20 the boundary "
+                          "layers are unresolved from Ra 1e6 (Nu-bar 11.7-12.0 there, against de Vahl Davis's 8.80, with "
+                          "every method): the map says only where a method breaks."),
 }
 
 
