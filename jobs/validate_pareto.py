@@ -5,7 +5,8 @@ its particle-steps (which the machine's speed does not change), the Pareto front
 drawn and its methods named, and the cheapest settings that reach 1% and 0.25%.
 
     .venv/bin/python jobs/validate_pareto.py                 # run what is missing, 2 at a time
-    .venv/bin/python jobs/validate_pareto.py --only tgv      # one scene: tgv, laplace, cavity, cavity1e5, oscillation
+    .venv/bin/python jobs/validate_pareto.py --only tgv      # one scene: tgv, laplace, cavity, cavity1e5,
+                                                             # oscillation, migration, benard
     .venv/bin/python jobs/validate_pareto.py --report-only   # rebuild the report from the kept summaries
 
 Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
@@ -25,7 +26,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from campaigns import keeper, main, run_case, slug  # noqa: E402
-from mpsph.reference import DE_VAHL_DAVIS  # noqa: E402
+from mpsph.reference import CLEVER_BUSSE, DE_VAHL_DAVIS, MA_2013_U_STAR  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "pareto"
 KEPT = ROOT / "docs" / "validation" / "data" / "pareto"
@@ -87,6 +88,26 @@ def _cavity_ra1e5_error(s):
     return max(abs(s["nu_mean"] / ref["nu_mean"] - 1.0), abs(s["v_max"] / ref["v_max"] - 1.0))
 
 
+MIGRATION_WINDOW = (1.0, 2.0)    # t U_R / R: past the start-up, before the hot wall slows the drop
+
+
+def _migration_error(s):
+    """The drop's mean U* over MIGRATION_WINDOW against the reference curve's over the same window
+    (Ma 2013, digitised: 0.1412), the bars the standard deviation of U* there (its particle noise)."""
+    rows, cols = s.get("drop_history"), s.get("drop_history_columns")
+    if not rows or not cols:
+        return None
+    t = np.array([r[0] for r in rows]) / s["radius"]
+    u = np.array([r[cols.index("u_star")] for r in rows])[(t >= MIGRATION_WINDOW[0]) & (t <= MIGRATION_WINDOW[1])]
+    ref = np.mean([u_ for t_, u_ in MA_2013_U_STAR if MIGRATION_WINDOW[0] <= t_ <= MIGRATION_WINDOW[1]])
+    return (abs(u.mean() / ref - 1.0), u.std() / ref) if t[-1] >= 0.95 * MIGRATION_WINDOW[1] else None
+
+
+def _benard_error(s):
+    """The volume-average Nu of the steady rolls against Clever & Busse's at Ra 1e4."""
+    return abs(s["nu_mean"] / CLEVER_BUSSE[1e4] - 1.0) if s.get("nu_mean") else None
+
+
 def _oscillation_error(s):
     """The first full period of the n = 2 mode against Lamb's inviscid one."""
     return abs(s["periods"][0] / s["period_lamb"] - 1.0) if s.get("periods") else None
@@ -109,6 +130,15 @@ SCENES = {
                                                     "run.end_time=8.0"], resolutions=[20, 30, 40], error=_oscillation_error,
                         what="oscillating drop, La 1e5, in a 6R periodic box: its first period against Lamb's "
                              "(R/dx = resolution / 2)"),
+    "migration": dict(case="droplet2d", sets=[f"run.end_time={MIGRATION_WINDOW[1] * 0.5}"], resolutions=[20, 30],
+                      error=_migration_error,
+                      what="thermocapillary migration (Re = Ma = 0.72): U* over t U_R/R 1 to 2 against Ma (2013)'s 0.1412 "
+                           "(digitised, secondary), the bars its standard deviation there (R/dx = resolution / 2)"),
+    # the case's density is by summation (docs/validation/benard.md): the methods' continuity rows pinned
+    "benard": dict(case="benard2d_periodic", sets=["physics.Ra=1e4"], resolutions=[20, 30], error=_benard_error,
+                   pin=["numerics.density=continuity"], own="midpoint, quintic, summation",
+                   what="Rayleigh–Bénard rolls, Ra 1e4, periodic box of width 2, to the steady state: the volume-average "
+                        "Nu against Clever & Busse's 2.661"),
 }
 
 CAMPAIGN = {}
