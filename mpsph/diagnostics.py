@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from .kernels import Kernel
 from .kernels import f as kf
 from .particles import FLUID
+from .scheme import separation
 from mpsph.decomposition import comm as mpi
 
 
@@ -68,20 +69,19 @@ def corrected_gradient(x, phi, V, kind, start, nbr, items, kid, h, s, r2max):
             continue
         M = np.zeros((d, d))
         g = np.zeros(d)
+        xi2 = x[i, 2] if d > 2 else 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            rr = 0.0
-            for a in range(d):
-                t = x[i, a] - x[j, a]
-                rr += t * t
+            d0, d1, d2, rr = separation(x, x[i, 0], x[i, 1], xi2, j, d)
             if rr >= r2max:
                 continue
             fij = kf(kid, np.sqrt(rr) / h, s, h)
+            xij = (d0, d1, d2)
             for a in range(d):
-                ga = fij * (x[i, a] - x[j, a]) * V[j]
+                ga = fij * xij[a] * V[j]
                 g[a] += (phi[j] - phi[i]) * ga
                 for b in range(d):
-                    M[b, a] += (x[j, b] - x[i, b]) * ga
+                    M[b, a] -= xij[b] * ga
         out[i] = _solve(M, g)
     return out
 
