@@ -15,6 +15,8 @@ import numpy as np
 # error model the quotient is inf or nan, which the stability check then reports (a field not
 # finite, with the step and particle); numba's default raises ZeroDivisionError inside a parallel
 # loop, which cannot pass it on: the run died of a SystemError, with no diagnosis.
+# numba-cuda compiles the same items for the GPU with numpy's error model too (its default unless a
+# kernel is compiled with debug=True, which mpsph's never are), so a device run stops alike.
 njit = functools.partial(numba.njit, error_model="numpy")
 
 
