@@ -60,8 +60,9 @@ class CPU:
         host arrays."""
         return HostRows(p)
 
-    def to_host(self):
-        """The host's arrays current: what the device wrote since it last did, copied back."""
+    def to_host(self, everything=False):
+        """The host's arrays current: what the device wrote since it last did, copied back (on a
+        device: all but the stages' within-support lists, DEVICE_ONLY, unless `everything`)."""
 
 
 class CUDA:
@@ -125,11 +126,11 @@ class CUDA:
         """Until the kernels launched so far are done (a timer's wait: mpsph.timers)."""
         self.cs.synchronize()
 
-    def to_host(self):
-        for key in sorted(self.newer):
+    def to_host(self, everything=False):
+        for key in sorted(self.newer - (set() if everything else DEVICE_ONLY)):
             host, dev = self.dev[key]
             self.cs.download(dev, host)
-        self.newer.clear()
+            self.newer.discard(key)
 
     def run(self, st, items, P, L, M, O):
         if id(M) not in self.models:
@@ -306,6 +307,11 @@ class DeviceRows:
         self.be.dev[("P", f)] = host, new.reshape(shape)
         self.be.newer.add(("P", f))
 
+
+# the number density's within-support lists, which the stages alone read: as long as the pair list,
+# rewritten at every evaluation, and no host code reads them (the host's measures read start and
+# nbr), so a sync leaves them on the device
+DEVICE_ONLY = frozenset({("L", "near"), ("L", "n_near")})
 
 # what the host moves itself in a rebuild (its decisions read them); the device moves the rest
 HOST_FIELDS = ("x", "gid", "kind")

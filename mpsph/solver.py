@@ -244,10 +244,11 @@ class Simulation:
         self.derived_current = False
         self.volumes_current = self.volumes_current and not moved
 
-    def sync(self):
+    def sync(self, everything=False):
         """The host's particle arrays and outputs those of the state held (the CUDA backend keeps
-        them on the device): before anything on the host reads them."""
-        self.backend.to_host()
+        them on the device): before anything on the host reads them; `everything`, also what only
+        the stages read (backends.DEVICE_ONLY), for a comparison."""
+        self.backend.to_host(everything)
 
     def _run(self, derived_only):
         """The stages in order, each after the halo updates its declarations call for.  The

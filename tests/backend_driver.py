@@ -31,14 +31,14 @@ def compare(case_file, steps, sets, no_sync):
 
     sims = [Simulation(load(case_file, [*sets, f"numerics.backend={b}"])) for b in backends.BACKENDS]
     if no_sync:
-        sims[1].backend.to_host = lambda: None
+        sims[1].backend.to_host = lambda everything=False: None
     worst, first = {}, None
     for step in range(1, steps + 1):
         for sim in sims:
             if step == 2:
                 sim.rebuild()      # new host arrays (a rebuild's): the device takes new copies
             sim.step()
-            sim.sync()
+            sim.sync(everything=True)
         cpu, gpu = sims
         pairs = [(f, getattr(cpu.p, f), getattr(gpu.p, f)) for f in FIELDS]
         pairs += [(f, getattr(cpu, f), getattr(gpu, f)) for f in ("curv", "gT", "vjump")]

@@ -258,3 +258,32 @@ def test_a_rebuild_moves_only_the_positions_across():
         assert m["down"] <= m["x"] + 256, (name, m)             # x, and the grid's bounds and the pair count
         # x, gid and kind, and index arrays (kept rows, order, images): under a third of the fields
         assert m["x"] < m["up"] < m["fields"] / 3, (name, m)
+
+
+SYNCED = COUNTED + """
+from mpsph.particles import FIELDS
+
+sim = Simulation(load(sys.argv[1], ["geometry.resolution=8", "numerics.backend=cuda"]))
+sim.step()
+sim.sync()          # a rebuild's lists and the first step's fields
+counting(True)
+sim.step()
+sim.sync()
+plain = moved["down"]
+moved["down"] = 0
+sim.sync(everything=True)
+nl = sim.nl
+print(json.dumps(dict(plain=plain, more=moved["down"], near=nl.near.nbytes + nl.n_near.nbytes,
+                      fields=sum(getattr(sim.p, f).nbytes for f in FIELDS))))
+"""
+
+
+def test_a_sync_leaves_the_lists_only_the_stages_read_on_the_device():
+    """A check's sync brings the fields back, not the number density's within-support lists
+    (as long as the pair list, and read by the stages alone); a sync of everything brings them."""
+    r = subprocess.run([sys.executable, "-c", SYNCED, str(CASES / "droplet2d.toml")], env=dict(os.environ, **SIM),
+                       cwd=ROOT, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stderr[-3000:]
+    m = json.loads(r.stdout.strip().splitlines()[-1])
+    assert 0 < m["plain"] <= m["fields"] + 4096, m          # the fields and the owned-only outputs
+    assert m["more"] == m["near"] > 0, m
