@@ -69,7 +69,7 @@ def one(case_name, res, backend, steps):
         sim.step()
     comm.Barrier()
     per_step = (time.perf_counter() - t0) / steps
-    sim.sync()      # the number density's counts, which the CUDA backend keeps on the device
+    sim.sync(everything=True)      # the number density's counts, which the CUDA backend keeps on the device
     pairs = comm.allreduce(int(sim.nl.n_near[sim.fluid].sum()))
     n = comm.allreduce(int(sim.p.n_own))
     evaluations = 1 if sim.case.model.numerics.integrator == "kdk" else 2
@@ -123,7 +123,10 @@ def report(rows, a, gpu_line):
               "mpsph/updates.py), which hold the state for the whole run: in a step only the halo's blocks for other "
               "ranks cross to the host and back, for MPI. In a rebuild only the positions come to the host, which "
               "decides what migrates, the order in memory and the ghosts; the device moves the rows of every field "
-              "and builds the neighbour lists (mpsph/cuda_neighbours.py). Without a GPU, "
+              "and builds the neighbour lists (mpsph/cuda_neighbours.py). A check, an output or a checkpoint copies "
+              "back the fields and the outputs the device wrote since the last one, and the neighbour lists after a "
+              "rebuild (the closest-pair and Nusselt measures read them), never the number density's within-support "
+              "lists, which only the stages read (mpsph/backends.py, DEVICE_ONLY). Without a GPU, "
               "tests/test_cuda_stages.py compiles every kernel to PTX for sm_80 and sm_90, and "
               "tests/test_backends.py runs every scene on both backends under numba-cuda's simulator: bitwise equal "
               "at every step, on 2 ranks as on 1, and across a restart from one backend to the other."]

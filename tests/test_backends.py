@@ -287,3 +287,16 @@ def test_a_sync_leaves_the_lists_only_the_stages_read_on_the_device():
     m = json.loads(r.stdout.strip().splitlines()[-1])
     assert 0 < m["plain"] <= m["fields"] + 4096, m          # the fields and the owned-only outputs
     assert m["more"] == m["near"] > 0, m
+
+
+def test_the_gpu_benchmark_counts_the_cpus_pairs_on_the_simulated_gpu():
+    """benchmarks/gpu.py, the script a GPU machine runs once: one configuration on each backend
+    (under the simulator) counts the same pair interactions, read from the device's lists."""
+    out = {}
+    for backend in ("cpu", "cuda"):
+        r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "gpu.py"), "--one", "tgv2d", "20", backend, "1"],
+                           env=dict(os.environ, **SIM), cwd=ROOT, capture_output=True, text=True, timeout=600,
+                           stdin=subprocess.DEVNULL)
+        assert r.returncode == 0, r.stderr[-3000:]
+        out[backend] = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["cuda"]["pairs"] == out["cpu"]["pairs"] > 0 and out["cuda"]["particles"] == 400, out
