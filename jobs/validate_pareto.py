@@ -244,7 +244,11 @@ DEFAULTS = [
     "- `cases/laplace2d.toml` keeps the defaults: no method is below the first row (0.44%, 0.94%, 0.91%) at every "
     "resolution; Wendland's 0.09% at 20 is a crossing (1.40%, 1.02% at 30, 40).",
     "- `cases/cavity2d.toml` keeps the defaults: at its resolution of 50 the trend of the first row (3.18%, 1.12%, "
-    "0.53% at 20, 30, 40) beats Wendland's (0.74%, 0.64%, 0.82%), which stops converging.",
+    "0.53% at 20, 30, 40) beats Wendland's (0.74%, 0.64%, 0.82%), which stops converging. At Ra 1e5 (cavity1e5) "
+    "v_max is the larger error of every method (Nu-bar is within 2.5% at resolution 50 with all of them): the first "
+    "row's 10.6%, 8.5%, 7.0% at 30, 40, 50 converge slowly; the summation density cuts them at 40 and 50 (6.9%, "
+    "6.2%) and with Wendland reaches 1.6% at 50 (7.7%, 7.4% at 30, 40: not yet converging), but costs the Ra 1e4 "
+    "cavity a little (3.94%, 1.24%, 0.59%), so the case, which serves Ra 1e3 to 1e6, keeps the continuity equation.",
 ]
 
 
