@@ -19,6 +19,7 @@ import json
 import math
 import platform
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -229,7 +230,8 @@ def plot(scene, pts, path):
         ax.set_ylabel("|error|")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, fontsize=7, loc="outside right upper")
-    fig.suptitle(SCENES[scene]["what"] + "; the line: the Pareto front (of the errors' upper ends)", fontsize=10)
+    fig.suptitle(textwrap.fill(SCENES[scene]["what"] + "; the line: the Pareto front (of the errors' upper ends)", 110),
+                 fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
