@@ -18,12 +18,15 @@ pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip insta
 
 SIM = dict(NUMBA_ENABLE_CUDASIM="1")
 
-# every scene, tiny: a few hundred particles (the 3D cavity a few thousand), a few steps; midpoint and
+# every scene, tiny: a few hundred particles (the 3D ones a few thousand), a few steps; midpoint and
 # kdk; the forms are those other tests compile, so that this one finds them in numba's cache
 SCENES = [
     ("droplet2d", 3, ["geometry.resolution=8"]),                      # drop: two phases, walls, energy
     ("benard2d_periodic", 3, ["geometry.resolution=8", "numerics.integrator=kdk"]),   # continuity pass
     ("cavity3d", 1, ["geometry.resolution=8"]),
+    # the 3D interface (colour gradient, curvature, Marangoni stress) in a smaller cube
+    ("droplet3d", 1, ["geometry.resolution=8", "geometry.size=[1.5,1.5,1.5]", "geometry.drop.center=[0.75,0.75,0.75]",
+                      "geometry.drop.radius=0.4"]),
     ("channel2d", 3, ["geometry.resolution=30"]),
     ("conduction2d", 3, []),
     ("hydrostatic2d", 3, ["geometry.resolution=10"]),
