@@ -193,7 +193,11 @@ CONCLUSIONS = [
     "- **Laplace number.** With equal densities every method holds and stays within 5% from La 10 to 1e6. A bubble "
     "(0.1) is off by more than 5% in half its runs. The drop 1000 times denser breaks in 8 of 20 runs, all at "
     "La 10 and 100, and holds from La 1e3 up, but within 5% only with Wendland at La 1e6.",
-    "- **Rayleigh number.** No method breaks up to Ra 1e8 at dx = 1/20 over 20 free-fall times.",
+    "- **Rayleigh number.** At the default CFL factor, 0.25, no method breaks up to Ra 1e8 at dx = 1/20 over 20 "
+    "free-fall times. At 0.5 only the midpoint rule with Wendland does, from Ra 1e7 (a particle crosses a wall). At 1 "
+    "every method but kick-drift-kick with the quintic kernel breaks at every Ra from 1e4, the same way, within its "
+    "first 710 steps; kick-drift-kick with the quintic kernel holds at CFL 1 up to Ra 1e8, as it does in the "
+    "Taylor–Green map.",
 ]
 
 

@@ -9,12 +9,16 @@ from conftest import mpsph
 
 # the stability map's method: the code's defaults, 15 P0 of background pressure included
 TGV = ["geometry.resolution=20", "run.end_time=1", "run.check_every=5", "numerics.background=15"]
-MODES = {
+MODES = {     # limit -> case, settings
     # past CFL 1.5 at low Mach every method of the map loses most of its kinetic energy with every
     # field finite and every particle slower than sound: its particles collapse onto each other
-    "pair_distance": TGV + ["numerics.cfl=2", "numerics.mach=0.05"],
+    "pair_distance": ("tgv2d", TGV + ["numerics.cfl=2", "numerics.mach=0.05"]),
     # at CFL 1 and Mach 0.05 a particle outruns the sound (the map: from CFL 0.75 with Wendland)
-    "sound_speed": TGV + ["numerics.cfl=1", "numerics.mach=0.05"],
+    "sound_speed": ("tgv2d", TGV + ["numerics.cfl=1", "numerics.mach=0.05"]),
+    # the heated cavity at CFL 1: with Wendland a particle crosses a wall within 20 steps at every Ra
+    # of the Rayleigh map (kick-drift-kick: step 12)
+    "wall": ("cavity2d", ["geometry.resolution=20", "numerics.cfl=1", "numerics.kernel=wendland",
+                          "numerics.integrator=kdk", "run.end_time=1"]),
 }
 
 
@@ -32,15 +36,18 @@ def _unstable(out, ranks, case, sets):
 
 @pytest.mark.parametrize("limit", sorted(MODES))
 def test_the_run_stops_on_the_limit_the_map_found_on_1_and_2_ranks(tmp_path, case_path, limit):
-    one = _unstable(tmp_path / "r1", 0, case_path("tgv2d"), MODES[limit])
+    case, sets = MODES[limit]
+    one = _unstable(tmp_path / "r1", 0, case_path(case), sets)
     u = one["unstable"]
     assert u["limit"] == limit, u
     if limit == "pair_distance":
         assert u["distance"] < u["bound"] == 0.005 and u["step"] % 5 == 0 and "dx from its nearest neighbour" in u["message"]
         assert one["health"]["closest_pair"] == {"value": u["distance"], "step": u["step"], "t": u["t"]}
+    elif limit == "wall":
+        assert u["step"] < 20 and u["axis"] in "xy" and u["bound"] == pytest.approx(0.5 / 20), u
     else:
         assert u["speed"] > u["bound"] == one["sound_speed"]
-    two = _unstable(tmp_path / "r2", 2, case_path("tgv2d"), MODES[limit])["unstable"]
+    two = _unstable(tmp_path / "r2", 2, case_path(case), sets)["unstable"]
     assert {k: v for k, v in two.items()} == u
 
 
