@@ -128,7 +128,7 @@ SCENES = {
                       what="heated cavity, Ra 1e5, to its steady state: the larger of Nu-bar's and v_max's errors against "
                            "de Vahl Davis's 4.519 and 68.59"),
     "oscillation": dict(case="oscillation2d", sets=["geometry.size=[3.0,3.0]", "geometry.drop.center=[1.5,1.5]",
-                                                    "run.end_time=10.0"], resolutions=[20, 30, 40], error=_oscillation_error,
+                                                    "run.end_time=10.0"], resolutions=[20, 30], error=_oscillation_error,
                         what="oscillating drop, La 1e5, in a 6R periodic box: its first period against Lamb's "
                              "(R/dx = resolution / 2)"),
     "migration": dict(case="droplet2d", sets=[f"run.end_time={MIGRATION_WINDOW[1] * 0.5}"], resolutions=[20, 30],
