@@ -533,7 +533,8 @@ def stokes_runs(runs):
             f"{pct('s2_L16_r1_stress')} (16R), and {pct('s2_L4_r1_long_stress')} in the 4R box run four times as "
             "long; ratios 0.5: "
             f"{pct('s2_L4_stress')} (4R), {pct('s2_L6_stress')} (6R), {pct('s2_L8_stress')} (8R) (CSF: "
-            f"{pct('s2_L4')}, {pct('s2_L6')}). From 6R up U* holds steady over "
+            f"{pct('s2_L4')}, {pct('s2_L6')}, {pct('s2_L8')}: in the 8R box CSF's drift again, as at ratios 1). "
+            "From 6R up the stress form's U* holds steady over "
             "the run's second half (the drift column; the 4R runs to 0.01 L² end at t = 0.04, in the ringing of "
             "the start), and the box's effect is the second method's: mpsph's own error at R/dx 10 is the "
             "1–3% left."]
