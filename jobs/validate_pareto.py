@@ -179,6 +179,18 @@ def points(scene):
     return out
 
 
+def stopped(scene):
+    """(label, resolution, diagnosis) of every kept run of `scene` that went unstable."""
+    out = []
+    for name, (s_, _, _, label, res) in CAMPAIGN.items():
+        p = KEPT / f"{name}.json"
+        if s_ == scene and p.exists():
+            s = json.loads(p.read_text())
+            if s.get("unstable"):
+                out.append((label, res, s["unstable"]))
+    return out
+
+
 def front(pts, cost):
     """The points no other point beats in both cost (index `cost`) and error with its bar (a
     fluctuating error counts at its upper end), cheapest first."""
@@ -251,6 +263,12 @@ DEFAULTS = [
     "row's 10.6%, 8.5%, 7.0% at 30, 40, 50 converge slowly; the summation density cuts them at 40 and 50 (6.9%, "
     "6.2%) and with Wendland reaches 1.6% at 50 (7.7%, 7.4% at 30, 40: not yet converging), but costs the Ra 1e4 "
     "cavity a little (3.94%, 1.24%, 0.59%), so the case, which serves Ra 1e3 to 1e6, keeps the continuity equation.",
+    "- `cases/oscillation2d.toml` keeps its method: at R/dx 10 and 15 the shorter kernel (h 1.2 dx against 4/3) is "
+    "the best (12.57%, 4.91% against the first row's 15.38%, 8.09%), but at the case's R/dx 20 a shorter kernel "
+    "lengthens the period (h 1.15 dx: 1.0513 of Lamb's against 1.0399, docs/validation/droplet.md), where the error "
+    "is the interface band's and falls with dx/R. At La 1e5 six quintic runs stop on `pair_distance` (t 5.5 to "
+    "9.7: summation density at R/dx 15, 5 or 30 P0 of background pressure at 15, P0 in the momentum equation at "
+    "10 and 15); no Wendland run does, and the case's own method does not.",
 ]
 
 
@@ -298,6 +316,11 @@ def write_report(argv):
             bar = f" ± {100 * p[6]:.2f}%" if p[6] else ""
             lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}%{bar} | {'yes' if p[5] in on else ''} |")
         lines.append("")
+        gone = stopped(scene)
+        if gone:
+            lines += ["Stopped before the end (no point on the chart): "
+                      + "; ".join(f"{label}, resolution {res}: limit `{u['limit']}` at step {u['step']}, t = {u['t']:.3g}"
+                                  for label, res, u in gone) + ".", ""]
         mine = [p for p in front(pts, 3) if p[0] == own(scene)]
         lines.append(f"- The case file's own method ({own(scene)}) on the particle-step front: "
                      + (", ".join(f"resolution {p[1]}" for p in mine) if mine else "nowhere") + ".")
