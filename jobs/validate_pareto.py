@@ -152,7 +152,7 @@ for _s, _spec in SCENES.items():
 
 keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
                "wall_time_s", "fluid_particles", "particles", "monitor_history", "dp_error", "dp_laplace", "drop_history",
-               "drop_history_columns", "nu_mean", "v_max", "periods", "period_lamb", "health"))
+               "drop_history_columns", "radius", "nu_mean", "v_max", "periods", "period_lamb", "health"))
 
 
 def one(name, threads):
@@ -209,7 +209,8 @@ def peer_points():
             for r in json.loads(PEER.read_text())["records"] if r["code"] == "PySPH"]
 
 
-def plot(scene, pts, path):
+def plot(scene, pts, path, stops):
+    """The scene's chart; the methods in `stops` (a run of theirs stopped) hollow."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -219,10 +220,14 @@ def plot(scene, pts, path):
         for label in METHODS:
             mine = [p for p in pts if p[0] == label]
             if mine:
-                dots = ax.scatter([p[cost] for p in mine], [p[4] for p in mine], marker=marks[label], s=36, label=label, alpha=0.8)
+                colour = f"C{list(METHODS).index(label) % 10}"
+                hollow = label in stops
+                ax.scatter([p[cost] for p in mine], [p[4] for p in mine], marker=marks[label], s=36, alpha=0.8,
+                           facecolors="none" if hollow else colour, edgecolors=colour,
+                           label=label + (" (hollow: a run of it stopped)" if hollow else ""))
                 if any(p[6] for p in mine):
                     ax.errorbar([p[cost] for p in mine], [p[4] for p in mine], yerr=[p[6] for p in mine], fmt="none",
-                                ecolor=dots.get_facecolor()[0], elinewidth=0.7, alpha=0.6)
+                                ecolor=colour, elinewidth=0.7, alpha=0.6)
         f = front(pts, cost)
         ax.plot([p[cost] for p in f], [p[4] + p[6] for p in f], "k-", lw=1, zorder=0)
         for p in f:
@@ -242,11 +247,22 @@ def plot(scene, pts, path):
         ax.set_ylabel("|error|")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, fontsize=7, loc="outside right upper")
-    fig.suptitle(textwrap.fill(SCENES[scene]["what"] + "; the line: the Pareto front (of the errors' upper ends)", 110),
+    fig.suptitle(textwrap.fill(SCENES[scene]["what"] + "; the line: the Pareto front (of the errors' upper ends)", 90),
                  fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
+
+BENARD_DEFAULT = (
+    "- `cases/benard2d_periodic.toml` keeps the summation density: with the continuity equation (the other rows, "
+    "pinned) 12 of the 18 runs stop (a particle through a plate, t 88 to 185, or two particles collapsing), "
+    "as docs/validation/benard.md found; the six that reach the end are no setting (each stopped at its other "
+    "resolution, or its error grows with it: P0 in the momentum equation, 0.39% at 20, 2.06% at 30). Among the "
+    "summation rows the midpoint rule with Wendland is the best at both resolutions (2.49%, 0.44% against the "
+    "case's 4.18%, 1.00%), but not across the Ra the case serves (two runs beside this page, resolution 30, `--set "
+    "numerics.kernel=wendland`): at Ra 2000 the rolls die away (Nu 0.996 at t = 200, the kinetic energy falling; "
+    "Clever & Busse 1.212, the quintic kernel 1.2374), at Ra 20000 Nu is 3.2852 (+0.83%; quintic +0.79%). "
+    "Wendland damps the rolls near onset at this resolution, so the case keeps the quintic kernel.")
 
 # what the charts changed in the case files, and why the others keep the code's defaults
 DEFAULTS = [
@@ -269,6 +285,14 @@ DEFAULTS = [
     "is the interface band's and falls with dx/R. At La 1e5 six quintic runs stop on `pair_distance` (t 5.5 to "
     "9.7: summation density at R/dx 15, 5 or 30 P0 of background pressure at 15, P0 in the momentum equation at "
     "10 and 15); no Wendland run does, and the case's own method does not.",
+    "- `cases/droplet2d.toml` keeps its method. h 1.6 dx is the best here (2.72%, 0.30% at R/dx 10 and 15, the "
+    "case's, against the first row's 7.78%, 2.47%, for 70-75% of the particle-steps), but not at R/dx 20: 0.1456, "
+    "+3.1% (one run beside this page: `--set numerics.h_factor=1.6 --set geometry.resolution=40 --set "
+    "run.end_time=1.0`, 393 s), where the case's method gives -2.5% (docs/validation/droplet.md). Both settle "
+    "within about 3% of the digitised curve, which is good to 2-3 figures, and U* fluctuates by 2-4% over the "
+    "window (the bars). Wendland is no kernel for this drop: at R/dx 15 its U* fluctuates by 18% and its mean is "
+    "33% (continuity) and 52% (summation) off, where at R/dx 10 it is 6% and 3%.",
+    BENARD_DEFAULT,
 ]
 
 
@@ -299,7 +323,9 @@ def write_report(argv):
              "continuity, h = 4/3 dx, background 15 P0 on the transport velocity: the first row of each table), which "
              "every case file kept until this page. An error that changes sign with resolution passes near zero at one "
              "of them: a point far below the same method's at the other resolutions is such a crossing, not a converged "
-             "method, so read each method's rows together before taking a cheapest line below as a default.", "",
+             "method. So a cheapest line below takes a method at a resolution only where its error, bar included, "
+             "stays within the level at every finer resolution it was run at, and never a method that stopped at one "
+             "of them (hollow on the charts); the fronts are drawn over every point that completed.", "",
              "## Defaults changed on these charts", "", *DEFAULTS, ""]
     for scene, spec in SCENES.items():
         pts = points(scene)
@@ -308,7 +334,8 @@ def write_report(argv):
         if not pts:
             lines += [f"Not run yet: `.venv/bin/python jobs/validate_pareto.py --only {scene}`.", ""]
             continue
-        plot(scene, pts, DOC.parent / png)
+        gone = stopped(scene)
+        plot(scene, pts, DOC.parent / png, {label for label, _, _ in gone})
         lines += [f"![{scene}]({png})", "",
                   "| method | resolution | wall s | M particle-steps | error | on the front (wall time) |", "|---|---|---|---|---|---|"]
         on = {p[5] for p in front(pts, 2)}
@@ -316,7 +343,6 @@ def write_report(argv):
             bar = f" ± {100 * p[6]:.2f}%" if p[6] else ""
             lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}%{bar} | {'yes' if p[5] in on else ''} |")
         lines.append("")
-        gone = stopped(scene)
         if gone:
             lines += ["Stopped before the end (no point on the chart): "
                       + "; ".join(f"{label}, resolution {res}: limit `{u['limit']}` at step {u['step']}, t = {u['t']:.3g}"
@@ -324,18 +350,29 @@ def write_report(argv):
         mine = [p for p in front(pts, 3) if p[0] == own(scene)]
         lines.append(f"- The case file's own method ({own(scene)}) on the particle-step front: "
                      + (", ".join(f"resolution {p[1]}" for p in mine) if mine else "nowhere") + ".")
+        # a method that stopped at one resolution is no setting to recommend at any
+        stops = {label for label, _, _ in gone}
+        sound = [p for p in pts if p[0] not in stops]
+        if stops:
+            lines.append("- Left out of the lines below, as they stopped at a resolution of this scene: "
+                         + "; ".join(m.rstrip(".") for m in METHODS if m in stops) + ".")
         for lvl in (0.01, 0.0025):
-            ok = [p for p in pts if p[4] + p[6] <= lvl]     # with its error bar
+            # reached where the error, its bar included, is within lvl there and at every finer
+            # resolution of the method (a crossing of zero at one resolution is not a setting)
+            def onwards(p):
+                return max(q[4] + q[6] for q in sound if q[0] == p[0] and q[1] >= p[1])
+            ok = [p for p in sound if onwards(p) <= lvl]
             if ok:
                 for cost, what in ((3, "particle-steps"), (2, "wall time")):
                     c = min(ok, key=lambda p: p[cost])
-                    lines.append(f"- Cheapest to {100 * lvl:g}% (its error bar included) by {what}: {c[0]} at resolution {c[1]} "
+                    lines.append(f"- Cheapest to {100 * lvl:g}% (its error bar included, there and at the method's finer "
+                                 f"resolutions) by {what}: {c[0]} at resolution {c[1]} "
                                  f"({100 * c[4]:.2f}%, {c[2]:.1f} s, {c[3] / 1e6:.2f} M particle-steps): "
                                  + case_lines(c[0], c[1], scene))
-            elif pts:
-                b = min(pts, key=lambda p: p[4] + p[6])
+            elif sound:
+                b = min(sound, key=onwards)
                 bar = f" ± {100 * b[6]:.2f}%" if b[6] else ""
-                lines.append(f"- {100 * lvl:g}% not reached; the best: {b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%{bar}, {b[2]:.1f} s)")
+                lines.append(f"- {100 * lvl:g}% not reached; the best (there and at its finer resolutions): {b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%{bar}, {b[2]:.1f} s)")
         lines.append("")
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
