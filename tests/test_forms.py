@@ -4,7 +4,9 @@ the optimised LLVM IR of each form's loops by its floating-point multiplications
 afresh, since a loop loaded from numba's cache keeps no IR, and serially, which compiles in a
 third of the time and specialises alike): were the switches runtime values, every form would
 compile to one function and the counts would be equal, as they were before the loops were
-specialised."""
+specialised.  The third component is one multiplication a pair, which LLVM's unrolling of the
+pair loop (by 2 in 2D, not in 3D, with numba 0.68) would hide in the whole loop's count: that
+test counts per copy of the pair loop's body, the blocks that call sqrt once a pair."""
 import inspect
 import re
 
@@ -41,8 +43,20 @@ def multiplications():
             fn = numba.njit(getattr(scheme, loop).py_func)
             sig = tuple(numba.typeof(a) for a in args)
             fn.compile(sig)
-            out[name, loop] = len(re.findall(r"\bfmul\b", fn.inspect_llvm(sig)))
+            ir = fn.inspect_llvm(sig)
+            out[name, loop] = len(re.findall(r"\bfmul\b", ir))
+            if loop == "number_density":
+                out[name, "per pair"] = _per_pair(ir)
     return out
+
+
+def _per_pair(ir):
+    """Multiplications per evaluation of the number density's pair body: those of the basic
+    blocks that call sqrt (the body's |r|, one a pair) over the calls."""
+    blocks = re.split(r"\n(?=[\w.$-]+:)", ir)
+    calls = [len(re.findall(r"call [^\n]*@llvm\.sqrt\.f64\(", b)) for b in blocks]
+    assert sum(calls), "no sqrt in the loop: the count has nothing to go by"
+    return sum(len(re.findall(r"\bfmul\b", b)) for b, c in zip(blocks, calls) if c) / sum(calls)
 
 
 def test_each_switch_removes_its_arithmetic(multiplications):
@@ -54,7 +68,7 @@ def test_each_switch_removes_its_arithmetic(multiplications):
 
 def test_2d_loops_carry_no_third_component(multiplications):
     m = multiplications
-    assert m["cavity2d", "number_density"] < m["cavity3d", "number_density"]
+    assert m["cavity2d", "per pair"] < m["cavity3d", "per pair"], m
 
 
 def _statics_read(fn):
