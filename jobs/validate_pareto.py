@@ -163,32 +163,29 @@ def one(name, threads):
     return run_case(RUNS, KEPT, name, case, sets, threads, log_every=100000, keep=keep)
 
 
-def points(scene):
-    """(label, resolution, wall s, particle-steps, error, name, error bar) of every kept run of
-    `scene` that completed."""
-    out = []
+def kept(scene):
+    """(name, label, resolution, summary) of every kept run of `scene`."""
     for name, (s_, _, _, label, res) in CAMPAIGN.items():
         p = KEPT / f"{name}.json"
-        if s_ != scene or not p.exists():
-            continue
-        s = json.loads(p.read_text())
-        err = SCENES[scene]["error"](s) if s.get("completed") else None
+        if s_ == scene and p.exists():
+            yield name, label, res, json.loads(p.read_text())
+
+
+def points(runs):
+    """(label, resolution, wall s, particle-steps, error, name, error bar) of every run of a
+    scene's `runs` (kept()) that completed."""
+    out = []
+    for name, label, res, s in runs:
+        err = SCENES[CAMPAIGN[name][0]]["error"](s) if s.get("completed") else None
         if err is not None:
             err, bar = err if isinstance(err, tuple) else (err, 0.0)
             out.append((label, res, s["wall_time_s"], s["steps"] * s["fluid_particles"], err, name, bar))
     return out
 
 
-def stopped(scene):
-    """(label, resolution, diagnosis) of every kept run of `scene` that went unstable."""
-    out = []
-    for name, (s_, _, _, label, res) in CAMPAIGN.items():
-        p = KEPT / f"{name}.json"
-        if s_ == scene and p.exists():
-            s = json.loads(p.read_text())
-            if s.get("unstable"):
-                out.append((label, res, s["unstable"]))
-    return out
+def stopped(runs):
+    """(label, resolution, diagnosis) of every run of a scene's `runs` that went unstable."""
+    return [(label, res, s["unstable"]) for _, label, res, s in runs if s.get("unstable")]
 
 
 def front(pts, cost):
@@ -253,17 +250,6 @@ def plot(scene, pts, path, stops):
     plt.close(fig)
 
 
-BENARD_DEFAULT = (
-    "- `cases/benard2d_periodic.toml` keeps the summation density: with the continuity equation (the other rows, "
-    "pinned) 12 of the 18 runs stop (a particle through a plate, t 88 to 185, or two particles collapsing), "
-    "as docs/validation/benard.md found; the six that reach the end are no setting (each stopped at its other "
-    "resolution, or its error grows with it: P0 in the momentum equation, 0.39% at 20, 2.06% at 30). Among the "
-    "summation rows the midpoint rule with Wendland is the best at both resolutions (2.49%, 0.44% against the "
-    "case's 4.18%, 1.00%), but not across the Ra the case serves (two runs beside this page, resolution 30, `--set "
-    "numerics.kernel=wendland`): at Ra 2000 the rolls die away (Nu 0.996 at t = 200, the kinetic energy falling; "
-    "Clever & Busse 1.212, the quintic kernel 1.2374), at Ra 20000 Nu is 3.2852 (+0.83%; quintic +0.79%). "
-    "Wendland damps the rolls near onset at this resolution, so the case keeps the quintic kernel.")
-
 # what the charts changed in the case files, and why the others keep the code's defaults
 DEFAULTS = [
     "- `cases/tgv2d.toml`: `numerics.background = 30` (30 P0 of background pressure). Its decay-rate error is "
@@ -292,7 +278,15 @@ DEFAULTS = [
     "within about 3% of the digitised curve, which is good to 2-3 figures, and U* fluctuates by 2-4% over the "
     "window (the bars). Wendland is no kernel for this drop: at R/dx 15 its U* fluctuates by 18% and its mean is "
     "33% (continuity) and 52% (summation) off, where at R/dx 10 it is 6% and 3%.",
-    BENARD_DEFAULT,
+    "- `cases/benard2d_periodic.toml` keeps the summation density: with the continuity equation (the other rows, "
+    "pinned) 12 of the 18 runs stop (a particle through a plate, t 88 to 185, or two particles collapsing), "
+    "as docs/validation/benard.md found; the six that reach the end are no setting (each stopped at its other "
+    "resolution, or its error grows with it: P0 in the momentum equation, 0.39% at 20, 2.06% at 30). Among the "
+    "summation rows the midpoint rule with Wendland is the best at both resolutions (2.49%, 0.44% against the "
+    "case's 4.18%, 1.00%), but not across the Ra the case serves (two runs beside this page, resolution 30, `--set "
+    "numerics.kernel=wendland`): at Ra 2000 the rolls die away (Nu 0.996 at t = 200, the kinetic energy falling; "
+    "Clever & Busse 1.212, the quintic kernel 1.2374), at Ra 20000 Nu is 3.2852 (+0.83%; quintic +0.79%). "
+    "Wendland damps the rolls near onset at this resolution, so the case keeps the quintic kernel.",
 ]
 
 
@@ -328,14 +322,16 @@ def write_report(argv):
              "of them (hollow on the charts); the fronts are drawn over every point that completed.", "",
              "## Defaults changed on these charts", "", *DEFAULTS, ""]
     for scene, spec in SCENES.items():
-        pts = points(scene)
+        runs = list(kept(scene))
+        pts = points(runs)
         png = f"pareto_{scene}.png"
         lines += [f"## {scene}: {spec['what']}", ""]
         if not pts:
             lines += [f"Not run yet: `.venv/bin/python jobs/validate_pareto.py --only {scene}`.", ""]
             continue
-        gone = stopped(scene)
-        plot(scene, pts, DOC.parent / png, {label for label, _, _ in gone})
+        gone = stopped(runs)
+        stops = {label for label, _, _ in gone}    # a method that stopped at one resolution is no setting at any
+        plot(scene, pts, DOC.parent / png, stops)
         lines += [f"![{scene}]({png})", "",
                   "| method | resolution | wall s | M particle-steps | error | on the front (wall time) |", "|---|---|---|---|---|---|"]
         on = {p[5] for p in front(pts, 2)}
@@ -350,18 +346,15 @@ def write_report(argv):
         mine = [p for p in front(pts, 3) if p[0] == own(scene)]
         lines.append(f"- The case file's own method ({own(scene)}) on the particle-step front: "
                      + (", ".join(f"resolution {p[1]}" for p in mine) if mine else "nowhere") + ".")
-        # a method that stopped at one resolution is no setting to recommend at any
-        stops = {label for label, _, _ in gone}
         sound = [p for p in pts if p[0] not in stops]
         if stops:
             lines.append("- Left out of the lines below, as they stopped at a resolution of this scene: "
                          + "; ".join(m.rstrip(".") for m in METHODS if m in stops) + ".")
+        # a level is reached where the error, its bar included, is within it there and at every
+        # finer resolution of the method (a crossing of zero at one resolution is not a setting)
+        onwards = {p[5]: max(q[4] + q[6] for q in sound if q[0] == p[0] and q[1] >= p[1]) for p in sound}
         for lvl in (0.01, 0.0025):
-            # reached where the error, its bar included, is within lvl there and at every finer
-            # resolution of the method (a crossing of zero at one resolution is not a setting)
-            def onwards(p):
-                return max(q[4] + q[6] for q in sound if q[0] == p[0] and q[1] >= p[1])
-            ok = [p for p in sound if onwards(p) <= lvl]
+            ok = [p for p in sound if onwards[p[5]] <= lvl]
             if ok:
                 for cost, what in ((3, "particle-steps"), (2, "wall time")):
                     c = min(ok, key=lambda p: p[cost])
@@ -370,7 +363,7 @@ def write_report(argv):
                                  f"({100 * c[4]:.2f}%, {c[2]:.1f} s, {c[3] / 1e6:.2f} M particle-steps): "
                                  + case_lines(c[0], c[1], scene))
             elif sound:
-                b = min(sound, key=onwards)
+                b = min(sound, key=lambda p: onwards[p[5]])
                 bar = f" ± {100 * b[6]:.2f}%" if b[6] else ""
                 lines.append(f"- {100 * lvl:g}% not reached; the best (there and at its finer resolutions): {b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%{bar}, {b[2]:.1f} s)")
         lines.append("")
