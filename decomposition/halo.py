@@ -13,10 +13,11 @@ import itertools
 import time
 
 import numpy as np
-from numba import njit
 
-from mpsph.particles import FIELDS, Image
+from mpsph.neighbours import spatial_order
+from mpsph.particles import FIELDS, FLUID, Image
 
+from . import decide
 from .exchange import exchange
 from .partition import owner_map
 
@@ -30,6 +31,7 @@ class Halo:
         self.lo = np.asarray(lo, dtype=np.float64)
         self.size = np.asarray(size, dtype=np.float64)
         self.periodic = tuple(bool(p) for p in periodic)
+        self.per = np.array(self.periodic[:len(self.size)], dtype=np.bool_)
         self.width = float(width)
         d = len(self.size)
         # every combination of -L, 0, +L along the periodic axes
@@ -54,6 +56,9 @@ class Halo:
                 lo[:, a] = np.clip(lo[:, a], self.lo[a], self.lo[a] + self.size[a])
                 hi[:, a] = np.clip(hi[:, a], self.lo[a], self.lo[a] + self.size[a])
         self.box_lo, self.box_hi = lo, hi
+        # each rank's box widened by the halo's width, one pair of arrays each (a GPU keeps its copies)
+        self.reach = [(np.ascontiguousarray(a - self.width), np.ascontiguousarray(b + self.width))
+                      for a, b in zip(lo, hi)]
         # partners: ranks whose widened box meets mine under some shift (symmetric)
         me = self.rank
         self.links = []   # (rank, shift index) pairs that receive copies of my particles
@@ -67,40 +72,40 @@ class Halo:
         self.partners = sorted({r for r, _ in self.links})
 
     def owner_of(self, x):
-        cc = self.grid.cells(x)
-        return self.owner[cc[:, 0], cc[:, 1], cc[:, 2]]
+        """The owning rank of each position of x (host array)."""
+        dest = np.empty(x.shape[0], dtype=np.int64)
+        bad = decide.owners(x, self.grid.origin, self.grid.cell, self.grid.dims, self.owner, dest)
+        if bad >= 0:
+            self.grid.cells(x[bad:bad + 1])       # raises, naming the position
+        return dest
 
     # -- rebuild: wrap, migrate, ghosts ---------------------------------------------------
     def wrap(self, x):
-        for a, per in enumerate(self.periodic):
-            if per:
-                lo, L = self.lo[a], self.size[a]
-                xa = x[:, a]
-                xa[xa < lo] += L
-                xa[xa >= lo + L] -= L
+        """Positions x (host array) into the periodic box, in place (decide.wrap_item)."""
+        decide.wrap(x, self.lo, self.size, self.per)
 
     def migrate(self, particles, rows, everyone=False):
         """Wrap, then move owned particles that left this rank's box to their owner (a partner;
-        any rank when `everyone`, after a new partition).  Drops the ghosts.  The decisions come
-        from the host's positions; `rows` moves the particles' rows (HostRows, or the CUDA
-        backend's on its GPU)."""
+        any rank when `everyone`, after a new partition).  Drops the ghosts.  `rows` takes the
+        decisions (decomposition.decide) and moves the particles' rows where they are (HostRows,
+        or the CUDA backend's on its GPU, whose blocks for other ranks are device buffers where
+        MPI takes them)."""
         p = particles
         n = p.n_own
-        self.wrap(p.x[:n])
-        dest = self.owner_of(p.x[:n])
-        keep = np.flatnonzero(dest == self.rank)
+        rows.wrap(self.lo, self.size, self.per)
+        dest = rows.owners(self.grid, self.owner)
+        keep = rows.where(dest, self.rank)
         partners = list(range(self.nranks)) if everyone else self.partners
         send = {}
         for r in partners:
             if r != self.rank:
-                idx = np.flatnonzero(dest == r)
-                send[r] = rows.pack(idx, FIELDS, None)
+                send[r] = rows.send(rows.where(dest, r), FIELDS, None)
         gone = n - len(keep) - sum(len(b) for b in send.values())
         if gone:
             raise RuntimeError(f"rank {self.rank}: {gone} particles moved beyond the neighbouring ranks")
         ncol = p.columns(FIELDS)[1]
         t0 = time.perf_counter()
-        got = exchange(self.comm, partners, send, ncol) if self.nranks > 1 else {}
+        got = exchange(self.comm, partners, send, ncol, empty=rows.empty) if self.nranks > 1 else {}
         self.comm_time += time.perf_counter() - t0
         incoming = [got[r] for r in sorted(got) if r != self.rank]
         rows.assemble(keep, incoming, [])
@@ -108,31 +113,22 @@ class Halo:
     def plan_ghosts(self, p, rows):
         """Send each partner copies of the owned particles within `width` of its box; the
         received rows become the ghost block, in partner order (this rank's own periodic images
-        copied by `rows`, not packed)."""
-        n = p.n_own
-        x = p.x[:n]
+        copied by `rows`, not packed).  The plan's rows and shifts are `rows`' arrays (a GPU's)."""
         self.send_idx, self.send_shift = {}, {}
         for r in self.partners:
-            idx, sh = [], []
-            for rr, k in self.links:
-                if rr != r:
-                    continue
-                s = self.shifts[k]
-                sel = _inside(x, s, self.box_lo[r] - self.width, self.box_hi[r] + self.width)
-                idx.append(sel)
-                sh.append(np.broadcast_to(s, (len(sel), len(s))))
-            self.send_idx[r] = np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
-            self.send_shift[r] = np.concatenate(sh) if sh else np.zeros((0, len(self.size)))
-        send = {r: rows.pack(self.send_idx[r], p.ghost_fields, self.send_shift[r]) for r in self.partners
+            parts = [(rows.inside(self.shifts[k], *self.reach[r]), self.shifts[k]) for rr, k in self.links if rr == r]
+            self.send_idx[r] = rows.join([idx for idx, _ in parts])
+            self.send_shift[r] = rows.repeat([(len(idx), s) for idx, s in parts], len(self.size))
+        send = {r: rows.send(self.send_idx[r], p.ghost_fields, self.send_shift[r]) for r in self.partners
                 if r != self.rank}
         ncol = p.columns(p.ghost_fields)[1]
         t0 = time.perf_counter()
-        got = exchange(self.comm, self.partners, send, ncol)
+        got = exchange(self.comm, self.partners, send, ncol, empty=rows.empty)
         self.comm_time += time.perf_counter() - t0
         if self.rank in got:
             got[self.rank] = Image(self.send_idx[self.rank], self.send_shift[self.rank])
         self.recv_count = {r: len(got[r]) for r in self.partners}
-        rows.assemble(slice(0, n), [], [got[r] for r in self.partners])
+        rows.assemble(slice(0, p.n_own), [], [got[r] for r in self.partners])
 
     # -- field updates ---------------------------------------------------------------------
     def update(self, particles, names, rows):
@@ -161,10 +157,55 @@ class Halo:
 
 
 class HostRows:
-    """The halo's copies of rows, and a rebuild's moves of them, on the particles' host arrays."""
+    """The halo's copies of rows, and a rebuild's decisions and moves of them, on the particles'
+    host arrays (the CUDA backend's twin: mpsph.backends.DeviceRows)."""
 
     def __init__(self, p):
         self.p = p
+
+    # -- a rebuild's decisions (decomposition.decide), on the owned particles --
+    def wrap(self, lo, size, periodic):
+        decide.wrap(self.p.x[: self.p.n_own], lo, size, periodic)
+
+    def owners(self, grid, owner):
+        """Each owned particle's rank; a particle outside the grid is an error that names it."""
+        p = self.p
+        x = p.x[: p.n_own]
+        dest = np.empty(x.shape[0], dtype=np.int64)
+        bad = decide.owners(x, grid.origin, grid.cell, grid.dims, owner, dest)
+        if bad >= 0:
+            grid.cells(x[bad:bad + 1], p.gid[bad:bad + 1])
+        return dest
+
+    @staticmethod
+    def where(dest, r):
+        """The rows whose destination is rank r, in order."""
+        return np.flatnonzero(dest == r)
+
+    def inside(self, shift, lo, hi):
+        """The owned rows that, moved by shift, lie in [lo, hi), in order."""
+        return decide.inside(self.p.x[: self.p.n_own], shift, lo, hi)
+
+    @staticmethod
+    def join(parts):
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+
+    @staticmethod
+    def repeat(parts, d):
+        """Rows of d columns: each (count, vector) of parts, the vector count times."""
+        return (np.concatenate([np.broadcast_to(s, (k, d)) for k, s in parts]) if parts
+                else np.zeros((0, d)))
+
+    def spatial_order(self, grid):
+        """The solver's order in memory of the owned particles (neighbours.spatial_order)."""
+        p, n = self.p, self.p.n_own
+        return spatial_order(p.x[:n], p.gid[:n], p.kind[:n], grid)
+
+    def kinds(self):
+        """The owned fluid's rows with their selector (Particles.fluid_rows), and the other kinds' rows."""
+        p = self.p
+        fluid, fsel = p.fluid_rows()
+        return fluid, fsel, np.flatnonzero(p.kind[: p.n_own] != FLUID)
 
     def assemble(self, keep, incoming, ghosts):
         """The new layout of Particles.set_owned_and_ghosts."""
@@ -178,13 +219,12 @@ class HostRows:
         """The positions taken as the skin test's reference (xr)."""
         self.p.xr[:] = self.p.x
 
-    def pack(self, idx, names, shift):
-        """Rows idx of the named fields as one host block (positions shifted: shift, rows x dim),
-        for a rebuild, whose decisions read the blocks that arrive."""
+    def send(self, idx, names, shift):
+        """Rows idx of the named fields as one block for another rank (positions shifted: shift,
+        rows x dim)."""
         return self.p.pack(idx, names, shift=shift)
 
-    # a field update's blocks for MPI (Halo.update), and its receive buffers: on the host here
-    send = pack
+    # the receive buffers of the blocks from other ranks: on the host here
     empty = staticmethod(np.empty)
 
     def image(self, start, idx, names, shift):
@@ -199,23 +239,3 @@ class HostRows:
         k = len(block)
         for name, c, w in self.p.columns(names)[0]:
             getattr(self.p, name)[start:start + k] = block[:, c] if w == 1 else block[:, c:c + w]
-
-
-@njit(cache=True)
-def _inside(x, shift, lo, hi):
-    """The rows of x (in order) that, moved by `shift`, lie in the box [lo, hi): one pass in
-    numba for each rank and periodic image, where numpy made three temporaries of x."""
-    n, d = x.shape
-    out = np.empty(n, dtype=np.int64)
-    k = 0
-    for i in range(n):
-        inside = True
-        for a in range(d):
-            y = x[i, a] + shift[a]
-            if y < lo[a] or y >= hi[a]:
-                inside = False
-                break
-        if inside:
-            out[k] = i
-            k += 1
-    return out[:k]

@@ -4,17 +4,16 @@ loop (mpsph.scheme) and the loop of mpsph.updates; with "cuda", their CUDA kerne
 the particle arrays, the neighbour lists and the model's tables.
 
 What issue 16 keeps on the device: the whole state, for the whole run.  The stages, the
-integrator's updates, the step's reductions (the dt limits, the skin test, the stability check)
-and the halo's copies run there, and only the halo's blocks for other ranks cross to the host
-and back, for MPI (a step's field updates not even those where MPI takes device buffers:
-devices.gpu_mpi).  In a rebuild the host decides from the positions alone (HOST_FIELDS: the
-positions come over, and gid and kind, which never change, are kept there): which rows stay,
-go to another rank or arrive, their order in memory, the ghosts; the device moves the rows of
-every other field (DeviceRows: kept rows gathered, migrated and ghost blocks placed, periodic
-images copied) and builds the neighbour lists (mpsph.cuda_neighbours).  A field crosses back
-only when the host reads it: before a measure, an output or a checkpoint (Simulation.sync),
-and when the check flags a particle, for the host's diagnosis; the host's arrays of the others
-are arrays of their shape that a sync fills.
+integrator's updates, the step's reductions (the dt limits, the skin test, the stability check),
+the halo's copies and a rebuild run there: its decisions (the wrap, the owners, the ghosts'
+selections, the order in memory: DeviceRows, by the host's own items) and its moves of every
+field's rows, and the neighbour build (mpsph.cuda_neighbours).  Only the blocks for other ranks
+cross to the host and back, for MPI (a step's field updates not even those where MPI takes
+device buffers: devices.gpu_mpi), and the counts that size arrays.  The host's arrays are arrays
+of their shape that a sync fills: a field crosses back only when the host reads it, before a
+measure, an output or a checkpoint (Simulation.sync), for a rebalance's measure (fetch), and
+when the check flags a particle, for the host's diagnosis.  The arrays the host makes for the
+device (zeros, the item lists) are made there too (zeros, `made`), not copied.
 """
 import numpy as np
 
@@ -45,8 +44,15 @@ class CPU:
         return float(np.max(U.out[: items.shape[0]], initial=0.0))
 
     def rebuilding(self, p):
-        """A rebuild (or a rebalance's measure) follows: the host's positions of particles p must
-        be current, for its decisions (ownership, order in memory, ghosts)."""
+        """A rebuild of particles p follows."""
+
+    def fetch(self, p, names):
+        """The host's arrays of particles p's named fields current (a rebalance's measure)."""
+
+    zeros = staticmethod(np.zeros)
+
+    def arange(self, n):
+        return np.arange(n)
 
     def neighbours(self, p, grid, radius):
         """The neighbour lists of particles p (mpsph.neighbours.build)."""
@@ -70,11 +76,11 @@ class CUDA:
     name = "cuda"
 
     def __init__(self, comm):
-        from . import cuda_neighbours, cuda_stages
+        from . import cuda_neighbours, cuda_rebuild, cuda_stages
         found, why = devices.cuda_devices()
         if not found:
             raise BackendError(_no_device(why))
-        self.cs, self.cn = cuda_stages, cuda_neighbours
+        self.cs, self.cn, self.cr = cuda_stages, cuda_neighbours, cuda_rebuild
         self.comm = comm
         self.gpu, self.gpu_name, _, self.memory = found[devices.device_of(mpi.local_rank(comm), len(found))]
         self.sharing = mpi.sharing(comm, self.gpu)      # the ranks of this node on the same GPU
@@ -82,30 +88,47 @@ class CUDA:
         self.dev = {}           # key -> (the host array, its device copy); keys: _key
         self.newer = set()      # the keys whose device copy was written since the host's
         self.models = {}        # id of a restricted Model the solver holds -> (it, its device copy)
-        self.plans = {}         # id of a halo plan's host array -> (it, its device copy), until a rebuild
+        self.made = {}          # id of a host array -> (it, the device array made for it), until _copy takes it
+        self.used = set()       # the constants' keys a rebuild used (DeviceRows._const)
         # a field update's blocks for other ranks go from device buffers (devices.gpu_mpi)
         self.direct = devices.gpu_mpi()[0] == "device"
 
     def rebuilding(self, p):
-        """The positions alone come to the host, for its decisions; the host wraps them into the
-        periodic box, so the device takes them anew from the host (HOST_FIELDS: what the host
-        moves itself in a rebuild, DeviceRows).  The rest stays here and moves here.  First the
-        memory check, for the rows the rebuild makes on the device before its lists."""
-        key = ("P", "x")
-        if key in self.newer:
-            self.cs.download(self.dev[key][1], p.x)
-            self.newer.discard(key)
-        self.dev.pop(key, None)
+        """The memory check, for the rows the rebuild makes on the device before its lists; what
+        was made for the host's arrays of the last one and not taken is dropped, and the
+        constants it did not use (an old partition's)."""
+        self.made.clear()
+        for key in [k for k in self.dev if k[0] == "const" and k not in self.used]:
+            del self.dev[key]
+        self.used = set()
         self.count = p.x.shape[0]
         self._check_memory(_lists_bytes(p, 0))
+
+    def fetch(self, p, names):
+        for f in names:
+            key = ("P", f)
+            if key in self.newer:
+                self.cs.download(self.dev[key][1], getattr(p, f))
+                self.newer.discard(key)
+
+    def zeros(self, shape, dtype=np.float64):
+        """A host array of zeros, whose device copy is made on the device."""
+        host = np.zeros(shape, dtype)
+        self.made[id(host)] = host, self.cs.device_zeros(shape, dtype)
+        return host
+
+    def arange(self, n):
+        """0..n-1 on the host, and made on the device for it."""
+        host = np.arange(n)
+        self.made[id(host)] = host, self.cr.arange(n)
+        return host
 
     def neighbours(self, p, grid, radius):
         """The neighbour lists built on the device (mpsph.cuda_neighbours) from the particles'
         positions and kinds there, which the stages then use; the host's NeighbourList holds
         arrays of their shapes, which a sync fills (the host reads them only for a measure)."""
-        start, nbr = self.cn.build(p.x, p.gid, p.kind, self._copy(("P", "x"), p.x), self.cs.to_device(p.gid),
-                                   self._copy(("P", "kind"), p.kind), p.n_own, grid, radius,
-                                   lambda pairs: self._check_memory(_lists_bytes(p, pairs)))
+        start, nbr = self.cn.build(p.n_own, *(self._copy(("P", f), getattr(p, f)) for f in ("x", "gid", "kind")),
+                                   grid, radius, lambda pairs: self._check_memory(_lists_bytes(p, pairs)))
         nl = neighbours.NeighbourList(np.empty(start.shape, start.dtype), np.empty(nbr.shape, nbr.dtype))
         self.newer = {key for key in self.newer if key[0] != "L"}      # the old lists' marks
         for field, dev in (("start", start), ("nbr", nbr), ("near", self.cs.device_empty(nbr.shape, nbr.dtype)),
@@ -117,7 +140,6 @@ class CUDA:
     def rebuilt(self, *bundles):
         self.count = bundles[0].x.shape[0]
         self._check_memory(sum({id(a): a.nbytes for b in bundles for a in b if hasattr(a, "nbytes")}.values()))
-        self.plans.clear()
 
     def halo_rows(self, p):
         return DeviceRows(self, p)
@@ -156,9 +178,11 @@ class CUDA:
                               for field, a in zip(bundle._fields, bundle)))
 
     def _copy(self, key, a):
-        """The device copy of host array `a` under `key` (a new one for a new host array)."""
+        """The device copy of host array `a` under `key` (a new one for a new host array: the one
+        made for it on the device, else a copy)."""
         if self.dev.get(key, (None,))[0] is not a:
-            self.dev[key] = a, self.cs.to_device(a)
+            made = self.made.pop(id(a), (None, None))
+            self.dev[key] = a, made[1] if made[0] is a else self.cs.to_device(a)
             self.newer.discard(key)
         return self.dev[key][1]
 
@@ -187,91 +211,145 @@ class CUDA:
 
 
 class DeviceRows:
-    """The halo's copies of rows (decomposition.halo.Halo.update) and a rebuild's moves of them
-    (Halo.migrate, plan_ghosts; the solver's order in memory) on a CUDA backend's device copies
-    of the particle fields.  A periodic image is copied on the device.  A field update's blocks
-    for other ranks are device buffers that MPI sends and receives itself where it can
-    (devices.gpu_mpi: a CUDA-aware MPI), else they are staged through the host; a rebuild's
-    always cross to the host, whose decisions read their positions, gids and kinds."""
+    """The halo's copies of rows (decomposition.halo.Halo.update), and a rebuild's decisions and
+    moves of them (Halo.migrate, plan_ghosts; the solver's order in memory and item lists), on a
+    CUDA backend's device copies of the particle fields: the twin of decomposition.halo.HostRows,
+    deciding by the same items (decomposition.decide, through mpsph.cuda_rebuild).  The plan's
+    rows and shifts are device arrays.  The blocks for other ranks (a field update's, a rebuild's
+    migrating particles and new ghosts) are device buffers that MPI sends and receives itself
+    where it can (devices.gpu_mpi: a CUDA-aware MPI), else they are staged through the host;
+    nothing else of the particles crosses."""
 
     def __init__(self, backend, p):
-        self.be, self.cs, self.p = backend, backend.cs, p
+        self.be, self.cs, self.cr, self.p = backend, backend.cs, backend.cr, p
 
     def _field(self, name):
-        dev = self.be._copy(("P", name), getattr(self.p, name))
+        dev = self._flat(name)
         return dev.reshape(dev.shape[0], 1) if dev.ndim == 1 else dev
 
-    def _plan(self, a):
-        """The device copy of a halo plan's array (rows, shifts), made once per rebuild."""
-        if a is None:
-            return None
-        host, dev = self.be.plans.get(id(a), (None, None))
-        if host is not a:
-            host, dev = self.be.plans[id(a)] = a, self.cs.to_device(np.ascontiguousarray(a))
-        return dev
+    def _flat(self, name):
+        return self.be._copy(("P", name), getattr(self.p, name))
 
-    def pack(self, idx, names, shift):
-        out = np.empty((len(idx), self.p.columns(names)[1]))
+    def _const(self, a):
+        """The device copy of a host array that does not change (a box's bounds, a period shift,
+        the partition's owner map), made once."""
+        key = ("const", id(a))
+        self.be.used.add(key)
+        return self.be._copy(key, a)
+
+    # -- a rebuild's decisions, on the owned particles (HostRows') --
+    def wrap(self, lo, size, periodic):
+        self.cr.wrap(self._field("x"), self.p.n_own, self._const(lo), self._const(size), self._const(periodic))
+        self.be.newer.add(("P", "x"))
+
+    def owners(self, grid, owner):
+        n = self.p.n_own
+        dest, bad = self.cr.owners(self._field("x"), n, self._const(grid.origin), grid.cell,
+                                   self._const(grid.dims), self._const(owner))
+        if bad < n:
+            self.be.cn.outside(grid, self._field("x"), self._flat("gid"), bad)
+        return dest
+
+    def where(self, dest, r):
+        return self.cr.where(dest, dest.shape[0], r)
+
+    def inside(self, shift, lo, hi):
+        return self.cr.inside(self._field("x"), self.p.n_own, self._const(shift), self._const(lo), self._const(hi))
+
+    def join(self, parts):
+        return self.cr.join(parts)
+
+    def repeat(self, parts, d):
+        return self.cr.repeat([(k, self._const(s)) for k, s in parts], d)
+
+    def spatial_order(self, grid):
+        n = self.p.n_own
+        order, bad = self.cr.spatial_order(self._field("x"), self._flat("gid"), self._flat("kind"), n, grid)
+        if bad < n:
+            self.be.cn.outside(grid, self._field("x"), self._flat("gid"), bad)
+        return order
+
+    def kinds(self):
+        """HostRows.kinds, with device twins: the host's index arrays are made from the fluid's
+        count alone when the fluid is one leading block (the solver's order), else copied over."""
+        n = self.p.n_own
+        fluid, other = self.cr.kinds(self._flat("kind"), n)
+        nf = fluid.shape[0]
+        if nf == n or nf == 0 or int(self.be.cn.scalar(other, 0)) == nf:
+            host = np.arange(nf), np.arange(nf, n)
+            fsel = slice(0, nf)
+        else:
+            host = tuple(np.empty(a.shape, np.int64) for a in (fluid, other))
+            for a, h in zip((fluid, other), host):
+                self.cs.download(a, h)
+            fsel = host[0]
+        for h, a in zip(host, (fluid, other)):
+            self.be.made[id(h)] = h, a
+        return host[0], fsel, host[1]
+
+    # -- a rebuild's moves and the field updates' copies --
+    def send(self, idx, names, shift):
+        """Rows idx of the named fields as a block for another rank (positions shifted): a device
+        buffer where MPI takes them, else a host copy."""
+        buf = self.cs.device_empty((len(idx), self.p.columns(names)[1]))
         if len(idx):
-            buf = self.cs.device_empty(out.shape)
             self._gather(buf, idx, names, shift)
+        if self.be.direct:
+            self.cs.synchronize()
+            return buf
+        out = np.empty(buf.shape)
+        if len(idx):
             self.cs.download(buf, out)
         return out
 
-    def send(self, idx, names, shift):
-        """A field update's block for another rank: on the device when MPI takes device buffers."""
-        if not self.be.direct or not len(idx):
-            return self.pack(idx, names, shift)
-        buf = self.cs.device_empty((len(idx), self.p.columns(names)[1]))
-        self._gather(buf, idx, names, shift)
-        self.cs.synchronize()
-        return buf
+    def _device(self, block):
+        """A received block on the device (see empty)."""
+        return block if self.be.direct else self.cs.to_device(np.ascontiguousarray(block))
 
     def empty(self, shape, dtype):
-        """A receive buffer of a field update's block (see send)."""
+        """A receive buffer of a block from another rank (see send)."""
         return self.cs.device_empty(shape, dtype) if self.be.direct else np.empty(shape, dtype)
 
     def _gather(self, buf, idx, names, shift):
         """Rows idx of the named fields into the device block buf (positions shifted)."""
         for name, c, w in self.p.columns(names)[0]:
-            self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, self._plan(idx),
-                              self._plan(shift) if name == "x" else None)
+            self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, idx, shift if name == "x" else None)
 
     def image(self, start, idx, names, shift):
         for name in names:
             a = self._field(name)
-            self.cs.copy_rows(len(idx), a, start, 0, a, 0, a.shape[1], self._plan(idx),
-                              self._plan(shift) if name == "x" else None)
+            self.cs.copy_rows(len(idx), a, start, 0, a, 0, a.shape[1], idx, shift if name == "x" else None)
         self.be.newer.update(("P", f) for f in names)
 
     def place(self, start, block, names):
-        blk = block if self.be.direct else self.cs.to_device(np.ascontiguousarray(block))   # see empty
+        blk = self._device(block)
         for name, c, w in self.p.columns(names)[0]:
             self.cs.copy_rows(len(block), self._field(name), start, 0, blk, c, w)
         self.be.newer.update(("P", f) for f in names)
 
-    # -- a rebuild's moves: the host moves HOST_FIELDS on its own arrays, the device the rest --
     def assemble(self, keep, incoming, ghosts):
-        """The new layout of Particles.set_owned_and_ghosts: kept rows gathered on the device,
-        migrated blocks (all fields) and other ranks' ghost blocks placed from the host, this
-        rank's periodic images (Image) copied on the device, the rates' ghost rows zero."""
+        """The new layout of Particles.set_owned_and_ghosts, every field on the device: kept rows
+        gathered, migrated blocks (all fields) and other ranks' ghost blocks placed, this rank's
+        periodic images (Image) copied, the rates' ghost rows zero."""
         p = self.p
-        old = {f: self._field(f) for f in DEVICE_FIELDS}
+        old = {f: self._field(f) for f in FIELDS}
         n_keep = len(range(p.n_own)[keep]) if isinstance(keep, slice) else len(keep)
-        keep_dev = None if isinstance(keep, slice) else self._plan(keep)
-        p.set_owned_and_ghosts(keep, incoming, ghosts, fields=HOST_FIELDS)
-        blocks = [(self.cs.to_device(np.ascontiguousarray(b)), p.columns(FIELDS)[0]) for b in incoming if len(b)]
-        blocks += [b if isinstance(b, Image) else (self.cs.to_device(np.ascontiguousarray(b)),
-                                                   p.columns(GHOST_FIELDS)[0]) for b in ghosts if len(b)]
-        for f in DEVICE_FIELDS:
+        keep_dev = None if isinstance(keep, slice) else keep
+        blocks = [(self._device(b), p.columns(FIELDS)[0]) for b in incoming if len(b)]
+        blocks += [b if isinstance(b, Image) else (self._device(b), p.columns(GHOST_FIELDS)[0])
+                   for b in ghosts if len(b)]
+        p.n_own = n_keep + sum(len(b) for b in incoming)
+        n = p.n_own + sum(len(b) for b in ghosts)
+        for f in FIELDS:
             src = old[f]
-            new = self.cs.device_zeros((p.n, src.shape[1]), src.dtype)
+            new = self.cs.device_zeros((n, src.shape[1]), src.dtype)
             self.cs.copy_rows(n_keep, new, 0, 0, src, 0, src.shape[1], keep_dev)
             start = n_keep
             for b in blocks:
                 if isinstance(b, Image):
                     if f in GHOST_FIELDS:
-                        self.cs.copy_rows(len(b), new, start, 0, src, 0, src.shape[1], self._plan(b.idx))
+                        self.cs.copy_rows(len(b), new, start, 0, src, 0, src.shape[1], b.idx,
+                                          b.shift if f == "x" else None)
                     start += len(b)
                     continue
                 blk, cols = b
@@ -282,26 +360,25 @@ class DeviceRows:
             self._replace(f, new)
 
     def reorder(self, idx):
-        """The owned particles idx, in that order, and no ghosts (Particles.keep_owned)."""
+        """The owned particles idx (a device array), in that order, and no ghosts (Particles.keep_owned)."""
         p = self.p
-        rows = self._plan(np.ascontiguousarray(idx))
-        old = {f: self._field(f) for f in DEVICE_FIELDS}
-        p.keep_owned(idx, fields=HOST_FIELDS)
-        for f in DEVICE_FIELDS:
-            new = self.cs.device_empty((p.n, old[f].shape[1]), old[f].dtype)
-            self.cs.copy_rows(p.n, new, 0, 0, old[f], 0, new.shape[1], rows)
+        old = {f: self._field(f) for f in FIELDS}
+        p.n_own = len(idx)
+        for f in FIELDS:
+            new = self.cs.device_empty((p.n_own, old[f].shape[1]), old[f].dtype)
+            self.cs.copy_rows(p.n_own, new, 0, 0, old[f], 0, new.shape[1], idx)
             self._replace(f, new)
 
     def reference(self):
-        """xr = x on the device, from the host's positions (the truth in a rebuild)."""
+        """xr = x on the device."""
         x = self._field("x")
         self.cs.copy_rows(x.shape[0], self._field("xr"), 0, 0, x, 0, x.shape[1])
         self.be.newer.add(("P", "xr"))
 
     def _replace(self, f, new):
-        """Field f's device array replaced by `new` (n x columns); the host's becomes an array of
-        its shape, filled at a sync."""
-        shape = (self.p.n, self.p.dim) if FIELDS[f][1] else (self.p.n,)
+        """Field f's device array replaced by `new` (rows x columns); the host's becomes an array
+        of its shape, filled at a sync."""
+        shape = (new.shape[0], self.p.dim) if FIELDS[f][1] else (new.shape[0],)
         host = np.empty(shape, FIELDS[f][0])
         setattr(self.p, f, host)
         self.be.dev[("P", f)] = host, new.reshape(shape)
@@ -312,10 +389,6 @@ class DeviceRows:
 # rewritten at every evaluation, and no host code reads them (the host's measures read start and
 # nbr), so a sync leaves them on the device
 DEVICE_ONLY = frozenset({("L", "near"), ("L", "n_near")})
-
-# what the host moves itself in a rebuild (its decisions read them); the device moves the rest
-HOST_FIELDS = ("x", "gid", "kind")
-DEVICE_FIELDS = tuple(f for f in FIELDS if f not in HOST_FIELDS)
 
 
 def _lists_bytes(p, pairs):

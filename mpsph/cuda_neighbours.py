@@ -6,7 +6,8 @@ same item (neighbours.pairs_item) in one thread per owned particle.  The sort is
 since (cell, gid) keys allow one order only: count each cell's particles, place them at their
 cell's slots in any order (atomics), then order each cell's few by gid, one thread per cell.  The
 offsets (each cell's first slot, each particle's first neighbour) are prefix sums on the device
-(`scan`); only the grid's bounds and the number of pairs cross to the host, to size arrays.
+(`scan`); only the grid's bounds, the fluid's count and the number of pairs cross to the host, to
+size arrays.
 
 As in mpsph.cuda_stages, the kernels take their arrays in one bundle, which the simulator passes
 through as host arrays to the CPU-compiled bodies they call (cell_of, pairs_item's runs).
@@ -18,7 +19,8 @@ import numpy as np
 from numba import cuda
 
 from . import neighbours
-from .cuda_stages import device_empty, device_zeros, download, launch_grid, to_device
+from . import cuda_stages as cs
+from .cuda_stages import device_empty, device_zeros, launch_grid
 from .particles import FLUID
 from .static import static
 
@@ -141,58 +143,78 @@ def pairs_kernel():
     return cuda.jit(pairs_source())
 
 
-def _scalar(dev, i):
+def scalar(dev, i):
     """Entry i of an int64 device array, on the host."""
     out = np.zeros(1, dtype=np.int64)
-    download(dev[i:i + 1], out)
+    cs.download(dev[i:i + 1], out)
     return out[0]
 
 
-def build(x, gid, kind, dx, dgid, dkind, n_own, grid, radius, room):
+def grid_sort(dx, dgid, dkind, n, grid):
+    """The counting sort of device rows < n (positions dx, global ids dgid, kinds dkind) by (cell,
+    then gid) in the local bounds of their cells, of all and of the fluid alone (Sort), the
+    fluid's count, and the first row outside the grid (n when none: else the Sort is None)."""
+    big = np.iinfo(np.int64).max
+    bounds = cs.to_device(np.array([big] * 3 + [-big] * 3, dtype=np.int64))
+    bad = cs.to_device(np.array([n], dtype=np.int64))
+    cc = device_zeros((n, 3), np.int64)
+    _locate[launch_grid(n)](n, Locate(dx, cs.to_device(grid.origin), grid.cell, cs.to_device(grid.dims), cc,
+                                      bounds, bad))
+    first = int(scalar(bad, 0))
+    if first < n:
+        return None, 0, first
+    b = np.zeros(6, dtype=np.int64)
+    cs.download(bounds, b)
+    lo, ldims = b[:3], b[3:] - b[:3] + 1
+    ncell = int(np.prod(ldims))
+
+    def zeros(m):
+        return device_zeros((m,), np.int64)
+    d = dx.shape[1]
+    S = Sort(dx, dgid, dkind, cc, cs.to_device(lo), cs.to_device(ldims), device_empty((n,), np.int64),
+             zeros(ncell + 1), zeros(ncell), device_empty((n,), np.int64), zeros(ncell + 1), zeros(ncell),
+             None, device_empty((d, n)), None)
+    S = S._replace(order_f=S.order, xs_f=S.xs)      # placeholders of the types, until the fluid is counted
+    _count[launch_grid(n)](n, S)
+    scan(S.cstart, ncell + 1)
+    scan(S.cstart_f, ncell + 1)
+    nf = int(scalar(S.cstart_f, ncell))
+    S = S._replace(order_f=device_empty((max(nf, 1),), np.int64), xs_f=device_empty((d, max(nf, 1))))
+    _place[launch_grid(n)](n, S)
+    _sort_cells[launch_grid(ncell)](ncell, S)
+    _gather[launch_grid(n)](n, nf, S)
+    return S, nf, n
+
+
+def outside(grid, dx, dgid, i):
+    """The host's error for device row i, which lies outside the grid (its position and gid
+    brought over to name it)."""
+    x, gid = np.zeros((1, dx.shape[1])), np.zeros(1, np.int64)
+    cs.download(dx[i:i + 1], x)
+    cs.download(dgid[i:i + 1], gid)
+    grid.cells(x, gid)      # raises, naming the particle
+
+
+def build(n_own, dx, dgid, dkind, grid, radius, room):
     """The neighbour lists (start, nbr) of neighbours.build, entry for entry, as device arrays, from
-    device copies dx, dgid, dkind of the local particles' positions, global ids and kinds.  The
-    host's arrays x, gid, kind size the sort and name a particle outside the grid (the host's
-    error).  room(pairs) is called with the number of pairs before the list is allocated (the
-    backend's memory check)."""
-    n, d = x.shape
+    device copies dx, dgid, dkind of the local particles' positions, global ids and kinds (the
+    owned ones first).  A particle outside the grid is the host's error.  room(pairs) is called
+    with the number of pairs before the list is allocated (the backend's memory check)."""
+    n, d = dx.shape
     start = device_zeros((n_own + 1,), np.int64)
     if n == 0:
         room(0)
         return start, device_empty((0,), neighbours.NBR)
-    big = np.iinfo(np.int64).max
-    bounds = to_device(np.array([big] * 3 + [-big] * 3, dtype=np.int64))
-    bad = to_device(np.array([n], dtype=np.int64))
-    cc = device_zeros((n, 3), np.int64)
-    _locate[launch_grid(n)](n, Locate(dx, to_device(grid.origin), grid.cell, to_device(grid.dims),
-                                                       cc, bounds, bad))
-    first = _scalar(bad, 0)
-    if first < n:
-        grid.cells(x[first:first + 1], gid[first:first + 1])     # raises, naming the particle
-    b = np.zeros(6, dtype=np.int64)
-    download(bounds, b)
-    lo, ldims = b[:3], b[3:] - b[:3] + 1
-    ncell = int(np.prod(ldims))
-    nf = int(np.count_nonzero(kind == FLUID))
-
-    def zeros(m):
-        return device_zeros((m,), np.int64)
-    S = Sort(dx, dgid, dkind, cc, to_device(lo), to_device(ldims), device_empty((n,), np.int64),
-             zeros(ncell + 1), zeros(ncell), device_empty((n,), np.int64),
-             zeros(ncell + 1), zeros(ncell), device_empty((max(nf, 1),), np.int64),
-             device_empty((d, n)), device_empty((d, max(nf, 1))))
-    _count[launch_grid(n)](n, S)
-    scan(S.cstart, ncell + 1)
-    scan(S.cstart_f, ncell + 1)
-    _place[launch_grid(n)](n, S)
-    _sort_cells[launch_grid(ncell)](ncell, S)
-    _gather[launch_grid(n)](n, nf, S)
-    C = neighbours.Cells(dx, dkind, cc, S.lo, S.ldims, S.xs, S.order, S.cstart, S.xs_f, S.order_f, S.cstart_f,
-                         radius * radius, to_device(static(d)))
+    S, _, bad = grid_sort(dx, dgid, dkind, n, grid)
+    if bad < n:
+        outside(grid, dx, dgid, bad)
+    C = neighbours.Cells(dx, dkind, S.cc, S.lo, S.ldims, S.xs, S.order, S.cstart, S.xs_f, S.order_f, S.cstart_f,
+                         radius * radius, cs.to_device(static(d)))
     kernel = pairs_kernel()
     if n_own:
         kernel[launch_grid(n_own)](n_own, False, C, Out(start, start))
     scan(start, n_own + 1)
-    pairs = int(_scalar(start, n_own))
+    pairs = int(scalar(start, n_own))
     room(pairs)
     nbr = device_empty((pairs,), neighbours.NBR)
     if n_own:

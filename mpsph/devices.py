@@ -102,10 +102,9 @@ def describe(ranks):
         where, why = gpu_mpi()
         lines.append("  the halo's blocks for other ranks: " + (
             "sent and received in device buffers (" if where == "device" else "staged through the host (")
-            + why + "); a rebuild's blocks go through the host, which reads their positions")
+            + why + "), a step's field updates and a rebuild's alike")
     except ValueError as exc:
         lines.append(f"  {exc}")
     lines.append("backend 'cuda' (--backend cuda) runs the stages, the integrator, the dt limits, the checks and "
-                 "the halo's copies, a rebuild's moves and the neighbour build on the GPU; the host decides a rebuild from "
-                 "the positions")
+                 "the halo's copies and the neighbour rebuild (its decisions, its moves, the lists) on the GPU")
     return lines

@@ -98,10 +98,9 @@ class Particles:
         block = idx.size == 0 or (idx[0] == 0 and idx[-1] == idx.size - 1)
         return idx, (slice(0, idx.size) if block else idx)
 
-    def keep_owned(self, idx, fields=tuple(FIELDS)):
-        """Keep the owned particles `idx` (in that order) and drop every ghost (of the named fields;
-        the CUDA backend moves the others on its GPU)."""
-        for name in fields:
+    def keep_owned(self, idx):
+        """Keep the owned particles `idx` (in that order) and drop every ghost."""
+        for name in FIELDS:
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[idx]))
         self.n_own = len(idx)
 
@@ -136,18 +135,17 @@ class Particles:
             out[name] = (a if vec else a[:, 0]).astype(dt)
         return out
 
-    def set_owned_and_ghosts(self, owned_idx, extra_owned, ghosts, fields=tuple(FIELDS)):
+    def set_owned_and_ghosts(self, owned_idx, extra_owned, ghosts):
         """New layout: owned rows owned_idx (indices, or a slice: no gather), then the packed
         blocks extra_owned (migrated in, all fields), as owned; then the ghost blocks, packed
-        (GHOST_FIELDS; the others zero) or an Image of owned rows.  Only the named fields (the
-        CUDA backend moves the others on its GPU)."""
-        kept = {name: getattr(self, name)[owned_idx] for name in fields}
+        (GHOST_FIELDS; the others zero) or an Image of owned rows (the CUDA backend's twin:
+        mpsph.backends.DeviceRows.assemble)."""
+        kept = {name: getattr(self, name)[owned_idx] for name in FIELDS}
         blocks = [self.unpack(b) for b in extra_owned if len(b)]
         n_own = len(kept["x"]) + sum(len(b) for b in extra_owned)
-        gblocks = [self._ghost_block(b, [n for n in fields if n in GHOST_FIELDS]) for b in ghosts if len(b)]
+        gblocks = [self._ghost_block(b, GHOST_FIELDS) for b in ghosts if len(b)]
         n_ghost = sum(len(b) for b in ghosts)
-        for name in fields:
-            dt, vec = FIELDS[name]
+        for name, (dt, vec) in FIELDS.items():
             ghost_parts = ([b[name] for b in gblocks] if name in GHOST_FIELDS
                            else [np.zeros((n_ghost, self.dim) if vec else n_ghost, dtype=dt)])
             parts = [kept[name]] + [b[name] for b in blocks] + ghost_parts

@@ -14,7 +14,6 @@ import numpy as np
 
 from . import backends, geometry, integrator, neighbours, scheme, stability, stages, timers, timestep, updates
 from .kernels import sigma
-from .particles import FLUID
 from mpsph.decomposition import comm as mpi
 from mpsph.decomposition.balance import WALL_WEIGHT, Balance
 from mpsph.decomposition.halo import Halo
@@ -142,18 +141,18 @@ class Simulation:
     # -- set-up -----------------------------------------------------------------
     def _alloc_owned(self):
         """The owned-only outputs that no particle carries from one evaluation to the next."""
-        n_own, d = self.p.n_own, self.dim
-        self.curv = np.zeros(n_own)
-        self.gT = np.zeros((n_own, d))
-        self.vjump = np.zeros((n_own, d))
+        n_own, d, zeros = self.p.n_own, self.dim, self.backend.zeros
+        self.curv = zeros(n_own)
+        self.gT = zeros((n_own, d))
+        self.vjump = zeros((n_own, d))
 
     def _alloc_updates(self):
         """The arrays of the step's updates (mpsph.updates.Arrays) beside the particles': the
         integrator's copy of the fluid's state, the reductions' values, the check's box."""
-        nf, d = self.fluid.size, self.dim
-        self.saved = (np.zeros((nf, d)), np.zeros((nf, d)), np.zeros(nf), np.zeros(nf))
-        self.owned = np.arange(self.p.n_own)
-        self.out = np.zeros(self.p.n_own)
+        nf, d, zeros = self.fluid.size, self.dim, self.backend.zeros
+        self.saved = (zeros((nf, d)), zeros((nf, d)), zeros(nf), zeros(nf))
+        self.owned = self.backend.arange(self.p.n_own)
+        self.out = zeros(self.p.n_own)
 
     def _mine(self, x):
         y = x.copy()
@@ -163,13 +162,14 @@ class Simulation:
     def rebalance(self):
         """Repartition by recursive bisection of the current global work when the imbalance
         measured now exceeds the tolerance; returns whether it did."""
-        self.backend.rebuilding(self.p)       # the host's positions current
+        self.backend.fetch(self.p, ("x", "kind"))       # the host's positions and kinds current
         if self.balance.measure(self.p) <= self.balance.tolerance:
             return False
         self.halo.wrap(self.p.x[: self.p.n_own])
         self.halo.set_partition(self.balance.boxes(self.p))
         self.rebuild(everyone=True)
         self.balance.rebalances += 1
+        self.backend.fetch(self.p, ("kind",))
         self.balance.measure(self.p)
         return True
 
@@ -185,13 +185,12 @@ class Simulation:
         if reference:
             rows.reference()
         if self.reorder:
-            rows.reorder(neighbours.spatial_order(p.x[: p.n_own], p.gid[: p.n_own], p.kind[: p.n_own], self.grid))
+            rows.reorder(rows.spatial_order(self.grid))
         self.halo.plan_ghosts(p, rows)
         if self.curv.shape[0] != p.n_own:
             self._alloc_owned()
         self.nl = self.backend.neighbours(p, self.grid, self.radius)
-        self.fluid, self.fsel = p.fluid_rows()
-        self.walls = np.flatnonzero(p.kind[: p.n_own] != FLUID)
+        self.fluid, self.fsel, self.walls = rows.kinds()
         self._alloc_updates()
         self.backend.rebuilt(*self.bundles(), self.update_arrays())
         self.rebuilds += 1

@@ -109,12 +109,18 @@ def counted_update(self, *args):
         counting(False)
 Halo.update = counted_update
 sim = Simulation(load(sys.argv[1], ["geometry.resolution=8", "numerics.backend=cuda"]), comm=MPI.COMM_WORLD)
-sim.step()                     # its first updates take the halo plan's rows to the device, once per rebuild
+sim.step()
 moved.update(down=0, up=0, updates=0)
 rebuilds = sim.rebuilds
 sim.step()
 assert sim.halo.partners
-ranks = MPI.COMM_WORLD.allgather(dict(moved, rebuilt=sim.rebuilds - rebuilds))
+steps = dict(moved, rebuilt=sim.rebuilds - rebuilds)
+moved.update(down=0, up=0)
+counting(True)
+sim.rebuild()                   # its migrating particles and new ghosts: blocks for the other rank
+counting(False)
+ghosts = sum(k for r, k in sim.halo.recv_count.items() if r != sim.rank) * sim.p.columns(sim.p.ghost_fields)[1] * 8
+ranks = MPI.COMM_WORLD.allgather(dict(steps, rebuild_down=moved["down"], rebuild_up=moved["up"], ghosts=ghosts))
 if MPI.COMM_WORLD.Get_rank() == 0:       # one line: two ranks' prints may land on one line of the pipe
     print(json.dumps(ranks))
 """
@@ -123,15 +129,19 @@ if MPI.COMM_WORLD.Get_rank() == 0:       # one line: two ranks' prints may land 
 @pytest.mark.parametrize("buffers", ["host", "device"])
 def test_with_a_cuda_aware_mpi_the_field_updates_cross_nothing(buffers):
     """On 2 ranks the ghosts' field updates (Halo.update) move no byte between host and device
-    when MPI takes device buffers; staged through the host, they do (the control)."""
+    when MPI takes device buffers, and a rebuild only the counts that size its arrays (under
+    1 KB); staged through the host, they move the blocks for the other rank, a rebuild at least
+    its new ghosts' (the control)."""
     r = mpirun(2, ["-c", UPDATES, str(CASES / "droplet2d.toml")], env=dict(SIM, MPSPH_GPU_MPI=buffers), timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     ranks = json.loads(r.stdout.strip().splitlines()[-1])
     assert all(m["updates"] > 0 and m["rebuilt"] == 0 for m in ranks), ranks
     if buffers == "device":
-        assert all(m["down"] == m["up"] == 0 for m in ranks), ranks
+        assert all(m["down"] == m["up"] == 0 and m["rebuild_down"] < 1024 and m["rebuild_up"] < 1024
+                   for m in ranks), ranks
     else:
-        assert all(m["down"] > 0 and m["up"] > 0 for m in ranks), ranks
+        assert all(m["down"] > 0 and m["up"] > 0 and m["rebuild_down"] >= m["ghosts"] > 1024
+                   and m["rebuild_up"] >= m["ghosts"] for m in ranks), ranks
 
 
 def test_a_rebalance_on_two_simulated_gpu_ranks_is_the_cpus(tmp_path):
@@ -248,19 +258,18 @@ print(json.dumps(out))
 """
 
 
-def test_a_rebuild_moves_only_the_positions_across():
-    """On one rank a rebuild brings the positions to the host (its decisions read them) and sends
-    them back with the decisions (the rows kept, their order, the periodic images); every other
-    field moves on the device: a periodic scene (images) and the drop (walls, two phases)."""
+def test_a_rebuild_moves_no_field_across():
+    """On one rank a rebuild decides on the device (the wrap, the owners, the periodic images, the
+    order in memory, the fluid's rows) and moves every field's rows there: what crosses is the
+    counts that size arrays and the grids' constants, under 1 KB, where the positions alone are
+    6.4 KB (a periodic scene: images; the drop: walls, two phases)."""
     scenes = [(str(CASES / "tgv2d.toml"), ["geometry.resolution=12"]),
               (str(CASES / "droplet2d.toml"), ["geometry.resolution=8"])]
     r = subprocess.run([sys.executable, "-c", CROSSINGS, json.dumps(scenes)], env=dict(os.environ, **SIM), cwd=ROOT,
                        capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
     assert r.returncode == 0, r.stderr[-3000:]
     for name, m in json.loads(r.stdout.strip().splitlines()[-1]).items():
-        assert m["down"] <= m["x"] + 256, (name, m)             # x, and the grid's bounds and the pair count
-        # x, gid and kind, and index arrays (kept rows, order, images): under a third of the fields
-        assert m["x"] < m["up"] < m["fields"] / 3, (name, m)
+        assert m["down"] < 1024 and m["up"] < 1024 and m["x"] >= 6400, (name, m)
 
 
 SYNCED = COUNTED + """

@@ -1,8 +1,9 @@
 """The neighbour build on the device (mpsph.cuda_neighbours) without a GPU: under numba-cuda's
 simulator its lists are the host's (mpsph.neighbours.build), entry for entry, for two-phase 2D
 particles with walls and symmetry mirrors and for 3D ones, with ghosts; its prefix sum is
-numpy's over several levels of chunks; a particle outside the grid is the host's error; and its
-kernels compile to PTX for sm_80 and sm_90.  Whole runs on the device's lists are
+numpy's over several levels of chunks; a particle outside the grid is the host's error; a
+rebuild's decisions on the device (mpsph.cuda_rebuild) are the host's; and the kernels of both
+compile to PTX for sm_80 and sm_90.  Whole runs on the device's lists are
 tests/test_backends.py's."""
 import json
 import os
@@ -20,8 +21,9 @@ cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pi
 DRIVER = """
 import json, sys
 import numpy as np
-from mpsph import cuda_neighbours as cn, neighbours
+from mpsph import cuda_neighbours as cn, cuda_rebuild as cr, neighbours
 from mpsph.case import load
+from mpsph.decomposition import decide
 from mpsph.cuda_stages import to_device
 from mpsph.solver import Simulation
 
@@ -36,11 +38,24 @@ for name, sets in json.loads(sys.argv[1]):
     x, gid, kind = p.x[rows], p.gid[rows], p.kind[rows]
     host = neighbours.build(x, gid, kind, p.n_own, sim.grid, sim.radius)
     rooms = []
-    start, nbr = cn.build(x, gid, kind, to_device(x), to_device(gid), to_device(kind), p.n_own,
-                          sim.grid, sim.radius, rooms.append)
+    start, nbr = cn.build(p.n_own, to_device(x), to_device(gid), to_device(kind), sim.grid, sim.radius, rooms.append)
     out[name] = dict(n=int(p.n), ghosts=int(p.n - p.n_own), pairs=int(host.nbr.size), rooms=rooms,
                      start=bool(np.array_equal(start, host.start)), nbr=bool(np.array_equal(nbr, host.nbr)),
                      dtype=str(nbr.dtype) == str(host.nbr.dtype))
+    # a rebuild's decisions on the same shuffled owned rows (mpsph.cuda_rebuild): the host's
+    n = p.n_own
+    xo, go, ko = (np.ascontiguousarray(a[:n]) for a in (x, gid, kind))
+    order, _ = cr.spatial_order(to_device(xo), to_device(go), to_device(ko), n, sim.grid)
+    fluid, other = cr.kinds(to_device(ko), n)
+    halo, k = sim.halo, len(sim.halo.shifts) - 1
+    lo, hi = halo.reach[0]
+    dest, _ = cr.owners(to_device(xo), n, sim.pgrid.origin, sim.pgrid.cell, sim.pgrid.dims, halo.owner)
+    out[name].update(
+        order=bool(np.array_equal(order, neighbours.spatial_order(xo, go, ko, sim.grid))),
+        kinds=bool(np.array_equal(fluid, np.flatnonzero(ko == 0)) and np.array_equal(other, np.flatnonzero(ko != 0))),
+        inside=bool(np.array_equal(cr.inside(to_device(xo), n, halo.shifts[k], lo, hi),
+                                   decide.inside(xo, halo.shifts[k], lo, hi))),
+        owners=bool(np.array_equal(dest, halo.owner_of(xo))), mixed=bool(np.any(np.diff(order) < 0)))
 rng = np.random.default_rng(7)
 for n in (1, 255, 256, 257, 70000):
     a = rng.integers(0, 50, n).astype(np.int64)
@@ -51,8 +66,8 @@ x = sim.p.x.copy()
 x[3, 0] = 1e6
 errors = []
 for build in (lambda: neighbours.build(x, p.gid, p.kind, p.n_own, sim.grid, sim.radius),
-              lambda: cn.build(x, p.gid, p.kind, to_device(x), to_device(p.gid), to_device(p.kind), p.n_own,
-                               sim.grid, sim.radius, lambda pairs: None)):
+              lambda: cn.build(p.n_own, to_device(x), to_device(p.gid), to_device(p.kind), sim.grid, sim.radius,
+                               lambda pairs: None)):
     try:
         build()
     except RuntimeError as e:
@@ -81,6 +96,14 @@ def test_the_device_lists_are_the_hosts(simulated, scene):
     assert got["rooms"] == [got["pairs"]] and got["pairs"] > 10 * got["n"] // 2, got
 
 
+@pytest.mark.parametrize("scene", [s[0] for s in SCENES], ids=lambda s: os.path.basename(s))
+def test_the_device_decides_a_rebuild_as_the_host(simulated, scene):
+    """The order in memory, the fluid's and the walls' rows, the rows inside a widened box under a
+    period shift, the owners: those of the host, from rows in no order (mixed)."""
+    got = simulated[scene]
+    assert got["order"] and got["kinds"] and got["inside"] and got["owners"] and got["mixed"], got
+
+
 def test_the_periodic_scene_has_ghosts(simulated):
     assert simulated[SCENES[2][0]]["ghosts"] > 0
 
@@ -97,7 +120,7 @@ def test_a_particle_outside_the_grid_is_the_hosts_error(simulated):
 
 
 def _types():
-    from mpsph import cuda_neighbours as cn, neighbours
+    from mpsph import cuda_neighbours as cn, cuda_rebuild as cr, neighbours
     from mpsph.case import load
     from mpsph.solver import Simulation
     from mpsph.static import static
@@ -118,6 +141,15 @@ def _types():
         "chunk_scan": (cn._chunk_scan.py_func, (i64, ty(cn.Scan(col, col)))),
         "pairs, count": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col)))),
         "pairs, list": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col.astype(neighbours.NBR))))),
+        "rebuild: wrap": (cr._wrap.py_func, (i64, ty(cr.Wrap(p.x, p.x[0], p.x[0], p.x[0] > 0)))),
+        "rebuild: owners": (cr._owners.py_func, (i64, numba.float64, ty(cr.Owners(p.x, p.x[0], col, sim.halo.owner,
+                                                                                 col, col)))),
+        "rebuild: equal": (cr._equal.py_func, (i64, ty(col), i64, ty(col))),
+        "rebuild: inside": (cr._inside.py_func, (i64, ty(cr.Inside(p.x, p.x[0], p.x[0], p.x[0], col)))),
+        "rebuild: kinds": (cr._kinds.py_func, (i64, numba.boolean, ty(cr.Kinds(p.kind, col, col, col)))),
+        "rebuild: compact": (cr._compact.py_func, (i64, numba.boolean, ty(cr.Compact(col, col, col)))),
+        "rebuild: fill": (cr._fill.py_func, (i64, i64, ty(p.x), ty(p.x[0]))),
+        "rebuild: arange": (cr._arange.py_func, (i64, i64, ty(col))),
     }
 
 
