@@ -94,9 +94,12 @@ class CUDA:
         self.direct = devices.gpu_mpi()[0] == "device"
 
     def rebuilding(self, p):
-        """The memory check, for the rows the rebuild makes on the device before its lists; what
-        was made for the host's arrays of the last one and not taken is dropped, and the
-        constants it did not use (an old partition's)."""
+        """The old neighbour lists freed (the rows move), and the memory check, for the rows the
+        rebuild makes on the device before its lists; what was made for the host's arrays of the
+        last one and not taken is dropped, and the constants it did not use (an old partition's)."""
+        for key in [k for k in self.dev if k[0] == "L"]:
+            del self.dev[key]
+        self.newer = {key for key in self.newer if key[0] != "L"}
         self.made.clear()
         for key in [k for k in self.dev if k[0] == "const" and k not in self.used]:
             del self.dev[key]
@@ -130,7 +133,6 @@ class CUDA:
         start, nbr = self.cn.build(p.n_own, *(self._copy(("P", f), getattr(p, f)) for f in ("x", "gid", "kind")),
                                    grid, radius, lambda pairs: self._check_memory(_lists_bytes(p, pairs)))
         nl = neighbours.NeighbourList(np.empty(start.shape, start.dtype), np.empty(nbr.shape, nbr.dtype))
-        self.newer = {key for key in self.newer if key[0] != "L"}      # the old lists' marks
         for field, dev in (("start", start), ("nbr", nbr), ("near", self.cs.device_empty(nbr.shape, nbr.dtype)),
                            ("n_near", self.cs.device_zeros(nl.n_near.shape, nl.n_near.dtype))):
             self.dev[("L", field)] = getattr(nl, field), dev
@@ -341,7 +343,7 @@ class DeviceRows:
         p.n_own = n_keep + sum(len(b) for b in incoming)
         n = p.n_own + sum(len(b) for b in ghosts)
         for f in FIELDS:
-            src = old[f]
+            src = old.pop(f)        # freed with its replacement: one field's two copies at a time
             new = self.cs.device_zeros((n, src.shape[1]), src.dtype)
             self.cs.copy_rows(n_keep, new, 0, 0, src, 0, src.shape[1], keep_dev)
             start = n_keep
@@ -365,8 +367,9 @@ class DeviceRows:
         old = {f: self._field(f) for f in FIELDS}
         p.n_own = len(idx)
         for f in FIELDS:
-            new = self.cs.device_empty((p.n_own, old[f].shape[1]), old[f].dtype)
-            self.cs.copy_rows(p.n_own, new, 0, 0, old[f], 0, new.shape[1], idx)
+            src = old.pop(f)
+            new = self.cs.device_empty((p.n_own, src.shape[1]), src.dtype)
+            self.cs.copy_rows(p.n_own, new, 0, 0, src, 0, new.shape[1], idx)
             self._replace(f, new)
 
     def reference(self):
