@@ -305,6 +305,20 @@ def boxes_section(runs):
         out.append(f"| {n} | {s['Ra']:.0e} | {round(1 / s['dx'])} | {s['particles']} | {s['t_end']:.1f} | {s['steady']} | "
                    f"{s['rolls']} | {s['nu_mean']:.4f} | {s['nu_hot']:.4f} | {s['nu_cold']:.4f} | "
                    f"{s['wall_time_s']:.0f} |")
+    out += ["", "None is steady by the end, so the table's end values move with the flow; over the second half "
+            "of each run (mean ± standard deviation of the monitor's samples):", ""]
+    for n, s in rows:
+        out.append(f"- {n}: " + late_nusselt(s))
+    gaps = {n: late_gap(s) for n, s in rows}
+    below = [g for g in gaps.values() if g < 0]
+    said = [f"{-100 * max(below):.0f}–{-100 * min(below):.0f}% below the plates' mean in {len(below)} of the "
+            f"{len(rows)} boxes"] if below else []
+    said += [f"{100 * g:.0f}% above it in {n}" for n, g in gaps.items() if g >= 0]
+    out += ["", "In a statistically steady state the volume's Nu and the plates' would be one number. Here the "
+            "volume's is " + ", and ".join(said) + ". The 3D boxes have 10 and 12 particles a height, where the "
+            "plates' thermal boundary layers (about 1/(2 Nu) of the height) are one or two particles thick: their "
+            "pictures show the flow at a resolution this machine affords (under an hour each), and their Nusselt "
+            "numbers are not measurements of the box's."]
     failed = failed_runs(KEPT, "box")
     if failed:
         out += ["", "Runs that did not complete: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
@@ -313,6 +327,23 @@ def boxes_section(runs):
         if plot_box(n):
             out += [f"![{n}](benard_{n}.png)", ""]
     return out
+
+
+def late_nusselt(s):
+    """The volume's and the plates' Nu over the second half of a run, from its monitor's samples."""
+    cols, h = s["scene_history_columns"], np.array(s["scene_history"])
+    late = h[h[:, 0] >= h[-1, 0] / 2]
+    parts = [f"{label} {late[:, cols.index(k)].mean():.3f} ± {late[:, cols.index(k)].std():.3f}"
+             for k, label in (("nu_mean", "volume"), ("nu_hot", "hot plate"), ("nu_cold", "cold plate"))]
+    return ", ".join(parts) + f" (t {late[0, 0]:.0f}–{late[-1, 0]:.0f}, {len(late)} samples)"
+
+
+def late_gap(s):
+    """The volume's Nu over the plates' mean, less 1, over the second half of a run."""
+    cols, h = s["scene_history_columns"], np.array(s["scene_history"])
+    late = h[h[:, 0] >= h[-1, 0] / 2]
+    plates = (late[:, cols.index("nu_hot")].mean() + late[:, cols.index("nu_cold")].mean()) / 2
+    return late[:, cols.index("nu_mean")].mean() / plates - 1
 
 
 def plot_box(name):
