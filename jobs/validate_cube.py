@@ -62,9 +62,15 @@ def report(runs, argv):
             want = ref[t][0][1]
             cells += [f"{s[k]:.4f}", f"{100 * (s[k] / want - 1):+.2f}%"]
         out.append(f"| {round(1 / s['dx'])} | {s['particles']} | {s['steps']} | {s['t_end']:.1f} | {s['steady']} | "
-                   + " | ".join(cells) + f" | {s['wall_time_s']:.0f} |")
+                   + " | ".join(cells) + f" | {s.get('wall_time_total_s', s['wall_time_s']):.0f} |")
     fine = rows[-1]
     out += [""]
+    for s in rows:
+        if s.get("restarts"):
+            out.append(f"- Resolution {round(1 / s['dx'])} was stopped and continued from its checkpoint "
+                       f"({s['restarts']} restart(s), the last from {Path(s['resumed_from']).name}, "
+                       f"{s['threads']} thread(s) in the last part); its wall time is all parts'. A restart continues a run "
+                       "bitwise (tests/test_restart.py).")
     for k, label, t in MEASURES[:2]:
         err = fine[k] / ref[t][0][1] - 1
         out.append(f"- {label}, at the finest resolution ({round(1 / fine['dx'])}): {100 * err:+.2f}% from "
@@ -81,11 +87,14 @@ def report(runs, argv):
             "assumed second order (an estimate of where the resolutions head, not a result): " + "; ".join(
             f"{label} {est[k]:.4f} ({100 * (est[k] / ref[t][0][1] - 1):+.1f}% from {ref[t][0][0]})"
             for k, label, t in MEASURES) + ".")
-        hours = b["wall_time_s"] * b["threads"] / 3600
-        out.append(f"- Cost: resolution {rb} took {b['wall_time_s']:.0f} s on {b['threads']} thread(s) "
-                   f"({b['steps']} steps); the steps grow as the resolution (dt by the sound speed's CFL) and the "
-                   f"particles as its cube, so 30 would take about {hours * (30 / rb) ** 4:.1f} and 40 about "
-                   f"{hours * (40 / rb) ** 4:.1f} core-hours here: for the GPU path (issue 16).")
+        c = [s for s in rows if not s.get("restarts")][-1]       # the finest run timed in one piece
+        rc, hours = round(1 / c["dx"]), c["wall_time_s"] * c["threads"] / 3600
+        finer = [r for r in (30, 40, 60) if r > rb][:2]
+        out.append(f"- Cost: resolution {rc} took {c['wall_time_s']:.0f} s on {c['threads']} thread(s) "
+                   f"({c['steps']} steps); the steps grow as the resolution (dt by the sound speed's CFL) and the "
+                   "particles as its cube, so " + " and ".join(f"{r} would take about {hours * (r / rc) ** 4:.1f}"
+                                                            for r in finer)
+                   + " core-hours here: for the GPU path (issue 16).")
     plot(rows, ref)
     return "\n".join(out + ["", "![Nu against resolution](cube.png)", ""])
 

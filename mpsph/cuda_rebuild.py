@@ -152,7 +152,8 @@ def join(parts, dtype=np.int64):
     out = device_empty((sum(p.shape[0] for p in parts),), dtype)
     start = 0
     for p in parts:
-        cs.copy_rows(p.shape[0], out.reshape(out.shape[0], 1), start, 0, p.reshape(p.shape[0], 1), 0, 1)
+        if p.shape[0]:      # (no reshape of an empty device array)
+            cs.copy_rows(p.shape[0], out.reshape(out.shape[0], 1), start, 0, p.reshape(p.shape[0], 1), 0, 1)
         start += p.shape[0]
     return out
 
