@@ -11,6 +11,8 @@ what is kept to docs/validation/cube.md (+ cube.png).
 """
 from pathlib import Path
 
+import numpy as np
+
 from campaigns import failed_runs, main, run_case
 from mpsph import reference
 
@@ -87,6 +89,8 @@ def report(runs, argv):
             "assumed second order (an estimate of where the resolutions head, not a result): " + "; ".join(
             f"{label} {est[k]:.4f} ({100 * (est[k] / ref[t][0][1] - 1):+.1f}% from {ref[t][0][0]})"
             for k, label, t in MEASURES) + ".")
+        if len(rows) >= 3:
+            out.append("- " + observed_order(rows[-3:], ref))
         c = [s for s in rows if not s.get("restarts")][-1]       # the finest run timed in one piece
         rc, hours = round(1 / c["dx"]), c["wall_time_s"] * c["threads"] / 3600
         finer = [r for r in (30, 40, 60) if r > rb][:2]
@@ -97,6 +101,34 @@ def report(runs, argv):
                    + " core-hours here: for the GPU path (issue 16).")
     plot(rows, ref)
     return "\n".join(out + ["", "![Nu against resolution](cube.png)", ""])
+
+
+def observed_order(runs, ref):
+    """The order p and limit of f = f_inf + C h^p through the three runs' values of each measure
+    (bisection on p of the ratio of their differences): what the three finest say, with no
+    order assumed, an estimate as the two-run one is."""
+    h = np.array([s["dx"] for s in runs])
+    said = []
+    for k, label, t in MEASURES:
+        f = np.array([s[k] for s in runs])
+        ratio = (f[0] - f[1]) / (f[1] - f[2])
+
+        def gap(p):
+            return (h[0] ** p - h[1] ** p) / (h[1] ** p - h[2] ** p) - ratio
+        lo, hi = 0.1, 6.0
+        if (f[0] - f[1]) * (f[1] - f[2]) <= 0 or gap(lo) * gap(hi) > 0:
+            said.append(f"{label}: no order fits (not monotone, or outside 0.1–6)")
+            continue
+        for _ in range(100):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if gap(lo) * gap(mid) > 0 else (lo, mid)
+        p = (lo + hi) / 2
+        limit = f[2] - (f[1] - f[2]) / (h[1] ** p - h[2] ** p) * h[2] ** p
+        said.append(f"{label}: order {p:.2f}, limit {limit:.4f} ({100 * (limit / ref[t][0][1] - 1):+.1f}% from "
+                    f"{ref[t][0][0]})")
+    res = ", ".join(str(round(1 / x)) for x in h)
+    return (f"Through the three finest ({res}), with the order fitted instead of assumed (an estimate, not a "
+            "result): " + "; ".join(said) + ".")
 
 
 def plot(rows, ref):
