@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "validation" / "cube"
 KEPT = ROOT / "docs" / "validation" / "data" / "cube"
 DOC = ROOT / "docs" / "validation" / "cube.md"
-RESOLUTIONS = (10, 15, 20, 30)
+RESOLUTIONS = (10, 15, 20, 30, 40)
 # the hot wall's mean Nu over the whole wall and on z = 1/2; Nu-bar is the volume average
 MEASURES = (("nu_hot", "Nu, hot wall (whole wall)", "nu_hot"), ("nu_hot_midplane", "Nu, hot wall on z = 1/2", "nu_hot_midplane"),
             ("nu_mean", "Nu-bar (volume average)", "nu_hot"))
