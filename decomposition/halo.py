@@ -73,11 +73,7 @@ class Halo:
 
     def owner_of(self, x):
         """The owning rank of each position of x (host array)."""
-        dest = np.empty(x.shape[0], dtype=np.int64)
-        bad = decide.owners(x, self.grid.origin, self.grid.cell, self.grid.dims, self.owner, dest)
-        if bad >= 0:
-            self.grid.cells(x[bad:bad + 1])       # raises, naming the position
-        return dest
+        return owners_of(x, self.grid, self.owner)
 
     # -- rebuild: wrap, migrate, ghosts ---------------------------------------------------
     def wrap(self, x):
@@ -156,6 +152,16 @@ class Halo:
             start += k
 
 
+def owners_of(x, grid, owner, gid=None):
+    """The owning rank (owner: cell -> rank) of each position of host array x; one outside the
+    grid is the grid's error, naming its particle when the gids are given."""
+    dest = np.empty(x.shape[0], dtype=np.int64)
+    bad = decide.owners(x, grid.origin, grid.cell, grid.dims, owner, dest)
+    if bad >= 0:
+        grid.cells(x[bad:bad + 1], None if gid is None else gid[bad:bad + 1])
+    return dest
+
+
 class HostRows:
     """The halo's copies of rows, and a rebuild's decisions and moves of them, on the particles'
     host arrays (the CUDA backend's twin: mpsph.backends.DeviceRows)."""
@@ -169,13 +175,8 @@ class HostRows:
 
     def owners(self, grid, owner):
         """Each owned particle's rank; a particle outside the grid is an error that names it."""
-        p = self.p
-        x = p.x[: p.n_own]
-        dest = np.empty(x.shape[0], dtype=np.int64)
-        bad = decide.owners(x, grid.origin, grid.cell, grid.dims, owner, dest)
-        if bad >= 0:
-            grid.cells(x[bad:bad + 1], p.gid[bad:bad + 1])
-        return dest
+        n = self.p.n_own
+        return owners_of(self.p.x[:n], grid, owner, self.p.gid[:n])
 
     @staticmethod
     def where(dest, r):

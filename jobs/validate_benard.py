@@ -329,21 +329,24 @@ def boxes_section(runs):
     return out
 
 
-def late_nusselt(s):
-    """The volume's and the plates' Nu over the second half of a run, from its monitor's samples."""
+def late(s):
+    """The monitor's samples over the second half of a run: {column: its values}."""
     cols, h = s["scene_history_columns"], np.array(s["scene_history"])
-    late = h[h[:, 0] >= h[-1, 0] / 2]
-    parts = [f"{label} {late[:, cols.index(k)].mean():.3f} ± {late[:, cols.index(k)].std():.3f}"
+    return dict(zip(cols, h[h[:, 0] >= h[-1, 0] / 2].T))
+
+
+def late_nusselt(s):
+    """The volume's and the plates' Nu over the second half of a run."""
+    q = late(s)
+    parts = [f"{label} {q[k].mean():.3f} ± {q[k].std():.3f}"
              for k, label in (("nu_mean", "volume"), ("nu_hot", "hot plate"), ("nu_cold", "cold plate"))]
-    return ", ".join(parts) + f" (t {late[0, 0]:.0f}–{late[-1, 0]:.0f}, {len(late)} samples)"
+    return ", ".join(parts) + f" (t {q['t'][0]:.0f}–{q['t'][-1]:.0f}, {len(q['t'])} samples)"
 
 
 def late_gap(s):
     """The volume's Nu over the plates' mean, less 1, over the second half of a run."""
-    cols, h = s["scene_history_columns"], np.array(s["scene_history"])
-    late = h[h[:, 0] >= h[-1, 0] / 2]
-    plates = (late[:, cols.index("nu_hot")].mean() + late[:, cols.index("nu_cold")].mean()) / 2
-    return late[:, cols.index("nu_mean")].mean() / plates - 1
+    q = late(s)
+    return q["nu_mean"].mean() / ((q["nu_hot"].mean() + q["nu_cold"].mean()) / 2) - 1
 
 
 def plot_box(name):

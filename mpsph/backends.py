@@ -49,10 +49,9 @@ class CPU:
     def fetch(self, p, names):
         """The host's arrays of particles p's named fields current (a rebalance's measure)."""
 
+    # the solver's zeros and index rows: host arrays, the only ones
     zeros = staticmethod(np.zeros)
-
-    def arange(self, n):
-        return np.arange(n)
+    arange = staticmethod(np.arange)
 
     def neighbours(self, p, grid, radius):
         """The neighbour lists of particles p (mpsph.neighbours.build)."""

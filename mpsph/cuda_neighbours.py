@@ -171,10 +171,10 @@ def grid_sort(dx, dgid, dkind, n, grid):
     def zeros(m):
         return device_zeros((m,), np.int64)
     d = dx.shape[1]
+    order, xs = device_empty((n,), np.int64), device_empty((d, n))
+    # the fluid's order and positions: those of all as placeholders of their types, until it is counted
     S = Sort(dx, dgid, dkind, cc, cs.to_device(lo), cs.to_device(ldims), device_empty((n,), np.int64),
-             zeros(ncell + 1), zeros(ncell), device_empty((n,), np.int64), zeros(ncell + 1), zeros(ncell),
-             None, device_empty((d, n)), None)
-    S = S._replace(order_f=S.order, xs_f=S.xs)      # placeholders of the types, until the fluid is counted
+             zeros(ncell + 1), zeros(ncell), order, zeros(ncell + 1), zeros(ncell), order, xs, xs)
     _count[launch_grid(n)](n, S)
     scan(S.cstart, ncell + 1)
     scan(S.cstart_f, ncell + 1)
