@@ -26,10 +26,23 @@ MEASURES = (("nu_hot", "Nu, hot wall (whole wall)", "nu_hot"), ("nu_hot_midplane
             ("nu_mean", "Nu-bar (volume average)", "nu_hot"))
 
 CAMPAIGN = {f"cube_r{r}": ("cube", "cavity3d", [f"geometry.resolution={r}"]) for r in RESOLUTIONS}
+# continuations (initial.from_checkpoint): a resolution started from another's last checkpoint,
+# checked every 100 steps (a steady window of 1000); r20 from r30 is the check that a continued
+# run comes to the steady state the run from rest does
+CONTINUED = {"cube_r20_from_r30": (20, "cube_r30"), "cube_r40_from_r30": (40, "cube_r30")}
+CAMPAIGN.update({name: ("cube", "cavity3d", [f"geometry.resolution={r}", "run.check_every=100"])
+                 for name, (r, _) in CONTINUED.items()})
 
 
 def one(name, threads=1):
     _, case, sets = CAMPAIGN[name]
+    if name in CONTINUED:
+        from mpsph.io.checkpoint import listing
+        found = listing(RUNS / CONTINUED[name][1])
+        if not found:
+            raise SystemExit(f"{name}: starts from {CONTINUED[name][1]}'s last checkpoint, and "
+                             f"{RUNS / CONTINUED[name][1]} has none: run `--only {CONTINUED[name][1]}` first")
+        sets = sets + [f"initial.from_checkpoint={found[0]}"]
     return run_case(RUNS, KEPT, name, case, sets, threads, log_every=2000)
 
 

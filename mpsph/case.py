@@ -13,6 +13,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -121,6 +122,15 @@ class Initial(_Strict):
     T_perturb: float = Field(0.0, ge=0.0, le=0.5, description="amplitude of a temperature perturbation of the fluid, times sin(pi y/H) (it vanishes at both y faces)")
     T_mode: Union[Literal["random"], list[Annotated[int, Field(ge=0)]]] = Field(
         "random", description='its shape: "random" (uniform in [-1, 1], fixed seed, by global id) or the mode numbers along the horizontal axes (x; x and z in 3D), cos(k x) with k = 2 pi m/L across periodic faces, pi m/L between walls')
+    from_checkpoint: Optional[str] = Field(
+        None, description="start the fluid from another run's checkpoint (the same flow, dimension and box; any resolution, Ra or Pr): "
+                          "its velocity, temperature and pressure fitted onto this lattice (mpsph.continuation)")
+
+    @field_validator("from_checkpoint")
+    @classmethod
+    def _absolute(cls, v):
+        # the resolved case names the file wherever it is run from
+        return None if v is None else os.path.abspath(v)
 
 
 class Numerics(_Strict):
@@ -250,6 +260,13 @@ class CaseModel(_Strict):
         if isinstance(self.initial.T_mode, list) and len(self.initial.T_mode) != d - 1:
             raise ValueError(f"initial.T_mode: one mode number per horizontal axis ({'x' if d == 2 else 'x and z'}), "
                              f"got {self.initial.T_mode}")
+        ini = self.initial
+        if ini.from_checkpoint is not None:
+            if scene.biphase:
+                raise ValueError("initial.from_checkpoint: single-phase flows only (a drop's phases are not fitted)")
+            if ini.T is not None or ini.T_linear or ini.T_perturb > 0:
+                raise ValueError("initial.from_checkpoint: the temperature comes from the checkpoint; "
+                                 "initial.T, T_linear and T_perturb do not apply")
         scene.validate(self)
         return self
 
@@ -379,7 +396,8 @@ class Case:
 
 # sections a restart may change: when and how the run stops, writes and balances
 # what a restart may change: sections, and keys by their dotted names
-RESTART_MUTABLE = ("run", "output", "checkpoint", "parallel", "numerics.backend")
+# initial.from_checkpoint: a restart does not read the initial state (and the path is absolute where it was given)
+RESTART_MUTABLE = ("run", "output", "checkpoint", "parallel", "numerics.backend", "initial.from_checkpoint")
 
 
 def _toml_value(v):

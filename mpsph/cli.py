@@ -132,6 +132,16 @@ def cmd_run(args):
             h = resume.head
             print(f"restart from {h['path']}: step {h['step']}, t = {h['t']:.6g}, written on {h['ranks']} "
                   f"rank(s), now {comm.Get_size()}", file=sys.stderr, flush=True)
+    start = None
+    if resume is None and case.model.initial.from_checkpoint is not None:   # input too
+        from .continuation import read
+        try:
+            start = read(case, comm)
+        except CheckpointError as exc:
+            return _fail(str(exc), EXIT_BAD_INPUT)
+        if _root():
+            print(f"start from {start.path}: step {start.step}, t = {start.t:.6g}, dx = {start.dx:.4g}, "
+                  f"fitted onto dx = {case.dx:.4g}", file=sys.stderr, flush=True)
     problem = None
     if comm.Get_rank() == 0:
         try:
@@ -144,7 +154,7 @@ def cmd_run(args):
     again = _resume_command(args.argv, out)
     try:
         s = run(case, out, progress=not args.quiet, resume=resume, max_walltime=limit, started=STARTED,
-                resume_command=again)
+                resume_command=again, start=start)
     except Unstable as exc:
         return _fail(f"run unstable: {exc}", EXIT_UNSTABLE)
     except BackendError as exc:        # every rank meets it (backends.CUDA._check_memory)

@@ -133,7 +133,7 @@ def wall_nusselt(sim, face):
     targets = np.stack([g.ravel() for g in grids], axis=1)
     # periodic tangential axes wrap; the others get a box too large to wrap within a support
     box = np.array([c.size[b] if c.periodic[b] else 4.0 * c.size[b] for b in tang])
-    k, j = _pairs(targets, np.mod(x[:, tang], box), box, radius)
+    k, j = pairs(targets, np.mod(x[:, tang], box), box, radius)
     dy = (x[j][:, tang] - targets[k])
     for q, b in enumerate(tang):
         if c.periodic[b]:
@@ -162,9 +162,9 @@ def wall_nusselt(sim, face):
     return nu, float(np.mean(nu)), np.stack([coord, rows], axis=1)
 
 
-def _pairs(targets, points, box, radius):
-    """(target, point) index pairs closer than radius along the tangential axes, in a fixed order
-    (by target, then point), whatever the tree's."""
+def pairs(targets, points, box, radius):
+    """(target, point) index pairs closer than radius (periodic within `box`), in a fixed order
+    (by target, then point), whatever the tree's; coincident points are pairs too."""
     m = cKDTree(targets, boxsize=box).sparse_distance_matrix(cKDTree(points, boxsize=box), radius,
                                                              output_type="coo_matrix")
     order = np.lexsort((m.col, m.row))

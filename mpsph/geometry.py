@@ -49,10 +49,11 @@ def work_histogram(case, grid, wall_weight, wrap):
     return w
 
 
-def build(case, keep=None) -> Particles:
+def build(case, keep=None, start=None) -> Particles:
     """The particles of the case for which keep(x) is true (all when keep is None), built slab
     by slab, so a rank never holds more of the lattice than one slab beyond its own particles.
-    Global ids: fluid in lattice order, then walls in lattice order, whatever is kept."""
+    Global ids: fluid in lattice order, then walls in lattice order, whatever is kept.  The
+    fluid starts as its scene says, or from `start` (a continuation.Source) where given."""
     d, dx = case.dim, case.dx
     per_slab = counts(case)
     n_fluid = int(per_slab[:, 0].sum())
@@ -83,7 +84,7 @@ def build(case, keep=None) -> Particles:
     order = np.lexsort((p.gid, p.kind != FLUID))
     p.keep_owned(order)
     n_f = int(np.count_nonzero(p.kind == FLUID))
-    _initial_flow(case, p, n_f)
+    _initial_flow(case, p, n_f, start)
     return p
 
 
@@ -237,10 +238,13 @@ def phase_counts(case, max_points=2e7):
     return (fluid - inside, inside), True
 
 
-def _initial_flow(case, p, n_f):
-    """Initial velocity and pressure of the fluid, from its scene; the density follows from the
-    pressure through the EOS."""
-    pf = case.scene.initial(case, p, n_f)
+def _initial_flow(case, p, n_f, start):
+    """Initial velocity and pressure of the fluid (and its temperature, from a start), from its
+    scene or the start; the density follows from the pressure through the EOS."""
+    if start is None:
+        pf = case.scene.initial(case, p, n_f)
+    else:
+        p.v[:n_f], p.T[:n_f], pf = start.onto(case, p.x[:n_f])
     p.p[:n_f] = pf
     if case.do_flow:   # eq. (4) inverted, with its clamp, for each particle's phase
         rho0 = np.asarray(case.rho0_ph)[p.phase[:n_f]]

@@ -65,18 +65,19 @@ def find_checkpoint(case, spec, out_dir, comm, warn=print):
 
 
 def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=None, started=None,
-        resume_command=None):
+        resume_command=None, start=None):
     """Run a case to its stop criterion, or until asked to stop early (signals, a STOP file,
     `max_walltime` seconds since `started`), with field output and checkpoints in out_dir (none
     without it); write summary.json and return it.  A run that goes unstable writes its summary
     too ("completed": false, "unstable": the diagnosis) and raises stability.Unstable.
     `resume`: a Resume to continue from.
-    `resume_command`: the command line that continues the run, printed when it stops early."""
+    `resume_command`: the command line that continues the run, printed when it stops early.
+    `start`: a fresh run's fluid state (Simulation's)."""
     rc = case.model.run
     comm = sim.comm if sim is not None else mpi.world()
     prior = resume.head if resume is not None else {}
     if sim is None:
-        sim = Simulation.resume(case, resume.rows, prior, comm) if resume else Simulation(case, comm=comm)
+        sim = Simulation.resume(case, resume.rows, prior, comm) if resume else Simulation(case, comm=comm, start=start)
     root = sim.rank == 0
     made_by = provenance.stamp(comm)
     if out_dir and root:
@@ -157,6 +158,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "unstable": {"message": str(unstable), **unstable.diagnosis} if unstable else None,
         "restarts": prior.get("restarts", -1) + 1 if resume else 0,
         "resumed_from": prior.get("path"),
+        "started_from": case.model.initial.from_checkpoint,
         "checkpoint": ckpts.path if ckpts else prior.get("path"),
         "wall_time_s": wall,
         "wall_time_total_s": prior.get("wall_time_s", 0.0) + wall,

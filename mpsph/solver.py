@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from . import backends, geometry, integrator, neighbours, scheme, stability, stages, timers, timestep, updates
+from . import backends, continuation, geometry, integrator, neighbours, scheme, stability, stages, timers, timestep, updates
 from .kernels import sigma
 from mpsph.decomposition import comm as mpi
 from mpsph.decomposition.balance import WALL_WEIGHT, Balance
@@ -44,11 +44,13 @@ class Simulation:
         d = case.dim
         return neighbours.Grid(g.origin[:d], g.dims[:d] * g.cell, g.cell / PARTITION_REFINE)
 
-    def __init__(self, case, particles=None, reorder=True, comm=None, boxes=None, scattered=False):
+    def __init__(self, case, particles=None, reorder=True, comm=None, boxes=None, scattered=False, start=None):
         """`particles`: the whole set on every rank (default: built from the case's lattice), or,
         with `scattered`, any share of it per rank (rows read from a checkpoint), which goes to
         its owners.  `boxes`: an initial partition (cells, as decomposition.partition.rcb returns);
-        default: recursive bisection of the initial work (cells of partition_grid_of)."""
+        default: recursive bisection of the initial work (cells of partition_grid_of).  `start`:
+        the built lattice's fluid state (a continuation.Source; default: the case's
+        initial.from_checkpoint read here, if it names one)."""
         self.case = case
         self.comm = comm if comm is not None else mpi.world()
         self.rank = self.comm.Get_rank()
@@ -83,7 +85,9 @@ class Simulation:
             boxes = rcb(geometry.work_histogram(case, self.pgrid, WALL_WEIGHT, self.halo.wrap), self.nranks)
         self.halo.set_partition(boxes)
         if particles is None:  # each rank builds only its own part of the lattice
-            self.p = geometry.build(case, keep=self._mine)
+            if start is None and case.model.initial.from_checkpoint is not None:
+                start = continuation.read(case, self.comm)
+            self.p = geometry.build(case, keep=self._mine, start=start)
         elif not scattered:
             particles.keep_owned(np.flatnonzero(self._mine(particles.x[: particles.n_own])))
         # the model's constants bound by name, the stages, and the halo updates between them from
