@@ -67,19 +67,43 @@ def report(runs, argv):
         out += ["Runs that did not complete: " + "; ".join(f"`{n}` ({why})" for n, why in failed.items()) + ".", ""]
     if not runs:
         return "\n".join(out + ["Not run yet: `jobs/validate_cube.py`.", ""])
-    out += ["| resolution | particles | steps | t | steady | " + " | ".join(f"{label} | against {ref[t][0][0]}"
-                                                                        for _, label, t in MEASURES) + " | wall s |",
-            "|---|---|---|---|---|" + "---|---|" * len(MEASURES) + "---|"]
-    rows = sorted(runs.values(), key=lambda s: s["dx"], reverse=True)
-    for s in rows:
+    out += ["| resolution | started | particles | steps | t | steady | "
+            + " | ".join(f"{label} | against {ref[t][0][0]}" for _, label, t in MEASURES) + " | wall s |",
+            "|---|---|---|---|---|---|" + "---|---|" * len(MEASURES) + "---|"]
+    every = sorted(runs.items(), key=lambda kv: (-kv[1]["dx"], kv[0] in CONTINUED))
+    for name, s in every:
         cells = []
         for k, _, t in MEASURES:
             want = ref[t][0][1]
             cells += [f"{s[k]:.4f}", f"{100 * (s[k] / want - 1):+.2f}%"]
-        out.append(f"| {round(1 / s['dx'])} | {s['particles']} | {s['steps']} | {s['t_end']:.1f} | {s['steady']} | "
+        began = f"from {CONTINUED[name][1]}" if name in CONTINUED else "at rest"
+        out.append(f"| {round(1 / s['dx'])} | {began} | {s['particles']} | {s['steps']} | {s['t_end']:.1f} | {s['steady']} | "
                    + " | ".join(cells) + f" | {s.get('wall_time_total_s', s['wall_time_s']):.0f} |")
+    # one run per resolution, from rest where there is one: the series the estimates below read
+    series = {}
+    for name, s in every:
+        series.setdefault(round(1 / s["dx"]), s)
+    rows = list(series.values())
     fine = rows[-1]
     out += [""]
+    for name, (r, src) in CONTINUED.items():
+        if name not in runs:
+            continue
+        s = runs[name]
+        out.append(f"- `{name}` started from `{src}`'s last checkpoint (initial.from_checkpoint: the velocity, "
+                   "temperature and pressure fitted onto its lattice; t counts from 0 again), checked every 100 steps.")
+        alone = next((x for n, x in runs.items() if n not in CONTINUED and round(1 / x["dx"]) == r), None)
+        if alone is not None:
+            gap = max(abs(s[k] / alone[k] - 1) for k, _, _ in MEASURES)
+            spread = max(_spread(x) for x in (s, alone))
+            out.append(f"  At resolution {r} the run from rest ({alone['steps']} steps) and the continued run "
+                       f"({s['steps']} steps) end at " + "; ".join(
+                           f"{label} {alone[k]:.4f} and {s[k]:.4f} ({100 * (s[k] / alone[k] - 1):+.2f}%)"
+                           for k, label, _ in MEASURES) + f". These are the final states' values, not time means: "
+                       f"over each run's last 10 checks Nu-bar moves within ±{100 * spread:.2f}% of its mean, and the "
+                       f"two runs differ by at most {100 * gap:.2f}%"
+                       + (" (under twice that): the continuation comes to the run from rest's steady state."
+                          if gap < 2 * spread else ", more than twice that."))
     for s in rows:
         if s.get("restarts"):
             out.append(f"- Resolution {round(1 / s['dx'])} was stopped and continued from its checkpoint "
@@ -104,7 +128,8 @@ def report(runs, argv):
             for k, label, t in MEASURES) + ".")
         if len(rows) >= 3:
             out.append("- " + observed_order(rows[-3:], ref))
-        c = [s for s in rows if not s.get("restarts")][-1]       # the finest run timed in one piece
+        # the finest run from rest timed in one piece
+        c = [x for n, x in every if not x.get("restarts") and n not in CONTINUED][-1]
         rc, hours = round(1 / c["dx"]), c["wall_time_s"] * c["threads"] / 3600
         finer = [r for r in (30, 40, 60) if r > rb][:2]
         out.append(f"- Cost: resolution {rc} took {c['wall_time_s']:.0f} s on {c['threads']} thread(s) "
@@ -114,6 +139,12 @@ def report(runs, argv):
                    + " core-hours here: for the GPU path (issue 16).")
     plot(rows, ref)
     return "\n".join(out + ["", "![Nu against resolution](cube.png)", ""])
+
+
+def _spread(s, checks=10):
+    """Half the range of the monitored Nu-bar over a run's last `checks` checks, relative to its mean."""
+    last = np.array([h[2] for h in s["monitor_history"][-checks:]])
+    return 0.5 * (last.max() - last.min()) / last.mean()
 
 
 def observed_order(runs, ref):
@@ -153,6 +184,11 @@ def plot(rows, ref):
     for (k, label, t), mark in zip(MEASURES[:2], "os"):
         line, = ax.plot(res, [s[k] for s in rows], mark + "-", mfc="none", label=f"mpsph: {label}")
         ax.axhline(ref[t][0][1], color=line.get_color(), ls="--", lw=0.8, label=f"{ref[t][0][0]}: {ref[t][0][1]}")
+    later = [(r, s) for r, s in zip(res, rows) if s.get("started_from")]
+    if later:
+        for k, _, _ in MEASURES[:2]:
+            ax.plot([r for r, _ in later], [s[k] for _, s in later], "k+", ms=10)
+        ax.plot([], [], "k+", ms=10, label="started from a coarser run's state")
     ax.set_xlabel("resolution (particles per side)")
     ax.set_ylabel("Nu")
     ax.set_xticks(res)

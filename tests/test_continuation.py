@@ -1,0 +1,97 @@
+"""initial.from_checkpoint (mpsph.continuation): the fit onto a new lattice is exact for linear
+fields, walls and periodic seams included; a continued run is bitwise the same on 1 and 2 ranks;
+a checkpoint of another flow, dimension or box is refused before anything is written."""
+import numpy as np
+import pytest
+
+from conftest import final_state, first_difference, mpsph, run_cli
+from mpsph.continuation import RADIUS, fit
+
+
+def lattice(n, size, shake, seed):
+    """A cell-centred lattice of n[a] points along each axis of the box, shaken by `shake` dx."""
+    dx = size[0] / n[0]
+    idx = np.stack(np.meshgrid(*[np.arange(k) for k in n], indexing="ij"), axis=-1).reshape(-1, len(n))
+    x = (idx + 0.5) * dx
+    return x + shake * dx * (np.random.default_rng(seed).random(x.shape) - 0.5), dx
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_linear_fields_are_fitted_exactly(dim):
+    # a coarse shaken lattice fitted onto a finer one: a linear field comes back to rounding at
+    # every point, the ones beyond the coarse lattice's outermost layer (by the walls) included;
+    # x is periodic, so the fields there vary only along the other axes and pairs across the seam
+    # must be taken at their periodic separation
+    size = [1.0] * dim
+    src, dxs = lattice([10] * dim, size, 0.4, 1)
+    dst, _ = lattice([14] * dim, size, 0.4, 2)
+    slope = np.array([0.0, 1.5, -0.7][:dim])
+    values = np.column_stack([src @ slope + 0.3, 2.0 - src @ (2 * slope)])
+    periodic = (True,) + (False,) * (dim - 1)
+    got = fit(dst, src, values, size, periodic, RADIUS * dxs)
+    want = np.column_stack([dst @ slope + 0.3, 2.0 - dst @ (2 * slope)])
+    assert np.max(np.abs(got - want)) < 1e-12
+    # a field that is not linear is fitted to second order in the spacing, not exactly
+    curved = fit(dst, src, np.sin(3.0 * src[:, 1:2]), size, periodic, RADIUS * dxs)[:, 0]
+    err = np.max(np.abs(curved - np.sin(3.0 * dst[:, 1])))
+    assert 1e-5 < err < 0.05
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory):
+    """A cavity2d checkpoint at resolution 10 after 150 steps: a flow that has started."""
+    out = tmp_path_factory.mktemp("cont") / "source"
+    r = mpsph(0, ["run", "cases/cavity2d.toml", "--quiet", "--out", str(out), "--set", "geometry.resolution=10",
+                  "--set", "run.max_steps=150"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    return sorted((out / "checkpoints").glob("ckpt_*.h5"))[-1]
+
+
+def test_continued_run_is_bitwise_the_same_on_two_ranks(source, tmp_path):
+    states = []
+    for n in (1, 2):
+        out = tmp_path / f"r{n}"
+        r = mpsph(n, ["run", "cases/cavity2d.toml", "--quiet", "--out", str(out), "--set", "geometry.resolution=14",
+                      "--set", f"initial.from_checkpoint={source}", "--set", "run.max_steps=40"])
+        assert r.returncode == 0, r.stderr[-2000:]
+        assert "start from" in r.stderr
+        states.append(final_state(out)[0])
+    assert first_difference(*states) is None
+    # the flow went on from the checkpoint's (40 steps from rest reach a tenth of its speed)
+    speed = [np.linalg.norm(s["v"][s["kind"] == 0], axis=1).max() for s in (final_state(source.parents[1])[0], states[0])]
+    assert abs(speed[1] / speed[0] - 1) < 0.2, speed
+
+
+@pytest.mark.parametrize("case, sets, said", [
+    ("cavity3d", [], "written for dimension 2, this case has 3"),
+    ("cavity2d", ["geometry.size=[1.0, 2.0]"], "written for box (geometry.size) [1.0, 1.0]"),
+    ("tgv2d", [], "written for flow natural-convection, this case has taylor-green"),
+])
+def test_another_dimension_or_box_is_refused_before_anything_is_written(source, tmp_path, case, sets, said):
+    out = tmp_path / "out"
+    args = ["run", f"cases/{case}.toml", "--out", str(out), "--set", f"initial.from_checkpoint={source}"]
+    for s in sets:
+        args += ["--set", s]
+    r = run_cli(args)
+    assert r.returncode == 2
+    assert said in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("sets, said", [
+    (["initial.from_checkpoint=no/such/ckpt.h5"], "no such file"),
+    (["initial.from_checkpoint=x.h5", "initial.T_perturb=0.1"], "the temperature comes from the checkpoint"),
+])
+def test_bad_start_is_one_line(tmp_path, sets, said):
+    out = tmp_path / "out"
+    args = ["run", "cases/cavity2d.toml", "--out", str(out)]
+    for s in sets:
+        args += ["--set", s]
+    r = run_cli(args)
+    assert r.returncode == 2 and said in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not out.exists()
+
+
+def test_drops_are_not_continued(tmp_path):
+    r = run_cli(["run", "cases/droplet2d.toml", "--out", str(tmp_path / "out"), "--set", "initial.from_checkpoint=x.h5"])
+    assert r.returncode == 2 and "single-phase flows only" in r.stderr, r.stderr
