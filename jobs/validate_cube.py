@@ -91,7 +91,9 @@ def report(runs, argv):
             continue
         s = runs[name]
         out.append(f"- `{name}` started from `{src}`'s last checkpoint (initial.from_checkpoint: the velocity, "
-                   "temperature and pressure fitted onto its lattice; t counts from 0 again), checked every 100 steps.")
+                   "temperature and pressure fitted onto its lattice; t counts from 0 again), checked every 100 steps: "
+                   f"{s['steps']} steps, {s['wall_time_s']:.0f} s on {s['threads']} thread(s) "
+                   f"({s['wall_time_s'] * s['threads'] / 3600:.1f} core-hours).")
         alone = next((x for n, x in runs.items() if n not in CONTINUED and round(1 / x["dx"]) == r), None)
         if alone is not None:
             gap = max(abs(s[k] / alone[k] - 1) for k, _, _ in MEASURES)
@@ -104,6 +106,9 @@ def report(runs, argv):
                        f"two runs differ by at most {100 * gap:.2f}%"
                        + (" (under twice that): the continuation comes to the run from rest's steady state."
                           if gap < 2 * spread else ", more than twice that."))
+    for name, s in every:
+        if s.get("scene_history"):
+            out.append("- " + window_means(name, s, ref))
     for s in rows:
         if s.get("restarts"):
             out.append(f"- Resolution {round(1 / s['dx'])} was stopped and continued from its checkpoint "
@@ -127,7 +132,18 @@ def report(runs, argv):
             f"{label} {est[k]:.4f} ({100 * (est[k] / ref[t][0][1] - 1):+.1f}% from {ref[t][0][0]})"
             for k, label, t in MEASURES) + ".")
         if len(rows) >= 3:
-            out.append("- " + observed_order(rows[-3:], ref))
+            said, limits = observed_order(rows[-3:], ref)
+            out.append("- " + said)
+            off = {label: lim for (k, label, t), lim in zip(MEASURES, limits) if lim is not None
+                   and abs(lim / ref[t][0][1] - 1) > 0.02}
+            if off:
+                out.append("- So the finest runs are not yet where the error falls as a power of dx with the "
+                           "reference as its limit: " + " and ".join(off) + " head, by these fits, more than 2% "
+                           "past the reference."
+                           + (" Between the two finest the values pass through it; a finer resolution would say "
+                              "whether they settle there or go on past it."
+                              if all((a[k] - ref[t][0][1]) * (b[k] - ref[t][0][1]) < 0
+                                     for k, label, t in MEASURES if label in off) else ""))
         # the finest run from rest timed in one piece
         c = [x for n, x in every if not x.get("restarts") and n not in CONTINUED][-1]
         rc, hours = round(1 / c["dx"]), c["wall_time_s"] * c["threads"] / 3600
@@ -141,6 +157,21 @@ def report(runs, argv):
     return "\n".join(out + ["", "![Nu against resolution](cube.png)", ""])
 
 
+def window_means(name, s, ref, checks=10):
+    """The Nusselt numbers' means (and half ranges) over a run's last `checks` checks, for a run
+    that kept them (the cavity's scene_history): the final values above are one state's."""
+    cols = s["scene_history_columns"]
+    last = np.array(s["scene_history"][-checks:])
+    said = []
+    for k, label, t in MEASURES:
+        col = last[:, cols.index({"nu_hot_midplane": "nu_hot_mid"}.get(k, k))]
+        m = col.mean()
+        said.append(f"{label} {m:.4f} ± {0.5 * (col.max() - col.min()):.4f} ({100 * (m / ref[t][0][1] - 1):+.2f}% "
+                    f"from {ref[t][0][0]})")
+    return (f"`{name}` over its last {len(last)} checks (t {last[0, 0]:.1f} to {last[-1, 0]:.1f}), mean ± half "
+            "range: " + "; ".join(said) + ".")
+
+
 def _spread(s, checks=10):
     """Half the range of the monitored Nu-bar over a run's last `checks` checks, relative to its mean."""
     last = np.array([h[2] for h in s["monitor_history"][-checks:]])
@@ -152,7 +183,7 @@ def observed_order(runs, ref):
     (bisection on p of the ratio of their differences): what the three finest say, with no
     order assumed, an estimate as the two-run one is."""
     h = np.array([s["dx"] for s in runs])
-    said = []
+    said, limits = [], []
     for k, label, t in MEASURES:
         f = np.array([s[k] for s in runs])
         ratio = (f[0] - f[1]) / (f[1] - f[2])
@@ -162,17 +193,19 @@ def observed_order(runs, ref):
         lo, hi = 0.1, 6.0
         if (f[0] - f[1]) * (f[1] - f[2]) <= 0 or gap(lo) * gap(hi) > 0:
             said.append(f"{label}: no order fits (not monotone, or outside 0.1–6)")
+            limits.append(None)
             continue
         for _ in range(100):
             mid = (lo + hi) / 2
             lo, hi = (mid, hi) if gap(lo) * gap(mid) > 0 else (lo, mid)
         p = (lo + hi) / 2
         limit = f[2] - (f[1] - f[2]) / (h[1] ** p - h[2] ** p) * h[2] ** p
+        limits.append(limit)
         said.append(f"{label}: order {p:.2f}, limit {limit:.4f} ({100 * (limit / ref[t][0][1] - 1):+.1f}% from "
                     f"{ref[t][0][0]})")
     res = ", ".join(str(round(1 / x)) for x in h)
     return (f"Through the three finest ({res}), with the order fitted instead of assumed (an estimate, not a "
-            "result): " + "; ".join(said) + ".")
+            "result): " + "; ".join(said) + "."), limits
 
 
 def plot(rows, ref):
