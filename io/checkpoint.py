@@ -199,6 +199,19 @@ def read(path, comm):
     return rows, head
 
 
+def peek(path):
+    """The header of a checkpoint (as read() gives it) without its particles, read by one process
+    without MPI (`mpsph check`); CheckpointError when it is not a readable checkpoint."""
+    import h5py
+    try:
+        with h5py.File(path, "r") as f:
+            return _header(path, f)
+    except CheckpointError:
+        raise
+    except (KeyError, OSError, ValueError) as exc:
+        raise CheckpointError(f"checkpoint {path}: not a readable mpsph checkpoint ({exc})") from None
+
+
 def _header(path, f):
     a = f.attrs
     if a.get("format") != FORMAT:

@@ -221,7 +221,17 @@ def cmd_check(args):
         return _refuse(exc)
     if args.ranks < 1:
         return _refuse(f"--ranks: must be >= 1, got {args.ranks}")
-    print("\n".join(report(case, args.ranks)))
+    lines = report(case, args.ranks)
+    if case.model.initial.from_checkpoint is not None:   # input too
+        from mpsph.io.checkpoint import CheckpointError
+        from .continuation import probe
+        try:
+            h = probe(case)
+        except CheckpointError as exc:
+            return _refuse(exc)
+        lines.append(f"start: the fluid fitted from {h['path']} (step {h['step']}, t = {h['t']:.6g}, "
+                     f"resolution {h['case_json']['geometry']['resolution']})")
+    print("\n".join(lines))
     return 0
 
 

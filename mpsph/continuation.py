@@ -38,25 +38,40 @@ class Source:
         return out[:, :d], out[:, d], out[:, d + 1]
 
 
+def probe(case):
+    """The header of case's initial.from_checkpoint, read without its particles by one process
+    (`mpsph check`); CheckpointError as read() raises it."""
+    return _fits(case, checkpoint.peek(_existing(case)))
+
+
 def read(case, comm):
     """The Source of case's initial.from_checkpoint; CheckpointError (one line, on every rank)
     when the file is not a checkpoint of the same flow, dimension and box."""
+    rows, head = checkpoint.read(_existing(case), comm)
+    _fits(case, head)
+    f = rows.kind == FLUID
+    _, x, v, T, p = mpi.allgather_rows(comm, rows.gid[f], rows.x[f], rows.v[f], rows.T[f], rows.p[f])
+    return Source(path=head["path"], step=int(head["step"]), t=float(head["t"]),
+                  dx=1.0 / float(head["case_json"]["geometry"]["resolution"]), x=x, values=np.column_stack([v, T, p]))
+
+
+def _existing(case):
     path = case.model.initial.from_checkpoint
-    where = f"initial.from_checkpoint: {path}"
     if not os.path.isfile(path):
-        raise checkpoint.CheckpointError(f"{where}: no such file")
-    rows, head = checkpoint.read(path, comm)
+        raise checkpoint.CheckpointError(f"initial.from_checkpoint: {path}: no such file")
+    return path
+
+
+def _fits(case, head):
+    """head, when its checkpoint was written for case's flow, dimension and box."""
     then = head["case_json"]
     for what, old, new in (("dimension", then["case"]["dim"], case.dim),
                            ("box (geometry.size)", [float(s) for s in then["geometry"]["size"]], list(case.size)),
                            ("flow", then["physics"]["flow"], case.model.physics.flow)):
         if old != new:
-            raise checkpoint.CheckpointError(f"{where}: written for {what} {old}, this case has {new}; "
-                                             "a continuation keeps the flow, dimension and box")
-    f = rows.kind == FLUID
-    _, x, v, T, p = mpi.allgather_rows(comm, rows.gid[f], rows.x[f], rows.v[f], rows.T[f], rows.p[f])
-    return Source(path=path, step=int(head["step"]), t=float(head["t"]),
-                  dx=1.0 / float(then["geometry"]["resolution"]), x=x, values=np.column_stack([v, T, p]))
+            raise checkpoint.CheckpointError(f"initial.from_checkpoint: {head['path']}: written for {what} {old}, "
+                                             f"this case has {new}; a continuation keeps the flow, dimension and box")
+    return head
 
 
 def fit(targets, points, values, size, periodic, radius):

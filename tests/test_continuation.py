@@ -76,6 +76,16 @@ def test_another_dimension_or_box_is_refused_before_anything_is_written(source, 
     assert r.returncode == 2
     assert said in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert not out.exists()
+    # `mpsph check` reads the checkpoint's header alone, and refuses it alike
+    r = run_cli(["check", args[1], *args[4:]])
+    assert r.returncode == 2 and said in r.stderr and not r.stdout, r.stderr
+
+
+def test_check_names_the_start(source):
+    r = run_cli(["check", "cases/cavity2d.toml", "--set", "geometry.resolution=14", "--set",
+                 f"initial.from_checkpoint={source}"])
+    assert r.returncode == 0, r.stderr
+    assert f"start: the fluid fitted from {source} (step 150," in r.stdout and "resolution 10)" in r.stdout
 
 
 @pytest.mark.parametrize("sets, said", [
