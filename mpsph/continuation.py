@@ -80,16 +80,10 @@ def fit(targets, points, values, size, periodic, radius):
     periodic along the periodic axes of a box of `size`; c0 is the value.  In the same box as
     the points' (read() sees to it) every target has dozens of them within the radius."""
     d = targets.shape[1]
-    size = np.asarray(size, dtype=np.float64)[:d]
-    per = np.asarray(periodic[:d], dtype=bool)
-    # periodic axes wrap; the others get a box too large to wrap within a radius
-    box = np.where(per, size, 4.0 * size)
     out = np.empty((len(targets), values.shape[1]))
     for lo in range(0, len(targets), CHUNK):
         t = targets[lo:lo + CHUNK]
-        k, j = pairs(np.mod(t, box), np.mod(points, box), box, radius)
-        s = points[j] - t[k]
-        s[:, per] -= size[per] * np.round(s[:, per] / size[per])
+        k, j, s = pairs(t, points, size[:d], periodic[:d], radius)
         s /= radius
         w = (1.0 - np.einsum("ij,ij->i", s, s)) ** 2
         A = np.column_stack([np.ones(len(k)), s])

@@ -131,13 +131,7 @@ def wall_nusselt(sim, face):
     ns = [int(round(c.size[b] / dx)) for b in tang]
     grids = np.meshgrid(*[(np.arange(n) + 0.5) * dx for n in ns], indexing="ij")
     targets = np.stack([g.ravel() for g in grids], axis=1)
-    # periodic tangential axes wrap; the others get a box too large to wrap within a support
-    box = np.array([c.size[b] if c.periodic[b] else 4.0 * c.size[b] for b in tang])
-    k, j = pairs(targets, np.mod(x[:, tang], box), box, radius)
-    dy = (x[j][:, tang] - targets[k])
-    for q, b in enumerate(tang):
-        if c.periodic[b]:
-            dy[:, q] -= c.size[b] * np.round(dy[:, q] / c.size[b])
+    k, j, dy = pairs(targets, x[:, tang], [c.size[b] for b in tang], [c.periodic[b] for b in tang], radius)
     dy /= dx
     sj = s[j]
     r = np.sqrt(sj**2 + np.sum(dy**2, axis=1)) * dx
@@ -162,13 +156,22 @@ def wall_nusselt(sim, face):
     return nu, float(np.mean(nu)), np.stack([coord, rows], axis=1)
 
 
-def pairs(targets, points, box, radius):
-    """(target, point) index pairs closer than radius (periodic within `box`), in a fixed order
-    (by target, then point), whatever the tree's; coincident points are pairs too."""
-    m = cKDTree(targets, boxsize=box).sparse_distance_matrix(cKDTree(points, boxsize=box), radius,
-                                                             output_type="coo_matrix")
+def pairs(targets, points, size, periodic, radius):
+    """(target, point) index pairs (k, j) closer than radius in a box of `size`, periodic along
+    the `periodic` axes, in a fixed order (by target, then point), whatever the tree's (coincident
+    points are pairs too), with their separations points[j] - targets[k] (the nearest image
+    along the periodic axes)."""
+    size = np.asarray(size, dtype=np.float64)
+    per = np.asarray(periodic, dtype=bool)
+    # periodic axes wrap; the others get a box too large to wrap within a radius
+    box = np.where(per, size, 4.0 * size)
+    m = cKDTree(np.mod(targets, box), boxsize=box).sparse_distance_matrix(cKDTree(np.mod(points, box), boxsize=box),
+                                                                          radius, output_type="coo_matrix")
     order = np.lexsort((m.col, m.row))
-    return m.row[order].astype(np.int64), m.col[order].astype(np.int64)
+    k, j = m.row[order].astype(np.int64), m.col[order].astype(np.int64)
+    s = points[j] - targets[k]
+    s[:, per] -= size[per] * np.round(s[:, per] / size[per])
+    return k, j, s
 
 
 def line_profile(sim, axis_along, comp, n=201):
