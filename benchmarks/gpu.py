@@ -105,7 +105,9 @@ def report(rows, a, gpu_line):
              "sharing it. Pair interactions: the owned fluid's pairs within the kernel's support, times the "
              "evaluations per step, over the time per step. Each row is one fresh process, timed over "
              f"{a.steps} steps after two. Targets on one H100-class GPU: 50 times `cpu1`, 2e9 pair interactions/s "
-             "in 3D.", "",
+             "in 3D. The device check (jobs/device_check.sh: compile times, the parts of a step, the host's "
+             "share, registers, CPU against GPU and 2 ranks against 1, with and without numerics.gpu_fma) "
+             "has not run on a GPU yet: not measured.", "",
              "| scene | particles | backend | s per step | particle-steps/s | pair interactions/s | against cpu1 |",
              "|---|---|---|---|---|---|---|"]
     for (scene, n), by in rows.items():
@@ -130,7 +132,7 @@ def report(rows, a, gpu_line):
               "back the fields and the outputs the device wrote since the last one, and the neighbour lists after a "
               "rebuild (the closest-pair and Nusselt measures read them), never the number density's within-support "
               "lists, which only the stages read (mpsph/backends.py, DEVICE_ONLY). Without a GPU, "
-              "tests/test_cuda_stages.py compiles every kernel to PTX for sm_80 and sm_90, and "
+              "tests/test_ptx.py compiles every kernel to PTX for sm_80 and sm_90, and "
               "tests/test_backends.py runs every scene on both backends under numba-cuda's simulator: bitwise equal "
               "at every step, on 2 ranks as on 1, and across a restart from one backend to the other."]
     return "\n".join(lines) + "\n"

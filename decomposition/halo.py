@@ -111,8 +111,10 @@ class Halo:
         received rows become the ghost block, in partner order (this rank's own periodic images
         copied by `rows`, not packed).  The plan's rows and shifts are `rows`' arrays (a GPU's)."""
         self.send_idx, self.send_shift = {}, {}
+        found = iter(rows.inside([(self.shifts[k], *self.reach[r]) for r in self.partners
+                                  for rr, k in self.links if rr == r]))     # every link's rows at once
         for r in self.partners:
-            parts = [(rows.inside(self.shifts[k], *self.reach[r]), self.shifts[k]) for rr, k in self.links if rr == r]
+            parts = [(next(found), self.shifts[k]) for rr, k in self.links if rr == r]
             self.send_idx[r] = rows.join([idx for idx, _ in parts])
             self.send_shift[r] = rows.repeat([(len(idx), s) for idx, s in parts], len(self.size))
         send = {r: rows.send(self.send_idx[r], p.ghost_fields, self.send_shift[r]) for r in self.partners
@@ -183,9 +185,9 @@ class HostRows:
         """The rows whose destination is rank r, in order."""
         return np.flatnonzero(dest == r)
 
-    def inside(self, shift, lo, hi):
-        """The owned rows that, moved by shift, lie in [lo, hi), in order."""
-        return decide.inside(self.p.x[: self.p.n_own], shift, lo, hi)
+    def inside(self, boxes):
+        """For each (shift, lo, hi) of `boxes`, the owned rows that, moved by shift, lie in [lo, hi), in order."""
+        return [decide.inside(self.p.x[: self.p.n_own], shift, lo, hi) for shift, lo, hi in boxes]
 
     @staticmethod
     def join(parts):

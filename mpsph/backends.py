@@ -38,10 +38,14 @@ class CPU:
         """Update `op` (mpsph.updates) at the particles `items` (the solver's `rows`: "fluid" or "owned")."""
         updates.update(op, items, U, C)
 
-    def largest(self, op, rows, items, U, C):
-        """The largest value of reduction `op` over `items`; 0 when there are none."""
-        updates.update(op, items, U, C)
-        return float(np.max(U.out[: items.shape[0]], initial=0.0))
+    def largest(self, reductions):
+        """For each (op, rows, items, U, C) of `reductions`, the largest value of reduction `op`
+        over `items` (0 when there are none)."""
+        out = []
+        for op, _, items, U, C in reductions:
+            updates.update(op, items, U, C)
+            out.append(float(np.max(U.out[: items.shape[0]], initial=0.0)))
+        return out
 
     def rebuilding(self, p):
         """A rebuild of particles p follows."""
@@ -74,11 +78,12 @@ class CUDA:
     """The stages and updates as CUDA kernels on this rank's GPU (its local rank mod the node's GPUs)."""
     name = "cuda"
 
-    def __init__(self, comm):
+    def __init__(self, comm, fma=False):
         from . import cuda_neighbours, cuda_rebuild, cuda_stages
         found, why = devices.cuda_devices()
         if not found:
             raise BackendError(_no_device(why))
+        cuda_stages.contraction(fma)
         self.cs, self.cn, self.cr = cuda_stages, cuda_neighbours, cuda_rebuild
         self.comm = comm
         self.gpu, self.gpu_name, _, self.memory = found[devices.device_of(mpi.local_rank(comm), len(found))]
@@ -91,6 +96,8 @@ class CUDA:
         self.used = set()       # the constants' keys a rebuild used (DeviceRows._const)
         # a field update's blocks for other ranks go from device buffers (devices.gpu_mpi)
         self.direct = devices.gpu_mpi()[0] == "device"
+        self.reductions = cuda_stages.Largest()      # a step's reductions, read back together
+        self.scratch = {}       # the halo exchanges' buffers, made once a rebuild (DeviceRows._scratch)
 
     def rebuilding(self, p):
         """The old neighbour lists freed (the rows move), and the memory check, for the rows the
@@ -100,6 +107,7 @@ class CUDA:
             del self.dev[key]
         self.newer = {key for key in self.newer if key[0] != "L"}
         self.made.clear()
+        self.scratch = {}
         for key in [k for k in self.dev if k[0] == "const" and k not in self.used]:
             del self.dev[key]
         self.used = set()
@@ -168,9 +176,11 @@ class CUDA:
         self.cs.update(op, self._copy(("items", rows), items), self._current("U", U), C)
         self.newer.update(_key("U", f) for f in updates.WRITES.get(op, ()))
 
-    def largest(self, op, rows, items, U, C):
-        self.update(op, rows, items, U, C)
-        return self.cs.largest(self.dev[("U", "out")][1], items.shape[0])
+    def largest(self, reductions):
+        """Each reduction into a slot on the device, the slots read back together."""
+        for op, rows, items, U, C in reductions:
+            self.reductions.take(op, self._copy(("items", rows), items), self._current("U", U), C)
+        return self.reductions.read()
 
     def _current(self, tag, bundle):
         """The bundle with device copies of its arrays.  The host writes no array in place between
@@ -223,6 +233,7 @@ class DeviceRows:
 
     def __init__(self, backend, p):
         self.be, self.cs, self.cr, self.p = backend, backend.cs, backend.cr, p
+        self.taken = {}         # the scratch buffers this update (or rebuild) took, by use and shape
 
     def _field(self, name):
         dev = self._flat(name)
@@ -254,8 +265,9 @@ class DeviceRows:
     def where(self, dest, r):
         return self.cr.where(dest, dest.shape[0], r)
 
-    def inside(self, shift, lo, hi):
-        return self.cr.inside(self._field("x"), self.p.n_own, self._const(shift), self._const(lo), self._const(hi))
+    def inside(self, boxes):
+        return self.cr.inside(self._field("x"), self.p.n_own,
+                              [tuple(self._const(a) for a in box) for box in boxes])
 
     def join(self, parts):
         return self.cr.join(parts)
@@ -292,24 +304,38 @@ class DeviceRows:
     def send(self, idx, names, shift):
         """Rows idx of the named fields as a block for another rank (positions shifted): a device
         buffer where MPI takes them, else a host copy."""
-        buf = self.cs.device_empty((len(idx), self.p.columns(names)[1]))
+        buf = self._scratch("send", (len(idx), self.p.columns(names)[1]), np.float64, True)
         if len(idx):
             self._gather(buf, idx, names, shift)
         if self.be.direct:
             self.cs.synchronize()
             return buf
-        out = np.empty(buf.shape)
+        out = self._scratch("send", buf.shape, np.float64, False)
         if len(idx):
             self.cs.download(buf, out)
         return out
 
+    def _scratch(self, use, shape, dtype, device):
+        """A buffer of a halo's exchange, made once per rebuild (the blocks' sizes are the plan's) and
+        taken again by the same use at each update: the k-th of a shape in an update is its own."""
+        key = (use, shape, np.dtype(dtype).str, device)
+        self.taken[key] = k = self.taken.get(key, -1) + 1
+        made = self.be.scratch
+        if (key, k) not in made:
+            made[key, k] = self.cs.device_empty(shape, dtype) if device else np.empty(shape, dtype)
+        return made[key, k]
+
     def _device(self, block):
         """A received block on the device (see empty)."""
-        return block if self.be.direct else self.cs.to_device(np.ascontiguousarray(block))
+        if self.be.direct:
+            return block
+        dev = self._scratch("placed", block.shape, block.dtype, True)
+        self.cs.upload(np.ascontiguousarray(block), dev)
+        return dev
 
     def empty(self, shape, dtype):
         """A receive buffer of a block from another rank (see send)."""
-        return self.cs.device_empty(shape, dtype) if self.be.direct else np.empty(shape, dtype)
+        return self._scratch("receive", tuple(shape), dtype, self.be.direct)
 
     def _gather(self, buf, idx, names, shift):
         """Rows idx of the named fields into the device block buf (positions shifted)."""
@@ -317,9 +343,13 @@ class DeviceRows:
             self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, idx, shift if name == "x" else None)
 
     def image(self, start, idx, names, shift):
+        """This rank's own periodic images of the named fields: one launch for the fields of each type."""
+        by_type = {}
         for name in names:
-            a = self._field(name)
-            self.cs.copy_rows(len(idx), a, start, 0, a, 0, a.shape[1], idx, shift if name == "x" else None)
+            by_type.setdefault(FIELDS[name][0], []).append(name)
+        for group in by_type.values():
+            self.cs.copy_images(len(idx), start, [self._field(f) for f in group], idx, shift,
+                                group.index("x") if "x" in group else -1)
         self.be.newer.update(("P", f) for f in names)
 
     def place(self, start, block, names):
@@ -428,6 +458,7 @@ def _no_device(why):
     return f"numerics.backend = 'cuda': {why}; use backend 'cpu'"
 
 
-def make(name, comm):
-    """The backend `name` (BACKENDS) for this rank."""
-    return CUDA(comm) if name == "cuda" else CPU()
+def make(name, comm, fma=False):
+    """The backend `name` (BACKENDS) for this rank; `fma`: the GPU's kernels fuse multiply-adds
+    (numerics.gpu_fma)."""
+    return CUDA(comm, fma) if name == "cuda" else CPU()

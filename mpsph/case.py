@@ -164,6 +164,7 @@ class Numerics(_Strict):
         "cpu", description="where the stages and the step's updates run: the CPU loops, or their CUDA kernels on this "
                            "rank's GPU, which holds the state for the whole run (the `cuda` extra; the same results to "
                            "rounding: docs/architecture.md); a restart may change it")
+    gpu_fma: bool = Field(False, description="let the GPU fuse multiply-adds (one rounding where the CPU rounds twice): faster, but no longer bitwise the CPU's results or those of a GPU run without it; no effect on the CPU")
 
 
 class Run(_Strict):
@@ -173,6 +174,7 @@ class Run(_Strict):
     steady_window: int = Field(5, ge=2, le=1000, description="number of checks in the steady-state window")
     check_every: int = Field(200, ge=1, description="steps between diagnostics checks")
     log_every: int = Field(500, ge=1, description="steps between progress lines in a log")
+    profile: bool = Field(False, description="time each part of the step with the device's kernels in it (summary.json's parts): on a GPU the host waits for the device after every part, which costs time; on the CPU it changes nothing")
 
     @model_validator(mode="after")
     def _some_stop(self):
@@ -397,7 +399,8 @@ class Case:
 # sections a restart may change: when and how the run stops, writes and balances
 # what a restart may change: sections, and keys by their dotted names
 # initial.from_checkpoint: a restart does not read the initial state (and the path is absolute where it was given)
-RESTART_MUTABLE = ("run", "output", "checkpoint", "parallel", "numerics.backend", "initial.from_checkpoint")
+RESTART_MUTABLE = ("run", "output", "checkpoint", "parallel", "numerics.backend", "numerics.gpu_fma",
+                   "initial.from_checkpoint")
 
 
 def _toml_value(v):

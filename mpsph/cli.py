@@ -38,6 +38,9 @@ def _parser():
                         "(seconds, MM:SS, HH:MM:SS or D-HH:MM:SS; 'slurm': the time left to this SLURM job, "
                         "from squeue); SIGTERM, SIGUSR1 and a file OUT/STOP do the same")
     r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.add_argument("--profile", action="store_true",
+                   help="as --set run.profile=true: summary.json's parts with the GPU's kernels in them (the host "
+                        "waits for the device after every part)")
     c = sub.add_parser("check", help="validate a case and print what it will cost, without running it",
                        description="Validate a case file and print its derived numbers: sound speed, h, every dt "
                                    "limit and the one that binds, particles per phase and kind, steps to the end, "
@@ -97,6 +100,7 @@ def cmd_run(args):
     from .backends import BackendError, unavailable
     from .case import CaseError, load
     sets = args.sets + ([f"numerics.backend={args.backend}"] if args.backend else [])
+    sets += ["run.profile=true"] if args.profile else []
     try:
         case = load(args.case, sets)
     except CaseError as exc:

@@ -155,17 +155,16 @@ def grid_sort(dx, dgid, dkind, n, grid):
     then gid) in the local bounds of their cells, of all and of the fluid alone (Sort), the
     fluid's count, and the first row outside the grid (n when none: else the Sort is None)."""
     big = np.iinfo(np.int64).max
-    bounds = cs.to_device(np.array([big] * 3 + [-big] * 3, dtype=np.int64))
-    bad = cs.to_device(np.array([n], dtype=np.int64))
+    # the bounds found and the first row outside, in one array: read back in one transfer
+    found = cs.to_device(np.array([big] * 3 + [-big] * 3 + [n], dtype=np.int64))
     cc = device_zeros((n, 3), np.int64)
     _locate[launch_grid(n)](n, Locate(dx, cs.to_device(grid.origin), grid.cell, cs.to_device(grid.dims), cc,
-                                      bounds, bad))
-    first = int(scalar(bad, 0))
-    if first < n:
-        return None, 0, first
-    b = np.zeros(6, dtype=np.int64)
-    cs.download(bounds, b)
-    lo, ldims = b[:3], b[3:] - b[:3] + 1
+                                      found[:6], found[6:]))
+    b = np.zeros(7, dtype=np.int64)
+    cs.download(found, b)
+    if b[6] < n:
+        return None, 0, int(b[6])
+    lo, ldims = b[:3], b[3:6] - b[:3] + 1
     ncell = int(np.prod(ldims))
 
     def zeros(m):

@@ -72,6 +72,12 @@ def _kinds(n, gathered, K):
 
 
 @cuda.jit
+def _lasts(k, n, flags, counts):
+    for j in range(cuda.grid(1), k, cuda.gridsize(1)):
+        counts[j] = flags[j, n - 1]
+
+
+@cuda.jit
 def _compact(n, gathered, C):
     for i in range(cuda.grid(1), n, cuda.gridsize(1)):
         before = C.sums[i - 1] if i > 0 else 0
@@ -93,15 +99,25 @@ def _arange(n, start, out):
 
 
 def select(flags, n, values=None):
-    """The rows i < n whose flag (int64, device; overwritten) is 1, in order, as a device array;
-    values[i] in their place when `values` is given."""
-    if n == 0:
-        return device_empty((0,), np.int64)
-    scan(flags, n)
-    out = device_empty((int(scalar(flags, n - 1)),), np.int64)
-    if out.shape[0]:
-        gathered = values is not None
-        _compact[launch_grid(n)](n, gathered, Compact(flags, values if gathered else flags, out))
+    """For each row of flags (k x max(n, 1), int64, device; overwritten), the rows i < n whose flag
+    is 1, in order, as a device array (values[i] in their place when `values` is given): every
+    row's count is read back in one transfer."""
+    k = flags.shape[0]
+    if n == 0 or k == 0:
+        return [device_empty((0,), np.int64) for _ in range(k)]
+    for j in range(k):
+        scan(flags[j], n)
+    counts = device_empty((k,), np.int64)
+    _lasts[launch_grid(k)](k, n, flags, counts)
+    host = np.zeros(k, np.int64)
+    cs.download(counts, host)
+    gathered = values is not None
+    out = []
+    for j in range(k):
+        rows = device_empty((int(host[j]),), np.int64)
+        if rows.shape[0]:
+            _compact[launch_grid(n)](n, gathered, Compact(flags[j], values if gathered else flags[j], rows))
+        out.append(rows)
     return out
 
 
@@ -123,28 +139,30 @@ def owners(x, n, origin, cell, dims, owner):
 
 def where(a, n, value):
     """The rows < n of device array a equal to value, in order."""
-    flags = device_empty((max(n, 1),), np.int64)
+    flags = device_empty((1, max(n, 1)), np.int64)
     if n:
-        _equal[launch_grid(n)](n, a, value, flags)
-    return select(flags, n)
+        _equal[launch_grid(n)](n, a, value, flags[0])
+    return select(flags, n)[0]
 
 
-def inside(x, n, shift, lo, hi):
-    """The rows < n of device positions x that, moved by shift, lie in [lo, hi) (decide.inside_item)."""
-    flags = device_empty((max(n, 1),), np.int64)
+def inside(x, n, boxes):
+    """For each (shift, lo, hi) of `boxes`, the rows < n of device positions x that, moved by
+    shift, lie in [lo, hi) (decide.inside_item), their counts read back together."""
+    flags = device_empty((len(boxes), max(n, 1)), np.int64)
     if n:
-        _inside[launch_grid(n)](n, Inside(x, shift, lo, hi, flags))
+        for j, (shift, lo, hi) in enumerate(boxes):
+            _inside[launch_grid(n)](n, Inside(x, shift, lo, hi, flags[j]))
     return select(flags, n)
 
 
 def kinds(kind, n, rows=None):
     """(the fluid's rows, the others') among rows < n (or, given `rows`, among rows[:n], their
     entries in place of their positions), each in order."""
-    flags = [device_empty((max(n, 1),), np.int64) for _ in range(2)]
+    flags = device_empty((2, max(n, 1)), np.int64)
     gathered = rows is not None
     if n:
-        _kinds[launch_grid(n)](n, gathered, Kinds(kind, rows if gathered else flags[0], *flags))
-    return tuple(select(f, n, rows) for f in flags)
+        _kinds[launch_grid(n)](n, gathered, Kinds(kind, rows if gathered else flags[0], flags[0], flags[1]))
+    return tuple(select(flags, n, rows))
 
 
 def join(parts, dtype=np.int64):

@@ -15,6 +15,7 @@ CUDA backend (mpsph.backends) launches them; the neighbour build's kernels are i
 mpsph.cuda_neighbours.
 """
 import functools
+import math
 from collections import namedtuple
 
 import numba
@@ -25,12 +26,51 @@ from . import scheme, updates
 
 THREADS_PER_BLOCK = 128
 
+# NVVM contracts a multiply and an add into one fused multiply-add unless told not to, which rounds
+# once where the CPU's build rounds twice; numba-cuda passes no option for it, so every kernel is
+# compiled through this hook, which adds NVVM's "-fma" with `CONTRACT` (numerics.gpu_fma)
+CONTRACT = False
+
+
+def contraction(on):
+    """Whether this process's kernels fuse multiply-adds (numerics.gpu_fma): set before the first
+    kernel compiles, since a compiled kernel keeps what it was compiled with."""
+    global CONTRACT
+    if on != CONTRACT and _compiled:
+        raise RuntimeError("numerics.gpu_fma cannot change in a process whose kernels are compiled")
+    CONTRACT = bool(on)
+
+
+_compiled = []
+
+
+def _install_hook():
+    if numba.config.ENABLE_CUDASIM:
+        return
+    from numba.cuda.cudadrv import nvvm
+    compile_ir = getattr(nvvm.compile_ir, "__wrapped__", nvvm.compile_ir)
+
+    @functools.wraps(compile_ir)
+    def without_contraction(llvmir, **options):
+        options["fma"] = CONTRACT
+        _compiled.append(CONTRACT)
+        return compile_ir(llvmir, **options)
+    nvvm.compile_ir = without_contraction
+
+
+_install_hook()
+
 Launch = namedtuple("Launch", "items P L M O")
 Update = namedtuple("Update", "items U C")
 
 
 # under the simulator: 2 blocks of 4 threads
 SIM_GRID = (2, 4)
+
+# what this process asked of its device: kernel launches, device allocations, host-to-device copies,
+# blocking reads back and waits for the device (every launch takes its grid from launch_grid, every
+# array, copy and wait goes through the helpers below), for tests/test_overhead.py and the device check
+COUNTS = dict.fromkeys(("launches", "allocations", "uploads", "reads", "waits"), 0)
 
 
 def launch_grid(n):
@@ -39,6 +79,7 @@ def launch_grid(n):
     each; under the simulator, which runs each thread as a Python thread, SIM_GRID's few threads
     take many items each (a copy of 576 rows: 4 ms a launch against 0.4 s with a thread each).
     The items are independent, so the results are the same either way."""
+    COUNTS["launches"] += 1
     if numba.config.ENABLE_CUDASIM:
         return SIM_GRID
     return (n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK
@@ -98,14 +139,75 @@ def update(op, items, U, C):
         update_kernel()[launch_grid(n)](n, op, Update(items, U, C))
 
 
+def reduce_source():
+    """The Python kernel that takes the largest value of reduction `op` of mpsph.updates over items
+    0..n-1 of an Update bundle into slots[slot]: each thread the largest of its items (written to
+    U.out by update_item, as on the CPU), each block the largest of its threads', then one atomic
+    max a block.  The values are never negative, and a maximum is exact in any order; a NaN,
+    which a maximum would pass over, marks slots[SLOTS + slot] instead."""
+    body = cuda.jit(device=True, inline="always")(updates.update_item.py_func)
+
+    def run(n, op, slot, B, slots):
+        part = cuda.shared.array(THREADS_PER_BLOCK, numba.float64)
+        t = cuda.threadIdx.x
+        m = 0.0
+        nan = False
+        for k in range(cuda.grid(1), n, cuda.gridsize(1)):
+            body(k, op, B.items, B.U, B.C)
+            v = B.U.out[k]
+            if v > m:
+                m = v
+            elif v != v:
+                nan = True
+        part[t] = m
+        cuda.syncthreads()
+        s = cuda.blockDim.x // 2
+        while s > 0:
+            if t < s and part[t + s] > part[t]:
+                part[t] = part[t + s]
+            cuda.syncthreads()
+            s //= 2
+        if t == 0:
+            cuda.atomic.max(slots, slot, part[0])
+        if nan:
+            slots[SLOTS + slot] = 1.0
+    return run
+
+
 @functools.cache
-def _max():
-    return cuda.reduce(lambda a, b: max(a, b))
+def reduce_kernel():
+    return cuda.jit(reduce_source())
 
 
-def largest(out, n):
-    """The largest of device array out[:n], 0 when n is 0 (the values are never negative)."""
-    return float(_max()(out[:n], init=0.0)) if n else 0.0
+# the reductions a step reads back together at most (the dt limits' speed and acceleration; the
+# stability flag and the skin test's displacement)
+SLOTS = 4
+
+
+class Largest:
+    """The largest values of a few reductions, taken on the device into slots that stay there for
+    the run, and read back together: one blocking read for all of them."""
+
+    def __init__(self):
+        self.slots = device_zeros((2 * SLOTS,))
+        self.host = np.zeros(2 * SLOTS) if numba.config.ENABLE_CUDASIM else cuda.pinned_array(2 * SLOTS)
+        self.taken = 0
+
+    def take(self, op, items, U, C):
+        """Reduction `op` (mpsph.updates) over `items` into the next slot."""
+        n = items.shape[0]
+        if n:
+            reduce_kernel()[launch_grid(n)](n, op, self.taken, Update(items, U, C), self.slots)
+        self.taken += 1
+
+    def read(self):
+        """The slots taken since the last read, in order (NaN where a value was), and the slots
+        zeroed for the next."""
+        download(self.slots, self.host)
+        out = [math.nan if self.host[SLOTS + j] else float(self.host[j]) for j in range(self.taken)]
+        _zero[launch_grid(2 * SLOTS)](2 * SLOTS, self.slots)
+        self.taken = 0
+        return out
 
 
 Rows = namedtuple("Rows", "dst src idx shift")
@@ -133,6 +235,30 @@ def copy_rows(n, dst, d0, dc, src, sc, w, idx=None, shift=None):
             n, A, d0, dc, sc, w, idx is not None, shift is not None)
 
 
+Images = namedtuple("Images", "fields idx shift")
+
+
+@cuda.jit
+def _images(n, start, shifted, B):
+    for j in range(cuda.grid(1), n, cuda.gridsize(1)):
+        r = B.idx[j]
+        for f in range(len(B.fields)):
+            a = B.fields[f]
+            for c in range(a.shape[1]):
+                v = a[r, c]
+                if f == shifted:
+                    v += B.shift[j, c]
+                a[start + j, c] = v
+
+
+def copy_images(n, start, fields, idx, shift, shifted):
+    """A periodic image's copies on the device, every field in one launch: for j < n, row start + j
+    of each array of `fields` (rows x columns, of one type) takes its row idx[j], the array at
+    index `shifted` (the positions; -1: none) plus shift[j]."""
+    if n:
+        _images[launch_grid(n)](n, start, shifted, Images(tuple(fields), idx, shift))
+
+
 @functools.cache
 def _no_rows():
     """The row list copy_rows takes when it gathers none (an int64 array, so one kernel types)."""
@@ -140,6 +266,7 @@ def _no_rows():
 
 
 def device_empty(shape, dtype=np.float64):
+    COUNTS["allocations"] += 1
     return np.empty(shape, dtype) if numba.config.ENABLE_CUDASIM else cuda.device_array(shape, dtype)
 
 
@@ -151,6 +278,7 @@ def _zero(n, a):
 
 def device_zeros(shape, dtype=np.float64):
     """A device array of zeros, made on the device (no host array copied)."""
+    COUNTS["allocations"] += 1
     if numba.config.ENABLE_CUDASIM:
         return np.zeros(shape, dtype)
     a = cuda.device_array(shape, dtype)
@@ -169,17 +297,30 @@ def select(gpu):
 def to_device(a):
     """A device copy of host array `a` (under the simulator, a host copy: the kernels' threads read
     and write it as a GPU would its own memory)."""
+    COUNTS["allocations"] += 1
+    COUNTS["uploads"] += 1
     return np.array(a) if numba.config.ENABLE_CUDASIM else cuda.to_device(a)
+
+
+def upload(a, dev):
+    """Host array `a` copied into the device array `dev` of its shape."""
+    COUNTS["uploads"] += 1
+    if numba.config.ENABLE_CUDASIM:
+        np.copyto(dev, a)
+    else:
+        dev.copy_to_device(a)
 
 
 def synchronize():
     """Wait for the kernels launched so far (before MPI reads a device buffer they wrote)."""
+    COUNTS["waits"] += 1
     if not numba.config.ENABLE_CUDASIM:
         cuda.synchronize()
 
 
 def download(dev, a):
     """A device copy back into its host array `a`."""
+    COUNTS["reads"] += 1
     if numba.config.ENABLE_CUDASIM:
         np.copyto(a, dev)
     else:

@@ -83,7 +83,7 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     if out_dir and root:
         write_resolved(os.path.join(out_dir, RESOLVED_FILE), case, made_by)
     wall0 = time.perf_counter()
-    sim.timers = timers.Timers(sim.backend.wait)    # this run's parts (not the set-up's first rebuild)
+    sim.timers = timers.Timers.of(case, sim.backend)    # this run's parts (not the set-up's first rebuild)
     # the handlers, each on its own schedule after every step
     monitor = Monitor(case, prior)
     prog = Progress(progress and root, rc.log_every, rc.end_time, rc.max_steps, (sim.step_count, sim.t))

@@ -155,6 +155,13 @@ def comp(a, i, k, d):
 
 
 @njit(inline="always", cache=True)
+def square_norm(a, i, d):
+    """|a_i|^2 of row i of a in d dimensions, by products (a power would be a library call on the GPU)."""
+    c2 = comp(a, i, 2, d)
+    return a[i, 0] * a[i, 0] + a[i, 1] * a[i, 1] + c2 * c2
+
+
+@njit(inline="always", cache=True)
 def separation(x, xi0, xi1, xi2, j, d):
     """x_i - x_j as three components (the third 0 in 2D) and its square length."""
     d0 = xi0 - x[j, 0]
@@ -170,6 +177,7 @@ def separation(x, xi0, xi1, xi2, j, d):
 # the clamp on the density ratio in the EOS: below it the pressure stops falling, so a fluid
 # pulled apart does not pull itself into clumps (the tensile instability)
 CLAMP = 0.98
+CLAMP7 = CLAMP ** 7       # (a power in a kernel would be a library call on the GPU)
 
 
 @njit(inline="always", cache=True)
@@ -183,11 +191,29 @@ def eos(rho, rho0, P0):
 
 
 @njit(inline="always", cache=True)
+def root7(r):
+    """r^(1/7) for r > 0 by Newton's iteration from the tangent 1 + (r - 1)/7, which lies above
+    the root (the root is concave in r), so the iterates fall until rounding stops them: within
+    an ulp of the root (r up to 1e12 within the cap on iterations), from +, -, * and / alone,
+    each correctly rounded on the CPU and the GPU alike, where a library's pow may round
+    differently on each.  The step is taken as a correction, so its own rounding is small."""
+    y = 1.0 + (r - 1.0) / 7.0
+    for _ in range(200):
+        y3 = y * y * y
+        step = (y - r / (y3 * y3)) / 7.0
+        nxt = y - step
+        if not (step > 0.0 and nxt < y):
+            break
+        y = nxt
+    return y
+
+
+@njit(inline="always", cache=True)
 def eos_inverse(p, rho0, P0):
     r = p / P0 + 1.0
-    if r < CLAMP ** 7:
-        r = CLAMP ** 7
-    return rho0 * r ** (1.0 / 7.0)
+    if r < CLAMP7:
+        r = CLAMP7
+    return rho0 * root7(r)
 
 
 # -- stage A -------------------------------------------------------------------------------
@@ -507,7 +533,7 @@ def curvature_at(i, P, L, M):
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
     t2 = M.threshold * M.threshold
-    g2 = gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2, d) ** 2
+    g2 = square_norm(gc, i, d)
     if g2 <= t2:
         return 0.0
     gi = math.sqrt(g2)
@@ -522,7 +548,7 @@ def curvature_at(i, P, L, M):
         j = L.near[k]
         if kind[j] != FLUID:
             continue
-        gj2 = gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2, d) ** 2
+        gj2 = square_norm(gc, j, d)
         if gj2 <= t2:
             continue
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
@@ -590,7 +616,7 @@ def smooth_curvature_at(i, P, L, M):
         return 0.0
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h
-    gi = math.sqrt(gc[i, 0] ** 2 + gc[i, 1] ** 2 + comp(gc, i, 2, d) ** 2)
+    gi = math.sqrt(square_norm(gc, i, d))
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
     wi = kw(kid, 0.0, L.s) * gi * V[i]
     num = curv[i] * wi
@@ -600,7 +626,7 @@ def smooth_curvature_at(i, P, L, M):
         if kind[j] != FLUID or curv[j] == 0.0:
             continue
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
-        wj = kw(kid, math.sqrt(rr) * hinv, L.s) * math.sqrt(gc[j, 0] ** 2 + gc[j, 1] ** 2 + comp(gc, j, 2, d) ** 2) * V[j]
+        wj = kw(kid, math.sqrt(rr) * hinv, L.s) * math.sqrt(square_norm(gc, j, d)) * V[j]
         num += (curv[j] if phase[j] == phase[i] else -curv[j]) * wj
         den += wj
     return num / den

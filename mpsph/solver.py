@@ -100,8 +100,8 @@ class Simulation:
         self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
         self.continuity_model = scheme.restricted(self.model, stages.CONTINUITY.form)
         self.integrator = integrator.INTEGRATORS[nm.integrator]()
-        self.backend = backends.make(nm.backend, self.comm)   # where the stages run
-        self.timers = timers.Timers(self.backend.wait)         # each part's wall time on this rank
+        self.backend = backends.make(nm.backend, self.comm, fma=nm.gpu_fma)   # where the stages run
+        self.timers = timers.Timers.of(case, self.backend)    # each part's wall time on this rank
         self.have_rates = False        # the particles carry the rates of an evaluation of this run
         self.derived_current = False   # the derived fields and every ghost are those of the state held
         self.volumes_current = False   # V, p and their ghosts are those of the positions and densities held
@@ -198,13 +198,19 @@ class Simulation:
         self._alloc_updates()
         self.backend.rebuilt(*self.bundles(), self.update_arrays())
         self.rebuilds += 1
+        self.disp2 = None              # the skin test's displacement since the last rebuild, when taken
         self.derived_current = self.volumes_current = False   # new neighbour lists: the sums are taken again
         self.timers.stop("neighbours", t0)
 
+    DISP2 = (updates.DISP2, 0.0, 0.0, "owned")
+
     def _needs_rebuild(self):
+        """Whether a particle has moved half the skin since the last rebuild (the displacement the
+        last step's check took with it, when the state has not changed since)."""
         if not self.case.do_flow:
             return False
-        return mpi.allmax(self.comm, self.largest(updates.DISP2, rows="owned")) > (0.5 * self.skin) ** 2
+        disp2 = self.disp2 if self.disp2 is not None else self.largest(self.DISP2)[0]
+        return mpi.allmax(self.comm, disp2) > (0.5 * self.skin) ** 2
 
     # -- one evaluation of the rates ----------------------------------------------
     def bundles(self):
@@ -232,18 +238,22 @@ class Simulation:
         self.backend.update(op, "fluid", self.fluid, self.update_arrays(), self._factors(a, b))
         self.timers.stop("updates", t0)
 
-    def largest(self, op, a=0.0, b=0.0, rows="fluid"):
-        """The largest value of reduction `op` of mpsph.updates over this rank's owned fluid (or,
-        rows="owned", every owned particle); 0 when there are none."""
-        items = self.fluid if rows == "fluid" else self.owned
+    def largest(self, *reductions):
+        """For each (op, a, b, rows) of `reductions`, the largest value of reduction `op` of
+        mpsph.updates with factors a, b over this rank's owned fluid (or, rows="owned", every owned
+        particle), 0 when there are none: on a GPU, read back together."""
+        U = self.update_arrays()
+        todo = [(op, rows, self.fluid if rows == "fluid" else self.owned, U, self._factors(a, b))
+                for op, a, b, rows in reductions]
         t0 = self.timers.start()
-        out = self.backend.largest(op, rows, items, self.update_arrays(), self._factors(a, b))
+        out = self.backend.largest(todo)
         self.timers.stop("reductions", t0)
         return out
 
     def state_changed(self, moved=True):
         """The integrator wrote the state (`moved`: the positions or densities among it, not only
         v and T): the derived fields and the ghosts are out of date."""
+        self.disp2 = None
         self.derived_current = False
         self.volumes_current = self.volumes_current and not moved
 
@@ -318,7 +328,7 @@ class Simulation:
         acceleration on any rank (exact max reductions)."""
         vmax = amax = 0.0
         if self.case.do_flow:
-            v2, a2 = self.largest(updates.SPEED2), self.largest(updates.ACCEL2)
+            v2, a2 = self.largest((updates.SPEED2, 0.0, 0.0, "fluid"), (updates.ACCEL2, 0.0, 0.0, "fluid"))
             if self.nranks > 1:
                 v2, a2 = (float(q) for q in mpi.allmax(self.comm, np.array([v2, a2])))
             vmax, amax = math.sqrt(v2), math.sqrt(a2)
@@ -335,5 +345,8 @@ class Simulation:
         self.t += dt
         self.dt = dt
         self.step_count += 1
-        stability.check(self)
+        # the check's flag, and the next step's skin test at the state it will find, read together
+        found = self.largest(stability.flag(self), *([self.DISP2] if self.case.do_flow else []))
+        self.disp2 = found[1] if self.case.do_flow else None
+        stability.check(self, found[0])
         return dt

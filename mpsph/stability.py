@@ -21,14 +21,20 @@ class Unstable(RuntimeError):
 LIMITS = ("finite", "sound_speed", "wall", "pair_distance")
 
 
-def check(sim):
-    """Stop with a diagnosis, on every rank, when a field is not finite, a particle outruns
-    the sound speed or leaves the box on any rank (the lowest rank's finding is reported).  The
-    particles are flagged where they are held (mpsph.updates.UNSTABLE, the conditions of _local);
-    the diagnosis, on the host, follows only when one is."""
+def flag(sim):
+    """The reduction (Simulation.largest's) that flags the particles the check stops on
+    (mpsph.updates.UNSTABLE, the conditions of _local), where they are held."""
     c = sim.case
+    return UNSTABLE, c.c**2, 0.5 * c.dx, "fluid"
+
+
+def check(sim, flagged):
+    """Stop with a diagnosis, on every rank, when a field is not finite, a particle outruns
+    the sound speed or leaves the box on any rank (the lowest rank's finding is reported).
+    `flagged`: the largest value of the flag on this rank; the diagnosis, on the host, follows
+    only when a particle is flagged."""
     try:
-        if sim.largest(UNSTABLE, c.c**2, 0.5 * c.dx) > 0:
+        if not flagged == 0:
             sim.sync()
             _local(sim)
         found = None

@@ -3,8 +3,10 @@
 field updates ("halo"), the integrator's updates ("updates"), the step's reductions (the dt
 limits, the skin test, the stability check: "reductions"), the field output and the
 checkpoints.  The calls are counted
-too: a part a scene does not need never appears (tests/test_timers.py).  On a GPU the timer
-waits for the device before it reads the clock, so that a part's kernels count in it."""
+too: a part a scene does not need never appears (tests/test_timers.py).  On a GPU the kernels run
+while the host goes on, so a part's time is that of its launches unless the run profiles
+(run.profile, `mpsph run --profile`): then the timer waits for the device before it reads the
+clock, so that a part's kernels count in it, at the cost of a wait after every part."""
 import time
 
 
@@ -12,7 +14,12 @@ class Timers:
     def __init__(self, wait=None):
         self.seconds = {}
         self.calls = {}
-        self.wait = wait      # the backend's wait for its device (None on the CPU)
+        self.wait = wait      # the backend's wait for its device (None: the CPU, or a run that does not profile)
+
+    @classmethod
+    def of(cls, case, backend):
+        """The timers of a run of `case` on `backend`: waiting for the device only when profiling."""
+        return cls(backend.wait if case.model.run.profile else None)
 
     def start(self):
         return time.perf_counter()

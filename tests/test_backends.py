@@ -84,15 +84,19 @@ from mpsph.case import load
 from mpsph.solver import Simulation
 
 moved = {"down": 0, "up": 0}
-download, to_device = cuda_stages.download, cuda_stages.to_device
+download, to_device, upload = cuda_stages.download, cuda_stages.to_device, cuda_stages.upload
 def counted_download(dev, a):
     moved["down"] += a.nbytes
     download(dev, a)
-def counted_upload(a):
+def counted_to_device(a):
     moved["up"] += np.asarray(a).nbytes
     return to_device(a)
+def counted_upload(a, dev):
+    moved["up"] += a.nbytes
+    upload(a, dev)
 def counting(on):
-    cuda_stages.download, cuda_stages.to_device = (counted_download, counted_upload) if on else (download, to_device)
+    cuda_stages.download, cuda_stages.to_device, cuda_stages.upload = (
+        (counted_download, counted_to_device, counted_upload) if on else (download, to_device, upload))
 """
 
 UPDATES = COUNTED + """

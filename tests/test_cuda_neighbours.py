@@ -53,7 +53,7 @@ for name, sets in json.loads(sys.argv[1]):
     out[name].update(
         order=bool(np.array_equal(order, neighbours.spatial_order(xo, go, ko, sim.grid))),
         kinds=bool(np.array_equal(fluid, np.flatnonzero(ko == 0)) and np.array_equal(other, np.flatnonzero(ko != 0))),
-        inside=bool(np.array_equal(cr.inside(to_device(xo), n, halo.shifts[k], lo, hi),
+        inside=bool(np.array_equal(cr.inside(to_device(xo), n, [(halo.shifts[k], lo, hi)])[0],
                                    decide.inside(xo, halo.shifts[k], lo, hi))),
         owners=bool(np.array_equal(dest, halo.owner_of(xo))), mixed=bool(np.any(np.diff(order) < 0)))
 rng = np.random.default_rng(7)
@@ -118,47 +118,3 @@ def test_a_particle_outside_the_grid_is_the_hosts_error(simulated):
     host, device = simulated["errors"]
     assert host == device and "is outside the cell grid" in host and "particle gid" in host
 
-
-def _types():
-    from mpsph import cuda_neighbours as cn, cuda_rebuild as cr, neighbours
-    from mpsph.case import load
-    from mpsph.solver import Simulation
-    from mpsph.static import static
-    sim = Simulation(load(CASES / "droplet2d.toml", ["geometry.resolution=8"]))
-    p, i64 = sim.p, numba.int64
-    cc = p.x.astype("int64")
-    col, xs = p.gid, np.ascontiguousarray(p.x.T)
-    S = cn.Sort(p.x, p.gid, p.kind, cc, col, col, col, col, col, col, col, col, col, xs, xs)
-    C = neighbours.Cells(p.x, p.kind, cc, col, col, xs, col, col, xs, col, col, 1.0, static(2))
-    ty = numba.typeof
-    return {
-        "locate": (cn._locate.py_func, (i64, ty(cn.Locate(p.x, p.x[0], 1.0, col, cc, col, col)))),
-        "count": (cn._count.py_func, (i64, ty(S))),
-        "place": (cn._place.py_func, (i64, ty(S))),
-        "sort_cells": (cn._sort_cells.py_func, (i64, ty(S))),
-        "gather": (cn._gather.py_func, (i64, i64, ty(S))),
-        "chunk_sums": (cn._chunk_sums.py_func, (i64, ty(cn.Scan(col, col)))),
-        "chunk_scan": (cn._chunk_scan.py_func, (i64, ty(cn.Scan(col, col)))),
-        "pairs, count": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col)))),
-        "pairs, list": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col.astype(neighbours.NBR))))),
-        "rebuild: wrap": (cr._wrap.py_func, (i64, ty(cr.Wrap(p.x, p.x[0], p.x[0], p.x[0] > 0)))),
-        "rebuild: owners": (cr._owners.py_func, (i64, numba.float64, ty(cr.Owners(p.x, p.x[0], col, sim.halo.owner,
-                                                                                 col, col)))),
-        "rebuild: equal": (cr._equal.py_func, (i64, ty(col), i64, ty(col))),
-        "rebuild: inside": (cr._inside.py_func, (i64, ty(cr.Inside(p.x, p.x[0], p.x[0], p.x[0], col)))),
-        "rebuild: kinds": (cr._kinds.py_func, (i64, numba.boolean, ty(cr.Kinds(p.kind, col, col, col)))),
-        "rebuild: compact": (cr._compact.py_func, (i64, numba.boolean, ty(cr.Compact(col, col, col)))),
-        "rebuild: fill": (cr._fill.py_func, (i64, i64, ty(p.x), ty(p.x[0]))),
-        "rebuild: arange": (cr._arange.py_func, (i64, i64, ty(col))),
-    }
-
-
-TYPES = _types()
-
-
-@pytest.mark.parametrize("cc", [(8, 0), (9, 0)], ids=["sm_80", "sm_90"])
-@pytest.mark.parametrize("name", sorted(TYPES))
-def test_the_build_kernels_compile_to_ptx(name, cc):
-    fn, sig = TYPES[name]
-    ptx = cuda.compile_ptx(fn, sig, cc=cc)[0]
-    assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx

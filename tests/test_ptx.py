@@ -1,49 +1,117 @@
-"""The CUDA path's guard, without a GPU: the target-neutral helpers the stages' particle bodies
-are built from compile as CUDA device functions to PTX for sm_80 and sm_90 (numba.cuda.compile_ptx
-needs numba-cuda, the `cuda` extra that `make test` installs, and no GPU); the bodies themselves
-compile inside the stages' kernels (tests/test_cuda_stages.py).  A body that calls a function with no
-CUDA implementation (math.fsum) must not compile: the control shows that the test can fail.
-(An array allocation or a dict fails too, but once numba has compiled for the CPU in the same
-process its error is the missing CUDA driver, which makes no control.)"""
+"""The CUDA path's guard, without a GPU: every kernel that a run of any case file in cases/ launches
+(tests/kernel_types.py: the stages in the forms the case uses, the step's updates and reductions,
+the halo's row copies, the neighbour build, a rebuild's decisions; 2D and 3D) compiles to PTX for
+sm_80 and sm_90 (numba-cuda's compiler needs no GPU), and the PTX rounds as the CPU does: no
+fused multiply-add (NVVM fuses unless cuda_stages' compile hook tells it not to) and no call to
+a libdevice function, whose rounding may differ from the CPU's library.  So a case file added to
+cases/ is covered as it is.  The controls show that each check can fail: the hook switched to
+contraction (numerics.gpu_fma) gives fused multiply-adds, a power r ** (1/7) calls libdevice's
+pow, and a body that calls a function with no CUDA implementation does not compile."""
 import math
+import re
 
 import numba
 import pytest
 
-from mpsph import kernels, scheme, static
+from conftest import CASES
 
 cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
-from numba import float64, int64  # noqa: E402
+from numba.cuda import compiler  # noqa: E402
 
-ARRAY2 = float64[:, :]
+import kernel_types  # noqa: E402
+from mpsph import cuda_stages, scheme  # noqa: E402
+from mpsph.case import CaseError, load  # noqa: E402
+from mpsph.solver import Simulation  # noqa: E402
 
-# name -> (function, argument types)
-DEVICE_BODIES = {
-    "kernels.w": (kernels.w, (int64, float64, float64)),
-    "kernels.dwdq": (kernels.dwdq, (int64, float64, float64)),
-    "kernels.f": (kernels.f, (int64, float64, float64, float64)),
-    "scheme.eos": (scheme.eos, (float64, float64, float64)),
-    "scheme.eos_inverse": (scheme.eos_inverse, (float64, float64, float64)),
-    "scheme.comp": (scheme.comp, (ARRAY2, int64, int64, int64)),
-    "scheme.separation": (scheme.separation, (ARRAY2, float64, float64, float64, int64, int64)),
-    "static.value": (static.value, (numba.typeof(static.static(3)),)),
-    "scheme.trace_solve2": (scheme.trace_solve2, (float64,) * 8),
-    "scheme.trace_solve3": (scheme.trace_solve3, (float64,) * 18),
-    "scheme.gradient_factors": (scheme.gradient_factors, (int64, float64, float64, float64, float64)),
-}
+CCS = ((8, 0), (9, 0))
+# forms no case file uses but a user may set: the rates with the surface stress, the continuity pass
+# of kick-drift-kick
+VARIANTS = {"droplet2d.toml": ["numerics.surface_force=stress"], "cavity2d.toml": ["numerics.integrator=kdk"]}
 
 
-def _ptx(fn, types, cc):
-    # the jitted helpers are compiled from their Python source, as the CUDA backend will
-    return cuda.compile_ptx(getattr(fn, "py_func", fn), types, device=True, cc=cc)[0]
+def _sim(path, sets=()):
+    """A small Simulation of the case at `path`: the coarsest of a few resolutions it accepts, else its own."""
+    for res in (8, 12, 16, 24, 32):
+        try:
+            return Simulation(load(path, [f"geometry.resolution={res}", *sets]))
+        except CaseError:
+            continue
+    return Simulation(load(path, list(sets)))
 
 
-@pytest.mark.parametrize("cc", [(8, 0), (9, 0)], ids=["sm_80", "sm_90"])
-@pytest.mark.parametrize("name", sorted(DEVICE_BODIES))
-def test_device_body_compiles_to_ptx(name, cc):
-    fn, types = DEVICE_BODIES[name]
-    ptx = _ptx(fn, types, cc)
-    assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".func" in ptx
+def _kernels():
+    """(kernel name, signature) -> (its Python function, the signature, the first case that launches it)."""
+    found = {}
+    runs = [(p, ()) for p in sorted(CASES.glob("*.toml"))]
+    runs += [(CASES / name, sets) for name, sets in VARIANTS.items()]
+    for path, sets in runs:
+        for name, (fn, sig) in kernel_types.of(_sim(path, sets)).items():
+            found.setdefault((name, str(sig)), (fn, sig, path.stem + "".join(f" {s}" for s in sets)))
+    return found
+
+
+KERNELS = _kernels()
+
+
+def _compiled(fn, sig, device=False):
+    """The kernel's (or device function's) code library, typed and lowered once, its PTX for each
+    target made from it (numba-cuda's compile_ptx does both for one target: the typing is most of
+    the time)."""
+    return compiler._compile_pyfunc_with_fixup(fn, sig, device=device, cc=CCS[-1], abi="numba")[0]
+
+
+# libdevice's functions that are exact (or correctly rounded, as IEEE's square root is) on any
+# hardware: the CPU's give the same bits
+EXACT = {"__nv_fabs", "__nv_fmax", "__nv_fmin", "__nv_sqrt", "__nv_floor", "__nv_isfinited"}
+
+
+def libdevice_calls(lib):
+    """The libdevice functions the LLVM IR calls (they are inlined into the PTX, so looked for
+    here) that may round otherwise than the CPU's library."""
+    return sorted(set(re.findall(r"call [^(]*@\"?(__nv_\w+)", lib.get_llvm_str())) - EXACT)
+
+
+def defects(lib, cc):
+    """What makes the kernel's PTX for `cc` round otherwise than the CPU: fused multiply-adds, and
+    calls to libdevice."""
+    ptx = lib.get_asm_str(cc=cc)
+    assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx
+    return ([f"{ptx.count('fma.rn.f64')} fma.rn.f64"] if "fma.rn.f64" in ptx else []) + libdevice_calls(lib)
+
+
+@pytest.mark.parametrize("key", sorted(KERNELS), ids=[f"{k[0]} [{v[2]}]" for k, v in sorted(KERNELS.items())])
+def test_every_kernel_compiles_without_contraction(key):
+    fn, sig, _ = KERNELS[key]
+    lib = _compiled(fn, sig)
+    assert {f"sm_{a}{b}": defects(lib, (a, b)) for a, b in CCS} == {f"sm_{a}{b}": [] for a, b in CCS}
+
+
+def test_the_cases_cover_2d_and_3d_and_every_stage():
+    names = {k[0] for k in KERNELS}
+    every = {"number density", "walls", "colour gradient", "curvature", "curvature pass", "curvature average",
+             "rates", "continuity"}
+    assert {f"stage {n}" for n in every} <= names, names
+    assert len([sig for (name, sig) in KERNELS if name == "pairs, list"]) == 2, "the 2D and the 3D build"
+
+
+def test_contraction_on_fuses_multiply_adds(monkeypatch):
+    """numerics.gpu_fma: the same kernel with the hook's contraction on."""
+    fn, sig, _ = next(v for k, v in sorted(KERNELS.items()) if k[0] == "stage rates")
+    monkeypatch.setattr(cuda_stages, "CONTRACT", True)
+    assert "fma.rn.f64" in defects(_compiled(fn, sig), CCS[-1])[0]
+
+
+def _pow7(r):
+    return r ** (1.0 / 7.0)
+
+
+def _root7(r):
+    return scheme.root7(r)
+
+
+@pytest.mark.parametrize("fn, calls", [(_pow7, ["__nv_pow"]), (_root7, [])], ids=["pow", "root7"])
+def test_a_library_power_is_found_and_the_schemes_root_is_not(fn, calls):
+    assert libdevice_calls(_compiled(fn, (numba.float64,), device=True)) == calls
 
 
 def _cpu_only(x):
@@ -52,4 +120,13 @@ def _cpu_only(x):
 
 def test_a_body_calling_a_cpu_only_function_does_not_compile():
     with pytest.raises(Exception, match="Unknown attribute 'fsum'"):   # numba-cuda's TypingError
-        _ptx(_cpu_only, (float64,), (9, 0))
+        cuda.compile_ptx(_cpu_only, (numba.float64,), device=True, cc=(9, 0))
+
+
+def test_every_stage_loop_has_an_item():
+    """A CPU loop added to mpsph.scheme without an item would have no GPU kernel."""
+    loops = sorted(n for n in dir(scheme) if isinstance(getattr(scheme, n), numba.core.registry.CPUDispatcher)
+                   and getattr(scheme, n).targetoptions.get("parallel"))
+    assert loops == sorted(("number_density", "walls", "interface", "curvature", "smooth_curvature",
+                            "keep_average", "continuity", "rates"))
+    assert all(cuda_stages.item_of(getattr(scheme, n)) is getattr(scheme, n + "_item") for n in loops)

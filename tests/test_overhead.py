@@ -1,0 +1,55 @@
+"""What the CUDA backend asks of its device in a step and in a rebuild, counted under numba-cuda's
+simulator (tests/overhead_driver.py; mpsph.cuda_stages.COUNTS): the host's work per step (kernel
+launches, device allocations, copies to the device, blocking reads back, waits for the device)
+sets the time a step takes at 1e5 particles more than the arithmetic does, so each count has a
+ceiling here, which a change that adds to it must raise on purpose.
+
+A step allocates nothing and copies nothing to the device; it reads back twice (the dt limits'
+speed and acceleration, then the stability flag with the next step's skin test, each pair in
+one read), and waits for the device only where MPI reads a device buffer (none on one rank)
+unless the run profiles (run.profile).  A rebuild reads back the counts that size its arrays,
+those of the selections that do not depend on each other together (every ghost link's, the
+fluid's and the walls'), and makes its rows as new arrays; its ceilings are what it does now."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import CASES, ROOT
+
+pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
+
+# a periodic 2D scene (its images are copied on the device) and one with walls and two phases;
+# skin 1 dx, so that a few steps pass without a rebuild
+SCENES = {"tgv2d": ["geometry.resolution=12"], "droplet2d": ["geometry.resolution=8"]}
+STEP = {"launches": 40, "allocations": 0, "uploads": 0, "reads": 2, "waits": 0}
+REBUILD = {"launches": 165, "allocations": 135, "uploads": 12, "reads": 10, "waits": 1}
+
+
+@pytest.fixture(scope="module")
+def counted():
+    spec = [[str(CASES / f"{name}.toml"), 3, [*sets, "numerics.skin=1.0"]] for name, sets in SCENES.items()]
+    r = subprocess.run([sys.executable, str(ROOT / "tests" / "overhead_driver.py"), json.dumps(spec)], cwd=ROOT,
+                       env=dict(os.environ, NUMBA_ENABLE_CUDASIM="1"), capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    return {name: out[str(CASES / f"{name}.toml")] for name in SCENES}
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_a_step_stays_within_its_counts(counted, name):
+    got = counted[name]["step"]
+    assert {k: v for k, v in got.items() if v > STEP[k]} == {}, got
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_a_rebuild_stays_within_its_counts(counted, name):
+    got = counted[name]["rebuild"]
+    assert {k: v for k, v in got.items() if v > REBUILD[k]} == {}, got
+
+
+def test_a_step_reads_back_twice(counted):
+    """Its four reductions in two reads (read one at a time, they took four)."""
+    assert all(c["step"]["reads"] == 2 for c in counted.values()), counted
