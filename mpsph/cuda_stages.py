@@ -27,8 +27,9 @@ from . import scheme, updates
 THREADS_PER_BLOCK = 128
 
 # NVVM contracts a multiply and an add into one fused multiply-add unless told not to, which rounds
-# once where the CPU's build rounds twice; numba-cuda passes no option for it, so every kernel is
-# compiled through this hook, which adds NVVM's "-fma" with `CONTRACT` (numerics.gpu_fma)
+# once where the CPU's build rounds twice; numba-cuda passes no option for it, so every compilation
+# of numba-cuda in this process goes through this hook, which adds NVVM's "-fma" with `CONTRACT`
+# (numerics.gpu_fma)
 CONTRACT = False
 
 
@@ -41,7 +42,7 @@ def contraction(on):
     CONTRACT = bool(on)
 
 
-_compiled = []
+_compiled = set()      # the settings kernels of this process were compiled with
 
 
 def _install_hook():
@@ -53,7 +54,7 @@ def _install_hook():
     @functools.wraps(compile_ir)
     def without_contraction(llvmir, **options):
         options["fma"] = CONTRACT
-        _compiled.append(CONTRACT)
+        _compiled.add(CONTRACT)
         return compile_ir(llvmir, **options)
     nvvm.compile_ir = without_contraction
 
@@ -179,8 +180,8 @@ def reduce_kernel():
     return cuda.jit(reduce_source())
 
 
-# the reductions a step reads back together at most (the dt limits' speed and acceleration; the
-# stability flag and the skin test's displacement)
+# the reductions a step reads back together at most (the stability flag, the skin test's
+# displacement and, with kick-drift-kick, the next dt's speed and acceleration: Simulation.step)
 SLOTS = 4
 
 

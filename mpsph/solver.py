@@ -198,11 +198,14 @@ class Simulation:
         self._alloc_updates()
         self.backend.rebuilt(*self.bundles(), self.update_arrays())
         self.rebuilds += 1
-        self.disp2 = None              # the skin test's displacement since the last rebuild, when taken
+        # the skin test's displacement since the last rebuild and the speed and acceleration of the
+        # state held, when the last step's check took them (reset when the state changes)
+        self.disp2 = self.speeds = None
         self.derived_current = self.volumes_current = False   # new neighbour lists: the sums are taken again
         self.timers.stop("neighbours", t0)
 
     DISP2 = (updates.DISP2, 0.0, 0.0, "owned")
+    SPEEDS = ((updates.SPEED2, 0.0, 0.0, "fluid"), (updates.ACCEL2, 0.0, 0.0, "fluid"))
 
     def _needs_rebuild(self):
         """Whether a particle has moved half the skin since the last rebuild (the displacement the
@@ -253,7 +256,7 @@ class Simulation:
     def state_changed(self, moved=True):
         """The integrator wrote the state (`moved`: the positions or densities among it, not only
         v and T): the derived fields and the ghosts are out of date."""
-        self.disp2 = None
+        self.disp2 = self.speeds = None
         self.derived_current = False
         self.volumes_current = self.volumes_current and not moved
 
@@ -328,7 +331,7 @@ class Simulation:
         acceleration on any rank (exact max reductions)."""
         vmax = amax = 0.0
         if self.case.do_flow:
-            v2, a2 = self.largest((updates.SPEED2, 0.0, 0.0, "fluid"), (updates.ACCEL2, 0.0, 0.0, "fluid"))
+            v2, a2 = self.speeds if self.speeds is not None else self.largest(*self.SPEEDS)
             if self.nranks > 1:
                 v2, a2 = (float(q) for q in mpi.allmax(self.comm, np.array([v2, a2])))
             vmax, amax = math.sqrt(v2), math.sqrt(a2)
@@ -345,8 +348,13 @@ class Simulation:
         self.t += dt
         self.dt = dt
         self.step_count += 1
-        # the check's flag, and the next step's skin test at the state it will find, read together
-        found = self.largest(stability.flag(self), *([self.DISP2] if self.case.do_flow else []))
+        # the check's flag, and the next step's skin test at the state it will find, read together;
+        # with an integrator that starts a step from the rates of the last (kdk), also the next
+        # step's speed and acceleration for its dt: then a step reads back once
+        ahead = self.case.do_flow and self.integrator.carries_rates
+        found = self.largest(stability.flag(self), *([self.DISP2] if self.case.do_flow else []),
+                             *(self.SPEEDS if ahead else ()))
         self.disp2 = found[1] if self.case.do_flow else None
+        self.speeds = tuple(found[2:]) if ahead else None
         stability.check(self, found[0])
         return dt

@@ -1,7 +1,7 @@
 """Run by tests/test_overhead.py with NUMBA_ENABLE_CUDASIM=1: what a step and a rebuild on the CUDA
 backend ask of the device (mpsph.cuda_stages.COUNTS: kernel launches, device allocations,
-host-to-device copies, blocking reads back), per case.  Prints one JSON line: per case, the
-counts of a step (the most over the steps that did not rebuild), and those of one rebuild.
+host-to-device copies, blocking reads back, waits), per case.  Prints one JSON line: a list, per
+case in order, of the counts of a step (the most over the steps that did not rebuild), and those of one rebuild.
 
     NUMBA_ENABLE_CUDASIM=1 python tests/overhead_driver.py '[[CASE_FILE, STEPS, [KEY=VALUE, ...]], ...]'
 """
@@ -39,7 +39,7 @@ def main():
     a = ap.parse_args()
     import numba
     assert numba.config.ENABLE_CUDASIM, "run with NUMBA_ENABLE_CUDASIM=1"
-    print(json.dumps({c[0]: measure(*c) for c in a.cases}))
+    print(json.dumps([measure(*c) for c in a.cases]))
 
 
 if __name__ == "__main__":
