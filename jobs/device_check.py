@@ -146,7 +146,9 @@ def environment():
     smi = shutil.which("nvidia-smi")
     out["nvidia_smi"] = (subprocess.run([smi], capture_output=True, text=True, timeout=30).stdout
                          if smi else "nvidia-smi not found")
-    info = subprocess.run([sys.executable, "-m", "mpsph.cli", "info"], capture_output=True, text=True, timeout=120)
+    # (from another folder: in the checkout's root, -m would import its mpsph/, not the installed package)
+    info = subprocess.run([sys.executable, "-m", "mpsph.cli", "info"], capture_output=True, text=True, timeout=120,
+                          cwd=tempfile.gettempdir())
     out["mpsph_info"] = info.stdout + info.stderr[-2000:]
     return out
 

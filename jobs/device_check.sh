@@ -28,10 +28,21 @@ if ! "$py" -c "import mpsph.decomposition, mpsph.io, pydantic" 2>/dev/null; then
   src=$(mktemp -d "${TMPDIR:-/tmp}/mpsph-src.XXXXXX")
   cp -r "$root"/{pyproject.toml,README.md,LICENSE,mpsph,decomposition,io} "$src"/
   "$py" -m pip install -q --no-index --no-deps --no-build-isolation --no-compile --no-cache-dir --target "$site" "$src"
+  rm -rf "$src"
 fi
-# a kernel cache of this check's own: the first scene's first step is the cold compile
-export NUMBA_CACHE_DIR=${NUMBA_CACHE_DIR:-$(mktemp -d "${TMPDIR:-/tmp}/mpsph-numba.XXXXXX")}
-export MPSPH_CHECK_TMP=${MPSPH_CHECK_TMP:-$(mktemp -d "${TMPDIR:-/tmp}/mpsph-check.XXXXXX")}
+# the folders this script makes for itself are removed when it ends
+made=()
+trap 'rm -rf "${made[@]}"' EXIT
+# a kernel cache of this check's own, unless one is given: the first scene's first step is then the
+# cold compile
+if [ -z "${NUMBA_CACHE_DIR:-}" ]; then
+  NUMBA_CACHE_DIR=$(mktemp -d "${TMPDIR:-/tmp}/mpsph-numba.XXXXXX"); made+=("$NUMBA_CACHE_DIR")
+fi
+# the states the steps compare
+if [ -z "${MPSPH_CHECK_TMP:-}" ]; then
+  MPSPH_CHECK_TMP=$(mktemp -d "${TMPDIR:-/tmp}/mpsph-check.XXXXXX"); made+=("$MPSPH_CHECK_TMP")
+fi
+export NUMBA_CACHE_DIR MPSPH_CHECK_TMP
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 PYTHONUNBUFFERED=1
 cd "$root"
 "$py" jobs/device_check.py "$out" "$@" 2>&1 | tee "$out/device_check.log"
