@@ -130,7 +130,7 @@ def scan(a, n):
 def pairs_source():
     """The Python kernel that runs neighbours.pairs_item for owned particles 0..n-1, one thread
     each on a GPU (the item inlined, as mpsph.cuda_stages' are)."""
-    body = cuda.jit(device=True, inline="always")(neighbours.pairs_item.py_func)
+    body = cs.device_function(neighbours.pairs_item)
 
     def run(n, fill, C, O):
         for i in range(cuda.grid(1), n, cuda.gridsize(1)):

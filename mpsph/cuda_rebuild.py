@@ -22,9 +22,9 @@ from .cuda_neighbours import grid_sort, scalar, scan
 from .cuda_stages import device_empty, launch_grid
 from .particles import FLUID
 
-_wrap_item = cuda.jit(device=True, inline="always")(decide.wrap_item.py_func)
-_owner_item = cuda.jit(device=True, inline="always")(decide.owner_item.py_func)
-_inside_item = cuda.jit(device=True, inline="always")(decide.inside_item.py_func)
+_wrap_item = cs.device_function(decide.wrap_item)
+_owner_item = cs.device_function(decide.owner_item)
+_inside_item = cs.device_function(decide.inside_item)
 
 Wrap = namedtuple("Wrap", "x lo size periodic")
 # the owners' map of the partition grid's cells, each particle's owner, the first one outside (n: none)

@@ -91,11 +91,18 @@ def item_of(loop):
     return getattr(scheme, loop.__name__ + "_item")
 
 
+@functools.cache
+def device_function(jitted):
+    """A CPU-jitted function (an item, a body) compiled from its Python source as a device function
+    inlined into the kernels that call it (a call not inlined would need a CUDA driver to
+    compile, so no PTX without a GPU); one per function, whichever kernels take it."""
+    return cuda.jit(device=True, inline="always")(jitted.py_func)
+
+
 def kernel_source(item):
     """The Python kernel that runs `item` for items 0..n-1 of a Launch bundle (one thread each on a
-    GPU, launch_grid).  The item is compiled from its source as a device function inlined into the kernel (a call
-    the kernel did not inline would need a CUDA driver to compile, so no PTX without a GPU)."""
-    body = cuda.jit(device=True, inline="always")(item.py_func)
+    GPU, launch_grid), the item inlined (device_function)."""
+    body = device_function(item)
 
     def run(n, B):
         for k in range(cuda.grid(1), n, cuda.gridsize(1)):
@@ -120,7 +127,7 @@ def launch(loop, items, P, L, M, O):
 def update_source():
     """The Python kernel that runs update `op` of mpsph.updates for items 0..n-1 of an Update
     bundle, one thread each (inlined as kernel_source's items are)."""
-    body = cuda.jit(device=True, inline="always")(updates.update_item.py_func)
+    body = device_function(updates.update_item)
 
     def run(n, op, B):
         for k in range(cuda.grid(1), n, cuda.gridsize(1)):
@@ -146,7 +153,7 @@ def reduce_source():
     U.out by update_item, as on the CPU), each block the largest of its threads', then one atomic
     max a block.  The values are never negative, and a maximum is exact in any order; a NaN,
     which a maximum would pass over, marks slots[SLOTS + slot] instead."""
-    body = cuda.jit(device=True, inline="always")(updates.update_item.py_func)
+    body = device_function(updates.update_item)
 
     def run(n, op, slot, B, slots):
         part = cuda.shared.array(THREADS_PER_BLOCK, numba.float64)
