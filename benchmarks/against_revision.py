@@ -33,8 +33,8 @@ KDK = ["numerics.integrator=kdk", "numerics.density=summation"]
 
 ONE = r"""
 import json, sys, time
-from mpsph.case import load
-from mpsph.solver import Simulation
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
 case, steps = sys.argv[1], int(sys.argv[2])
 sim = Simulation(load(case, sys.argv[3:]))
 for _ in range(3):

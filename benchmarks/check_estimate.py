@@ -4,7 +4,7 @@
   neighbour rebuild (numpy's allocations; the old neighbour lists are alive during the rebuild).
 - Owned and ghost particles of the busiest rank on 2 to 4 ranks: check.per_rank against real
   ranks (mpirun).
-- Time a step: check.time_estimate (scaled from benchmarks/parts.py's runs, mpsph/step_costs.json)
+- Time a step: check.time_estimate (scaled from benchmarks/parts.py's runs, mpsph/app/step_costs.json)
   against runs at other resolutions than those it was measured at, on this machine.
 
     .venv/bin/python benchmarks/check_estimate.py      # writes docs/performance/check-estimate.md
@@ -23,16 +23,17 @@ MEMORY_CASES = ["cavity2d", "tgv2d", "cavity3d", "droplet3d", "laplace3d"]
 GHOST_CASES = ["cavity2d", "tgv2d", "laplace3d"]
 RANKS = [2, 3, 4]
 TIME_CASES = [("cavity2d", 30), ("cavity2d", 80), ("tgv2d", 30), ("droplet2d", 24), ("laplace2d", 40), ("cavity3d", 16)]
-GHOST_CODE = ("import json; from mpi4py import MPI; from mpsph.case import load; from mpsph.solver import Simulation; "
+GHOST_CODE = ("import json; from mpi4py import MPI; from mpsph.setup.case import load; from mpsph.solver.simulation import Simulation; "
               "sim = Simulation(load({path!r})); "
               "rows = MPI.COMM_WORLD.gather((sim.p.n_own, sim.p.n_ghost), root=0); "
               "MPI.COMM_WORLD.Get_rank() == 0 and print(json.dumps(rows))")
 
 
 def memory_rows():
-    from mpsph import check, geometry
-    from mpsph.case import load
-    from mpsph.solver import Simulation
+    from mpsph.app import check
+    from mpsph.initial import lattice
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
     rows = []
     for name in MEMORY_CASES:
         case = load(ROOT / "cases" / f"{name}.toml")
@@ -44,15 +45,15 @@ def memory_rows():
         sim.rebuild()
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-        est = sum(check.memory(case, 1, geometry.kind_counts(case))[0].values())
+        est = sum(check.memory(case, 1, lattice.kind_counts(case))[0].values())
         rows.append((name, sim.p.n_own, est / 2**20, peak / 2**20, est / peak))
         print(rows[-1], flush=True)
     return rows
 
 
 def ghost_rows():
-    from mpsph import check
-    from mpsph.case import load
+    from mpsph.app import check
+    from mpsph.setup.case import load
     env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
            "NUMBA_NUM_THREADS": "1"}
     rows = []
@@ -69,13 +70,14 @@ def ghost_rows():
 
 
 def time_rows():
-    from mpsph import check, geometry
+    from mpsph.app import check
+    from mpsph.initial import lattice
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from parts import measure
     rows = []
     for name, res in TIME_CASES:
         case, s = measure(name, res)
-        est = check.time_estimate(case, 1, geometry.kind_counts(case))[0]
+        est = check.time_estimate(case, 1, lattice.kind_counts(case))[0]
         rows.append((name, res, s["fluid_particles"], 1e3 * est, 1e3 * s["wall_time_s"] / s["steps"]))
         print(rows[-1], flush=True)
     return rows
@@ -101,7 +103,7 @@ def main():
     worst = max(abs(r[5] / r[4] - 1) for r in gh)
     lines += ["", f"Largest ghost error: {100 * worst:.1f}% (tests/test_check.py allows 15%).", "",
               "## Time a step", "",
-              "check.time_estimate, scaled from the runs of benchmarks/parts.py (mpsph/step_costs.json) by fluid "
+              "check.time_estimate, scaled from the runs of benchmarks/parts.py (mpsph/app/step_costs.json) by fluid "
               "particles, neighbours and curvature passes, against 20 steps after a warm-up at another resolution "
               "than the one measured, one thread, in one process; both on this machine, which other work may share.", "",
               "| case | resolution | fluid | estimate (ms a step) | measured (ms a step) | estimate / measured |",

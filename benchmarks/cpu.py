@@ -44,8 +44,8 @@ def bare_pair_loop(sim, repeats=5):
     import numpy as np
     from numba import njit, prange
 
-    from mpsph import neighbours
-    from mpsph.kernels import f as kf
+    from mpsph.core import neighbours
+    from mpsph.sph.kernels import f as kf
 
     @njit(parallel=True)
     def loop(x, xs, order, T, V, items, cc, lo, ldims, cstart, kid, h, s, r2max, out):
@@ -95,8 +95,8 @@ def bare_pair_loop(sim, repeats=5):
 def one(case, sets, steps, warmup):
     """Run inside a fresh process: JSON line with setup, first-steps and timed-steps figures."""
     t0 = time.perf_counter()
-    from mpsph.case import load
-    from mpsph.solver import Simulation
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
     c = load(str(ROOT / "cases" / f"{case}.toml"), sets)
     sim = Simulation(c)
     t1 = time.perf_counter()

@@ -35,12 +35,12 @@ BACKENDS = {"cpu1": ("cpu", 1, 0), "cpu": ("cpu", None, 0), "cuda": ("cuda", 1, 
 def resolution_for(case_name, count=None, fits=None):
     """(resolution, particles) of the lattice whose particle count comes nearest `count`, or with
     `fits`, of the finest one whose case `fits(case)` accepts (counts grow with the resolution)."""
-    from mpsph import geometry
-    from mpsph.case import load
+    from mpsph.initial import lattice
+    from mpsph.setup.case import load
 
     def at(res):
-        case = load(ROOT / "cases" / f"{case_name}.toml", [f"geometry.resolution={res}"])
-        return case, sum(geometry.kind_counts(case).values())
+        case = load(ROOT / "cases" / f"{case_name}.toml", [f"lattice.resolution={res}"])
+        return case, sum(lattice.kind_counts(case).values())
 
     ok = (lambda res: fits(at(res)[0])) if fits else (lambda res: at(res)[1] <= count)
     lo, hi = 8, 4001          # ok(lo) holds (or nothing does); the answer is the last res where it holds
@@ -56,10 +56,10 @@ def one(case_name, res, backend, steps):
     """Time one configuration in this process (on every rank of its job); rank 0 prints JSON."""
     from mpi4py import MPI
 
-    from mpsph.case import load
-    from mpsph.solver import Simulation
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
     comm = MPI.COMM_WORLD
-    sim = Simulation(load(ROOT / "cases" / f"{case_name}.toml", [f"geometry.resolution={res}",
+    sim = Simulation(load(ROOT / "cases" / f"{case_name}.toml", [f"lattice.resolution={res}",
                                                                  f"numerics.backend={backend}"]))
     for _ in range(2):
         sim.step()
@@ -121,17 +121,17 @@ def report(rows, a, gpu_line):
                          f"| {m['pairs_per_s']:.3g} | {ratio} |")
     lines += ["", "## What the CUDA backend runs where", "",
               "Every stage, the integrator's updates, the dt limits' and the skin test's reductions, the stability "
-              "check and the halo's copies run as CUDA kernels on the rank's device arrays (mpsph/backends.py, "
-              "mpsph/updates.py), which hold the state for the whole run: in a step only the halo's blocks for other "
+              "check and the halo's copies run as CUDA kernels on the rank's device arrays (mpsph/solver/backends.py, "
+              "mpsph/sph/updates.py), which hold the state for the whole run: in a step only the halo's blocks for other "
               "ranks cross to the host and back, for MPI. A rebuild runs there too: its decisions (the wrap, the owners, "
-              "the ghosts' rows, the order in memory: mpsph/cuda_rebuild.py, with the host's own items of "
+              "the ghosts' rows, the order in memory: mpsph/gpu/rebuild.py, with the host's own items of "
               "decomposition/decide.py), the moves of every field's rows and the neighbour build "
-              "(mpsph/cuda_neighbours.py); only its blocks for other ranks (migrating particles, new ghosts) cross, "
+              "(mpsph/gpu/neighbours.py); only its blocks for other ranks (migrating particles, new ghosts) cross, "
               "as a step's do, and the counts that size arrays (on one rank under 1 KB a rebuild: tests/test_backends.py). "
               "A check, an output or a checkpoint copies "
               "back the fields and the outputs the device wrote since the last one, and the neighbour lists after a "
               "rebuild (the closest-pair and Nusselt measures read them), never the number density's within-support "
-              "lists, which only the stages read (mpsph/backends.py, DEVICE_ONLY). Without a GPU, "
+              "lists, which only the stages read (mpsph/solver/backends.py, DEVICE_ONLY). Without a GPU, "
               "tests/test_ptx.py compiles every kernel to PTX for sm_80 and sm_90, and "
               "tests/test_backends.py runs every scene on both backends under numba-cuda's simulator: bitwise equal "
               "at every step, on 2 ranks as on 1, and across a restart from one backend to the other."]
@@ -152,13 +152,15 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.one:
         return one(a.one[0], int(a.one[1]), a.one[2], int(a.one[3]))
-    from mpsph import check, devices, geometry
+    from mpsph.app import check
+    from mpsph.gpu import devices
+    from mpsph.initial import lattice
     found, why = devices.cuda_devices()
     gpu_line = (f"GPU 0: {found[0][1]}, {found[0][3] / 2**30:.1f} GiB" if found
                 else f"no GPU ({why}): not measured on a GPU yet")
     configs = [(s, resolution_for(s, count=n)) for s in a.scenes for n in a.sizes]
     if a.largest and found:
-        fits = lambda case: check.device_memory(case, 1, geometry.kind_counts(case)) < 0.9 * found[0][3]  # noqa: E731
+        fits = lambda case: check.device_memory(case, 1, lattice.kind_counts(case)) < 0.9 * found[0][3]  # noqa: E731
         configs += [(s, resolution_for(s, fits=fits)) for s in a.scenes]
     rows = {}
     for scene, (res, n) in configs:

@@ -26,7 +26,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from mpsph.reference import DE_VAHL_DAVIS  # noqa: E402
+from mpsph.validation.reference import DE_VAHL_DAVIS  # noqa: E402
 
 DOC = ROOT / "docs" / "performance" / "integrators.md"
 DATA = ROOT / "docs" / "performance" / "data" / "integrators.json"

@@ -39,14 +39,17 @@ ENV = dict(os.environ, NUMBA_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_A
 
 def one(folder, rnd, step_res, steps, sizes):
     """Inside `mpirun -n P`: JSON line with the I/O times of every size and mode, and a step time."""
+    from types import SimpleNamespace
+
     import numpy as np
     from mpi4py import MPI
-    from types import SimpleNamespace
-    from mpsph import geometry, provenance
-    from mpsph.case import load
+
+    from mpsph.core import provenance
+    from mpsph.core.particles import FIELDS, FLUID
+    from mpsph.initial import lattice
     from mpsph.io import checkpoint, fields
-    from mpsph.particles import FIELDS, FLUID
-    from mpsph.solver import Simulation
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
     comm = MPI.COMM_WORLD
     rank, size = comm.Get_rank(), comm.Get_size()
     modes = ["posix"] if size == 1 else ["collective", "independent"]
@@ -68,9 +71,9 @@ def one(folder, rnd, step_res, steps, sizes):
         os.makedirs(folder)
     records = []
     for res in [WARMUP_RES] + sizes:
-        cases = {m: load(CASE3D, [f"geometry.resolution={res}", f"output.collective={m != 'independent'}"])
+        cases = {m: load(CASE3D, [f"lattice.resolution={res}", f"output.collective={m != 'independent'}"])
                  for m in modes}
-        p = geometry.build(cases[modes[0]], keep=lambda x: np.clip(np.floor(x[:, -1] * size), 0, size - 1) == rank)
+        p = lattice.build(cases[modes[0]], keep=lambda x: np.clip(np.floor(x[:, -1] * size), 0, size - 1) == rank)
         fluid = comm.allreduce(int(np.count_nonzero(p.kind == FLUID)))
         everything = comm.allreduce(p.n_own)
         state = {"t": 0.0, "step": 0, "dt": 1e-3, "ranks": size, "boxes": np.zeros((size, 2, 3), np.int64),
@@ -101,7 +104,7 @@ def one(folder, rnd, step_res, steps, sizes):
     comm.Barrier()
     if rank == 0:
         shutil.rmtree(folder)
-    sim = Simulation(load(CASE3D, [f"geometry.resolution={step_res}", "parallel.rebalance_every=0"]), comm=comm)
+    sim = Simulation(load(CASE3D, [f"lattice.resolution={step_res}", "parallel.rebalance_every=0"]), comm=comm)
     sim.step()
     sim.step()
     t_steps, _ = timed(lambda: [sim.step() for _ in range(steps)])
@@ -179,7 +182,7 @@ def filesystem(path):
 def dt_max(case):
     """The largest step the solver's limits allow at rest (no velocity, no acceleration): fewer
     steps than a real run takes, so the estimated I/O share is an upper bound."""
-    from mpsph import timestep
+    from mpsph.solver import timestep
     return min(timestep.limits(case, 0.0, 0.0).values())
 
 
@@ -210,7 +213,7 @@ def share(n_out, t_out, n_steps, t_step, t_ckpt, wall_interval):
 
 
 def report(launches, runs, cfg, fs, argv, elapsed):
-    from mpsph.case import load
+    from mpsph.setup.case import load
     groups = {}
     for launch in launches:
         for r in launch["io"]:
@@ -291,7 +294,7 @@ def report(launches, runs, cfg, fs, argv, elapsed):
                      f"{100 * max(r['io_share'] for r in rs):.2f}%) |")
     # the shipped cases at their default end time, from the measured times
     big = cfg["sizes"][-1]
-    case3d = load(CASE3D, [f"geometry.resolution={big}"])
+    case3d = load(CASE3D, [f"lattice.resolution={big}"])
     step_particles = launches[0]["step_particles"]
     lines += ["", f"Estimated for the shipped end time {full_end:g} (interval {default2d.output_interval:g}, both "
               f"scenes): share = (N_out t_out + N_ckpt t_ckpt) / (N_steps t_step + N_out t_out + N_ckpt t_ckpt), "

@@ -1,11 +1,11 @@
-"""Each scene's parts of the step and their share of it (summary.json's "parts", mpsph.timers):
+"""Each scene's parts of the step and their share of it (summary.json's "parts", mpsph.core.timers):
 every case file in cases/, at a resolution that keeps it to seconds a step on one core, run for
 STEPS steps after a warm-up in the same process (the kernels compiled or loaded from numba's
 cache), one numba thread, no output.
 
     .venv/bin/python benchmarks/parts.py        # writes docs/performance/parts.md
 
-It also writes mpsph/step_costs.json, what `mpsph check` scales its time estimate from: per case,
+It also writes mpsph/app/step_costs.json, what `mpsph check` scales its time estimate from: per case,
 each part's microseconds per particle-step (per wall particle for the walls stage, per fluid
 particle for the rest) with the neighbours and curvature passes it was measured at.
 """
@@ -17,11 +17,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "performance" / "parts.md"
-COSTS = ROOT / "mpsph" / "step_costs.json"
+COSTS = ROOT / "mpsph" / "app" / "step_costs.json"
 STEPS = 20
 # the 3D cases and the production layer coarser than their files
 RESOLUTION = {"cavity3d": 12, "benard3d": 10, "droplet3d": 12, "laplace3d": 12, "benard3d_layer": 8}
-# the columns: the parts of mpsph.timers, the interface's four stages together
+# the columns: the parts of mpsph.core.timers, the interface's four stages together
 COLUMNS = [("neighbours", ("neighbours",)), ("halo", ("halo",)), ("number density", ("number density",)),
            ("walls", ("walls",)), ("interface", ("colour gradient", "curvature", "curvature pass", "curvature average")),
            ("rates", ("rates", "continuity")), ("updates", ("updates",)), ("reductions", ("reductions",))]
@@ -31,13 +31,14 @@ def measure(name, resolution=None):
     """(the case, its summary) of STEPS steps of cases/<name>.toml after a warm-up, one thread;
     at `resolution`, else the file's (RESOLUTION's for the coarsened ones)."""
     import numba
-    from mpsph.case import load
-    from mpsph.runner import run
+
+    from mpsph.run.runner import run
+    from mpsph.setup.case import load
     numba.set_num_threads(1)
     sets = ["output.interval=0"]
     resolution = resolution or RESOLUTION.get(name)
     if resolution:
-        sets.append(f"geometry.resolution={resolution}")
+        sets.append(f"lattice.resolution={resolution}")
     path = ROOT / "cases" / f"{name}.toml"
     run(load(path, sets + ["run.max_steps=2"]), progress=False)            # warm-up
     case = load(path, sets + [f"run.max_steps={STEPS}"])
@@ -45,9 +46,10 @@ def measure(name, resolution=None):
 
 
 def costs_row(case, s, shares):
-    """What mpsph.check scales: each part's microseconds per particle of its basis and step."""
-    from mpsph import check, geometry
-    counts = geometry.kind_counts(case)
+    """What mpsph.app.check scales: each part's microseconds per particle of its basis and step."""
+    from mpsph.app import check
+    from mpsph.initial import lattice
+    counts = lattice.kind_counts(case)
     per_step_us = 1e6 * s["wall_time_s"] / s["steps"]
     basis = {col: (counts["wall"] + counts["mirror"]) if col == "walls" else counts["fluid"] for col in shares}
     return {"flow": case.model.physics.flow, "dim": case.dim, "resolution": case.model.geometry.resolution,
@@ -80,7 +82,7 @@ def main():
              f"Each case file at its own resolution (the 3D ones coarser: "
              + ", ".join(f"{k} {v}" for k, v in RESOLUTION.items())
              + f"), {STEPS} steps after a warm-up of 2 in the same process, no output. A share is the part's wall "
-             "time over the run's (summary.json's \"parts\", mpsph/timers.py); \"—\": the part never ran (a scene "
+             "time over the run's (summary.json's \"parts\", mpsph/core/timers.py); \"—\": the part never ran (a scene "
              "without walls runs no walls stage, one phase no interface stages). The interface column is the colour "
              "gradient, the curvature and its averaging passes; neighbours is \"—\" where no rebuild fell in the timed steps "
              "(the scene starts at rest and its particles move less than half the skin; tgv2d moves at full speed from "
@@ -92,7 +94,7 @@ def main():
     for name, n, nf, ms, shares, ran in rows:
         cells = [f"{100 * shares[c]:.1f}%" if ran[c] else "—" for c, _ in COLUMNS]
         lines.append(f"| {name} | {n:,} | {nf:,} | {ms:.1f} | " + " | ".join(cells) + f" | {100 * shares['other']:.1f}% |")
-    lines += ["", "`mpsph check` scales its time estimate from these runs (mpsph/step_costs.json, written with this page): "
+    lines += ["", "`mpsph check` scales its time estimate from these runs (mpsph/app/step_costs.json, written with this page): "
               "the case of the same name, else the first of the same flow and dimension, by the fluid particles of the "
               "busiest rank (the walls stage by its wall particles), the neighbours of a particle (the pair stages) "
               "and the curvature passes (the interface)."]

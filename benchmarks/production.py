@@ -5,7 +5,7 @@ large enough to fill the cache hierarchy (over 200 000 particles).
     .venv/bin/python benchmarks/production.py     # -> docs/performance/production.md
 
 Each figure is one fresh process on one thread: a first step (compiling or loading the kernels),
-then mpsph.runner.run to the end, timed by its summary, with the neighbour-list rebuilds the
+then mpsph.run.runner.run to the end, timed by its summary, with the neighbour-list rebuilds the
 solver counts over those steps.  The Taylor-Green vortex starts at its full velocity (U = 1,
 a rebuild every few steps at the default skin), the cavity at rest.
 """
@@ -29,9 +29,9 @@ BIG = ("cavity3d 1/60 (216 000 fluid)", "cavity3d", ["geometry.resolution=60", "
 ONE = r"""
 import json, sys, time
 import numba
-from mpsph.case import load
-from mpsph.solver import Simulation
-from mpsph.runner import run
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
+from mpsph.run.runner import run
 case = load(sys.argv[1], sys.argv[2:])
 sim = Simulation(case)
 sim.step()                      # compile or load the kernels, outside the timing

@@ -29,8 +29,9 @@ PACK_BPS = 5e9                  # pack/unpack of halo rows, memory bound
 
 def one(case, steps, sets):
     from mpi4py import MPI
-    from mpsph.case import load
-    from mpsph.solver import Simulation
+
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
     comm = MPI.COMM_WORLD
     c = load(str(ROOT / "cases" / f"{case}.toml"), sets)
     sim = Simulation(c)

@@ -5,7 +5,7 @@ cut anew by recursive bisection of the current work (decomposition.partition.rcb
 are exact (multiples of 1/4), so every rank takes the same decision."""
 import numpy as np
 
-from mpsph.particles import FLUID
+from mpsph.core.particles import FLUID
 
 from .partition import imbalance, rcb
 

@@ -1,7 +1,7 @@
 """What a rebuild decides for each particle: its wrap into the periodic box, its owning rank, and
 whether it (shifted by a period) lies in a rank's widened box.  Each is an item of one particle,
 which the host runs in the numba loops below and a GPU in one thread per particle
-(mpsph.cuda_rebuild), so that both backends decide alike, bit for bit.
+(mpsph.gpu.rebuild), so that both backends decide alike, bit for bit.
 """
 import math
 

@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 
-from mpsph.neighbours import spatial_order
-from mpsph.particles import FIELDS, FLUID, Image
+from mpsph.core.neighbours import spatial_order
+from mpsph.core.particles import FIELDS, FLUID, Image
 
 from . import decide
 from .exchange import exchange
@@ -132,7 +132,7 @@ class Halo:
     def update(self, particles, names, rows):
         """Refresh the ghost copies of the named fields from their owners; this rank's own
         periodic images are copied in place, without packing.  `rows` makes the copies: HostRows
-        on the particles' own arrays, or the CUDA backend's on the device (mpsph.backends)."""
+        on the particles' own arrays, or the CUDA backend's on the device (mpsph.solver.backends)."""
         p = particles
         if not self.partners:
             return
@@ -166,7 +166,7 @@ def owners_of(x, grid, owner, gid=None):
 
 class HostRows:
     """The halo's copies of rows, and a rebuild's decisions and moves of them, on the particles'
-    host arrays (the CUDA backend's twin: mpsph.backends.DeviceRows)."""
+    host arrays (the CUDA backend's twin: mpsph.solver.backends.DeviceRows)."""
 
     def __init__(self, p):
         self.p = p

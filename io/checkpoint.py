@@ -3,7 +3,7 @@
 Layout: /particles/<field> for every per-particle field (the owned particles of each rank as a
 block of rows, blocks in rank order), each with a `checksum` attribute (io.checksum); the root
 attributes hold the format, what wrote it (version, git revision and dirty flag, dim: see
-mpsph.provenance.h5_attrs), the case (its source text, overrides, and resolved: as TOML in
+mpsph.core.provenance.h5_attrs), the case (its source text, overrides, and resolved: as TOML in
 `case_resolved`, as JSON in `case_json`), step, time, dt and `state`: a JSON document of everything else the run needs to continue
 (partition, balance schedule, monitor history, output frames); `header_crc32` covers it and
 the case.
@@ -23,7 +23,7 @@ import zlib
 
 import numpy as np
 
-from mpsph.provenance import h5_attrs
+from mpsph.core.provenance import h5_attrs
 
 from . import checksum, parallel_h5
 
@@ -76,7 +76,7 @@ def _from_json(v):
 def write(out_dir, comm, particles, case, state, keep, made_by, fields, collective=True, pause=0.0):
     """Write a checkpoint of the named fields of the owned particles and `state` (collective);
     returns its path.
-    `made_by`: what wrote it (mpsph.provenance.stamp, the same on every rank).
+    `made_by`: what wrote it (mpsph.core.provenance.stamp, the same on every rank).
     `pause` (seconds, for the fault tests) sleeps between datasets, widening the window in
     which a killed run leaves a half-written file behind."""
     p, n = particles, particles.n_own
@@ -159,7 +159,7 @@ def read(path, comm):
     file order) and its header: {step, t, dt, ranks, state..., case_json, version, rates (whether
     it holds the rates of the last evaluation)}.  Every
     dataset's checksum is verified (collectively)."""
-    from mpsph.particles import FIELDS, RATES, Particles
+    from mpsph.core.particles import FIELDS, RATES, Particles
     rank, size = comm.Get_rank(), comm.Get_size()
     error, f = None, None
     try:

@@ -10,9 +10,10 @@ import time
 
 import numpy as np
 
-from mpsph.provenance import h5_attrs
+from mpsph.core.provenance import h5_attrs
 
 from . import parallel_h5, xdmf
+
 
 def _normal(sim, sel):
     g = sim.p.gc[sel]
@@ -46,7 +47,7 @@ class FieldWriter:
 
     def __init__(self, out_dir, case, comm, frames=(), made_by=None):
         o = case.model.output
-        # what made the files (mpsph.provenance.stamp), written into each
+        # what made the files (mpsph.core.provenance.stamp), written into each
         self.attrs = h5_attrs(made_by, case) if made_by else {}
         self.dir = os.path.join(out_dir, "fields")
         self.xdmf = os.path.join(out_dir, "fields.xdmf")

@@ -66,7 +66,7 @@ def run_case(case, ranks, steps, out, pythonpath, sets=()):
     if pythonpath:
         env["PYTHONPATH"] = os.pathsep.join([str(pythonpath), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     fields = "x v p rho T gid kind" + (" phase normal curvature" if "drop" in case.read_text() else "")
-    cmd = [sys.executable, "-m", "mpsph.cli", "run", str(case), "--out", str(out), "--quiet",
+    cmd = [sys.executable, "-m", "mpsph.app.cli", "run", str(case), "--out", str(out), "--quiet",
            "--set", f"run.max_steps={steps}", "--set", "run.end_time=1e6", "--set", "run.steady_tol=0",
            "--set", f"run.check_every={max(1, steps // 2)}", "--set", "output.interval=1e-12",
            "--set", "output.fields=[" + ", ".join(f'"{f}"' for f in fields.split()) + "]",

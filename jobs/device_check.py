@@ -41,20 +41,20 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("benard3d_layer", "cavity3d")
 SIZES = (1e4, 1e5, 1e6)
-BITWISE = (("cavity3d", ["geometry.resolution=8"]), ("droplet2d", []))
+BITWISE = (("cavity3d", ["lattice.resolution=8"]), ("droplet2d", []))
 # --tiny: the same steps on scenes the simulator runs in seconds
 TINY_SCENES = {"tgv2d": [12]}
-TINY_BITWISE = (("tgv2d", ["geometry.resolution=12"]),)
+TINY_BITWISE = (("tgv2d", ["lattice.resolution=12"]),)
 
 
 def resolution_for(case_name, count):
     """The resolution whose lattice comes nearest `count` particles (counts grow with it)."""
-    from mpsph import geometry
-    from mpsph.case import load
+    from mpsph.initial import lattice
+    from mpsph.setup.case import load
 
     def n(res):
-        return sum(geometry.kind_counts(load(ROOT / "cases" / f"{case_name}.toml",
-                                             [f"geometry.resolution={res}"])).values())
+        return sum(lattice.kind_counts(load(ROOT / "cases" / f"{case_name}.toml",
+                                             [f"lattice.resolution={res}"])).values())
     lo, hi = 8, 2001
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -63,14 +63,14 @@ def resolution_for(case_name, count):
 
 
 def simulation(case_name, sets, backend="cuda"):
-    from mpsph.case import load
-    from mpsph.solver import Simulation
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
     return Simulation(load(ROOT / "cases" / f"{case_name}.toml", [*sets, f"numerics.backend={backend}"]))
 
 
 def gathered(sim):
     """Every owned particle's fields on rank 0, rows by global id (None on the other ranks)."""
-    from mpsph.particles import FIELDS
+    from mpsph.core.particles import FIELDS
     sim.sync(everything=True)
     p, n = sim.p, sim.p.n_own
     parts = sim.comm.gather({f: np.array(getattr(p, f)[:n]) for f in FIELDS}, root=0)
@@ -141,13 +141,13 @@ def environment():
         from numba.cuda.cudadrv import driver, runtime
         out["driver_cuda"] = driver.driver.get_version()
         out["runtime_cuda"] = runtime.runtime.get_version()
-    from mpsph import devices
+    from mpsph.gpu import devices
     out["devices"] = devices.cuda_devices()[0]
     smi = shutil.which("nvidia-smi")
     out["nvidia_smi"] = (subprocess.run([smi], capture_output=True, text=True, timeout=30).stdout
                          if smi else "nvidia-smi not found")
     # (from another folder: in the checkout's root, -m would import its mpsph/, not the installed package)
-    info = subprocess.run([sys.executable, "-m", "mpsph.cli", "info"], capture_output=True, text=True, timeout=120,
+    info = subprocess.run([sys.executable, "-m", "mpsph.app.cli", "info"], capture_output=True, text=True, timeout=120,
                           cwd=tempfile.gettempdir())
     out["mpsph_info"] = info.stdout + info.stderr[-2000:]
     return out
@@ -157,11 +157,14 @@ def one_scene(case_name, res, steps, profiled):
     """A scene on the GPU in this process: its figures (see the module's docstring)."""
     from numba import cuda
 
-    from mpsph import check, cuda_stages, geometry, timers
+    from mpsph.app import check
+    from mpsph.core import timers
+    from mpsph.gpu import stages as cuda_stages
+    from mpsph.initial import lattice
     ctx = cuda.current_context()
     free0 = ctx.get_memory_info().free
     t = time.perf_counter()
-    sim = simulation(case_name, [f"geometry.resolution={res}"])
+    sim = simulation(case_name, [f"lattice.resolution={res}"])
     built = time.perf_counter() - t
     t = time.perf_counter()
     sim.step()
@@ -186,7 +189,7 @@ def one_scene(case_name, res, steps, profiled):
     pairs = int(sim.nl.n_near[sim.fluid].sum())
     evaluations = 1 if sim.case.model.numerics.integrator == "kdk" else 2
     n = int(sim.p.n_own)
-    estimate = check.device_memory(sim.case, 1, geometry.kind_counts(sim.case))
+    estimate = check.device_memory(sim.case, 1, lattice.kind_counts(sim.case))
     out = dict(resolution=res, particles=n, build_s=built, first_step_s=first, per_step_s=per_step,
                particle_steps_per_s=n / per_step, pair_interactions_per_s=pairs * evaluations / per_step,
                rebuilds_per_step=rebuilt, per_step=per, parts_profiled_s=parts,
@@ -200,8 +203,9 @@ def one_scene(case_name, res, steps, profiled):
 def host_costs(case_name, res, per_step_counts, per_step_s, reps=200):
     """The host's time for one launch of the update kernel (one item) and one blocking read of the
     reductions, and the share of a step they imply for the step's counts."""
-    from mpsph import cuda_stages, updates
-    sim = simulation(case_name, [f"geometry.resolution={res}"])
+    from mpsph.gpu import stages as cuda_stages
+    from mpsph.sph import updates
+    sim = simulation(case_name, [f"lattice.resolution={res}"])
     sim.step()
     one = sim.fluid[:1]
     U, C = sim.backend._current("U", sim.update_arrays()), sim._factors(0.0, 0.0)
@@ -292,7 +296,7 @@ def child(a):
             print(json.dumps({"first_step_s": first, "ranks": sim.nranks}))
     elif kind == "speed":       # s per step after two
         sim = simulation(case_name, sets)
-        from mpsph import cuda_stages
+        from mpsph.gpu import stages as cuda_stages
         sim.step()
         sim.step()
         cuda_stages.synchronize()
@@ -336,7 +340,7 @@ def main(argv=None):
     largest = next(iter(scenes))
     rep.step("environment", environment)
     host = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child", "host", largest,
-                             json.dumps([f"geometry.resolution={scenes[largest][-1]}"])],
+                             json.dumps([f"lattice.resolution={scenes[largest][-1]}"])],
                             env={**os.environ, "NUMBA_NUM_THREADS": "1"}, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     figures = {}
@@ -373,7 +377,7 @@ def main(argv=None):
                    str(bit_steps), "--save", str(fused)], max(30.0, rep.left() - 30), env=env)
         out = {"difference after the steps": compare_saved(one_rank, fused)}
         if mid:
-            s = run_child(["--child", "speed", largest, json.dumps([f"geometry.resolution={figures[mid]['resolution']}",
+            s = run_child(["--child", "speed", largest, json.dumps([f"lattice.resolution={figures[mid]['resolution']}",
                                                                    "numerics.gpu_fma=true"]),
                            "--steps", str(speed_steps)], max(30.0, rep.left() - 20), env=env)
             out.update({"scene": mid, "per_step_s": s["per_step_s"],

@@ -6,7 +6,7 @@ surface force (issue 14): what makes CSF's drop speed up as it moves.
 The run is jobs/validate_droplet.py's s2_L4_r1_long (cases/droplet2d.toml at Re = Ma = 0.01,
 ratios 1, a 4R box, R/dx 10, to t = 0.16), once with CSF and once with the surface stress's form.
 Every 1/40 of the run: the drop's height, U*, and the total surface force on the drop's own
-particles (mpsph.surface_check.surface_forces over them) along y, in units of the exact Marangoni
+particles (mpsph.app.surface_check.surface_forces over them) along y, in units of the exact Marangoni
 force on the interface, pi R sigma_T G (positive: toward the cold wall, the force's own
 direction; the drop migrates the other way).  Writes docs/validation/data/droplet/net_force.json,
 which docs/validation/droplet.md's report reads.
@@ -19,11 +19,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "jobs"))
-from mpsph.case import load  # noqa: E402
-from mpsph.drops import measure  # noqa: E402
-from mpsph.solver import Simulation  # noqa: E402
-from mpsph.surface_check import gradient, surface_forces  # noqa: E402
 from validate_droplet import CAMPAIGN, KEPT  # noqa: E402
+
+from mpsph.app.surface_check import gradient, surface_forces  # noqa: E402
+from mpsph.measures.drops import measure  # noqa: E402
+from mpsph.setup.case import load  # noqa: E402
+from mpsph.solver.simulation import Simulation  # noqa: E402
 
 END, SAMPLES = 0.16, 40
 OUT = KEPT / "net_force.json"

@@ -1,5 +1,5 @@
 """Validation campaign for Rayleigh-Benard convection (flow 'benard'): onset from the growth rates
-of cases/benard2d_periodic.toml against mpsph.linear_stability, the Nusselt number of steady 2D
+of cases/benard2d_periodic.toml against mpsph.validation.linear_stability, the Nusselt number of steady 2D
 rolls against Clever & Busse (1974) at three resolutions, and the paper's boxes (benard2d,
 benard3d) with pictures.
 
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-
 from campaigns import failed_runs, main, run_case
-from mpsph.particles import FLUID
+
+from mpsph.core.particles import FLUID
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "validation" / "benard"
@@ -124,7 +124,7 @@ ONSET_DENSITIES = (("on_", "continuity"), ("onsum_", "summation"), ("onshake_", 
 
 
 def onset_section(runs):
-    from mpsph import linear_stability as ls
+    from mpsph.validation import linear_stability as ls
     ra_box, k_box = ls.onset_rayleigh(2.0)
     rows = [(label, s) for prefix, label in ONSET_DENSITIES for n, s in runs.items() if n.startswith(prefix)]
     out = ["## Onset", "",
@@ -133,7 +133,7 @@ def onset_section(runs):
            f"0.01 and run to t = {ONSET_WINDOW[1]:g}, with the density from the continuity equation and by summation "
            f"(the case's); σ is the rate of the kinetic energy's amplitude, d ln(KE)/dt / 2, fitted over "
            f"t = {ONSET_WINDOW[0]:g}–{ONSET_WINDOW[1]:g}, beside the linear solver's σ(Ra, π, 0.71) "
-           "(mpsph.linear_stability, free-fall units).", ""]
+           "(mpsph.validation.linear_stability, free-fall units).", ""]
     if not rows:
         return out + ["Not run yet: `jobs/validate_benard.py --only onset onset-summation`.", ""]
     out += ["| Ra | density | resolution | σ, mpsph | σ, linear | difference | KE's smallest / first in the window, at t | "
@@ -193,7 +193,7 @@ def onset_density_section(runs):
     out = ["The continuity density's drift against the summation density's, at resolution 20:", "",
            "| Ra | density | mean density at t = 20 → 60 | KE at t = 20 → its smallest (at t) → at 60 | σ over t = 20–60 | σ, linear |",
            "|---|---|---|---|---|---|"]
-    from mpsph import linear_stability as ls
+    from mpsph.validation import linear_stability as ls
     for c, m in pairs:
         for s, label in ((c, "continuity"), (m, "summation")):
             t, ke, rho = history(s, "t"), history(s, "kinetic_energy"), history(s, "rho_mean")
@@ -226,7 +226,7 @@ def plot_onset(by_res, ls):
 
 
 def clever_busse_section(runs):
-    from mpsph import reference
+    from mpsph.validation import reference
     rows = {(s["Ra"], round(1 / s["dx"])): s for n, s in runs.items() if n.startswith("cb_") and "_summation" not in n}
     out = ["## Nu of steady rolls against Clever & Busse (1974)", "",
            "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average Nu − 1 "

@@ -21,7 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from mpsph.reference import DE_VAHL_DAVIS, PAPER_TABLE1  # noqa: E402
+from mpsph.validation.reference import DE_VAHL_DAVIS, PAPER_TABLE1  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "cavity2d"
 KEPT = ROOT / "docs" / "validation" / "data" / "cavity2d"

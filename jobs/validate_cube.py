@@ -1,6 +1,6 @@
 """Validation of the differentially heated cube (cases/cavity3d.toml, the paper's Fig. 3) at
 Ra 1e4 and three resolutions: the hot wall's mean Nusselt number over the whole wall and on the
-symmetry plane z = 1/2, each against its own reference (mpsph.reference.CUBE).
+symmetry plane z = 1/2, each against its own reference (mpsph.validation.reference.CUBE).
 
     .venv/bin/python jobs/validate_cube.py --jobs 1 --threads 2   # run what is missing
     .venv/bin/python jobs/validate_cube.py --report-only          # rebuild the report from the kept summaries
@@ -12,9 +12,9 @@ what is kept to docs/validation/cube.md (+ cube.png).
 from pathlib import Path
 
 import numpy as np
-
 from campaigns import failed_runs, main, run_case
-from mpsph import reference
+
+from mpsph.validation import reference
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "validation" / "cube"

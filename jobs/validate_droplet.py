@@ -26,7 +26,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from campaigns import main, run_case  # noqa: E402
-from mpsph.reference import MA_2013_SOURCE, MA_2013_U_STAR  # noqa: E402
+
+from mpsph.validation.reference import MA_2013_SOURCE, MA_2013_U_STAR  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "droplet"
 KEPT = ROOT / "docs" / "validation" / "data" / "droplet"
@@ -160,27 +161,27 @@ CAMPAIGN = {
 
 def lamb(s):
     """Lamb's period of the run's drop (ambient density 1 in the units of drop scenes)."""
-    from mpsph import drops
+    from mpsph.measures import drops
     return drops.lamb_period(2, s["sigma0"], s["radius"], s["ratios"]["rho"], 1.0)
 
 
 def periods(s):
     """The full periods of the n = 2 oscillation in units of Lamb's period, from the drop history
     (the summary's `periods` and `period_lamb`, recomputed so that older summaries serve too)."""
-    from mpsph import drops
+    from mpsph.measures import drops
     return [p / lamb(s) for p in drops.oscillation_periods(column(s, "t"), column(s, "deformation"))]
 
 
 def half_periods(s):
     """The times between successive zero crossings of the deformation, in units of half Lamb's period."""
-    from mpsph import drops
+    from mpsph.measures import drops
     return (2.0 * np.diff(drops.zero_crossings(column(s, "t"), column(s, "deformation"))) / lamb(s)).tolist()
 
 
 @functools.cache
 def start_amplitude():
     """a - R of the oscillating drop's start, a its long semi-axis (the case file, read once)."""
-    from mpsph.case import load
+    from mpsph.setup.case import load
     drop = load(ROOT / "cases" / "oscillation2d.toml").model.geometry.drop
     return max(drop.semi_axes) * drop.radius / math.sqrt(math.prod(drop.semi_axes)) - drop.radius
 
@@ -197,8 +198,8 @@ def band_period_factor(settings, n=2):
     the interface), is smaller: by virtual work the restoring force falls by the |grad C| V
     weighted mean w of that velocity over the band, and the period grows by 1/sqrt(w).  Computed
     on the initial ellipse of cases/oscillation2d.toml with `settings`."""
-    from mpsph.case import load
-    from mpsph.solver import Simulation
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
     case = load(ROOT / "cases" / "oscillation2d.toml", settings)
     sim = Simulation(case)
     sim.refresh()

@@ -27,7 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from campaigns import keeper, main, run_case, slug  # noqa: E402
-from mpsph.reference import CLEVER_BUSSE, DE_VAHL_DAVIS, MA_2013_U_STAR  # noqa: E402
+
+from mpsph.validation.reference import CLEVER_BUSSE, DE_VAHL_DAVIS, MA_2013_U_STAR  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "pareto"
 KEPT = ROOT / "docs" / "validation" / "data" / "pareto"

@@ -4,7 +4,7 @@ density and viscosity ratios of a drop, its Laplace number, the Rayleigh number,
 and h/dx), each with both integrators and both kernels; a map per pair (PNG) of the runs that
 stayed stable and accurate, stable but inaccurate (the error above the map's stated limit) and
 unstable, with the limit each unstable run broke, built from the runs' summary.json files (a run
-that goes unstable writes one too: mpsph.stability).
+that goes unstable writes one too: mpsph.solver.stability).
 
     .venv/bin/python jobs/validate_stability.py                 # run what is missing, 2 at a time
     .venv/bin/python jobs/validate_stability.py --only cfl      # one map (cfl, background, ratios, laplace, rayleigh, resolution)
@@ -222,7 +222,7 @@ def write_report(argv):
 
 
 def _health_lines():
-    """What the runs' health values say about the limit on the closest pair (mpsph.health)."""
+    """What the runs' health values say about the limit on the closest pair (mpsph.solver.health)."""
     kinds = {"stable": [], "inaccurate": [], "unstable": []}
     limits = {}
     for name, (m, *_rest) in CAMPAIGN.items():

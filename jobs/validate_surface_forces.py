@@ -1,6 +1,6 @@
 """The interface's forces on their own against exact integrals (issue 14): the colour band, the
 Marangoni force and the normal force of a flat interface, a circle and a sphere at the start of
-the drop cases (mpsph.surface_check), over resolution, density ratio and a shaken lattice.
+the drop cases (mpsph.app.surface_check), over resolution, density ratio and a shaken lattice.
 
     .venv/bin/python jobs/validate_surface_forces.py                # compute (about a minute), write the report
     .venv/bin/python jobs/validate_surface_forces.py --report-only  # the report from the kept figures
@@ -10,15 +10,15 @@ docs/validation/surface-forces.md.
 """
 import argparse
 import json
-import platform
 import os
+import platform
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from mpsph.case import load  # noqa: E402
-from mpsph.surface_check import compare, drop_share  # noqa: E402
+from mpsph.app.surface_check import compare, drop_share  # noqa: E402
+from mpsph.setup.case import load  # noqa: E402
 
 DOC = ROOT / "docs" / "validation" / "surface-forces.md"
 DATA = ROOT / "docs" / "validation" / "data" / "surface-forces.json"
@@ -73,7 +73,7 @@ def report():
              "from `docs/validation/data/surface-forces.json`.", "",
              "At the start of cases/droplet2d.toml and droplet3d.toml (the particle lattice, T linear between the "
              "walls, so grad T = G e_y; `initial.perturb` shakes the lattice by that fraction of dx), the totals of "
-             "the rates stage's own surface force (`python -m mpsph.surface_check`, mpsph.drops.surface_forces) "
+             "the rates stage's own surface force (`python -m mpsph.app.surface_check`, mpsph.measures.drops.surface_forces) "
              "against the integrals over a sharp interface: the colour band sum |grad C| V against the length "
              "(area); the Marangoni force (I - n n) sigma_T grad T, and the normal force sigma(T) kappa grad C, in "
              "units of the exact Marangoni force. Flat: the plane x = 1 between the phases, totals over "
@@ -82,7 +82,7 @@ def report():
              "force its opposite, so that the total of surface tension on a closed interface vanishes. The x (and z) "
              "components vanish to roundoff on the lattice and are left out.", "",
              "The curvature column is the band's mean of kappa R / (d - 1), weighted by |grad C| V, kappa for the "
-             "outward normal (mpsph.surface_check.band_curvature): 1 for the sharp circle or sphere.", "",
+             "outward normal (mpsph.app.surface_check.band_curvature): 1 for the sharp circle or sphere.", "",
              "Where the interface meets a face. *flat-walls*: the same plane, totals over all of it, to the y walls "
              "(no-slip, fixed T) and in 3D the z symmetry faces that it meets. *Cut drops*: the drop centred on "
              "the symmetry face x = 0 (a half; 3D also on z = 0, a quarter), whose exact integrals are that share "
@@ -143,7 +143,7 @@ def report():
               + ", ".join(sorted({f"{r['colour']:.4f}" for r in walls})) + ", Marangoni "
               + ", ".join(sorted({f"{r['marangoni'][1]:.4f}" for r in walls})) + ", no normal force (largest "
               f"{max(abs(v) for r in walls for v in r['normal']):.1e}). Before the wall and mirror particles took "
-              "the fluid's phase they carried none (revision 483a45c, `python -m mpsph.surface_check "
+              "the fluid's phase they carried none (revision 483a45c, `python -m mpsph.app.surface_check "
               "cases/droplet2d.toml --shape flat-walls --set geometry.resolution=N`): colour 0.987, 0.991, 0.996 "
               "and Marangoni 0.982, 0.989, 0.995 at R/dx 10, 15, 30, and a normal force along x of -0.84 of the "
               "Marangoni force at every resolution (3D, R/dx 6: 0.954, 0.946 and -1.63).",

@@ -15,11 +15,11 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from mpsph.analytic import poiseuille, slab_conduction, taylor_green_amplitude, taylor_green_rate  # noqa: E402
-from mpsph.case import load  # noqa: E402
-from mpsph.reference import DE_VAHL_DAVIS  # noqa: E402
-from mpsph.runner import run  # noqa: E402
-from mpsph.solver import Simulation  # noqa: E402
+from mpsph.run.runner import run  # noqa: E402
+from mpsph.setup.case import load  # noqa: E402
+from mpsph.solver.simulation import Simulation  # noqa: E402
+from mpsph.validation.analytic import poiseuille, slab_conduction, taylor_green_amplitude, taylor_green_rate  # noqa: E402
+from mpsph.validation.reference import DE_VAHL_DAVIS  # noqa: E402
 
 DOC = ROOT / "docs" / "validation" / "verification.md"
 

@@ -5,7 +5,7 @@ import os
 import sys
 from pathlib import Path
 
-from .provenance import version as _version
+from mpsph.core.provenance import version as _version
 
 __version__ = _version()   # single source: the package metadata (pyproject.toml)
 
@@ -22,7 +22,7 @@ def _source_key():
         roots += [Path(p) for p in (spec.submodule_search_locations or [])] if spec else []
     for root in dict.fromkeys(roots):
         for f in sorted(root.rglob("*.py")):
-            h.update(f.name.encode())
+            h.update(f.relative_to(root).as_posix().encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]
 

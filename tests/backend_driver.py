@@ -24,10 +24,10 @@ def relative(x, y):
 
 
 def compare(case_file, steps, sets, no_sync):
-    from mpsph import backends
-    from mpsph.case import load
-    from mpsph.particles import FIELDS
-    from mpsph.solver import Simulation
+    from mpsph.core.particles import FIELDS
+    from mpsph.setup.case import load
+    from mpsph.solver import backends
+    from mpsph.solver.simulation import Simulation
 
     sims = [Simulation(load(case_file, [*sets, f"numerics.backend={b}"])) for b in backends.BACKENDS]
     if no_sync:

@@ -21,11 +21,11 @@ def case_path():
 
 
 def run_cli(args, cwd=None, timeout=600):
-    """Run `python -m mpsph.cli ARGS` in a subprocess; returns CompletedProcess."""
+    """Run `python -m mpsph.app.cli ARGS` in a subprocess; returns CompletedProcess."""
     import subprocess
     env = dict(os.environ)
     env.setdefault("NUMBA_NUM_THREADS", "2")
-    return subprocess.run([sys.executable, "-m", "mpsph.cli", *args], cwd=cwd or ROOT, env=env,
+    return subprocess.run([sys.executable, "-m", "mpsph.app.cli", *args], cwd=cwd or ROOT, env=env,
                           stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout)
 
 
@@ -79,7 +79,7 @@ def mpirun(n, args, timeout=300, env=None):
 
 def mpsph(n, args, timeout=300, env=None):
     """`mpsph ARGS` on n ranks (0: one process without mpirun)."""
-    return mpirun(n, ["-m", "mpsph.cli", *args], timeout=timeout, env=env)
+    return mpirun(n, ["-m", "mpsph.app.cli", *args], timeout=timeout, env=env)
 
 
 def final_state(out):

@@ -4,13 +4,18 @@ host arrays' types): the stages its integrator runs, each with the model restric
 as the solver restricts it; the step's updates and reductions; the halo's row copies of every
 field's type; the neighbour build and a rebuild's decisions in the case's dimension.  The PTX
 tests compile each of them (tests/test_ptx.py), so that a new case file is covered as it is."""
-import numpy as np
 import numba
+import numpy as np
 from numba import int64
 
-from mpsph import cuda_neighbours as cn, cuda_rebuild as cr, cuda_stages as cs, neighbours, scheme, stages
-from mpsph.particles import FIELDS
-from mpsph.static import static
+from mpsph.core import neighbours
+from mpsph.core.particles import FIELDS
+from mpsph.core.static import static
+from mpsph.gpu import neighbours as cn
+from mpsph.gpu import rebuild as cr
+from mpsph.gpu import stages as cs
+from mpsph.solver import stages
+from mpsph.sph import scheme
 
 ty = numba.typeof
 

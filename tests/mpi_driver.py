@@ -28,9 +28,10 @@ def main():
     faulthandler.register(signal.SIGUSR2, all_threads=True)   # as mpsph: conftest.finish asks for stacks
 
     from mpi4py import MPI
-    from mpsph.case import load
+
     from mpsph.decomposition.comm import run_collectively
-    from mpsph.solver import Simulation
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
 
     def body():
         comm = MPI.COMM_WORLD

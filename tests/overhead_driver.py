@@ -1,5 +1,5 @@
 """Run by tests/test_overhead.py with NUMBA_ENABLE_CUDASIM=1: what a step and a rebuild on the CUDA
-backend ask of the device (mpsph.cuda_stages.COUNTS: kernel launches, device allocations,
+backend ask of the device (mpsph.gpu.stages.COUNTS: kernel launches, device allocations,
 host-to-device copies, blocking reads back, waits), per case.  Prints one JSON line: a list, per
 case in order, of the counts of a step (the most over the steps that did not rebuild), and those of one rebuild.
 
@@ -10,9 +10,9 @@ import json
 
 
 def measure(case_file, steps, sets):
-    from mpsph import cuda_stages
-    from mpsph.case import load
-    from mpsph.solver import Simulation
+    from mpsph.gpu import stages as cuda_stages
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
 
     counts = cuda_stages.COUNTS
     sim = Simulation(load(case_file, [*sets, "numerics.backend=cuda"]))

@@ -1,4 +1,4 @@
-"""The CUDA backend (numerics.backend = "cuda", mpsph.backends) without a GPU: under numba-cuda's
+"""The CUDA backend (numerics.backend = "cuda", mpsph.solver.backends) without a GPU: under numba-cuda's
 simulator its kernels' threads run the stages' items on device copies of the arrays, so a run on
 it must be bitwise the CPU backend's run, in every scene, at every step (the issue asks 1e-12
 relative); a 2-rank run bitwise the 1-rank one; a restart may move a run from one backend to the
@@ -11,7 +11,6 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import CASES, ROOT, final_state, first_difference, mpirun, mpsph
 
 pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
@@ -80,8 +79,8 @@ COUNTED = """
 import json, sys
 import numpy as np
 from mpsph import cuda_stages
-from mpsph.case import load
-from mpsph.solver import Simulation
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
 
 moved = {"down": 0, "up": 0}
 download, to_device, upload = cuda_stages.download, cuda_stages.to_device, cuda_stages.upload
@@ -176,7 +175,7 @@ def test_a_restart_moves_a_run_between_backends_bitwise(tmp_path):
 
 
 def test_without_a_device_the_cuda_backend_is_refused(tmp_path):
-    from mpsph import devices
+    from mpsph.gpu import devices
     if devices.cuda_devices()[0]:
         pytest.skip("a CUDA device is visible")
     r = mpsph(0, ["run", str(CASES / "droplet2d.toml"), "--out", str(tmp_path / "o"), "--backend", "cuda"],
@@ -196,7 +195,7 @@ def test_an_unknown_gpu_mpi_mode_is_refused(tmp_path):
 
 
 def test_a_run_too_large_for_its_gpu_says_how_large():
-    code = ("from mpsph.case import load\nfrom mpsph.solver import Simulation\n"
+    code = ("from mpsph.setup.case import load\nfrom mpsph.solver.simulation import Simulation\n"
             f"sim = Simulation(load({str(CASES / 'droplet2d.toml')!r}, ['geometry.resolution=8', 'numerics.backend=cuda']))\n"
             "sim.backend.memory = 2**16\n"
             "try:\n    sim.rebuild()\nexcept Exception as e:\n    print(type(e).__name__, e)\nelse:\n    print('fits')\n")
@@ -211,8 +210,8 @@ SHARED_GPU = """
 import json, sys
 from mpi4py import MPI
 from mpsph import backends
-from mpsph.case import load
-from mpsph.solver import Simulation
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
 
 seen = []
 check = backends.CUDA._check_memory
@@ -247,7 +246,7 @@ def test_ranks_that_share_a_gpu_must_fit_it_together():
 
 
 CROSSINGS = COUNTED + """
-from mpsph.particles import FIELDS
+from mpsph.core.particles import FIELDS
 
 counting(True)
 out = {}
@@ -277,7 +276,7 @@ def test_a_rebuild_moves_no_field_across():
 
 
 SYNCED = COUNTED + """
-from mpsph.particles import FIELDS
+from mpsph.core.particles import FIELDS
 
 sim = Simulation(load(sys.argv[1], ["geometry.resolution=8", "numerics.backend=cuda"]))
 sim.step()

@@ -11,10 +11,10 @@ import typing
 from pathlib import Path
 
 import pytest
-
 from conftest import CASES, run_cli
-from mpsph import case as C
-from mpsph import cli
+
+from mpsph.app import cli
+from mpsph.setup import case as C
 
 CASE_FILES = sorted(CASES.glob("*.toml"))
 

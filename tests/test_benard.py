@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from mpsph import diagnostics, linear_stability
-from mpsph.case import CaseError, load
-from mpsph.runner import run
+from mpsph.measures import convection
+from mpsph.run.runner import run
 from mpsph.scenes.base import hydrostatic_pressure
-from mpsph.solver import Simulation
+from mpsph.setup.case import CaseError, load
+from mpsph.solver.simulation import Simulation
+from mpsph.validation import linear_stability
 
 COARSE = ["geometry.resolution=16", "run.check_every=50"]
 
@@ -59,7 +60,7 @@ def test_conduction_state_reads_nu_one(case_path):
     """On the initial conduction profile the volume average and both plates' fits give Nu = 1."""
     sim = Simulation(load(case_path("benard2d_periodic"), [*COARSE, "initial.T_perturb=0.0"]))
     sim.refresh()
-    d = diagnostics.benard(sim)
+    d = convection.benard(sim)
     assert d["nu_mean"] == pytest.approx(1.0, abs=1e-3)
     assert d["nu_hot"] == pytest.approx(1.0, abs=1e-9)
     assert d["nu_cold"] == pytest.approx(1.0, abs=1e-9)
@@ -86,10 +87,10 @@ def test_mode_grows_above_onset_and_decays_below_at_the_linear_rate(case_path, r
 
 def test_rolls_are_counted_from_sign_changes():
     x = np.linspace(0.0, 2.0, 201)
-    assert diagnostics.count_rolls(np.sin(np.pi * x), periodic=True) == 2
-    assert diagnostics.count_rolls(np.sin(2 * np.pi * x), periodic=True) == 4
-    assert diagnostics.count_rolls(np.sin(np.pi * x / 2.0 * 3), periodic=False) == 3
-    assert diagnostics.count_rolls(np.zeros_like(x), periodic=True) == 0
+    assert convection.count_rolls(np.sin(np.pi * x), periodic=True) == 2
+    assert convection.count_rolls(np.sin(2 * np.pi * x), periodic=True) == 4
+    assert convection.count_rolls(np.sin(np.pi * x / 2.0 * 3), periodic=False) == 3
+    assert convection.count_rolls(np.zeros_like(x), periodic=True) == 0
 
 
 @pytest.mark.parametrize("sets, expect", [

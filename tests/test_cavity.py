@@ -1,9 +1,9 @@
 """Heated cavity at Ra = 1e3, coarse: Nu-bar against de Vahl Davis (1983)."""
 import pytest
 
-from mpsph.case import load
-from mpsph.reference import DE_VAHL_DAVIS
-from mpsph.runner import run
+from mpsph.run.runner import run
+from mpsph.setup.case import load
+from mpsph.validation.reference import DE_VAHL_DAVIS
 
 
 @pytest.mark.slow

@@ -1,10 +1,10 @@
 """Body-force-driven channel flow against the parabolic (Poiseuille) profile."""
 import numpy as np
 
-from mpsph.analytic import poiseuille
-from mpsph.case import load
-from mpsph.runner import run
-from mpsph.solver import Simulation
+from mpsph.run.runner import run
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
+from mpsph.validation.analytic import poiseuille
 
 
 def test_poiseuille_profile_within_2_percent(case_path):

@@ -1,22 +1,23 @@
 """`mpsph check`: the particle counts are those of the lattice a run builds, the step count is
 the one a run takes where dt is known in advance, the memory estimates are near what the
 solver allocates and what the CUDA backend copies to the GPU, and the time estimate scales the
-measured runs of mpsph/step_costs.json by particles, neighbours and curvature passes."""
+measured runs of mpsph/app/step_costs.json by particles, neighbours and curvature passes."""
 import tracemalloc
 
 import numpy as np
 import pytest
-
 from conftest import CASES, run_cli
-from mpsph import check, geometry
-from mpsph.case import load
-from mpsph.particles import FLUID, MIRROR, WALL
-from mpsph.runner import run
-from mpsph.solver import Simulation
+
+from mpsph.app import check
+from mpsph.core.particles import FLUID, MIRROR, WALL
+from mpsph.initial import lattice
+from mpsph.run.runner import run
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
 
 
 def test_the_readme_command_prints_every_figure():
-    r = run_cli(["check", str(CASES / "cavity3d.toml"), "--ranks", "64", "--set", "geometry.resolution=100"],
+    r = run_cli(["check", str(CASES / "cavity3d.toml"), "--ranks", "64", "--set", "lattice.resolution=100"],
                 timeout=120)
     assert r.returncode == 0 and not r.stderr, r.stderr
     out = r.stdout
@@ -32,8 +33,8 @@ def test_the_time_estimate_of_a_measured_case_is_its_measurement(name):
     """Every case benchmarks/parts.py measured, at the resolution it measured: the estimate is the
     time it took, part by part (one rank)."""
     r = check.step_costs()["cases"][name]
-    case = load(CASES / f"{name}.toml", [f"geometry.resolution={r['resolution']}"])
-    step, parts, ref, _ = check.time_estimate(case, 1, geometry.kind_counts(case))
+    case = load(CASES / f"{name}.toml", [f"lattice.resolution={r['resolution']}"])
+    step, parts, ref, _ = check.time_estimate(case, 1, lattice.kind_counts(case))
     assert ref == f"{name} at resolution {r['resolution']}"
     assert step == pytest.approx(1e-6 * r["us_per_step"], rel=1e-9)
     assert set(parts) == set(r["us_per_particle_step"])
@@ -43,8 +44,8 @@ def test_the_time_estimate_scales_by_particles_neighbours_and_passes():
     costs = {"machine": "m", "cases": {"a": {"flow": "drop", "dim": 2, "resolution": 20, "fluid": 1000, "walls": 0,
                                              "neighbours": 40.0, "curvature_passes": 1, "us_per_step": 0.0,
                                              "us_per_particle_step": {"rates": 2.0, "interface": 1.0, "updates": 0.5}}}}
-    case = load(CASES / "laplace2d.toml", ["geometry.resolution=20", "numerics.curvature_passes=4"])
-    counts = geometry.kind_counts(case)
+    case = load(CASES / "laplace2d.toml", ["lattice.resolution=20", "numerics.curvature_passes=4"])
+    counts = lattice.kind_counts(case)
     nbr = check.neighbours_per_particle(case, counts) / 40.0
     step, parts, ref, machine = check.time_estimate(case, 1, counts, costs)
     n = counts["fluid"]
@@ -58,11 +59,11 @@ def test_the_time_estimate_scales_by_particles_neighbours_and_passes():
 @pytest.mark.parametrize("name", sorted(p.stem for p in CASES.glob("*.toml")))
 def test_counts_are_those_of_the_built_lattice(name):
     case = load(CASES / f"{name}.toml")
-    p = geometry.build(case)
-    counts = geometry.kind_counts(case)
+    p = lattice.build(case)
+    counts = lattice.kind_counts(case)
     kinds = {"fluid": FLUID, "wall": WALL, "mirror": MIRROR}
     assert counts == {k: int(np.count_nonzero(p.kind == v)) for k, v in kinds.items()}
-    (ambient, drop), exact = geometry.phase_counts(case)
+    (ambient, drop), exact = lattice.phase_counts(case)
     assert exact
     fluid = p.kind == FLUID
     assert (ambient, drop) == (int(np.count_nonzero(fluid & (p.phase == 0))), int(np.count_nonzero(p.phase == 1)))
@@ -76,7 +77,7 @@ def test_steps_are_those_of_a_run_with_a_fixed_dt():
     assert f"about {s['steps']:,} at dt" in expect, (expect, s["steps"])
 
 
-@pytest.mark.parametrize("name,sets", [("tgv2d", []), ("cavity3d", ["geometry.resolution=14"])])
+@pytest.mark.parametrize("name,sets", [("tgv2d", []), ("cavity3d", ["lattice.resolution=14"])])
 def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
     """Set-up, two steps and a neighbour rebuild (while the old lists are alive), as traced by
     tracemalloc (numpy's allocations), against check.memory on one rank."""
@@ -91,23 +92,23 @@ def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    parts, own, ghosts = check.memory(case, 1, geometry.kind_counts(case))
+    parts, own, ghosts = check.memory(case, 1, lattice.kind_counts(case))
     assert own == pytest.approx(sim.p.n_own)
     assert ghosts == pytest.approx(sim.p.n_ghost, rel=0.15)
     assert sum(parts.values()) == pytest.approx(peak, rel=0.25)
 
 
-@pytest.mark.parametrize("name,sets", [("cavity3d", ["geometry.resolution=24"]), ("droplet2d", [])])
+@pytest.mark.parametrize("name,sets", [("cavity3d", ["lattice.resolution=24"]), ("droplet2d", [])])
 def test_gpu_memory_estimate_within_8_percent_of_the_backends_arrays(name, sets):
     """check.device_memory against the arrays the CUDA backend copies to the GPU (every array of
-    the stages' and the updates' bundles, once, and their item rows, mpsph.backends), on one rank; the estimate counts
+    the stages' and the updates' bundles, once, and their item rows, mpsph.solver.backends), on one rank; the estimate counts
     every owned particle as deep inside the box, so it is high by the boundary's share."""
     case = load(CASES / f"{name}.toml", sets)
     sim = Simulation(case)
     P, L, _, O = sim.bundles()
     arrays = {id(a): a for b in (P, L, O, sim.update_arrays()) for a in b if hasattr(a, "nbytes")}
     held = sum(a.nbytes for a in arrays.values()) + sim.fluid.nbytes + sim.walls.nbytes + sim.owned.nbytes
-    assert check.device_memory(case, 1, geometry.kind_counts(case)) == pytest.approx(held, rel=0.08)
+    assert check.device_memory(case, 1, lattice.kind_counts(case)) == pytest.approx(held, rel=0.08)
 
 
 def test_ghosts_of_a_split_box_are_a_neighbour_radius_deep():
@@ -117,7 +118,7 @@ def test_ghosts_of_a_split_box_are_a_neighbour_radius_deep():
     own, ghosts = check.per_rank(case, 2)
     height = (case.size[1] + 2 * case.n_layers * case.dx) / case.dx
     radius = (case.support + case.model.numerics.skin * case.dx) / case.dx
-    assert own == pytest.approx(sum(geometry.kind_counts(case).values()) / 2)
+    assert own == pytest.approx(sum(lattice.kind_counts(case).values()) / 2)
     assert ghosts == pytest.approx(height * radius)
 
 
@@ -129,7 +130,7 @@ def test_owned_and_ghosts_on_real_ranks_are_near_the_estimate(name, ranks):
 
     from conftest import mpirun
     path = str(CASES / f"{name}.toml")
-    code = ("import json; from mpi4py import MPI; from mpsph.case import load; from mpsph.solver import Simulation; "
+    code = ("import json; from mpi4py import MPI; from mpsph.setup.case import load; from mpsph.solver.simulation import Simulation; "
             f"sim = Simulation(load({path!r})); "
             "rows = MPI.COMM_WORLD.gather((sim.p.n_own, sim.p.n_ghost), root=0); "
             "MPI.COMM_WORLD.Get_rank() == 0 and print(json.dumps(rows))")

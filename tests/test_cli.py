@@ -6,10 +6,10 @@ import stat
 
 import numpy as np
 import pytest
-
 from conftest import mpsph, run_cli
-from mpsph.case import CaseError, load
-from mpsph.solver import Simulation, Unstable
+
+from mpsph.setup.case import CaseError, load
+from mpsph.solver.simulation import Simulation, Unstable
 
 BAD = [
     (["--set", "physics.Rb=1e4"], "physics.Rb: unknown key"),
@@ -145,6 +145,6 @@ def test_compare_prints_reference_table(tmp_path):
          "nu_mean": 2.25, "nu_hot": 2.24, "u_max": 16.0, "u_max_y": 0.82, "v_max": 19.5, "v_max_x": 0.12}
     path = tmp_path / "summary.json"
     path.write_text(json.dumps(s))
-    out = subprocess.run([sys.executable, "-m", "mpsph.compare", str(path)], capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-m", "mpsph.app.compare", str(path)], capture_output=True, text=True)
     assert out.returncode == 0
     assert "2.2430" in out.stdout and "0.31%" in out.stdout   # de Vahl Davis Nu-bar and the error

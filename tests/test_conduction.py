@@ -1,10 +1,10 @@
 """Transient conduction between Dirichlet walls against the Fourier-series solution."""
 import numpy as np
 
-from mpsph.analytic import slab_conduction as fourier_slab
-from mpsph.case import load
-from mpsph.runner import run
-from mpsph.solver import Simulation
+from mpsph.run.runner import run
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
+from mpsph.validation.analytic import slab_conduction as fourier_slab
 
 
 def test_slab_matches_fourier_series_at_dx_1_50(case_path):

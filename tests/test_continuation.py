@@ -1,11 +1,11 @@
-"""initial.from_checkpoint (mpsph.continuation): the fit onto a new lattice is exact for linear
+"""initial.from_checkpoint (mpsph.initial.continuation): the fit onto a new lattice is exact for linear
 fields, walls and periodic seams included; a continued run is bitwise the same on 1 and 2 ranks;
 a checkpoint of another flow, dimension or box is refused before anything is written."""
 import numpy as np
 import pytest
-
 from conftest import final_state, first_difference, mpsph, run_cli
-from mpsph.continuation import RADIUS, fit
+
+from mpsph.initial.continuation import RADIUS, fit
 
 
 def lattice(n, size, shake, seed):

@@ -1,8 +1,8 @@
-"""The neighbour build on the device (mpsph.cuda_neighbours) without a GPU: under numba-cuda's
-simulator its lists are the host's (mpsph.neighbours.build), entry for entry, for two-phase 2D
+"""The neighbour build on the device (mpsph.gpu.neighbours) without a GPU: under numba-cuda's
+simulator its lists are the host's (mpsph.core.neighbours.build), entry for entry, for two-phase 2D
 particles with walls and symmetry mirrors and for 3D ones, with ghosts; its prefix sum is
 numpy's over several levels of chunks; a particle outside the grid is the host's error; a
-rebuild's decisions on the device (mpsph.cuda_rebuild) are the host's; and the kernels of both
+rebuild's decisions on the device (mpsph.gpu.rebuild) are the host's; and the kernels of both
 compile to PTX for sm_80 and sm_90.  Whole runs on the device's lists are
 tests/test_backends.py's."""
 import json
@@ -13,7 +13,6 @@ import sys
 import numba
 import numpy as np
 import pytest
-
 from conftest import CASES, ROOT
 
 cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
@@ -22,10 +21,10 @@ DRIVER = """
 import json, sys
 import numpy as np
 from mpsph import cuda_neighbours as cn, cuda_rebuild as cr, neighbours
-from mpsph.case import load
+from mpsph.setup.case import load
 from mpsph.decomposition import decide
-from mpsph.cuda_stages import to_device
-from mpsph.solver import Simulation
+from mpsph.gpu.stages import to_device
+from mpsph.solver.simulation import Simulation
 
 out = {}
 for name, sets in json.loads(sys.argv[1]):
@@ -42,7 +41,7 @@ for name, sets in json.loads(sys.argv[1]):
     out[name] = dict(n=int(p.n), ghosts=int(p.n - p.n_own), pairs=int(host.nbr.size), rooms=rooms,
                      start=bool(np.array_equal(start, host.start)), nbr=bool(np.array_equal(nbr, host.nbr)),
                      dtype=str(nbr.dtype) == str(host.nbr.dtype))
-    # a rebuild's decisions on the same shuffled owned rows (mpsph.cuda_rebuild): the host's
+    # a rebuild's decisions on the same shuffled owned rows (mpsph.gpu.rebuild): the host's
     n = p.n_own
     xo, go, ko = (np.ascontiguousarray(a[:n]) for a in (x, gid, kind))
     order, _ = cr.spatial_order(to_device(xo), to_device(go), to_device(ko), n, sim.grid)

@@ -3,8 +3,8 @@ and neighbour lists are complete and in canonical order (global cell, then globa
 import numpy as np
 import pytest
 
-from mpsph.case import load
-from mpsph.solver import Simulation
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
 
 
 def by_gid(sim, name):

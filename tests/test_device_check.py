@@ -7,7 +7,6 @@ import os
 import subprocess
 
 import pytest
-
 from conftest import ROOT
 
 pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")

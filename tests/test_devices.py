@@ -1,4 +1,4 @@
-"""`mpsph info`'s GPU lines (mpsph.devices): the devices numba-cuda sees (none here without a
+"""`mpsph info`'s GPU lines (mpsph.gpu.devices): the devices numba-cuda sees (none here without a
 driver; the one simulated device under NUMBA_ENABLE_CUDASIM=1, with its compute capability),
 which GPU each rank of a node takes, and whether Open MPI is CUDA-aware, read back against
 ompi_info itself."""
@@ -9,13 +9,13 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import ROOT
-from mpsph import devices
+
+from mpsph.gpu import devices
 
 
 def _info(**env):
-    r = subprocess.run([sys.executable, "-m", "mpsph.cli", "info"], cwd=ROOT, env=dict(os.environ, **env),
+    r = subprocess.run([sys.executable, "-m", "mpsph.app.cli", "info"], cwd=ROOT, env=dict(os.environ, **env),
                        stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     return r.stdout

@@ -3,7 +3,7 @@ import re
 import typing
 from pathlib import Path
 
-from mpsph import case as C
+from mpsph.setup import case as C
 
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
 
@@ -33,7 +33,7 @@ def test_every_case_key_is_documented():
 
 def test_the_readme_shows_what_mpsph_check_prints():
     """The sizing example in the README is the command's output as the code stands."""
-    from mpsph.check import report
+    from mpsph.app.check import report
     block = README.split("$ mpsph check cases/cavity3d.toml --ranks 64 --set geometry.resolution=100\n", 1)[1]
     shown = block.split("```", 1)[0].strip().splitlines()
     case = C.load(Path(__file__).resolve().parents[1] / "cases" / "cavity3d.toml", ["geometry.resolution=100"])

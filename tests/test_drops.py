@@ -1,14 +1,14 @@
 """Bi-phase drops (docs/model.md §4, §9): the Laplace pressure of a drop at rest in 2D and 3D, the
 oscillation of a drop released deformed, and the thermocapillary migration of a drop with its
 controls (no Marangoni stress: no motion; all property ratios 1: the rate the ratios give) and
-against the reference simulation of the same scene (Ma 2013, mpsph.reference)."""
+against the reference simulation of the same scene (Ma 2013, mpsph.validation.reference)."""
 import numpy as np
 import pytest
 
-from mpsph import drops
-from mpsph.case import load
-from mpsph.reference import MA_2013_U_STAR
-from mpsph.runner import run
+from mpsph.measures import drops
+from mpsph.run.runner import run
+from mpsph.setup.case import load
+from mpsph.validation.reference import MA_2013_U_STAR
 
 
 def summary(case_path, name, *sets):

@@ -4,7 +4,6 @@ summary.json that says so; on 2 ranks at the step and particle of 1."""
 import json
 
 import pytest
-
 from conftest import mpsph
 
 # the stability map's method: the code's defaults, 15 P0 of background pressure included
@@ -53,10 +52,10 @@ def test_the_run_stops_on_the_limit_the_map_found_on_1_and_2_ranks(tmp_path, cas
 
 def test_a_division_by_zero_in_a_stage_is_a_diagnosis_not_a_crash(case_path):
     """Two particles on one spot divide by their distance (the kernel gradient's 1/r): the stages'
-    loops give inf or nan there (numpy's error model, mpsph.static.njit) and the run stops on the
+    loops give inf or nan there (numpy's error model, mpsph.core.static.njit) and the run stops on the
     fields that are not finite; numba's default raised inside the parallel loop, a SystemError."""
-    from mpsph.case import load
-    from mpsph.solver import Simulation, Unstable
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation, Unstable
     sim = Simulation(load(case_path("tgv2d"), ["geometry.resolution=12"]))
     i, j = int(sim.fluid[3]), int(sim.fluid[4])
     sim.p.x[j] = sim.p.x[i]

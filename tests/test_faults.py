@@ -7,12 +7,12 @@ import shutil
 import signal
 import time
 
+import conftest
 import h5py
 import numpy as np
 import pytest
-
-import conftest
 from conftest import finish, mpsph
+
 from mpsph.io import checkpoint
 
 SETS = ["--set", "geometry.resolution=20", "--set", "output.interval=0.05", "--quiet"]
@@ -35,7 +35,7 @@ def same_state(a, b):
 
 
 def start(n, argv, env=None):
-    return conftest.start(n, ["-m", "mpsph.cli", *argv], env)
+    return conftest.start(n, ["-m", "mpsph.app.cli", *argv], env)
 
 
 def wait_for(cond, proc, timeout=60):
@@ -202,14 +202,14 @@ def test_sigusr2_prints_every_ranks_stack_and_the_run_goes_on(tmp_path, case_pat
     r = finish(proc, 120)
     assert r.returncode == 0, r.stderr
     assert r.stderr.count("Current thread") == 2, r.stderr
-    assert 'mpsph/runner.py", line' in r.stderr
+    assert 'mpsph/run/runner.py", line' in r.stderr
     final = f"checkpoints/ckpt_{LONG:010d}.h5"
     assert same_state(particles(out / final), particles(long_reference / final))
 
 
 @pytest.mark.parametrize("left,expect", [("1-00:02:10", 86530.0), ("7:05", 425.0), ("UNLIMITED", None)])
 def test_slurm_time_left(tmp_path, monkeypatch, left, expect):
-    from mpsph.stopping import slurm_time_left
+    from mpsph.run.stopping import slurm_time_left
     (tmp_path / "squeue").write_text(f'#!/bin/sh\necho "{left}"\n')
     (tmp_path / "squeue").chmod(0o755)
     monkeypatch.setenv("PATH", f"{tmp_path}:{os.environ['PATH']}")

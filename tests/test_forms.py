@@ -1,4 +1,4 @@
-"""The stage loops compile per form of the model (mpsph.static): a 2D scene carries no third
+"""The stage loops compile per form of the model (mpsph.core.static): a 2D scene carries no third
 component, a scene without flow, energy or a second phase none of their arithmetic.  Read from
 the optimised LLVM IR of each form's loops by its floating-point multiplications (compiled
 afresh, since a loop loaded from numba's cache keeps no IR, and serially, which compiles in a
@@ -12,11 +12,12 @@ import re
 
 import numba
 import pytest
-
 from conftest import CASES
-from mpsph import scheme, stages
-from mpsph.case import load
-from mpsph.solver import Simulation
+
+from mpsph.setup.case import load
+from mpsph.solver import stages
+from mpsph.solver.simulation import Simulation
+from mpsph.sph import scheme
 
 # scene -> (overrides that keep it small, the loops compared); the light loops where they show
 # the switch (the walls for flow and energy), since each compiles afresh

@@ -1,14 +1,14 @@
-"""The health values of mpsph.health against states built to show each: the closest pair, the
+"""The health values of mpsph.solver.health against states built to show each: the closest pair, the
 density deviation and the share at the EOS clamp, the phases mixing; and their worst over a
 run in summary.json."""
 import json
 
 import pytest
-
 from conftest import run_cli
-from mpsph import health
-from mpsph.case import load
-from mpsph.solver import Simulation
+
+from mpsph.setup.case import load
+from mpsph.solver import health
+from mpsph.solver.simulation import Simulation
 
 
 def _fresh(case_path, name, *sets):

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from mpsph.case import load
-from mpsph.runner import run
-from mpsph.solver import Simulation
+from mpsph.run.runner import run
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
 
 
 @pytest.mark.slow

@@ -5,12 +5,12 @@ test_parallel.py and test_restart.py.)"""
 import h5py
 import numpy as np
 import pytest
-
 from conftest import run_cli
-from mpsph.analytic import taylor_green_amplitude, taylor_green_rate
-from mpsph.case import load
-from mpsph.particles import RATES
-from mpsph.solver import Simulation
+
+from mpsph.core.particles import RATES
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
+from mpsph.validation.analytic import taylor_green_amplitude, taylor_green_rate
 
 
 def test_the_density_pass_is_the_continuity_term_of_the_rates(case_path):

@@ -14,7 +14,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-
 from conftest import MPI_ENV
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -4,7 +4,7 @@ import itertools
 import numpy as np
 import pytest
 
-from mpsph.kernels import H_FACTOR, KERNELS, Kernel
+from mpsph.sph.kernels import H_FACTOR, KERNELS, Kernel
 
 CASES = [(k, d) for k in KERNELS for d in (2, 3)]
 

@@ -1,13 +1,18 @@
-"""Rayleigh-Benard linear stability (mpsph.linear_stability) against the textbook onset and analytic free plates."""
+"""Rayleigh-Benard linear stability (mpsph.validation.linear_stability) against the textbook onset and analytic free plates."""
 import itertools
 import math
 from pathlib import Path
 
 import pytest
 
-from mpsph.case import load
-from mpsph.linear_stability import (admitted_wavenumbers, critical_point, critical_rayleigh, growth_rate,
-                                    onset_rayleigh)
+from mpsph.setup.case import load
+from mpsph.validation.linear_stability import (
+    admitted_wavenumbers,
+    critical_point,
+    critical_rayleigh,
+    growth_rate,
+    onset_rayleigh,
+)
 
 RA_C, K_C = 1707.762, 3.1163        # rigid plates: Chandrasekhar 1961, Hydrodynamic and Hydromagnetic Stability, §II
 

@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
 
 VENV = Path(sys.executable).resolve().parents[1] if (Path(sys.prefix) / ".stamp-deps").exists() else None

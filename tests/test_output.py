@@ -3,10 +3,10 @@ mpsph and h5py), has the same points and fields as the series of a 1-rank run; t
 behind the checkpoints are independent of how the rows are split."""
 import numpy as np
 import pytest
-
 from conftest import mpsph
-from mpsph.case import CaseError, load
+
 from mpsph.io import checksum
+from mpsph.setup.case import CaseError, load
 
 CASE = ["--set", "geometry.resolution=20", "--set", "run.max_steps=120", "--set", "output.interval=0.1",
         "--quiet"]
@@ -67,6 +67,7 @@ def test_the_paraview_script_opens_the_series_coloured_by_T(tmp_path, case_path)
     import subprocess
     import sys
     from pathlib import Path
+
     from mpsph.io import load as load_frames
     out = tmp_path / "pv"
     r = mpsph(0, ["run", case_path("cavity2d"), "--out", str(out), *CASE])

@@ -1,5 +1,5 @@
 """What the CUDA backend asks of its device in a step and in a rebuild, counted under numba-cuda's
-simulator (tests/overhead_driver.py; mpsph.cuda_stages.COUNTS): the host's work per step (kernel
+simulator (tests/overhead_driver.py; mpsph.gpu.stages.COUNTS): the host's work per step (kernel
 launches, device allocations, copies to the device, blocking reads back, waits for the device)
 sets the time a step takes at 1e5 particles more than the arithmetic does, so each count has a
 ceiling here, which a change that adds to it must raise on purpose.
@@ -17,7 +17,6 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import CASES, ROOT
 
 pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import mpirun, mpsph
+
 from mpsph.decomposition.partition import imbalance, rcb
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,7 +83,7 @@ def test_summaries_are_the_same_to_the_bit(tmp_path):
     out = {}
     for n in (1, 2):
         d = tmp_path / f"s{n}"
-        r = mpirun(n, ["-m", "mpsph.cli", "run", str(ROOT / "cases" / "cavity2d.toml"), "--quiet", "--out", str(d),
+        r = mpirun(n, ["-m", "mpsph.app.cli", "run", str(ROOT / "cases" / "cavity2d.toml"), "--quiet", "--out", str(d),
                        "--set", "geometry.resolution=20", "--set", "run.max_steps=200", "--set", "run.check_every=50"])
         assert r.returncode == 0, r.stderr[-2000:]
         out[n] = json.loads((d / "summary.json").read_text())

@@ -6,11 +6,11 @@ import json
 import h5py
 import numpy as np
 import pytest
+from conftest import CASES, mpsph, run_cli
 from matplotlib import image
 
-from conftest import CASES, mpsph, run_cli
+from mpsph.app.plot import planes, plot
 from mpsph.io import load
-from mpsph.plot import planes, plot
 
 
 @pytest.fixture(scope="module")

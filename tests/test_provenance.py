@@ -11,9 +11,9 @@ import tomllib
 import h5py
 import numpy as np
 import pytest
-
 from conftest import ROOT, run_cli
-from mpsph.case import from_dict, load
+
+from mpsph.setup.case import from_dict, load
 
 SETS = ["--set", "geometry.resolution=20", "--set", "run.max_steps=20", "--set", "run.check_every=10",
         "--set", "output.interval=0.02"]
@@ -59,7 +59,7 @@ def test_summary_fields_and_checkpoints_record_what_made_them(first_run):
 
 def test_only_an_edit_to_the_package_makes_a_run_modified(tmp_path, monkeypatch):
     """A checkout whose docs are edited still runs its revision's code; one whose package is edited does not."""
-    from mpsph import provenance
+    from mpsph.core import provenance
     repo = tmp_path / "checkout"
     (repo / "mpsph").mkdir(parents=True)
     (repo / "docs").mkdir()
@@ -108,7 +108,7 @@ def test_restart_from_the_resolved_file_warns_of_another_version(first_run, tmp_
 def _compare(tmp_path, summary):
     path = tmp_path / "summary.json"
     path.write_text(json.dumps(summary))
-    return subprocess.run([sys.executable, "-m", "mpsph.compare", str(path)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "mpsph.app.compare", str(path)], capture_output=True, text=True)
 
 
 CAVITY = {"case": "c", "flow": "natural-convection", "Ra": 1e4, "dx": 0.05, "steps": 10, "t_end": 1.0, "steady": True,

@@ -12,16 +12,16 @@ import re
 
 import numba
 import pytest
-
 from conftest import CASES
 
 cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
+import kernel_types  # noqa: E402
 from numba.cuda import compiler  # noqa: E402
 
-import kernel_types  # noqa: E402
-from mpsph import cuda_stages, scheme  # noqa: E402
-from mpsph.case import CaseError, load  # noqa: E402
-from mpsph.solver import Simulation  # noqa: E402
+from mpsph.gpu import stages as cuda_stages
+from mpsph.setup.case import CaseError, load  # noqa: E402
+from mpsph.solver.simulation import Simulation  # noqa: E402
+from mpsph.sph import scheme  # noqa: E402
 
 CCS = ((8, 0), (9, 0))
 # forms no case file uses but a user may set: the rates with the surface stress, the continuity pass
@@ -124,7 +124,7 @@ def test_a_body_calling_a_cpu_only_function_does_not_compile():
 
 
 def test_every_stage_loop_has_an_item():
-    """A CPU loop added to mpsph.scheme without an item would have no GPU kernel."""
+    """A CPU loop added to mpsph.sph.scheme without an item would have no GPU kernel."""
     loops = sorted(n for n in dir(scheme) if isinstance(getattr(scheme, n), numba.core.registry.CPUDispatcher)
                    and getattr(scheme, n).targetoptions.get("parallel"))
     assert loops == sorted(("number_density", "walls", "interface", "curvature", "smooth_curvature",

@@ -4,7 +4,6 @@ checkpoint of another case."""
 import json
 
 import pytest
-
 from conftest import final_state, first_difference, mpsph
 
 SCENES = {  # case, extra settings, steps straight, ranks before and after the restart

@@ -7,13 +7,13 @@ import tomllib
 from pathlib import Path
 
 import pytest
-
 from conftest import CASES
-from mpsph.case import load
-from mpsph.plot import plot
-from mpsph.runner import run
+
+from mpsph.app.plot import plot
+from mpsph.run.runner import run
 from mpsph.scenes import SCENES
 from mpsph.scenes.base import Scene
+from mpsph.setup.case import load
 
 ROOT = Path(__file__).resolve().parents[1]
 CODE = [p for folder in ("mpsph", "io", "decomposition") for p in sorted((ROOT / folder).rglob("*.py"))
@@ -59,7 +59,7 @@ def test_a_run_of_one_step_ends_with_its_scenes_summary_and_plots(case, tmp_path
     """A run shorter than its monitor's first rows (a smoke run, a time-limited job's first
     segment) still ends with the scene's summary: its measures of the state held and the keys
     its history gives, empty (a Bénard run of 2 steps once failed on the growth rate's fit);
-    `mpsph plot` draws its field frames (mpsph.plot)."""
+    `mpsph plot` draws its field frames (mpsph.app.plot)."""
     sets = ["run.max_steps=1", "output.interval=1e-9"] + ([f"geometry.resolution={COARSE[case]}"] if case in COARSE else [])
     s = run(load(str(CASES / f"{case}.toml"), sets), out_dir=str(tmp_path), progress=False)
     assert s["completed"] and s["steps"] == 1 and s["case"] == case and s["parts"]["rates"]["calls"] >= 1

@@ -1,4 +1,4 @@
-"""The interface's forces on their own against exact integrals (issue 14; mpsph.surface_check,
+"""The interface's forces on their own against exact integrals (issue 14; mpsph.app.surface_check,
 at the start of the drop cases: the lattice, the initial linear temperature T = y):
 
 - a flat interface (the plane x = 1 between the phases) with T linear along it: the colour
@@ -26,10 +26,10 @@ import json
 
 import numpy as np
 import pytest
-
 from conftest import CASES, mpirun
-from mpsph.case import load
-from mpsph.surface_check import build, compare, surface_forces
+
+from mpsph.app.surface_check import build, compare, surface_forces
+from mpsph.setup.case import load
 
 
 def _check(case, shape, sets):
@@ -185,7 +185,7 @@ def test_plane_through_walls_and_symmetry_faces_in_3d():
 def test_totals_on_two_ranks_are_the_one_rank_totals(tmp_path, shape, sets):
     out = {}
     for n in (1, 2):
-        r = mpirun(n, ["-m", "mpsph.surface_check", str(CASES / "droplet2d.toml"), "--shape", shape,
+        r = mpirun(n, ["-m", "mpsph.app.surface_check", str(CASES / "droplet2d.toml"), "--shape", shape,
                        "--json", str(tmp_path / f"{n}.json"), "--set", "geometry.resolution=20",
                        *(a for s in sets for a in ("--set", s))])
         assert r.returncode == 0, r.stderr[-2000:]

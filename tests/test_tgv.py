@@ -1,10 +1,10 @@
 """Taylor-Green vortex: velocity decay rate against exp(-8 pi^2 nu t), from summary.json's keys."""
 import pytest
 
-from mpsph.analytic import taylor_green_amplitude
-from mpsph.case import load
-from mpsph.runner import run
-from mpsph.solver import Simulation
+from mpsph.run.runner import run
+from mpsph.setup.case import load
+from mpsph.solver.simulation import Simulation
+from mpsph.validation.analytic import taylor_green_amplitude
 
 
 @pytest.mark.slow

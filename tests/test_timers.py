@@ -1,4 +1,4 @@
-"""The parts of the step a scene runs, read from summary.json's "parts" (mpsph.timers): a part a
+"""The parts of the step a scene runs, read from summary.json's "parts" (mpsph.core.timers): a part a
 scene does not need never runs (no walls stage without walls, no interface stages in one
 phase, no number density again where nothing moves), the counts follow the integrator (two evaluations a step with the midpoint rule, one and
 a continuity pass with kick-drift-kick), the parts do not overlap (their shares sum to at most
@@ -7,10 +7,10 @@ stage to leave out: the energy terms are compiled out of the rates' loop (tests/
 import json
 
 import pytest
-
 from conftest import CASES, mpsph
-from mpsph.case import load
-from mpsph.runner import run
+
+from mpsph.run.runner import run
+from mpsph.setup.case import load
 
 STEPS = 3
 INTERFACE = ("colour gradient", "curvature", "curvature average", "curvature pass")

@@ -8,11 +8,11 @@ div(mu grad v), gives 0 (v_y = 0 everywhere), so without the jump term this test
 the term that sets the migrating drop's speed (docs/validation/droplet.md)."""
 import numpy as np
 import pytest
-
 from conftest import CASES
-from mpsph.case import load
+
+from mpsph.app.surface_check import build
 from mpsph.decomposition import comm as mpi
-from mpsph.surface_check import build
+from mpsph.setup.case import load
 
 
 def _total_force(sets, b=0.3):

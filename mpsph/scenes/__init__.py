@@ -5,7 +5,7 @@ name, so a new scene is its module alone."""
 import importlib
 import pkgutil
 
-from .base import NoReference, Scene  # noqa: F401  (the names a scene module and mpsph.compare use)
+from mpsph.scenes.base import NoReference, Scene  # noqa: F401  (the names a scene module and mpsph.app.compare use)
 
 
 def _discover():

@@ -1,5 +1,5 @@
 """What a scene is: the hooks the case, the set-up, the monitor, the summary, the command's
-result line and `mpsph.compare` call, with the defaults of a scene that has none of its own
+result line and `mpsph.app.compare` call, with the defaults of a scene that has none of its own
 (a single-phase flow started at rest at its hydrostatic pressure, monitored by its kinetic
 energy).  A scene module in
 this package defines one `SCENE`, an instance of a Scene subclass; mpsph.scenes finds it."""
@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import diagnostics
-from ..geometry import linear_start
-from ..scheme import CLAMP
+from mpsph.initial.lattice import linear_start
+from mpsph.measures import convection
+from mpsph.sph.scheme import CLAMP
 
 
 class NoReference(ValueError):
@@ -121,7 +121,7 @@ class Scene:
     def monitor(self, sim, diag):
         """The monitored quantity (the steady-state test acts on it) and its progress label;
         summed exactly, so the same on any rank count."""
-        ke = diagnostics.kinetic_energy(sim)
+        ke = convection.kinetic_energy(sim)
         return ke, f"KE {ke:.4g}"
 
     def monitored(self, case):
@@ -144,4 +144,4 @@ class Scene:
 
     def compare(self, s):
         """The summary beside its published references (text); NoReference when there are none."""
-        raise NoReference(f"{s.get('case', '?')}: flow '{self.flow}' has no published reference in mpsph.compare")
+        raise NoReference(f"{s.get('case', '?')}: flow '{self.flow}' has no published reference in mpsph.app.compare")

@@ -7,9 +7,10 @@ energy and its growth rate, and the rolls on the mid-height line; compared with 
 (1974) for 2D rolls in a periodic box."""
 import numpy as np
 
-from .. import diagnostics, reference
-from .base import NoReference
-from .cavity import NaturalConvection
+from mpsph.measures import convection
+from mpsph.scenes.base import NoReference
+from mpsph.scenes.cavity import NaturalConvection
+from mpsph.validation import reference
 
 # the history rows: a check's measures
 COLUMNS = ("t", "kinetic_energy", "nu_mean", "nu_hot", "nu_cold", "rolls", "rho_mean")
@@ -35,7 +36,7 @@ class Benard(NaturalConvection):
                                  f"got temperature = {face.temperature}")
 
     def measure(self, sim):
-        return diagnostics.benard(sim)
+        return convection.benard(sim)
 
     def monitored(self, case):
         return "Nu - 1 (volume)"

@@ -1,15 +1,16 @@
 """Natural convection (flow 'natural-convection'), and the differentially heated cavity as its
 measured case: free-fall units (L = dT = 1, g beta dT = 1), Boussinesq buoyancy along +y.  The
 cavity (x walls at two temperatures) is measured by its Nusselt numbers and midline velocity
-maxima (mpsph.diagnostics) and compared with de Vahl Davis (2D) and the cube (3D)."""
+maxima (mpsph.measures.convection) and compared with de Vahl Davis (2D) and the cube (3D)."""
 import math
 
 import numpy as np
 
-from .. import diagnostics, reference
-from .base import NoReference, Scene, Units, up
+from mpsph.measures import convection
+from mpsph.scenes.base import NoReference, Scene, Units, up
+from mpsph.validation import reference
 
-# the result line and mpsph.compare: (summary key, label)
+# the result line and mpsph.app.compare: (summary key, label)
 QUANTITIES = (("nu_mean", "Nu-bar"), ("nu_hot", "Nu0 (hot wall)"), ("u_max", "u_max (alpha/L)"),
               ("u_max_y", "  at y"), ("v_max", "v_max (alpha/L)"), ("v_max_x", "  at x"))
 
@@ -48,7 +49,7 @@ class NaturalConvection(Scene):
                      do_energy=True)
 
     def measure(self, sim):
-        return diagnostics.cavity(sim) if is_cavity(sim.case) else None
+        return convection.cavity(sim) if is_cavity(sim.case) else None
 
     def monitored(self, case):
         return "Nu-bar (volume)" if is_cavity(case) else super().monitored(case)

@@ -2,7 +2,7 @@
 force that makes u_max = 1 at the centre; nu = H / Re (tests/test_channel.py)."""
 import numpy as np
 
-from .base import Scene, Units
+from mpsph.scenes.base import Scene, Units
 
 
 class Channel(Scene):

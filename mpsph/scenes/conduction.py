@@ -2,7 +2,7 @@
 (tests/test_conduction.py against the Fourier series of the slab)."""
 import numpy as np
 
-from .base import Scene, Units
+from mpsph.scenes.base import Scene, Units
 
 
 class Conduction(Scene):

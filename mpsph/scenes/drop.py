@@ -3,13 +3,14 @@
 Units: the ambient fluid's rho = 1, the drop radius R and the velocity U = 1, from
 Re = rho U R / mu, Ca = mu U / sigma0 and Ma = U R / alpha (docs/model.md §9); with
 physics.marangoni, U is the thermocapillary velocity |sigma_T| |grad T| R / mu of the gradient
-between the y walls.  Measures: mpsph.drops."""
+between the y walls.  Measures: mpsph.measures.drops."""
 import math
 
 import numpy as np
 
-from .. import drops
-from .base import RHO0, CP, Scene, Units
+from mpsph.measures import drops
+from mpsph.scenes.base import CP, RHO0, Scene, Units
+
 
 # t, centroid, velocity, U*, deformation, pressure jump, largest |v|: a row per check
 def _columns(d):

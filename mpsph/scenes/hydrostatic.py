@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .base import Scene, Units, up
+from mpsph.scenes.base import Scene, Units, up
 
 
 class Hydrostatic(Scene):

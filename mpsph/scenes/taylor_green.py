@@ -5,9 +5,9 @@ import math
 
 import numpy as np
 
-from .base import Scene, Units
-from .. import analytic
 from mpsph.decomposition import comm as mpi
+from mpsph.scenes.base import Scene, Units
+from mpsph.validation import analytic
 
 
 class TaylorGreen(Scene):

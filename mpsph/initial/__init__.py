@@ -1,0 +1,1 @@
+"""The starting state: the particle lattice of each group, or a coarser run's state continued."""

@@ -1,0 +1,172 @@
+"""What a run does after each step, each on its own schedule: progress output (every step, a
+line every run.log_every steps in a log), the monitor (the scene's measures every
+run.check_every steps, the history of the monitored quantity, the steady-state test) and
+checkpoints (every checkpoint.wall_interval seconds or checkpoint.every_steps steps).  Field
+output is io.fields.FieldWriter; stop requests are mpsph.run.stopping.  Measures read the state;
+the runner alone advances it."""
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from mpsph.core.particles import checkpoint_fields
+from mpsph.decomposition import comm as mpi
+from mpsph.io import checkpoint
+from mpsph.solver.health import Health
+
+
+class Progress:
+    """A tqdm bar on a terminal, plain lines every `log_every` steps in a log."""
+
+    def __init__(self, enabled, log_every, total_time, max_steps, start=(0, 0.0), stream=sys.stderr):
+        self.enabled = enabled
+        self.log_every = log_every
+        self.total_time = total_time
+        self.max_steps = max_steps
+        self.fr0 = self.fraction(*start)   # done before this process (a restart), for the ETA
+        self.stream = stream
+        self.bar = None
+        self.t0 = time.perf_counter()
+        if enabled and stream.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=1000, file=stream, bar_format="{l_bar}{bar}| {remaining} left {postfix}")
+
+    def fraction(self, step, t):
+        fr = 0.0
+        if self.total_time:
+            fr = max(fr, t / self.total_time)
+        if self.max_steps:
+            fr = max(fr, step / self.max_steps)
+        return min(fr, 1.0)
+
+    def update(self, step, t, dt, extra):
+        if not self.enabled:
+            return
+        fr = self.fraction(step, t)
+        if self.bar is not None:
+            self.bar.n = int(1000 * fr)
+            self.bar.set_postfix_str(f"step {step} t={t:.4g} dt={dt:.3g} {extra}", refresh=False)
+            self.bar.refresh()
+        elif step % self.log_every == 0:
+            el = time.perf_counter() - self.t0
+            eta = el * (1 - fr) / (fr - self.fr0) if fr > self.fr0 else math.nan
+            print(f"step {step:8d}  t {t:10.5g}  dt {dt:9.3g}  {extra}  ETA {_hms(eta)}",
+                  file=self.stream, flush=True)
+
+    def note(self, msg):
+        """A line of news (a checkpoint written) that does not break the bar."""
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.write(msg, file=self.stream)
+        else:
+            print(msg, file=self.stream, flush=True)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _hms(s):
+    if not math.isfinite(s):
+        return "--"
+    s = int(s)
+    return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def is_steady(values, window, tol):
+    """Steady when the means over the last three windows of `window` checks each differ from the
+    next by less than `tol`, relative.  Comparing means is a drift test that particle noise does
+    not defeat; asking it of two consecutive pairs keeps it from firing at the turning point of a
+    slow oscillation (seen at Ra 1e4: a pair of windows straddling the minimum looks flat)."""
+    if len(values) < 3 * window:
+        return False
+    m = [float(np.mean(values[len(values) - (k + 1) * window:len(values) - k * window])) for k in range(3)]
+    return abs(m[0] - m[1]) <= tol * abs(m[0]) and abs(m[1] - m[2]) <= tol * abs(m[0])
+
+
+class Monitor:
+    """Every run.check_every steps: the scene's measures (which only read the state), its
+    monitored quantity (summed exactly, so the same on any rank count) into `history`, the
+    scene's history row into `rows`, the worst of the health values (mpsph.solver.health) and the
+    steady-state test."""
+
+    def __init__(self, case, prior):
+        self.case = case
+        self.scene = case.scene
+        self.rc = case.model.run
+        self.history = [tuple(h) for h in np.asarray(prior.get("history", np.zeros((0, 3)))).tolist()]
+        # "drop_history": the name a checkpoint of mpsph 0.2.0 gave the rows
+        rows = prior.get("scene_history", prior.get("drop_history", np.zeros((0, 0))))
+        self.rows = [list(r) for r in np.asarray(rows).tolist()]
+        self.steady = bool(prior.get("steady", False))
+        self.health = Health(prior.get("health"))
+        self.label = ""      # for the progress line
+
+    def due(self, sim):
+        return sim.step_count % self.rc.check_every == 0
+
+    def after_step(self, sim):
+        rc = self.rc
+        if not self.due(sim):
+            return
+        diag = self.scene.measure(sim)
+        mon, self.label = self.scene.monitor(sim, diag)
+        self.history.append((sim.step_count, sim.t, mon))
+        row = self.scene.history_row(sim, diag)
+        if row is not None:
+            self.rows.append(row)
+        self.health.after_check(sim)
+        if rc.steady_tol > 0 and is_steady([h[2] for h in self.history], rc.steady_window, rc.steady_tol):
+            self.steady = True
+
+    def state(self):
+        """What a checkpoint keeps of it."""
+        return {"history": np.asarray(self.history, dtype=np.float64).reshape(-1, 3),
+                "scene_history": np.asarray(self.rows, dtype=np.float64), "steady": self.steady,
+                "health": self.health.state()}
+
+
+class Checkpoints:
+    """Checkpoints of a run in out_dir: due every checkpoint.wall_interval seconds of wall time
+    and every checkpoint.every_steps steps; at most one per step."""
+
+    def __init__(self, out_dir, case, made_by, prior, wall0, progress):
+        self.out_dir, self.case, self.made_by, self.prior = out_dir, case, made_by, prior
+        self.cfg = case.model.checkpoint
+        self.wall0 = wall0            # when this process's run began (perf_counter)
+        self.progress = progress
+        self.path = prior.get("path")
+        self.saved_step = prior.get("step")
+        self.last_wall = time.monotonic()
+        self.count = 0
+        self.time = 0.0               # seconds spent writing (this rank)
+
+    def due(self, sim):
+        return (time.monotonic() - self.last_wall >= self.cfg.wall_interval
+                or (self.cfg.every_steps is not None and sim.step_count % self.cfg.every_steps == 0))
+
+    def save(self, sim, extra):
+        """Write a checkpoint of `sim` and `extra` (the other handlers' state); returns the
+        seconds it took (0 when this step is saved already)."""
+        if self.saved_step == sim.step_count:
+            return 0.0
+        self.saved_step = sim.step_count
+        t0 = time.perf_counter()
+        sim.sync()
+        # the slowest rank's wall time: the state is a file attribute, and parallel HDF5 needs
+        # every rank to write the same value (rank-local clocks differ in the last digits)
+        wall_so_far = mpi.allmax(sim.comm, time.perf_counter() - self.wall0)
+        state = {**sim.state(), **extra, "wall_time_s": self.prior.get("wall_time_s", 0.0) + wall_so_far,
+                 "restarts": self.prior.get("restarts", -1) + 1}
+        self.path = checkpoint.write(self.out_dir, sim.comm, sim.p, self.case, state, self.cfg.keep, self.made_by,
+                                     checkpoint_fields(sim.integrator),
+                                     pause=float(os.environ.get("MPSPH_CHECKPOINT_PAUSE", 0) or 0))
+        took = time.perf_counter() - t0
+        self.time += took
+        self.count += 1
+        self.last_wall = time.monotonic()
+        self.progress.note(f"checkpoint {self.path} at step {sim.step_count} ({took:.2f} s)")
+        return took

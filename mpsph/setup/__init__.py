@@ -1,0 +1,1 @@
+"""A case file read, validated and derived into the numbers a run uses."""
