@@ -1,6 +1,7 @@
 # mpsph -- developer entry points.
 #
-#   make test              build the venv if needed, then run pytest: the full suite, 2 workers  (PYTEST_ARGS=..., TEST_WORKERS=0|N)
+#   make test              build the venv if needed, lint (ruff), then pytest: the full suite, 2 workers
+#                          (PYTEST_ARGS=..., TEST_WORKERS=0|N)
 #   make test-quick        the same without the tests marked slow (under 2 minutes on 2 cores)
 #   make run               run the heated cavity (cases/cavity2d.toml) and compare with de Vahl Davis  (ARGS=..., LAUNCH="mpirun -n 4")
 #   make info              print `mpsph info`
@@ -150,9 +151,11 @@ run: venv
 	$(PY) -m mpsph.compare runs/cavity2d/summary.json
 
 test: venv
+	$(PY) -m ruff check --no-cache .
 	$(PY) -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist worksteal) --durations=15 $(PYTEST_ARGS)
 
 test-quick: venv
+	$(PY) -m ruff check --no-cache .
 	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
 
 info: venv

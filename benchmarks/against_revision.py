@@ -1,6 +1,8 @@
 """Time per step of the working tree against a baseline revision, interleaved on one machine.
 
-    .venv/bin/python benchmarks/against_revision.py --against 848d91f   # -> docs/performance/against-revision.md
+    .venv/bin/python benchmarks/against_revision.py --against 848d91f
+
+writes docs/performance/against-revision.md.
 
 For each scene, `--pairs` pairs of fresh one-thread processes, the working tree's and the
 baseline's in turn (the baseline's code laid out by jobs/bitwise.py, first on PYTHONPATH, with
@@ -78,16 +80,17 @@ def main(argv=None):
                 old_s.append(timed(script, case, sets, steps, old, tmp / "cache-old"))
             ratio = statistics.median(n / o for n, o in zip(new_s, old_s))
             rows.append((label, statistics.median(old_s), statistics.median(new_s), ratio))
-            print(f"{label}: {1e3 * rows[-1][1]:.1f} ms -> {1e3 * rows[-1][2]:.1f} ms per step, ratio {ratio:.3f}",
+            print(f"{label}: {1e3 * rows[-1][1]:.1f} ms -> {1e3 * rows[-1][2]:.1f} ms per step, ratio "
+                  f"{ratio:.3f}",
                   flush=True)
     rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                          text=True).stdout.strip()
     lines = ["# Time per step against a baseline revision", "",
              f"Regenerate: `.venv/bin/python benchmarks/against_revision.py --against {a.against}` "
              f"(working tree at {rev})", "",
-             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores; one thread; {a.pairs} "
-             "interleaved pairs of fresh processes per scene; kick-drift-kick with the summation density, a "
-             "neighbour-list rebuild forced every 4.5 steps.", "",
+             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores; one thread; "
+             f"{a.pairs} interleaved pairs of fresh processes per scene; kick-drift-kick with the summation "
+             "density, a neighbour-list rebuild forced every 4.5 steps.", "",
              f"| scene | {a.against}, ms per step (median) | working tree, ms per step (median) | "
              "tree / baseline (median of pairs) |", "|---|---|---|---|"]
     lines += [f"| {label} | {1e3 * o:.1f} | {1e3 * n:.1f} | {r:.3f} |" for label, o, n, r in rows]

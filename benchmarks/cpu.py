@@ -44,7 +44,6 @@ def bare_pair_loop(sim, repeats=5):
     import numpy as np
     from numba import njit, prange
 
-    from mpsph.core import neighbours
     from mpsph.sph.kernels import f as kf
 
     @njit(parallel=True)
@@ -84,7 +83,23 @@ def bare_pair_loop(sim, repeats=5):
     cstart = np.searchsorted(local[order], np.arange(int(np.prod(ldims)) + 1)).astype(np.int64)
     xs = np.ascontiguousarray(p.x[order])
     out = np.zeros(p.n)
-    args = (p.x, xs, order, p.T, p.V, sim.fluid, cc, lo, ldims, cstart, c.kernel_id, c.h, sim.sigma, sim.r2max, out)
+    args = (
+        p.x,
+        xs,
+        order,
+        p.T,
+        p.V,
+        sim.fluid,
+        cc,
+        lo,
+        ldims,
+        cstart,
+        c.kernel_id,
+        c.h,
+        sim.sigma,
+        sim.r2max,
+        out,
+    )
     loop(*args)
     t0 = time.perf_counter()
     for _ in range(repeats):
@@ -115,10 +130,24 @@ def one(case, sets, steps, warmup):
     import numba
     per_step = (t3 - t2) / steps
     bare = bare_pair_loop(sim)
-    print(json.dumps(dict(setup_s=t1 - t0, first_s=t2 - t1, per_step_s=per_step, fluid=int(sim.fluid.size),
-                          particles=int(sim.p.n_own), pairs=int(sim.nl.pairs), threads=numba.get_num_threads(),
-                          fluid_steps_per_s=sim.fluid.size / per_step, rebuilds=rebuilds, bare=bare,
-                          steps=sim.step_count - steps, production=sim.fluid.size * steps / (t4 - t3))))
+    print(
+        json.dumps(
+            dict(
+                setup_s=t1 - t0,
+                first_s=t2 - t1,
+                per_step_s=per_step,
+                fluid=int(sim.fluid.size),
+                particles=int(sim.p.n_own),
+                pairs=int(sim.nl.pairs),
+                threads=numba.get_num_threads(),
+                fluid_steps_per_s=sim.fluid.size / per_step,
+                rebuilds=rebuilds,
+                bare=bare,
+                steps=sim.step_count - steps,
+                production=sim.fluid.size * steps / (t4 - t3),
+            )
+        )
+    )
 
 
 def spawn(case, sets, steps, warmup, threads, cache_dir=None):
@@ -145,21 +174,43 @@ def main():
         steps = max(2, steps // 5) if a.quick else steps
         for integrator, kernel in RUNS:
             for threads in (1, 2):
-                runs = [spawn(case, sets + [f"numerics.kernel={kernel}"] + INTEGRATORS[integrator], steps, 3, threads)
-                        for _ in range(reps)]
+                runs = [
+                    spawn(
+                        case,
+                        sets + [f"numerics.kernel={kernel}"] + INTEGRATORS[integrator],
+                        steps,
+                        3,
+                        threads,
+                    )
+                    for _ in range(reps)
+                ]
                 med = statistics.median(r["fluid_steps_per_s"] for r in runs)
                 prod = statistics.median(r["production"] for r in runs)
                 r0 = runs[0]
                 ratio = statistics.median(r["fluid_steps_per_s"] / r["bare"] for r in runs)
                 bare = statistics.median(r["bare"] for r in runs)
-                rows.append(dict(scene=label, integrator=integrator, kernel=kernel, threads=threads, fluid=r0["fluid"],
-                                 ratio=ratio, bare=bare, rebuilds=r0["rebuilds"] / r0["steps"],
-                                 particles=r0["particles"], pairs=r0["pairs"], steps=steps,
-                                 median=med, production=prod, lo=min(r["fluid_steps_per_s"] for r in runs),
-                                 hi=max(r["fluid_steps_per_s"] for r in runs)))
-                print(f"{label:16s} {integrator:14s} {kernel:9s} {threads} thr: {med / 1e6:.3f} M fluid-particle steps/s "
-                      f"({med / threads / 1e6:.3f} per core), {ratio:.2f} of the bare pair loop; "
-                      f"production-like {prod / 1e6:.3f}", flush=True)
+                rows.append(
+                    dict(
+                        scene=label,
+                        integrator=integrator,
+                        kernel=kernel,
+                        threads=threads,
+                        fluid=r0["fluid"],
+                        ratio=ratio,
+                        bare=bare,
+                        rebuilds=r0["rebuilds"] / r0["steps"],
+                        particles=r0["particles"],
+                        pairs=r0["pairs"],
+                        steps=steps,
+                        median=med,
+                        production=prod,
+                        lo=min(r["fluid_steps_per_s"] for r in runs),
+                        hi=max(r["fluid_steps_per_s"] for r in runs),
+                    )
+                )
+                print(f"{label:16s} {integrator:14s} {kernel:9s} {threads} thr: {med / 1e6:.3f} M "
+                      f"fluid-particle steps/s ({med / threads / 1e6:.3f} per core), {ratio:.2f} of the bare "
+                      f"pair loop; production-like {prod / 1e6:.3f}", flush=True)
     # compile time: cold (empty cache) and cached, cavity2d at its default resolution
     comp = {}
     with tempfile.TemporaryDirectory() as cache:
@@ -175,32 +226,34 @@ def write(rows, comp, argv):
     import numpy
     lines = ["# CPU performance", "",
              "Regenerate: `" + " ".join([".venv/bin/python", "benchmarks/cpu.py"] + list(argv)) + "`", "",
-             "Each scene's stages and their share of its step: docs/performance/parts.md (benchmarks/parts.py).", "",
-             f"Machine: {platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
-             f"(shared, so figures are medians of fresh processes); Python {platform.python_version()}, "
-             f"numpy {numpy.__version__}, numba {numba.__version__}.", "",
+             "Each scene's stages and their share of its step: docs/performance/parts.md "
+             "(benchmarks/parts.py).", "",
+             f"Machine: {platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} "
+             "cores (shared, so figures are medians of fresh processes); Python "
+             f"{platform.python_version()}, numpy {numpy.__version__}, numba {numba.__version__}.", "",
              "Throughput counts fluid particles only (wall particles are extra work that the figure does not "
-             "credit). A step of the midpoint rule is two evaluations of all stages, a step of kick-drift-kick "
-             "(`kdk`) one, and with the continuity equation (the default density) a pass of eq. (1) alone; "
-             "`kdk, summation` takes the summation density instead. Rebuilds per step: the neighbour-list rebuilds over the "
-             "set-up, warm-up and timed steps (the cavity starts from rest and moves little in so few steps; "
-             "the Taylor-Green vortex moves at its full speed from the start, as a production run does).", "",
+             "credit). A step of the midpoint rule is two evaluations of all stages, a step of "
+             "kick-drift-kick (`kdk`) one, and with the continuity equation (the default density) a pass of "
+             "eq. (1) alone; `kdk, summation` takes the summation density instead. Rebuilds per step: the "
+             "neighbour-list rebuilds over the set-up, warm-up and timed steps (the cavity starts from rest "
+             "and moves little in so few steps; the Taylor-Green vortex moves at its full speed from the "
+             "start, as a production run does).", "",
              "The production-like column times as many steps again in the same process with a neighbour-list "
              "rebuild (migration, reordering, ghosts, lists) forced every 4.5 steps, the rate at which a "
              "production run of the cavity rebuilds at its velocity maximum (issue 13).", "",
              "The peer column times, in the same process, a bare thermal pair loop over cell lists (scan the "
-             "neighbour cells, test distances, add the Cleary-Monaghan dT/dt term), in particle evaluations per "
-             "second; the ratio of the two is "
-             "what the machine's speed of the moment does not change. Issue 13 asks for steps per second within "
-             "2x of a bare pair loop, a ratio of at least 0.5.", "",
-             "| scene | integrator | kernel | threads | fluid particles | all particles | neighbour pairs | rebuilds per step | M fluid-particle steps/s (min-max) | per core | production-like, M/s | bare pair loop, M evals/s | steps/s over bare loop |",
+             "neighbour cells, test distances, add the Cleary-Monaghan dT/dt term), in particle evaluations "
+             "per second; the ratio of the two is what the machine's speed of the moment does not change. "
+             "Issue 13 asks for steps per second within 2x of a bare pair loop, a ratio of at least 0.5.", "",
+             "| scene | integrator | kernel | threads | fluid particles | all particles | neighbour pairs | "
+             "rebuilds per step | M fluid-particle steps/s (min-max) | per core | production-like, M/s | "
+             "bare pair loop, M evals/s | steps/s over bare loop |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['scene']} | {r['integrator']} | {r['kernel']} | {r['threads']} | {r['fluid']} | {r['particles']} "
-                     f"| {r['pairs']} | {r['rebuilds']:.2f} "
-                     f"| {r['median'] / 1e6:.3f} ({r['lo'] / 1e6:.3f}-{r['hi'] / 1e6:.3f}) | {r['median'] / r['threads'] / 1e6:.3f} "
-                     f"| {r['production'] / 1e6:.3f} "
-                     f"| {r['bare'] / 1e6:.2f} | {r['ratio']:.2f} |")
+        lines.append(f"| {r['scene']} | {r['integrator']} | {r['kernel']} | {r['threads']} | {r['fluid']} | "
+                     f"{r['particles']} | {r['pairs']} | {r['rebuilds']:.2f} | {r['median'] / 1e6:.3f} "
+                     f"({r['lo'] / 1e6:.3f}-{r['hi'] / 1e6:.3f}) | {r['median'] / r['threads'] / 1e6:.3f} | "
+                     f"{r['production'] / 1e6:.3f} | {r['bare'] / 1e6:.2f} | {r['ratio']:.2f} |")
     lines += [""]
     for scene, target in (("cavity2d", 0.8), ("cavity3d", 0.15)):   # issue 13's targets, per core
         for integrator in INTEGRATORS:
@@ -208,12 +261,13 @@ def write(rows, comp, argv):
                        and r["threads"] == 1 and r["integrator"] == integrator)
             per_core = ref["production"] / 1e6
             verdict = "met" if per_core >= target else f"short by {100 * (1 - per_core / target):.0f}%"
-            lines.append(f"- Against issue 13's target for {scene}, quintic, one core, {integrator}: {per_core:.3f} M "
-                         f"fluid-particle steps/s production-like ({ref['median'] / 1e6:.3f} without rebuilds, "
-                         f"{ref['ratio']:.2f} of the bare pair loop); target {target} M/s: {verdict}.")
-    lines += ["", "numba compile (first run, empty cache) and cache load, cavity2d: "
-              f"**{comp['cold']:.1f} s cold, {comp['cached']:.1f} s cached** (process start, imports, set-up and the "
-              "first two steps, less two steady steps).", ""]
+            lines.append(f"- Against issue 13's target for {scene}, quintic, one core, {integrator}: "
+                         f"{per_core:.3f} M fluid-particle steps/s production-like "
+                         f"({ref['median'] / 1e6:.3f} without rebuilds, {ref['ratio']:.2f} of the bare pair "
+                         f"loop); target {target} M/s: {verdict}.")
+    lines += ["", f"numba compile (first run, empty cache) and cache load, cavity2d: **{comp['cold']:.1f} s "
+              f"cold, {comp['cached']:.1f} s cached** (process start, imports, set-up and the first two "
+              "steps, less two steady steps).", ""]
     DOC.parent.mkdir(parents=True, exist_ok=True)
     DOC.write_text("\n".join(lines))
     print(f"wrote {DOC}")

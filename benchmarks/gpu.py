@@ -86,7 +86,9 @@ def measure(case_name, res, name, steps, timeout):
     if ranks:
         cmd = ["mpirun", "--oversubscribe", "-n", str(ranks), *cmd]
     try:
-        r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+        r = subprocess.run(
+            cmd, env=env, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
+        )
     except subprocess.TimeoutExpired:
         return {"error": f"over {timeout} s"}
     if r.returncode:
@@ -96,20 +98,31 @@ def measure(case_name, res, name, steps, timeout):
 
 def report(rows, a, gpu_line):
     cores = len(os.sched_getaffinity(0))
-    lines = ["# The CUDA backend against the CPU backend", "",
-             "Made by `benchmarks/gpu.py` (" + " ".join(["--backends", *a.backends, "--sizes",
-                                                          *[f"{s:g}" for s in a.sizes], "--steps", str(a.steps)])
-             + (" --largest" if a.largest else "") + ").", "",
-             f"Machine: {platform.node()}, {platform.processor() or platform.machine()}, {cores} cores; {gpu_line}.", "",
-             "`cpu1`: the CPU loops on one core; `cpu`: on every core; `cuda`: one rank on GPU 0; `cuda2`: two ranks "
-             "sharing it. Pair interactions: the owned fluid's pairs within the kernel's support, times the "
-             "evaluations per step, over the time per step. Each row is one fresh process, timed over "
-             f"{a.steps} steps after two. Targets on one H100-class GPU: 50 times `cpu1`, 2e9 pair interactions/s "
-             "in 3D. The device check (jobs/device_check.sh: compile times, the parts of a step, the host's "
-             "share, registers, CPU against GPU and 2 ranks against 1, with and without numerics.gpu_fma) "
-             "has not run on a GPU yet: not measured.", "",
-             "| scene | particles | backend | s per step | particle-steps/s | pair interactions/s | against cpu1 |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "# The CUDA backend against the CPU backend",
+        "",
+        "Made by `benchmarks/gpu.py` ("
+        + " ".join(
+            ["--backends", *a.backends, "--sizes", *[f"{s:g}" for s in a.sizes], "--steps", str(a.steps)]
+        )
+        + (" --largest" if a.largest else "")
+        + ").",
+        "",
+        f"Machine: {platform.node()}, {platform.processor() or platform.machine()}, {cores} cores; "
+        f"{gpu_line}.",
+        "",
+        "`cpu1`: the CPU loops on one core; `cpu`: on every core; `cuda`: one rank on GPU 0; `cuda2`: "
+        "two ranks sharing it. Pair interactions: the owned fluid's pairs within the kernel's support, "
+        "times the evaluations per step, over the time per step. Each row is one fresh process, timed "
+        f"over {a.steps} steps after two. Targets on one H100-class GPU: 50 times `cpu1`, 2e9 pair "
+        "interactions/s in 3D. The device check (jobs/device_check.sh: compile times, the parts of a "
+        "step, the host's share, registers, CPU against GPU and 2 ranks against 1, with and without "
+        "numerics.gpu_fma) has not run on a GPU yet: not measured.",
+        "",
+        "| scene | particles | backend | s per step | particle-steps/s | pair interactions/s | against "
+        "cpu1 |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for (scene, n), by in rows.items():
         base = by.get("cpu1", {}).get("per_step_s")
         for name, m in by.items():
@@ -117,24 +130,25 @@ def report(rows, a, gpu_line):
                 lines.append(f"| {SCENES[scene]} | {n:,} | {name} | {m['error']} | | | |")
                 continue
             ratio = f"{base / m['per_step_s']:.1f}x" if base else ""
-            lines.append(f"| {SCENES[scene]} | {n:,} | {name} | {m['per_step_s']:.4g} | {m['particle_steps_per_s']:.3g} "
-                         f"| {m['pairs_per_s']:.3g} | {ratio} |")
+            lines.append(f"| {SCENES[scene]} | {n:,} | {name} | {m['per_step_s']:.4g} | "
+                         f"{m['particle_steps_per_s']:.3g} | {m['pairs_per_s']:.3g} | {ratio} |")
     lines += ["", "## What the CUDA backend runs where", "",
-              "Every stage, the integrator's updates, the dt limits' and the skin test's reductions, the stability "
-              "check and the halo's copies run as CUDA kernels on the rank's device arrays (mpsph/solver/backends.py, "
-              "mpsph/sph/updates.py), which hold the state for the whole run: in a step only the halo's blocks for other "
-              "ranks cross to the host and back, for MPI. A rebuild runs there too: its decisions (the wrap, the owners, "
-              "the ghosts' rows, the order in memory: mpsph/gpu/rebuild.py, with the host's own items of "
-              "decomposition/decide.py), the moves of every field's rows and the neighbour build "
-              "(mpsph/gpu/neighbours.py); only its blocks for other ranks (migrating particles, new ghosts) cross, "
-              "as a step's do, and the counts that size arrays (on one rank under 1 KB a rebuild: tests/test_backends.py). "
-              "A check, an output or a checkpoint copies "
-              "back the fields and the outputs the device wrote since the last one, and the neighbour lists after a "
-              "rebuild (the closest-pair and Nusselt measures read them), never the number density's within-support "
-              "lists, which only the stages read (mpsph/solver/backends.py, DEVICE_ONLY). Without a GPU, "
-              "tests/test_ptx.py compiles every kernel to PTX for sm_80 and sm_90, and "
-              "tests/test_backends.py runs every scene on both backends under numba-cuda's simulator: bitwise equal "
-              "at every step, on 2 ranks as on 1, and across a restart from one backend to the other."]
+              "Every stage, the integrator's updates, the dt limits' and the skin test's reductions, the "
+              "stability check and the halo's copies run as CUDA kernels on the rank's device arrays "
+              "(mpsph/solver/backends.py, mpsph/sph/updates.py), which hold the state for the whole run: in "
+              "a step only the halo's blocks for other ranks cross to the host and back, for MPI. A rebuild "
+              "runs there too: its decisions (the wrap, the owners, the ghosts' rows, the order in memory: "
+              "mpsph/gpu/rebuild.py, with the host's own items of decomposition/decide.py), the moves of "
+              "every field's rows and the neighbour build (mpsph/gpu/neighbours.py); only its blocks for "
+              "other ranks (migrating particles, new ghosts) cross, as a step's do, and the counts that size "
+              "arrays (on one rank under 1 KB a rebuild: tests/test_backends.py). A check, an output or a "
+              "checkpoint copies back the fields and the outputs the device wrote since the last one, and "
+              "the neighbour lists after a rebuild (the closest-pair and Nusselt measures read them), never "
+              "the number density's within-support lists, which only the stages read "
+              "(mpsph/solver/backends.py, DEVICE_ONLY). Without a GPU, tests/test_ptx.py compiles every "
+              "kernel to PTX for sm_80 and sm_90, and tests/test_backends.py runs every scene on both "
+              "backends under numba-cuda's simulator: bitwise equal at every step, on 2 ranks as on 1, and "
+              "across a restart from one backend to the other."]
     return "\n".join(lines) + "\n"
 
 
@@ -142,11 +156,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--one", nargs=4, metavar=("CASE", "RES", "BACKEND", "STEPS"), help=argparse.SUPPRESS)
     ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
-    ap.add_argument("--sizes", nargs="+", type=float, default=[1e5, 1e6], help="particle counts (default 1e5 1e6)")
+    ap.add_argument(
+        "--sizes", nargs="+", type=float, default=[1e5, 1e6], help="particle counts (default 1e5 1e6)"
+    )
     ap.add_argument("--largest", action="store_true", help="also the largest count that fits the GPU")
     ap.add_argument("--backends", nargs="+", default=list(BACKENDS), choices=list(BACKENDS))
     ap.add_argument("--steps", type=int, default=5, help="timed steps per configuration (default 5)")
-    ap.add_argument("--cpu1-max", type=float, default=2e5, help="largest count timed on one core (default 2e5)")
+    ap.add_argument(
+        "--cpu1-max", type=float, default=2e5, help="largest count timed on one core (default 2e5)"
+    )
     ap.add_argument("--timeout", type=float, default=300, help="seconds per configuration (default 300)")
     ap.add_argument("--out", type=Path, default=DOC)
     a = ap.parse_args(argv)

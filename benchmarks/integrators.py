@@ -110,13 +110,26 @@ def _run(job):
     else:
         rec["error"] = (r.stderr.strip().splitlines() or ["(no message)"])[-1][:300]
     print(f"{scene:28s} {method:22s} s={scale:<4} exit {r.returncode}"
-          + (f"  {rec.get('wall_time_s', 0):7.1f} s" if r.returncode == 0 else f"  {rec['error'][:90]}"), flush=True)
+          + (f"  {rec.get('wall_time_s', 0):7.1f} "
+             "s" if r.returncode == 0 else f"  {rec['error'][:90]}"), flush=True)
     return rec
 
 
 # the summary keys the error functions read
-KEEP = {"monitor_history", "Re", "Ra", "nu_mean", "v_max", "dp_error", "v_spurious_max", "periods", "period_lamb",
-        "u_star_history", "steady", "fluid_particles"}
+KEEP = {
+    "monitor_history",
+    "Re",
+    "Ra",
+    "nu_mean",
+    "v_max",
+    "dp_error",
+    "v_spurious_max",
+    "periods",
+    "period_lamb",
+    "u_star_history",
+    "steady",
+    "fluid_particles",
+}
 
 
 def campaign():
@@ -141,13 +154,13 @@ def report():
     recs = data["records"]
     base = {(r["scene"], r["method"]): r for r in recs if r["scale"] == 1.0}
     lines = ["# Time integrators: accuracy, cost and the largest stable step", "",
-             "Regenerate: `.venv/bin/python benchmarks/integrators.py` (runs, about 35 minutes on 2 cores), or "
-             "`--report-only` from the kept summaries (`docs/performance/data/integrators.json`).", "",
+             "Regenerate: `.venv/bin/python benchmarks/integrators.py` (runs, about 35 minutes on 2 cores), "
+             "or `--report-only` from the kept summaries (`docs/performance/data/integrators.json`).", "",
              f"Machine: {data['machine']}; every run one thread, two runs at a time. Methods: the midpoint "
              "predictor-corrector (two evaluations of every stage a step) with the continuity equation, the "
-             "default, and with the summation density; kick-drift-kick (`numerics.integrator = \"kdk\"`, one "
-             "evaluation a step) with each density (with the continuity equation it adds a pass of eq. (1) alone, "
-             "at the half-step velocity before the drift).", "",
+             "default, and with the summation density; kick-drift-kick (`numerics.integrator = \"kdk\"`, "
+             "one evaluation a step) with each density (with the continuity equation it adds a pass of eq. "
+             "(1) alone, at the half-step velocity before the drift).", "",
              "## Accuracy and cost at the default time step", "",
              "| scene | quantity (against) | method | error | steps | wall s | wall / default's |",
              "|---|---|---|---|---|---|---|"]
@@ -156,7 +169,8 @@ def report():
         for method in METHODS:
             r = base.get((scene, method))
             if r is None or r["exit"] != 0:
-                lines.append(f"| {scene} | {quantity} ({against}) | {method} | failed: {r and r.get('error')} | | | |")
+                lines.append(f"| {scene} | {quantity} ({against}) | {method} | failed: "
+                             f"{r and r.get('error')} | | | |")
                 continue
             e = err(r["summary"])
             ratio = r["wall_time_s"] / ref["wall_time_s"] if ref and ref["exit"] == 0 else float("nan")
@@ -178,29 +192,45 @@ def report():
         e = {x: abs(100 * err(r["summary"])) for x, r in runs.items()}
 
         def verdict(a, b):
-            return f"{e[a]:.2f}% against {e[b]:.2f}%: {'holds' if e[a] <= e[b] + HOLDS_PP else 'does not hold'}"
+            return (
+                f"{e[a]:.2f}% against {e[b]:.2f}%: {'holds' if e[a] <= e[b] + HOLDS_PP else 'does not hold'}"
+            )
+
         for k in KDK:
             verdicts[k].append(e[k] <= e[DEFAULT] + HOLDS_PP)
-        lines.append(f"| {scene} | " + " | ".join(verdict(k, m) for k, m in KDK.items() if m != DEFAULT) + " | "
-                     + " | ".join(verdict(k, DEFAULT) for k in KDK) + " | "
-                     + " | ".join(f"{runs[k]['wall_time_s'] / runs[DEFAULT]['wall_time_s']:.2f}" for k in KDK) + " |")
+        lines.append(
+            f"| {scene} | "
+            + " | ".join(verdict(k, m) for k, m in KDK.items() if m != DEFAULT)
+            + " | "
+            + " | ".join(verdict(k, DEFAULT) for k in KDK)
+            + " | "
+            + " | ".join(f"{runs[k]['wall_time_s'] / runs[DEFAULT]['wall_time_s']:.2f}" for k in KDK)
+            + " |"
+        )
     lines.append("")
     for k, v in verdicts.items():
         lines.append(f"- {k} holds against the default in every scene." if all(v) else
                      f"- {k} does not hold against the default in {v.count(False)} of {len(v)} scenes.")
     lines += ["", "A method becomes the default only where it holds in every scene (issue 13)."]
     lines += ["", "## The largest stable step", "",
-              "Every dt factor (" + ", ".join(f"`{k}` {v}" for k, v in FACTORS.items()) + ") times s; a run is "
-              "stable when it reaches its end time (the shorter end times of the sweep: "
-              + "; ".join(f"{k}: {v.split('=')[1]}" for k, v in SWEEP.items()) + ") without a stability stop. "
-              "s = 4 is the largest the case keys allow (`numerics.cfl` at most 1.0).", "",
+              "Every dt factor (" + ", ".join(f"`{k}` {v}" for k, v in FACTORS.items()) + ") times s; a run "
+              "is stable when it reaches its end time (the shorter end times of the sweep: "
+              + "; ".join(f"{k}: {v.split('=')[1]}" for k, v in SWEEP.items()) + ") without a stability "
+              "stop. s = 4 is the largest the case keys allow (`numerics.cfl` at most 1.0).", "",
               "| scene | method | " + " | ".join(f"s = {s}" for s in (1.0,) + SCALES) + " |",
               "|---|---|" + "---|" * (1 + len(SCALES))]
     for scene in SWEEP:
         for method in METHODS:
             cells = []
             for scale in (1.0,) + SCALES:
-                r = next((q for q in recs if q["scene"] == scene and q["method"] == method and q["scale"] == scale), None)
+                r = next(
+                    (
+                        q
+                        for q in recs
+                        if q["scene"] == scene and q["method"] == method and q["scale"] == scale
+                    ),
+                    None,
+                )
                 if r is None:
                     cells.append("—")
                 elif r["exit"] == 0 and scene in SWEEP_ERROR:

@@ -73,7 +73,9 @@ def one(folder, rnd, step_res, steps, sizes):
     for res in [WARMUP_RES] + sizes:
         cases = {m: load(CASE3D, [f"lattice.resolution={res}", f"output.collective={m != 'independent'}"])
                  for m in modes}
-        p = lattice.build(cases[modes[0]], keep=lambda x: np.clip(np.floor(x[:, -1] * size), 0, size - 1) == rank)
+        p = lattice.build(
+            cases[modes[0]], keep=lambda x: np.clip(np.floor(x[:, -1] * size), 0, size - 1) == rank
+        )
         fluid = comm.allreduce(int(np.count_nonzero(p.kind == FLUID)))
         everything = comm.allreduce(p.n_own)
         state = {"t": 0.0, "step": 0, "dt": 1e-3, "ranks": size, "boxes": np.zeros((size, 2, 3), np.int64),
@@ -104,7 +106,9 @@ def one(folder, rnd, step_res, steps, sizes):
     comm.Barrier()
     if rank == 0:
         shutil.rmtree(folder)
-    sim = Simulation(load(CASE3D, [f"lattice.resolution={step_res}", "parallel.rebalance_every=0"]), comm=comm)
+    sim = Simulation(
+        load(CASE3D, [f"lattice.resolution={step_res}", "parallel.rebalance_every=0"]), comm=comm
+    )
     sim.step()
     sim.step()
     t_steps, _ = timed(lambda: [sim.step() for _ in range(steps)])
@@ -124,8 +128,18 @@ def mpirun(n, args, timeout=900):
 def real_run(n, folder, sets):
     """A cavity2d run with output and checkpoints at their defaults; its summary.json."""
     out = os.path.join(folder, f"run-n{n}")
-    mpirun(n, [str(Path(sys.executable).parent / "mpsph"), "run", "cases/cavity2d.toml", "--out", out, "--quiet",
-               *[f"--set={s}" for s in sets]])
+    mpirun(
+        n,
+        [
+            str(Path(sys.executable).parent / "mpsph"),
+            "run",
+            "cases/cavity2d.toml",
+            "--out",
+            out,
+            "--quiet",
+            *[f"--set={s}" for s in sets],
+        ],
+    )
     with open(os.path.join(out, "summary.json")) as fh:
         s = json.load(fh)
     shutil.rmtree(out)
@@ -190,8 +204,11 @@ def machine():
     import h5py
     import mpi4py
     from mpi4py import MPI
-    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
-               platform.processor())
+
+    cpu = next(
+        (line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
+        platform.processor(),
+    )
     return (f"{platform.node()}, {cpu}, {len(os.sched_getaffinity(0))} cores, "
             f"{os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.0f} GiB RAM; "
             f"HDF5 {h5py.version.hdf5_version}, h5py {h5py.version.version} (mpi={h5py.get_config().mpi}), "
@@ -227,24 +244,24 @@ def report(launches, runs, cfg, fs, argv, elapsed):
              "Scenes: the 3D heated cavity (cases/cavity3d.toml) at resolutions "
              + ", ".join(f"1/{s} ({s**3} fluid particles)" for s in cfg["sizes"])
              + ", the lattice as the solver builds it, each rank a slab of it. Field files hold the default "
-             "fields (x, v, p, rho, T, gid, kind) of the fluid particles; checkpoints every per-particle field of "
-             "every particle, walls included. On one rank HDF5 writes through its POSIX driver (as the code "
-             "does), on two through MPI-IO in each mode (`output.collective`, `checkpoint.write(collective=...)`).",
-             "", "Times are the slowest rank's, median of the rounds (min-max in brackets); MB = 10^6 bytes of "
-             "file. A write time is what a run waits for: a field file reaches the page cache, a checkpoint "
-             "the disk (the code forces it there before renaming it); files are kept to the end of each "
-             "launch, as a run keeps its own. On this "
-             "VM, filling memory the guest has not used lately (which the hypervisor must back afresh) is about "
-             "ten times slower than filling recycled memory, and which one a write gets is chance; so before "
-             "each mode every rank writes and deletes a scratch file three times its checkpoint data, and the "
-             "timed writes land in recycled memory: the figures are the cost of HDF5 and MPI-IO, not of the "
-             "hypervisor. The raw column is a plain write of each rank's checkpoint arrays to a file of its own "
-             "just before, and 'of raw' the write rate over it (median of the per-round ratios); reads come "
-             "from the page cache.", ""]
+             "fields (x, v, p, rho, T, gid, kind) of the fluid particles; checkpoints every per-particle "
+             "field of every particle, walls included. On one rank HDF5 writes through its POSIX driver (as "
+             "the code does), on two through MPI-IO in each mode (`output.collective`, "
+             "`checkpoint.write(collective=...)`).",
+             "", "Times are the slowest rank's, median of the rounds (min-max in brackets); MB = 10^6 bytes "
+             "of file. A write time is what a run waits for: a field file reaches the page cache, a "
+             "checkpoint the disk (the code forces it there before renaming it); files are kept to the end "
+             "of each launch, as a run keeps its own. On this VM, filling memory the guest has not used "
+             "lately (which the hypervisor must back afresh) is about ten times slower than filling recycled "
+             "memory, and which one a write gets is chance; so before each mode every rank writes and "
+             "deletes a scratch file three times its checkpoint data, and the timed writes land in recycled "
+             "memory: the figures are the cost of HDF5 and MPI-IO, not of the hypervisor. The raw column is "
+             "a plain write of each rank's checkpoint arrays to a file of its own just before, and 'of raw' "
+             "the write rate over it (median of the per-round ratios); reads come from the page cache.", ""]
     for title, key, extra in (("Field output", "fields", False), ("Checkpoints", "ckpt", True)):
         lines += [f"## {title}", "",
-                  "| scene | ranks | MPI-IO | fluid particles | all particles | file MB | write s | write MB/s "
-                  "| raw MB/s | of raw" + (" | read+verify s | read MB/s |" if extra else " |"),
+                  "| scene | ranks | MPI-IO | fluid particles | all particles | file MB | write s | write "
+                  "MB/s | raw MB/s | of raw" + (" | read+verify s | read MB/s |" if extra else " |"),
                   "|---|---|---|---|---|---|---|---|---|---" + ("|---|---|" if extra else "|")]
         for (res, n, mode), rs in sorted(groups.items()):
             mb = rs[0][f"{key}_bytes"] / 1e6
@@ -261,8 +278,8 @@ def report(launches, runs, cfg, fs, argv, elapsed):
         c, i = groups[(res, 2, "collective")], groups[(res, 2, "independent")]
         lines.append(f"Collective over independent, 2 ranks, 1/{res}: field write "
                      f"{med([a['fields'] / b['fields'] for a, b in zip(c, i)]):.2f}x, checkpoint write "
-                     f"{med([a['ckpt'] / b['ckpt'] for a, b in zip(c, i)]):.2f}x the time (median of the per-round "
-                     "ratios; below 1: collective is faster).")
+                     f"{med([a['ckpt'] / b['ckpt'] for a, b in zip(c, i)]):.2f}x the time (median of the "
+                     "per-round ratios; below 1: collective is faster).")
     # real runs
     c2d = str(ROOT / "cases" / "cavity2d.toml")
     default2d = load(c2d, [])
@@ -270,50 +287,69 @@ def report(launches, runs, cfg, fs, argv, elapsed):
     wall_iv = default2d.model.checkpoint.wall_interval
     sets = " ".join(f"--set {s}" for s in cfg["run_sets"])
     lines += ["", "## Share of run time at the default intervals", "",
-              f"Measured: `mpirun -n P mpsph run cases/cavity2d.toml --out DIR {sets}` (default resolution 1/50, "
-              f"{runs[0]['fluid_particles']} fluid particles). The end time is cut to {end:g} to keep the benchmark "
-              f"short; the output interval keeps its default rule, end_time/100 = {end / 100:g}, so the run writes "
-              f"its 101 field files in 1/{full_end / end:g} of the default end time {full_end:g}: "
-              f"{full_end / end:g} times the output density of the shipped case. The checkpoint comes once, at "
-              f"the end (the {wall_iv:g} s wall interval is not reached). From summary.json: share = "
-              "(output_time_s + checkpoint_time_s) / wall_time_s (the time loop, without start-up); t_step = "
-              "(wall_time_s - output_time_s - checkpoint_time_s) / steps.", "",
-              "| ranks | steps | wall s | t_step ms | field files | output s | per file ms | checkpoints | checkpoint s | I/O share |",
+              f"Measured: `mpirun -n P mpsph run cases/cavity2d.toml --out DIR {sets}` (default resolution "
+              f"1/50, {runs[0]['fluid_particles']} fluid particles). The end time is cut to {end:g} to keep "
+              "the benchmark short; the output interval keeps its default rule, end_time/100 = "
+              f"{end / 100:g}, so the run writes its 101 field files in 1/{full_end / end:g} of the default "
+              f"end time {full_end:g}: {full_end / end:g} times the output density of the shipped case. The "
+              f"checkpoint comes once, at the end (the {wall_iv:g} s wall interval is not reached). From "
+              "summary.json: share = (output_time_s + checkpoint_time_s) / wall_time_s (the time loop, "
+              "without start-up); t_step = (wall_time_s - output_time_s - checkpoint_time_s) / steps.", "",
+              "| ranks | steps | wall s | t_step ms | field files | output s | per file ms | checkpoints | "
+              "checkpoint s | I/O share |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     measured, t_step2d, t_file2d, t_ck2d = {}, {}, {}, {}
     for n in RANKS:
         rs = [r for r in runs if r["ranks"] == n]
         measured[n] = med([r["io_share"] for r in rs])
-        t_step2d[n] = med([(r["wall_time_s"] - r["output_time_s"] - r["checkpoint_time_s"]) / r["steps"] for r in rs])
+        t_step2d[n] = med(
+            [(r["wall_time_s"] - r["output_time_s"] - r["checkpoint_time_s"]) / r["steps"] for r in rs]
+        )
         t_file2d[n] = med([r["output_time_s"] / r["output_files"] for r in rs])
         t_ck2d[n] = med([r["checkpoint_time_s"] for r in rs])
-        lines.append(f"| {n} | {rs[0]['steps']} | {med([r['wall_time_s'] for r in rs]):.1f} | {1e3 * t_step2d[n]:.2f} "
-                     f"| {rs[0]['output_files']} | {med([r['output_time_s'] for r in rs]):.3f} | {1e3 * t_file2d[n]:.1f} "
-                     f"| {rs[0]['checkpoints_written']} | {t_ck2d[n]:.3f} "
-                     f"| {100 * measured[n]:.2f}% ({100 * min(r['io_share'] for r in rs):.2f}-"
-                     f"{100 * max(r['io_share'] for r in rs):.2f}%) |")
+        lines.append(
+            f"| {n} | {rs[0]['steps']} | {med([r['wall_time_s'] for r in rs]):.1f} | {1e3 * t_step2d[n]:.2f} "
+            f"| {rs[0]['output_files']} | {med([r['output_time_s'] for r in rs]):.3f} | "
+            f"{1e3 * t_file2d[n]:.1f} | {rs[0]['checkpoints_written']} | {t_ck2d[n]:.3f} | "
+            f"{100 * measured[n]:.2f}% "
+            f"({100 * min(r['io_share'] for r in rs):.2f}-{100 * max(r['io_share'] for r in rs):.2f}%) |"
+        )
     # the shipped cases at their default end time, from the measured times
     big = cfg["sizes"][-1]
     case3d = load(CASE3D, [f"lattice.resolution={big}"])
     step_particles = launches[0]["step_particles"]
-    lines += ["", f"Estimated for the shipped end time {full_end:g} (interval {default2d.output_interval:g}, both "
-              f"scenes): share = (N_out t_out + N_ckpt t_ckpt) / (N_steps t_step + N_out t_out + N_ckpt t_ckpt), "
-              f"N_out = end_time/interval + 1 = {round(full_end / default2d.output_interval) + 1}, N_steps = end_time/dt_max with dt_max the solver's acoustic, "
-              "viscous and diffusion limits at rest (the fewest steps a run can take: an upper bound on the share; "
-              f"it gives {math.ceil(end / dt_max(load(c2d, cfg['run_sets'])))} steps for the measured runs above), "
-              f"N_ckpt = floor(N_steps t_step / {wall_iv:g} s) + 1 (every {wall_iv:g} s of wall time and at the end; "
-              "a steady-state stop only shortens the run in proportion). cavity2d: t_step, t_out and t_ckpt of "
-              f"the measured runs. cavity3d 1/{big}: t_out and t_ckpt from the tables above (collective on two "
-              f"ranks), t_step the step time of cavity3d 1/{cfg['step_res']} ({step_particles} particles, timed in "
-              "the same launches, median) scaled by the particle count (walls included: their lighter work makes "
-              "this an underestimate of t_step, so again an upper bound on the share).", "",
-              "| scene | ranks | t_step s | N_steps | computing h | t_out s | t_ckpt s | N_ckpt | I/O share | headroom |",
+    lines += ["", f"Estimated for the shipped end time {full_end:g} (interval {default2d.output_interval:g}, "
+              "both scenes): share = (N_out t_out + N_ckpt t_ckpt) / (N_steps t_step + N_out t_out + N_ckpt "
+              f"t_ckpt), N_out = end_time/interval + 1 = {round(full_end / default2d.output_interval) + 1}, "
+              "N_steps = end_time/dt_max with dt_max the solver's acoustic, viscous and diffusion limits at "
+              "rest (the fewest steps a run can take: an upper bound on the share; it gives "
+              f"{math.ceil(end / dt_max(load(c2d, cfg['run_sets'])))} steps for the measured runs above), "
+              f"N_ckpt = floor(N_steps t_step / {wall_iv:g} s) + 1 (every {wall_iv:g} s of wall time and at "
+              "the end; a steady-state stop only shortens the run in proportion). cavity2d: t_step, t_out "
+              f"and t_ckpt of the measured runs. cavity3d 1/{big}: t_out and t_ckpt from the tables above "
+              f"(collective on two ranks), t_step the step time of cavity3d 1/{cfg['step_res']} "
+              f"({step_particles} particles, timed in the same launches, median) scaled by the particle "
+              "count (walls included: their lighter work makes this an underestimate of t_step, so again an "
+              "upper bound on the share).", "",
+              "| scene | ranks | t_step s | N_steps | computing h | t_out s | t_ckpt s | N_ckpt | I/O share "
+              "| headroom |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     rows = [("cavity2d 1/50", default2d, n, t_step2d[n], t_file2d[n], t_ck2d[n]) for n in RANKS]
     for n, mode in zip(RANKS, ("posix", "collective")):
         rs = groups[(big, n, mode)]
-        t_step = med([la["step_s"] for la in launches if la["ranks"] == n]) * rs[0]["particles"] / step_particles
-        rows.append((f"cavity3d 1/{big}", case3d, n, t_step, med([r["fields"] for r in rs]), med([r["ckpt"] for r in rs])))
+        t_step = (
+            med([la["step_s"] for la in launches if la["ranks"] == n]) * rs[0]["particles"] / step_particles
+        )
+        rows.append(
+            (
+                f"cavity3d 1/{big}",
+                case3d,
+                n,
+                t_step,
+                med([r["fields"] for r in rs]),
+                med([r["ckpt"] for r in rs]),
+            )
+        )
     estimated = []
     for label, case, n, t_step, t_out, t_ck in rows:
         run = case.model.run
@@ -321,20 +357,22 @@ def report(launches, runs, cfg, fs, argv, elapsed):
         sh, hours, n_ck = share(round(run.end_time / case.output_interval) + 1, t_out, n_steps, t_step, t_ck,
                                 case.model.checkpoint.wall_interval)
         estimated.append(sh)
-        lines.append(f"| {label} | {n} | {t_step:.4g} | {n_steps} | {hours:.3g} | {t_out:.4f} | {t_ck:.4f} | {n_ck} "
-                     f"| {100 * sh:.3f}% | {0.05 / 0.95 * (1 - sh) / sh:.0f}x |")
+        lines.append(f"| {label} | {n} | {t_step:.4g} | {n_steps} | {hours:.3g} | {t_out:.4f} | {t_ck:.4f} | "
+                     f"{n_ck} | {100 * sh:.3f}% | {0.05 / 0.95 * (1 - sh) / sh:.0f}x |")
     worst = max(estimated)
-    lines += ["", f"Over long runs the checkpoint share tends to t_ckpt / {wall_iv:g} s and the output share to "
-              "t_out / (t_step x steps per interval); both fall as the resolution rises (steps per interval grow "
-              "as 1/dx), so small scenes are the harder case. Headroom: how many times slower the "
-              "writes could be before the share reached 5% (cold memory on this VM, a busy parallel file system). "
-              "The default rule writes 101 files whatever the run's length, so a short run can exceed the target: the share is under 5% once the time loop "
-              "runs longer than 19 x (101 t_out + t_ckpt), here "
-              + ", ".join(f"{19 * (101 * t_file2d[n] + t_ck2d[n]):.0f} s on {n} rank{'s' * (n > 1)}" for n in RANKS)
+    lines += ["", f"Over long runs the checkpoint share tends to t_ckpt / {wall_iv:g} s and the output share "
+              "to t_out / (t_step x steps per interval); both fall as the resolution rises (steps per "
+              "interval grow as 1/dx), so small scenes are the harder case. Headroom: how many times slower "
+              "the writes could be before the share reached 5% (cold memory on this VM, a busy parallel "
+              "file system). The default rule writes 101 files whatever the run's length, so a short run "
+              "can exceed the target: the share is under 5% once the time loop runs longer than 19 x (101 "
+              "t_out + t_ckpt), here "
+              + ", ".join(f"{19 * (101 * t_file2d[n] + t_ck2d[n]):.0f} s on {n} "
+                          f"rank{'s' * (n > 1)}" for n in RANKS)
               + f" for cavity2d 1/50 (the measured {end:g}-time-unit runs above: "
               + ", ".join(f"{100 * measured[n]:.1f}%" for n in RANKS) + ").", "",
-              f"**Verdict: at the default intervals the shipped cases spend at most {100 * worst:.2f}% of the run "
-              f"time on I/O (target under 5%): {'met' if worst < 0.05 else 'not met'}.**", ""]
+              f"**Verdict: at the default intervals the shipped cases spend at most {100 * worst:.2f}% of "
+              f"the run time on I/O (target under 5%): {'met' if worst < 0.05 else 'not met'}.**", ""]
     return "\n".join(lines)
 
 

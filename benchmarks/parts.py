@@ -1,4 +1,4 @@
-"""Each scene's parts of the step and their share of it (summary.json's "parts", mpsph.core.timers):
+"""Each scene's parts of the step and their share of it (summary.json's "parts", mpsph.solver.timers):
 every case file in cases/, at a resolution that keeps it to seconds a step on one core, run for
 STEPS steps after a warm-up in the same process (the kernels compiled or loaded from numba's
 cache), one numba thread, no output.
@@ -21,10 +21,17 @@ COSTS = ROOT / "mpsph" / "app" / "step_costs.json"
 STEPS = 20
 # the 3D cases and the production layer coarser than their files
 RESOLUTION = {"cavity3d": 12, "benard3d": 10, "droplet3d": 12, "laplace3d": 12, "benard3d_layer": 8}
-# the columns: the parts of mpsph.core.timers, the interface's four stages together
-COLUMNS = [("neighbours", ("neighbours",)), ("halo", ("halo",)), ("number density", ("number density",)),
-           ("walls", ("walls",)), ("interface", ("colour gradient", "curvature", "curvature pass", "curvature average")),
-           ("rates", ("rates", "continuity")), ("updates", ("updates",)), ("reductions", ("reductions",))]
+# the columns: the parts of mpsph.solver.timers, the interface's four stages together
+COLUMNS = [
+    ("neighbours", ("neighbours",)),
+    ("halo", ("halo",)),
+    ("number density", ("number density",)),
+    ("walls", ("walls",)),
+    ("interface", ("colour gradient", "curvature", "curvature pass", "curvature average")),
+    ("rates", ("rates", "continuity")),
+    ("updates", ("updates",)),
+    ("reductions", ("reductions",)),
+]
 
 
 def measure(name, resolution=None):
@@ -51,7 +58,9 @@ def costs_row(case, s, shares):
     from mpsph.initial import lattice
     counts = lattice.kind_counts(case)
     per_step_us = 1e6 * s["wall_time_s"] / s["steps"]
-    basis = {col: (counts["wall"] + counts["mirror"]) if col == "walls" else counts["fluid"] for col in shares}
+    basis = {
+        col: (counts["wall"] + counts["mirror"]) if col == "walls" else counts["fluid"] for col in shares
+    }
     return {"flow": case.model.physics.flow, "dim": case.dim, "resolution": case.model.geometry.resolution,
             "fluid": counts["fluid"], "walls": counts["wall"] + counts["mirror"],
             "neighbours": check.neighbours_per_particle(case, counts),
@@ -69,35 +78,40 @@ def main():
         shares["other"] = max(0.0, 1.0 - sum(shares.values()))
         costs[name] = costs_row(case, s, shares)
         ran = {col: any(k in s["parts"] for k in keys) for col, keys in COLUMNS}
-        rows.append((name, s["particles"], s["fluid_particles"], 1e3 * s["wall_time_s"] / s["steps"], shares, ran))
+        rows.append(
+            (name, s["particles"], s["fluid_particles"], 1e3 * s["wall_time_s"] / s["steps"], shares, ran)
+        )
         print(name, f"{rows[-1][3]:.1f} ms/step", {k: round(v, 3) for k, v in shares.items()}, flush=True)
     import numba
     import numpy
     lines = ["# The parts of a step, by scene", "",
              "Regenerate: `.venv/bin/python benchmarks/parts.py` (a case name or several: those rows only, "
              "and the page is rewritten with them alone).", "",
-             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores (shared: the validation runs "
-             f"went on beside it at nice 19); Python {platform.python_version()}, numpy {numpy.__version__}, "
-             f"numba {numba.__version__}; one numba thread, one rank.", "",
-             f"Each case file at its own resolution (the 3D ones coarser: "
+             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores (shared: the "
+             f"validation runs went on beside it at nice 19); Python {platform.python_version()}, numpy "
+             f"{numpy.__version__}, numba {numba.__version__}; one numba thread, one rank.", "",
+             "Each case file at its own resolution (the 3D ones coarser: "
              + ", ".join(f"{k} {v}" for k, v in RESOLUTION.items())
-             + f"), {STEPS} steps after a warm-up of 2 in the same process, no output. A share is the part's wall "
-             "time over the run's (summary.json's \"parts\", mpsph/core/timers.py); \"—\": the part never ran (a scene "
-             "without walls runs no walls stage, one phase no interface stages). The interface column is the colour "
-             "gradient, the curvature and its averaging passes; neighbours is \"—\" where no rebuild fell in the timed steps "
-             "(the scene starts at rest and its particles move less than half the skin; tgv2d moves at full speed from "
-             "the start); rates includes the kick-drift-kick integrator's "
-             "continuity pass; reductions are the dt limits, the skin test and the stability check; what is left "
-             "(other) is the loop's Python between the parts and the monitor's measures.", "",
+             + f"), {STEPS} steps after a warm-up of 2 in the same process, no output. A share is the part's "
+             "wall time over the run's (summary.json's \"parts\", mpsph/solver/timers.py); \"—\": the part "
+             "never ran (a scene without walls runs no walls stage, one phase no interface stages). The "
+             "interface column is the colour gradient, the curvature and its averaging passes; neighbours "
+             "is \"—\" where no rebuild fell in the timed steps (the scene starts at rest and its particles "
+             "move less than half the skin; tgv2d moves at full speed from the start); rates includes the "
+             "kick-drift-kick integrator's continuity pass; reductions are the dt limits, the skin test and "
+             "the stability check; what is left (other) is the loop's Python between the parts and the "
+             "monitor's measures.", "",
              "| case | particles | fluid | ms per step | " + " | ".join(c for c, _ in COLUMNS) + " | other |",
              "|---|---|---|---|" + "---|" * (len(COLUMNS) + 1)]
     for name, n, nf, ms, shares, ran in rows:
         cells = [f"{100 * shares[c]:.1f}%" if ran[c] else "—" for c, _ in COLUMNS]
-        lines.append(f"| {name} | {n:,} | {nf:,} | {ms:.1f} | " + " | ".join(cells) + f" | {100 * shares['other']:.1f}% |")
-    lines += ["", "`mpsph check` scales its time estimate from these runs (mpsph/app/step_costs.json, written with this page): "
-              "the case of the same name, else the first of the same flow and dimension, by the fluid particles of the "
-              "busiest rank (the walls stage by its wall particles), the neighbours of a particle (the pair stages) "
-              "and the curvature passes (the interface)."]
+        lines.append(f"| {name} | {n:,} | {nf:,} | {ms:.1f} | "
+                     + " | ".join(cells) + f" | {100 * shares['other']:.1f}% |")
+    lines += ["", "`mpsph check` scales its time estimate from these runs (mpsph/app/step_costs.json, "
+              "written with this page): the case of the same name, else the first of the same flow and "
+              "dimension, by the fluid particles of the busiest rank (the walls stage by its wall "
+              "particles), the neighbours of a particle (the pair stages) and the curvature passes (the "
+              "interface)."]
     REPORT.write_text("\n".join(lines) + "\n")
     COSTS.write_text(json.dumps({"machine": f"{platform.node()} ({platform.machine()})",
                                  "made_by": "benchmarks/parts.py", "cases": costs}, indent=1) + "\n")

@@ -46,7 +46,9 @@ def ensure_pysph():
         return py
     print(f"installing PySPH {PYSPH} into {VENV} (once; several minutes)", flush=True)
     subprocess.run([sys.executable, "-m", "venv", str(VENV)], check=True)
-    subprocess.run([str(py), "-m", "pip", "install", "-q", f"pysph=={PYSPH}", "matplotlib", "h5py"], check=True)
+    subprocess.run(
+        [str(py), "-m", "pip", "install", "-q", f"pysph=={PYSPH}", "matplotlib", "h5py"], check=True
+    )
     return py
 
 
@@ -58,19 +60,34 @@ def decay_error(t, ke):
 def run_mpsph(nx, integrator, out):
     # 15 P0 of background pressure, the code's default, with which the kept figures were measured
     # (tgv2d.toml's 30 came after them: docs/validation/pareto.md)
-    sets = [f"geometry.resolution={nx}", f"run.end_time={END}", "output.interval=0", "checkpoint.at_end=false",
-            "numerics.background=15"]
+    sets = [
+        f"geometry.resolution={nx}",
+        f"run.end_time={END}",
+        "output.interval=0",
+        "checkpoint.at_end=false",
+        "numerics.background=15",
+    ]
     if integrator == "kdk":
         sets += ["numerics.integrator=kdk", "numerics.density=summation"]
-    cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / "tgv2d.toml"), "--quiet", "--out", str(out)]
+    cmd = [
+        str(ROOT / ".venv" / "bin" / "mpsph"),
+        "run",
+        str(ROOT / "cases" / "tgv2d.toml"),
+        "--quiet",
+        "--out",
+        str(out),
+    ]
     for s in sets:
         cmd += ["--set", s]
     t0 = time.perf_counter()
-    subprocess.run(cmd, env={**os.environ, **ONE_THREAD}, check=True, capture_output=True, stdin=subprocess.DEVNULL)
+    subprocess.run(
+        cmd, env={**os.environ, **ONE_THREAD}, check=True, capture_output=True, stdin=subprocess.DEVNULL
+    )
     process = time.perf_counter() - t0
     s = json.loads((Path(out) / "summary.json").read_text())
     h = np.asarray(s["monitor_history"])
-    return dict(code="mpsph", method=f"mpsph {integrator}", nx=nx, particles=s["fluid_particles"], steps=s["steps"],
+    return dict(code="mpsph", method="mpsph "
+                                     f"{integrator}", nx=nx, particles=s["fluid_particles"], steps=s["steps"],
                 loop_s=s["wall_time_s"], process_s=process, error=decay_error(h[:, 1], h[:, 2]))
 
 
@@ -78,7 +95,9 @@ def run_pysph(py, nx, scheme, out):
     cmd = [str(py), "-m", "pysph.examples.taylor_green", "--scheme", scheme, "--nx", str(nx), "--re", str(RE),
            "--hdx", repr(HDX), "--tf", str(END), "--perturb", str(PERTURB), "-d", str(out)]
     t0 = time.perf_counter()
-    r = subprocess.run(cmd, env={**os.environ, **ONE_THREAD}, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    r = subprocess.run(
+        cmd, env={**os.environ, **ONE_THREAD}, capture_output=True, text=True, stdin=subprocess.DEVNULL
+    )
     process = time.perf_counter() - t0
     if r.returncode != 0:
         raise RuntimeError(f"PySPH {scheme} nx {nx} failed:\n{r.stderr[-2000:]}")
@@ -105,8 +124,8 @@ def campaign(sizes):
                 rec = run_mpsph(nx, what, out) if kind == "mpsph" else run_pysph(py, nx, what, out)
                 rec["rate"] = rec["particles"] * rec["steps"] / rec["loop_s"]
                 records.append(rec)
-                print(f"nx {nx:4d} {rec['method']:22s} {rec['loop_s']:8.1f} s  {rec['rate'] / 1e6:.3f} M particle-steps/s"
-                      f"  decay-rate error {100 * rec['error']:+.2f}%", flush=True)
+                print(f"nx {nx:4d} {rec['method']:22s} {rec['loop_s']:8.1f} s  {rec['rate'] / 1e6:.3f} M "
+                      f"particle-steps/s  decay-rate error {100 * rec['error']:+.2f}%", flush=True)
     DATA.parent.mkdir(parents=True, exist_ok=True)
     DATA.write_text(json.dumps({"machine": f"{platform.node()}, {platform.machine()}, {os.cpu_count()} cores",
                                 "records": records}, indent=1) + "\n")
@@ -118,12 +137,13 @@ def report():
     lines = ["# mpsph beside PySPH: the Taylor-Green vortex", "",
              "Regenerate: `.venv/bin/python benchmarks/peer_pysph.py` (installs PySPH into its own virtual "
              "environment the first time), or `--report-only` from `docs/performance/data/peer.json`.", "",
-             f"Machine: {data['machine']}. One thread each, runs interleaved in one process tree. The scene is "
-             f"PySPH's own example (`pysph.examples.taylor_green`) and mpsph's `cases/tgv2d.toml` with the same "
-             f"Re {RE:g}, quintic kernel, h/dx = 4/3, c = 10 U, end time {END:g} and a lattice shaken by "
-             f"{PERTURB} dx. Wall time is each code's time loop (PySPH's 'Run took', mpsph's summary), after a "
-             "first PySPH run that compiles its generated code. The decay rate is fitted alike for both: the "
-             "slope of log KE over the kinetic-energy samples, halved, against 8 pi^2 / Re.", "",
+             f"Machine: {data['machine']}. One thread each, runs interleaved in one process tree. The scene "
+             "is PySPH's own example (`pysph.examples.taylor_green`) and mpsph's `cases/tgv2d.toml` with "
+             f"the same Re {RE:g}, quintic kernel, h/dx = 4/3, c = 10 U, end time {END:g} and a lattice "
+             f"shaken by {PERTURB} dx. Wall time is each code's time loop (PySPH's 'Run took', mpsph's "
+             "summary), after a first PySPH run that compiles its generated code. The decay rate is fitted "
+             "alike for both: the slope of log KE over the kinetic-energy samples, halved, against 8 pi^2 / "
+             "Re.", "",
              "| nx | code and scheme | particles | steps | wall s | M particle-steps/s | decay-rate error |",
              "|---|---|---|---|---|---|---|"]
     for r in recs:
@@ -133,26 +153,30 @@ def report():
     for nx in sorted({r["nx"] for r in recs}):
         at = {r["method"]: r for r in recs if r["nx"] == nx}
         wc = at.get(f"PySPH {PYSPH} WCSPH")
-        best = min((r for r in at.values() if r["code"] == "PySPH"), key=lambda r: abs(r["error"]), default=None)
+        best = min(
+            (r for r in at.values() if r["code"] == "PySPH"), key=lambda r: abs(r["error"]), default=None
+        )
         for m in ("mpsph midpoint", "mpsph kdk"):
             r = at.get(m)
             if r and wc and best:
                 lines.append(f"- nx {nx}, {m}: {r['rate'] / wc['rate']:.2f}x PySPH WCSPH's particle-steps/s; "
-                             f"{best['loop_s'] / r['loop_s']:.1f}x less wall time than PySPH's most accurate scheme "
-                             f"here ({best['method']}, {100 * best['error']:+.1f}%), at {100 * r['error']:+.1f}%.")
+                             f"{best['loop_s'] / r['loop_s']:.1f}x less wall time than PySPH's most accurate "
+                             f"scheme here ({best['method']}, {100 * best['error']:+.1f}%), at "
+                             f"{100 * r['error']:+.1f}%.")
     pysph = [r for r in recs if r["code"] == "PySPH"]
     if pysph:
         best = min(pysph, key=lambda r: abs(r["error"]))
         match = [r for r in recs if r["code"] == "mpsph" and abs(r["error"]) <= abs(best["error"])]
         if match:
             m = min(match, key=lambda r: r["loop_s"])
-            lines.append(f"- At equal or better accuracy: PySPH's most accurate run ({best['method']}, nx {best['nx']}, "
-                         f"{100 * best['error']:+.1f}%) took {best['loop_s']:.0f} s; the cheapest mpsph run as accurate "
-                         f"({m['method']}, nx {m['nx']}, {100 * m['error']:+.1f}%) took {m['loop_s']:.1f} s: "
+            lines.append(f"- At equal or better accuracy: PySPH's most accurate run ({best['method']}, nx "
+                         f"{best['nx']}, {100 * best['error']:+.1f}%) took {best['loop_s']:.0f} s; the "
+                         f"cheapest mpsph run as accurate ({m['method']}, nx {m['nx']}, "
+                         f"{100 * m['error']:+.1f}%) took {m['loop_s']:.1f} s: "
                          f"{best['loop_s'] / m['loop_s']:.0f}x less wall time.")
-    lines.append("- Issue 13's targets: at least 4x PySPH WCSPH's particle-steps/s per core at equal settings "
-                 "(the lines above), and at least 10x less wall time than PySPH's best scheme at equal or better "
-                 "accuracy (the line above).")
+    lines.append("- Issue 13's targets: at least 4x PySPH WCSPH's particle-steps/s per core at equal "
+                 "settings (the lines above), and at least 10x less wall time than PySPH's best scheme at "
+                 "equal or better accuracy (the line above).")
     _plot(recs)
     lines += ["", "![decay-rate error against wall time](peer.png)", ""]
     DOC.write_text("\n".join(lines) + "\n")

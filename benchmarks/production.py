@@ -24,7 +24,8 @@ INTEGRATORS = {"midpoint": [], "kdk": ["numerics.integrator=kdk", "numerics.dens
 SKINS = (0.1, 0.25, 0.5, 0.75, 1.0)
 # name, case, settings
 SKIN_SCENE = ("tgv2d 1/100, t = 0.3", "tgv2d", ["geometry.resolution=100", "run.end_time=0.3"])
-BIG = ("cavity3d 1/60 (216 000 fluid)", "cavity3d", ["geometry.resolution=60", "run.max_steps=6", "run.end_time=1e6"])
+BIG = ("cavity3d 1/60 (216 000 "
+       "fluid)", "cavity3d", ["geometry.resolution=60", "run.max_steps=6", "run.end_time=1e6"])
 
 ONE = r"""
 import json, sys, time
@@ -46,9 +47,13 @@ def one(case, sets):
     with tempfile.NamedTemporaryFile("w", suffix=".py", delete=False) as fh:
         fh.write(ONE)
     try:
-        r = subprocess.run([sys.executable, fh.name, str(ROOT / "cases" / f"{case}.toml"), "output.interval=0",
-                            *sets], env={**os.environ, "NUMBA_NUM_THREADS": "1"}, capture_output=True, text=True,
-                           check=True)
+        r = subprocess.run(
+            [sys.executable, fh.name, str(ROOT / "cases" / f"{case}.toml"), "output.interval=0", *sets],
+            env={**os.environ, "NUMBA_NUM_THREADS": "1"},
+            capture_output=True,
+            text=True,
+            check=True,
+        )
     finally:
         os.remove(fh.name)
     rec = json.loads(r.stdout.strip().splitlines()[-1])
@@ -80,12 +85,14 @@ def main():
 def write(records):
     lines = ["# Throughput as production runs see it", "",
              "Regenerate: `.venv/bin/python benchmarks/production.py`", "",
-             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores; one thread, one fresh "
-             "process per figure (a single sample each: read the ratios within a table, not the last digit).", "",
+             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores; one thread, one "
+             "fresh process per figure (a single sample each: read the ratios within a table, not the last "
+             "digit).", "",
              "## The neighbour-list skin, with particles at full speed", "",
-             f"{SKIN_SCENE[0]}: the vortex moves at U = 1 from the start, so lists are rebuilt as a production run "
-             "rebuilds them. The skin is in units of dx (`numerics.skin`, default 0.25).", "",
-             "| integrator | skin / dx | steps | rebuilds per step | M fluid-particle steps/s |", "|---|---|---|---|---|"]
+             f"{SKIN_SCENE[0]}: the vortex moves at U = 1 from the start, so lists are rebuilt as a "
+             "production run rebuilds them. The skin is in units of dx (`numerics.skin`, default 0.25).", "",
+             "| integrator | skin / dx | steps | rebuilds per step | M fluid-particle steps/s "
+             "|", "|---|---|---|---|---|"]
     best = {}
     for r in records:
         if r["scene"] != SKIN_SCENE[0]:

@@ -56,9 +56,26 @@ def one(case, steps, sets):
 
 
 def launch(n, case, steps, sets):
-    env = dict(os.environ, NUMBA_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_btl_vader_single_copy_mechanism="none")
-    cmd = ["mpirun", "--oversubscribe", "-n", str(n), sys.executable, __file__, "--one", case, str(steps), *sets]
+    env = dict(
+        os.environ,
+        NUMBA_NUM_THREADS="1",
+        OMPI_ALLOW_RUN_AS_ROOT="1",
+        OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+        OMPI_MCA_rmaps_base_oversubscribe="1",
+        OMPI_MCA_btl_vader_single_copy_mechanism="none",
+    )
+    cmd = [
+        "mpirun",
+        "--oversubscribe",
+        "-n",
+        str(n),
+        sys.executable,
+        __file__,
+        "--one",
+        case,
+        str(steps),
+        *sets,
+    ]
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1200)
     if out.returncode != 0:
         raise RuntimeError(out.stderr[-2000:])
@@ -94,33 +111,44 @@ def main():
 
 
 def write(results, cores, argv):
-    lines = ["# Parallel scaling", "", "Regenerate: `" + " ".join([".venv/bin/python", "benchmarks/scaling.py"] + list(argv)) + "`",
-             "", f"Machine: {platform.node()}, {cores} cores, Open MPI shared memory; one numba thread per rank; "
-             "launches interleaved over the rank counts, time per step the median of the launches (min-max in "
-             "brackets), speed-up the median of the per-round ratios to one rank. Rows with more ranks than cores "
-             "are oversubscribed: their time is not a scaling figure.", "",
-             "## Strong scaling", "",
-             "| scene | ranks | fluid particles | ms/step (min-max) | speed-up | efficiency | halo particles per rank (mean, max) | partners | comm share |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Parallel scaling",
+        "",
+        "Regenerate: `" + " ".join([".venv/bin/python", "benchmarks/scaling.py"] + list(argv)) + "`",
+        "",
+        f"Machine: {platform.node()}, {cores} cores, Open MPI shared memory; one numba thread per "
+        "rank; launches interleaved over the rank counts, time per step the median of the launches "
+        "(min-max in brackets), speed-up the median of the per-round ratios to one rank. Rows with "
+        "more ranks than cores are oversubscribed: their time is not a scaling figure.",
+        "",
+        "## Strong scaling",
+        "",
+        "| scene | ranks | fluid particles | ms/step (min-max) | speed-up | efficiency | halo particles "
+        "per rank (mean, max) | partners | comm share |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     model_rows = {}
     for (label, n), r in results.items():
         speed = r["speedup"]
         ghosts = [q["ghosts"] for q in r["per_rank"]]
         comm_share = max(q["comm"] for q in r["per_rank"]) / r["wall"]
         over = " (oversubscribed)" if n > cores else ""
-        lines.append(f"| {label} | {n}{over} | {r['fluid_total']} | {r['wall_median'] / r['steps'] * 1e3:.1f} "
-                     f"({r['wall_min'] / r['steps'] * 1e3:.1f}-{r['wall_max'] / r['steps'] * 1e3:.1f}) | {speed:.2f} "
-                     f"| {100 * speed / n:.0f}% | {statistics.mean(ghosts):.0f}, {max(ghosts)} "
-                     f"| {max(q['partners'] for q in r['per_rank'])} | {100 * comm_share:.1f}% |")
+        lines.append(f"| {label} | {n}{over} | {r['fluid_total']} | "
+                     f"{r['wall_median'] / r['steps'] * 1e3:.1f} "
+                     f"({r['wall_min'] / r['steps'] * 1e3:.1f}-{r['wall_max'] / r['steps'] * 1e3:.1f}) | "
+                     f"{speed:.2f} | {100 * speed / n:.0f}% | {statistics.mean(ghosts):.0f}, {max(ghosts)} | "
+                     f"{max(q['partners'] for q in r['per_rank'])} | {100 * comm_share:.1f}% |")
         model_rows[(label, n)] = r
     # weak-scaling model for the 3D Benard scene at 1e6 particles per rank
     base3 = results[("cavity3d 1/37", 1)]
-    t_particle = base3["wall_median"] / base3["steps"] / base3["fluid_total"]   # s per fluid particle-step, 1 core
+    t_particle = (
+        base3["wall_median"] / base3["steps"] / base3["fluid_total"]
+    )  # s per fluid particle-step, 1 core
     n_rank = 1e6
     side = n_rank ** (1 / 3)                 # particles along a cubic subdomain edge
     width = 4.25                             # halo width in particle spacings (support 4 dx + skin)
     ghosts = (side + 2 * width) ** 3 - side**3
-    rebuild_every = 6                        # steps between neighbour rebuilds (measured: cavity at steady state)
+    rebuild_every = 6  # steps between neighbour rebuilds (measured: cavity at steady state)
     record_cols = 4 * 3 + 10                 # a whole particle record, sent at each rebuild
     cols_per_step = 2 * ((2 * 3 + 2) + 1 + (3 + 4)) + record_cols / rebuild_every
     bytes_per_step = ghosts * cols_per_step * 8
@@ -137,24 +165,29 @@ def write(results, cores, argv):
     layers = 37 + 2 * 4                      # fluid plus four wall layers each side
     predicted_2 = width * layers**2
     lines += ["", "## Weak scaling to 1024 ranks (model)", "",
-              "The 3D Bénard scene at 10^6 fluid particles per rank, one rank per 16-core socket "
-              f"(16 numba threads), on a network of {LATENCY_S * 1e6:.1f} µs latency and {BANDWIDTH_BPS / 1e9:.1f} GB/s "
-              "per link (InfiniBand EDR/HDR class). Per step and rank:", "",
-              f"- compute: {t_particle * 1e6:.2f} µs per fluid-particle step on one core (measured above, cavity3d, "
-              f"1 rank), so {t_comp * 1e3:.0f} ms on 16 threads for 10^6 particles (threads assumed to scale; the "
-              "CPU report measures them);",
-              f"- halo: a cubic subdomain of {side:.0f}^3 particles with a {width} dx halo holds {ghosts:.3g} ghosts; "
-              f"{cols_per_step:.1f} float64 columns travel per ghost per step (two evaluations of three updates, 32, "
-              f"and a whole {record_cols}-column record every {rebuild_every} steps at the neighbour rebuild), "
-              f"{bytes_per_step / 1e6:.0f} MB per step: {bytes_per_step / BANDWIDTH_BPS * 1e3:.1f} ms on the wire and "
-              f"{2 * bytes_per_step / PACK_BPS * 1e3:.1f} ms to pack and unpack at {PACK_BPS / 1e9:.0f} GB/s;",
-              f"- messages: {partners} partners x 6 updates = {msgs_per_step} per step, {msgs_per_step * LATENCY_S * 1e3:.2f} ms "
-              "of latency; 4 allreductions (dt, rebuild, stability) of log2(1024) = 10 stages each;",
-              f"- the halo volume per rank does not grow with the rank count (neighbours only), so the predicted weak-"
-              f"scaling efficiency at 1024 ranks is t_comp / (t_comp + t_comm) = **{100 * eff:.1f}%** (target 80%).", "",
-              f"Check of the halo model against the measurement: the 2-rank cavity3d run has one cut plane of "
-              f"{layers}^2 particle columns (fluid and walls); a {width} dx halo predicts {predicted_2:.0f} ghosts per rank, "
-              f"measured {ghosts_2:.0f} (the cut falls between partition cells, a quarter neighbour cell wide).", ""]
+              "The 3D Bénard scene at 10^6 fluid particles per rank, one rank per 16-core socket (16 numba "
+              f"threads), on a network of {LATENCY_S * 1e6:.1f} µs latency and {BANDWIDTH_BPS / 1e9:.1f} "
+              "GB/s per link (InfiniBand EDR/HDR class). Per step and rank:", "",
+              f"- compute: {t_particle * 1e6:.2f} µs per fluid-particle step on one core (measured above, "
+              f"cavity3d, 1 rank), so {t_comp * 1e3:.0f} ms on 16 threads for 10^6 particles (threads "
+              "assumed to scale; the CPU report measures them);",
+              f"- halo: a cubic subdomain of {side:.0f}^3 particles with a {width} dx halo holds "
+              f"{ghosts:.3g} ghosts; {cols_per_step:.1f} float64 columns travel per ghost per step (two "
+              f"evaluations of three updates, 32, and a whole {record_cols}-column record every "
+              f"{rebuild_every} steps at the neighbour rebuild), {bytes_per_step / 1e6:.0f} MB per step: "
+              f"{bytes_per_step / BANDWIDTH_BPS * 1e3:.1f} ms on the wire and "
+              f"{2 * bytes_per_step / PACK_BPS * 1e3:.1f} ms to pack and unpack at {PACK_BPS / 1e9:.0f} "
+              "GB/s;",
+              f"- messages: {partners} partners x 6 updates = {msgs_per_step} per step, "
+              f"{msgs_per_step * LATENCY_S * 1e3:.2f} ms of latency; 4 allreductions (dt, rebuild, "
+              "stability) of log2(1024) = 10 stages each;",
+              "- the halo volume per rank does not grow with the rank count (neighbours only), so the "
+              "predicted weak-scaling efficiency at 1024 ranks is t_comp / (t_comp + t_comm) = "
+              f"**{100 * eff:.1f}%** (target 80%).", "",
+              "Check of the halo model against the measurement: the 2-rank cavity3d run has one cut plane "
+              f"of {layers}^2 particle columns (fluid and walls); a {width} dx halo predicts "
+              f"{predicted_2:.0f} ghosts per rank, measured {ghosts_2:.0f} (the cut falls between partition "
+              "cells, a quarter neighbour cell wide).", ""]
     DOC.parent.mkdir(parents=True, exist_ok=True)
     DOC.write_text("\n".join(lines))
     print(f"wrote {DOC}")

@@ -33,7 +33,6 @@ class Halo:
         self.periodic = tuple(bool(p) for p in periodic)
         self.per = np.array(self.periodic[:len(self.size)], dtype=np.bool_)
         self.width = float(width)
-        d = len(self.size)
         # every combination of -L, 0, +L along the periodic axes
         per = [(-1.0, 0.0, 1.0) if p else (0.0,) for p in self.periodic]
         self.shifts = [np.array(c) * self.size for c in itertools.product(*per)]
@@ -166,7 +165,7 @@ def owners_of(x, grid, owner, gid=None):
 
 class HostRows:
     """The halo's copies of rows, and a rebuild's decisions and moves of them, on the particles'
-    host arrays (the CUDA backend's twin: mpsph.solver.backends.DeviceRows)."""
+    host arrays (the CUDA backend's twin: mpsph.gpu.backend.DeviceRows)."""
 
     def __init__(self, p):
         self.p = p
@@ -186,7 +185,8 @@ class HostRows:
         return np.flatnonzero(dest == r)
 
     def inside(self, boxes):
-        """For each (shift, lo, hi) of `boxes`, the owned rows that, moved by shift, lie in [lo, hi), in order."""
+        """For each (shift, lo, hi) of `boxes`, the owned rows that, moved by shift, lie in [lo, hi), in
+        order."""
         return [decide.inside(self.p.x[: self.p.n_own], shift, lo, hi) for shift, lo, hi in boxes]
 
     @staticmethod

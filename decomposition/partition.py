@@ -23,7 +23,8 @@ def _split(w, lo, hi, first, count, boxes):
     ext = hi - lo
     axis = int(np.argmax(ext))              # longest axis (ties: x before y before z)
     if ext[axis] < 2:
-        raise ValueError(f"cannot split {ext.tolist()} cells among {count} ranks: too many ranks for this grid")
+        raise ValueError(f"cannot split {ext.tolist()} cells among {count} ranks: too many ranks for this "
+                         "grid")
     sub = w[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
     prof = sub.sum(axis=tuple(a for a in range(3) if a != axis)).astype(np.float64)
     left = count // 2

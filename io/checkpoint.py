@@ -4,7 +4,8 @@ Layout: /particles/<field> for every per-particle field (the owned particles of 
 block of rows, blocks in rank order), each with a `checksum` attribute (io.checksum); the root
 attributes hold the format, what wrote it (version, git revision and dirty flag, dim: see
 mpsph.core.provenance.h5_attrs), the case (its source text, overrides, and resolved: as TOML in
-`case_resolved`, as JSON in `case_json`), step, time, dt and `state`: a JSON document of everything else the run needs to continue
+`case_resolved`, as JSON in `case_json`), step, time, dt and `state`: a JSON document of everything else the
+run needs to continue
 (partition, balance schedule, monitor history, output frames); `header_crc32` covers it and
 the case.
 
@@ -217,12 +218,20 @@ def _header(path, f):
     if a.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path}: not an mpsph checkpoint")
     if int(a["format_version"]) != FORMAT_VERSION:
-        raise CheckpointError(f"checkpoint {path}: format version {a['format_version']}, this mpsph reads {FORMAT_VERSION}")
+        raise CheckpointError(f"checkpoint {path}: format version {a['format_version']}, this mpsph reads "
+                              f"{FORMAT_VERSION}")
     doc, case_json = a["state"], a["case_json"]
     if zlib.crc32((doc + case_json).encode()) != int(a["header_crc32"]):
-        raise CheckpointError(f"checkpoint {path}: attributes state/case_json: checksum mismatch (the file is damaged)")
+        raise CheckpointError(f"checkpoint {path}: attributes state/case_json: checksum mismatch (the file "
+                              "is damaged)")
     state = _from_json(json.loads(doc))
     case = json.loads(case_json)
-    return {**state, "particles": int(a["particles"]), "dim": int(case["case"]["dim"]),
-            "case_json": case, "version": str(a["mpsph_version"]), "git_revision": str(a.get("git_revision", "")),
-            "path": path}
+    return {
+        **state,
+        "particles": int(a["particles"]),
+        "dim": int(case["case"]["dim"]),
+        "case_json": case,
+        "version": str(a["mpsph_version"]),
+        "git_revision": str(a.get("git_revision", "")),
+        "path": path,
+    }

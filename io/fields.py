@@ -22,9 +22,19 @@ def _normal(sim, sel):
 
 
 # output name -> (values of the rows `sel` of a simulation, dtype, width)
-FIELD_SPEC = {name: ((lambda sim, sel, f=name: getattr(sim.p, f)[sel]), dt, w) for name, dt, w in (
-    ("x", np.float64, 3), ("v", np.float64, 3), ("p", np.float64, 1), ("rho", np.float64, 1), ("T", np.float64, 1),
-    ("phase", np.int8, 1), ("gid", np.int64, 1), ("kind", np.int8, 1))}
+FIELD_SPEC = {
+    name: ((lambda sim, sel, f=name: getattr(sim.p, f)[sel]), dt, w)
+    for name, dt, w in (
+        ("x", np.float64, 3),
+        ("v", np.float64, 3),
+        ("p", np.float64, 1),
+        ("rho", np.float64, 1),
+        ("T", np.float64, 1),
+        ("phase", np.int8, 1),
+        ("gid", np.int64, 1),
+        ("kind", np.int8, 1),
+    )
+}
 FIELD_SPEC["normal"] = (_normal, np.float64, 3)           # unit normal of the interface, out of the own phase
 FIELD_SPEC["curvature"] = ((lambda sim, sel: sim.curv[sel]), np.float64, 1)   # as the CSF force uses it
 
@@ -105,8 +115,15 @@ class FieldWriter:
                 shape = (total, 3) if width == 3 else (total,)
                 d = f.create_dataset(name, shape, dtype=dtype)
                 parallel_h5.write_rows(d, first, _padded(rows[name], width), self.collective)
-        frame = {"time": sim.t, "step": sim.step_count, "file": f"fields/{fname}", "n": total,
-                 "fields": [(name, FIELD_SPEC[name][2], np.dtype(FIELD_SPEC[name][1]).name) for name in self.names]}
+        frame = {
+            "time": sim.t,
+            "step": sim.step_count,
+            "file": f"fields/{fname}",
+            "n": total,
+            "fields": [
+                (name, FIELD_SPEC[name][2], np.dtype(FIELD_SPEC[name][1]).name) for name in self.names
+            ],
+        }
         self.frames.append(frame)
         if self.comm.Get_rank() == 0:
             xdmf.write(self.xdmf, self.frames)

@@ -40,7 +40,9 @@ def launch(out, sets, log, restart=None):
         cmd += ["--set", s]
     if restart:
         cmd += ["--restart", str(restart)]
-    env = dict(os.environ, NUMBA_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    env = dict(
+        os.environ, NUMBA_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1"
+    )
     with open(log, "w") as f:
         r = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=env, stdin=subprocess.DEVNULL)
     text = Path(log).read_text(errors="replace")
@@ -62,7 +64,9 @@ def final_state(out):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=40, help="steps of the straight run (even; default 40)")
-    ap.add_argument("--resolution", type=int, default=25, help="particles per unit height (default 25: 1.32 M)")
+    ap.add_argument(
+        "--resolution", type=int, default=25, help="particles per unit height (default 25: 1.32 M)"
+    )
     a = ap.parse_args()
     if a.steps < 2 or a.steps % 2:
         sys.exit(f"benard_layer: --steps must be even and at least 2, not {a.steps}")
@@ -72,8 +76,14 @@ def main():
     size, unit = re.search(r"memory about ([\d.,]+) (MB|GB|TB) per rank", check).groups()
     estimate = float(size.replace(",", "")) * 1024.0 ** {"MB": 2, "GB": 3, "TB": 4}[unit]
     dt = float(re.search(r"at dt = ([\d.e-]+)", check).group(1))
-    sets = [f"geometry.resolution={a.resolution}", f"run.max_steps={a.steps}", f"checkpoint.every_steps={half}",
-            f"output.interval={round(a.steps * dt / 4, 6)}", f"run.check_every={half}", "run.log_every=5"]
+    sets = [
+        f"geometry.resolution={a.resolution}",
+        f"run.max_steps={a.steps}",
+        f"checkpoint.every_steps={half}",
+        f"output.interval={round(a.steps * dt / 4, 6)}",
+        f"run.check_every={half}",
+        "run.log_every=5",
+    ]
     RUNS.mkdir(parents=True, exist_ok=True)
     straight, restarted = RUNS / "layer", RUNS / "layer_restarted"
     for d in (straight, restarted):
@@ -82,29 +92,63 @@ def main():
     middle = straight / "checkpoints" / f"ckpt_{half:010d}.h5"
     r, rss_r = launch(restarted, sets, str(restarted) + ".log", restart=middle)
     (name_a, a_fields), (name_b, b_fields) = final_state(straight), final_state(restarted)
-    differ = sorted(k for k in a_fields if k not in b_fields or a_fields[k].tobytes() != b_fields[k].tobytes())
+    differ = sorted(
+        k for k in a_fields if k not in b_fields or a_fields[k].tobytes() != b_fields[k].tobytes()
+    )
     steps = s["steps"]
     out = {
-        "case": "benard3d_layer", "resolution": a.resolution, "ranks": RANKS, "threads_per_rank": 1,
-        "particles": s["particles"], "fluid_particles": s["fluid_particles"], "steps": steps,
-        "t_end": s["t_end"], "dt_last": s["dt_last"], "wall_time_s": s["wall_time_s"],
+        "case": "benard3d_layer",
+        "resolution": a.resolution,
+        "ranks": RANKS,
+        "threads_per_rank": 1,
+        "particles": s["particles"],
+        "fluid_particles": s["fluid_particles"],
+        "steps": steps,
+        "t_end": s["t_end"],
+        "dt_last": s["dt_last"],
+        "wall_time_s": s["wall_time_s"],
         "s_per_step": s["wall_time_s"] / steps,
         "us_per_particle_step": 1e6 * s["wall_time_s"] / (steps * s["particles"]),
-        "output_files": s["output_files"], "output_time_s": s["output_time_s"],
-        "checkpoints_written": s["checkpoints_written"], "checkpoint_time_s": s["checkpoint_time_s"],
-        "io_share": s["io_share"], "maxrss_per_rank_bytes": rss,
-        "memory_per_particle_bytes": sum(rss) / s["particles"], "check_estimate_per_rank_bytes": estimate,
-        "restarted_from": middle.name, "restarted_steps": r["steps"], "restarted_wall_time_s": r["wall_time_s"],
-        "final_checkpoints": [name_a, name_b], "fields_compared": sorted(a_fields), "fields_differing": differ,
-        "bitwise": not differ, "steps_to_t200": int(re.search(r"about ([\d,]+) at dt", check).group(1).replace(",", "")),
-        "git_revision": s.get("git_revision"), "git_dirty": s.get("git_dirty"),
-        "command": "jobs/benard_layer.py" + ("" if a.steps == 40 else f" --steps {a.steps}")
-                   + ("" if a.resolution == 25 else f" --resolution {a.resolution}"),
+        "output_files": s["output_files"],
+        "output_time_s": s["output_time_s"],
+        "checkpoints_written": s["checkpoints_written"],
+        "checkpoint_time_s": s["checkpoint_time_s"],
+        "io_share": s["io_share"],
+        "maxrss_per_rank_bytes": rss,
+        "memory_per_particle_bytes": sum(rss) / s["particles"],
+        "check_estimate_per_rank_bytes": estimate,
+        "restarted_from": middle.name,
+        "restarted_steps": r["steps"],
+        "restarted_wall_time_s": r["wall_time_s"],
+        "final_checkpoints": [name_a, name_b],
+        "fields_compared": sorted(a_fields),
+        "fields_differing": differ,
+        "bitwise": not differ,
+        "steps_to_t200": int(re.search(r"about ([\d,]+) at dt", check).group(1).replace(",", "")),
+        "git_revision": s.get("git_revision"),
+        "git_dirty": s.get("git_dirty"),
+        "command": "jobs/benard_layer.py"
+        + ("" if a.steps == 40 else f" --steps {a.steps}")
+        + ("" if a.resolution == 25 else f" --resolution {a.resolution}"),
     }
     KEPT.parent.mkdir(parents=True, exist_ok=True)
     KEPT.write_text(json.dumps(out, indent=1) + "\n")
-    print(json.dumps({k: out[k] for k in ("particles", "steps", "s_per_step", "us_per_particle_step", "io_share",
-                                         "memory_per_particle_bytes", "bitwise")}))
+    print(
+        json.dumps(
+            {
+                k: out[k]
+                for k in (
+                    "particles",
+                    "steps",
+                    "s_per_step",
+                    "us_per_particle_step",
+                    "io_share",
+                    "memory_per_particle_bytes",
+                    "bitwise",
+                )
+            }
+        )
+    )
     return 0 if not differ else 1
 
 

@@ -28,9 +28,23 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 # summary keys that are not results: timings, where files went, what made them, the machine
-NOT_RESULTS = {"wall_time_s", "wall_time_total_s", "particle_steps_per_s", "output_time_s", "checkpoint_time_s",
-               "io_share", "threads", "source", "checkpoint", "resumed_from", "mpsph_version", "git_revision",
-               "git_dirty", "case_resolved", "parts"}   # parts: timings; case_resolved: new keys with their defaults may join it
+NOT_RESULTS = {
+    "wall_time_s",
+    "wall_time_total_s",
+    "particle_steps_per_s",
+    "output_time_s",
+    "checkpoint_time_s",
+    "io_share",
+    "threads",
+    "source",
+    "checkpoint",
+    "resumed_from",
+    "mpsph_version",
+    "git_revision",
+    "git_dirty",
+    "case_resolved",
+    "parts",
+}  # parts: timings; case_resolved: new keys with their defaults may join it
 
 
 def baseline_tree(rev, dest):
@@ -66,7 +80,10 @@ def run_case(case, ranks, steps, out, pythonpath, sets=()):
     if pythonpath:
         env["PYTHONPATH"] = os.pathsep.join([str(pythonpath), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     fields = "x v p rho T gid kind" + (" phase normal curvature" if "drop" in case.read_text() else "")
-    cmd = [sys.executable, "-m", "mpsph.app.cli", "run", str(case), "--out", str(out), "--quiet",
+    tree = Path(pythonpath) if pythonpath else ROOT
+    # the command's module: mpsph.app.cli in the layered package, mpsph.cli before it
+    cli = "mpsph.app.cli" if (tree / "mpsph" / "app" / "cli.py").exists() else "mpsph.cli"
+    cmd = [sys.executable, "-m", cli, "run", str(case), "--out", str(out), "--quiet",
            "--set", f"run.max_steps={steps}", "--set", "run.end_time=1e6", "--set", "run.steady_tol=0",
            "--set", f"run.check_every={max(1, steps // 2)}", "--set", "output.interval=1e-12",
            "--set", "output.fields=[" + ", ".join(f'"{f}"' for f in fields.split()) + "]",
@@ -81,16 +98,23 @@ def run_case(case, ranks, steps, out, pythonpath, sets=()):
 
 
 def differences(a, b):
-    bad = [f"field {k}" for k in sorted(set(a["fields"]) | set(b["fields"])) if a["fields"].get(k) != b["fields"].get(k)]
+    bad = [
+        f"field {k}"
+        for k in sorted(set(a["fields"]) | set(b["fields"]))
+        if a["fields"].get(k) != b["fields"].get(k)
+    ]
     sa, sb = a["summary"], b["summary"]
-    bad += [f"summary {k}: {sa.get(k)!r} -> {sb.get(k)!r}"[:160] for k in sorted(set(sa) & set(sb)) if sa[k] != sb[k]]
+    bad += [f"summary {k}: {sa.get(k)!r} -> "
+            f"{sb.get(k)!r}"[:160] for k in sorted(set(sa) & set(sb)) if sa[k] != sb[k]]
     return bad
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", required=True, metavar="REV", help="baseline git revision")
-    ap.add_argument("--only", nargs="*", default=None, metavar="CASE", help="case names (default: all of cases/)")
+    ap.add_argument(
+        "--only", nargs="*", default=None, metavar="CASE", help="case names (default: all of cases/)"
+    )
     ap.add_argument("--steps", type=int, default=10, help="steps per run (default 10)")
     ap.add_argument("--ranks", type=int, nargs="*", default=[1, 2], help="rank counts (default 1 2)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -107,9 +131,10 @@ def main(argv=None):
                 new = run_case(case, ranks, a.steps, tmp / f"{case.stem}-{ranks}-new", None, a.set)
                 bad = differences(old, new)
                 failed += bool(bad)
-                print(f"{case.stem:14s} {ranks} rank(s): " + ("identical" if not bad else "DIFFERS: " + "; ".join(bad[:4])),
-                      flush=True)
-    print(f"{len(cases) * len(a.ranks) - failed} of {len(cases) * len(a.ranks)} runs bitwise identical to {a.against}")
+                verdict = "identical" if not bad else "DIFFERS: " + "; ".join(bad[:4])
+                print(f"{case.stem:14s} {ranks} rank(s): {verdict}", flush=True)
+    print(f"{len(cases) * len(a.ranks) - failed} of {len(cases) * len(a.ranks)} runs bitwise identical to "
+          f"{a.against}")
     return 1 if failed else 0
 
 

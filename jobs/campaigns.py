@@ -21,8 +21,10 @@ def tag(value):
 
 def slug(label):
     """A method's label as it stands in a run's name: lower case, words joined by '-', parts by '_'."""
-    return "_".join("-".join("".join(ch for ch in w if ch.isalnum() or ch == ".").replace(".", "p") for w in part.split())
-                    for part in label.lower().split(", "))
+    return "_".join(
+        "-".join("".join(ch for ch in w if ch.isalnum() or ch == ".").replace(".", "p") for w in part.split())
+        for part in label.lower().split(", ")
+    )
 
 
 def keeper(keys):
@@ -38,14 +40,27 @@ def run_case(runs, kept, name, case, sets, threads=1, log_every=2000, keep=None)
     keep of it) the summary of a run that went unstable (exit 3, "completed": false) is kept too,
     as keep() makes it.  Returns the exit code."""
     out = runs / name
-    cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads", str(threads),
-           "--out", str(out), "--set", f"run.log_every={log_every}", "--set", "output.interval=0"]
+    cmd = [
+        str(ROOT / ".venv" / "bin" / "mpsph"),
+        "run",
+        str(ROOT / "cases" / f"{case}.toml"),
+        "--threads",
+        str(threads),
+        "--out",
+        str(out),
+        "--set",
+        f"run.log_every={log_every}",
+        "--set",
+        "output.interval=0",
+    ]
     for s in sets:
         cmd += ["--set", s]
     t0 = time.time()
     runs.mkdir(parents=True, exist_ok=True)
     with open(str(out) + ".log", "w") as log:
-        r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))
+        r = subprocess.run(
+            cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ, NUMBA_NUM_THREADS=str(threads))
+        )
     print(f"{name}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
     kept.mkdir(parents=True, exist_ok=True)
     failed = kept / f"{name}.failed.txt"
@@ -58,14 +73,19 @@ def run_case(runs, kept, name, case, sets, threads=1, log_every=2000, keep=None)
         failed.unlink(missing_ok=True)
     else:
         lines = Path(str(out) + ".log").read_text(errors="replace").splitlines()
-        error = next((ln for ln in reversed(lines) if ln.startswith("mpsph: error")), lines[-1] if lines else "")
+        error = next(
+            (ln for ln in reversed(lines) if ln.startswith("mpsph: error")), lines[-1] if lines else ""
+        )
         failed.write_text(f"exit {r.returncode}: {error}\n")
     return r.returncode
 
 
 def failed_runs(kept, prefix):
     """The runs starting with `prefix` that run_case kept as failed: name -> their error line."""
-    return {p.name.removesuffix(".failed.txt"): p.read_text().strip() for p in sorted(kept.glob(f"{prefix}*.failed.txt"))}
+    return {
+        p.name.removesuffix(".failed.txt"): p.read_text().strip()
+        for p in sorted(kept.glob(f"{prefix}*.failed.txt"))
+    }
 
 
 def main(doc, campaign, kept, one, write_report):
@@ -76,7 +96,9 @@ def main(doc, campaign, kept, one, write_report):
     ap.add_argument("--only", nargs="+", choices=sorted({v[0] for v in campaign.values()} | set(campaign)),
                     metavar="GROUP|RUN", help="run only these groups or runs")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--threads", type=int, default=1, help="threads per run (a long run alone: --jobs 1 --threads 2)")
+    ap.add_argument(
+        "--threads", type=int, default=1, help="threads per run (a long run alone: --jobs 1 --threads 2)"
+    )
     ap.add_argument("--force", action="store_true", help="rerun runs whose summaries are kept")
     ap.add_argument("--report-only", action="store_true")
     a = ap.parse_args()

@@ -119,7 +119,8 @@ class Report:
             if isinstance(self.results[name], dict):
                 self.results[name]["step_seconds"] = round(time.perf_counter() - t, 2)
         self.write()
-        print(f"[{time.perf_counter() - self.t0:6.1f} s] {name}: " + json.dumps(self.results[name])[:300], flush=True)
+        print(f"[{time.perf_counter() - self.t0:6.1f} s] {name}: "
+              + json.dumps(self.results[name])[:300], flush=True)
 
     def write(self):
         (self.out / "device_check.json").write_text(json.dumps(self.results, indent=1, default=str) + "\n")
@@ -147,8 +148,13 @@ def environment():
     out["nvidia_smi"] = (subprocess.run([smi], capture_output=True, text=True, timeout=30).stdout
                          if smi else "nvidia-smi not found")
     # (from another folder: in the checkout's root, -m would import its mpsph/, not the installed package)
-    info = subprocess.run([sys.executable, "-m", "mpsph.app.cli", "info"], capture_output=True, text=True, timeout=120,
-                          cwd=tempfile.gettempdir())
+    info = subprocess.run(
+        [sys.executable, "-m", "mpsph.app.cli", "info"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tempfile.gettempdir(),
+    )
     out["mpsph_info"] = info.stdout + info.stderr[-2000:]
     return out
 
@@ -158,9 +164,9 @@ def one_scene(case_name, res, steps, profiled):
     from numba import cuda
 
     from mpsph.app import check
-    from mpsph.core import timers
     from mpsph.gpu import stages as cuda_stages
     from mpsph.initial import lattice
+    from mpsph.solver import timers
     ctx = cuda.current_context()
     free0 = ctx.get_memory_info().free
     t = time.perf_counter()
@@ -190,10 +196,20 @@ def one_scene(case_name, res, steps, profiled):
     evaluations = 1 if sim.case.model.numerics.integrator == "kdk" else 2
     n = int(sim.p.n_own)
     estimate = check.device_memory(sim.case, 1, lattice.kind_counts(sim.case))
-    out = dict(resolution=res, particles=n, build_s=built, first_step_s=first, per_step_s=per_step,
-               particle_steps_per_s=n / per_step, pair_interactions_per_s=pairs * evaluations / per_step,
-               rebuilds_per_step=rebuilt, per_step=per, parts_profiled_s=parts,
-               device_bytes_used=int(used) if np.isfinite(used) else None, device_bytes_estimated=int(estimate))
+    out = dict(
+        resolution=res,
+        particles=n,
+        build_s=built,
+        first_step_s=first,
+        per_step_s=per_step,
+        particle_steps_per_s=n / per_step,
+        pair_interactions_per_s=pairs * evaluations / per_step,
+        rebuilds_per_step=rebuilt,
+        per_step=per,
+        parts_profiled_s=parts,
+        device_bytes_used=int(used) if np.isfinite(used) else None,
+        device_bytes_estimated=int(estimate),
+    )
     del sim
     gc.collect()
     getattr(ctx, "deallocations", None) and ctx.deallocations.clear()
@@ -267,8 +283,14 @@ def run_child(args, timeout, env=None, ranks=0):
         if launcher is None:
             raise RuntimeError("no mpirun or mpiexec on this machine")
         cmd = [launcher, "--oversubscribe", "-n", str(ranks), *cmd]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env={**os.environ, **(env or {})},
-                       stdin=subprocess.DEVNULL)
+    r = subprocess.run(
+        cmd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env={**os.environ, **(env or {})},
+        stdin=subprocess.DEVNULL,
+    )
     if r.returncode:
         raise RuntimeError(r.stderr.strip()[-1500:] or "?")
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -315,7 +337,8 @@ def compare_saved(path_a, path_b):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("out", type=Path, nargs="?", help="the folder the results go to")
-    ap.add_argument("--tiny", action="store_true", help="tiny sizes, for the simulator (tests/test_device_check.py)")
+    ap.add_argument("--tiny", action="store_true", help="tiny sizes, for the simulator "
+                                                        "(tests/test_device_check.py)")
     ap.add_argument("--budget", type=float, default=450.0, help="seconds for the whole check (default 450)")
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     ap.add_argument("--steps", type=int, default=1, help=argparse.SUPPRESS)
@@ -377,17 +400,28 @@ def main(argv=None):
                    str(bit_steps), "--save", str(fused)], max(30.0, rep.left() - 30), env=env)
         out = {"difference after the steps": compare_saved(one_rank, fused)}
         if mid:
-            s = run_child(["--child", "speed", largest, json.dumps([f"lattice.resolution={figures[mid]['resolution']}",
-                                                                   "numerics.gpu_fma=true"]),
-                           "--steps", str(speed_steps)], max(30.0, rep.left() - 20), env=env)
+            s = run_child(
+                [
+                    "--child",
+                    "speed",
+                    largest,
+                    json.dumps([f"lattice.resolution={figures[mid]['resolution']}", "numerics.gpu_fma=true"]),
+                    "--steps",
+                    str(speed_steps),
+                ],
+                max(30.0, rep.left() - 20),
+                env=env,
+            )
             out.update({"scene": mid, "per_step_s": s["per_step_s"],
                         "speed against no fma": figures[mid]["per_step_s"] / s["per_step_s"]})
         return out
     rep.step("fma", fma, need=60)
 
     def warm():
-        r = run_child(["--child", "final", name, json.dumps(sets), "--steps", "1", "--save", str(tmp / "warm.npz")],
-                      max(30.0, rep.left() - 5))
+        r = run_child(
+            ["--child", "final", name, json.dumps(sets), "--steps", "1", "--save", str(tmp / "warm.npz")],
+            max(30.0, rep.left() - 5),
+        )
         return {"cold first step (the first scene, this process)": cold, "warm first step (a new process)":
                 r["first_step_s"]}
     rep.step("warm compile", warm, need=30)
@@ -402,7 +436,8 @@ def main(argv=None):
             return {"error": (stderr.strip().splitlines() or ["?"])[-1][:500]}
         r = json.loads(stdout.strip().splitlines()[-1])
         gpu = figures.get(f"{largest} r{scenes[largest][-1]}", {}).get("per_step_s")
-        return {**r, "gpu_per_step_s": gpu, "gpu against one host core": r["per_step_s"] / gpu if gpu else None}
+        return {**r, "gpu_per_step_s": gpu, "gpu against one host "
+                                            "core": r["per_step_s"] / gpu if gpu else None}
     rep.step("host core", host_core)
     print(f"wrote {a.out / 'device_check.md'} and device_check.json")
     return 0

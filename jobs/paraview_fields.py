@@ -4,8 +4,8 @@
     pvpython jobs/paraview_fields.py runs/cavity2d                  # a window to look around in
     pvpython jobs/paraview_fields.py runs/cavity2d --png cavity.png # a picture of the last frame
     xvfb-run -a pvbatch jobs/paraview_fields.py runs/cavity2d --png cavity.png   # the same without a screen
-    python jobs/paraview_fields.py runs/cavity2d --check            # without ParaView (CI): open the series
-                                                                    # with the reader ParaView's "XDMF Reader" wraps
+    python jobs/paraview_fields.py runs/cavity2d --check    # without ParaView (CI): open the series with
+                                                            # the reader ParaView's "XDMF Reader" wraps
 
 Both open the file with vtkXdmfReader (ParaView's XDMF Reader is that class): --check reads every
 frame through it and prints the frames, their particle counts and the field's range, so what the
@@ -27,7 +27,8 @@ def series(out):
 
 
 def check(path, field):
-    """Every frame through vtkXdmfReader: (time, points, min, max) of `field`; exit 1 when a frame lacks it."""
+    """Every frame through vtkXdmfReader: (time, points, min, max) of `field`; exit 1 when a frame lacks
+    it."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
     from vtkmodules.vtkIOXdmf2 import vtkXdmfReader
@@ -41,8 +42,11 @@ def check(path, field):
         grid = r.GetOutputDataObject(0)
         arr = grid.GetPointData().GetArray(field)
         if arr is None:
-            names = [grid.GetPointData().GetArrayName(i) for i in range(grid.GetPointData().GetNumberOfArrays())]
-            sys.exit(f"paraview_fields: {path} at t = {t:g}: no point field '{field}' (there are: {', '.join(names)})")
+            names = [
+                grid.GetPointData().GetArrayName(i) for i in range(grid.GetPointData().GetNumberOfArrays())
+            ]
+            sys.exit(f"paraview_fields: {path} at t = {t:g}: no point field '{field}' (there are: "
+                     f"{', '.join(names)})")
         a = vtk_to_numpy(arr)
         rows.append((t, grid.GetNumberOfPoints(), float(a.min()), float(a.max())))
     return rows
@@ -51,7 +55,10 @@ def check(path, field):
 def show(path, field, png):
     """The ParaView pipeline: the reader, its points coloured by `field`, the last frame."""
     from paraview import simple as pv
-    reader = pv.XDMFReader(registrationName=os.path.basename(os.path.dirname(os.path.abspath(path))), FileNames=[path])
+
+    reader = pv.XDMFReader(
+        registrationName=os.path.basename(os.path.dirname(os.path.abspath(path))), FileNames=[path]
+    )
     scene = pv.GetAnimationScene()
     scene.UpdateAnimationUsingDataTimeSteps()
     scene.AnimationTime = reader.TimestepValues[-1] if reader.TimestepValues else 0.0
@@ -83,10 +90,14 @@ def show(path, field, png):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("out", nargs="?", default=os.environ.get("MPSPH_OUT"), help="the run's output folder (or MPSPH_OUT)")
+    ap.add_argument(
+        "out", nargs="?", default=os.environ.get("MPSPH_OUT"), help="the run's output folder (or MPSPH_OUT)"
+    )
     ap.add_argument("--field", default="T", help="the point field to colour by (default T)")
     ap.add_argument("--png", help="save a picture of the last frame instead of opening a window")
-    ap.add_argument("--check", action="store_true", help="read the series with VTK's XDMF reader, without ParaView")
+    ap.add_argument(
+        "--check", action="store_true", help="read the series with VTK's XDMF reader, without ParaView"
+    )
     a = ap.parse_args(argv)
     if not a.out:
         ap.error("name the run's output folder (or set MPSPH_OUT)")

@@ -1,7 +1,7 @@
 """The Stokes-limit drop in the validation's box, by a second method: the speed the walls leave it,
 against which docs/validation/droplet.md compares mpsph's Stokes runs.
 
-    .venv/bin/python jobs/stokes_box.py          # about ten minutes; writes docs/validation/data/droplet/stokes_box.json
+    .venv/bin/python jobs/stokes_box.py   # about ten minutes; docs/validation/data/droplet/stokes_box.json
 
 Square box of side L, drop of radius R at the centre; no slip at y = 0, L (the walls, at T = 0 and
 T = L: G = 1), free slip and no heat flux at x = 0, L (the symmetry faces), as in
@@ -190,7 +190,9 @@ def main():
                       f"(unbounded {unbounded(r):.4f})", flush=True)
             boxes.append({"ratios": r, "side_over_R": side, "finest": us[-1], "cells_per_R": grids[-1],
                           "extrapolated": 2 * us[-1] - us[-2] if len(us) > 1 else us[-1]})
-    OUT.write_text(json.dumps({"method": __doc__.splitlines()[0], "rows": rows, "boxes": boxes}, indent=1) + "\n")
+    OUT.write_text(
+        json.dumps({"method": __doc__.splitlines()[0], "rows": rows, "boxes": boxes}, indent=1) + "\n"
+    )
     print(f"wrote {OUT.relative_to(ROOT)}")
     return 0
 

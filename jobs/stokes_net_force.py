@@ -42,7 +42,8 @@ def history(form):
         m = measure(sim)
         f = surface_forces(sim, sim.p.phase[sim.fluid] == 1)["force"]
         rows.append([sim.t, m["centroid"][1], m["u_star"], float(f[1] / exact)])
-        print(f"{form:6s} t {sim.t:.4f}  y {m['centroid'][1]:.5f}  U* {m['u_star']:.4f}  net {rows[-1][3]:+.4f}",
+        print(f"{form:6s} t {sim.t:.4f}  y {m['centroid'][1]:.5f}  U* {m['u_star']:.4f}  net "
+              f"{rows[-1][3]:+.4f}",
               flush=True)
     while sim.t < END:
         if sim.t >= due:

@@ -39,28 +39,75 @@ CAMPAIGN = {
     # the box's mode k = pi seeded at 0.01, to t = 60: the kinetic energy's rate against sigma(Ra, pi),
     # with the continuity density: by summation the kinetic energy near onset falls by a third
     # between t = 32 and 41 at Ra 1800 (resolution 20) where the continuity one's grows throughout
-    **{f"on_ra{ra:.0f}_r{r}": ("onset", "benard2d_periodic",
-                               [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
-                                "run.steady_tol=0", "run.check_every=50", "numerics.density=continuity"])
-       for ra in ONSET_RA for r in (20, 30)},
+    **{
+        f"on_ra{ra:.0f}_r{r}": (
+            "onset",
+            "benard2d_periodic",
+            [
+                f"physics.Ra={ra}",
+                f"geometry.resolution={r}",
+                f"run.end_time={ONSET_WINDOW[1]}",
+                "run.steady_tol=0",
+                "run.check_every=50",
+                "numerics.density=continuity",
+            ],
+        )
+        for ra in ONSET_RA
+        for r in (20, 30)
+    },
     # the same by summation, on both sides of onset
-    **{f"onsum_ra{ra:.0f}_r{r}": ("onset-summation", "benard2d_periodic",
-                                   [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
-                                    "run.steady_tol=0", "run.check_every=50"])
-       for ra in ONSET_RA for r in (20, 30)},
+    **{
+        f"onsum_ra{ra:.0f}_r{r}": (
+            "onset-summation",
+            "benard2d_periodic",
+            [
+                f"physics.Ra={ra}",
+                f"geometry.resolution={r}",
+                f"run.end_time={ONSET_WINDOW[1]}",
+                "run.steady_tol=0",
+                "run.check_every=50",
+            ],
+        )
+        for ra in ONSET_RA
+        for r in (20, 30)
+    },
     # by summation from a lattice shaken by 0.1 dx: the regular lattice's rearrangement near t = 32-41
     # (the kinetic energy falls by a third at Ra 1800) is then much weaker
-    **{f"onshake_ra{ra:.0f}_r{r}": ("onset-shaken", "benard2d_periodic",
-                                     [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
-                                      "run.steady_tol=0", "run.check_every=50", "initial.perturb=0.1"])
-       for ra in ONSET_RA for r in (20, 30)},
+    **{
+        f"onshake_ra{ra:.0f}_r{r}": (
+            "onset-shaken",
+            "benard2d_periodic",
+            [
+                f"physics.Ra={ra}",
+                f"geometry.resolution={r}",
+                f"run.end_time={ONSET_WINDOW[1]}",
+                "run.steady_tol=0",
+                "run.check_every=50",
+                "initial.perturb=0.1",
+            ],
+        )
+        for ra in ONSET_RA
+        for r in (20, 30)
+    },
     # steady rolls, to the steady-state stop (the window means of Nu - 1 within 1e-4) or t = 200
-    **{f"cb_ra{ra:.0f}_r{r}": ("clever-busse", "benard2d_periodic", [f"physics.Ra={ra}", f"geometry.resolution={r}"])
-       for ra in CB_RA for r in CB_RESOLUTIONS},
+    **{
+        f"cb_ra{ra:.0f}_r{r}": (
+            "clever-busse",
+            "benard2d_periodic",
+            [f"physics.Ra={ra}", f"geometry.resolution={r}"],
+        )
+        for ra in CB_RA
+        for r in CB_RESOLUTIONS
+    },
     # the same with the continuity density, which drifts (kept from revision c0eb269, whose case it was)
-    **{f"cbcont_ra{ra:.0f}_r20": ("continuity", "benard2d_periodic",
-                                  [f"physics.Ra={ra}", "geometry.resolution=20", "numerics.density=continuity"])
-       for ra in CB_RA},
+    **{
+        f"cbcont_ra{ra:.0f}_r20": (
+            "continuity",
+            "benard2d_periodic",
+            [f"physics.Ra={ra}", "geometry.resolution=20", "numerics.density=continuity"],
+        )
+        for ra in CB_RA
+    },
     # the paper's boxes
     "box2d_ra1e4": ("boxes", "benard2d", ["physics.Ra=1e4"]),
     "box2d_ra1e5": ("boxes", "benard2d", ["physics.Ra=1e5", "geometry.resolution=30", "run.end_time=100.0"]),
@@ -128,16 +175,16 @@ def onset_section(runs):
     ra_box, k_box = ls.onset_rayleigh(2.0)
     rows = [(label, s) for prefix, label in ONSET_DENSITIES for n, s in runs.items() if n.startswith(prefix)]
     out = ["## Onset", "",
-           f"cases/benard2d_periodic.toml (width 2, periodic; it admits k = π, whose onset is Ra {ra_box:.2f}, "
-           f"within {100 * (ra_box / 1707.762 - 1):.4f}% of the infinite layer's 1707.76), the mode k = π seeded at "
-           f"0.01 and run to t = {ONSET_WINDOW[1]:g}, with the density from the continuity equation and by summation "
-           f"(the case's); σ is the rate of the kinetic energy's amplitude, d ln(KE)/dt / 2, fitted over "
-           f"t = {ONSET_WINDOW[0]:g}–{ONSET_WINDOW[1]:g}, beside the linear solver's σ(Ra, π, 0.71) "
-           "(mpsph.validation.linear_stability, free-fall units).", ""]
+           "cases/benard2d_periodic.toml (width 2, periodic; it admits k = π, whose onset is Ra "
+           f"{ra_box:.2f}, within {100 * (ra_box / 1707.762 - 1):.4f}% of the infinite layer's 1707.76), the "
+           f"mode k = π seeded at 0.01 and run to t = {ONSET_WINDOW[1]:g}, with the density from the "
+           "continuity equation and by summation (the case's); σ is the rate of the kinetic energy's "
+           f"amplitude, d ln(KE)/dt / 2, fitted over t = {ONSET_WINDOW[0]:g}–{ONSET_WINDOW[1]:g}, beside the "
+           "linear solver's σ(Ra, π, 0.71) (mpsph.validation.linear_stability, free-fall units).", ""]
     if not rows:
         return out + ["Not run yet: `jobs/validate_benard.py --only onset onset-summation`.", ""]
-    out += ["| Ra | density | resolution | σ, mpsph | σ, linear | difference | KE's smallest / first in the window, at t | "
-            "mean density at the end | wall s |", "|---|---|---|---|---|---|---|---|---|"]
+    out += ["| Ra | density | resolution | σ, mpsph | σ, linear | difference | KE's smallest / first in the "
+            "window, at t | mean density at the end | wall s |", "|---|---|---|---|---|---|---|---|---|"]
     by_res = {}
     for label, s in sorted(rows, key=lambda q: (q[0], round(1 / q[1]["dx"]), q[1]["Ra"])):
         r, lin = rate(s), ls.growth_rate(s["Ra"], math.pi, s["Pr"])
@@ -157,49 +204,60 @@ def onset_section(runs):
         k = int(below[-1]) + 1          # the first run above the last one that decays
         zero = ra[k - 1] - sig[k - 1] * (ra[k] - ra[k - 1]) / (sig[k] - sig[k - 1])
         err = zero / ra_box - 1
-        out.append(f"- {label.capitalize()}, resolution {res}: onset at Ra {zero:.1f} (σ interpolated between the last "
-                   f"run that decays, Ra {ra[k - 1]:.0f}, and {ra[k]:.0f}), {100 * err:+.2f}% from the linear "
-                   f"{ra_box:.2f} (target 1%: {'met' if abs(err) < 0.01 else 'not met'}).")
+        out.append(f"- {label.capitalize()}, resolution {res}: onset at Ra {zero:.1f} (σ interpolated "
+                   f"between the last run that decays, Ra {ra[k - 1]:.0f}, and {ra[k]:.0f}), "
+                   f"{100 * err:+.2f}% from the linear {ra_box:.2f} (target 1%: "
+                   f"{'met' if abs(err) < 0.01 else 'not met'}).")
     plot_onset(by_res, ls)
-    return out + ["", "![growth rates against Ra](benard_onset.png)", ""] + ONSET_NOTES + onset_density_section(runs)
+    return out + ["", "![growth rates against "
+                      "Ra](benard_onset.png)", ""] + ONSET_NOTES + onset_density_section(runs)
 
 
 # what the onset runs show, written from the table above (revisit when it changes)
 ONSET_NOTES = [
     "With the continuity density the rates below onset are not a measurement of the method. Its mean density "
-    "rises steadily through the runs (the table below), and where the kinetic energy falls inside the window to "
-    "a small fraction of its first value and rises again (the KE column: Ra 1500 at both resolutions, 1650 and "
-    "1700 at resolution 30) the amplitude of the two-roll pattern (the rolls stay 2) has crossed zero: what "
-    "decays at first, near the linear rate (tests/test_benard.py: resolution 16, t = 4–12), is overtaken by a "
-    "flow of the same pattern that grows with the drift, which the linear problem does not have (at Ra 1500 its "
-    "slowest k = π rate is −0.044). By summation the mean density stays within 7e-4 of 1, but on the even lattice the "
-    "runs near onset are disturbed by the particles' rearrangement between t ≈ 30 and 45 (at Ra 1800 the "
-    "kinetic energy falls by a third and both plates' Nu dip to 0.992), and their rates scatter: at resolution "
-    "20 Ra 1700 decays faster than 1650. From a lattice shaken by 0.1 dx (`initial.perturb = 0.1`) the "
-    "rearrangement is spread over the start instead, and the rates follow the linear ones in order: at "
-    "resolution 30 within 0.0012 of them from Ra 1700 to 2000, the decay below onset slower than linear (by "
-    "0.005 at Ra 1650, 0.012 at 1500), and the onset interpolated between them within 1% of the box's. That is "
-    "the onset this report stands on; the case file keeps the even lattice, with which the Nusselt runs below "
-    "were made.", ""]
+    "rises steadily through the runs (the table below), and where the kinetic energy falls inside the window "
+    "to a small fraction of its first value and rises again (the KE column: Ra 1500 at both resolutions, "
+    "1650 and 1700 at resolution 30) the amplitude of the two-roll pattern (the rolls stay 2) has crossed "
+    "zero: what decays at first, near the linear rate (tests/test_benard.py: resolution 16, t = 4–12), is "
+    "overtaken by a flow of the same pattern that grows with the drift, which the linear problem does not "
+    "have (at Ra 1500 its slowest k = π rate is −0.044). By summation the mean density stays within 7e-4 of "
+    "1, but on the even lattice the runs near onset are disturbed by the particles' rearrangement between t "
+    "≈ 30 and 45 (at Ra 1800 the kinetic energy falls by a third and both plates' Nu dip to 0.992), and "
+    "their rates scatter: at resolution 20 Ra 1700 decays faster than 1650. From a lattice shaken by 0.1 dx "
+    "(`initial.perturb = 0.1`) the rearrangement is spread over the start instead, and the rates follow the "
+    "linear ones in order: at resolution 30 within 0.0012 of them from Ra 1700 to 2000, the decay below "
+    "onset slower than linear (by 0.005 at Ra 1650, 0.012 at 1500), and the onset interpolated between them "
+    "within 1% of the box's. That is the onset this report stands on; the case file keeps the even lattice, "
+    "with which the Nusselt runs below were made.", ""]
 
 
 def onset_density_section(runs):
     """What the density's drift does to the onset runs: the continuity runs' mean density against
     the summation runs' (onsum_*), at resolution 20."""
     pairs = [(runs.get(f"on_ra{ra}_r20"), runs.get(f"onsum_ra{ra}_r20")) for ra in (1500, 1800)]
-    pairs = [(c, m) for c, m in pairs if c is not None and m is not None and "rho_mean" in c["scene_history_columns"]]
+    pairs = [
+        (c, m)
+        for c, m in pairs
+        if c is not None and m is not None and "rho_mean" in c["scene_history_columns"]
+    ]
     if not pairs:
         return []
     out = ["The continuity density's drift against the summation density's, at resolution 20:", "",
-           "| Ra | density | mean density at t = 20 → 60 | KE at t = 20 → its smallest (at t) → at 60 | σ over t = 20–60 | σ, linear |",
+           "| Ra | density | mean density at t = 20 → 60 | KE at t = 20 → its smallest (at t) → at 60 | σ "
+           "over t = 20–60 | σ, linear |",
            "|---|---|---|---|---|---|"]
     from mpsph.validation import linear_stability as ls
     for c, m in pairs:
         for s, label in ((c, "continuity"), (m, "summation")):
             t, ke, rho = history(s, "t"), history(s, "kinetic_energy"), history(s, "rho_mean")
-            a, k = int(np.argmin(np.abs(t - ONSET_WINDOW[0]))), int(np.argmin(ke[t >= ONSET_WINDOW[0]])) + int(np.argmax(t >= ONSET_WINDOW[0]))
-            out.append(f"| {s['Ra']:.0f} | {label} | {rho[a]:.5f} → {rho[-1]:.5f} | {ke[a]:.3g} → {ke[k]:.3g} (t = {t[k]:.1f}) → "
-                       f"{ke[-1]:.3g} | {rate(s):+.4f} | {ls.growth_rate(s['Ra'], math.pi, s['Pr']):+.4f} |")
+            a, k = (
+                int(np.argmin(np.abs(t - ONSET_WINDOW[0]))),
+                int(np.argmin(ke[t >= ONSET_WINDOW[0]])) + int(np.argmax(t >= ONSET_WINDOW[0])),
+            )
+            out.append(f"| {s['Ra']:.0f} | {label} | {rho[a]:.5f} → {rho[-1]:.5f} | {ke[a]:.3g} → "
+                       f"{ke[k]:.3g} (t = {t[k]:.1f}) → {ke[-1]:.3g} | {rate(s):+.4f} | "
+                       f"{ls.growth_rate(s['Ra'], math.pi, s['Pr']):+.4f} |")
     return out + [""]
 
 
@@ -209,7 +267,9 @@ def plot_onset(by_res, ls):
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
     ra = np.linspace(min(ONSET_RA), max(ONSET_RA), 60)
-    ax.plot(ra, [ls.growth_rate(q, math.pi, 0.71) for q in ra], "k-", lw=1, label="linear, k = π, rigid plates")
+    ax.plot(
+        ra, [ls.growth_rate(q, math.pi, 0.71) for q in ra], "k-", lw=1, label="linear, k = π, rigid plates"
+    )
     for (label, res), pts in sorted(by_res.items()):
         x, y = np.asarray(sorted(pts)).T
         mark = {"continuity": "o", "summation": "s"}.get(label, "^")
@@ -227,19 +287,26 @@ def plot_onset(by_res, ls):
 
 def clever_busse_section(runs):
     from mpsph.validation import reference
-    rows = {(s["Ra"], round(1 / s["dx"])): s for n, s in runs.items() if n.startswith("cb_") and "_summation" not in n}
+
+    rows = {
+        (s["Ra"], round(1 / s["dx"])): s
+        for n, s in runs.items()
+        if n.startswith("cb_") and "_summation" not in n
+    }
     out = ["## Nu of steady rolls against Clever & Busse (1974)", "",
-           "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average Nu − 1 "
-           "within 1e-4) or t = 200. Nu is the volume average of the vertical heat flux (vT − α∂T/∂y) and each "
-           "plate's least-squares fit (the spread column is their largest difference, relative). Reference: "
-           f"{reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, "
-           f"{100 * (math.pi / reference.CLEVER_BUSSE_K - 1):.1f}% above their {reference.CLEVER_BUSSE_K}.", ""]
+           "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average "
+           "Nu − 1 within 1e-4) or t = 200. Nu is the volume average of the vertical heat flux (vT − "
+           "α∂T/∂y) and each plate's least-squares fit (the spread column is their largest difference, "
+           f"relative). Reference: {reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, "
+           f"{100 * (math.pi / reference.CLEVER_BUSSE_K - 1):.1f}% above their "
+           f"{reference.CLEVER_BUSSE_K}.", ""]
     failed = failed_runs(KEPT, "cb_")
     if not rows and not failed:
         return out + ["Not run yet: `jobs/validate_benard.py --only clever-busse`.", ""]
     out += ["| Ra | Clever–Busse | " + " | ".join(f"Nu, resolution {r}" for r in CB_RESOLUTIONS)
-            + " | error at the finest | spread at the finest | its volume Nu's peak after t = 20 → at the end | "
-            "its mean density at the end | steady | rolls |", "|---|---|" + "---|" * len(CB_RESOLUTIONS) + "---|---|---|---|---|---|"]
+            + " | error at the finest | spread at the finest | its volume Nu's peak after t = 20 → at the "
+            "end | its mean density at the end | steady | rolls "
+            "|", "|---|---|" + "---|" * len(CB_RESOLUTIONS) + "---|---|---|---|---|---|"]
     for ra, ref in reference.CLEVER_BUSSE.items():
         have = [rows.get((ra, r)) for r in CB_RESOLUTIONS]
         fine = next((s for s in reversed(have) if s is not None), None)
@@ -247,22 +314,25 @@ def clever_busse_section(runs):
             continue
         cells = [f"{s['nu_mean']:.4f}" if s else "" for s in have]
         nus = [fine["nu_mean"], fine["nu_hot"], fine["nu_cold"]]
-        out.append(f"| {ra:.0f} | {ref:.3f} | " + " | ".join(cells) + f" | {100 * (fine['nu_mean'] / ref - 1):+.2f}% | "
+        out.append(f"| {ra:.0f} | {ref:.3f} | " + " | ".join(cells) + " | "
+                   f"{100 * (fine['nu_mean'] / ref - 1):+.2f}% | "
                    f"{100 * (max(nus) - min(nus)) / fine['nu_mean']:.2f}% | {drift(fine)} | "
-                   f"{fine.get('rho_mean', float('nan')):.4f} | {fine['steady']} | "
-                   f"{fine['rolls']} |")
+                   f"{fine.get('rho_mean', float('nan')):.4f} | {fine['steady']} | {fine['rolls']} |")
     if failed:
-        out += ["", "Runs that did not complete: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
+        out += ["", "Runs that did not complete: " + "; "
+                                                     "".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
     trend = []
     for ra, ref in reference.CLEVER_BUSSE.items():
         have = [(r, rows[(ra, r)]) for r in CB_RESOLUTIONS if (ra, r) in rows]
         if len(have) > 1:
             trend.append(f"Ra {ra:.0f}: " + " → ".join(
-                f"{100 * (s['nu_mean'] / ref - 1):+.1f}% (volume), {100 * (0.5 * (s['nu_hot'] + s['nu_cold']) / ref - 1):+.1f}% "
-                f"(plates' mean) at {r}" for r, s in have))
+                f"{100 * (s['nu_mean'] / ref - 1):+.1f}% (volume), "
+                f"{100 * (0.5 * (s['nu_hot'] + s['nu_cold']) / ref - 1):+.1f}% (plates' mean) at "
+                f"{r}" for r, s in have))
     if trend:
         out += ["", "Convergence, error against Clever & Busse by resolution: " + "; ".join(trend) + "."]
-    return out + ["", "Target: within 2% at the finest resolution, converging.", ""] + continuity_section(runs)
+    return out + ["", "Target: within 2% at the finest resolution, "
+                      "converging.", ""] + continuity_section(runs)
 
 
 def continuity_section(runs):
@@ -272,14 +342,16 @@ def continuity_section(runs):
     if not rows and not failed:
         return []
     out = ["### Why the density is by summation", "",
-           "With the density from the continuity equation, the case's until this report's revision (`cbcont_*`, "
-           "resolution 20, made by revision c0eb269), the long runs drift: the volume Nu falls after its peak "
-           "and the plates' faster, the mean density rises (11% at Ra 3000 by t = 200, read from the final "
-           "checkpoint) and fluid particles cross the plates, which stops the runs at the higher Ra.", "",
+           "With the density from the continuity equation, the case's until this report's revision "
+           "(`cbcont_*`, resolution 20, made by revision c0eb269), the long runs drift: the volume Nu falls "
+           "after its peak and the plates' faster, the mean density rises (11% at Ra 3000 by t = 200, read "
+           "from the final checkpoint) and fluid particles cross the plates, which stops the runs at the "
+           "higher Ra.", "",
            "| run | Ra | t | volume Nu's peak after t = 20 → at the end | Nu, hot plate | Nu, cold plate |",
            "|---|---|---|---|---|---|"]
     for n, s in sorted(rows, key=lambda q: q[1]["Ra"]):
-        out.append(f"| {n} | {s['Ra']:.0f} | {s['t_end']:.0f} | {drift(s)} | {s['nu_hot']:.4f} | {s['nu_cold']:.4f} |")
+        out.append(f"| {n} | {s['Ra']:.0f} | {s['t_end']:.0f} | {drift(s)} | {s['nu_hot']:.4f} | "
+                   f"{s['nu_cold']:.4f} |")
     if failed:
         out += ["", "Stopped: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
     return out + [""]
@@ -294,19 +366,19 @@ def drift(s):
 def boxes_section(runs):
     out = ["## The paper's boxes", "",
            "benard2d (the paper's 1 × 5 box, Fig. 1b) and benard3d (its 5 × 1 × 1 parallelepiped, Fig. 4a), "
-           "adiabatic no-slip sides, a random seed of 0.01; the final state's temperature with velocity arrows "
-           "(3D: the planes z = 1/2 and y = 1/2).", ""]
+           "adiabatic no-slip sides, a random seed of 0.01; the final state's temperature with velocity "
+           "arrows (3D: the planes z = 1/2 and y = 1/2).", ""]
     rows = [(n, s) for n, s in runs.items() if n.startswith("box")]
     if not rows:
         return out + ["Not run yet: `jobs/validate_benard.py --only boxes`.", ""]
-    out += ["| run | Ra | resolution | particles | t | steady | rolls | Nu (volume) | Nu (hot plate) | Nu (cold plate) | "
-            "wall s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out += ["| run | Ra | resolution | particles | t | steady | rolls | Nu (volume) | Nu (hot plate) | Nu "
+            "(cold plate) | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for n, s in rows:
-        out.append(f"| {n} | {s['Ra']:.0e} | {round(1 / s['dx'])} | {s['particles']} | {s['t_end']:.1f} | {s['steady']} | "
-                   f"{s['rolls']} | {s['nu_mean']:.4f} | {s['nu_hot']:.4f} | {s['nu_cold']:.4f} | "
-                   f"{s['wall_time_s']:.0f} |")
-    out += ["", "None is steady by the end, so the table's end values move with the flow; over the second half "
-            "of each run (mean ± standard deviation of the monitor's samples):", ""]
+        out.append(f"| {n} | {s['Ra']:.0e} | {round(1 / s['dx'])} | {s['particles']} | {s['t_end']:.1f} | "
+                   f"{s['steady']} | {s['rolls']} | {s['nu_mean']:.4f} | {s['nu_hot']:.4f} | "
+                   f"{s['nu_cold']:.4f} | {s['wall_time_s']:.0f} |")
+    out += ["", "None is steady by the end, so the table's end values move with the flow; over the second "
+            "half of each run (mean ± standard deviation of the monitor's samples):", ""]
     for n, s in rows:
         out.append(f"- {n}: " + late_nusselt(s))
     gaps = {n: late_gap(s) for n, s in rows}
@@ -314,14 +386,18 @@ def boxes_section(runs):
     said = [f"{-100 * max(below):.0f}–{-100 * min(below):.0f}% below the plates' mean in {len(below)} of the "
             f"{len(rows)} boxes"] if below else []
     said += [f"{100 * g:.0f}% above it in {n}" for n, g in gaps.items() if g >= 0]
-    out += ["", "In a statistically steady state the volume's Nu and the plates' would be one number. Here the "
-            "volume's is " + ", and ".join(said) + ". The 3D boxes have 10 and 12 particles a height, where the "
-            "plates' thermal boundary layers (about 1/(2 Nu) of the height) are one or two particles thick: their "
-            "pictures show the flow at a resolution this machine affords (under an hour each), and their Nusselt "
-            "numbers are not measurements of the box's."]
+    out += [
+        "",
+        "In a statistically steady state the volume's Nu and the plates' would be one number. Here the "
+        "volume's is " + ", and ".join(said) + ". The 3D boxes have 10 and 12 particles a height, where "
+        "the plates' thermal boundary layers (about 1/(2 Nu) of the height) are one or two particles "
+        "thick: their pictures show the flow at a resolution this machine affords (under an hour each), "
+        "and their Nusselt numbers are not measurements of the box's.",
+    ]
     failed = failed_runs(KEPT, "box")
     if failed:
-        out += ["", "Runs that did not complete: " + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
+        out += ["", "Runs that did not complete: " + "; "
+                                                     "".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
     out.append("")
     for n, _ in rows:
         if plot_box(n):
@@ -359,7 +435,9 @@ def plot_box(name):
     planes = np.load(path)
     spans = [np.ptp(planes[t][:, 2 if t == "xz" and planes[t].shape[1] == 7 else 1]) / np.ptp(planes[t][:, 0])
              for t in planes.files]
-    fig, axes = plt.subplots(len(planes.files), 1, figsize=(9.0, sum(7.0 * r + 1.0 for r in spans)), squeeze=False)
+    fig, axes = plt.subplots(
+        len(planes.files), 1, figsize=(9.0, sum(7.0 * r + 1.0 for r in spans)), squeeze=False
+    )
     for ax, tag in zip(axes[:, 0], planes.files):
         q = planes[tag]
         d = (q.shape[1] - 1) // 2
@@ -369,7 +447,8 @@ def plot_box(name):
         step = max(1, len(x) // 600)
         ax.quiver(x[::step, a], x[::step, b], v[::step, a], v[::step, b], color="k", width=0.0015)
         ax.set_aspect("equal")
-        ax.set_title(f"{name}: T on the {tag} plane" + ("" if d == 2 else (" (z = 1/2)" if tag == "xy" else " (y = 1/2)")),
+        ax.set_title(f"{name}: T on the {tag} "
+                     "plane" + ("" if d == 2 else (" (z = 1/2)" if tag == "xy" else " (y = 1/2)")),
                      fontsize=9)
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.tight_layout()
@@ -387,32 +466,42 @@ def layer_section():
     q = json.loads(path.read_text())
     gb = 1024.0 ** 3
     cost_h = q["steps_to_t200"] * q["s_per_step"] / 3600
-    out += [f"cases/benard3d_layer.toml (8 × 1 × 8, periodic sides, Ra 1e5) at resolution {q['resolution']}: "
-            f"{q['particles']:,} particles ({q['fluid_particles']:,} fluid) on {q['ranks']} ranks of one thread, "
-            f"{q['steps']} steps with {q['output_files']} field files and a checkpoint every {q['steps'] // 2} steps; "
-            f"then steps {q['steps'] // 2}–{q['steps']} again, restarted from {q['restarted_from']} "
-            f"(`{q['command']}`, revision {(q['git_revision'] or '?')[:7]}{' with changes' if q['git_dirty'] else ''}).", "",
-            "| measure | value |", "|---|---|",
-            f"| wall time per step | {q['s_per_step']:.2f} s |",
-            f"| wall time per particle-step (core time: {q['ranks']} times this) | {q['us_per_particle_step']:.2f} µs |",
-            f"| peak resident memory per rank | " + ", ".join(f"{r / gb:.2f} GB" for r in q["maxrss_per_rank_bytes"])
-            + f" (`mpsph check`: {q['check_estimate_per_rank_bytes'] / gb:.2f} GB) |",
-            f"| memory per particle | {q['memory_per_particle_bytes']:.0f} bytes |",
-            f"| I/O share of the wall time (fields {q['output_time_s']:.1f} s, checkpoints {q['checkpoint_time_s']:.1f} s) "
-            f"| {100 * q['io_share']:.1f}% |",
-            f"| restart: final checkpoints bitwise equal | {'yes' if q['bitwise'] else 'no: ' + ', '.join(q['fields_differing'])} "
-            f"({len(q['fields_compared'])} fields) |", "",
-            f"A steady Ra 1e5 run to t = 200 takes about {q['steps_to_t200']:,} steps (`mpsph check`, at the acoustic "
-            f"dt): {cost_h:.0f} hours on these 2 cores at the rate above. The GPU path (issue 16) is to be measured "
-            "against the same case.", ""]
+    out += [
+        f"cases/benard3d_layer.toml (8 × 1 × 8, periodic sides, Ra 1e5) at resolution {q['resolution']}: "
+        f"{q['particles']:,} particles ({q['fluid_particles']:,} fluid) on {q['ranks']} ranks of one "
+        f"thread, {q['steps']} steps with {q['output_files']} field files and a checkpoint every "
+        f"{q['steps'] // 2} steps; then steps {q['steps'] // 2}–{q['steps']} again, restarted from "
+        f"{q['restarted_from']} (`{q['command']}`, revision "
+        f"{(q['git_revision'] or '?')[:7]}{' with changes' if q['git_dirty'] else ''}).",
+        "",
+        "| measure | value |",
+        "|---|---|",
+        f"| wall time per step | {q['s_per_step']:.2f} s |",
+        f"| wall time per particle-step (core time: {q['ranks']} times this) | "
+        f"{q['us_per_particle_step']:.2f} µs |",
+        "| peak resident memory per rank | "
+        + ", ".join(f"{r / gb:.2f} GB" for r in q["maxrss_per_rank_bytes"])
+        + f" (`mpsph check`: {q['check_estimate_per_rank_bytes'] / gb:.2f} GB) |",
+        f"| memory per particle | {q['memory_per_particle_bytes']:.0f} bytes |",
+        f"| I/O share of the wall time (fields {q['output_time_s']:.1f} s, checkpoints "
+        f"{q['checkpoint_time_s']:.1f} s) | {100 * q['io_share']:.1f}% |",
+        "| restart: final checkpoints bitwise equal | "
+        f"{'yes' if q['bitwise'] else 'no: ' + ', '.join(q['fields_differing'])} "
+        f"({len(q['fields_compared'])} fields) |",
+        "",
+        f"A steady Ra 1e5 run to t = 200 takes about {q['steps_to_t200']:,} steps (`mpsph check`, at the "
+        f"acoustic dt): {cost_h:.0f} hours on these 2 cores at the rate above. The GPU path (issue 16) "
+        "is to be measured against the same case.",
+        "",
+    ]
     return out
 
 
 def report(runs, argv):
     lines = ["# Rayleigh–Bénard convection", "",
-             f"Regenerated by `{' '.join(['.venv/bin/python jobs/validate_benard.py', *argv])}` from the summaries "
-             "kept in docs/validation/data/benard/. Free-fall units: H = ΔT = 1, velocities in √(gβΔT H), times in "
-             "H/√(gβΔT H); Pr = 0.71.", ""]
+             f"Regenerated by `{' '.join(['.venv/bin/python jobs/validate_benard.py', *argv])}` from the "
+             "summaries kept in docs/validation/data/benard/. Free-fall units: H = ΔT = 1, velocities in "
+             "√(gβΔT H), times in H/√(gβΔT H); Pr = 0.71.", ""]
     lines += onset_section(runs) + clever_busse_section(runs) + boxes_section(runs) + layer_section()
     return "\n".join(lines) + "\n"
 

@@ -84,19 +84,21 @@ def report(rows, argv):
     for s in rows:
         ref = DE_VAHL_DAVIS[s["Ra"]]
         lines.append(
-            f"| {s['Ra']:.0e} | 1/{round(1 / s['dx'])} | {s['nu_mean']:.4f} | {pct(s['nu_mean'], ref['nu_mean'])} "
-            f"| {s['nu_hot']:.4f} | {pct(s['nu_hot'], ref['nu_hot'])} | {s['nu_cold']:.4f} "
-            f"| {s['u_max']:.3f} @ {s['u_max_y']:.3f} | {pct(s['u_max'], ref['u_max'])} "
-            f"| {s['v_max']:.3f} @ {s['v_max_x']:.3f} | {pct(s['v_max'], ref['v_max'])} "
-            f"| {'yes' if s['steady'] else 'no'} | {s['t_end']:.1f} | {s['steps']} | {s['wall_time_s']:.0f} "
-            f"| {s['particle_steps_per_s'] / 1e6:.3f} |")
+            f"| {s['Ra']:.0e} | 1/{round(1 / s['dx'])} | {s['nu_mean']:.4f} | "
+            f"{pct(s['nu_mean'], ref['nu_mean'])} | {s['nu_hot']:.4f} | {pct(s['nu_hot'], ref['nu_hot'])} | "
+            f"{s['nu_cold']:.4f} | {s['u_max']:.3f} @ {s['u_max_y']:.3f} | {pct(s['u_max'], ref['u_max'])} | "
+            f"{s['v_max']:.3f} @ {s['v_max_x']:.3f} | {pct(s['v_max'], ref['v_max'])} | "
+            f"{'yes' if s['steady'] else 'no'} | {s['t_end']:.1f} | {s['steps']} | {s['wall_time_s']:.0f} | "
+            f"{s['particle_steps_per_s'] / 1e6:.3f} |")
     lines += ["", "## References", "",
-              "| Ra | de Vahl Davis Nu-bar | Nu0 | u_max @ y | v_max @ x | paper SPH 1/50 | 1/100 | 1/200 | FEM (Wan 2001) |",
+              "| Ra | de Vahl Davis Nu-bar | Nu0 | u_max @ y | v_max @ x | paper SPH 1/50 | 1/100 | 1/200 | "
+              "FEM (Wan 2001) |",
               "|---|---|---|---|---|---|---|---|---|"]
     for ra, ref in DE_VAHL_DAVIS.items():
         t = PAPER_TABLE1[ra]
-        lines.append(f"| {ra:.0e} | {ref['nu_mean']} | {ref['nu_hot']} | {ref['u_max']} @ {ref['u_max_y']} "
-                     f"| {ref['v_max']} @ {ref['v_max_x']} | {t['sph50']} | {t['sph100']} | {t['sph200']} | {t['fem']} |")
+        lines.append(f"| {ra:.0e} | {ref['nu_mean']} | {ref['nu_hot']} | {ref['u_max']} @ {ref['u_max_y']} | "
+                     f"{ref['v_max']} @ {ref['v_max_x']} | {t['sph50']} | {t['sph100']} | {t['sph200']} | "
+                     f"{t['fem']} |")
     lines += ["", "![Nu-bar history and error against de Vahl Davis](cavity2d.png)", ""]
     notes = ROOT / "docs" / "validation" / "cavity2d-notes.md"
     if notes.exists():
@@ -126,9 +128,12 @@ def plot(rows):
     for res in sorted({round(1 / s["dx"]) for s in rows}):
         sel = [s for s in rows if round(1 / s["dx"]) == res]
         for key, mk in (("nu_mean", "o"), ("nu_hot", "s"), ("u_max", "^"), ("v_max", "v")):
-            ax[1].plot([s["Ra"] for s in sel],
-                       [100 * (s[key] - DE_VAHL_DAVIS[s["Ra"]][key]) / DE_VAHL_DAVIS[s["Ra"]][key] for s in sel],
-                       marker=mk, label=f"{key}, 1/{res}")
+            ax[1].plot(
+                [s["Ra"] for s in sel],
+                [100 * (s[key] - DE_VAHL_DAVIS[s["Ra"]][key]) / DE_VAHL_DAVIS[s["Ra"]][key] for s in sel],
+                marker=mk,
+                label=f"{key}, 1/{res}",
+            )
     ax[1].axhline(0.0, color="k", lw=0.8)
     ax[1].set_xscale("log")
     ax[1].set_xlabel("Ra")

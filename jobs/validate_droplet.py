@@ -54,22 +54,33 @@ STRESS = "numerics.surface_force=stress"
 def stokes_settings(k, ratio):
     """The migrating drop at Re = Ma = 0.01 in a box of side k R (R = 0.5), every ratio `ratio`."""
     L = k / 2
-    return ["geometry.resolution=20", "physics.Re=0.01", "physics.Ma=0.01", f"geometry.size=[{L},{L}]",
-            f"geometry.drop.center=[{L / 2},{L / 2}]", f"boundary.y_hi.temperature={L}", f"physics.T_ref={L / 2}",
-            f"run.end_time={0.01 * L * L:.6g}", "run.check_every=20", ONE_PASS,
-            *(f"physics.ratios.{q}={ratio}" for q in ("rho", "mu", "kappa", "cp"))]
+    return [
+        "geometry.resolution=20",
+        "physics.Re=0.01",
+        "physics.Ma=0.01",
+        f"geometry.size=[{L},{L}]",
+        f"geometry.drop.center=[{L / 2},{L / 2}]",
+        f"boundary.y_hi.temperature={L}",
+        f"physics.T_ref={L / 2}",
+        f"run.end_time={0.01 * L * L:.6g}",
+        "run.check_every=20",
+        ONE_PASS,
+        *(f"physics.ratios.{q}={ratio}" for q in ("rho", "mu", "kappa", "cp")),
+    ]
 
 
 # the migrating drop at R/dx = 15: what might make it faster than the reference, one setting at a time
 CANDIDATES = {
-    "paper": (["numerics.viscosity=paper"], "eq. (3)'s viscous form (a central pair force) instead of Hu & Adams'"),
+    "paper": (["numerics.viscosity=paper"], "eq. (3)'s viscous form (a central pair force) instead of Hu & "
+                                            "Adams'"),
     "c2": (["numerics.delta_rho=0.0125"], "twice the sound speed (δρ/ρ of the light phase / 4)"),
     "arith": (["numerics.interface_mean=arithmetic"], "arithmetic means of μ and κ across the interface"),
     "h115": (["numerics.h_factor=1.15"], "h = 1.15 dx (a narrower interface band)"),
     "h16": (["numerics.h_factor=1.6"], "h = 1.6 dx (a wider interface band)"),
     "eq3": (["numerics.transport=false"], "no transport velocity: P0 in the momentum equation, as eq. (3)"),
     "summation": (["numerics.density=summation"], "density by summation"),
-    "ca4": (["physics.Ca=0.2304"], "a quarter of σ0 (Ca = 0.2304; Ca enters the physics only through the drop's shape)"),
+    "ca4": (["physics.Ca=0.2304"], "a quarter of σ0 (Ca = 0.2304; Ca enters the physics only through the "
+                                   "drop's shape)"),
     "dt2": (["numerics.cfl=0.125", "numerics.viscous_number=0.0625", "numerics.diffusion_number=0.0625",
              "numerics.capillary_number=0.125"], "half the time step"),
 }
@@ -80,18 +91,42 @@ CAMPAIGN = {
     # R/dx = 10, 15, 20 to t U_R/R = 4, and 30 to 2, the end of the plateau window; the case averages
     # the curvature in three passes, and each row is run with one pass as well (the code's default,
     # with which the candidates below were run)
-    **{f"m2_r{r}{tag}": ("migration2d", "droplet2d", [f"geometry.resolution={r}", f"run.end_time={2.0 if r < 60 else 1.0}",
-                                                      *change])
-       for r in (20, 30, 40, 60) for tag, change in (("", []), ("_pass1", [ONE_PASS]))},
-    **{f"k2_r30_{name}": ("candidates", "droplet2d", ["geometry.resolution=30", "run.end_time=1.0", ONE_PASS, *change])
-       for name, (change, _) in CANDIDATES.items()},
+    **{
+        f"m2_r{r}{tag}": (
+            "migration2d",
+            "droplet2d",
+            [f"geometry.resolution={r}", f"run.end_time={2.0 if r < 60 else 1.0}", *change],
+        )
+        for r in (20, 30, 40, 60)
+        for tag, change in (("", []), ("_pass1", [ONE_PASS]))
+    },
+    **{
+        f"k2_r30_{name}": (
+            "candidates",
+            "droplet2d",
+            ["geometry.resolution=30", "run.end_time=1.0", ONE_PASS, *change],
+        )
+        for name, (change, _) in CANDIDATES.items()
+    },
     # eq. (3)'s viscous form at R/dx 20 too: how it converges against the reference
-    "k2_r40_paper": ("candidates", "droplet2d", ["geometry.resolution=40", "run.end_time=1.0", ONE_PASS,
-                                                   *CANDIDATES["paper"][0]]),
+    "k2_r40_paper": (
+        "candidates",
+        "droplet2d",
+        ["geometry.resolution=40", "run.end_time=1.0", ONE_PASS, *CANDIDATES["paper"][0]],
+    ),
     # the Stokes limit: Re = Ma = 0.01 in boxes of side k R (walls at T = 0 and k R, so U_R stays 1),
     # to t = 0.01 L^2, two viscous times (L/2)^2 / nu; R/dx = 10
-    **{f"s2_L{k}{tag}": ("stokes", "droplet2d", stokes_settings(k, rat))
-       for k, tag, rat in ((8, "", 0.5), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0), (4, "", 0.5), (4, "_r1", 1.0))},
+    **{
+        f"s2_L{k}{tag}": ("stokes", "droplet2d", stokes_settings(k, rat))
+        for k, tag, rat in (
+            (8, "", 0.5),
+            (8, "_r1", 1.0),
+            (6, "", 0.5),
+            (6, "_r1", 1.0),
+            (4, "", 0.5),
+            (4, "_r1", 1.0),
+        )
+    },
     # the 4R box at R/dx 15 (what the resolution does), run four times as long (what the time does),
     # and the 6R box with a quarter of sigma0 (what the surface tension's size does)
     "s2_L4_r1_dx15": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30"]),
@@ -99,63 +134,165 @@ CAMPAIGN = {
     "s2_L6_r1_ca4": ("stokes", "droplet2d", stokes_settings(6, 1.0) + ["physics.Ca=0.2304"]),
     # the same with the surface force as the divergence of the surface stress, which conserves
     # momentum pair by pair (numerics.surface_force = "stress")
-    **{f"s2_L{k}{tag}_stress": ("stokes", "droplet2d", stokes_settings(k, rat) + [STRESS])
-       for k, tag, rat in ((16, "_r1", 1.0), (12, "_r1", 1.0), (8, "", 0.5), (8, "_r1", 1.0), (6, "", 0.5), (6, "_r1", 1.0),
-                           (4, "", 0.5), (4, "_r1", 1.0))},
+    **{
+        f"s2_L{k}{tag}_stress": ("stokes", "droplet2d", stokes_settings(k, rat) + [STRESS])
+        for k, tag, rat in (
+            (16, "_r1", 1.0),
+            (12, "_r1", 1.0),
+            (8, "", 0.5),
+            (8, "_r1", 1.0),
+            (6, "", 0.5),
+            (6, "_r1", 1.0),
+            (4, "", 0.5),
+            (4, "_r1", 1.0),
+        )
+    },
     # the absolute limit at mu_r = k_r = 0.5 in an 18R box, whose walls take under 2%; rho_r = cp_r = 1
     # (neither enters the Stokes limit; the drop's diffusivity, twice the ambient's at ratios 0.5,
     # would halve the step), to 0.004 L² (U* settles by 0.002 L² in every box)
-    "s2_L18_mk_stress": ("stokes", "droplet2d", stokes_settings(18, 1.0) + [
-        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", STRESS, "run.end_time=0.324"]),
+    "s2_L18_mk_stress": (
+        "stokes",
+        "droplet2d",
+        stokes_settings(18, 1.0)
+        + ["physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", STRESS, "run.end_time=0.324"],
+    ),
     # the same ratios in the 8R box, beside s2_L8_stress (every ratio 0.5): what rho_r = cp_r = 1 changes
-    "s2_L8_mk_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
-        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", STRESS]),
+    "s2_L8_mk_stress": (
+        "stokes",
+        "droplet2d",
+        stokes_settings(8, 1.0) + ["physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", STRESS],
+    ),
     # and one of the two at a time
-    "s2_L8_rho_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
-        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.rho=0.5", STRESS]),
-    "s2_L8_cp_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
-        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.cp=0.5", STRESS]),
+    "s2_L8_rho_stress": (
+        "stokes",
+        "droplet2d",
+        stokes_settings(8, 1.0)
+        + ["physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.rho=0.5", STRESS],
+    ),
+    "s2_L8_cp_stress": (
+        "stokes",
+        "droplet2d",
+        stokes_settings(8, 1.0)
+        + ["physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.cp=0.5", STRESS],
+    ),
     # and a drop heavier than the ambient: before the Marangoni stress's split by viscosity the
     # density ratio moved the drop (kept as s1_*, revision ed10358)
-    "s2_L8_rho2_stress": ("stokes", "droplet2d", stokes_settings(8, 1.0) + [
-        "physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.rho=2.0", STRESS]),
-    "s2_L4_r1_dx15_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["geometry.resolution=30", STRESS]),
+    "s2_L8_rho2_stress": (
+        "stokes",
+        "droplet2d",
+        stokes_settings(8, 1.0)
+        + ["physics.ratios.mu=0.5", "physics.ratios.kappa=0.5", "physics.ratios.rho=2.0", STRESS],
+    ),
+    "s2_L4_r1_dx15_stress": (
+        "stokes",
+        "droplet2d",
+        stokes_settings(4, 1.0) + ["geometry.resolution=30", STRESS],
+    ),
     "s2_L4_r1_long_stress": ("stokes", "droplet2d", stokes_settings(4, 1.0) + ["run.end_time=0.16", STRESS]),
-    **{f"m2_r{r}_stress": ("stress", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0", STRESS])
-       for r in (20, 30, 40)},
-    **{f"l2_r{r}_stress": ("stress", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0", STRESS])
-       for r in (30, 60)},
+    **{
+        f"m2_r{r}_stress": ("stress", "droplet2d", [f"geometry.resolution={r}", "run.end_time=2.0", STRESS])
+        for r in (20, 30, 40)
+    },
+    **{
+        f"l2_r{r}_stress": ("stress", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0", STRESS])
+        for r in (30, 60)
+    },
     "d3_r12": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5"]),
     # the 2D case's three passes of the curvature average, in 3D
-    "d3_r12_pass3": ("migration3d", "droplet3d", ["geometry.resolution=12", "run.end_time=1.5",
-                                                  "numerics.curvature_passes=3"]),
+    "d3_r12_pass3": (
+        "migration3d",
+        "droplet3d",
+        ["geometry.resolution=12", "run.end_time=1.5", "numerics.curvature_passes=3"],
+    ),
     "d3_r16": ("migration3d", "droplet3d", ["geometry.resolution=16", "run.end_time=1.0"]),
-    **{f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"]) for r in (20, 30, 40, 60)},
-    **{f"l2_r{r}_theta": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0",
-                                                   f"numerics.sharpness={SHARPNESS}"]) for r in (20, 30, 40, 60)},
-    **{f"l2_r30_rho{k}": ("ratios", "laplace2d", ["geometry.resolution=30", "run.end_time=3.0",
-                                                  f"physics.ratios.rho={k}.0"]) for k in (2, 10, 100)},
-    **{f"o2_r{r}": ("oscillation", "oscillation2d", [f"geometry.resolution={r}", "run.end_time=9.0"]) for r in (30, 40, 60)},
+    **{
+        f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"])
+        for r in (20, 30, 40, 60)
+    },
+    **{
+        f"l2_r{r}_theta": (
+            "laplace",
+            "laplace2d",
+            [f"geometry.resolution={r}", "run.end_time=3.0", f"numerics.sharpness={SHARPNESS}"],
+        )
+        for r in (20, 30, 40, 60)
+    },
+    **{
+        f"l2_r30_rho{k}": (
+            "ratios",
+            "laplace2d",
+            ["geometry.resolution=30", "run.end_time=3.0", f"physics.ratios.rho={k}.0"],
+        )
+        for k in (2, 10, 100)
+    },
+    **{
+        f"o2_r{r}": ("oscillation", "oscillation2d", [f"geometry.resolution={r}", "run.end_time=9.0"])
+        for r in (30, 40, 60)
+    },
     # the images of the drop in the periodic box: sides 4R, 6R and 8R against the case's 10R, at R/dx = 20
-    **{f"o2_r40_box{k}": ("oscillation", "oscillation2d", ["geometry.resolution=40", "run.end_time=8.0",
-                                                           f"geometry.size=[{k / 2},{k / 2}]",
-                                                           f"geometry.drop.center=[{k / 4},{k / 4}]"]) for k in (4, 6, 8)},
+    **{
+        f"o2_r40_box{k}": (
+            "oscillation",
+            "oscillation2d",
+            [
+                "geometry.resolution=40",
+                "run.end_time=8.0",
+                f"geometry.size=[{k / 2},{k / 2}]",
+                f"geometry.drop.center=[{k / 4},{k / 4}]",
+            ],
+        )
+        for k in (4, 6, 8)
+    },
     # what the period is sensitive to: one setting changed against o2_r40_box6
-    **{f"o2_r40_box6_{name}": ("oscillation", "oscillation2d",
-                               ["geometry.resolution=40", "run.end_time=10.0", "geometry.size=[3.0,3.0]",
-                                "geometry.drop.center=[1.5,1.5]", *change]) for name, (change, _) in SENSITIVITY.items()},
+    **{
+        f"o2_r40_box6_{name}": (
+            "oscillation",
+            "oscillation2d",
+            [
+                "geometry.resolution=40",
+                "run.end_time=10.0",
+                "geometry.size=[3.0,3.0]",
+                "geometry.drop.center=[1.5,1.5]",
+                *change,
+            ],
+        )
+        for name, (change, _) in SENSITIVITY.items()
+    },
     # the same drop at rest, for the spurious currents the oscillation runs in, with 3 passes of the
     # curvature average (the case) and with 1
-    **{f"o2_r40_box6_static{tag}": ("oscillation", "laplace2d",
-                                    ["geometry.resolution=40", "run.end_time=10.0", "geometry.size=[3.0,3.0]",
-                                     "geometry.drop.center=[1.5,1.5]", "physics.Re=1000.0", "physics.Ca=0.01",
-                                     "numerics.delta_rho=0.0125", f"numerics.curvature_passes={k}", "run.check_every=10"])
-       for tag, k in (("", 3), ("_pass1", 1))},
+    **{
+        f"o2_r40_box6_static{tag}": (
+            "oscillation",
+            "laplace2d",
+            [
+                "geometry.resolution=40",
+                "run.end_time=10.0",
+                "geometry.size=[3.0,3.0]",
+                "geometry.drop.center=[1.5,1.5]",
+                "physics.Re=1000.0",
+                "physics.Ca=0.01",
+                "numerics.delta_rho=0.0125",
+                f"numerics.curvature_passes={k}",
+                "run.check_every=10",
+            ],
+        )
+        for tag, k in (("", 3), ("_pass1", 1))
+    },
     # the two ways of keeping the particles ordered against resolution, 6R box (R/dx = 20: the two above)
-    **{f"o2_r30_box6{tag}": ("oscillation", "oscillation2d",
-                             ["geometry.resolution=30", "run.end_time=10.0", "geometry.size=[3.0,3.0]",
-                              "geometry.drop.center=[1.5,1.5]", *change])
-       for tag, change in (("", []), ("_eq3", SENSITIVITY["eq3"][0]))},
+    **{
+        f"o2_r30_box6{tag}": (
+            "oscillation",
+            "oscillation2d",
+            [
+                "geometry.resolution=30",
+                "run.end_time=10.0",
+                "geometry.size=[3.0,3.0]",
+                "geometry.drop.center=[1.5,1.5]",
+                *change,
+            ],
+        )
+        for tag, change in (("", []), ("_eq3", SENSITIVITY["eq3"][0]))
+    },
 }
 
 
@@ -264,21 +401,27 @@ def migration_before_after(runs, ref):
     """The plateaus before the viscous force of the viscosity jump (the kept summaries m0_*, d0_*,
     k0_*, s0_*: runs of revision 483a45c, whose code is no longer here) and after, and each
     candidate setting at R/dx 15 against the case, before (k0_r30_*) and after (k2_r30_*)."""
-    before2 = sorted((s for n, s in runs.items() if n.startswith("m0_") and "_pass" not in n), key=lambda s: s["R_over_dx"])
+    before2 = sorted(
+        (s for n, s in runs.items() if n.startswith("m0_") and "_pass" not in n), key=lambda s: s["R_over_dx"]
+    )
     before3 = sorted((s for n, s in runs.items() if n.startswith("d0_")), key=lambda s: s["R_over_dx"])
     if not before2:
         return []
     out = ["", "### Why the drop ran 20% fast", "",
-           "Before the viscous force of the viscosity jump was added (docs/model.md §4), the 2D plateaus were "
-           + ", ".join(f"{plateau(s)[1]:.4f} ({100 * (plateau(s)[1] / ref - 1):+.0f}%, R/dx {s['R_over_dx']:.0f})" for s in before2)
+           "Before the viscous force of the viscosity jump was added (docs/model.md §4), the 2D plateaus "
+           "were "
+           + ", ".join(f"{plateau(s)[1]:.4f} ({100 * (plateau(s)[1] / ref - 1):+.0f}%, R/dx "
+                       f"{s['R_over_dx']:.0f})" for s in before2)
            + " against the reference" + (", and the 3D ones " + ", ".join(
                f"{plateau(s)[1]:.4f} (R/dx {s['R_over_dx']:.0f})" for s in before3) if before3 else "")
            + ": resolution did not move them. The runs are kept (`m0_*`, `d0_*`, `k0_*`, `s0_*` in "
-           "docs/validation/data/droplet/, made by revision 483a45c, whose code this job no longer runs).", "",
+           "docs/validation/data/droplet/, made by revision 483a45c, whose code this job no longer "
+           "runs).", "",
            "Issue 14's candidates, each a run at R/dx 15 to t U_R/R = 2 with one setting changed against the "
-           "case (`k0_r30_*` before the fix, `k2_r30_*` after), the plateau and its change against the case's "
-           "own run at that revision:", "",
-           "| candidate | plateau before | against the case, before | plateau after | against the case, after |",
+           "case (`k0_r30_*` before the fix, `k2_r30_*` after), the plateau and its change against the "
+           "case's own run at that revision:", "",
+           "| candidate | plateau before | against the case, before | plateau after | against the case, "
+           "after |",
            "|---|---|---|---|---|"]
     base0, base1 = runs.get("m0_r30"), runs.get("m2_r30_pass1")
     for name, (_, what) in CANDIDATES.items():
@@ -300,43 +443,61 @@ def migration_before_after(runs, ref):
                    f"{100 * (plateau(p3)[1] / plateau(base0)[1] - 1):+.1f}% | {after3} |")
     out += ["", "None of them accounts for +18%: the sound speed, the band's width, the time step and the "
             "interface mean move the plateau by a few per cent; without the transport velocity the particles "
-            "lose their order and U* decays after t U_R/R = 1.5 (its mean over the window is no measure); the "
-            "density by summation smears the density across the interface. The size of the surface force was "
-            "ruled out before (docs/validation/surface-forces.md), and so was its curvature: scaling the "
+            "lose their order and U* decays after t U_R/R = 1.5 (its mean over the window is no measure); "
+            "the density by summation smears the density across the interface. The size of the surface force "
+            "was ruled out before (docs/validation/surface-forces.md), and so was its curvature: scaling the "
             "curvature average's weights to the band's density brings the band's curvature to 1.00 and moves "
             "the plateau by 0.1% (a one-off run, not kept).", "",
             "The cause is the viscous term. The Hu & Adams pair form tends to ∇·(μ∇v), which is the viscous "
             "force of an incompressible fluid only where μ is uniform; across the interface it leaves out "
             "(∇v)ᵀ·∇μ, and the interface carries the shear stress μ ∂v_t/∂n instead of μ(∂v_t/∂n + ∂v_n/∂t). "
-            "In Stokes flow that makes the drop (4 + 4μ_r)/(2 + 6μ_r) = 1.20 times too fast at μ_r = 0.5 (the "
-            "derivation below; 3D 1.17), which is the benchmark's +18% to +21%, and changes nothing at μ_r = 1. "
-            "The Stokes runs below show it directly, and eq. (3)'s viscous form, a central pair force that "
-            "carries the transposed gradient, gave the reference's plateau before the fix "
+            "In Stokes flow that makes the drop (4 + 4μ_r)/(2 + 6μ_r) = 1.20 times too fast at μ_r = 0.5 "
+            "(the derivation below; 3D 1.17), which is the benchmark's +18% to +21%, and changes nothing at "
+            "μ_r = 1. The Stokes runs below show it directly, and eq. (3)'s viscous form, a central pair "
+            "force that carries the transposed gradient, gave the reference's plateau before the fix "
             "(`numerics.viscosity = \"paper\"`, the table's first row). mpsph now adds (∇v)ᵀ·∇μ/ρ at the "
             "interface (scheme.viscous_jump_at), keeping the Hu & Adams form, whose Poiseuille flow is 0.25% "
-            "off against eq. (3)'s 3.9%; tests/test_viscous_jump.py checks its shear force on a flat interface "
-            "(1.0018 of the exact, 0 without the term), and tests/test_drops.py the plateau at R/dx 10 against "
-            "the reference (within 10%)."]
+            "off against eq. (3)'s 3.9%; tests/test_viscous_jump.py checks its shear force on a flat "
+            "interface (1.0018 of the exact, 0 without the term), and tests/test_drops.py the plateau at "
+            "R/dx 10 against the reference (within 10%)."]
     after = {name: runs.get(f"k2_r30_{name}") for name in CANDIDATES}
     if base1 is not None and after.get("paper") is not None:
         b1 = plateau(base1)[1]
-        out += ["", f"After the fix the case's plateau at R/dx 15 is {b1:.4f} ({100 * (b1 / ref - 1):+.1f}% from the "
-                f"reference); eq. (3)'s viscous form gives {plateau(after['paper'])[1]:.4f} "
-                f"({100 * (plateau(after['paper'])[1] / ref - 1):+.1f}%"
-                + (f"; at R/dx 20 {plateau(runs['k2_r40_paper'])[1]:.4f}, "
-                   f"{100 * (plateau(runs['k2_r40_paper'])[1] / ref - 1):+.1f}%" if "k2_r40_paper" in runs else "")
-                + "): the two viscous forms, which differ in "
-                "their lattice error (their Poiseuille flows are 0.25% and 3.9% off), differ by about as much here"
-                + (f"; a quarter of σ0 moves the case's by {100 * (plateau(after['ca4'])[1] / b1 - 1):+.1f}%, so the "
-                   "drift with σ0 that the Stokes runs below show does not reach the benchmark over its window"
-                   if after.get("ca4") is not None else "")
-                + ". With three passes of the curvature average (the oscillating drop's setting, which cuts the "
-                "spurious currents, and now the case's) the plateaus are "
-                + ", ".join(f"{plateau(q)[1]:.4f} ({100 * (plateau(q)[1] / ref - 1):+.1f}%, R/dx {q['R_over_dx']:.0f})"
-                            for q in (runs.get(f"m2_r{r}") for r in (30, 40, 60)) if q is not None)
-                + " from the reference, where one pass, with which the table above was made, gives "
-                + ", ".join(f"{100 * (plateau(q)[1] / ref - 1):+.1f}%"
-                            for q in (runs.get(f"m2_r{r}_pass1") for r in (30, 40, 60)) if q is not None) + "."]
+        out += [
+            "",
+            f"After the fix the case's plateau at R/dx 15 is {b1:.4f} ({100 * (b1 / ref - 1):+.1f}% "
+            f"from the reference); eq. (3)'s viscous form gives {plateau(after['paper'])[1]:.4f} "
+            f"({100 * (plateau(after['paper'])[1] / ref - 1):+.1f}%"
+            + (
+                f"; at R/dx 20 {plateau(runs['k2_r40_paper'])[1]:.4f}, "
+                f"{100 * (plateau(runs['k2_r40_paper'])[1] / ref - 1):+.1f}%"
+                if "k2_r40_paper" in runs
+                else ""
+            )
+            + "): the two viscous forms, which differ in their lattice error (their Poiseuille flows are "
+            "0.25% and 3.9% off), differ by about as much here"
+            + (
+                "; a quarter of σ0 moves the case's by "
+                f"{100 * (plateau(after['ca4'])[1] / b1 - 1):+.1f}%, so the drift with σ0 that the Stokes "
+                "runs below show does not reach the benchmark over its window"
+                if after.get("ca4") is not None
+                else ""
+            )
+            + ". With three passes of the curvature average (the oscillating drop's setting, which cuts "
+            "the spurious currents, and now the case's) the plateaus are "
+            + ", ".join(
+                f"{plateau(q)[1]:.4f} ({100 * (plateau(q)[1] / ref - 1):+.1f}%, R/dx {q['R_over_dx']:.0f})"
+                for q in (runs.get(f"m2_r{r}") for r in (30, 40, 60))
+                if q is not None
+            )
+            + " from the reference, where one pass, with which the table above was made, gives "
+            + ", ".join(
+                f"{100 * (plateau(q)[1] / ref - 1):+.1f}%"
+                for q in (runs.get(f"m2_r{r}_pass1") for r in (30, 40, 60))
+                if q is not None
+            )
+            + ".",
+        ]
     return out + [""]
 
 
@@ -407,19 +568,29 @@ BEFORE_SPLIT_REVISION = "ed10358"
 def snapshot_before_split():
     """Writes BEFORE_SPLIT: each CAMPAIGN row's headline as kept at BEFORE_SPLIT_REVISION (read with
     `git show`), its revision and wall time.  Made once:
-    .venv/bin/python -c "import sys; sys.path[:0] = ['jobs']; import validate_droplet as v; v.snapshot_before_split()"
+    .venv/bin/python -c "import sys; sys.path[:0] = ['jobs']; import validate_droplet as v;
+    v.snapshot_before_split()"
     """
     import subprocess
     rows = {}
     for name in CAMPAIGN:
-        r = subprocess.run(["git", "-C", str(ROOT), "show", f"{BEFORE_SPLIT_REVISION}:{KEPT.relative_to(ROOT)}/{name}.json"],
-                           capture_output=True, text=True)
+        r = subprocess.run(
+            ["git", "-C", str(ROOT), "show", f"{BEFORE_SPLIT_REVISION}:{KEPT.relative_to(ROOT)}/{name}.json"],
+            capture_output=True,
+            text=True,
+        )
         if r.returncode == 0:
             s = json.loads(r.stdout)
             what, value = headline(name, s)
-            rows[name] = {"what": what, "value": value, "revision": revision(s), "wall_time_s": s["wall_time_s"]}
-    BEFORE_SPLIT.write_text(json.dumps({"source": f"the summaries kept in {KEPT.relative_to(ROOT)} at revision "
-                                        f"{BEFORE_SPLIT_REVISION}, the last before the split (validate_droplet.snapshot_before_split)",
+            rows[name] = {
+                "what": what,
+                "value": value,
+                "revision": revision(s),
+                "wall_time_s": s["wall_time_s"],
+            }
+    BEFORE_SPLIT.write_text(json.dumps({"source": f"the summaries kept in {KEPT.relative_to(ROOT)} at "
+                                        f"revision {BEFORE_SPLIT_REVISION}, the last before the split "
+                                        "(validate_droplet.snapshot_before_split)",
                                         "rows": rows}, indent=1, ensure_ascii=False) + "\n")
 
 
@@ -439,17 +610,19 @@ def split_reruns(runs):
             cells = f"{100 * b['value']:+.2f}% | {b['revision']} | {100 * value:+.2f}% | {revision(s)} | " \
                     f"{100 * (value - b['value']):+.2f} points"
         else:
-            cells = f"{b['value']:.4f} | {b['revision']} | {value:.4f} | {revision(s)} | {100 * (value / b['value'] - 1):+.2f}%"
+            cells = f"{b['value']:.4f} | {b['revision']} | {value:.4f} | {revision(s)} | " \
+                    f"{100 * (value / b['value'] - 1):+.2f}%"
         out.append(f"| {name} | {what} | {cells} |")
     lines = ["", "### Every row after the Marangoni split", "",
-             "The split (docs/model.md §4) changes the colour gradient's weights in every two-phase run (the "
-             "phases' reference densities instead of the particles' current ones) and, where μ_r ≠ ρ_r, the "
-             "Marangoni stress's share. Each row of this page before the split (its figure as kept at revision "
-             f"{BEFORE_SPLIT_REVISION}, `{BEFORE_SPLIT.relative_to(ROOT)}`) and rerun on the split's code:", "",
+             "The split (docs/model.md §4) changes the colour gradient's weights in every two-phase run "
+             "(the phases' reference densities instead of the particles' current ones) and, where μ_r ≠ "
+             "ρ_r, the Marangoni stress's share. Each row of this page before the split (its figure as kept "
+             f"at revision {BEFORE_SPLIT_REVISION}, `{BEFORE_SPLIT.relative_to(ROOT)}`) and rerun on the "
+             "split's code:", "",
              "| run | figure | before | code | now | code | change |", "|---|---|---|---|---|---|---|", *out]
     if left:
-        lines += ["", f"Not rerun yet ({len(left)} rows, about {sum(w for _, w in left) / 3600:.1f} hours of one core "
-                  "at their last wall times; the tables above show them as they were): "
+        lines += ["", f"Not rerun yet ({len(left)} rows, about {sum(w for _, w in left) / 3600:.1f} hours of "
+                  "one core at their last wall times; the tables above show them as they were): "
                   + ", ".join(f"{n} ({w:.0f} s)" for n, w in left) + "."]
     return lines
 
@@ -462,7 +635,8 @@ def revision(s):
 def stokes_runs(runs):
     def code(name, s):
         if name.startswith("s0_"):
-            return "483a45c" + (", `numerics.viscosity = \"paper\"`" if name.endswith("_paper") else " (before the fix)")
+            return "483a45c" + (", `numerics.viscosity = "
+                                "\"paper\"`" if name.endswith("_paper") else " (before the fix)")
         return revision(s) + (" (before the split)" if name.startswith("s1_") else "")
 
     def variant(name, s):
@@ -470,8 +644,10 @@ def stokes_runs(runs):
         what = "σ0 / 4 (Ca 0.2304)" if name.endswith("_ca4") else f"to {s['t_end'] / L**2:.2g} L²"
         return what + (", **surface stress**" if name.endswith("_stress") else "")
     boxes, grid_rows = stokes_boxes()
-    rows = sorted(((n, s) for n, s in runs.items() if n[:3] in ("s2_", "s1_", "s0_")),
-                  key=lambda q: (q[0][:3] != "s2_", q[0].startswith("s0_"), -q[1]["ratios"]["mu"], box_side(q[1])))
+    rows = sorted(
+        ((n, s) for n, s in runs.items() if n[:3] in ("s2_", "s1_", "s0_")),
+        key=lambda q: (q[0][:3] != "s2_", q[0].startswith("s0_"), -q[1]["ratios"]["mu"], box_side(q[1])),
+    )
     if not rows:
         return []
 
@@ -479,113 +655,121 @@ def stokes_runs(runs):
         return 1.0 - boxes[(r, side)]["extrapolated"] / stokes_2d(r, r)
     largest = max(side for _, side in boxes) if boxes else None
     out = ["", "### The Stokes limit, measured", "",
-           "cases/droplet2d.toml at Re = Ma = 0.01 (Ca = 0.0576, R/dx 10), the drop at the centre of a square box "
-           "of side L with the case's walls (y: no-slip at T = 0 and T = L, so that U_R = 1; x: symmetry), run "
-           "to t = 0.01 L², two viscous times of the half box, (L/2)²/ν. U* is the mean over the run's second "
-           "half; the particle noise on it is about ±0.01.", "",
+           "cases/droplet2d.toml at Re = Ma = 0.01 (Ca = 0.0576, R/dx 10), the drop at the centre of a "
+           "square box of side L with the case's walls (y: no-slip at T = 0 and T = L, so that U_R = 1; x: "
+           "symmetry), run to t = 0.01 L², two viscous times of the half box, (L/2)²/ν. U* is the mean over "
+           "the run's second half; the particle noise on it is about ±0.01.", "",
            "The *second method* is jobs/stokes_box.py: the same box and ratios by finite differences, the "
-           "temperature with the drop's conductivity, then the variable-viscosity Stokes equation for the stream "
-           "function, driven by the surface force on the circle; each box on grids of 10, 20 and 40 cells per R "
-           "and extrapolated to zero cell size (first order: the properties jump across one cell). Its table:", "",
-           "| ratios | box side / R | U*, 10 cells per R | 20 | 40 | extrapolated | U* / unbounded | walls' share |",
+           "temperature with the drop's conductivity, then the variable-viscosity Stokes equation for the "
+           "stream function, driven by the surface force on the circle; each box on grids of 10, 20 and 40 "
+           "cells per R and extrapolated to zero cell size (first order: the properties jump across one "
+           "cell). Its table:", "",
+           "| ratios | box side / R | U*, 10 cells per R | 20 | 40 | extrapolated | U* / unbounded | walls' "
+           "share |",
            "|---|---|---|---|---|---|---|---|"]
     for (r, side), q in sorted(boxes.items(), key=lambda kv: (-kv[0][0], kv[0][1])):
-        us = {g["cells_per_R"]: g["u_star"] for g in grid_rows if g["ratios"] == r and g["side_over_R"] == side}
-        out.append(f"| {r:g} | {side} | " + " | ".join(f"{us[k]:.5f}" if k in us else "" for k in (10, 20, 40))
+        us = {
+            g["cells_per_R"]: g["u_star"] for g in grid_rows if g["ratios"] == r and g["side_over_R"] == side
+        }
+        out.append(f"| {r:g} | {side} | " + " | "
+                                            "".join(f"{us[k]:.5f}" if k in us else "" for k in (10, 20, 40))
                    + f" | {q['extrapolated']:.5f} | {q['extrapolated'] / stokes_2d(r, r):.4f} | "
                    f"{100 * walls(r, side):.1f}% |")
     if boxes:
         out += ["", f"In its largest box, {largest}R, the second method comes within "
                 f"{100 * abs(walls(1.0, largest)):.1f}% (ratios 1) and {100 * abs(walls(0.5, largest)):.1f}% "
-                "(ratios 0.5) of the unbounded limits derived above, which checks it; the walls' share falls "
-                "about as (R/L)², the potential dipole's decay. At ratios 1 the grids agree to a few parts in "
-                "1e3; at ratios 0.5 the error about halves with the cell, and the extrapolation is good to about "
-                "0.3%. The plot below (droplet_stokes.png) sets mpsph's runs beside it."]
+                "(ratios 0.5) of the unbounded limits derived above, which checks it; the walls' share "
+                "falls about as (R/L)², the potential dipole's decay. At ratios 1 the grids agree to a few "
+                "parts in 1e3; at ratios 0.5 the error about halves with the cell, and the extrapolation is "
+                "good to about 0.3%. The plot below (droplet_stokes.png) sets mpsph's runs beside it."]
     out += ["", "![U* of the Stokes-limit drop against the box](droplet_stokes.png)", "",
             "mpsph's runs:", "",
-            "| box side / R | ratios | R/dx | run | particles | steps | U* | drift, last quarter against the third | "
-            "U* / unbounded limit | second method | mpsph / second method | code | wall s |",
+            "| box side / R | ratios | R/dx | run | particles | steps | U* | drift, last quarter against the "
+            "third | U* / unbounded limit | second method | mpsph / second method | code | wall s |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for n, s in rows:
         u, drift = stokes_u(s)
         r = s["ratios"]["mu"]
         lim = stokes_2d(r, s["ratios"]["kappa"])
         ref = second_method(s, boxes)
-        out.append(f"| {box_side(s):.0f} | {ratios_label(s)} | {s['R_over_dx']:.0f} | {variant(n, s)} | {s['particles']} | {s['steps']} | "
-                   f"{u:.4f} | {100 * drift:+.1f}% | {u / lim:.3f} | {'' if ref is None else format(ref, '.4f')} | "
-                   f"{'' if ref is None else format(u / ref, '.3f')} | {code(n, s)} | {s['wall_time_s']:.0f} |")
+        out.append(f"| {box_side(s):.0f} | {ratios_label(s)} | {s['R_over_dx']:.0f} | {variant(n, s)} | "
+                   f"{s['particles']} | {s['steps']} | {u:.4f} | {100 * drift:+.1f}% | {u / lim:.3f} | "
+                   f"{'' if ref is None else format(ref, '.4f')} | "
+                   f"{'' if ref is None else format(u / ref, '.3f')} | {code(n, s)} | {s['wall_time_s']:.0f} "
+                   "|")
 
     def pct(name):
         s = runs.get(name)
         ref = None if s is None else second_method(s, boxes)
         return "not run" if ref is None else f"{100 * (stokes_u(s)[0] / ref - 1.0):+.1f}%"
     out += ["", "What the runs show:", "",
-            f"- CSF (the default), ratios 1, in the benchmark's 4R box: mpsph gives the second method's speed, "
-            f"{pct('s2_L4_r1')} at R/dx 10 and {pct('s2_L4_r1_dx15')} at R/dx 15. In the larger boxes it runs "
-            f"faster than the second method, {pct('s2_L6_r1')} (6R) and {pct('s2_L8_r1')} (8R), and in 8R faster "
-            "than the unbounded limit, which walls cannot allow (confinement slows a force-free drop). The excess "
-            f"grows with time and with σ0: the 4R box run four times as long ends {pct('s2_L4_r1_long')} off, the 6R "
-            f"box with a quarter of σ0 {pct('s2_L6_r1_ca4')} where the case's σ0 gives {pct('s2_L6_r1')}, and U* "
-            "drifts up through the runs (the drift column)."]
+            "- CSF (the default), ratios 1, in the benchmark's 4R box: mpsph gives the second method's "
+            f"speed, {pct('s2_L4_r1')} at R/dx 10 and {pct('s2_L4_r1_dx15')} at R/dx 15. In the larger boxes "
+            f"it runs faster than the second method, {pct('s2_L6_r1')} (6R) and {pct('s2_L8_r1')} (8R), and "
+            "in 8R faster than the unbounded limit, which walls cannot allow (confinement slows a "
+            "force-free drop). The excess grows with time and with σ0: the 4R box run four times as long "
+            f"ends {pct('s2_L4_r1_long')} off, the 6R box with a quarter of σ0 {pct('s2_L6_r1_ca4')} where "
+            f"the case's σ0 gives {pct('s2_L6_r1')}, and U* drifts up through the runs (the drift column)."]
     out += net_force_account()
-    out += [f"- The surface stress's form (`numerics.surface_force = \"stress\"`), ratios 1, against the second "
-            f"method: {pct('s2_L4_r1_stress')} (4R, R/dx 10), {pct('s2_L4_r1_dx15_stress')} (4R, R/dx 15), "
-            f"{pct('s2_L6_r1_stress')} (6R), {pct('s2_L8_r1_stress')} (8R), {pct('s2_L12_r1_stress')} (12R), "
-            f"{pct('s2_L16_r1_stress')} (16R), and {pct('s2_L4_r1_long_stress')} in the 4R box run four times as "
-            "long; ratios 0.5: "
-            f"{pct('s2_L4_stress')} (4R), {pct('s2_L6_stress')} (6R), {pct('s2_L8_stress')} (8R) (CSF: "
-            f"{pct('s2_L4')}, {pct('s2_L6')}, {pct('s2_L8')}: in the 8R box CSF's drift again, as at ratios 1). "
-            "From 6R up the stress form's U* holds steady over "
-            "the run's second half (the drift column; the 4R runs to 0.01 L² end at t = 0.04, in the ringing of "
+    out += ["- The surface stress's form (`numerics.surface_force = \"stress\"`), ratios 1, against the "
+            f"second method: {pct('s2_L4_r1_stress')} (4R, R/dx 10), {pct('s2_L4_r1_dx15_stress')} (4R, R/dx "
+            f"15), {pct('s2_L6_r1_stress')} (6R), {pct('s2_L8_r1_stress')} (8R), {pct('s2_L12_r1_stress')} "
+            f"(12R), {pct('s2_L16_r1_stress')} (16R), and {pct('s2_L4_r1_long_stress')} in the 4R box run "
+            f"four times as long; ratios 0.5: {pct('s2_L4_stress')} (4R), {pct('s2_L6_stress')} (6R), "
+            f"{pct('s2_L8_stress')} (8R) (CSF: {pct('s2_L4')}, {pct('s2_L6')}, {pct('s2_L8')}: in the 8R box "
+            "CSF's drift again, as at ratios 1). From 6R up the stress form's U* holds steady over the "
+            "run's second half (the drift column; the 4R runs to 0.01 L² end at t = 0.04, in the ringing of "
             "the start), and the box's effect is the second method's: mpsph's own error at R/dx 10 is the "
             "1–3% left."]
     big = runs.get("s2_L16_r1_stress")
     if big is not None and (1.0, 16) in boxes:
         u = stokes_u(big)[0]
-        out.append(f"- **The absolute Stokes limit, ratios 1**: in the 16R box, whose walls take "
-                   f"{100 * walls(1.0, 16):.1f}% of the speed by the second method, the stress form's U* is {u:.4f}, "
-                   f"{100 * (u / 0.125 - 1):+.1f}% from the unbounded 0.1250 (target 3%: "
-                   f"{'met' if abs(u / 0.125 - 1) < 0.03 else 'not met'}), {pct('s2_L16_r1_stress')} from the second "
-                   f"method for that box ({big['wall_time_s'] / 3600:.1f} hours with {big['threads']} threads).")
+        out.append("- **The absolute Stokes limit, ratios 1**: in the 16R box, whose walls take "
+                   f"{100 * walls(1.0, 16):.1f}% of the speed by the second method, the stress form's U* is "
+                   f"{u:.4f}, {100 * (u / 0.125 - 1):+.1f}% from the unbounded 0.1250 (target 3%: "
+                   f"{'met' if abs(u / 0.125 - 1) < 0.03 else 'not met'}), {pct('s2_L16_r1_stress')} from "
+                   f"the second method for that box ({big['wall_time_s'] / 3600:.1f} hours with "
+                   f"{big['threads']} threads).")
     mk = runs.get("s2_L18_mk_stress")
     if (0.5, 18) in boxes:
         lim = stokes_2d(0.5, 0.5)
-        head = (f"- **The absolute Stokes limit, μ_r = κ_r = 0.5**: the walls' share is larger at these ratios, "
-                f"{100 * walls(0.5, 16):.1f}% at 16R, so the run is `s2_L18_mk_stress`, the 18R box, whose walls "
-                f"take {100 * walls(0.5, 18):.1f}% by the second method, with ρ_r = c_p,r = 1 (neither enters the "
-                "Stokes limit; at 0.5 the drop's thermal diffusivity, twice the ambient's, halves the step) and to "
-                "0.004 L² (U* settles by 0.002 L² in every box)")
+        head = ("- **The absolute Stokes limit, μ_r = κ_r = 0.5**: the walls' share is larger at these "
+                f"ratios, {100 * walls(0.5, 16):.1f}% at 16R, so the run is `s2_L18_mk_stress`, the 18R box, "
+                f"whose walls take {100 * walls(0.5, 18):.1f}% by the second method, with ρ_r = c_p,r = 1 "
+                "(neither enters the Stokes limit; at 0.5 the drop's thermal diffusivity, twice the "
+                "ambient's, halves the step) and to 0.004 L² (U* settles by 0.002 L² in every box)")
         if mk is not None:
             u = stokes_u(mk)[0]
-            out.append(head + f": the stress form's U* is {u:.4f}, {100 * (u / lim - 1):+.1f}% from the unbounded "
-                       f"{lim:.4f} (target 3%: {'met' if abs(u / lim - 1) < 0.03 else 'not met'}), "
+            out.append(head + f": the stress form's U* is {u:.4f}, {100 * (u / lim - 1):+.1f}% from the "
+                       f"unbounded {lim:.4f} (target 3%: {'met' if abs(u / lim - 1) < 0.03 else 'not met'}), "
                        f"{pct('s2_L18_mk_stress')} from the second method for that box "
                        f"({mk['wall_time_s'] / 3600:.1f} hours with {mk['threads']} thread(s)).")
             out += split_account(runs, pct)
         elif "s2_L12_r1_stress" in runs:
             cost = runs["s2_L12_r1_stress"]["wall_time_s"] * (18 / 12) ** 4 * 0.4 / 3600
-            out.append(head + f": **not run yet** (about {cost:.1f} hours of one core here, from the 12R run: "
-                       "particles and steps each as L², to 0.4 of its time). What the runs show so far is the "
-                       f"chain: mpsph is {pct('s2_L8_stress')} from the second method in the 8R box, closer the "
-                       f"larger the box, and the second method is {100 * walls(0.5, 32):.1f}% from 0.2222 in "
-                       "its 32R box.")
+            out.append(head + f": **not run yet** (about {cost:.1f} hours of one core here, from the 12R "
+                       "run: particles and steps each as L², to 0.4 of its time). What the runs show so far "
+                       f"is the chain: mpsph is {pct('s2_L8_stress')} from the second method in the 8R box, "
+                       f"closer the larger the box, and the second method is {100 * walls(0.5, 32):.1f}% "
+                       "from 0.2222 in its 32R box.")
     if mk is not None:
         # 3D: an 8R cube at R/dx 10, the steps as (L/dx)^2 from the 18R run, the particles a cube of
         # 80 plus 4 wall layers on the two plates, at production.md's 3D rate of one thread
         steps = mk["steps"] * (80 / 180) ** 2
         particles = 80 ** 3 + 2 * 4 * 80 ** 2
         hours = steps * particles / 0.067e6 / 3600
-        out.append(f"- **3D, against Young, Goldstein & Block's 0.2286 (ratios 0.5)**: not run. The dipole decays as "
-                   "1/r³ there, so a box smaller than 2D's 18R should do; an 8R cube at R/dx 10 holds about "
-                   f"{particles / 1e6:.2f} M particles and takes about {steps:,.0f} steps to 0.004 L² (the steps as "
-                   f"(L/dx)² from the 18R run): about {hours:.0f} hours of one core at the 3D rate of "
-                   "docs/performance/production.md (0.067 M particle-steps/s), for one box, whose walls' share "
-                   "no second method measures in 3D. It waits for the GPU path (issue 16).")
+        out.append("- **3D, against Young, Goldstein & Block's 0.2286 (ratios 0.5)**: not run. The dipole "
+                   "decays as 1/r³ there, so a box smaller than 2D's 18R should do; an 8R cube at R/dx 10 "
+                   f"holds about {particles / 1e6:.2f} M particles and takes about {steps:,.0f} steps to "
+                   f"0.004 L² (the steps as (L/dx)² from the 18R run): about {hours:.0f} hours of one core "
+                   "at the 3D rate of docs/performance/production.md (0.067 M particle-steps/s), for one "
+                   "box, whose walls' share no second method measures in 3D. It waits for the GPU path "
+                   "(issue 16).")
     new, old_, paper = runs.get("s2_L4"), runs.get("s0_L4"), runs.get("s0_L4_paper")
     if new and old_:
-        out += [f"- Ratios 0.5, 4R box, CSF: {stokes_u(new)[0]:.4f} with the jump term against {stokes_u(old_)[0]:.4f} "
-                f"before it, a ratio of {stokes_u(new)[0] / stokes_u(old_)[0]:.3f} (the missing stress predicts "
-                f"{(2 + 6 * 0.5) / (4 + 4 * 0.5):.3f} unbounded)"
+        out += [f"- Ratios 0.5, 4R box, CSF: {stokes_u(new)[0]:.4f} with the jump term against "
+                f"{stokes_u(old_)[0]:.4f} before it, a ratio of {stokes_u(new)[0] / stokes_u(old_)[0]:.3f} "
+                f"(the missing stress predicts {(2 + 6 * 0.5) / (4 + 4 * 0.5):.3f} unbounded)"
                 + (f", and eq. (3)'s form gave {stokes_u(paper)[0]:.4f}" if paper else "") + "."]
     return out
 
@@ -605,17 +789,17 @@ def split_account(runs, pct):
         return "; ".join(f"{tag}: {stokes_u(runs[prefix + n])[0]:.4f} ({pct(prefix + n)})"
                          for n, tag in SPLIT_RUNS if prefix + n in runs)
     b = stokes_u(runs["s2_L8_stress"])[0]
-    out = [f"  In the 8R box at μ_r = κ_r = 0.5, against every ratio 0.5 ({b:.4f}, {pct('s2_L8_stress')} from the "
-           "second method), the ratios the Stokes limit does not contain (the flow is steady and inertia-free, the "
-           "temperature steady), one at a time:"]
+    out = [f"  In the 8R box at μ_r = κ_r = 0.5, against every ratio 0.5 ({b:.4f}, {pct('s2_L8_stress')} "
+           "from the second method), the ratios the Stokes limit does not contain (the flow is steady and "
+           "inertia-free, the temperature steady), one at a time:"]
     if any("s1_" + n in runs for n, _ in SPLIT_RUNS):
-        out.append(f"  - before the split (`s1_*`): {listing('s1_')}. The density ratio moved the drop and the "
-                   "heat capacity did not: the Marangoni stress took eq. 8's density weights, 1/2 on each side "
-                   "at ρ_r = 1, where a tangential force across a step in μ must split by viscosity to carry the "
-                   "sharp interface's shear (docs/model.md §4)"
+        out.append(f"  - before the split (`s1_*`): {listing('s1_')}. The density ratio moved the drop and "
+                   "the heat capacity did not: the Marangoni stress took eq. 8's density weights, 1/2 on "
+                   "each side at ρ_r = 1, where a tangential force across a step in μ must split by "
+                   "viscosity to carry the sharp interface's shear (docs/model.md §4)"
                    + (f"; the 18R run then gave {stokes_u(runs['s1_L18_mk_stress'])[0]:.4f} "
-                      f"({100 * (stokes_u(runs['s1_L18_mk_stress'])[0] / stokes_2d(0.5, 0.5) - 1):+.1f}% from the "
-                      f"unbounded limit, {pct('s1_L18_mk_stress')} from the second method)"
+                      f"({100 * (stokes_u(runs['s1_L18_mk_stress'])[0] / stokes_2d(0.5, 0.5) - 1):+.1f}% "
+                      f"from the unbounded limit, {pct('s1_L18_mk_stress')} from the second method)"
                       if "s1_L18_mk_stress" in runs else "") + ";")
     out.append(f"  - with the split by viscosity: {listing('s2_')}.")
     return out
@@ -668,23 +852,24 @@ def net_force_account():
     low = min(range(len(csf)), key=lambda k: csf[k][3])
     s = [r[3] for r in stress[1:]]
     us = [r[2] for r in stress if r[0] >= 0.25 * stress[-1][0]]
-    out = [f"- What makes CSF's drop speed up, measured (jobs/stokes_net_force.py: the 4R box, ratios 1, to t = "
-           f"{csf[-1][0]:.2f}; the total surface force on the drop's own particles along y in units of the exact "
-           "Marangoni force, positive toward the cold wall, the table below): with CSF it starts at "
-           f"{csf[0][3]:+.3f} on the lattice and falls as the drop moves, to {csf[low][3]:+.3f} at t = {csf[low][0]:.3f}, "
-           "a net push toward the hot wall, the way the drop moves, and U* rises with it; when the particles around "
-           "the interface rearrange both fall back together. σ0κ∇C sums to zero over a closed interface only on "
-           "the lattice; σ0 is 17 times the Marangoni stress's scale here (1/Ca); and a 2D drop answers a net force "
-           "with a speed that grows with the box as ln(L/R) (the Stokes paradox), so the larger and the longer "
-           f"runs show more of it. With the surface stress's form the force stays between {min(s):+.4f} and "
-           f"{max(s):+.4f} after the start, and U* between {min(us):.4f} and {max(us):.4f} after t = "
-           f"{0.25 * stress[-1][0]:.2f}.", "",
+    out = ["- What makes CSF's drop speed up, measured (jobs/stokes_net_force.py: the 4R box, ratios 1, to "
+           f"t = {csf[-1][0]:.2f}; the total surface force on the drop's own particles along y in units of "
+           "the exact Marangoni force, positive toward the cold wall, the table below): with CSF it starts "
+           f"at {csf[0][3]:+.3f} on the lattice and falls as the drop moves, to {csf[low][3]:+.3f} at t = "
+           f"{csf[low][0]:.3f}, a net push toward the hot wall, the way the drop moves, and U* rises with "
+           "it; when the particles around the interface rearrange both fall back together. σ0κ∇C sums to "
+           "zero over a closed interface only on the lattice; σ0 is 17 times the Marangoni stress's scale "
+           "here (1/Ca); and a 2D drop answers a net force with a speed that grows with the box as ln(L/R) "
+           "(the Stokes paradox), so the larger and the longer runs show more of it. With the surface "
+           f"stress's form the force stays between {min(s):+.4f} and {max(s):+.4f} after the start, and U* "
+           f"between {min(us):.4f} and {max(us):.4f} after t = {0.25 * stress[-1][0]:.2f}.", "",
            "  | t | drop moved / dx, CSF | U*, CSF | net force, CSF | U*, stress | net force, stress |",
            "  |---|---|---|---|---|---|"]
     dx = h["csf"]["dx"]
     for k in range(0, len(csf), 4):
         a, b = csf[k], stress[k]
-        out.append(f"  | {a[0]:.3f} | {(a[1] - csf[0][1]) / dx:.2f} | {a[2]:.4f} | {a[3]:+.4f} | {b[2]:.4f} | {b[3]:+.4f} |")
+        out.append(f"  | {a[0]:.3f} | {(a[1] - csf[0][1]) / dx:.2f} | {a[2]:.4f} | {a[3]:+.4f} | {b[2]:.4f} "
+                   f"| {b[3]:+.4f} |")
     return out + [""]
 
 
@@ -723,13 +908,23 @@ def check_stokes_2d(mu_r=0.5, k_r=0.5):
 
     th = np.linspace(0.1, 3.0, 7)
     res = {
-        "kinematic": max(abs(vel(psi_o, R, t)[0] - U * np.cos(t)) + abs(vel(psi_i, R, t)[0] - U * np.cos(t)) for t in th),
+        "kinematic": max(
+            abs(vel(psi_o, R, t)[0] - U * np.cos(t)) + abs(vel(psi_i, R, t)[0] - U * np.cos(t)) for t in th
+        ),
         "tangential velocity": max(abs(vel(psi_o, R, t)[1] - vel(psi_i, R, t)[1]) for t in th),
-        "tangential stress": max(abs(tau(psi_o, R, t, mu_o) - tau(psi_i, R, t, mu_i)
-                                     + sig_T * (T_o(R, t + e) - T_o(R, t - e)) / (2 * e) / R) for t in th),
+        "tangential stress": max(
+            abs(
+                tau(psi_o, R, t, mu_o)
+                - tau(psi_i, R, t, mu_i)
+                + sig_T * (T_o(R, t + e) - T_o(R, t - e)) / (2 * e) / R
+            )
+            for t in th
+        ),
         "temperature": max(abs(T_o(R, t) - T_i(R, t)) for t in th),
-        "heat flux": max(abs((T_o(R + e, t) - T_o(R - e, t)) / (2 * e) - k_r * (T_i(R + e, t) - T_i(R - e, t)) / (2 * e))
-                         for t in th),
+        "heat flux": max(
+            abs((T_o(R + e, t) - T_o(R - e, t)) / (2 * e) - k_r * (T_i(R + e, t) - T_i(R - e, t)) / (2 * e))
+            for t in th
+        ),
         "biharmonic": max(biharmonic(psi_i, 0.3, 0.2), biharmonic(psi_o, 1.7, 1.1)),
     }
     return U / (abs(sig_T) * G * R / mu_o), res
@@ -742,152 +937,186 @@ def report(runs, argv):
              "(runs what is missing; `--report-only` rebuilds this page from the summaries kept in "
              "`docs/validation/data/droplet/`).", "",
              f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run.", "",
-             "The code columns give the revision each run was made by; \"with changes\": the tree had modified "
-             "tracked files when it started (until 2026-12-17 an edit to the docs or the jobs counted too; since "
-             "then only the package's code, `mpsph/`).", ""]
-    mig2 = sorted((s for n, s in runs.items() if n.startswith("m2_") and case_row(n)), key=lambda s: s["R_over_dx"])
-    mig3 = sorted((s for n, s in runs.items() if n.startswith("d3_") and case_row(n)), key=lambda s: s["R_over_dx"])
+             "The code columns give the revision each run was made by; \"with changes\": the tree had "
+             "modified tracked files when it started (until 2026-12-17 an edit to the docs or the jobs "
+             "counted too; since then only the package's code, `mpsph/`).", ""]
+    mig2 = sorted(
+        (s for n, s in runs.items() if n.startswith("m2_") and case_row(n)), key=lambda s: s["R_over_dx"]
+    )
+    mig3 = sorted(
+        (s for n, s in runs.items() if n.startswith("d3_") and case_row(n)), key=lambda s: s["R_over_dx"]
+    )
     s2, s3 = stokes_2d(0.5, 0.5), stokes_3d(0.5, 0.5)
     lines += ["## Thermocapillary migration", "",
-              "The benchmark of docs/model.md §9 (cases/droplet2d.toml, droplet3d.toml): Re = Ma = 0.72, Ca = 0.0576, "
-              "R = 0.5, every drop/ambient ratio 0.5, a 4R box (3D: cube) with the drop at its centre, walls at "
-              "the bottom (T = 0) and top (T = 2) with T linear between them at the start, symmetry sides. "
-              "Units: U_R = |σ_T||∇T|R/μ = 1, times in R/U_R. U* = |v_drop|/U_R, v_drop the mass-weighted mean "
-              "velocity of the drop's particles.", "",
+              "The benchmark of docs/model.md §9 (cases/droplet2d.toml, droplet3d.toml): Re = Ma = 0.72, Ca "
+              "= 0.0576, R = 0.5, every drop/ambient ratio 0.5, a 4R box (3D: cube) with the drop at its "
+              "centre, walls at the bottom (T = 0) and top (T = 2) with T linear between them at the start, "
+              "symmetry sides. Units: U_R = |σ_T||∇T|R/μ = 1, times in R/U_R. U* = |v_drop|/U_R, v_drop the "
+              "mass-weighted mean velocity of the drop's particles.", "",
               "![U*(t)](droplet.png)", "",
-              "| scene | R/dx | particles | steps | t U_R/R at the end | U* at the end | U* plateau (mean, t U_R/R 1 to 2) | plateau / unbounded Stokes limit | plateau / Ma (2013), 2D | code | wall s |",
+              "| scene | R/dx | particles | steps | t U_R/R at the end | U* at the end | U* plateau (mean, t "
+              "U_R/R 1 to 2) | plateau / unbounded Stokes limit | plateau / Ma (2013), 2D | code | wall s |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
     ref = ma_2013_plateau()
     for s, lim in [(s, s2) for s in mig2] + [(s, s3) for s in mig3]:
         end, mean = plateau(s)
         vs = f"{mean / ref:.3f}" if s in mig2 else ""
-        lines.append(f"| {s['case']} | {s['R_over_dx']:.0f} | {s['particles']} | {s['steps']} | {s['t_end'] / s['radius']:.2f} "
-                     f"| {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {vs} | {revision(s)} | {s['wall_time_s']:.0f} |")
+        lines.append(f"| {s['case']} | {s['R_over_dx']:.0f} | {s['particles']} | {s['steps']} | "
+                     f"{s['t_end'] / s['radius']:.2f} | {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {vs} | "
+                     f"{revision(s)} | {s['wall_time_s']:.0f} |")
     if len(mig2) >= 2:
         a, b = plateau(mig2[-2])[1], plateau(mig2[-1])[1]
         verdict = "met" if abs(a - b) / b < 0.03 else "not met"
-        lines += ["", f"Convergence, 2D: the plateaus of the two finest runs (R/dx = {mig2[-2]['R_over_dx']:.0f}, "
-                  f"{mig2[-1]['R_over_dx']:.0f}) differ by {100 * abs(a - b) / b:.1f}% (target 3%: {verdict})."]
+        lines += ["", "Convergence, 2D: the plateaus of the two finest runs (R/dx = "
+                  f"{mig2[-2]['R_over_dx']:.0f}, {mig2[-1]['R_over_dx']:.0f}) differ by "
+                  f"{100 * abs(a - b) / b:.1f}% (target 3%: {verdict})."]
     one = [(s, runs.get(f"m2_r{round(2 * s['R_over_dx'])}_pass1")) for s in mig2]
     one = [(s["R_over_dx"], plateau(q)[1], plateau(q)[1] / ref - 1) for s, q in one if q is not None]
     if one:
-        lines += ["", "The case averages the curvature in three passes (`numerics.curvature_passes = 3`, the oscillating "
-                  "drop's setting). With one pass, the code's default, with which the candidates below were run, "
-                  "the plateaus are " + ", ".join(f"{p:.4f} at R/dx = {r:.0f} ({100 * d:+.1f}% from the reference)"
-                                                  for r, p, d in one) + "."]
+        lines += [
+            "",
+            "The case averages the curvature in three passes (`numerics.curvature_passes = 3`, the "
+            "oscillating drop's setting). With one pass, the code's default, with which the candidates below "
+            "were run, the plateaus are "
+            + ", ".join(f"{p:.4f} at R/dx = {r:.0f} ({100 * d:+.1f}% from the reference)" for r, p, d in one)
+            + ".",
+        ]
     if len(mig3) >= 2:
         a, b = plateau(mig3[-2])[1], plateau(mig3[-1])[1]
         top = mig3[-1]
         cost = top["wall_time_s"] * (10 / top["R_over_dx"]) ** 5 * (2.0 * top["radius"] / top["t_end"])
-        lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {top['R_over_dx']:.0f} differ by "
-                  f"{100 * abs(a - b) / b:.1f}%. R/dx = 10 in the 4R cube, the resolution issue 14 asks for, would "
-                  f"take about {cost / 3600:.1f} hours of one core here to t U_R/R = 2 (particles as (R/dx)³, "
-                  "steps as (R/dx)², from the finest run's wall time): not run; the CUDA path (issue 16) is for it."]
+        lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {top['R_over_dx']:.0f} "
+                  f"differ by {100 * abs(a - b) / b:.1f}%. R/dx = 10 in the 4R cube, the resolution issue 14 "
+                  f"asks for, would take about {cost / 3600:.1f} hours of one core here to t U_R/R = 2 "
+                  "(particles as (R/dx)³, steps as (R/dx)², from the finest run's wall time): not run; the "
+                  "CUDA path (issue 16) is for it."]
         p3 = runs.get("d3_r12_pass3")
         if p3 is not None:
             one3 = next(s for s in mig3 if s["R_over_dx"] == p3["R_over_dx"])
-            lines += [f"With the 2D case's three passes of the curvature average the 3D plateau at R/dx "
-                      f"{p3['R_over_dx']:.0f} is {plateau(p3)[1]:.4f}, {100 * (plateau(p3)[1] / plateau(one3)[1] - 1):+.1f}% "
-                      "against one pass (the 3D case keeps one)."]
+            lines += ["With the 2D case's three passes of the curvature average the 3D plateau at R/dx "
+                      f"{p3['R_over_dx']:.0f} is {plateau(p3)[1]:.4f}, "
+                      f"{100 * (plateau(p3)[1] / plateau(one3)[1] - 1):+.1f}% against one pass (the 3D case "
+                      "keeps one)."]
     near = [s for s in mig2 if abs(plateau(s)[1] / ref - 1) < 0.03]
 
     def resolutions(sel):
         return ", ".join(f"R/dx {s['R_over_dx']:.0f}" for s in sel) or "no resolution"
-    lines += ["", f"The walls at 2R: the unbounded Stokes limits are {s2:.4f} (2D, below) and {s3:.4f} (3D, Young, "
-              "Goldstein & Block 1959); the ratio column is how much of that speed the drop keeps between the "
-              "walls of the benchmark box, with its finite Re and Ma; after the plateau the hot wall, 1.5R above "
-              "the drop's top at the start, slows it as it comes nearer.", "",
-              f"The reference simulation (the plot, and the column against it): U*(t) for exactly this scene from {MA_2013_SOURCE}. "
-              f"Its plateau, over the same window t U_R/R 1 to 2, is {ref:.4f}. mpsph's 2D plateaus are "
-              + ", ".join(f"{100 * (plateau(s)[1] / ref - 1):+.1f}% (R/dx {s['R_over_dx']:.0f})" for s in mig2)
+    lines += ["", f"The walls at 2R: the unbounded Stokes limits are {s2:.4f} (2D, below) and {s3:.4f} (3D, "
+              "Young, Goldstein & Block 1959); the ratio column is how much of that speed the drop keeps "
+              "between the walls of the benchmark box, with its finite Re and Ma; after the plateau the hot "
+              "wall, 1.5R above the drop's top at the start, slows it as it comes nearer.", "",
+              "The reference simulation (the plot, and the column against it): U*(t) for exactly this scene "
+              f"from {MA_2013_SOURCE}. Its plateau, over the same window t U_R/R 1 to 2, is {ref:.4f}. "
+              "mpsph's 2D plateaus are "
+              + ", ".join(f"{100 * (plateau(s)[1] / ref - 1):+.1f}% (R/dx "
+                          f"{s['R_over_dx']:.0f})" for s in mig2)
               + " from it: the target, within 3%, is met at " + resolutions(near)
-              + (f" and missed at {resolutions([s for s in mig2 if s not in near])}" if len(near) < len(mig2) else "")
+              + (" and missed at "
+                 f"{resolutions([s for s in mig2 if s not in near])}" if len(near) < len(mig2) else "")
               + "."]
     stress = [runs[f"m2_r{r}_stress"] for r in (20, 30, 40) if f"m2_r{r}_stress" in runs]
     csf = [next(c for c in mig2 if c["R_over_dx"] == s["R_over_dx"]) for s in stress]
     closer = [s for s, c in zip(stress, csf) if abs(plateau(s)[1] / ref - 1) < abs(plateau(c)[1] / ref - 1)]
     if stress:
-        lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, the Stokes runs below) "
-                  "the plateaus are " + ", ".join(
-                      f"{plateau(s)[1]:.4f} at R/dx {s['R_over_dx']:.0f} ({100 * (plateau(s)[1] / ref - 1):+.1f}%)"
+        lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, the Stokes "
+                  "runs below) the plateaus are " + ", ".join(
+                      f"{plateau(s)[1]:.4f} at R/dx {s['R_over_dx']:.0f} "
+                      f"({100 * (plateau(s)[1] / ref - 1):+.1f}%)"
                       for s in stress) + " from the reference, where CSF's, at the same resolutions, are "
                   + ", ".join(f"{100 * (plateau(c)[1] / ref - 1):+.1f}%" for c in csf)
-                  + f": the stress form is the closer at {resolutions(closer) if closer else 'none of them'}. "
-                  "The benchmark keeps CSF; its drift with σ0 does not reach the "
-                  "benchmark over the window (a quarter of σ0, the candidates below). Why the stress form runs faster "
-                  "than CSF here (Re = Ma = 0.72) from R/dx 15 and not in the Stokes runs at the same ratios (4R box: "
-                  "slower, 6R: the same) is not found here."]
+                  + ": the stress form is the closer at "
+                  f"{resolutions(closer) if closer else 'none of them'}. The benchmark keeps CSF; its drift "
+                  "with σ0 does not reach the benchmark over the window (a quarter of σ0, the candidates "
+                  "below). Why the stress form runs faster than CSF here (Re = Ma = 0.72) from R/dx 15 and "
+                  "not in the Stokes runs at the same ratios (4R box: slower, 6R: the same) is not found "
+                  "here."]
     lines += migration_before_after(runs, ref)
     lines += split_reruns(runs) + [""]
     lim, res = check_stokes_2d()
     lines += ["### The 2D Stokes limit", "",
-              "A circular drop of radius R, viscosity μ_i = μ_r μ_o and conductivity k_r k_o in an unbounded fluid "
-              "with the far-field gradient G ê_x; Stokes flow, pure conduction, σ = σ0 + σ_T (T − T0).", "",
-              "- Temperature: T_i = A r cos θ, T_o = (G r + B/r) cos θ; continuity of T and of k ∂T/∂r at r = R give "
-              "A = 2G/(1 + k_r), B = (A − G)R².",
-              "- Flow, in the frame at rest far away, stream function ψ = f(r) sin θ (u_r = ψ_θ/r, u_θ = −ψ_r): "
-              "outside f_o = d/r, the potential dipole (a migrating drop is force-free, so the Stokeslet r ln r, "
-              "whose absence makes 2D Stokes flow past a towed body impossible, is not needed); inside "
-              "f_i = a r³ + b r.",
+              "A circular drop of radius R, viscosity μ_i = μ_r μ_o and conductivity k_r k_o in an unbounded "
+              "fluid with the far-field gradient G ê_x; Stokes flow, pure conduction, σ = σ0 + σ_T (T − "
+              "T0).", "",
+              "- Temperature: T_i = A r cos θ, T_o = (G r + B/r) cos θ; continuity of T and of k ∂T/∂r at r "
+              "= R give A = 2G/(1 + k_r), B = (A − G)R².",
+              "- Flow, in the frame at rest far away, stream function ψ = f(r) sin θ (u_r = ψ_θ/r, u_θ = "
+              "−ψ_r): outside f_o = d/r, the potential dipole (a migrating drop is force-free, so the "
+              "Stokeslet r ln r, whose absence makes 2D Stokes flow past a towed body impossible, is not "
+              "needed); inside f_i = a r³ + b r.",
               "- The interface moves with the drop, u_r = U cos θ on both sides: d = UR², aR² + b = U; the "
               "tangential velocity is continuous: 3aR² + b = −U; so a = −U/R², b = 2U.",
               "- Tangential stress: τ_rθ = μ(r ∂(u_θ/r)/∂r + r⁻¹∂u_r/∂θ) is −4μ_o U sin θ/R outside and "
-              "+4μ_i U sin θ/R inside; the balance τ_o − τ_i + R⁻¹∂σ/∂θ = 0 with ∂σ/∂θ = −σ_T A R sin θ gives "
-              "U = −σ_T A R / (4(μ_o + μ_i)).",
-              "- Hence U/U_R = 1 / (2(1 + μ_r)(1 + k_r)), U_R = |σ_T| G R/μ_o: "
-              f"{stokes_2d(0.5, 0.5):.4f} for ratios 0.5 and {stokes_2d(1, 1):.4f} for ratios 1 "
-              f"(3D: {stokes_3d(0.5, 0.5):.4f} and {stokes_3d(1, 1):.4f}). Like its 3D counterpart it vanishes for a "
-              "rigid drop (μ_r → ∞) and a perfect conductor (k_r → ∞).",
-              "- With the shear stress μ ∂u_θ/∂r alone (what a viscous operator that tends to ∇·(μ∇v) imposes at "
-              "the interface) the same flow gives −2μ_o U sin θ/R outside and +6μ_i U sin θ/R inside, so "
-              "U = −σ_T A R/(2μ_o + 6μ_i): (4 + 4μ_r)/(2 + 6μ_r) times the speed above, "
-              f"{(4 + 4 * 0.5) / (2 + 6 * 0.5):.3f} at μ_r = 0.5 and 1 at μ_r = 1. In 3D, from Young, Goldstein & "
-              "Block's flow in the same way (τ_o = −3μ_o U sin θ/R, τ_i = 4.5μ_i U sin θ/R against −1.5 and 6 "
-              f"with ∂u_θ/∂r alone): (3 + 4.5μ_r)/(1.5 + 6μ_r), {(3 + 4.5 * 0.5) / (1.5 + 6 * 0.5):.3f} at μ_r = 0.5.", "",
-              f"Check (`check_stokes_2d` in the job): the closed forms evaluated by finite differences give U/U_R = "
-              f"{lim:.6f} for ratios 0.5 and the residuals below (all at rounding and truncation level):", "",
+              "+4μ_i U sin θ/R inside; the balance τ_o − τ_i + R⁻¹∂σ/∂θ = 0 with ∂σ/∂θ = −σ_T A R sin θ "
+              "gives U = −σ_T A R / (4(μ_o + μ_i)).",
+              f"- Hence U/U_R = 1 / (2(1 + μ_r)(1 + k_r)), U_R = |σ_T| G R/μ_o: {stokes_2d(0.5, 0.5):.4f} "
+              f"for ratios 0.5 and {stokes_2d(1, 1):.4f} for ratios 1 (3D: {stokes_3d(0.5, 0.5):.4f} and "
+              f"{stokes_3d(1, 1):.4f}). Like its 3D counterpart it vanishes for a rigid drop (μ_r → ∞) and a "
+              "perfect conductor (k_r → ∞).",
+              "- With the shear stress μ ∂u_θ/∂r alone (what a viscous operator that tends to ∇·(μ∇v) "
+              "imposes at the interface) the same flow gives −2μ_o U sin θ/R outside and +6μ_i U sin θ/R "
+              "inside, so U = −σ_T A R/(2μ_o + 6μ_i): (4 + 4μ_r)/(2 + 6μ_r) times the speed above, "
+              f"{(4 + 4 * 0.5) / (2 + 6 * 0.5):.3f} at μ_r = 0.5 and 1 at μ_r = 1. In 3D, from Young, "
+              "Goldstein & Block's flow in the same way (τ_o = −3μ_o U sin θ/R, τ_i = 4.5μ_i U sin θ/R "
+              "against −1.5 and 6 with ∂u_θ/∂r alone): (3 + 4.5μ_r)/(1.5 + 6μ_r), "
+              f"{(3 + 4.5 * 0.5) / (1.5 + 6 * 0.5):.3f} at μ_r = 0.5.", "",
+              "Check (`check_stokes_2d` in the job): the closed forms evaluated by finite differences give "
+              f"U/U_R = {lim:.6f} for ratios 0.5 and the residuals below (all at rounding and truncation "
+              "level):", "",
               "| condition | largest residual |", "|---|---|"]
     lines += [f"| {k} | {v:.1e} |" for k, v in res.items()]
     lines += stokes_runs(runs)
-    lap = sorted((s for n, s in runs.items() if n.startswith("l2_") and "rho" not in n and "_stress" not in n),
-                 key=lambda s: (s["sharpness"], s["R_over_dx"]))
+    lap = sorted(
+        (s for n, s in runs.items() if n.startswith("l2_") and "rho" not in n and "_stress" not in n),
+        key=lambda s: (s["sharpness"], s["R_over_dx"]),
+    )
     lap_stress = sorted((s for n, s in runs.items() if n.startswith("l2_") and n.endswith("_stress")),
                         key=lambda s: s["R_over_dx"])
-    rat = sorted((s for n, s in runs.items() if n.startswith("l2_r30_rho") or n == "l2_r30"), key=lambda s: s["ratios"]["rho"])
+    rat = sorted(
+        (s for n, s in runs.items() if n.startswith("l2_r30_rho") or n == "l2_r30"),
+        key=lambda s: s["ratios"]["rho"],
+    )
     lines += ["", "## Laplace pressure and spurious currents", "",
-              "cases/laplace2d.toml: a drop of R = 0.5 at rest in a periodic box of 4R, Re = 10, Ca = 1 "
-              "(σ0 = 0.05), started at the Laplace pressure. dp = the mean pressure of the drop's particles "
-              "more than 3h inside the interface minus that of the ambient particles more than 3h outside, at "
-              "the end (t = 3, about two capillary times); max |v| is the largest speed of any particle then, "
-              "in units of U = 1 (the capillary velocity σ0/μ is 1 as well).", "",
+              "cases/laplace2d.toml: a drop of R = 0.5 at rest in a periodic box of 4R, Re = 10, Ca = 1 (σ0 "
+              "= 0.05), started at the Laplace pressure. dp = the mean pressure of the drop's particles more "
+              "than 3h inside the interface minus that of the ambient particles more than 3h outside, at the "
+              "end (t = 3, about two capillary times); max |v| is the largest speed of any particle then, in "
+              "units of U = 1 (the capillary velocity σ0/μ is 1 as well).", "",
               "| R/dx | Θ (ε/P0) | dp / (σ/R) − 1 | max \\|v\\| |", "|---|---|---|---|"]
     for s in lap:
-        lines.append(f"| {s['R_over_dx']:.0f} | {s['sharpness']:g} | {100 * s['dp_error']:+.2f}% | {s['v_spurious_max']:.2e} |")
+        lines.append(f"| {s['R_over_dx']:.0f} | {s['sharpness']:g} | {100 * s['dp_error']:+.2f}% | "
+                     f"{s['v_spurious_max']:.2e} |")
     finest = [s for s in lap if s["sharpness"] == 0]
     if finest:
         f = finest[-1]
-        lines += ["", f"Target, Laplace error under 1% at the finest resolution (R/dx = {f['R_over_dx']:.0f}): "
-                  f"{100 * f['dp_error']:+.2f}%, {'met' if abs(f['dp_error']) < 0.01 else 'not met'}."]
+        lines += ["", "Target, Laplace error under 1% at the finest resolution (R/dx = "
+                  f"{f['R_over_dx']:.0f}): {100 * f['dp_error']:+.2f}%, "
+                  f"{'met' if abs(f['dp_error']) < 0.01 else 'not met'}."]
     if lap_stress:
         lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, no Θ): "
-                  + ", ".join(f"dp / (σ/R) − 1 = {100 * s['dp_error']:+.2f}% and max |v| {s['v_spurious_max']:.2e} at "
-                              f"R/dx = {s['R_over_dx']:.0f}" for s in lap_stress) + "."]
+                  + ", ".join(f"dp / (σ/R) − 1 = {100 * s['dp_error']:+.2f}% and max |v| "
+                              f"{s['v_spurious_max']:.2e} at R/dx = "
+                              f"{s['R_over_dx']:.0f}" for s in lap_stress) + "."]
     lines += ["", "Density ratio (drop/ambient; R/dx = 15, no Θ):", "",
               "| ρ_d/ρ_o | dp / (σ/R) − 1 | max \\|v\\| | steps |", "|---|---|---|---|"]
     for s in rat:
-        lines.append(f"| {s['ratios']['rho']:g} | {100 * s['dp_error']:+.2f}% | {s['v_spurious_max']:.2e} | {s['steps']} |")
-    osc = sorted((s for n, s in runs.items() if n.startswith("o2_r") and "_box" not in n), key=lambda s: s["R_over_dx"])
+        lines.append(f"| {s['ratios']['rho']:g} | {100 * s['dp_error']:+.2f}% | {s['v_spurious_max']:.2e} | "
+                     f"{s['steps']} |")
+    osc = sorted(
+        (s for n, s in runs.items() if n.startswith("o2_r") and "_box" not in n), key=lambda s: s["R_over_dx"]
+    )
     lines += ["", "## Oscillating drop", "",
-              "cases/oscillation2d.toml: released at rest from an ellipse of semi-axes 1.1R and R/1.1 in a periodic "
-              "box of 10R, La = Re/Ca = 1e5, equal densities and viscosities, the curvature averaged over the "
-              "interface in three passes (`numerics.curvature_passes = 3`). Lamb's inviscid period of the n = 2 "
-              "mode is 2π/ω with ω² = 6σ/((ρ_d + ρ_o)R³). Measured: the time between every other zero crossing "
-              "of the deformation (a_x − a_y)/(a_x + a_y), a full period each. *Band alone* is the lengthening "
-              "that the width of the interface band explains by itself (`band_period_factor`: the surface force "
-              "acts on particles up to a kernel radius from the interface, where the mode's radial velocity is "
-              "smaller than at the interface, and by virtual work the restoring force falls by its weighted mean "
-              "over the band; computed on the initial ellipse).", "",
-              "| R/dx | particles | periods / Lamb's | mean | band alone | mean \|r − R\| of the band / dx | wall s |",
+              "cases/oscillation2d.toml: released at rest from an ellipse of semi-axes 1.1R and R/1.1 in a "
+              "periodic box of 10R, La = Re/Ca = 1e5, equal densities and viscosities, the curvature "
+              "averaged over the interface in three passes (`numerics.curvature_passes = 3`). Lamb's "
+              "inviscid period of the n = 2 mode is 2π/ω with ω² = 6σ/((ρ_d + ρ_o)R³). Measured: the time "
+              "between every other zero crossing of the deformation (a_x − a_y)/(a_x + a_y), a full period "
+              "each. *Band alone* is the lengthening that the width of the interface band explains by itself "
+              "(`band_period_factor`: the surface force acts on particles up to a kernel radius from the "
+              "interface, where the mode's radial velocity is smaller than at the interface, and by virtual "
+              "work the restoring force falls by its weighted mean over the band; computed on the initial "
+              "ellipse).", "",
+              r"| R/dx | particles | periods / Lamb's | mean | band alone | mean \|r − R\| of the band / dx "
+              "| wall s |",
               "|---|---|---|---|---|---|---|"]
     means, rest = [], []
     for s in osc:
@@ -895,9 +1124,12 @@ def report(runs, argv):
         band, width = band_period_factor([f"geometry.resolution={round(2 * s['R_over_dx'])}"])
         means.append((s["R_over_dx"], np.mean(ps) if ps else math.nan))
         rest.append(means[-1][1] / band - 1)
-        lines.append(f"| {s['R_over_dx']:.0f} | {s['particles']} | {', '.join(f'{p:.3f}' for p in ps) or '(no full period)'} "
-                     f"| {means[-1][1]:.3f} | {band:.3f} | {width:.2f} | {s['wall_time_s']:.0f} |")
-    boxes = [(k, runs.get(f"o2_r40_box{k}")) for k in (4, 6, 8)] + [(10, next((s for s in osc if s["R_over_dx"] == 20), None))]
+        lines.append(f"| {s['R_over_dx']:.0f} | {s['particles']} | "
+                     f"{', '.join(f'{p:.3f}' for p in ps) or '(no full period)'} | {means[-1][1]:.3f} | "
+                     f"{band:.3f} | {width:.2f} | {s['wall_time_s']:.0f} |")
+    boxes = [(k, runs.get(f"o2_r40_box{k}")) for k in (4, 6, 8)] + [
+        (10, next((s for s in osc if s["R_over_dx"] == 20), None))
+    ]
     boxes = [(k, periods(s)[0]) for k, s in boxes if s is not None and periods(s)]
     if boxes:
         lines += ["", "The images of the drop in the periodic box (R/dx = 20, the first full period):", "",
@@ -905,8 +1137,9 @@ def report(runs, argv):
         lines += [f"| {k} | {p:.4f} |" for k, p in boxes]
         big = [p for k, p in boxes if k >= 6]
         if len(boxes) == 4:
-            lines += ["", f"The 4R box lengthens the period by {100 * (boxes[0][1] / boxes[-1][1] - 1):.1f}% against "
-                      f"the 10R box; from 6R up the periods agree within {100 * (max(big) / min(big) - 1):.1f}%."]
+            lines += ["", f"The 4R box lengthens the period by {100 * (boxes[0][1] / boxes[-1][1] - 1):.1f}% "
+                      "against the 10R box; from 6R up the periods agree within "
+                      f"{100 * (max(big) / min(big) - 1):.1f}%."]
     base = runs.get("o2_r40_box6")
     sens = {name: runs.get(f"o2_r40_box6_{name}") for name in SENSITIVITY}
     if base is not None and periods(base):
@@ -918,27 +1151,39 @@ def report(runs, argv):
             against = "" if s is base else f"{100 * (ps[0] / p0 - 1):+.1f}%" if ps else ""
             return (f"| {label} | {', '.join(f'{q:.3f}' for q in half_periods(s))} | "
                     f"{f'{ps[0]:.4f}' if ps else '(no full period)'} | {against} | {vmax:.1f} |")
-        lines += ["", "What else the period depends on (R/dx = 20, 6R box, the first full period; one setting "
-                  "changed at a time). *Half periods* are the times between successive zero crossings of the "
-                  "deformation against half Lamb's period; the last column is the largest particle speed over the run "
-                  f"against the mode's peak speed at the interface, ω(a − R) = {u0:.4f}:", "",
-                  "| variant | half periods / Lamb's | period / Lamb's | against the case's settings | largest \\|v\\| / mode's |",
+        lines += ["", "What else the period depends on (R/dx = 20, 6R box, the first full period; one "
+                  "setting changed at a time). *Half periods* are the times between successive zero "
+                  "crossings of the deformation against half Lamb's period; the last column is the largest "
+                  "particle speed over the run against the mode's peak speed at the interface, ω(a − R) = "
+                  f"{u0:.4f}:", "",
+                  "| variant | half periods / Lamb's | period / Lamb's | against the case's settings | "
+                  "largest \\|v\\| / mode's |",
                   "|---|---|---|---|---|",
-                  row("the case's settings (3 passes, h = 4/3 dx, quintic, δρ = 0.0125, La = 1e5, transport velocity "
-                      "15 P0)", base)]
-        lines += [row(label, sens[name]) for name, (_, label) in SENSITIVITY.items() if sens[name] is not None]
+                  row("the case's settings (3 passes, h = 4/3 dx, quintic, δρ = 0.0125, La = 1e5, transport "
+                      "velocity 15 P0)", base)]
+        lines += [
+            row(label, sens[name]) for name, (_, label) in SENSITIVITY.items() if sens[name] is not None
+        ]
     if means and not math.isnan(means[-1][1]):
         r, m = means[-1]
-        lines += ["", f"Target: within 5% of Lamb's. The finest run, R/dx = {r:.0f}, is {100 * (m - 1):+.1f}%: "
-                  f"{'met' if abs(m - 1) < 0.05 else 'not met'} (R/dx = "
-                  f"{', '.join(f'{q:.0f}: {100 * (p - 1):+.1f}%' for q, p in means)}). The width of the interface "
-                  "band explains nearly all of it: measured / band alone is "
-                  f"{', '.join(f'{100 * q:+.1f}%' for q in rest)} at R/dx = {', '.join(f'{q:.0f}' for q, _ in means)}. "
-                  "So the error is the CSF force's, first order in dx/R (the force acts on particles a mean 0.75 dx "
-                  "from the interface, where the mode moves more slowly than at it), and it falls with resolution."]
+        lines += ["", f"Target: within 5% of Lamb's. The finest run, R/dx = {r:.0f}, is "
+                  f"{100 * (m - 1):+.1f}%: {'met' if abs(m - 1) < 0.05 else 'not met'} (R/dx = "
+                  f"{', '.join(f'{q:.0f}: {100 * (p - 1):+.1f}%' for q, p in means)}). The width of the "
+                  "interface band explains nearly all of it: measured / band alone is "
+                  f"{', '.join(f'{100 * q:+.1f}%' for q in rest)} at R/dx = "
+                  f"{', '.join(f'{q:.0f}' for q, _ in means)}. So the error is the CSF force's, first order "
+                  "in dx/R (the force acts on particles a mean 0.75 dx from the interface, where the mode "
+                  "moves more slowly than at it), and it falls with resolution."]
     st3, st1 = runs.get("o2_r40_box6_static"), runs.get("o2_r40_box6_static_pass1")
     one = sens.get("pass1")
-    if base is not None and periods(base) and st3 is not None and st1 is not None and one is not None and periods(one):
+    if (
+        base is not None
+        and periods(base)
+        and st3 is not None
+        and st1 is not None
+        and one is not None
+        and periods(one)
+    ):
         u0 = mode_speed(base)
 
         def late(s, name="v_max"):          # past the start from the Laplace pressure step
@@ -947,56 +1192,59 @@ def report(runs, argv):
         def jump(s):                        # the pressure jump's mean and spread against Laplace's
             e = 100 * (late(s, "dp_measured") / s["dp_laplace"] - 1)
             return f"{e.mean():+.1f}% (standard deviation {e.std():.1f}%)"
-        lines += ["", "Why three passes. The CSF force's spurious currents grow as σ/μ and the mode's speed as "
-                  "√(σ/R), so at La = 1e5 they are as fast as the mode: the same drop at rest (R/dx = 20, 6R box) "
-                  f"moves its particles at up to {late(st1).max() / u0:.1f} times the mode's peak speed after t = 1 "
-                  f"with the curvature averaged once, {late(st3).max() / u0:.1f} times with three passes, and its "
-                  f"pressure jump over that time is {jump(st1)} and {jump(st3)} off Laplace's. That noise lengthens "
-                  f"the period: one pass gives {periods(one)[0]:.4f}, three {periods(base)[0]:.4f}. Each pass "
-                  "averages over the interface particles within a kernel support, so more passes filter the "
-                  "curvature along the interface further; the migrating drop (cases/droplet2d.toml) averages in three "
+        lines += ["", "Why three passes. The CSF force's spurious currents grow as σ/μ and the mode's speed "
+                  "as √(σ/R), so at La = 1e5 they are as fast as the mode: the same drop at rest (R/dx = "
+                  f"20, 6R box) moves its particles at up to {late(st1).max() / u0:.1f} times the mode's "
+                  f"peak speed after t = 1 with the curvature averaged once, {late(st3).max() / u0:.1f} "
+                  f"times with three passes, and its pressure jump over that time is {jump(st1)} and "
+                  f"{jump(st3)} off Laplace's. That noise lengthens the period: one pass gives "
+                  f"{periods(one)[0]:.4f}, three {periods(base)[0]:.4f}. Each pass averages over the "
+                  "interface particles within a kernel support, so more passes filter the curvature along "
+                  "the interface further; the migrating drop (cases/droplet2d.toml) averages in three "
                   "passes too, the 3D drop and the drop at rest keep the default, one pass."]
     las = {name: sens.get(name) for name in ("la1e4", "la3e5", "la1e6")}
     if base is not None and periods(base) and all(s is not None and periods(s) for s in las.values()):
         p0 = periods(base)[0]
         d = {name: 100 * (periods(s)[0] / p0 - 1) for name, s in las.items()}
         noise = {name: column(s, "v_max").max() / mode_speed(s) for name, s in [("1e5", base), *las.items()]}
-        lines += ["", f"Viscosity. Against La = 1e5, ten times the viscosity lengthens the period by {d['la1e4']:+.1f}%; "
-                  f"less viscosity changes it by {d['la3e5']:+.1f}% (La = 3e5) and {d['la1e6']:+.1f}% (1e6), while "
-                  f"the largest particle speed goes from {noise['la1e4']:.1f} (La = 1e4) and {noise['1e5']:.1f} (1e5) "
-                  f"to {noise['la3e5']:.1f} (3e5) and {noise['la1e6']:.1f} (1e6) times the mode's. So at La = 1e5 the "
-                  "viscous lengthening that Lamb's inviscid period leaves out is under 1%. The previous version "
-                  "of this report, with one pass of the curvature average, read 3% of the period as viscous (a "
-                  "Stokes-layer estimate, (n/2)√(ν/2ω)/R, our own and not a published formula); that reading is "
-                  "withdrawn: most of them were the spurious currents' (one pass against three: "
+        lines += ["", "Viscosity. Against La = 1e5, ten times the viscosity lengthens the period by "
+                  f"{d['la1e4']:+.1f}%; less viscosity changes it by {d['la3e5']:+.1f}% (La = 3e5) and "
+                  f"{d['la1e6']:+.1f}% (1e6), while the largest particle speed goes from "
+                  f"{noise['la1e4']:.1f} (La = 1e4) and {noise['1e5']:.1f} (1e5) to {noise['la3e5']:.1f} "
+                  f"(3e5) and {noise['la1e6']:.1f} (1e6) times the mode's. So at La = 1e5 the viscous "
+                  "lengthening that Lamb's inviscid period leaves out is under 1%. The previous version of "
+                  "this report, with one pass of the curvature average, read 3% of the period as viscous (a "
+                  "Stokes-layer estimate, (n/2)√(ν/2ω)/R, our own and not a published formula); that "
+                  "reading is withdrawn: most of them were the spurious currents' (one pass against three: "
                   f"{100 * (periods(sens['pass1'])[0] / p0 - 1):+.1f}%, above)."]
     pairs = [(q, runs.get(f"o2_r{2 * q}_box6"), runs.get(f"o2_r{2 * q}_box6_eq3")) for q in (15, 20)]
     pairs = [(q, periods(a)[0], periods(b)[0]) for q, a, b in pairs if a is not None and b is not None
              and periods(a) and periods(b)]
     if pairs:
-        lines += ["", "Keeping the particles ordered. A background pressure in the momentum equation, as eq. (3) has "
-                  "it, instead of the transport velocity changes the period by "
+        lines += ["", "Keeping the particles ordered. A background pressure in the momentum equation, as "
+                  "eq. (3) has it, instead of the transport velocity changes the period by "
                   f"{', '.join(f'{100 * (b / a - 1):+.1f}%' for _, a, b in pairs)} at R/dx = "
-                  f"{', '.join(str(q) for q, _, _ in pairs)} (6R box); the case keeps the code's default, the "
-                  "transport velocity (Taylor–Green's decay rate 3.3% off with it, 45% with eq. 3's P0)."]
+                  f"{', '.join(str(q) for q, _, _ in pairs)} (6R box); the case keeps the code's default, "
+                  "the transport velocity (Taylor–Green's decay rate 3.3% off with it, 45% with eq. 3's "
+                  "P0)."]
     lines += [""]
     lines += ["## What the model does here (departures from the paper, each measured)", "",
               "- Curvature: eq. (9) as printed normalises by Σ|r·∇W|V, which assumes a full, isotropic "
               "neighbourhood; among the interface particles it has none, and the force on a circle comes out "
-              "10% too large at R/dx = 15, 20 and 30 alike. mpsph corrects the kernel gradient on the neighbours "
-              "present (tr(A M⁻¹)), which gives the force on a circle within 0.2% (`numerics.curvature = \"paper\"` "
-              "restores eq. 9).",
-              "- Each side of the interface sees the curvature of its own layer, 1/(R ∓ dx/2), and a particle is in "
-              "balance when the pressure jump equals σ times its own curvature: the jump settled at the outer "
-              "side's σ/(R + dx/2), 3.3% low at R/dx = 15. The curvature is therefore averaged over the "
-              "interface particles (the other phase's with its sign reversed).",
-              "- The surface force per unit mass uses V_i/m_i, as the pressure term does, not 1/ρ_i: with 1/ρ_i "
-              "the drop's own compression (ρ/ρ0 = 1.04 under the Laplace pressure at c = 1.4) weakened the "
-              "force by 4% against the pressure gradient.",
-              "- The viscous force of the viscosity jump, (∇v)ᵀ·∇μ/ρ, which the Hu & Adams pair form leaves out "
-              "(above, \"Why the drop ran 20% fast\").",
-              "- An option, not in the paper: the surface force as the divergence of the surface stress "
-              "σ(I − nn)|∇C| (`numerics.surface_force = \"stress\"`), which exerts no net force (the Stokes runs "
+              "10% too large at R/dx = 15, 20 and 30 alike. mpsph corrects the kernel gradient on the "
+              "neighbours present (tr(A M⁻¹)), which gives the force on a circle within 0.2% "
+              "(`numerics.curvature = \"paper\"` restores eq. 9).",
+              "- Each side of the interface sees the curvature of its own layer, 1/(R ∓ dx/2), and a "
+              "particle is in balance when the pressure jump equals σ times its own curvature: the jump "
+              "settled at the outer side's σ/(R + dx/2), 3.3% low at R/dx = 15. The curvature is therefore "
+              "averaged over the interface particles (the other phase's with its sign reversed).",
+              "- The surface force per unit mass uses V_i/m_i, as the pressure term does, not 1/ρ_i: with "
+              "1/ρ_i the drop's own compression (ρ/ρ0 = 1.04 under the Laplace pressure at c = 1.4) weakened "
+              "the force by 4% against the pressure gradient.",
+              "- The viscous force of the viscosity jump, (∇v)ᵀ·∇μ/ρ, which the Hu & Adams pair form leaves "
+              "out (above, \"Why the drop ran 20% fast\").",
+              "- An option, not in the paper: the surface force as the divergence of the surface stress σ(I "
+              "− nn)|∇C| (`numerics.surface_force = \"stress\"`), which exerts no net force (the Stokes runs "
               "above).", ""]
     return "\n".join(lines)
 

@@ -46,7 +46,8 @@ METHODS = {
     "midpoint, quintic, summation": ["numerics.density=summation"],
     "kdk, quintic, summation": ["numerics.integrator=kdk", "numerics.density=summation"],
     "midpoint, Wendland, summation": ["numerics.kernel=wendland", "numerics.density=summation"],
-    "kdk, Wendland, summation": ["numerics.integrator=kdk", "numerics.kernel=wendland", "numerics.density=summation"],
+    "kdk, Wendland, "
+    "summation": ["numerics.integrator=kdk", "numerics.kernel=wendland", "numerics.density=summation"],
     "midpoint, quintic, h 1.2 dx": ["numerics.h_factor=1.2"],
     "midpoint, quintic, h 1.6 dx": ["numerics.h_factor=1.6"],
     "midpoint, quintic, background 5 P0": ["numerics.background=5"],
@@ -100,7 +101,9 @@ def _migration_error(s):
     if not rows or not cols:
         return None
     t = np.array([r[0] for r in rows]) / s["radius"]
-    u = np.array([r[cols.index("u_star")] for r in rows])[(t >= MIGRATION_WINDOW[0]) & (t <= MIGRATION_WINDOW[1])]
+    u = np.array([r[cols.index("u_star")] for r in rows])[
+        (t >= MIGRATION_WINDOW[0]) & (t <= MIGRATION_WINDOW[1])
+    ]
     ref = np.mean([u_ for t_, u_ in MA_2013_U_STAR if MIGRATION_WINDOW[0] <= t_ <= MIGRATION_WINDOW[1]])
     return (abs(u.mean() / ref - 1.0), u.std() / ref) if t[-1] >= 0.95 * MIGRATION_WINDOW[1] else None
 
@@ -116,31 +119,66 @@ def _oscillation_error(s):
 
 
 SCENES = {
-    "tgv": dict(case="tgv2d", sets=["run.check_every=50"], resolutions=[25, 50, 75], error=_tgv_error,
-                pin=["numerics.background=15"], own="midpoint, quintic, background 30 P0",
-                what="Taylor–Green vortex, Re 100, t = 1: decay rate of the kinetic energy against 8π²/Re"),
-    "laplace": dict(case="laplace2d", sets=[], resolutions=[20, 30, 40], error=_laplace_error,
-                    what="static drop, La 10, t = 3 to 6: the mean pressure jump against Laplace's σ/R, the bars its standard "
-                         "deviation (R/dx = resolution / 2)"),
-    "cavity": dict(case="cavity2d", sets=[], resolutions=[20, 30, 40], error=_cavity_error,
-                   what="heated cavity, Ra 1e4, to its steady state: Nu-bar against de Vahl Davis's 2.243"),
-    "cavity1e5": dict(case="cavity2d", sets=["physics.Ra=1e5", "run.end_time=70.0"], resolutions=[30, 40, 50],
-                      error=_cavity_ra1e5_error,
-                      what="heated cavity, Ra 1e5, to its steady state: the larger of Nu-bar's and v_max's errors against "
-                           "de Vahl Davis's 4.519 and 68.59"),
-    "oscillation": dict(case="oscillation2d", sets=["geometry.size=[3.0,3.0]", "geometry.drop.center=[1.5,1.5]",
-                                                    "run.end_time=10.0"], resolutions=[20, 30], error=_oscillation_error,
-                        what="oscillating drop, La 1e5, in a 6R periodic box: its first period against Lamb's "
-                             "(R/dx = resolution / 2)"),
-    "migration": dict(case="droplet2d", sets=[f"run.end_time={MIGRATION_WINDOW[1] * 0.5}"], resolutions=[20, 30],
-                      error=_migration_error,
-                      what="thermocapillary migration (Re = Ma = 0.72): U* over t U_R/R 1 to 2 against Ma (2013)'s 0.1412 "
-                           "(digitised, secondary), the bars its standard deviation there (R/dx = resolution / 2)"),
+    "tgv": dict(
+        case="tgv2d",
+        sets=["run.check_every=50"],
+        resolutions=[25, 50, 75],
+        error=_tgv_error,
+        pin=["numerics.background=15"],
+        own="midpoint, quintic, background 30 P0",
+        what="Taylor–Green vortex, Re 100, t = 1: decay rate of the kinetic energy against 8π²/Re",
+    ),
+    "laplace": dict(
+        case="laplace2d",
+        sets=[],
+        resolutions=[20, 30, 40],
+        error=_laplace_error,
+        what="static drop, La 10, t = 3 to 6: the mean pressure jump against Laplace's σ/R, the "
+        "bars its standard deviation (R/dx = resolution / 2)",
+    ),
+    "cavity": dict(
+        case="cavity2d",
+        sets=[],
+        resolutions=[20, 30, 40],
+        error=_cavity_error,
+        what="heated cavity, Ra 1e4, to its steady state: Nu-bar against de Vahl Davis's 2.243",
+    ),
+    "cavity1e5": dict(
+        case="cavity2d",
+        sets=["physics.Ra=1e5", "run.end_time=70.0"],
+        resolutions=[30, 40, 50],
+        error=_cavity_ra1e5_error,
+        what="heated cavity, Ra 1e5, to its steady state: the larger of Nu-bar's and v_max's "
+        "errors against de Vahl Davis's 4.519 and 68.59",
+    ),
+    "oscillation": dict(
+        case="oscillation2d",
+        sets=["geometry.size=[3.0,3.0]", "geometry.drop.center=[1.5,1.5]", "run.end_time=10.0"],
+        resolutions=[20, 30],
+        error=_oscillation_error,
+        what="oscillating drop, La 1e5, in a 6R periodic box: its first period against "
+        "Lamb's (R/dx = resolution / 2)",
+    ),
+    "migration": dict(
+        case="droplet2d",
+        sets=[f"run.end_time={MIGRATION_WINDOW[1] * 0.5}"],
+        resolutions=[20, 30],
+        error=_migration_error,
+        what="thermocapillary migration (Re = Ma = 0.72): U* over t U_R/R 1 to 2 against Ma "
+        "(2013)'s 0.1412 (digitised, secondary), the bars its standard deviation there "
+        "(R/dx = resolution / 2)",
+    ),
     # the case's density is by summation (docs/validation/benard.md): the methods' continuity rows pinned
-    "benard": dict(case="benard2d_periodic", sets=["physics.Ra=1e4"], resolutions=[20, 30], error=_benard_error,
-                   pin=["numerics.density=continuity"], own="midpoint, quintic, summation",
-                   what="Rayleigh–Bénard rolls, Ra 1e4, periodic box of width 2, to the steady state: the volume-average "
-                        "Nu against Clever & Busse's 2.661"),
+    "benard": dict(
+        case="benard2d_periodic",
+        sets=["physics.Ra=1e4"],
+        resolutions=[20, 30],
+        error=_benard_error,
+        pin=["numerics.density=continuity"],
+        own="midpoint, quintic, summation",
+        what="Rayleigh–Bénard rolls, Ra 1e4, periodic box of width 2, to the steady state: the "
+        "volume-average Nu against Clever & Busse's 2.661",
+    ),
 }
 
 CAMPAIGN = {}
@@ -151,9 +189,33 @@ for _s, _spec in SCENES.items():
             CAMPAIGN[_name] = (_s, _spec["case"], [*_spec["sets"], *_spec.get("pin", []), *_msets,
                                                    f"geometry.resolution={_res}"], _label, _res)
 
-keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
-               "wall_time_s", "fluid_particles", "particles", "monitor_history", "dp_error", "dp_laplace", "drop_history",
-               "drop_history_columns", "radius", "nu_mean", "v_max", "periods", "period_lamb", "health"))
+keep = keeper(
+    (
+        "case",
+        "git_revision",
+        "git_dirty",
+        "overrides",
+        "completed",
+        "stopped_by",
+        "unstable",
+        "steps",
+        "t_end",
+        "wall_time_s",
+        "fluid_particles",
+        "particles",
+        "monitor_history",
+        "dp_error",
+        "dp_laplace",
+        "drop_history",
+        "drop_history_columns",
+        "radius",
+        "nu_mean",
+        "v_max",
+        "periods",
+        "period_lamb",
+        "health",
+    )
+)
 
 
 def one(name, threads):
@@ -220,22 +282,38 @@ def plot(scene, pts, path, stops):
             if mine:
                 colour = f"C{list(METHODS).index(label) % 10}"
                 hollow = label in stops
-                ax.scatter([p[cost] for p in mine], [p[4] for p in mine], marker=marks[label], s=36, alpha=0.8,
-                           facecolors="none" if hollow else colour, edgecolors=colour,
-                           label=label + (" (hollow: a run of it stopped)" if hollow else ""))
+                ax.scatter(
+                    [p[cost] for p in mine],
+                    [p[4] for p in mine],
+                    marker=marks[label],
+                    s=36,
+                    alpha=0.8,
+                    facecolors="none" if hollow else colour,
+                    edgecolors=colour,
+                    label=label + (" (hollow: a run of it stopped)" if hollow else ""),
+                )
                 if any(p[6] for p in mine):
-                    ax.errorbar([p[cost] for p in mine], [p[4] for p in mine], yerr=[p[6] for p in mine], fmt="none",
-                                ecolor=colour, elinewidth=0.7, alpha=0.6)
+                    ax.errorbar(
+                        [p[cost] for p in mine],
+                        [p[4] for p in mine],
+                        yerr=[p[6] for p in mine],
+                        fmt="none",
+                        ecolor=colour,
+                        elinewidth=0.7,
+                        alpha=0.6,
+                    )
         f = front(pts, cost)
         ax.plot([p[cost] for p in f], [p[4] + p[6] for p in f], "k-", lw=1, zorder=0)
         for p in f:
-            ax.annotate(f"{p[0]}, res {p[1]}", (p[cost], p[4]), fontsize=6, xytext=(4, 3), textcoords="offset points")
+            ax.annotate(f"{p[0]}, res "
+                        f"{p[1]}", (p[cost], p[4]), fontsize=6, xytext=(4, 3), textcoords="offset points")
         if scene == "tgv":
             peers = peer_points()
             ax.scatter([p[cost] for p in peers], [p[4] for p in peers], marker="x", c="k", s=50,
                        label="PySPH (peer benchmark, docs/performance/peer.md)")
             for p in peers:
-                ax.annotate(f"{p[0].replace('PySPH 1.0b2 ', 'PySPH ')}, nx {p[1]}", (p[cost], p[4]), fontsize=6,
+                ax.annotate(f"{p[0].replace('PySPH 1.0b2 ', 'PySPH ')}, nx "
+                            f"{p[1]}", (p[cost], p[4]), fontsize=6,
                             xytext=(4, -8), textcoords="offset points")
         for lvl in (0.01, 0.0025):
             ax.axhline(lvl, color="0.6", lw=0.7, ls="--")
@@ -245,7 +323,8 @@ def plot(scene, pts, path, stops):
         ax.set_ylabel("|error|")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, fontsize=7, loc="outside right upper")
-    fig.suptitle(textwrap.fill(SCENES[scene]["what"] + "; the line: the Pareto front (of the errors' upper ends)", 90),
+    fig.suptitle(textwrap.fill(SCENES[scene]["what"] + "; the line: the Pareto front (of the errors' upper "
+                                                       "ends)", 90),
                  fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -253,41 +332,44 @@ def plot(scene, pts, path, stops):
 
 # what the charts changed in the case files, and why the others keep the code's defaults
 DEFAULTS = [
-    "- `cases/tgv2d.toml`: `numerics.background = 30` (30 P0 of background pressure). Its decay-rate error is "
-    "2.67%, 0.87%, 0.50% at resolutions 25, 50, 75 against the first row's 8.58%, 3.12%, 1.91%, for the same "
-    "particle-steps; the summation density comes near it (2.14%, 0.69%, 0.66%) but costs more at 75. The runs "
-    "of this page, docs/validation/stability.md and docs/performance/peer.md keep their 15 P0 (pinned in their jobs); "
-    "docs/validation/verification.md's Taylor–Green row is the new default's.",
-    "- `cases/laplace2d.toml` keeps the defaults: no method is below the first row (0.44%, 0.94%, 0.91%) at every "
-    "resolution; Wendland's 0.09% at 20 is a crossing (1.40%, 1.02% at 30, 40).",
-    "- `cases/cavity2d.toml` keeps the defaults: at its resolution of 50 the trend of the first row (3.18%, 1.12%, "
-    "0.53% at 20, 30, 40) beats Wendland's (0.74%, 0.64%, 0.82%), which stops converging. At Ra 1e5 (cavity1e5) "
-    "v_max is the larger error of every method (Nu-bar is within 2.5% at resolution 50 with all of them): the first "
-    "row's 10.6%, 8.5%, 7.0% at 30, 40, 50 converge slowly; the summation density cuts them at 40 and 50 (6.9%, "
-    "6.2%) and with Wendland reaches 1.6% at 50 (7.7%, 7.4% at 30, 40: not yet converging), but costs the Ra 1e4 "
-    "cavity a little (3.94%, 1.24%, 0.59%), so the case, which serves Ra 1e3 to 1e6, keeps the continuity equation.",
-    "- `cases/oscillation2d.toml` keeps its method: at R/dx 10 and 15 the shorter kernel (h 1.2 dx against 4/3) is "
-    "the best (12.57%, 4.91% against the first row's 15.38%, 8.09%), but at the case's R/dx 20 a shorter kernel "
-    "lengthens the period (h 1.15 dx: 1.0513 of Lamb's against 1.0399, docs/validation/droplet.md), where the error "
-    "is the interface band's and falls with dx/R. At La 1e5 six quintic runs stop on `pair_distance` (t 5.5 to "
-    "9.7: summation density at R/dx 15, 5 or 30 P0 of background pressure at 15, P0 in the momentum equation at "
-    "10 and 15); no Wendland run does, and the case's own method does not.",
-    "- `cases/droplet2d.toml` keeps its method. h 1.6 dx is the best here (2.72%, 0.30% at R/dx 10 and 15, the "
-    "case's, against the first row's 7.78%, 2.47%, for 70-75% of the particle-steps), but not at R/dx 20: 0.1456, "
-    "+3.1% (one run beside this page: `--set numerics.h_factor=1.6 --set geometry.resolution=40 --set "
-    "run.end_time=1.0`, 393 s), where the case's method gives -2.5% (docs/validation/droplet.md). Both settle "
-    "within about 3% of the digitised curve, which is good to 2-3 figures, and U* fluctuates by 2-4% over the "
-    "window (the bars). Wendland is no kernel for this drop: at R/dx 15 its U* fluctuates by 18% and its mean is "
-    "33% (continuity) and 52% (summation) off, where at R/dx 10 it is 6% and 3%.",
-    "- `cases/benard2d_periodic.toml` keeps the summation density: with the continuity equation (the other rows, "
-    "pinned) 12 of the 18 runs stop (a particle through a plate, t 88 to 185, or two particles collapsing), "
-    "as docs/validation/benard.md found; the six that reach the end are no setting (each stopped at its other "
-    "resolution, or its error grows with it: P0 in the momentum equation, 0.39% at 20, 2.06% at 30). Among the "
-    "summation rows the midpoint rule with Wendland is the best at both resolutions (2.49%, 0.44% against the "
-    "case's 4.18%, 1.00%), but not across the Ra the case serves (two runs beside this page, resolution 30, `--set "
-    "numerics.kernel=wendland`): at Ra 2000 the rolls die away (Nu 0.996 at t = 200, the kinetic energy falling; "
-    "Clever & Busse 1.212, the quintic kernel 1.2374), at Ra 20000 Nu is 3.2852 (+0.83%; quintic +0.79%). "
-    "Wendland damps the rolls near onset at this resolution, so the case keeps the quintic kernel.",
+    "- `cases/tgv2d.toml`: `numerics.background = 30` (30 P0 of background pressure). Its decay-rate error "
+    "is 2.67%, 0.87%, 0.50% at resolutions 25, 50, 75 against the first row's 8.58%, 3.12%, 1.91%, for the "
+    "same particle-steps; the summation density comes near it (2.14%, 0.69%, 0.66%) but costs more at 75. "
+    "The runs of this page, docs/validation/stability.md and docs/performance/peer.md keep their 15 P0 "
+    "(pinned in their jobs); docs/validation/verification.md's Taylor–Green row is the new default's.",
+    "- `cases/laplace2d.toml` keeps the defaults: no method is below the first row (0.44%, 0.94%, 0.91%) at "
+    "every resolution; Wendland's 0.09% at 20 is a crossing (1.40%, 1.02% at 30, 40).",
+    "- `cases/cavity2d.toml` keeps the defaults: at its resolution of 50 the trend of the first row (3.18%, "
+    "1.12%, 0.53% at 20, 30, 40) beats Wendland's (0.74%, 0.64%, 0.82%), which stops converging. At Ra 1e5 "
+    "(cavity1e5) v_max is the larger error of every method (Nu-bar is within 2.5% at resolution 50 with all "
+    "of them): the first row's 10.6%, 8.5%, 7.0% at 30, 40, 50 converge slowly; the summation density cuts "
+    "them at 40 and 50 (6.9%, 6.2%) and with Wendland reaches 1.6% at 50 (7.7%, 7.4% at 30, 40: not yet "
+    "converging), but costs the Ra 1e4 cavity a little (3.94%, 1.24%, 0.59%), so the case, which serves Ra "
+    "1e3 to 1e6, keeps the continuity equation.",
+    "- `cases/oscillation2d.toml` keeps its method: at R/dx 10 and 15 the shorter kernel (h 1.2 dx against "
+    "4/3) is the best (12.57%, 4.91% against the first row's 15.38%, 8.09%), but at the case's R/dx 20 a "
+    "shorter kernel lengthens the period (h 1.15 dx: 1.0513 of Lamb's against 1.0399, "
+    "docs/validation/droplet.md), where the error is the interface band's and falls with dx/R. At La 1e5 six "
+    "quintic runs stop on `pair_distance` (t 5.5 to 9.7: summation density at R/dx 15, 5 or 30 P0 of "
+    "background pressure at 15, P0 in the momentum equation at 10 and 15); no Wendland run does, and the "
+    "case's own method does not.",
+    "- `cases/droplet2d.toml` keeps its method. h 1.6 dx is the best here (2.72%, 0.30% at R/dx 10 and 15, "
+    "the case's, against the first row's 7.78%, 2.47%, for 70-75% of the particle-steps), but not at R/dx "
+    "20: 0.1456, +3.1% (one run beside this page: `--set numerics.h_factor=1.6 --set geometry.resolution=40 "
+    "--set run.end_time=1.0`, 393 s), where the case's method gives -2.5% (docs/validation/droplet.md). Both "
+    "settle within about 3% of the digitised curve, which is good to 2-3 figures, and U* fluctuates by 2-4% "
+    "over the window (the bars). Wendland is no kernel for this drop: at R/dx 15 its U* fluctuates by 18% "
+    "and its mean is 33% (continuity) and 52% (summation) off, where at R/dx 10 it is 6% and 3%.",
+    "- `cases/benard2d_periodic.toml` keeps the summation density: with the continuity equation (the other "
+    "rows, pinned) 12 of the 18 runs stop (a particle through a plate, t 88 to 185, or two particles "
+    "collapsing), as docs/validation/benard.md found; the six that reach the end are no setting (each "
+    "stopped at its other resolution, or its error grows with it: P0 in the momentum equation, 0.39% at 20, "
+    "2.06% at 30). Among the summation rows the midpoint rule with Wendland is the best at both resolutions "
+    "(2.49%, 0.44% against the case's 4.18%, 1.00%), but not across the Ra the case serves (two runs beside "
+    "this page, resolution 30, `--set numerics.kernel=wendland`): at Ra 2000 the rolls die away (Nu 0.996 at "
+    "t = 200, the kinetic energy falling; Clever & Busse 1.212, the quintic kernel 1.2374), at Ra 20000 Nu "
+    "is 3.2852 (+0.83%; quintic +0.79%). Wendland damps the rolls near onset at this resolution, so the case "
+    "keeps the quintic kernel.",
 ]
 
 
@@ -311,16 +393,18 @@ def _toml(v):
 def write_report(argv):
     lines = ["# Speed against accuracy", "",
              "Regenerate: `.venv/bin/python jobs/validate_pareto.py --report-only` (runs what is missing; "
-             "`--report-only` rebuilds this page from the summaries kept in `docs/validation/data/pareto/`).", "",
-             f"Machine: {platform.node()}, one numba thread per run, two runs at a time beside other work: the wall "
-             "times carry that machine's load; the particle-steps do not. Each scene is its case file with one "
-             "method's settings and a resolution. The methods are set against the code's defaults (midpoint, quintic, "
-             "continuity, h = 4/3 dx, background 15 P0 on the transport velocity: the first row of each table), which "
-             "every case file kept until this page. An error that changes sign with resolution passes near zero at one "
-             "of them: a point far below the same method's at the other resolutions is such a crossing, not a converged "
-             "method. So a cheapest line below takes a method at a resolution only where its error, bar included, "
-             "stays within the level at every finer resolution it was run at, and never a method that stopped at one "
-             "of them (hollow on the charts); the fronts are drawn over every point that completed.", "",
+             "`--report-only` rebuilds this page from the summaries kept in "
+             "`docs/validation/data/pareto/`).", "",
+             f"Machine: {platform.node()}, one numba thread per run, two runs at a time beside other work: "
+             "the wall times carry that machine's load; the particle-steps do not. Each scene is its case "
+             "file with one method's settings and a resolution. The methods are set against the code's "
+             "defaults (midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on the transport "
+             "velocity: the first row of each table), which every case file kept until this page. An error "
+             "that changes sign with resolution passes near zero at one of them: a point far below the same "
+             "method's at the other resolutions is such a crossing, not a converged method. So a cheapest "
+             "line below takes a method at a resolution only where its error, bar included, stays within "
+             "the level at every finer resolution it was run at, and never a method that stopped at one of "
+             "them (hollow on the charts); the fronts are drawn over every point that completed.", "",
              "## Defaults changed on these charts", "", *DEFAULTS, ""]
     for scene, spec in SCENES.items():
         runs = list(kept(scene))
@@ -331,18 +415,23 @@ def write_report(argv):
             lines += [f"Not run yet: `.venv/bin/python jobs/validate_pareto.py --only {scene}`.", ""]
             continue
         gone = stopped(runs)
-        stops = {label for label, _, _ in gone}    # a method that stopped at one resolution is no setting at any
+        stops = {
+            label for label, _, _ in gone
+        }  # a method that stopped at one resolution is no setting at any
         plot(scene, pts, DOC.parent / png, stops)
         lines += [f"![{scene}]({png})", "",
-                  "| method | resolution | wall s | M particle-steps | error | on the front (wall time) |", "|---|---|---|---|---|---|"]
+                  "| method | resolution | wall s | M particle-steps | error | on the front (wall time) "
+                  "|", "|---|---|---|---|---|---|"]
         on = {p[5] for p in front(pts, 2)}
         for p in sorted(pts, key=lambda p: (list(METHODS).index(p[0]), p[1])):
             bar = f" ± {100 * p[6]:.2f}%" if p[6] else ""
-            lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}%{bar} | {'yes' if p[5] in on else ''} |")
+            lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}%{bar} | "
+                         f"{'yes' if p[5] in on else ''} |")
         lines.append("")
         if gone:
             lines += ["Stopped before the end (no point on the chart): "
-                      + "; ".join(f"{label}, resolution {res}: limit `{u['limit']}` at step {u['step']}, t = {u['t']:.3g}"
+                      + "; ".join(f"{label}, resolution {res}: limit `{u['limit']}` at step {u['step']}, t = "
+                                  f"{u['t']:.3g}"
                                   for label, res, u in gone) + ".", ""]
         mine = [p for p in front(pts, 3) if p[0] == own(scene)]
         lines.append(f"- The case file's own method ({own(scene)}) on the particle-step front: "
@@ -359,14 +448,15 @@ def write_report(argv):
             if ok:
                 for cost, what in ((3, "particle-steps"), (2, "wall time")):
                     c = min(ok, key=lambda p: p[cost])
-                    lines.append(f"- Cheapest to {100 * lvl:g}% (its error bar included, there and at the method's finer "
-                                 f"resolutions) by {what}: {c[0]} at resolution {c[1]} "
+                    lines.append(f"- Cheapest to {100 * lvl:g}% (its error bar included, there and at the "
+                                 f"method's finer resolutions) by {what}: {c[0]} at resolution {c[1]} "
                                  f"({100 * c[4]:.2f}%, {c[2]:.1f} s, {c[3] / 1e6:.2f} M particle-steps): "
                                  + case_lines(c[0], c[1], scene))
             elif sound:
                 b = min(sound, key=lambda p: onwards[p[5]])
                 bar = f" ± {100 * b[6]:.2f}%" if b[6] else ""
-                lines.append(f"- {100 * lvl:g}% not reached; the best (there and at its finer resolutions): {b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%{bar}, {b[2]:.1f} s)")
+                lines.append(f"- {100 * lvl:g}% not reached; the best (there and at its finer resolutions): "
+                             f"{b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%{bar}, {b[2]:.1f} s)")
         lines.append("")
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")

@@ -7,7 +7,8 @@ unstable, with the limit each unstable run broke, built from the runs' summary.j
 that goes unstable writes one too: mpsph.solver.stability).
 
     .venv/bin/python jobs/validate_stability.py                 # run what is missing, 2 at a time
-    .venv/bin/python jobs/validate_stability.py --only cfl      # one map (cfl, background, ratios, laplace, rayleigh, resolution)
+    .venv/bin/python jobs/validate_stability.py --only cfl      # one map: cfl, background, ratios,
+                                                                # laplace, rayleigh or resolution
     .venv/bin/python jobs/validate_stability.py --report-only   # rebuild the report from the kept summaries
 
 Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
@@ -68,32 +69,69 @@ def _settle(ratio):
 # name -> the scene's case and settings (`more`: those that follow from the two values), the two
 # axes (setting, values, label, log scale), the error the map classifies by, its limit and what it is
 MAPS = {
-    "cfl": dict(case="tgv2d", sets=TGV, x=("numerics.cfl", [0.25, 0.5, 0.75, 1.0, 1.5, 2.0], "CFL factor", False),
-                y=("numerics.mach", [0.05, 0.1, 0.2, 0.3], "Mach number (c = U / Ma)", False),
-                error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100, dx = 1/30"),
-    "background": dict(case="tgv2d", sets=TGV, x=("physics.Re", [1e2, 1e3, 1e4, 1e6], "Reynolds number", True),
-                       y=("numerics.background", [0.0, 1.0, 5.0, 15.0, 30.0], "background pressure / P0", False),
-                       error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), dx = 1/30"),
-    "resolution": dict(case="tgv2d", sets=["run.end_time=0.5", "run.check_every=10", "numerics.background=15"],
-                       x=("geometry.resolution", [8, 10, 12, 15, 20, 30], "particles per period (1/dx)", False),
-                       y=("numerics.h_factor", [1.0, 1.2, 1.33, 1.5, 2.0], "h / dx", False),
-                       error=_tgv_error, limit=0.05, what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100"),
-    "ratios": dict(case="laplace2d", sets=LAPLACE, x=("physics.ratios.rho", [0.1, 1.0, 10.0, 100.0, 1e3], "drop / ambient density", True),
-                   y=("physics.ratios.mu", [0.1, 1.0, 10.0], "drop / ambient viscosity", True),
-                   more=lambda x, y: _settle(x),
-                   error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser phase, La = 10, R/dx 10"),
-    "laplace": dict(case="laplace2d", sets=LAPLACE, x=("physics.Re", [10.0, 100.0, 1e3, 1e4, 1e6], "Laplace number La = Re / Ca (Ca = 1)", True),
-                    y=("physics.ratios.rho", [0.1, 1.0, 1e3], "drop / ambient density", True),
-                    more=lambda x, y: _settle(y),
-                    error=_laplace_error, limit=0.05, what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser phase, R/dx 10"),
-    "rayleigh": dict(case="cavity2d", sets=["geometry.resolution=20", "run.end_time=20", "run.steady_tol=0"],
-                     x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),
-                     y=("numerics.cfl", [0.25, 0.5, 1.0], "CFL factor", False),
-                     error=None, limit=None, what="the heated cavity to 20 free-fall times at dx = 1/20 (stability only)",
-                     note="The second axis is the CFL factor: the Mach number does not bind here, as the body force sets the "
-                          "sound speed (c = 3.16 against the velocity scale's 0.83 at Mach 0.3). At dx = 1/20 the boundary "
-                          "layers are unresolved from Ra 1e6 (Nu-bar 11.7-12.0 there, against de Vahl Davis's 8.80, with "
-                          "every method): the map says only where a method breaks."),
+    "cfl": dict(
+        case="tgv2d",
+        sets=TGV,
+        x=("numerics.cfl", [0.25, 0.5, 0.75, 1.0, 1.5, 2.0], "CFL factor", False),
+        y=("numerics.mach", [0.05, 0.1, 0.2, 0.3], "Mach number (c = U / Ma)", False),
+        error=_tgv_error,
+        limit=0.05,
+        what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100, dx = 1/30",
+    ),
+    "background": dict(
+        case="tgv2d",
+        sets=TGV,
+        x=("physics.Re", [1e2, 1e3, 1e4, 1e6], "Reynolds number", True),
+        y=("numerics.background", [0.0, 1.0, 5.0, 15.0, 30.0], "background pressure / P0", False),
+        error=_tgv_error,
+        limit=0.05,
+        what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), dx = 1/30",
+    ),
+    "resolution": dict(
+        case="tgv2d",
+        sets=["run.end_time=0.5", "run.check_every=10", "numerics.background=15"],
+        x=("geometry.resolution", [8, 10, 12, 15, 20, 30], "particles per period (1/dx)", False),
+        y=("numerics.h_factor", [1.0, 1.2, 1.33, 1.5, 2.0], "h / dx", False),
+        error=_tgv_error,
+        limit=0.05,
+        what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100",
+    ),
+    "ratios": dict(
+        case="laplace2d",
+        sets=LAPLACE,
+        x=("physics.ratios.rho", [0.1, 1.0, 10.0, 100.0, 1e3], "drop / ambient density", True),
+        y=("physics.ratios.mu", [0.1, 1.0, 10.0], "drop / ambient viscosity", True),
+        more=lambda x, y: _settle(x),
+        error=_laplace_error,
+        limit=0.05,
+        what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser "
+             "phase, La = 10, R/dx 10",
+    ),
+    "laplace": dict(
+        case="laplace2d",
+        sets=LAPLACE,
+        x=("physics.Re", [10.0, 100.0, 1e3, 1e4, 1e6], "Laplace number La = Re / Ca (Ca = 1)", True),
+        y=("physics.ratios.rho", [0.1, 1.0, 1e3], "drop / ambient density", True),
+        more=lambda x, y: _settle(y),
+        error=_laplace_error,
+        limit=0.05,
+        what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser "
+             "phase, R/dx 10",
+    ),
+    "rayleigh": dict(
+        case="cavity2d",
+        sets=["geometry.resolution=20", "run.end_time=20", "run.steady_tol=0"],
+        x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),
+        y=("numerics.cfl", [0.25, 0.5, 1.0], "CFL factor", False),
+        error=None,
+        limit=None,
+        what="the heated cavity to 20 free-fall times at dx = 1/20 (stability only)",
+        note="The second axis is the CFL factor: the Mach number does not bind here, as the "
+        "body force sets the sound speed (c = 3.16 against the velocity scale's 0.83 at "
+        "Mach 0.3). At dx = 1/20 the boundary layers are unresolved from Ra 1e6 (Nu-bar "
+        "11.7-12.0 there, against de Vahl Davis's 8.80, with every method): the map says "
+        "only where a method breaks.",
+    ),
 }
 
 
@@ -103,13 +141,46 @@ for _m, _spec in MAPS.items():
         for _xv in _spec["x"][1]:
             for _yv in _spec["y"][1]:
                 _name = f"{_m}_{slug(_label)}_{tag(_xv)}_{tag(_yv)}"
-                CAMPAIGN[_name] = (_m, _spec["case"], [*_spec["sets"], *_spec.get("more", lambda x, y: [])(_xv, _yv), *_msets,
-                                                        f"{_spec['x'][0]}={_xv}", f"{_spec['y'][0]}={_yv}"], _label, _xv, _yv)
+                CAMPAIGN[_name] = (
+                    _m,
+                    _spec["case"],
+                    [
+                        *_spec["sets"],
+                        *_spec.get("more", lambda x, y: [])(_xv, _yv),
+                        *_msets,
+                        f"{_spec['x'][0]}={_xv}",
+                        f"{_spec['y'][0]}={_yv}",
+                    ],
+                    _label,
+                    _xv,
+                    _yv,
+                )
 
 # what the maps read of a summary (the rest, histories, is left in runs/)
-keep = keeper(("case", "git_revision", "git_dirty", "overrides", "completed", "stopped_by", "unstable", "steps", "t_end",
-               "dt_last", "wall_time_s", "fluid_particles", "sound_speed", "health", "amplitude", "amplitude_exact",
-               "decay_rate_error", "dp_error", "v_spurious_max", "nu_mean"))
+keep = keeper(
+    (
+        "case",
+        "git_revision",
+        "git_dirty",
+        "overrides",
+        "completed",
+        "stopped_by",
+        "unstable",
+        "steps",
+        "t_end",
+        "dt_last",
+        "wall_time_s",
+        "fluid_particles",
+        "sound_speed",
+        "health",
+        "amplitude",
+        "amplitude_exact",
+        "decay_rate_error",
+        "dp_error",
+        "v_spurious_max",
+        "nu_mean",
+    )
+)
 
 
 def one(name, threads):
@@ -122,14 +193,21 @@ def classify(s, spec, name=None):
     validator refused the settings: exit 2) or None (not run); and the error."""
     if s is None:
         failed = KEPT / f"{name}.failed.txt"
-        return ("refused" if name and failed.exists() and failed.read_text().startswith("exit 2") else None), None
+        return (
+            "refused" if name and failed.exists() and failed.read_text().startswith("exit 2") else None
+        ), None
     if not s.get("completed"):
         return "unstable", None
     err = spec["error"](s) if spec["error"] else None
     return ("inaccurate" if err is not None and err > spec["limit"] else "stable"), err
 
 
-LIMIT_MARK = {"finite": "N", "sound_speed": "c", "wall": "W", "pair_distance": "P"}   # a letter per stability limit on the maps
+LIMIT_MARK = {
+    "finite": "N",
+    "sound_speed": "c",
+    "wall": "W",
+    "pair_distance": "P",
+}  # a letter per stability limit on the maps
 
 
 def _load(name):
@@ -143,8 +221,16 @@ def plot_map(m, spec, path):
     import matplotlib.pyplot as plt
     xk, xs, xl, xlog = spec["x"]
     yk, ys, yl, ylog = spec["y"]
-    fig, axes = plt.subplots(1, len(METHODS), figsize=(4.2 * len(METHODS), 3.6), sharey=True, constrained_layout=True)
-    colours = {"stable": "tab:green", "inaccurate": "tab:orange", "unstable": "tab:red", "refused": "0.55", None: "0.9"}
+    fig, axes = plt.subplots(
+        1, len(METHODS), figsize=(4.2 * len(METHODS), 3.6), sharey=True, constrained_layout=True
+    )
+    colours = {
+        "stable": "tab:green",
+        "inaccurate": "tab:orange",
+        "unstable": "tab:red",
+        "refused": "0.55",
+        None: "0.9",
+    }
     for ax, label in zip(axes, METHODS):
         for i, xv in enumerate(xs):
             for j, yv in enumerate(ys):
@@ -162,11 +248,17 @@ def plot_map(m, spec, path):
         ax.set_xlabel(xl)
         ax.set_title(label)
     axes[0].set_ylabel(yl)
-    handles = [plt.Line2D([], [], marker="s", ls="", color=colours[k], markeredgecolor="k", markersize=10, label=t)
-               for k, t in (("stable", "stable"), ("inaccurate", f"stable, error > {100 * spec['limit']:g}%" if spec["limit"] else ""),
-                            ("unstable", "unstable (letter: the limit)"), ("refused", "refused by the case validator"),
-                            (None, "not run"))
-               if t]
+    handles = [
+        plt.Line2D([], [], marker="s", ls="", color=colours[k], markeredgecolor="k", markersize=10, label=t)
+        for k, t in (
+            ("stable", "stable"),
+            ("inaccurate", f"stable, error > {100 * spec['limit']:g}%" if spec["limit"] else ""),
+            ("unstable", "unstable (letter: the limit)"),
+            ("refused", "refused by the case validator"),
+            (None, "not run"),
+        )
+        if t
+    ]
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
     fig.suptitle(f"{m}: {spec['what']}", fontsize=10)
     fig.savefig(path, dpi=90)
@@ -175,45 +267,54 @@ def plot_map(m, spec, path):
 
 # what the maps show, as of the kept runs (read off the maps and tables below; rewrite it when they change)
 CONCLUSIONS = [
-    "- **CFL.** Every method stays stable and within 5% up to CFL 0.5 at every Mach number here, and kick-drift-kick with "
-    "the quintic kernel up to CFL 1. The midpoint rule with Wendland is the first to break: at Mach 0.05 and CFL 0.75 a "
-    "particle outruns the sound. Past CFL 1 the runs collapse: their particles pair up (P) or lose most of the mode. "
-    "The default, 0.25, leaves a margin of 2 to 4.",
-    "- **Background pressure.** Below 15 P0 every method loses more than 5% of the mode at dx = 1/30, at every Reynolds "
-    "number. At 15 (the default) and 30 P0 every method is accurate up to Re 1e6. Without it (0 and 1 P0) 6 of the 24 "
-    "runs from Re 1e3 up collapse (P), with both kernels.",
-    "- **Resolution.** No method goes unstable at any resolution the validator admits (down to 8 particles a period, "
-    "two kernel supports). Within 5% takes 30 particles a period at each kernel's default h, and 15 with h = 2 dx "
-    "(quintic) or 10 (Wendland). h = dx is never within 5%.",
-    "- **Density ratio** (La 10, R/dx 10, two capillary times of the drop). A drop 1000 times denser than its "
-    "ambient goes unstable in 11 of the 12 runs (N: a field not finite; P: particles collapsing), and 100 times "
-    "denser in 6 of 12; the rest are off by more than 5%. Ten times denser stays stable, but 8 of its 12 runs are off "
-    "by more than 5%. A bubble (0.1) holds in all 12, 4 of them inaccurate. The water-in-air ratio is out of reach at "
-    "this resolution, whatever the method.",
-    "- **Laplace number.** With equal densities every method holds and stays within 5% from La 10 to 1e6. A bubble "
-    "(0.1) is off by more than 5% in half its runs. The drop 1000 times denser breaks in 8 of 20 runs, all at "
-    "La 10 and 100, and holds from La 1e3 up, but within 5% only with Wendland at La 1e6.",
-    "- **Rayleigh number.** At the default CFL factor, 0.25, no method breaks up to Ra 1e8 at dx = 1/20 over 20 "
-    "free-fall times. At 0.5 only the midpoint rule with Wendland does, from Ra 1e7 (a particle crosses a wall). At 1 "
-    "every method but kick-drift-kick with the quintic kernel breaks at every Ra from 1e4, the same way, within its "
-    "first 710 steps; kick-drift-kick with the quintic kernel holds at CFL 1 up to Ra 1e8, as it does in the "
-    "Taylor–Green map.",
+    "- **CFL.** Every method stays stable and within 5% up to CFL 0.5 at every Mach number here, and "
+    "kick-drift-kick with the quintic kernel up to CFL 1. The midpoint rule with Wendland is the first to "
+    "break: at Mach 0.05 and CFL 0.75 a particle outruns the sound. Past CFL 1 the runs collapse: their "
+    "particles pair up (P) or lose most of the mode. The default, 0.25, leaves a margin of 2 to 4.",
+    "- **Background pressure.** Below 15 P0 every method loses more than 5% of the mode at dx = 1/30, at "
+    "every Reynolds number. At 15 (the default) and 30 P0 every method is accurate up to Re 1e6. Without it "
+    "(0 and 1 P0) 6 of the 24 runs from Re 1e3 up collapse (P), with both kernels.",
+    "- **Resolution.** No method goes unstable at any resolution the validator admits (down to 8 particles a "
+    "period, two kernel supports). Within 5% takes 30 particles a period at each kernel's default h, and 15 "
+    "with h = 2 dx (quintic) or 10 (Wendland). h = dx is never within 5%.",
+    "- **Density ratio** (La 10, R/dx 10, two capillary times of the drop). A drop 1000 times denser than "
+    "its ambient goes unstable in 11 of the 12 runs (N: a field not finite; P: particles collapsing), and "
+    "100 times denser in 6 of 12; the rest are off by more than 5%. Ten times denser stays stable, but 8 of "
+    "its 12 runs are off by more than 5%. A bubble (0.1) holds in all 12, 4 of them inaccurate. The "
+    "water-in-air ratio is out of reach at this resolution, whatever the method.",
+    "- **Laplace number.** With equal densities every method holds and stays within 5% from La 10 to 1e6. A "
+    "bubble (0.1) is off by more than 5% in half its runs. The drop 1000 times denser breaks in 8 of 20 "
+    "runs, all at La 10 and 100, and holds from La 1e3 up, but within 5% only with Wendland at La 1e6.",
+    "- **Rayleigh number.** At the default CFL factor, 0.25, no method breaks up to Ra 1e8 at dx = 1/20 over "
+    "20 free-fall times. At 0.5 only the midpoint rule with Wendland does, from Ra 1e7 (a particle crosses a "
+    "wall). At 1 every method but kick-drift-kick with the quintic kernel breaks at every Ra from 1e4, the "
+    "same way, within its first 710 steps; kick-drift-kick with the quintic kernel holds at CFL 1 up to Ra "
+    "1e8, as it does in the Taylor–Green map.",
 ]
 
 
 def write_report(argv):
-    lines = ["# The stability envelope: where the methods fail", "",
-             "Regenerate: `.venv/bin/python jobs/validate_stability.py --report-only` (runs what is missing; "
-             "`--report-only` rebuilds this page from the summaries kept in `docs/validation/data/stability/`).", "",
-             f"Machine: {platform.node()}, one numba thread per run. Every run that goes unstable stops with a diagnosis and "
-             "writes summary.json with `\"completed\": false` and `\"unstable\"` (the step, time, particle and the limit "
-             "it broke): the maps below are built from those files. Letters on the maps: " +
-             ", ".join(f"{v} = {k}" for k, v in LIMIT_MARK.items()) + " (README.md, exit code 3, says what each limit is).", ""]
+    lines = [
+        "# The stability envelope: where the methods fail",
+        "",
+        "Regenerate: `.venv/bin/python jobs/validate_stability.py --report-only` (runs what is missing; "
+        "`--report-only` rebuilds this page from the summaries kept in "
+        "`docs/validation/data/stability/`).",
+        "",
+        f"Machine: {platform.node()}, one numba thread per run. Every run that goes unstable stops with "
+        'a diagnosis and writes summary.json with `"completed": false` and `"unstable"` (the step, '
+        "time, particle and the limit it broke): the maps below are built from those files. Letters on "
+        "the maps: "
+        + ", ".join(f"{v} = {k}" for k, v in LIMIT_MARK.items())
+        + " (README.md, exit code 3, says what each limit is).",
+        "",
+    ]
     lines += _health_lines() + ["", "## What the maps show", ""] + CONCLUSIONS + [""]
     for m, spec in MAPS.items():
         png = f"stability_{m}.png"
         plot_map(m, spec, DOC.parent / png)
-        lines += [f"## {m}", "", f"{spec['what']}; " + (f"stable but inaccurate: error above {100 * spec['limit']:g}%."
+        lines += [f"## {m}", "", f"{spec['what']}; " + ("stable but inaccurate: error above "
+                                                        f"{100 * spec['limit']:g}%."
                                                        if spec["limit"] else "accuracy not classified.")
                   + (f" {spec['note']}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
         lines += _table(m, spec)
@@ -234,14 +335,17 @@ def _health_lines():
             limits[s["unstable"]["limit"]] = limits.get(s["unstable"]["limit"], 0) + 1
     if not kinds["stable"]:
         return []
-    out = ["The limits the unstable runs broke: " + ", ".join(f"{k} {v}" for k, v in sorted(limits.items(), key=lambda kv: -kv[1]))
-           + ". The closest pair of particles (summary.json's health, in dx) over the runs that stayed within their "
-           f"map's error limit: at least {min(kinds['stable']):.3f} (median {np.median(kinds['stable']):.3f}, "
-           f"{len(kinds['stable'])} runs)"]
+    out = ["The limits the unstable runs broke: "
+           + ", ".join(f"{k} {v}" for k, v in sorted(limits.items(), key=lambda kv: -kv[1]))
+           + ". The closest pair of particles (summary.json's health, in dx) over the runs that stayed "
+           f"within their map's error limit: at least {min(kinds['stable']):.3f} (median "
+           f"{np.median(kinds['stable']):.3f}, {len(kinds['stable'])} runs)"]
     if kinds["inaccurate"]:
         out[-1] += (f"; over the stable but inaccurate runs: at least {min(kinds['inaccurate']):.3f} (median "
                     f"{np.median(kinds['inaccurate']):.3f}, {len(kinds['inaccurate'])} runs)")
-    out[-1] += ". A run stops when it falls below 0.005 dx (the limit `pair_distance`, checked at each check)."
+    out[-1] += (
+        ". A run stops when it falls below 0.005 dx (the limit `pair_distance`, checked at each check)."
+    )
     return out
 
 
@@ -249,7 +353,8 @@ def _table(m, spec):
     """Per method: how many runs of each kind, and the first unstable setting along x for each y."""
     xk, xs, xl, _ = spec["x"]
     yk, ys, yl, _ = spec["y"]
-    out = [f"| method | stable | inaccurate | unstable | refused | not run | unstable from ({xl}) at each {yl} |",
+    out = [f"| method | stable | inaccurate | unstable | refused | not run | unstable from ({xl}) at each "
+           f"{yl} |",
            "|---|---|---|---|---|---|---|"]
     for label in METHODS:
         counts = {"stable": 0, "inaccurate": 0, "unstable": 0, "refused": 0, None: 0}
@@ -264,7 +369,8 @@ def _table(m, spec):
                 if kind == "unstable" and hit is None:
                     hit = f"{xv:g} ({s['unstable']['limit']}, step {s['unstable']['step']})"
             first.append(f"{yv:g}: {hit or '—'}")
-        out.append(f"| {label} | {counts['stable']} | {counts['inaccurate']} | {counts['unstable']} | {counts['refused']} | {counts[None]} | "
+        out.append(f"| {label} | {counts['stable']} | {counts['inaccurate']} | {counts['unstable']} | "
+                   f"{counts['refused']} | {counts[None]} | "
                    + "; ".join(first) + " |")
     return out + [""]
 

@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT))
 from mpsph.run.runner import run  # noqa: E402
 from mpsph.setup.case import load  # noqa: E402
 from mpsph.solver.simulation import Simulation  # noqa: E402
-from mpsph.validation.analytic import poiseuille, slab_conduction, taylor_green_amplitude, taylor_green_rate  # noqa: E402
+from mpsph.validation.analytic import poiseuille, slab_conduction  # noqa: E402
 from mpsph.validation.reference import DE_VAHL_DAVIS  # noqa: E402
 
 DOC = ROOT / "docs" / "validation" / "verification.md"
@@ -61,7 +61,8 @@ def hydrostatic():
 def taylor_green():
     """The scene's own measure (mpsph.scenes.taylor_green): the slope of the mode's log amplitude."""
     s = run(case("tgv2d", ["run.check_every=20"]), None, progress=False)     # as tests/test_tgv.py
-    return ("Taylor-Green vortex, Re = 100, dx = 1/50, one turnover", "decay rate / exp(-8 pi^2 nu t) rate - 1",
+    return ("Taylor-Green vortex, Re = 100, dx = 1/50, one "
+            "turnover", "decay rate / exp(-8 pi^2 nu t) rate - 1",
             s["decay_rate_error"], 0.02)
 
 
@@ -80,8 +81,8 @@ def main():
         rows.append((scene, what, value, limit, time.perf_counter() - t0))
         print(f"{scene}: {what} = {value:+.4%} (limit {limit:.0%})", flush=True)
     lines = ["# Verification against analytic solutions", "",
-             "Regenerate: `.venv/bin/python jobs/verify.py`. The tests (`make test`) run the same case files and "
-             "assert the limits.", "",
+             "Regenerate: `.venv/bin/python jobs/verify.py`. The tests (`make test`) run the same case files "
+             "and assert the limits.", "",
              f"Machine: {platform.node()}, {os.cpu_count()} cores.", "",
              "| scene | measure | value | limit (test) | wall s |", "|---|---|---|---|---|"]
     for scene, what, value, limit, wall in rows:

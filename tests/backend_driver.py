@@ -1,10 +1,12 @@
 """Run by tests/test_backends.py with NUMBA_ENABLE_CUDASIM=1: each case on the CPU backend and on
 the CUDA backend (simulated) side by side, a step at a time, comparing every particle field, the
-owned-only outputs, the neighbour lists and the time after each step.  Prints one JSON line: per case, the particle
+owned-only outputs, the neighbour lists and the time after each step.  Prints one JSON line: per case, the
+particle
 count, the largest relative difference of each field over the steps, and the first (step,
 field) that differed (null: none).
 
-    NUMBA_ENABLE_CUDASIM=1 python tests/backend_driver.py '[[CASE_FILE, STEPS, [KEY=VALUE, ...]], ...]' [--no-sync]
+    NUMBA_ENABLE_CUDASIM=1 python tests/backend_driver.py '[[CASE_FILE, STEPS, [KEY=VALUE, ...]], ...]'
+    [--no-sync]
 
 --no-sync: the CUDA backend never brings what the device wrote to the host (the control, which
 must differ).

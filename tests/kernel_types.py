@@ -29,7 +29,10 @@ def _stages(sim):
     out = {}
     for st in used:
         M = scheme.restricted(sim.model, st.form)
-        out[f"stage {st.name}"] = (cs.kernel_source(cs.item_of(st.run)), (int64, ty(cs.Launch(items[st.items], P, L, M, O))))
+        out[f"stage {st.name}"] = (
+            cs.kernel_source(cs.item_of(st.run)),
+            (int64, ty(cs.Launch(items[st.items], P, L, M, O))),
+        )
     return out
 
 
@@ -71,9 +74,11 @@ def _build(sim):
         "chunk_sums": (cn._chunk_sums.py_func, (i64, ty(cn.Scan(col, col)))),
         "chunk_scan": (cn._chunk_scan.py_func, (i64, ty(cn.Scan(col, col)))),
         "pairs, count": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col)))),
-        "pairs, list": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col.astype(neighbours.NBR))))),
+        "pairs, "
+        "list": (cn.pairs_source(), (i64, numba.boolean, ty(C), ty(cn.Out(col, col.astype(neighbours.NBR))))),
         "rebuild: wrap": (cr._wrap.py_func, (i64, ty(cr.Wrap(p.x, p.x[0], p.x[0], p.x[0] > 0)))),
-        "rebuild: owners": (cr._owners.py_func, (i64, numba.float64, ty(cr.Owners(p.x, p.x[0], col, sim.halo.owner,
+        "rebuild: "
+        "owners": (cr._owners.py_func, (i64, numba.float64, ty(cr.Owners(p.x, p.x[0], col, sim.halo.owner,
                                                                                  col, col)))),
         "rebuild: equal": (cr._equal.py_func, (i64, ty(col), i64, ty(col))),
         "rebuild: inside": (cr._inside.py_func, (i64, ty(cr.Inside(p.x, p.x[0], p.x[0], p.x[0], col)))),

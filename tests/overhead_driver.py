@@ -1,7 +1,8 @@
 """Run by tests/test_overhead.py with NUMBA_ENABLE_CUDASIM=1: what a step and a rebuild on the CUDA
 backend ask of the device (mpsph.gpu.stages.COUNTS: kernel launches, device allocations,
 host-to-device copies, blocking reads back, waits), per case.  Prints one JSON line: a list, per
-case in order, of the counts of a step (the most over the steps that did not rebuild), and those of one rebuild.
+case in order, of the counts of a step (the most over the steps that did not rebuild), and those of one
+rebuild.
 
     NUMBA_ENABLE_CUDASIM=1 python tests/overhead_driver.py '[[CASE_FILE, STEPS, [KEY=VALUE, ...]], ...]'
 """

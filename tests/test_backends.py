@@ -2,7 +2,8 @@
 simulator its kernels' threads run the stages' items on device copies of the arrays, so a run on
 it must be bitwise the CPU backend's run, in every scene, at every step (the issue asks 1e-12
 relative); a 2-rank run bitwise the 1-rank one; a restart may move a run from one backend to the
-other.  The control, a backend that never brings what the device wrote back to the host, differs.  Without a device the
+other.  The control, a backend that never brings what the device wrote back to the host, differs.  Without a
+device the
 backend is refused with a one-line error, and a run too large for its GPU names its size."""
 import json
 import os
@@ -20,18 +21,30 @@ SIM = dict(NUMBA_ENABLE_CUDASIM="1")
 # every scene, tiny: a few hundred particles (the 3D ones a few thousand), a few steps; midpoint and
 # kdk; the forms are those other tests compile, so that this one finds them in numba's cache
 SCENES = [
-    ("droplet2d", 3, ["geometry.resolution=8"]),                      # drop: two phases, walls, energy
-    ("benard2d_periodic", 3, ["geometry.resolution=8", "numerics.integrator=kdk"]),   # continuity pass
+    ("droplet2d", 3, ["geometry.resolution=8"]),  # drop: two phases, walls, energy
+    ("benard2d_periodic", 3, ["geometry.resolution=8", "numerics.integrator=kdk"]),  # continuity pass
     ("cavity3d", 1, ["geometry.resolution=8"]),
     # the 3D interface (colour gradient, curvature, Marangoni stress) in a smaller cube
-    ("droplet3d", 1, ["geometry.resolution=8", "geometry.size=[1.5,1.5,1.5]", "geometry.drop.center=[0.75,0.75,0.75]",
-                      "geometry.drop.radius=0.4"]),
+    (
+        "droplet3d",
+        1,
+        [
+            "geometry.resolution=8",
+            "geometry.size=[1.5,1.5,1.5]",
+            "geometry.drop.center=[0.75,0.75,0.75]",
+            "geometry.drop.radius=0.4",
+        ],
+    ),
     ("channel2d", 3, ["geometry.resolution=30"]),
     ("conduction2d", 3, []),
     ("hydrostatic2d", 3, ["geometry.resolution=10"]),
     ("tgv2d", 3, ["geometry.resolution=12", "numerics.density=summation"]),
     # the neighbours' surface stress (the colour gradient's ghosts) and the curvature passes' copy
-    ("laplace2d", 2, ["geometry.resolution=8", "numerics.surface_force=stress", "numerics.curvature_passes=2"]),
+    (
+        "laplace2d",
+        2,
+        ["geometry.resolution=8", "numerics.surface_force=stress", "numerics.curvature_passes=2"],
+    ),
 ]
 
 
@@ -58,8 +71,20 @@ def test_a_backend_that_never_brings_the_device_fields_back_differs():
 
 
 def _run(n, out, steps, *extra, env=SIM):
-    args = ["run", str(CASES / "droplet2d.toml"), "--out", str(out), "--quiet", "--set", "geometry.resolution=8",
-            "--set", f"run.max_steps={steps}", "--set", "output.interval=0", *extra]
+    args = [
+        "run",
+        str(CASES / "droplet2d.toml"),
+        "--out",
+        str(out),
+        "--quiet",
+        "--set",
+        "geometry.resolution=8",
+        "--set",
+        f"run.max_steps={steps}",
+        "--set",
+        "output.interval=0",
+        *extra,
+    ]
     r = mpsph(n, args, env=env, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     return final_state(out)
@@ -78,7 +103,7 @@ def test_two_simulated_gpu_ranks_are_bitwise_one(tmp_path, buffers):
 COUNTED = """
 import json, sys
 import numpy as np
-from mpsph import cuda_stages
+from mpsph.gpu import stages as cuda_stages
 from mpsph.setup.case import load
 from mpsph.solver.simulation import Simulation
 
@@ -98,7 +123,9 @@ def counting(on):
         (counted_download, counted_to_device, counted_upload) if on else (download, to_device, upload))
 """
 
-UPDATES = COUNTED + """
+UPDATES = (
+    COUNTED
+    + """
 from mpi4py import MPI
 from mpsph.decomposition.halo import Halo
 
@@ -122,11 +149,14 @@ moved.update(down=0, up=0)
 counting(True)
 sim.rebuild()                   # its migrating particles and new ghosts: blocks for the other rank
 counting(False)
-ghosts = sum(k for r, k in sim.halo.recv_count.items() if r != sim.rank) * sim.p.columns(sim.p.ghost_fields)[1] * 8
-ranks = MPI.COMM_WORLD.allgather(dict(steps, rebuild_down=moved["down"], rebuild_up=moved["up"], ghosts=ghosts))
+received = sum(k for r, k in sim.halo.recv_count.items() if r != sim.rank)
+ghosts = received * sim.p.columns(sim.p.ghost_fields)[1] * 8
+ranks = MPI.COMM_WORLD.allgather(dict(steps, rebuild_down=moved["down"], rebuild_up=moved["up"],
+                                      ghosts=ghosts))
 if MPI.COMM_WORLD.Get_rank() == 0:       # one line: two ranks' prints may land on one line of the pipe
     print(json.dumps(ranks))
 """
+)
 
 
 @pytest.mark.parametrize("buffers", ["host", "device"])
@@ -135,7 +165,9 @@ def test_with_a_cuda_aware_mpi_the_field_updates_cross_nothing(buffers):
     when MPI takes device buffers, and a rebuild only the counts that size its arrays (under
     1 KB); staged through the host, they move the blocks for the other rank, a rebuild at least
     its new ghosts' (the control)."""
-    r = mpirun(2, ["-c", UPDATES, str(CASES / "droplet2d.toml")], env=dict(SIM, MPSPH_GPU_MPI=buffers), timeout=600)
+    r = mpirun(
+        2, ["-c", UPDATES, str(CASES / "droplet2d.toml")], env=dict(SIM, MPSPH_GPU_MPI=buffers), timeout=600
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     ranks = json.loads(r.stdout.strip().splitlines()[-1])
     assert all(m["updates"] > 0 and m["rebuilt"] == 0 for m in ranks), ranks
@@ -154,9 +186,23 @@ def test_a_rebalance_on_two_simulated_gpu_ranks_is_the_cpus(tmp_path):
     out = {}
     for backend in ("cpu", "cuda"):
         path = tmp_path / f"{backend}.npz"
-        r = mpirun(2, [str(ROOT / "tests" / "mpi_driver.py"), str(CASES / "droplet2d.toml"), "2", str(path),
-                       "--set", "geometry.resolution=8", "--set", f"numerics.backend={backend}", "--bad-start",
-                       "--rebalance-now"], env=SIM, timeout=600)
+        r = mpirun(
+            2,
+            [
+                str(ROOT / "tests" / "mpi_driver.py"),
+                str(CASES / "droplet2d.toml"),
+                "2",
+                str(path),
+                "--set",
+                "geometry.resolution=8",
+                "--set",
+                f"numerics.backend={backend}",
+                "--bad-start",
+                "--rebalance-now",
+            ],
+            env=SIM,
+            timeout=600,
+        )
         assert r.returncode == 0, r.stderr[-3000:]
         out[backend] = np.load(path)
     assert int(out["cuda"]["rebalances"]) == 1 and float(out["cuda"]["imbalance_start"]) > 0.5
@@ -195,37 +241,45 @@ def test_an_unknown_gpu_mpi_mode_is_refused(tmp_path):
 
 
 def test_a_run_too_large_for_its_gpu_says_how_large():
-    code = ("from mpsph.setup.case import load\nfrom mpsph.solver.simulation import Simulation\n"
-            f"sim = Simulation(load({str(CASES / 'droplet2d.toml')!r}, ['geometry.resolution=8', 'numerics.backend=cuda']))\n"
-            "sim.backend.memory = 2**16\n"
-            "try:\n    sim.rebuild()\nexcept Exception as e:\n    print(type(e).__name__, e)\nelse:\n    print('fits')\n")
-    r = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, **SIM), cwd=ROOT, capture_output=True,
-                       text=True, timeout=600, stdin=subprocess.DEVNULL)
+    code = ("from mpsph.setup.case import load\nfrom mpsph.solver.simulation import Simulation\nsim = "
+            f"Simulation(load({str(CASES / 'droplet2d.toml')!r}, ['geometry.resolution=8', "
+            "'numerics.backend=cuda']))\nsim.backend.memory = 2**16\ntry:\n    sim.rebuild()\nexcept "
+            "Exception as e:\n    print(type(e).__name__, e)\nelse:\n    print('fits')\n")
+    r = subprocess.run(
+        [sys.executable, "-c", code],
+        env=dict(os.environ, **SIM),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        stdin=subprocess.DEVNULL,
+    )
     out = r.stdout.strip()
-    assert out.startswith("BackendError numerics.backend = 'cuda': the 576 particles of rank 0"), out + r.stderr[-2000:]
+    assert out.startswith("BackendError numerics.backend = 'cuda': the 576 particles of rank "
+                          "0"), out + r.stderr[-2000:]
     assert "GiB on GPU 0" in out and "which has 6.1e-05 GiB" in out
 
 
 SHARED_GPU = """
 import json, sys
 from mpi4py import MPI
-from mpsph import backends
+from mpsph.gpu import backend
 from mpsph.setup.case import load
 from mpsph.solver.simulation import Simulation
 
 seen = []
-check = backends.CUDA._check_memory
+check = backend.CUDA._check_memory
 def recording(self, need):
     seen.append(need)
     check(self, need)
-backends.CUDA._check_memory = recording
+backend.CUDA._check_memory = recording
 comm = MPI.COMM_WORLD
 sim = Simulation(load(sys.argv[1], ["geometry.resolution=8", "numerics.backend=cuda"]), comm=comm)
 sim.backend.memory = 1.2 * comm.allreduce(max(seen), op=MPI.MAX)   # each rank's share would fit alone
 try:
     sim.rebuild()
     said = "fits"
-except backends.BackendError as exc:
+except backend.BackendError as exc:
     said = str(exc)
 said = comm.gather(said, root=0)
 if comm.Get_rank() == 0:        # one line: two ranks' prints may land on one line of the pipe
@@ -268,8 +322,15 @@ def test_a_rebuild_moves_no_field_across():
     6.4 KB (a periodic scene: images; the drop: walls, two phases)."""
     scenes = [(str(CASES / "tgv2d.toml"), ["geometry.resolution=12"]),
               (str(CASES / "droplet2d.toml"), ["geometry.resolution=8"])]
-    r = subprocess.run([sys.executable, "-c", CROSSINGS, json.dumps(scenes)], env=dict(os.environ, **SIM), cwd=ROOT,
-                       capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    r = subprocess.run(
+        [sys.executable, "-c", CROSSINGS, json.dumps(scenes)],
+        env=dict(os.environ, **SIM),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        stdin=subprocess.DEVNULL,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     for name, m in json.loads(r.stdout.strip().splitlines()[-1]).items():
         assert m["down"] < 1024 and m["up"] < 1024 and m["x"] >= 6400, (name, m)
@@ -296,8 +357,15 @@ print(json.dumps(dict(plain=plain, more=moved["down"], near=nl.near.nbytes + nl.
 def test_a_sync_leaves_the_lists_only_the_stages_read_on_the_device():
     """A check's sync brings the fields back, not the number density's within-support lists
     (as long as the pair list, and read by the stages alone); a sync of everything brings them."""
-    r = subprocess.run([sys.executable, "-c", SYNCED, str(CASES / "droplet2d.toml")], env=dict(os.environ, **SIM),
-                       cwd=ROOT, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    r = subprocess.run(
+        [sys.executable, "-c", SYNCED, str(CASES / "droplet2d.toml")],
+        env=dict(os.environ, **SIM),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        stdin=subprocess.DEVNULL,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     m = json.loads(r.stdout.strip().splitlines()[-1])
     assert 0 < m["plain"] <= m["fields"] + 4096, m          # the fields and the owned-only outputs
@@ -309,9 +377,15 @@ def test_the_gpu_benchmark_counts_the_cpus_pairs_on_the_simulated_gpu():
     (under the simulator) counts the same pair interactions, read from the device's lists."""
     out = {}
     for backend in ("cpu", "cuda"):
-        r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "gpu.py"), "--one", "tgv2d", "20", backend, "1"],
-                           env=dict(os.environ, **SIM), cwd=ROOT, capture_output=True, text=True, timeout=600,
-                           stdin=subprocess.DEVNULL)
+        r = subprocess.run(
+            [sys.executable, str(ROOT / "benchmarks" / "gpu.py"), "--one", "tgv2d", "20", backend, "1"],
+            env=dict(os.environ, **SIM),
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=600,
+            stdin=subprocess.DEVNULL,
+        )
         assert r.returncode == 0, r.stderr[-3000:]
         out[backend] = json.loads(r.stdout.strip().splitlines()[-1])
     assert out["cuda"]["pairs"] == out["cpu"]["pairs"] > 0 and out["cuda"]["particles"] == 400, out

@@ -8,13 +8,12 @@ that a refused run writes nothing.
 import random
 import tomllib
 import typing
-from pathlib import Path
 
 import pytest
 from conftest import CASES, run_cli
 
 from mpsph.app import cli
-from mpsph.setup import case as C
+from mpsph.setup import schema as C
 
 CASE_FILES = sorted(CASES.glob("*.toml"))
 
@@ -55,7 +54,14 @@ def _mutations(key, dim):
         wrong = '[["x"]]' if key == "output.fields" else "[" + ", ".join(["1.0"] * (dim + 1)) + "]"
     else:
         wrong = "[1.0, 2.0]"
-    return {"nan": "nan", "inf": "inf", "1e400": "1e400", "string": '"hot"', "wrong list": wrong, "empty": "[]"}
+    return {
+        "nan": "nan",
+        "inf": "inf",
+        "1e400": "1e400",
+        "string": '"hot"',
+        "wrong list": wrong,
+        "empty": "[]",
+    }
 
 
 def _corpus():
@@ -135,7 +141,8 @@ def test_damaged_files_are_refused(capsys, path, tmp_path):
 SAMPLE = [  # through `mpsph run`: exit 2, one line, no output folder
     (["--set", "boundary.x_lo.temperature=nan"], "boundary.x_lo.temperature: must be a finite number"),
     (["--set", "boundary.x_hi.temperature=1e400"], "boundary.x_hi.temperature: must be a finite number"),
-    (["--set", "boundary.x_hi.temperature=1.0"], "natural-convection needs walls at two different temperatures"),
+    (["--set", "boundary.x_hi.temperature=1.0"], "natural-convection needs walls at two different "
+                                                 "temperatures"),
     (["--set", "run.end_time=inf"], "run.end_time: Input should be a finite number"),
     (["--set", "initial.T_linear=true"], "initial.T_linear: needs fixed temperatures on y_lo and y_hi"),
     (["--set", "physics.Pr=1e-320"], "it must be positive and finite"),

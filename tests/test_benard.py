@@ -46,7 +46,9 @@ def test_summation_density_starts_at_the_hydrostatic_pressure(case_path):
     pressure, less a uniform offset (the lattice's kernel sum), by under 10% of the latter's
     largest magnitude in every fluid row (measured 7.0%, at the plates; 1.2% two rows in); an
     even lattice is off by 100%."""
-    case = load(case_path("benard2d_periodic"), [*COARSE, "initial.T_perturb=0.0", "numerics.density=summation"])
+    case = load(
+        case_path("benard2d_periodic"), [*COARSE, "initial.T_perturb=0.0", "numerics.density=summation"]
+    )
     sim = Simulation(case)
     sim.refresh()
     f = sim.fluid
@@ -94,7 +96,8 @@ def test_rolls_are_counted_from_sign_changes():
 
 
 @pytest.mark.parametrize("sets, expect", [
-    (["boundary.y_hi.temperature=2.0"], "benard needs walls at fixed temperatures on y_lo and y_hi, the lower hotter"),
+    (["boundary.y_hi.temperature=2.0"], "benard needs walls at fixed temperatures on y_lo and y_hi, the "
+                                        "lower hotter"),
     (["geometry.size=[2.0,2.0]"], "benard: geometry.size[1] is the layer's height"),
     (["initial.T_mode=[1,2]"], "initial.T_mode: one mode number per horizontal axis (x)"),
     (["initial.T_mode=[-1]"], "initial.T_mode"),

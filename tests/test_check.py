@@ -23,7 +23,8 @@ def test_the_readme_command_prints_every_figure():
     out = r.stdout
     for part in ("sound speed c = 3.16228", "h = 0.0133333", "dt limits", "(binds)", "viscous", "diffusion",
                  "particles: 1,259,712: fluid 1,000,000, wall 259,712, mirror 0", "on 64 ranks",
-                 "memory about", "steps to run.end_time = 40: about", "field files", "ms a step on the busiest rank",
+                 "memory about", "steps to run.end_time = 40: "
+                                 "about", "field files", "ms a step on the busiest rank",
                  "scaled from cavity3d at resolution"):
         assert part in out, (part, out)
 
@@ -41,19 +42,36 @@ def test_the_time_estimate_of_a_measured_case_is_its_measurement(name):
 
 
 def test_the_time_estimate_scales_by_particles_neighbours_and_passes():
-    costs = {"machine": "m", "cases": {"a": {"flow": "drop", "dim": 2, "resolution": 20, "fluid": 1000, "walls": 0,
-                                             "neighbours": 40.0, "curvature_passes": 1, "us_per_step": 0.0,
-                                             "us_per_particle_step": {"rates": 2.0, "interface": 1.0, "updates": 0.5}}}}
+    costs = {
+        "machine": "m",
+        "cases": {
+            "a": {
+                "flow": "drop",
+                "dim": 2,
+                "resolution": 20,
+                "fluid": 1000,
+                "walls": 0,
+                "neighbours": 40.0,
+                "curvature_passes": 1,
+                "us_per_step": 0.0,
+                "us_per_particle_step": {"rates": 2.0, "interface": 1.0, "updates": 0.5},
+            }
+        },
+    }
     case = load(CASES / "laplace2d.toml", ["lattice.resolution=20", "numerics.curvature_passes=4"])
     counts = lattice.kind_counts(case)
     nbr = check.neighbours_per_particle(case, counts) / 40.0
     step, parts, ref, machine = check.time_estimate(case, 1, counts, costs)
     n = counts["fluid"]
     assert ref == "a at resolution 20" and machine == "m"
-    assert parts == pytest.approx({"rates": 2e-6 * n * nbr, "interface": 1e-6 * n * nbr * 6 / 3, "updates": 0.5e-6 * n})
+    assert parts == pytest.approx(
+        {"rates": 2e-6 * n * nbr, "interface": 1e-6 * n * nbr * 6 / 3, "updates": 0.5e-6 * n}
+    )
     on4 = check.time_estimate(case, 4, counts, costs)[0]
     assert on4 == pytest.approx(step * check.per_rank(case, 4)[0] / sum(counts.values()))
-    assert check.time_estimate(load(CASES / "cavity2d.toml"), 1, counts, costs) is None   # no natural convection measured
+    assert (
+        check.time_estimate(load(CASES / "cavity2d.toml"), 1, counts, costs) is None
+    )  # no natural convection measured
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in CASES.glob("*.toml")))
@@ -66,7 +84,10 @@ def test_counts_are_those_of_the_built_lattice(name):
     (ambient, drop), exact = lattice.phase_counts(case)
     assert exact
     fluid = p.kind == FLUID
-    assert (ambient, drop) == (int(np.count_nonzero(fluid & (p.phase == 0))), int(np.count_nonzero(p.phase == 1)))
+    assert (ambient, drop) == (
+        int(np.count_nonzero(fluid & (p.phase == 0))),
+        int(np.count_nonzero(p.phase == 1)),
+    )
 
 
 def test_steps_are_those_of_a_run_with_a_fixed_dt():
@@ -101,7 +122,8 @@ def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
 @pytest.mark.parametrize("name,sets", [("cavity3d", ["lattice.resolution=24"]), ("droplet2d", [])])
 def test_gpu_memory_estimate_within_8_percent_of_the_backends_arrays(name, sets):
     """check.device_memory against the arrays the CUDA backend copies to the GPU (every array of
-    the stages' and the updates' bundles, once, and their item rows, mpsph.solver.backends), on one rank; the estimate counts
+    the stages' and the updates' bundles, once, and their item rows, mpsph.solver.backends), on one rank; the
+    estimate counts
     every owned particle as deep inside the box, so it is high by the boundary's share."""
     case = load(CASES / f"{name}.toml", sets)
     sim = Simulation(case)
@@ -130,13 +152,17 @@ def test_owned_and_ghosts_on_real_ranks_are_near_the_estimate(name, ranks):
 
     from conftest import mpirun
     path = str(CASES / f"{name}.toml")
-    code = ("import json; from mpi4py import MPI; from mpsph.setup.case import load; from mpsph.solver.simulation import Simulation; "
-            f"sim = Simulation(load({path!r})); "
-            "rows = MPI.COMM_WORLD.gather((sim.p.n_own, sim.p.n_ghost), root=0); "
-            "MPI.COMM_WORLD.Get_rank() == 0 and print(json.dumps(rows))")
+    code = ("import json; from mpi4py import MPI; from mpsph.setup.case import load; from "
+            f"mpsph.solver.simulation import Simulation; sim = Simulation(load({path!r})); rows = "
+            "MPI.COMM_WORLD.gather((sim.p.n_own, sim.p.n_ghost), root=0); MPI.COMM_WORLD.Get_rank() == 0 "
+            "and print(json.dumps(rows))")
     r = mpirun(ranks, ["-c", code], timeout=120)
     assert r.returncode == 0, r.stderr
     rows = json.loads(r.stdout.strip().splitlines()[-1])
     own, ghosts = max(rows, key=sum)
     est_own, est_ghosts = check.per_rank(load(path), ranks)
-    assert own == pytest.approx(est_own, rel=0.1) and ghosts == pytest.approx(est_ghosts, rel=0.15), (rows, est_own, est_ghosts)
+    assert own == pytest.approx(est_own, rel=0.1) and ghosts == pytest.approx(est_ghosts, rel=0.15), (
+        rows,
+        est_own,
+        est_ghosts,
+    )

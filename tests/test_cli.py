@@ -48,7 +48,8 @@ def test_missing_case_file(tmp_path):
 
 def test_stress_form_refuses_a_drop_that_meets_a_face(case_path):
     """The surface stress's form needs an interface clear of walls and symmetry faces."""
-    with pytest.raises(CaseError, match="surface_force = 'stress': the drop comes within -0.5 of the x faces"):
+    with pytest.raises(CaseError, match="surface_force = 'stress': the drop comes within -0.5 of the x "
+                                        "faces"):
         load(case_path("droplet2d"), ["numerics.surface_force=stress", "geometry.drop.center=[0,1]"])
     load(case_path("droplet2d"), ["numerics.surface_force=stress"])       # the case's drop, R from each face
 
@@ -104,12 +105,36 @@ def test_unstable_cli_exit_code(tmp_path, case_path, ranks):
     (completed false, the diagnosis as the error line gives it), no RESUME marker; on 2 ranks
     every rank stops at the same step, with one diagnosis."""
     out = tmp_path / "u"
-    r = mpsph(ranks, ["run", case_path("cavity2d"), "--out", str(out), "--set", "numerics.transport=false",
-                      "--set", "numerics.background=0", "--set", "physics.Ra=1e6", "--set", "geometry.resolution=20",
-                      "--set", "numerics.mach=0.3", "--set", "numerics.delta_rho=0.1", "--set", "numerics.cfl=0.5",
-                      "--set", "run.end_time=30"], timeout=300)
+    r = mpsph(
+        ranks,
+        [
+            "run",
+            case_path("cavity2d"),
+            "--out",
+            str(out),
+            "--set",
+            "numerics.transport=false",
+            "--set",
+            "numerics.background=0",
+            "--set",
+            "physics.Ra=1e6",
+            "--set",
+            "geometry.resolution=20",
+            "--set",
+            "numerics.mach=0.3",
+            "--set",
+            "numerics.delta_rho=0.1",
+            "--set",
+            "numerics.cfl=0.5",
+            "--set",
+            "run.end_time=30",
+        ],
+        timeout=300,
+    )
     assert r.returncode == 3, (r.stdout, r.stderr)
-    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("mpsph: error")]   # mpirun adds its own lines
+    errors = [
+        ln for ln in r.stderr.splitlines() if ln.startswith("mpsph: error")
+    ]  # mpirun adds its own lines
     assert len(errors) == 1, r.stderr
     err = errors[0]
     assert "run unstable: step" in err and "gid" in err and "limit" in err
@@ -117,7 +142,9 @@ def test_unstable_cli_exit_code(tmp_path, case_path, ranks):
     assert s["completed"] is False and s["stopped_by"] == "unstable" and "kinetic_energy" not in s
     u = s["unstable"]
     assert err == f"mpsph: error: run unstable: {u['message']}"
-    assert f"step {u['step']}, t = {u['t']:.6g}" in err and f"gid {u['gid']}" in err and u["step"] == s["steps"]
+    assert (
+        f"step {u['step']}, t = {u['t']:.6g}" in err and f"gid {u['gid']}" in err and u["step"] == s["steps"]
+    )
     assert u["limit"] in ("finite", "sound_speed", "wall") and len(u["x"]) == 2
     assert not (out / "RESUME").exists()
 
@@ -141,10 +168,27 @@ def test_summary_fields(tmp_path, case_path):
 def test_compare_prints_reference_table(tmp_path):
     import subprocess
     import sys
-    s = {"case": "cavity2d", "flow": "natural-convection", "dim": 2, "Ra": 1e4, "dx": 0.02, "steps": 10, "t_end": 1.0, "steady": True,
-         "nu_mean": 2.25, "nu_hot": 2.24, "u_max": 16.0, "u_max_y": 0.82, "v_max": 19.5, "v_max_x": 0.12}
+
+    s = {
+        "case": "cavity2d",
+        "flow": "natural-convection",
+        "dim": 2,
+        "Ra": 1e4,
+        "dx": 0.02,
+        "steps": 10,
+        "t_end": 1.0,
+        "steady": True,
+        "nu_mean": 2.25,
+        "nu_hot": 2.24,
+        "u_max": 16.0,
+        "u_max_y": 0.82,
+        "v_max": 19.5,
+        "v_max_x": 0.12,
+    }
     path = tmp_path / "summary.json"
     path.write_text(json.dumps(s))
-    out = subprocess.run([sys.executable, "-m", "mpsph.app.compare", str(path)], capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "mpsph.app.compare", str(path)], capture_output=True, text=True
+    )
     assert out.returncode == 0
     assert "2.2430" in out.stdout and "0.31%" in out.stdout   # de Vahl Davis Nu-bar and the error

@@ -41,8 +41,20 @@ def test_linear_fields_are_fitted_exactly(dim):
 def source(tmp_path_factory):
     """A cavity2d checkpoint at resolution 10 after 150 steps: a flow that has started."""
     out = tmp_path_factory.mktemp("cont") / "source"
-    r = mpsph(0, ["run", "cases/cavity2d.toml", "--quiet", "--out", str(out), "--set", "geometry.resolution=10",
-                  "--set", "run.max_steps=150"])
+    r = mpsph(
+        0,
+        [
+            "run",
+            "cases/cavity2d.toml",
+            "--quiet",
+            "--out",
+            str(out),
+            "--set",
+            "geometry.resolution=10",
+            "--set",
+            "run.max_steps=150",
+        ],
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     return sorted((out / "checkpoints").glob("ckpt_*.h5"))[-1]
 
@@ -51,14 +63,31 @@ def test_continued_run_is_bitwise_the_same_on_two_ranks(source, tmp_path):
     states = []
     for n in (1, 2):
         out = tmp_path / f"r{n}"
-        r = mpsph(n, ["run", "cases/cavity2d.toml", "--quiet", "--out", str(out), "--set", "geometry.resolution=14",
-                      "--set", f"initial.from_checkpoint={source}", "--set", "run.max_steps=40"])
+        r = mpsph(
+            n,
+            [
+                "run",
+                "cases/cavity2d.toml",
+                "--quiet",
+                "--out",
+                str(out),
+                "--set",
+                "geometry.resolution=14",
+                "--set",
+                f"initial.from_checkpoint={source}",
+                "--set",
+                "run.max_steps=40",
+            ],
+        )
         assert r.returncode == 0, r.stderr[-2000:]
         assert "start from" in r.stderr
         states.append(final_state(out)[0])
     assert first_difference(*states) is None
     # the flow went on from the checkpoint's (40 steps from rest reach a tenth of its speed)
-    speed = [np.linalg.norm(s["v"][s["kind"] == 0], axis=1).max() for s in (final_state(source.parents[1])[0], states[0])]
+    speed = [
+        np.linalg.norm(s["v"][s["kind"] == 0], axis=1).max()
+        for s in (final_state(source.parents[1])[0], states[0])
+    ]
     assert abs(speed[1] / speed[0] - 1) < 0.2, speed
 
 
@@ -103,5 +132,14 @@ def test_bad_start_is_one_line(tmp_path, sets, said):
 
 
 def test_drops_are_not_continued(tmp_path):
-    r = run_cli(["run", "cases/droplet2d.toml", "--out", str(tmp_path / "out"), "--set", "initial.from_checkpoint=x.h5"])
+    r = run_cli(
+        [
+            "run",
+            "cases/droplet2d.toml",
+            "--out",
+            str(tmp_path / "out"),
+            "--set",
+            "initial.from_checkpoint=x.h5",
+        ]
+    )
     assert r.returncode == 2 and "single-phase flows only" in r.stderr, r.stderr

@@ -10,8 +10,6 @@ import os
 import subprocess
 import sys
 
-import numba
-import numpy as np
 import pytest
 from conftest import CASES, ROOT
 
@@ -20,7 +18,8 @@ cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pi
 DRIVER = """
 import json, sys
 import numpy as np
-from mpsph import cuda_neighbours as cn, cuda_rebuild as cr, neighbours
+from mpsph.core import neighbours
+from mpsph.gpu import neighbours as cn, rebuild as cr
 from mpsph.setup.case import load
 from mpsph.decomposition import decide
 from mpsph.gpu.stages import to_device
@@ -37,7 +36,8 @@ for name, sets in json.loads(sys.argv[1]):
     x, gid, kind = p.x[rows], p.gid[rows], p.kind[rows]
     host = neighbours.build(x, gid, kind, p.n_own, sim.grid, sim.radius)
     rooms = []
-    start, nbr = cn.build(p.n_own, to_device(x), to_device(gid), to_device(kind), sim.grid, sim.radius, rooms.append)
+    start, nbr = cn.build(p.n_own, to_device(x), to_device(gid), to_device(kind), sim.grid, sim.radius,
+                          rooms.append)
     out[name] = dict(n=int(p.n), ghosts=int(p.n - p.n_own), pairs=int(host.nbr.size), rooms=rooms,
                      start=bool(np.array_equal(start, host.start)), nbr=bool(np.array_equal(nbr, host.nbr)),
                      dtype=str(nbr.dtype) == str(host.nbr.dtype))
@@ -51,7 +51,8 @@ for name, sets in json.loads(sys.argv[1]):
     dest, _ = cr.owners(to_device(xo), n, sim.pgrid.origin, sim.pgrid.cell, sim.pgrid.dims, halo.owner)
     out[name].update(
         order=bool(np.array_equal(order, neighbours.spatial_order(xo, go, ko, sim.grid))),
-        kinds=bool(np.array_equal(fluid, np.flatnonzero(ko == 0)) and np.array_equal(other, np.flatnonzero(ko != 0))),
+        kinds=bool(np.array_equal(fluid, np.flatnonzero(ko == 0))
+                   and np.array_equal(other, np.flatnonzero(ko != 0))),
         inside=bool(np.array_equal(cr.inside(to_device(xo), n, [(halo.shifts[k], lo, hi)])[0],
                                    decide.inside(xo, halo.shifts[k], lo, hi))),
         owners=bool(np.array_equal(dest, halo.owner_of(xo))), mixed=bool(np.any(np.diff(order) < 0)))
@@ -65,8 +66,8 @@ x = sim.p.x.copy()
 x[3, 0] = 1e6
 errors = []
 for build in (lambda: neighbours.build(x, p.gid, p.kind, p.n_own, sim.grid, sim.radius),
-              lambda: cn.build(p.n_own, to_device(x), to_device(p.gid), to_device(p.kind), sim.grid, sim.radius,
-                               lambda pairs: None)):
+              lambda: cn.build(p.n_own, to_device(x), to_device(p.gid), to_device(p.kind), sim.grid,
+                               sim.radius, lambda pairs: None)):
     try:
         build()
     except RuntimeError as e:
@@ -75,15 +76,24 @@ out["errors"] = errors
 print(json.dumps(out))
 """
 
-SCENES = [(str(CASES / "droplet2d.toml"), ["geometry.resolution=8"]),              # two phases, walls, mirrors
-          (str(CASES / "cavity3d.toml"), ["geometry.resolution=8"]),              # 3D, walls
-          (str(CASES / "tgv2d.toml"), ["geometry.resolution=12"])]                # periodic images (ghosts)
+SCENES = [
+    (str(CASES / "droplet2d.toml"), ["geometry.resolution=8"]),  # two phases, walls, mirrors
+    (str(CASES / "cavity3d.toml"), ["geometry.resolution=8"]),  # 3D, walls
+    (str(CASES / "tgv2d.toml"), ["geometry.resolution=12"]),
+]                # periodic images (ghosts)
 
 
 @pytest.fixture(scope="module")
 def simulated():
-    r = subprocess.run([sys.executable, "-c", DRIVER, json.dumps(SCENES)], env=dict(os.environ, NUMBA_ENABLE_CUDASIM="1"),
-                       cwd=ROOT, capture_output=True, text=True, timeout=900, stdin=subprocess.DEVNULL)
+    r = subprocess.run(
+        [sys.executable, "-c", DRIVER, json.dumps(SCENES)],
+        env=dict(os.environ, NUMBA_ENABLE_CUDASIM="1"),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+        stdin=subprocess.DEVNULL,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads(r.stdout.strip().splitlines()[-1])
 

@@ -11,15 +11,22 @@ from conftest import ROOT
 
 pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
 
-STEPS = ("environment", "scene tgv2d r12", "host costs", "registers", "bitwise", "ranks", "fma", "warm compile",
+STEPS = ("environment", "scene tgv2d r12", "host "
+                                           "costs", "registers", "bitwise", "ranks", "fma", "warm compile",
          "host core")
 
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     out = tmp_path_factory.mktemp("device_check")
-    r = subprocess.run([str(ROOT / "jobs" / "device_check.sh"), str(out), "--tiny"], cwd=ROOT,
-                       env=dict(os.environ, NUMBA_ENABLE_CUDASIM="1"), capture_output=True, text=True, timeout=900)
+    r = subprocess.run(
+        [str(ROOT / "jobs" / "device_check.sh"), str(out), "--tiny"],
+        cwd=ROOT,
+        env=dict(os.environ, NUMBA_ENABLE_CUDASIM="1"),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert (out / "device_check.md").is_file()
     return json.loads((out / "device_check.json").read_text())

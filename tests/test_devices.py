@@ -28,13 +28,18 @@ def test_each_rank_takes_its_local_rank_mod_the_devices():
 
 def test_info_lists_the_simulated_device_and_the_ranks_it_serves():
     out = _info(NUMBA_ENABLE_CUDASIM="1")
-    assert "CUDA devices: 1\n  GPU 0: simulated (NUMBA_ENABLE_CUDASIM), compute capability 5.2, memory unbounded" in out
+    assert (
+        "CUDA devices: 1\n  GPU 0: simulated (NUMBA_ENABLE_CUDASIM), compute capability 5.2, memory unbounded"
+        in out
+    )
     assert "rank 0 -> GPU 0" in out
 
 
 def test_info_says_why_there_is_no_device_or_lists_them():
     out = _info()
-    assert re.search(r"^CUDA devices: none \(.+\)$", out, re.M) or re.search(r"^  GPU 0: .+, compute capability \d+\.\d+, [\d.]+ GiB$", out, re.M), out
+    assert re.search(r"^CUDA devices: none \(.+\)$", out, re.M) or re.search(
+        r"^  GPU 0: .+, compute capability \d+\.\d+, [\d.]+ GiB$", out, re.M
+    ), out
 
 
 @pytest.mark.skipif(shutil.which("ompi_info") is None, reason="no ompi_info")
@@ -46,13 +51,18 @@ def test_info_reads_cuda_awareness_as_ompi_info_says():
     out = _info(NUMBA_ENABLE_CUDASIM="1")
     if built != "true":
         assert "CUDA-aware MPI: no" in out
-        assert "the halo's blocks for other ranks: staged through the host (the MPI library is not CUDA-aware" in out
+        assert (
+            "the halo's blocks for other ranks: staged through the host (the MPI library is not CUDA-aware"
+            in out
+        )
     else:
         assert re.search(r"^CUDA-aware MPI: (yes|no)$", out, re.M), out
 
 
 def test_info_says_where_the_halo_blocks_wait_for_mpi_when_told():
     out = _info(NUMBA_ENABLE_CUDASIM="1", MPSPH_GPU_MPI="device")
-    assert "the halo's blocks for other ranks: sent and received in device buffers (MPSPH_GPU_MPI=device)" in out
+    assert (
+        "the halo's blocks for other ranks: sent and received in device buffers (MPSPH_GPU_MPI=device)" in out
+    )
     assert "the halo's blocks for other ranks: staged through the host (MPSPH_GPU_MPI=host)" in _info(
         NUMBA_ENABLE_CUDASIM="1", MPSPH_GPU_MPI="host")

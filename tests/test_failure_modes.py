@@ -40,7 +40,11 @@ def test_the_run_stops_on_the_limit_the_map_found_on_1_and_2_ranks(tmp_path, cas
     u = one["unstable"]
     assert u["limit"] == limit, u
     if limit == "pair_distance":
-        assert u["distance"] < u["bound"] == 0.005 and u["step"] % 5 == 0 and "dx from its nearest neighbour" in u["message"]
+        assert (
+            u["distance"] < u["bound"] == 0.005
+            and u["step"] % 5 == 0
+            and "dx from its nearest neighbour" in u["message"]
+        )
         assert one["health"]["closest_pair"] == {"value": u["distance"], "step": u["step"], "t": u["t"]}
     elif limit == "wall":
         assert u["step"] < 20 and u["axis"] in "xy" and u["bound"] == pytest.approx(0.5 / 20), u

@@ -86,7 +86,9 @@ def test_kill_9_while_writing_a_checkpoint(tmp_path, case_path, reference):
     assert r.returncode == 0, r.stderr
     assert "restart from" in r.stderr and "ckpt_0000000050.h5" in r.stderr
     assert not (ck / "ckpt_0000000100.h5.tmp").exists(), "the half-written file is cleaned up"
-    assert same_state(particles(ck / "ckpt_0000000150.h5"), particles(reference / "checkpoints" / "ckpt_0000000150.h5"))
+    assert same_state(
+        particles(ck / "ckpt_0000000150.h5"), particles(reference / "checkpoints" / "ckpt_0000000150.h5")
+    )
 
 
 def damaged_copy(reference, tmp_path, how):

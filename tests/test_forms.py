@@ -86,8 +86,10 @@ def test_every_stage_declares_the_statics_its_loop_reads(case_path):
     found = {}
     for st in stages.for_case(load(case_path("droplet2d"))) + [stages.CONTINUITY]:
         item = getattr(scheme, st.run.__name__ + "_item")
-        body = getattr(scheme, st.run.__name__ + "_at", None)    # none where a stage gathers nothing
-        found[st.name] = _statics_read(st.run) | _statics_read(item) | (_statics_read(body) if body else set())
+        body = getattr(scheme, st.run.__name__ + "_at", None)  # none where a stage gathers nothing
+        found[st.name] = (
+            _statics_read(st.run) | _statics_read(item) | (_statics_read(body) if body else set())
+        )
         assert found[st.name] <= set(st.form), (st.name, found[st.name], st.form)
     assert found["walls"] == {"dim", "kernel", "flow", "energy", "biphase"}
 

@@ -116,9 +116,14 @@ def test_local_runs_two_ranks(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["slurm.sh", "chain.sh"])
-@pytest.mark.parametrize("env,expect", [({"SLURM_JOB_ID": "42"}, " --max-walltime slurm"),
-                                        ({"SLURM_JOB_ID": "42", "MPSPH_WALLTIME": "1:00:00"}, " --max-walltime 1:00:00"),
-                                        ({}, "")])
+@pytest.mark.parametrize(
+    "env,expect",
+    [
+        ({"SLURM_JOB_ID": "42"}, " --max-walltime slurm"),
+        ({"SLURM_JOB_ID": "42", "MPSPH_WALLTIME": "1:00:00"}, " --max-walltime 1:00:00"),
+        ({}, ""),
+    ],
+)
 def test_walltime_and_threads_passed_to_mpsph(name, env, expect, tmp_path):
     """Inside a job mpsph is told to stop before the job's time limit (it asks squeue itself,
     tests/test_faults.py), with cpus-per-task threads."""

@@ -1,4 +1,5 @@
-"""Rayleigh-Benard linear stability (mpsph.validation.linear_stability) against the textbook onset and analytic free plates."""
+"""Rayleigh-Benard linear stability (mpsph.validation.linear_stability) against the textbook onset and
+analytic free plates."""
 import itertools
 import math
 from pathlib import Path
@@ -14,7 +15,10 @@ from mpsph.validation.linear_stability import (
     onset_rayleigh,
 )
 
-RA_C, K_C = 1707.762, 3.1163        # rigid plates: Chandrasekhar 1961, Hydrodynamic and Hydromagnetic Stability, §II
+RA_C, K_C = (
+    1707.762,
+    3.1163,
+)  # rigid plates: Chandrasekhar 1961, Hydrodynamic and Hydromagnetic Stability, §II
 
 
 def free_rayleigh(k):
@@ -66,7 +70,9 @@ def test_growth_rate_changes_sign_at_the_neutral_curve(Pr):
 
 def test_converged_in_the_number_of_points():
     assert critical_rayleigh(3.117, n=30) == pytest.approx(critical_rayleigh(3.117, n=50), rel=1e-8)
-    assert growth_rate(3000.0, 3.117, 0.71, n=30) == pytest.approx(growth_rate(3000.0, 3.117, 0.71, n=50), rel=1e-8)
+    assert growth_rate(3000.0, 3.117, 0.71, n=30) == pytest.approx(
+        growth_rate(3000.0, 3.117, 0.71, n=50), rel=1e-8
+    )
 
 
 @pytest.mark.parametrize("k", [1.0, 2.0, math.pi / math.sqrt(2), 5.0, 8.0])
@@ -80,10 +86,13 @@ def test_free_plates_critical_point_is_analytic():
     assert k_c == pytest.approx(math.pi / math.sqrt(2), rel=1e-4)
 
 
-@pytest.mark.parametrize("Ra, k, Pr", [(1000.0, 2.2, 0.71), (5000.0, 3.0, 7.0), (500.0, 2.2, 1.0), (1e5, 6.0, 0.1)])
+@pytest.mark.parametrize("Ra, k, "
+                         "Pr", [(1000.0, 2.2, 0.71), (5000.0, 3.0, 7.0), (500.0, 2.2, 1.0), (1e5, 6.0, 0.1)])
 def test_free_plates_growth_rate_is_analytic(Ra, k, Pr):
     # checks the free-fall scaling of both diffusivities, not only where sigma crosses zero
-    assert growth_rate(Ra, k, Pr, plates="free") == pytest.approx(free_growth_rate(Ra, k, Pr), rel=1e-8, abs=1e-10)
+    assert growth_rate(Ra, k, Pr, plates="free") == pytest.approx(
+        free_growth_rate(Ra, k, Pr), rel=1e-8, abs=1e-10
+    )
 
 
 def test_rejects_unknown_plates():

@@ -37,9 +37,20 @@ def test_make_run_works_in_a_fresh_copy(tmp_path):
     # older than the venv's stamps, so that make does not reinstall the project from the copy
     os.utime(copy / "pyproject.toml", (0, 0))
     env = {**os.environ, "NUMBA_NUM_THREADS": "2"}
-    r = subprocess.run(["make", "run", f"VENV={Path(sys.prefix)}",
-                        "ARGS=--quiet --set geometry.resolution=20 --set run.max_steps=40"],
-                       cwd=copy, env=env, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            "make",
+            "run",
+            f"VENV={Path(sys.prefix)}",
+            "ARGS=--quiet --set geometry.resolution=20 --set run.max_steps=40",
+        ],
+        cwd=copy,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert (copy / "runs" / "cavity2d" / "summary.json").is_file()
     assert (copy / "runs" / "cavity2d" / "case.resolved.toml").is_file()

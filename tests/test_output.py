@@ -25,7 +25,9 @@ def read_series(xdmf):
         r.UpdateTimeStep(t)
         grid = r.GetOutputDataObject(0)
         pd = grid.GetPointData()
-        fields = {pd.GetArrayName(i): vtk_to_numpy(pd.GetArray(i)).copy() for i in range(pd.GetNumberOfArrays())}
+        fields = {
+            pd.GetArrayName(i): vtk_to_numpy(pd.GetArray(i)).copy() for i in range(pd.GetNumberOfArrays())
+        }
         order = np.argsort(fields["gid"])
         pts = vtk_to_numpy(grid.GetPoints().GetData())[order]
         series[t] = (fields["gid"][order], pts, {k: v[order] for k, v in fields.items()},
@@ -39,7 +41,18 @@ def test_two_rank_series_read_by_vtk_equals_one_rank_series(tmp_path, case_path,
     runs = {}
     for n in (0, 2):
         out = tmp_path / f"r{n}"
-        r = mpsph(n, ["run", case_path("cavity2d"), "--out", str(out), *CASE, "--set", f"output.walls={str(walls).lower()}"])
+        r = mpsph(
+            n,
+            [
+                "run",
+                case_path("cavity2d"),
+                "--out",
+                str(out),
+                *CASE,
+                "--set",
+                f"output.walls={str(walls).lower()}",
+            ],
+        )
         assert r.returncode == 0, r.stderr[-2000:]
         runs[n] = read_series(out / "fields.xdmf")
     one, two = runs[0], runs[2]
@@ -73,7 +86,9 @@ def test_the_paraview_script_opens_the_series_coloured_by_T(tmp_path, case_path)
     r = mpsph(0, ["run", case_path("cavity2d"), "--out", str(out), *CASE])
     assert r.returncode == 0, r.stderr[-2000:]
     script = str(Path(__file__).resolve().parents[1] / "jobs" / "paraview_fields.py")
-    r = subprocess.run([sys.executable, script, str(out), "--check"], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, script, str(out), "--check"], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 0, r.stderr
     frames = load_frames(out)
     lines = r.stdout.splitlines()
@@ -81,8 +96,12 @@ def test_the_paraview_script_opens_the_series_coloured_by_T(tmp_path, case_path)
     for line, fr in zip(lines, frames):
         T = fr["T"]
         assert line == f"t = {fr['time']:.6g}: {len(T)} points, T in [{T.min():.6g}, {T.max():.6g}]"
-    r = subprocess.run([sys.executable, script, str(tmp_path), "--check"], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 1 and r.stderr.strip().endswith("no field series (the run writes one when output.interval > 0)")
+    r = subprocess.run(
+        [sys.executable, script, str(tmp_path), "--check"], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 1 and r.stderr.strip().endswith(
+        "no field series (the run writes one when output.interval > 0)"
+    )
 
 
 def test_output_fields_are_validated(case_path):
@@ -95,7 +114,11 @@ def test_output_fields_are_validated(case_path):
 
 def test_checksum_is_split_independent_and_sees_one_bit():
     rng = np.random.default_rng(3)
-    for a in (rng.normal(size=(101, 3)), rng.integers(-5, 5, size=77).astype(np.int8), np.arange(50, dtype=np.int64)):
+    for a in (
+        rng.normal(size=(101, 3)),
+        rng.integers(-5, 5, size=77).astype(np.int8),
+        np.arange(50, dtype=np.int64),
+    ):
         whole = checksum.partial(a, 0)
         for cut in (0, 1, len(a) // 3, len(a)):
             assert (checksum.partial(a[:cut], 0) + checksum.partial(a[cut:], cut)) & checksum.MASK == whole

@@ -34,8 +34,14 @@ REBUILD = {"launches": 165, "allocations": 135, "uploads": 12, "reads": 10, "wai
 @pytest.fixture(scope="module")
 def counted():
     spec = [[str(CASES / f"{case}.toml"), 3, [*sets, "numerics.skin=1.0"]] for case, sets in SCENES.values()]
-    r = subprocess.run([sys.executable, str(ROOT / "tests" / "overhead_driver.py"), json.dumps(spec)], cwd=ROOT,
-                       env=dict(os.environ, NUMBA_ENABLE_CUDASIM="1"), capture_output=True, text=True, timeout=900)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "tests" / "overhead_driver.py"), json.dumps(spec)],
+        cwd=ROOT,
+        env=dict(os.environ, NUMBA_ENABLE_CUDASIM="1"),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return dict(zip(SCENES, json.loads(r.stdout.strip().splitlines()[-1])))
 

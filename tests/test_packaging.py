@@ -27,11 +27,30 @@ def test_an_installed_copy_imports_every_module(tmp_path):
         shutil.copy(ROOT / name, src)
     for name in ("mpsph", "decomposition", "io"):
         shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__"))
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-deps", "--no-build-isolation",
-                        "--no-compile", "--target", str(site), str(src)], capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--no-index",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-compile",
+            "--target",
+            str(site),
+            str(src),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
-    modules = sorted(".".join(["mpsph", *p.relative_to(site / "mpsph").with_suffix("").parts]).removesuffix(".__init__")
-                     for p in (site / "mpsph").rglob("*.py"))
+    modules = sorted(
+        ".".join(["mpsph", *p.relative_to(site / "mpsph").with_suffix("").parts]).removesuffix(".__init__")
+        for p in (site / "mpsph").rglob("*.py")
+    )
     assert {"mpsph.scenes.cavity", "mpsph.decomposition.halo", "mpsph.io.checkpoint"} <= set(modules)
     code = ("import importlib, sys; [importlib.import_module(m) for m in sys.argv[1:]]; "
             "import mpsph; print(mpsph.__file__)")

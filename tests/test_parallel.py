@@ -45,23 +45,31 @@ SUMMATION = ["numerics.density=summation"]
 # two others) where the stages or the geometry differ most; 200 steps hold two or more rebuilds
 # (migrations) of each moving scene; the Benard layers stay at rest that long (no rebuild), so
 # 50 steps test what they test, the halo of the start.
-SCENES = [("cavity2d", ["geometry.resolution=20"], (2,), 200),
-          ("cavity3d", ["geometry.resolution=10"], (2, 3), 200),
-          ("tgv2d", ["geometry.resolution=24"], (2, 3), 200),
-          ("laplace2d", ["geometry.resolution=20"], (2,), 200),
-          ("droplet2d", ["geometry.resolution=16"], (2, 3), 200),
-          # the random temperature perturbation, a function of the global id
-          ("benard2d_periodic", ["geometry.resolution=16", "initial.T_mode=random"], (2, 3), 50),
-          ("benard3d", ["geometry.resolution=8", "geometry.size=[1.0,1.0,1.0]"], (2,), 50),
-          # three passes of the curvature average, each reading the ghosts' last one
-          ("oscillation2d", ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"],
-           (2, 3), 200),
-          # the one-evaluation integrator: rates carried from step to step, through migrations; with
-          # the continuity equation its density pass uses the ghosts' volumes of the last evaluation
-          ("cavity2d", ["geometry.resolution=20"] + KDK, (2,), 200),
-          ("droplet2d", ["geometry.resolution=16"] + KDK + SUMMATION, (2,), 200)]
-IDS = [c + ("-kdk" if "numerics.integrator=kdk" in sets else "") + ("-summation" if SUMMATION[0] in sets else "")
-       for c, sets, _, _ in SCENES]
+SCENES = [
+    ("cavity2d", ["geometry.resolution=20"], (2,), 200),
+    ("cavity3d", ["geometry.resolution=10"], (2, 3), 200),
+    ("tgv2d", ["geometry.resolution=24"], (2, 3), 200),
+    ("laplace2d", ["geometry.resolution=20"], (2,), 200),
+    ("droplet2d", ["geometry.resolution=16"], (2, 3), 200),
+    # the random temperature perturbation, a function of the global id
+    ("benard2d_periodic", ["geometry.resolution=16", "initial.T_mode=random"], (2, 3), 50),
+    ("benard3d", ["geometry.resolution=8", "geometry.size=[1.0,1.0,1.0]"], (2,), 50),
+    # three passes of the curvature average, each reading the ghosts' last one
+    (
+        "oscillation2d",
+        ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"],
+        (2, 3),
+        200,
+    ),
+    # the one-evaluation integrator: rates carried from step to step, through migrations; with
+    # the continuity equation its density pass uses the ghosts' volumes of the last evaluation
+    ("cavity2d", ["geometry.resolution=20"] + KDK, (2,), 200),
+    ("droplet2d", ["geometry.resolution=16"] + KDK + SUMMATION, (2,), 200),
+]
+IDS = [
+    c + ("-kdk" if "numerics.integrator=kdk" in sets else "") + ("-summation" if SUMMATION[0] in sets else "")
+    for c, sets, _, _ in SCENES
+]
 
 
 @pytest.mark.slow
@@ -73,7 +81,9 @@ def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, ranks, steps, tmp_
     for n in ranks:
         other = drive(n, case, tmp_path / f"r{n}.npz", sets, steps=steps, every=every)
         diff = first_difference(one, other, steps, every)
-        assert diff is None, f"{case}, {n} ranks: first difference at step {diff[0]}, field {diff[1]}, gid {diff[2]}"
+        assert diff is None, (
+            f"{case}, {n} ranks: first difference at step {diff[0]}, field {diff[1]}, gid {diff[2]}"
+        )
         assert float(one["t"]) == float(other["t"])
 
 
@@ -83,8 +93,24 @@ def test_summaries_are_the_same_to_the_bit(tmp_path):
     out = {}
     for n in (1, 2):
         d = tmp_path / f"s{n}"
-        r = mpirun(n, ["-m", "mpsph.app.cli", "run", str(ROOT / "cases" / "cavity2d.toml"), "--quiet", "--out", str(d),
-                       "--set", "geometry.resolution=20", "--set", "run.max_steps=200", "--set", "run.check_every=50"])
+        r = mpirun(
+            n,
+            [
+                "-m",
+                "mpsph.app.cli",
+                "run",
+                str(ROOT / "cases" / "cavity2d.toml"),
+                "--quiet",
+                "--out",
+                str(d),
+                "--set",
+                "geometry.resolution=20",
+                "--set",
+                "run.max_steps=200",
+                "--set",
+                "run.check_every=50",
+            ],
+        )
         assert r.returncode == 0, r.stderr[-2000:]
         out[n] = json.loads((d / "summary.json").read_text())
     assert out[2]["ranks"] == 2 and out[1]["ranks"] == 1
@@ -112,9 +138,21 @@ def test_failure_on_one_rank_ends_all_ranks(tmp_path):
 def test_ranks_do_not_oversubscribe_threads(tmp_path):
     """Without NUMBA_NUM_THREADS, two ranks on this node take cores // 2 threads each."""
     d = tmp_path / "t"
-    r = mpsph(2, ["run", str(ROOT / "cases" / "tgv2d.toml"), "--quiet", "--out", str(d), "--set", "run.max_steps=2",
-                  "--set", "geometry.resolution=24"],
-              env={"NUMBA_NUM_THREADS": None, "OMPI_MCA_hwloc_base_binding_policy": "none"})   # --bind-to none
+    r = mpsph(
+        2,
+        [
+            "run",
+            str(ROOT / "cases" / "tgv2d.toml"),
+            "--quiet",
+            "--out",
+            str(d),
+            "--set",
+            "run.max_steps=2",
+            "--set",
+            "geometry.resolution=24",
+        ],
+        env={"NUMBA_NUM_THREADS": None, "OMPI_MCA_hwloc_base_binding_policy": "none"},
+    )  # --bind-to none
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((d / "summary.json").read_text())
     assert s["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)

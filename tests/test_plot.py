@@ -16,9 +16,27 @@ from mpsph.io import load
 @pytest.fixture(scope="module")
 def drop_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("plot") / "drop"
-    r = mpsph(2, ["run", str(CASES / "droplet2d.toml"), "--out", str(out), "--quiet", "--set", "geometry.resolution=8",
-                  "--set", "run.max_steps=3", "--set", "output.interval=1e-9", "--set", "run.check_every=1",
-                  "--set", 'output.fields=["x", "v", "T", "phase", "gid", "kind"]'], timeout=600)
+    r = mpsph(
+        2,
+        [
+            "run",
+            str(CASES / "droplet2d.toml"),
+            "--out",
+            str(out),
+            "--quiet",
+            "--set",
+            "geometry.resolution=8",
+            "--set",
+            "run.max_steps=3",
+            "--set",
+            "output.interval=1e-9",
+            "--set",
+            "run.check_every=1",
+            "--set",
+            'output.fields=["x", "v", "T", "phase", "gid", "kind"]',
+        ],
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return out
 
@@ -46,7 +64,10 @@ def _shows_something(path):
 def test_plot_writes_the_histories_and_the_last_frame(drop_out):
     r = run_cli(["plot", str(drop_out)])
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split() == [str(drop_out / "plots" / "history.png"), str(drop_out / "plots" / "fields.png")]
+    assert r.stdout.split() == [
+        str(drop_out / "plots" / "history.png"),
+        str(drop_out / "plots" / "fields.png"),
+    ]
     for name in ("history.png", "fields.png"):
         _shows_something(drop_out / "plots" / name)
     s = json.loads((drop_out / "summary.json").read_text())
@@ -55,8 +76,23 @@ def test_plot_writes_the_histories_and_the_last_frame(drop_out):
 
 def test_plot_draws_the_mid_planes_of_a_3d_box(tmp_path):
     out = tmp_path / "cube"
-    r = run_cli(["run", str(CASES / "cavity3d.toml"), "--out", str(out), "--quiet", "--set", "geometry.resolution=8",
-                 "--set", "run.max_steps=20", "--set", "output.interval=1e-9", "--set", "run.check_every=5"])
+    r = run_cli(
+        [
+            "run",
+            str(CASES / "cavity3d.toml"),
+            "--out",
+            str(out),
+            "--quiet",
+            "--set",
+            "geometry.resolution=8",
+            "--set",
+            "run.max_steps=20",
+            "--set",
+            "output.interval=1e-9",
+            "--set",
+            "run.check_every=5",
+        ]
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     written = plot(str(out))
     assert [p.rsplit("/", 1)[1] for p in written] == ["history.png", "fields.png"]
@@ -75,6 +111,10 @@ def test_nothing_to_plot_is_one_line_and_exit_2(tmp_path, drop_out, what):
     r = run_cli(["plot", str(target)] + (["--frame", "9"] if what == "bad frame" else []))
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("mpsph: error: "), r.stderr
-    assert {"missing": "no such output folder", "empty": "no field files", "bad frame": "frame 9 asked for, 4 written"}[what] in lines[0]
+    assert {
+        "missing": "no such output folder",
+        "empty": "no field files",
+        "bad frame": "frame 9 asked for, 4 written",
+    }[what] in lines[0]
     if what != "bad frame":
         assert not (target / "plots").exists()

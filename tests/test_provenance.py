@@ -22,7 +22,9 @@ SETS = ["--set", "geometry.resolution=20", "--set", "run.max_steps=20", "--set",
 @pytest.fixture(scope="module")
 def first_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("prov") / "out"
-    r = run_cli(["run", str(ROOT / "cases" / "cavity2d.toml"), "--out", str(out), "--quiet", *SETS], timeout=300)
+    r = run_cli(
+        ["run", str(ROOT / "cases" / "cavity2d.toml"), "--out", str(out), "--quiet", *SETS], timeout=300
+    )
     assert r.returncode == 0, r.stderr
     return out
 
@@ -42,7 +44,9 @@ def test_summary_fields_and_checkpoints_record_what_made_them(first_run):
     head = _git("rev-parse", "HEAD")
     if head.returncode == 0:      # a git checkout that git will read
         assert s["git_revision"] == head.stdout.strip()
-        assert s["git_dirty"] == bool(_git("status", "--porcelain", "--untracked-files=no", "--", "mpsph").stdout.strip())
+        assert s["git_dirty"] == bool(
+            _git("status", "--porcelain", "--untracked-files=no", "--", "mpsph").stdout.strip()
+        )
     assert s["dim"] == 2
     expect = load(ROOT / "cases" / "cavity2d.toml", [a for a in SETS if a != "--set"]).resolved()
     assert s["case_resolved"] == expect
@@ -53,12 +57,15 @@ def test_summary_fields_and_checkpoints_record_what_made_them(first_run):
         with h5py.File(path, "r") as f:
             a = f.attrs
             assert a["mpsph_version"] == version and int(a["dim"]) == 2, path
-            assert a["git_revision"] == (s["git_revision"] or "") and int(a["git_dirty"]) == int(s["git_dirty"])
+            assert a["git_revision"] == (s["git_revision"] or "") and int(a["git_dirty"]) == int(
+                s["git_dirty"]
+            )
             assert _resolved_of(a["case_resolved"]) == expect, path
 
 
 def test_only_an_edit_to_the_package_makes_a_run_modified(tmp_path, monkeypatch):
-    """A checkout whose docs are edited still runs its revision's code; one whose package is edited does not."""
+    """A checkout whose docs are edited still runs its revision's code; one whose package is edited does
+    not."""
     from mpsph.core import provenance
     repo = tmp_path / "checkout"
     (repo / "mpsph").mkdir(parents=True)
@@ -108,11 +115,26 @@ def test_restart_from_the_resolved_file_warns_of_another_version(first_run, tmp_
 def _compare(tmp_path, summary):
     path = tmp_path / "summary.json"
     path.write_text(json.dumps(summary))
-    return subprocess.run([sys.executable, "-m", "mpsph.app.compare", str(path)], capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, "-m", "mpsph.app.compare", str(path)], capture_output=True, text=True
+    )
 
 
-CAVITY = {"case": "c", "flow": "natural-convection", "Ra": 1e4, "dx": 0.05, "steps": 10, "t_end": 1.0, "steady": True,
-          "nu_mean": 2.08, "nu_hot": 2.10, "u_max": 1.0, "u_max_y": 0.8, "v_max": 1.0, "v_max_x": 0.1}
+CAVITY = {
+    "case": "c",
+    "flow": "natural-convection",
+    "Ra": 1e4,
+    "dx": 0.05,
+    "steps": 10,
+    "t_end": 1.0,
+    "steady": True,
+    "nu_mean": 2.08,
+    "nu_hot": 2.10,
+    "u_max": 1.0,
+    "u_max_y": 0.8,
+    "v_max": 1.0,
+    "v_max_x": 0.1,
+}
 
 
 def test_compare_scores_the_cube_against_its_3d_references(tmp_path):

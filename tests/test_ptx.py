@@ -18,7 +18,7 @@ cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pi
 import kernel_types  # noqa: E402
 from numba.cuda import compiler  # noqa: E402
 
-from mpsph.gpu import stages as cuda_stages
+from mpsph.gpu import stages as cuda_stages  # noqa: E402
 from mpsph.setup.case import CaseError, load  # noqa: E402
 from mpsph.solver.simulation import Simulation  # noqa: E402
 from mpsph.sph import scheme  # noqa: E402
@@ -30,7 +30,8 @@ VARIANTS = {"droplet2d.toml": ["numerics.surface_force=stress"], "cavity2d.toml"
 
 
 def _sim(path, sets=()):
-    """A small Simulation of the case at `path`: the coarsest of a few resolutions it accepts, else its own."""
+    """A small Simulation of the case at `path`: the coarsest of a few resolutions it accepts, else its
+    own."""
     for res in (8, 12, 16, 24, 32):
         try:
             return Simulation(load(path, [f"geometry.resolution={res}", *sets]))

@@ -66,7 +66,9 @@ def test_restart_refuses_another_case(tmp_path, case_path):
                   "--set", "geometry.resolution=20", "--set", "physics.Ra=1e5", "--set", "run.max_steps=40"])
     assert r.returncode == 2, r.stderr
     line = r.stderr.strip().splitlines()[-1]
-    assert "written for another case (physics.Ra: 10000.0 -> 100000.0)" in line and "ckpt_0000000020.h5" in line
+    assert (
+        "written for another case (physics.Ra: 10000.0 -> 100000.0)" in line and "ckpt_0000000020.h5" in line
+    )
 
 
 def test_restart_latest_without_checkpoints(tmp_path, case_path):

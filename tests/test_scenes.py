@@ -60,7 +60,9 @@ def test_a_run_of_one_step_ends_with_its_scenes_summary_and_plots(case, tmp_path
     segment) still ends with the scene's summary: its measures of the state held and the keys
     its history gives, empty (a Bénard run of 2 steps once failed on the growth rate's fit);
     `mpsph plot` draws its field frames (mpsph.app.plot)."""
-    sets = ["run.max_steps=1", "output.interval=1e-9"] + ([f"geometry.resolution={COARSE[case]}"] if case in COARSE else [])
+    sets = ["run.max_steps=1", "output.interval=1e-9"] + (
+        [f"geometry.resolution={COARSE[case]}"] if case in COARSE else []
+    )
     s = run(load(str(CASES / f"{case}.toml"), sets), out_dir=str(tmp_path), progress=False)
     assert s["completed"] and s["steps"] == 1 and s["case"] == case and s["parts"]["rates"]["calls"] >= 1
     assert [os.path.basename(p) for p in plot(str(tmp_path))] == ["fields.png"]    # no check fell in the step

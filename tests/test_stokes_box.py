@@ -5,7 +5,9 @@ from pathlib import Path
 
 import pytest
 
-spec = importlib.util.spec_from_file_location("stokes_box", Path(__file__).resolve().parents[1] / "jobs" / "stokes_box.py")
+spec = importlib.util.spec_from_file_location(
+    "stokes_box", Path(__file__).resolve().parents[1] / "jobs" / "stokes_box.py"
+)
 stokes_box = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(stokes_box)
 

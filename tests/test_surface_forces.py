@@ -58,8 +58,16 @@ def test_flat_interface_splits_the_marangoni_force_by_viscosity(form, rho, mu):
     Before the split the share was the colour gradient's density weight's, 1/2 at rho_r = 1
     whatever mu_r, and the Stokes drop at mu_r = 0.5 migrated 5.7% slow at rho_r = 1, 1.1% at
     rho_r = 0.5 (docs/validation/droplet.md)."""
-    r = _check("droplet2d", "flat", ["geometry.resolution=20", f"physics.ratios.rho={rho}", f"physics.ratios.mu={mu}",
-                                     f"numerics.surface_force={form}"])
+    r = _check(
+        "droplet2d",
+        "flat",
+        [
+            "geometry.resolution=20",
+            f"physics.ratios.rho={rho}",
+            f"physics.ratios.mu={mu}",
+            f"numerics.surface_force={form}",
+        ],
+    )
     exact = mu / (1.0 + mu)
     want = exact if form == "csf" else 0.5 + 0.538 * (exact - 0.5)
     assert abs(r["marangoni_share"] - want) < 1e-3, (r["marangoni_share"], exact)
@@ -86,7 +94,10 @@ def test_half_drop_on_a_symmetry_face_has_half_the_drops_colour_and_marangoni_fo
     half = _check("droplet2d", "circle", ["geometry.drop.center=[0,1]", f"physics.ratios.rho={rho}"])
     whole = _check("droplet2d", "circle", [f"physics.ratios.rho={rho}"])
     assert abs(half["colour"] / whole["colour"] - 1.0) < 1e-3, (half["colour"], whole["colour"])
-    assert abs(half["marangoni"][1] / whole["marangoni"][1] - 1.0) < 1e-3, (half["marangoni"], whole["marangoni"])
+    assert abs(half["marangoni"][1] / whole["marangoni"][1] - 1.0) < 1e-3, (
+        half["marangoni"],
+        whole["marangoni"],
+    )
 
 
 @pytest.mark.parametrize("resolution,within", [(30, 0.06), (60, 0.03)])   # R/dx 15, 30

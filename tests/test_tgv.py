@@ -16,6 +16,10 @@ def test_decay_rate_within_2_percent(case_path):
     sim = Simulation(case)
     s = run(case, None, progress=False, sim=sim)
     # the summary's amplitude is the least-squares one of the mode at the final state
-    assert s["amplitude"] == pytest.approx(taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid]), rel=1e-12)
+    assert s["amplitude"] == pytest.approx(
+        taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid]), rel=1e-12
+    )
     assert len(s["amplitude_history"]) == s["steps"] // 20
-    assert abs(s["decay_rate_error"]) < 0.02, f"decay rate {s['decay_rate']:.4f}, exact {s['decay_rate_exact']:.4f}"
+    assert abs(s["decay_rate_error"]) < 0.02, (
+        f"decay rate {s['decay_rate']:.4f}, exact {s['decay_rate_exact']:.4f}"
+    )

@@ -1,12 +1,12 @@
-"""The parts of the step a scene runs, read from summary.json's "parts" (mpsph.core.timers): a part a
+"""The parts of the step a scene runs, read from summary.json's "parts" (mpsph.solver.timers): a part a
 scene does not need never runs (no walls stage without walls, no interface stages in one
-phase, no number density again where nothing moves), the counts follow the integrator (two evaluations a step with the midpoint rule, one and
+phase, no number density again where nothing moves), the counts follow the integrator (two evaluations a step
+with the midpoint rule, one and
 a continuity pass with kick-drift-kick), the parts do not overlap (their shares sum to at most
 the wall time), and 2 ranks run the stages as often as one.  An isothermal scene has no energy
 stage to leave out: the energy terms are compiled out of the rates' loop (tests/test_forms.py)."""
 import json
 
-import pytest
 from conftest import CASES, mpsph
 
 from mpsph.run.runner import run
@@ -17,7 +17,10 @@ INTERFACE = ("colour gradient", "curvature", "curvature average", "curvature pas
 
 
 def _parts(name, *sets):
-    s = run(load(str(CASES / f"{name}.toml"), [*sets, f"run.max_steps={STEPS}", "output.interval=0"]), progress=False)
+    s = run(
+        load(str(CASES / f"{name}.toml"), [*sets, f"run.max_steps={STEPS}", "output.interval=0"]),
+        progress=False,
+    )
     assert s["steps"] == STEPS
     assert sum(v["share"] for v in s["parts"].values()) <= 1.0 + 1e-9, s["parts"]
     return {k: v["calls"] for k, v in s["parts"].items()}
@@ -51,15 +54,35 @@ def test_the_drop_runs_the_interface_and_each_curvature_pass():
     calls = _parts("droplet2d", "geometry.resolution=8")
     passes = load(str(CASES / "droplet2d.toml")).model.numerics.curvature_passes
     assert calls["colour gradient"] == calls["curvature"] == calls["rates"] == 2 * STEPS, calls
-    assert calls["curvature average"] == passes * calls["rates"] and calls.get("curvature pass", 0) == (passes - 1) * calls["rates"]
+    assert (
+        calls["curvature average"] == passes * calls["rates"]
+        and calls.get("curvature pass", 0) == (passes - 1) * calls["rates"]
+    )
 
 
 def test_two_ranks_run_the_stages_as_often_as_one(tmp_path):
     one = _parts("droplet2d", "geometry.resolution=8")
-    r = mpsph(2, ["run", str(CASES / "droplet2d.toml"), "--out", str(tmp_path / "two"), "--quiet", "--set",
-                  "geometry.resolution=8", "--set", f"run.max_steps={STEPS}", "--set", "output.interval=0"], timeout=600)
+    r = mpsph(
+        2,
+        [
+            "run",
+            str(CASES / "droplet2d.toml"),
+            "--out",
+            str(tmp_path / "two"),
+            "--quiet",
+            "--set",
+            "geometry.resolution=8",
+            "--set",
+            f"run.max_steps={STEPS}",
+            "--set",
+            "output.interval=0",
+        ],
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
-    two = {k: v["calls"] for k, v in json.loads((tmp_path / "two" / "summary.json").read_text())["parts"].items()}
+    two = {
+        k: v["calls"] for k, v in json.loads((tmp_path / "two" / "summary.json").read_text())["parts"].items()
+    }
     stages = ("number density", "walls", "rates", *INTERFACE)
     assert {k: two.get(k) for k in stages} == {k: one.get(k) for k in stages}, (one, two)
     assert two["halo"] >= one["halo"]

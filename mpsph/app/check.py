@@ -150,7 +150,11 @@ def time_estimate(case, ranks, counts, costs=None):
     costs = costs or step_costs()
     if not costs:
         return None
-    same = [(n, r) for n, r in costs["cases"].items() if r["flow"] == case.model.physics.flow and r["dim"] == case.dim]
+    same = [
+        (n, r)
+        for n, r in costs["cases"].items()
+        if r["flow"] == case.model.physics.flow and r["dim"] == case.dim
+    ]
     ref = next((nr for nr in same if nr[0] == case.name), same[0] if same else None)
     if ref is None:
         return None
@@ -213,44 +217,50 @@ def report(case, ranks=1):
         binds = max(case.c_bounds, key=case.c_bounds.get)
         bounds = ", ".join(f"{k} {v:.4g}" for k, v in case.c_bounds.items())
         where = "transport velocity" if nm.transport else "momentum equation"
-        lines.append(f"sound speed c = {case.c:.6g} (set by the {binds}; bounds: {bounds}); P0 = {case.P0:.6g}, "
-                     f"background pressure {case.background:g} P0 on the {where}")
+        lines.append(f"sound speed c = {case.c:.6g} (set by the {binds}; bounds: {bounds}); P0 = "
+                     f"{case.P0:.6g}, background pressure {case.background:g} P0 on the {where}")
     lim = timestep.limits(case, case.v_ref, 0.0)
     dt = min(lim.values())
     binding = min(lim, key=lim.get)
     lines.append("dt limits at |v| = " + f"{case.v_ref:g} (the expected velocity scale): "
                  + ", ".join(f"{k} {v:.4g}" + (" (binds)" if k == binding else "") for k, v in lim.items())
                  + ("; the force limit depends on the flow and may bind later" if case.do_flow else ""))
-    steps = [s for s in (rc.end_time / dt if rc.end_time is not None else None, rc.max_steps) if s is not None]
+    steps = [
+        s for s in (rc.end_time / dt if rc.end_time is not None else None, rc.max_steps) if s is not None
+    ]
     end = (f"run.end_time = {rc.end_time:g}" if rc.end_time is not None else "") + \
           (" / " if rc.end_time is not None and rc.max_steps is not None else "") + \
           (f"run.max_steps = {rc.max_steps}" if rc.max_steps is not None else "")
     lines.append(f"steps to {end}: about {_n(math.ceil(min(steps)))} at dt = {dt:.4g}"
-                 + (f" (the steady-state stop may end it sooner)" if rc.steady_tol > 0 else ""))
+                 + (" (the steady-state stop may end it sooner)" if rc.steady_tol > 0 else ""))
     counts = lattice.kind_counts(case)
     total = sum(counts.values())
     (ambient, drop), exact = lattice.phase_counts(case)
-    phases = (f" (ambient {_n(ambient)}, drop {_n(drop)}{'' if exact else ', estimated'})" if case.biphase else "")
+    phases = (f" (ambient {_n(ambient)}, drop "
+              f"{_n(drop)}{'' if exact else ', estimated'})" if case.biphase else "")
     lines.append(f"particles: {_n(total)}: fluid {_n(counts['fluid'])}{phases}, wall {_n(counts['wall'])}, "
                  f"mirror {_n(counts['mirror'])}")
     parts, own, ghosts = memory(case, ranks, counts)
-    lines.append(f"on {ranks} rank{'s' if ranks > 1 else ''}: about {_n(own)} owned and {_n(ghosts)} ghost particles "
-                 f"on the busiest rank; memory about {_mb(sum(parts.values()))} per rank ("
+    lines.append(f"on {ranks} rank{'s' if ranks > 1 else ''}: about {_n(own)} owned and {_n(ghosts)} ghost "
+                 f"particles on the busiest rank; memory about {_mb(sum(parts.values()))} per rank ("
                  + ", ".join(f"{k} {_mb(v)}" for k, v in parts.items()) + ")")
     each = device_bytes(case, counts, 1, 0)
-    lines.append(f"on a GPU per rank (backend 'cuda'): about {_mb(device_memory(case, ranks, counts))}; {each:.0f} "
-                 "bytes per particle (ghosts aside), so a GPU of 40 GB holds about "
-                 + " and one of 80 GB about ".join(f"{g * 1024**3 / each / 1e6:.3g} million" for g in (40, 80))
+    lines.append(f"on a GPU per rank (backend 'cuda'): about {_mb(device_memory(case, ranks, counts))}; "
+                 f"{each:.0f} bytes per particle (ghosts aside), so a GPU of 40 GB holds about "
+                 + " and one of 80 GB about ".join(f"{g * 1024**3 / each / 1e6:.3g} "
+                                                   "million" for g in (40, 80))
                  + " of this case's particles")
     est = time_estimate(case, ranks, counts)
     if est is None:
-        lines.append(f"time: no run of flow '{m.physics.flow}' in {d}D measured by benchmarks/parts.py to scale from")
+        lines.append(f"time: no run of flow '{m.physics.flow}' in {d}D measured by benchmarks/parts.py to "
+                     "scale from")
     else:
         step, parts, ref, machine = est
         top = sorted(parts.items(), key=lambda kv: -kv[1])
-        lines.append(f"time: about {1e3 * step:.3g} ms a step on the busiest rank, {_duration(step * min(steps))} to the end "
-                     f"(one core a rank, scaled from {ref} as benchmarks/parts.py measured it on {machine}, its "
-                     f"neighbour rebuilds as often; output and checkpoints not counted): "
+        lines.append(f"time: about {1e3 * step:.3g} ms a step on the busiest rank, "
+                     f"{_duration(step * min(steps))} to the end (one core a rank, scaled from {ref} as "
+                     f"benchmarks/parts.py measured it on {machine}, its neighbour rebuilds as often; output "
+                     "and checkpoints not counted): "
                      + ", ".join(f"{k} {100 * v / step:.0f}%" for k, v in top if v >= 0.005 * step))
     interval = case.output_interval
     frames = (int(math.floor(rc.end_time / interval + 1e-9)) + 1) if interval > 0 and rc.end_time else 0

@@ -23,13 +23,14 @@ def _parser():
     r.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a case key with a dotted name, e.g. --set physics.Ra=1e5 (repeatable)")
     r.add_argument("--out", default=None, metavar="DIR",
-                   help="output folder: summary.json, case.resolved.toml, fields/ + fields.xdmf, checkpoints/ "
-                        "(default: runs/<case name>; created with its missing parents)")
+                   help="output folder: summary.json, case.resolved.toml, fields/ + fields.xdmf, "
+                        "checkpoints/ (default: runs/<case name>; created with its missing parents)")
     r.add_argument("--threads", type=int, default=None, metavar="N",
-                   help="numba threads per rank (default: NUMBA_NUM_THREADS, else the node's cores / its ranks)")
+                   help="numba threads per rank (default: NUMBA_NUM_THREADS, else the node's cores / its "
+                        "ranks)")
     r.add_argument("--backend", choices=("cpu", "cuda"), default=None,
-                   help="where the stages run, as --set numerics.backend=...: the CPU loops, or their CUDA kernels on "
-                        "each rank's GPU (its local rank mod the node's GPUs; the `cuda` extra)")
+                   help="where the stages run, as --set numerics.backend=...: the CPU loops, or their CUDA "
+                        "kernels on each rank's GPU (its local rank mod the node's GPUs; the `cuda` extra)")
     r.add_argument("--restart", default=None, metavar="latest|PATH",
                    help="continue from a checkpoint: the newest good one in OUT/checkpoints, or a file; "
                         "on any rank count; run.max_steps and run.end_time count from the start of the run")
@@ -39,23 +40,27 @@ def _parser():
                         "from squeue); SIGTERM, SIGUSR1 and a file OUT/STOP do the same")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.add_argument("--profile", action="store_true",
-                   help="as --set run.profile=true: summary.json's parts with the GPU's kernels in them (the host "
-                        "waits for the device after every part)")
+                   help="as --set run.profile=true: summary.json's parts with the GPU's kernels in them (the "
+                        "host waits for the device after every part)")
     c = sub.add_parser("check", help="validate a case and print what it will cost, without running it",
-                       description="Validate a case file and print its derived numbers: sound speed, h, every dt "
-                                   "limit and the one that binds, particles per phase and kind, steps to the end, "
-                                   "memory per rank on --ranks ranks and the size of the output.  Starts no MPI, "
-                                   "writes nothing; exit 0, or 2 with a one-line error.")
+                       description="Validate a case file and print its derived numbers: sound speed, h, "
+                                   "every dt limit and the one that binds, particles per phase and kind, "
+                                   "steps to the end, memory per rank on --ranks ranks and the size of the "
+                                   "output.  Starts no MPI, writes nothing; exit 0, or 2 with a one-line "
+                                   "error.")
     c.add_argument("case", help="path to the case file")
     c.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a case key, as for run (repeatable)")
-    c.add_argument("--ranks", type=int, default=1, metavar="N", help="rank count to size the memory for (default 1)")
+    c.add_argument(
+        "--ranks", type=int, default=1, metavar="N", help="rank count to size the memory for (default 1)"
+    )
     sub.add_parser("info", help="versions, MPI library, parallel HDF5, threads, CUDA devices")
     pl = sub.add_parser("plot", help="PNGs of an output folder's histories and a field frame",
-                        description="Write OUT/plots/history.png (the histories of summary.json: the monitored "
-                                    "quantity and the scene's own, such as Nu, kinetic energy, U*, deformation) and "
-                                    "OUT/plots/fields.png (a field frame's T, speed and phase; 3D: the mid-planes "
-                                    "z = 1/2 and y = 1/2).  No MPI; exit 0, or 2 with a one-line error.")
+                        description="Write OUT/plots/history.png (the histories of summary.json: the "
+                                    "monitored quantity and the scene's own, such as Nu, kinetic energy, U*, "
+                                    "deformation) and OUT/plots/fields.png (a field frame's T, speed and "
+                                    "phase; 3D: the mid-planes z = 1/2 and y = 1/2).  No MPI; exit 0, or 2 "
+                                    "with a one-line error.")
     pl.add_argument("out", help="the output folder of a run (mpsph run --out)")
     pl.add_argument("--frame", type=int, default=-1, metavar="K",
                     help="which field frame: its index, negative from the last (default -1, the last)")
@@ -93,12 +98,13 @@ def _prepare_out(path):
     except OSError as exc:
         for q in reversed(made):
             os.rmdir(q)
-        raise OSError(f"output folder {path!r} cannot be created or is not writable: {exc.strerror}") from None
+        raise OSError(f"output folder {path!r} cannot be created or is not writable: "
+                      f"{exc.strerror}") from None
 
 
 def cmd_run(args):
+    from mpsph.gpu.backend import BackendError, unavailable
     from mpsph.setup.case import CaseError, load
-    from mpsph.solver.backends import BackendError, unavailable
     sets = args.sets + ([f"numerics.backend={args.backend}"] if args.backend else [])
     sets += ["run.profile=true"] if args.profile else []
     try:
@@ -162,7 +168,7 @@ def cmd_run(args):
                 resume_command=again, start=start)
     except Unstable as exc:
         return _fail(f"run unstable: {exc}", EXIT_UNSTABLE)
-    except BackendError as exc:        # every rank meets it (backends.CUDA._check_memory)
+    except BackendError as exc:        # every rank meets it (backend.CUDA._check_memory)
         return _fail(str(exc), EXIT_BAD_INPUT)
     if not _root():
         return 0

@@ -27,7 +27,10 @@ def histories(summary):
     mon = np.asarray(summary.get("monitor_history") or [], dtype=np.float64).reshape(-1, 3)
     if len(mon):
         out.append((f"monitored: {summary.get('monitored', 'the steady-state test')}", mon[:, 1], mon[:, 2]))
-    for cols_key, rows_key in (("scene_history_columns", "scene_history"), ("drop_history_columns", "drop_history")):
+    for cols_key, rows_key in (
+        ("scene_history_columns", "scene_history"),
+        ("drop_history_columns", "drop_history"),
+    ):
         cols, rows = summary.get(cols_key), summary.get(rows_key)
         if cols and rows:
             rows = np.asarray(rows, dtype=np.float64).reshape(len(rows), -1)
@@ -50,8 +53,12 @@ def plot_history(summary, path):
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(series):]:
         ax.set_visible(False)
-    fig.suptitle(f"{summary.get('case', '')}: {summary.get('steps', '?')} steps to t = {summary.get('t_end', 0):.4g}"
-                 + ("" if summary.get("completed", True) else f" (stopped: {summary.get('stopped_by')})"), fontsize=11)
+    fig.suptitle(
+        f"{summary.get('case', '')}: {summary.get('steps', '?')} steps to t = "
+        f"{summary.get('t_end', 0):.4g}"
+        + ("" if summary.get("completed", True) else f" (stopped: {summary.get('stopped_by')})"),
+        fontsize=11,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -104,14 +111,21 @@ def plot_fields(frame, dim, dx, path):
     for row, (label, sel, (a, b)) in zip(axes, planes_):
         size = max(0.5, min(12.0, 12000.0 / max(1, np.count_nonzero(sel))))
         for ax, (name, values) in zip(row, quantities):
-            pts = ax.scatter(x[sel, a], x[sel, b], c=values[sel], s=size, cmap="coolwarm" if name == "T" else "viridis",
-                             linewidths=0)
+            pts = ax.scatter(
+                x[sel, a],
+                x[sel, b],
+                c=values[sel],
+                s=size,
+                cmap="coolwarm" if name == "T" else "viridis",
+                linewidths=0,
+            )
             fig.colorbar(pts, ax=ax, shrink=0.85)
             ax.set_aspect("equal")
             ax.set_title(f"{name}{', ' + label if label else ''}", fontsize=10)
             ax.set_xlabel("xyz"[a])
             ax.set_ylabel("xyz"[b])
-    fig.suptitle(f"t = {frame['time']:.4g} (step {frame['step']}), {np.count_nonzero(fluid):,} fluid particles", fontsize=11)
+    fig.suptitle(f"t = {frame['time']:.4g} (step {frame['step']}), {np.count_nonzero(fluid):,} fluid "
+                 "particles", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -143,6 +157,10 @@ def plot(out_dir, which=-1):
         x = frame["x"]
         dim = int(summary["dim"]) if summary else (3 if np.ptp(x[:, 2]) > 0 else 2)
         # the spacing: the run's, or the mean one of the rows in their extent
-        dx = float(summary["dx"]) if summary else float(np.prod(np.ptp(x[:, :dim], axis=0)) / len(x)) ** (1 / dim)
+        dx = (
+            float(summary["dx"])
+            if summary
+            else float(np.prod(np.ptp(x[:, :dim], axis=0)) / len(x)) ** (1 / dim)
+        )
         written.append(plot_fields(frame, dim, dx, os.path.join(folder, "fields.png")))
     return [p for p in written if p]

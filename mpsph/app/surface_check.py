@@ -13,7 +13,8 @@ the totals cover the particles with 0.5 < y (and z) < 1.5, one unit of interface
 away from the walls; `flat-walls`: the same plane, the totals over all of it, to the y walls (and
 the z faces) that it meets.  The totals (surface_forces) are those of the rates stage's own surface
 force, scheme.surface_force (numerics.surface_force: CSF or the surface stress's divergence),
-split on each particle into its parts along and across the interface normal; the exact integrals of a sharp interface (the part of the drop in the box:
+split on each particle into its parts along and across the interface normal; the exact integrals of a sharp
+interface (the part of the drop in the box:
 these times its share, the normal force along y as well):
 
 - colour band, sum |grad C| V: the perimeter 2 pi R (area 4 pi R^2; flat: the length or area);
@@ -80,13 +81,19 @@ def surface_forces(sim, select=None):
     full, tang, colour = _surface_forces(items, *sim.bundles())
     d = sim.case.dim
     tot = mpi.exact_sum(sim.comm, np.column_stack([full[:, :d], tang[:, :d], colour]))
-    return {"colour": float(tot[-1]), "force": tot[:d], "marangoni": tot[d:2 * d], "normal": tot[:d] - tot[d:2 * d]}
+    return {
+        "colour": float(tot[-1]),
+        "force": tot[:d],
+        "marangoni": tot[d : 2 * d],
+        "normal": tot[:d] - tot[d : 2 * d],
+    }
 
 
 def gradient(case):
     """G, the initial temperature gradient along y (initial.T_linear between the y walls)."""
     if not case.model.initial.T_linear:
-        raise CaseError("initial.T_linear: must be true here (the check needs a uniform temperature gradient)")
+        raise CaseError("initial.T_linear: must be true here (the check needs a uniform temperature "
+                        "gradient)")
     return (float(case.face("y_hi").temperature) - float(case.face("y_lo").temperature)) / case.size[1]
 
 
@@ -121,7 +128,9 @@ def exact(case, shape):
         size = (WINDOW[1] - WINDOW[0]) ** (d - 1) if shape == "flat" else math.prod(case.size[1:])
         return {"colour": size, "marangoni": case.sigma_T * G * size * ey, "normal": np.zeros(d)}
     share, cuts = drop_share(case)
-    colour, marangoni = (2 * math.pi * R, math.pi * R) if d == 2 else (4 * math.pi * R**2, 8 / 3 * math.pi * R**2)
+    colour, marangoni = (
+        (2 * math.pi * R, math.pi * R) if d == 2 else (4 * math.pi * R**2, 8 / 3 * math.pi * R**2)
+    )
     m = case.sigma_T * G * marangoni * share * ey
     normal = -m
     # a cut drop: the pull toward its centre, on the face, sigma (d - 1)/R over the drop's shadow
@@ -145,8 +154,8 @@ def drop_share(case):
             if abs(centre[a] - at) < 1e-12:
                 face = "xyz"[a] + name
                 if a == 1 or case.face(face).type != "symmetry":
-                    raise CaseError(f"geometry.drop.center: lies on boundary.{face}; a drop cut by the box must "
-                                    "be cut by symmetry faces normal to x or z")
+                    raise CaseError(f"geometry.drop.center: lies on boundary.{face}; a drop cut by the box "
+                                    "must be cut by symmetry faces normal to x or z")
                 share *= 0.5
                 cuts.append((a, 1.0 if name == "_lo" else -1.0))
     return share, cuts
@@ -177,18 +186,27 @@ def compare(case, shape):
     inside = surface_forces(sim, drop if select is None else drop & select)
     mu = case.mu_ph
     curvature = band_curvature(sim) / (case.dim - 1) if shape == "circle" else None
-    scale = want["marangoni"][1] or 1.0     # the exact Marangoni force along y, signed (sigma_T < 0 usually)
-    return {"shape": shape, "R_over_dx": case.radius / case.dx, "ratios": case.model.physics.ratios.model_dump(),
-            "colour": got["colour"] / want["colour"],
-            "marangoni": (got["marangoni"] / scale).tolist(), "normal": (got["normal"] / scale).tolist(),
-            "total": (got["force"] / scale).tolist(),
-            "exact_marangoni": (want["marangoni"] / scale).tolist(), "exact_normal": (want["normal"] / scale).tolist(),
-            "exact_total": ((want["marangoni"] + want["normal"]) / scale).tolist(), "curvature": curvature,
-            "marangoni_share": inside["marangoni"][1] / got["marangoni"][1], "exact_marangoni_share": mu[1] / (mu[0] + mu[1])}
+    scale = want["marangoni"][1] or 1.0  # the exact Marangoni force along y, signed (sigma_T < 0 usually)
+    return {
+        "shape": shape,
+        "R_over_dx": case.radius / case.dx,
+        "ratios": case.model.physics.ratios.model_dump(),
+        "colour": got["colour"] / want["colour"],
+        "marangoni": (got["marangoni"] / scale).tolist(),
+        "normal": (got["normal"] / scale).tolist(),
+        "total": (got["force"] / scale).tolist(),
+        "exact_marangoni": (want["marangoni"] / scale).tolist(),
+        "exact_normal": (want["normal"] / scale).tolist(),
+        "exact_total": ((want["marangoni"] + want["normal"]) / scale).tolist(),
+        "curvature": curvature,
+        "marangoni_share": inside["marangoni"][1] / got["marangoni"][1],
+        "exact_marangoni_share": mu[1] / (mu[0] + mu[1]),
+    }
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m mpsph.app.surface_check", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m "
+                                      "mpsph.app.surface_check", description=__doc__.splitlines()[0])
     ap.add_argument("case", help="a drop case file with initial.T_linear, e.g. cases/droplet2d.toml")
     ap.add_argument("--shape", choices=SHAPES, default="circle",
                     help="the case's drop, or the plane x = 1 (away from the walls, or all of it)")
@@ -205,13 +223,14 @@ def main(argv=None):
         return 2
     if mpi.world().Get_rank() == 0:
         vec = lambda v: "(" + ", ".join(f"{c:+.4f}" for c in v) + ")"   # noqa: E731
-        print(f"{a.shape}, R/dx {r['R_over_dx']:g}, in units of the exact Marangoni force along y:\n"
-              f"  colour band  {r['colour']:.4f} of its exact integral\n"
-              f"  Marangoni    {vec(r['marangoni'])}  exact {vec(r['exact_marangoni'])}\n"
-              f"  normal       {vec(r['normal'])}  exact {vec(r['exact_normal'])}\n"
-              f"  total        {vec(r['total'])}  exact {vec(r['exact_total'])}\n"
-              f"  drop's share {r['marangoni_share']:.4f} of the Marangoni force  exact {r['exact_marangoni_share']:.4f}"
-              + (f"\n  curvature    {r['curvature']:.4f} of (d - 1)/R, the band's mean" if r["curvature"] else ""))
+        print(f"{a.shape}, R/dx {r['R_over_dx']:g}, in units of the exact Marangoni force along y:\n  colour "
+              f"band  {r['colour']:.4f} of its exact integral\n  Marangoni    {vec(r['marangoni'])}  exact "
+              f"{vec(r['exact_marangoni'])}\n  normal       {vec(r['normal'])}  exact "
+              f"{vec(r['exact_normal'])}\n  total        {vec(r['total'])}  exact {vec(r['exact_total'])}\n  "
+              f"drop's share {r['marangoni_share']:.4f} of the Marangoni force  exact "
+              f"{r['exact_marangoni_share']:.4f}"
+              + (f"\n  curvature    {r['curvature']:.4f} of (d - 1)/R, the band's "
+                 "mean" if r["curvature"] else ""))
         if a.json:
             with open(a.json, "w") as f:
                 json.dump(r, f)

@@ -19,7 +19,8 @@ NBR = np.int32      # the lists hold local indices: half the memory traffic of i
 
 
 class Grid:
-    """The global cell grid: cells of edge `cell` from `origin`, `dims` per axis (3 entries; 2D has dims[2] = 1)."""
+    """The global cell grid: cells of edge `cell` from `origin`, `dims` per axis (3 entries; 2D has dims[2] =
+    1)."""
 
     def __init__(self, origin, extent, cell):
         d = len(origin)

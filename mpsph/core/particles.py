@@ -139,7 +139,7 @@ class Particles:
         """New layout: owned rows owned_idx (indices, or a slice: no gather), then the packed
         blocks extra_owned (migrated in, all fields), as owned; then the ghost blocks, packed
         (GHOST_FIELDS; the others zero) or an Image of owned rows (the CUDA backend's twin:
-        mpsph.solver.backends.DeviceRows.assemble)."""
+        mpsph.gpu.backend.DeviceRows.assemble)."""
         kept = {name: getattr(self, name)[owned_idx] for name in FIELDS}
         blocks = [self.unpack(b) for b in extra_owned if len(b)]
         n_own = len(kept["x"]) + sum(len(b) for b in extra_owned)

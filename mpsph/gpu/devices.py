@@ -78,7 +78,8 @@ def gpu_mpi():
     aware = cuda_aware_mpi()
     return ("device" if aware else "host"), {True: "the MPI library is CUDA-aware",
                                              False: "the MPI library is not CUDA-aware",
-                                             None: "whether the MPI library is CUDA-aware is unknown"}[aware] \
+                                             None: "whether the MPI library is CUDA-aware is "
+                                                   "unknown"}[aware] \
         + "; MPSPH_GPU_MPI=device|host overrides"
 
 
@@ -94,10 +95,14 @@ def describe(ranks):
                   for i, name, cc, total in found]
         shown = max(ranks, len(found))
         lines.append("  each rank takes GPU (its local rank mod the node's GPUs): "
-                     + ", ".join(f"rank {r} -> GPU {found[device_of(r, len(found))][0]}" for r in range(min(shown, 8)))
+                     + ", ".join(f"rank {r} -> GPU "
+                                 f"{found[device_of(r, len(found))][0]}" for r in range(min(shown, 8)))
                      + (", ..." if shown > 8 else ""))
     aware = cuda_aware_mpi()
-    lines.append("CUDA-aware MPI: " + {True: "yes", False: "no", None: "unknown (no MPIX_Query_cuda_support, no ompi_info)"}[aware])
+    lines.append(
+        "CUDA-aware MPI: "
+        + {True: "yes", False: "no", None: "unknown (no MPIX_Query_cuda_support, no ompi_info)"}[aware]
+    )
     try:
         where, why = gpu_mpi()
         lines.append("  the halo's blocks for other ranks: " + (
@@ -105,6 +110,7 @@ def describe(ranks):
             + why + "), a step's field updates and a rebuild's alike")
     except ValueError as exc:
         lines.append(f"  {exc}")
-    lines.append("backend 'cuda' (--backend cuda) runs the stages, the integrator, the dt limits, the checks and "
-                 "the halo's copies and the neighbour rebuild (its decisions, its moves, the lists) on the GPU")
+    lines.append("backend 'cuda' (--backend cuda) runs the stages, the integrator, the dt limits, the checks "
+                 "and the halo's copies and the neighbour rebuild (its decisions, its moves, the lists) on "
+                 "the GPU")
     return lines

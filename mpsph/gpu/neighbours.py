@@ -53,7 +53,9 @@ def _locate(n, A):
 @cuda.jit
 def _count(n, S):
     for i in range(cuda.grid(1), n, cuda.gridsize(1)):
-        c = (S.cc[i, 0] - S.lo[0]) + S.ldims[0] * ((S.cc[i, 1] - S.lo[1]) + S.ldims[1] * (S.cc[i, 2] - S.lo[2]))
+        c = (S.cc[i, 0] - S.lo[0]) + S.ldims[0] * (
+            (S.cc[i, 1] - S.lo[1]) + S.ldims[1] * (S.cc[i, 2] - S.lo[2])
+        )
         S.local[i] = c
         cuda.atomic.add(S.cstart, c + 1, 1)
         if S.kind[i] == FLUID:
@@ -207,8 +209,21 @@ def build(n_own, dx, dgid, dkind, grid, radius, room):
     S, _, bad = grid_sort(dx, dgid, dkind, n, grid)
     if bad < n:
         outside(grid, dx, dgid, bad)
-    C = neighbours.Cells(dx, dkind, S.cc, S.lo, S.ldims, S.xs, S.order, S.cstart, S.xs_f, S.order_f, S.cstart_f,
-                         radius * radius, cs.to_device(static(d)))
+    C = neighbours.Cells(
+        dx,
+        dkind,
+        S.cc,
+        S.lo,
+        S.ldims,
+        S.xs,
+        S.order,
+        S.cstart,
+        S.xs_f,
+        S.order_f,
+        S.cstart_f,
+        radius * radius,
+        cs.to_device(static(d)),
+    )
     kernel = pairs_kernel()
     if n_own:
         kernel[launch_grid(n_own)](n_own, False, C, Out(start, start))

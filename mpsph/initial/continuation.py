@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mpsph.core.pairs import pairs
 from mpsph.core.particles import FLUID
 from mpsph.decomposition import comm as mpi
 from mpsph.io import checkpoint
-from mpsph.measures.convection import pairs
 
 RADIUS = 2.5     # in the checkpoint's dx: enough fluid for a 3D linear fit at a box corner
 CHUNK = 20000    # particles fitted at once (bounds the pairs held)
@@ -51,8 +51,14 @@ def read(case, comm):
     _fits(case, head)
     f = rows.kind == FLUID
     _, x, v, T, p = mpi.allgather_rows(comm, rows.gid[f], rows.x[f], rows.v[f], rows.T[f], rows.p[f])
-    return Source(path=head["path"], step=int(head["step"]), t=float(head["t"]),
-                  dx=1.0 / float(head["case_json"]["geometry"]["resolution"]), x=x, values=np.column_stack([v, T, p]))
+    return Source(
+        path=head["path"],
+        step=int(head["step"]),
+        t=float(head["t"]),
+        dx=1.0 / float(head["case_json"]["geometry"]["resolution"]),
+        x=x,
+        values=np.column_stack([v, T, p]),
+    )
 
 
 def _existing(case):
@@ -66,11 +72,13 @@ def _fits(case, head):
     """head, when its checkpoint was written for case's flow, dimension and box."""
     then = head["case_json"]
     for what, old, new in (("dimension", then["case"]["dim"], case.dim),
-                           ("box (geometry.size)", [float(s) for s in then["geometry"]["size"]], list(case.size)),
+                           ("box "
+                            "(geometry.size)", [float(s) for s in then["geometry"]["size"]], list(case.size)),
                            ("flow", then["physics"]["flow"], case.model.physics.flow)):
         if old != new:
-            raise checkpoint.CheckpointError(f"initial.from_checkpoint: {head['path']}: written for {what} {old}, "
-                                             f"this case has {new}; a continuation keeps the flow, dimension and box")
+            raise checkpoint.CheckpointError(f"initial.from_checkpoint: {head['path']}: written for {what} "
+                                             f"{old}, this case has {new}; a continuation keeps the flow, "
+                                             "dimension and box")
     return head
 
 

@@ -13,8 +13,13 @@ from mpsph.sph.scheme import CLAMP
 def _axes(case):
     """Lattice indices per axis, wall layers included (none along periodic axes)."""
     counts = [int(round(L / case.dx)) for L in case.size]
-    return [np.arange(-(0 if case.periodic[a] else case.n_layers), counts[a] + (0 if case.periodic[a] else case.n_layers))
-            for a in range(case.dim)]
+    return [
+        np.arange(
+            -(0 if case.periodic[a] else case.n_layers),
+            counts[a] + (0 if case.periodic[a] else case.n_layers),
+        )
+        for a in range(case.dim)
+    ]
 
 
 def _slabs(case, rows=8):

@@ -1,5 +1,4 @@
-"""Diagnostics of the heated cavity (docs/model.md §1), of the layer heated from below, and
-generic flow measures.
+"""Measures of convection: the heated cavity (docs/model.md §1) and the layer heated from below.
 
 - Nu-bar, the whole-cavity Nusselt number: volume average over fluid particles of the
   horizontal heat flux (u (T - T0) / alpha - dT/dx) in units of alpha dT / L, with dT/dx
@@ -15,14 +14,14 @@ generic flow measures.
 - u_max on x = 0.5 and v_max on y = 0.5 (mid-plane z = 0.5 in 3D), interpolated with a
   Shepard-normalised kernel sum at the line, in alpha/L units, with their positions.
 """
-import math
 
 import numpy as np
 from numba import njit, prange
-from scipy.spatial import cKDTree
 
+from mpsph.core.pairs import pairs
 from mpsph.core.particles import FLUID
 from mpsph.decomposition import comm as mpi
+from mpsph.measures import flow
 from mpsph.sph.kernels import Kernel
 from mpsph.sph.kernels import f as kf
 from mpsph.sph.scheme import separation
@@ -60,7 +59,8 @@ def _solve(M, b):
 
 @njit(parallel=True, cache=True)
 def corrected_gradient(x, phi, V, kind, start, nbr, items, kid, h, s, r2max):
-    """grad phi_i = L_i sum_j V_j (phi_j - phi_i) grad W_ij with L_i = (sum_j V_j (x_j - x_i) (x) grad W_ij)^-1."""
+    """grad phi_i = L_i sum_j V_j (phi_j - phi_i) grad W_ij with L_i = (sum_j V_j (x_j - x_i) (x) grad
+    W_ij)^-1."""
     d = x.shape[1]
     out = np.zeros((x.shape[0], d))
     for k_item in prange(items.shape[0]):
@@ -156,22 +156,6 @@ def wall_nusselt(sim, face):
     return nu, float(np.mean(nu)), np.stack([coord, rows], axis=1)
 
 
-def pairs(targets, points, size, periodic, radius):
-    """(target, point) index pairs (k, j) closer than radius in a box of `size`, periodic along
-    the `periodic` axes, in a fixed order (by target, then point), whatever the tree's (coincident
-    points are pairs too), with their separations points[j] - targets[k] (the nearest image
-    along the periodic axes)."""
-    size = np.asarray(size, dtype=np.float64)
-    per = np.asarray(periodic, dtype=bool)
-    # periodic axes wrap; the others get a box too large to wrap within a radius
-    box = np.where(per, size, 4.0 * size)
-    m = cKDTree(np.mod(targets, box), boxsize=box).sparse_distance_matrix(cKDTree(np.mod(points, box), boxsize=box),
-                                                                          radius, output_type="coo_matrix")
-    order = np.lexsort((m.col, m.row))
-    k, j = m.row[order].astype(np.int64), m.col[order].astype(np.int64)
-    s = points[j] - targets[k]
-    s[:, per] -= size[per] * np.round(s[:, per] / size[per])
-    return k, j, s
 
 
 def line_profile(sim, axis_along, comp, n=201):
@@ -182,7 +166,9 @@ def line_profile(sim, axis_along, comp, n=201):
     kern = Kernel(c.model.numerics.kernel, d, c.h)
     centre = 0.5 * np.asarray(c.size)
     others = [a for a in range(d) if a != axis_along]
-    xn, v, _, Vn = _fluid_near(sim, lambda x: np.all(np.abs(x[:, others] - centre[others]) < c.support, axis=1))
+    xn, v, _, Vn = _fluid_near(
+        sim, lambda x: np.all(np.abs(x[:, others] - centre[others]) < c.support, axis=1)
+    )
     vn = v[:, comp]
     L = c.size[axis_along]
     coords = np.linspace(0.0, L, n)
@@ -234,20 +220,13 @@ def benard(sim):
     out = {"nu_mean": nusselt_mean(sim, 1)}
     _, out["nu_hot"], out["nu_hot_x"] = wall_nusselt(sim, "y_lo")
     _, out["nu_cold"], out["nu_cold_x"] = wall_nusselt(sim, "y_hi")
-    out["kinetic_energy"] = kinetic_energy(sim)
-    out["rho_mean"] = mean_density(sim)
+    out["kinetic_energy"] = flow.kinetic_energy(sim)
+    out["rho_mean"] = flow.mean_density(sim)
     _, v = line_profile(sim, 0, 1)
     out["rolls"] = count_rolls(v, sim.case.periodic[0])
     return out
 
 
-def mean_density(sim):
-    """The fluid's mean density in units of each phase's rho0, summed exactly: a density that
-    drifts in a closed box (the continuity equation's, over long runs) shows here."""
-    p, f = sim.p, sim.fluid
-    rel = p.rho[f] / np.asarray(sim.case.rho0_ph)[p.phase[f]]
-    total, n = mpi.exact_sum(sim.comm, np.column_stack([rel, np.ones_like(rel)]))
-    return float(total / n)
 
 
 def count_rolls(v, periodic, floor=0.01):
@@ -262,14 +241,3 @@ def count_rolls(v, periodic, floor=0.01):
         sig = np.append(sig, sig[0])
     changes = int(np.count_nonzero(sig[1:] != sig[:-1]))
     return changes if periodic else changes + 1
-
-
-def kinetic_energy(sim):
-    """Summed exactly (the steady-state stop may act on it)."""
-    p, f = sim.p, sim.fluid
-    return 0.5 * mpi.exact_sum(sim.comm, p.m[f] * np.einsum("ij,ij->i", p.v[f], p.v[f]))
-
-
-def max_speed(sim):
-    p, f = sim.p, sim.fluid
-    return math.sqrt(mpi.allmax(sim.comm, float(np.max(np.einsum("ij,ij->i", p.v[f], p.v[f]), initial=0.0))))

@@ -15,7 +15,6 @@ def measure(sim):
     """{centroid, velocity, u_star, deformation, dp_measured, dp_laplace, v_spurious_max} of the
     drop; u_star = |v_drop| / U, U = 1 the velocity unit of drop scenes."""
     c, p, f = sim.case, sim.p, sim.fsel
-    d = c.dim
     x, v, m, ph = p.x[f], p.v[f], p.m[f], p.phase[f]
     drop = ph == 1
     md, xd = m[drop], x[drop]
@@ -32,8 +31,9 @@ def measure(sim):
     inside = drop & (r < c.radius - away)
     outside = ~drop & (r > c.radius + away)
     pf = p.p[f]
-    sums = mpi.exact_sum(sim.comm, np.column_stack([np.where(inside, pf, 0.0), inside, np.where(outside, pf, 0.0),
-                                                    outside]))
+    sums = mpi.exact_sum(
+        sim.comm, np.column_stack([np.where(inside, pf, 0.0), inside, np.where(outside, pf, 0.0), outside])
+    )
     dp = sums[0] / sums[1] - sums[2] / sums[3] if sums[1] > 0 and sums[3] > 0 else float("nan")
     speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v), initial=0.0)))
     return {"centroid": centre.tolist(), "velocity": vel.tolist(), "u_star": float(np.linalg.norm(vel)),

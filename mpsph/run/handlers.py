@@ -161,9 +161,17 @@ class Checkpoints:
         wall_so_far = mpi.allmax(sim.comm, time.perf_counter() - self.wall0)
         state = {**sim.state(), **extra, "wall_time_s": self.prior.get("wall_time_s", 0.0) + wall_so_far,
                  "restarts": self.prior.get("restarts", -1) + 1}
-        self.path = checkpoint.write(self.out_dir, sim.comm, sim.p, self.case, state, self.cfg.keep, self.made_by,
-                                     checkpoint_fields(sim.integrator),
-                                     pause=float(os.environ.get("MPSPH_CHECKPOINT_PAUSE", 0) or 0))
+        self.path = checkpoint.write(
+            self.out_dir,
+            sim.comm,
+            sim.p,
+            self.case,
+            state,
+            self.cfg.keep,
+            self.made_by,
+            checkpoint_fields(sim.integrator),
+            pause=float(os.environ.get("MPSPH_CHECKPOINT_PAUSE", 0) or 0),
+        )
         took = time.perf_counter() - t0
         self.time += took
         self.count += 1

@@ -1,18 +1,20 @@
-"""A whole run: the time loop, the handlers after each step (mpsph.run.handlers, io.fields), stop criteria and summary.json."""
+"""A whole run: the time loop, the handlers after each step (mpsph.run.handlers, io.fields), stop criteria
+and summary.json."""
 import math
 import os
 import time
 
 from mpsph import __version__
-from mpsph.core import provenance, timers
+from mpsph.core import provenance
 from mpsph.decomposition import comm as mpi
 from mpsph.io import checkpoint
 from mpsph.io import summary as summary_io
 from mpsph.io.fields import FieldWriter
-from mpsph.measures import convection
+from mpsph.measures import flow
 from mpsph.run.handlers import Checkpoints, Monitor, Progress
 from mpsph.run.stopping import StopRequests
 from mpsph.setup.case import RESTART_MUTABLE, restart_mismatch
+from mpsph.solver import timers
 from mpsph.solver.simulation import Simulation
 from mpsph.solver.stability import Unstable
 
@@ -38,7 +40,8 @@ def find_checkpoint(case, spec, out_dir, comm, warn=print):
         paths = checkpoint.listing(out_dir) if comm.Get_rank() == 0 else None
         paths = comm.bcast(paths, root=0) if comm.Get_size() > 1 else paths
         if not paths:
-            raise checkpoint.CheckpointError(f"--restart latest: no checkpoint in {checkpoint.folder(out_dir)}")
+            raise checkpoint.CheckpointError("--restart latest: no checkpoint in "
+                                             f"{checkpoint.folder(out_dir)}")
     else:
         if not os.path.isfile(spec):
             raise checkpoint.CheckpointError(f"--restart {spec}: no such file")
@@ -79,7 +82,11 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     comm = sim.comm if sim is not None else mpi.world()
     prior = resume.head if resume is not None else {}
     if sim is None:
-        sim = Simulation.resume(case, resume.rows, prior, comm) if resume else Simulation(case, comm=comm, start=start)
+        sim = (
+            Simulation.resume(case, resume.rows, prior, comm)
+            if resume
+            else Simulation(case, comm=comm, start=start)
+        )
     root = sim.rank == 0
     made_by = provenance.stamp(comm)
     if out_dir and root:
@@ -170,7 +177,8 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "checkpoints_written": ckpts.count if ckpts else 0,
         "checkpoint_time_s": ckpt_time,
         "io_share": (out_time + ckpt_time) / wall if wall > 0 else None,
-        # each part of the step (mpsph.core.timers): calls, seconds and share of the wall time, costliest first
+        # each part of the step (mpsph.solver.timers): calls, seconds and share of the wall time,
+        # costliest first
         "parts": timers.table(sim.comm, sim.timers, wall),
         "kernel": case.model.numerics.kernel,
         "flow": case.model.physics.flow,
@@ -182,13 +190,13 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "steady": monitor.steady,
         # the worst of each health value over the run's checks (mpsph.solver.health), with when it was seen
         "health": monitor.health.state(),
-        "monitored": case.scene.monitored(case),      # what monitor_history's third column is
+        "monitored": case.scene.monitored(case),  # what monitor_history's third column is
         "monitor_history": [list(hv) for hv in history],
         "case_resolved": case.resolved(),
     }
     if unstable is None:     # the last measures, of the final state's derived fields
         sim.refresh()
-        summary.update(kinetic_energy=convection.kinetic_energy(sim), max_speed=convection.max_speed(sim))
+        summary.update(kinetic_energy=flow.kinetic_energy(sim), max_speed=flow.max_speed(sim))
         # the scene's own keys, from its last measures and its history rows (they may refine the above)
         summary.update(case.scene.summary(case, case.scene.measure(sim), monitor.rows))
     if out_dir is not None and root:

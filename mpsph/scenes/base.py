@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mpsph.initial.lattice import linear_start
-from mpsph.measures import convection
+from mpsph.measures import flow
 from mpsph.sph.scheme import CLAMP
 
 
@@ -121,7 +121,7 @@ class Scene:
     def monitor(self, sim, diag):
         """The monitored quantity (the steady-state test acts on it) and its progress label;
         summed exactly, so the same on any rank count."""
-        ke = convection.kinetic_energy(sim)
+        ke = flow.kinetic_energy(sim)
         return ke, f"KE {ke:.4g}"
 
     def monitored(self, case):
@@ -144,4 +144,5 @@ class Scene:
 
     def compare(self, s):
         """The summary beside its published references (text); NoReference when there are none."""
-        raise NoReference(f"{s.get('case', '?')}: flow '{self.flow}' has no published reference in mpsph.app.compare")
+        raise NoReference(f"{s.get('case', '?')}: flow '{self.flow}' has no published reference in "
+                          "mpsph.app.compare")

@@ -24,11 +24,12 @@ class Benard(NaturalConvection):
         lo, hi = m.boundary.y_lo, m.boundary.y_hi
         fixed = lo.type == "wall" == hi.type and "adiabatic" not in (lo.temperature, hi.temperature)
         if not fixed or not float(lo.temperature) > float(hi.temperature):
-            raise ValueError(f"benard needs walls at fixed temperatures on y_lo and y_hi, the lower hotter (heated "
-                             f"from below): got y_lo {lo.type} at {lo.temperature}, y_hi {hi.type} at {hi.temperature}")
+            raise ValueError("benard needs walls at fixed temperatures on y_lo and y_hi, the lower hotter "
+                             f"(heated from below): got y_lo {lo.type} at {lo.temperature}, y_hi {hi.type} "
+                             f"at {hi.temperature}")
         if m.geometry.size[1] != 1.0:
-            raise ValueError(f"benard: geometry.size[1] is the layer's height, the unit of length: must be 1.0, "
-                             f"got {m.geometry.size[1]}")
+            raise ValueError("benard: geometry.size[1] is the layer's height, the unit of length: must be "
+                             f"1.0, got {m.geometry.size[1]}")
         for name in ("x_lo", "x_hi", "z_lo", "z_hi")[:2 * (m.case.dim - 1)]:
             face = getattr(m.boundary, name)
             if face.type == "wall" and face.temperature != "adiabatic":
@@ -52,9 +53,13 @@ class Benard(NaturalConvection):
 
     def summary(self, case, diag, history):
         out = {k: diag[k] for k in ("nu_mean", "nu_hot", "nu_cold", "kinetic_energy", "rolls", "rho_mean")}
-        out.update(nu_local_hot=diag["nu_hot_x"].tolist(), nu_local_cold=diag["nu_cold_x"].tolist(),   # [x, Nu(x)]
-                   scene_history_columns=list(COLUMNS), scene_history=history,
-                   growth_rate=growth_rate(history))
+        out.update(
+            nu_local_hot=diag["nu_hot_x"].tolist(),
+            nu_local_cold=diag["nu_cold_x"].tolist(),  # [x, Nu(x)]
+            scene_history_columns=list(COLUMNS),
+            scene_history=history,
+            growth_rate=growth_rate(history),
+        )
         return out
 
     def result(self, s):
@@ -68,13 +73,17 @@ class Benard(NaturalConvection):
         key = reference.nearest_ra(ra, reference.CLEVER_BUSSE) if ra else None
         if s.get("dim") != 2 or key is None:
             listed = ", ".join(f"{k:.0f}" for k in reference.CLEVER_BUSSE)
-            raise NoReference(f"{s.get('case', '?')}: Clever & Busse tabulate 2D rolls at Ra {listed}; this is a "
-                              f"{s.get('dim')}D run at Ra {ra}")
+            raise NoReference(f"{s.get('case', '?')}: Clever & Busse tabulate 2D rolls at Ra {listed}; this "
+                              f"is a {s.get('dim')}D run at Ra {ra}")
         ref = reference.CLEVER_BUSSE[key]
         lines = [f"{s['case']} (2D) at Ra = {key:.0f}, dx = 1/{round(1 / s['dx'])}, {s['steps']} steps, "
                  f"t = {s['t_end']:.4g}, steady = {s['steady']}, rolls {s['rolls']}",
                  f"{'quantity':22s} {'mpsph':>10s} {'Clever-Busse':>12s} {'error':>8s}"]
-        for k, label in (("nu_mean", "Nu (volume)"), ("nu_hot", "Nu (hot plate)"), ("nu_cold", "Nu (cold plate)")):
+        for k, label in (
+            ("nu_mean", "Nu (volume)"),
+            ("nu_hot", "Nu (hot plate)"),
+            ("nu_cold", "Nu (cold plate)"),
+        ):
             lines.append(f"{label:22s} {s[k]:10.4f} {ref:12.4f} {100 * (s[k] - ref) / ref:7.2f}%")
         lines.append(f"reference: {reference.CLEVER_BUSSE_SOURCE}")
         return "\n".join(lines)

@@ -38,7 +38,8 @@ class NaturalConvection(Scene):
             # free-fall units and Ra take the walls' temperature difference as the unit
             named = (" and ".join(f"boundary.{n}.temperature = {t}" for n, t in fixed.items())
                      or "no wall has a fixed temperature")
-            raise ValueError(f"natural-convection needs walls at two different temperatures (the dT of Ra): {named}")
+            raise ValueError("natural-convection needs walls at two different temperatures (the dT of Ra): "
+                             f"{named}")
 
     def units(self, m, size):
         ph, d = m.physics, m.case.dim
@@ -67,26 +68,31 @@ class NaturalConvection(Scene):
         if diag is None:
             return {}
         out = {k: diag[k] for k in ("nu_hot", "nu_cold", "nu_mean", "u_max", "u_max_y", "v_max", "v_max_x")}
-        out.update(nu_local_hot=diag["nu_hot_y"].tolist(), nu_local_cold=diag["nu_cold_y"].tolist(),   # [y, Nu(y)]
-                   nu_hot_midplane=diag.get("nu_hot_mid"),
-                   scene_history_columns=list(history_columns(case.dim)), scene_history=history)
+        out.update(
+            nu_local_hot=diag["nu_hot_y"].tolist(),
+            nu_local_cold=diag["nu_cold_y"].tolist(),  # [y, Nu(y)]
+            nu_hot_midplane=diag.get("nu_hot_mid"),
+            scene_history_columns=list(history_columns(case.dim)),
+            scene_history=history,
+        )
         return out
 
     def result(self, s):
         if s.get("nu_mean") is None:
             return ""
-        return (f"; Nu_mean {s['nu_mean']:.4f}, Nu_hot {s['nu_hot']:.4f}, Nu_cold {s['nu_cold']:.4f}, "
-                f"u_max {s['u_max']:.3f} @ y={s['u_max_y']:.3f}, v_max {s['v_max']:.3f} @ x={s['v_max_x']:.3f}"
-                f", steady {s['steady']}")
+        return (f"; Nu_mean {s['nu_mean']:.4f}, Nu_hot {s['nu_hot']:.4f}, Nu_cold {s['nu_cold']:.4f}, u_max "
+                f"{s['u_max']:.3f} @ y={s['u_max_y']:.3f}, v_max {s['v_max']:.3f} @ x={s['v_max_x']:.3f}, "
+                f"steady {s['steady']}")
 
     def compare(self, s):
         if s.get("nu_mean") is None:
             raise NoReference(f"{s.get('case', '?')} is not a heated-cavity run (no Nusselt numbers)")
         dim = s.get("dim")
         if dim not in (2, 3):
-            raise NoReference(f"{s.get('case', '?')}: the summary does not say its dimension (written by mpsph "
-                              f"before 0.2.0); rerun it")
-        tab, name = (reference.DE_VAHL_DAVIS, "de Vahl Davis (2D)") if dim == 2 else (reference.CUBE, "the cube (3D)")
+            raise NoReference(f"{s.get('case', '?')}: the summary does not say its dimension (written by "
+                              "mpsph before 0.2.0); rerun it")
+        tab, name = (reference.DE_VAHL_DAVIS, "de Vahl Davis "
+                                              "(2D)") if dim == 2 else (reference.CUBE, "the cube (3D)")
         ra = s.get("Ra")
         key = reference.nearest_ra(ra, tab) if ra else None
         if key is None:

@@ -39,9 +39,15 @@ class Drop(Scene):
         if ph.marangoni:   # sigma_T < 0, so that U is the thermocapillary velocity of the gradient
             grad = abs(float(m.boundary.y_hi.temperature) - float(m.boundary.y_lo.temperature)) / size[1]
             sigma_T = -mu / (grad * R)
-        return Units(nu=mu / RHO0, alpha=R / ph.Ma if ph.Ma is not None else 0.0, v_ref=1.0 if ph.marangoni else 0.0,
-                     gravity=np.zeros(d), buoyancy=np.zeros(d), do_energy=ph.Ma is not None,
-                     more=dict(R=R, mu=mu, sigma0=mu / ph.Ca, sigma_T=sigma_T))
+        return Units(
+            nu=mu / RHO0,
+            alpha=R / ph.Ma if ph.Ma is not None else 0.0,
+            v_ref=1.0 if ph.marangoni else 0.0,
+            gravity=np.zeros(d),
+            buoyancy=np.zeros(d),
+            do_energy=ph.Ma is not None,
+            more=dict(R=R, mu=mu, sigma0=mu / ph.Ca, sigma_T=sigma_T),
+        )
 
     def sound_bounds(self, m, u, delta_rho):
         # the drop's Laplace pressure may change the density by no more than delta_rho
@@ -50,9 +56,17 @@ class Drop(Scene):
 
     def phases(self, m, u, c):
         r, mu, kappa = m.physics.ratios, u.more["mu"], RHO0 * CP * u.alpha
-        return dict(biphase=True, rho0_ph=(RHO0, r.rho * RHO0), mu_ph=(mu, r.mu * mu), kappa_ph=(kappa, r.kappa * kappa),
-                    cp_ph=(CP, r.cp * CP), sigma0=u.more["sigma0"], sigma_T=u.more["sigma_T"], radius=u.more["R"],
-                    sharpness=m.numerics.sharpness * RHO0 * c * c / 7.0)
+        return dict(
+            biphase=True,
+            rho0_ph=(RHO0, r.rho * RHO0),
+            mu_ph=(mu, r.mu * mu),
+            kappa_ph=(kappa, r.kappa * kappa),
+            cp_ph=(CP, r.cp * CP),
+            sigma0=u.more["sigma0"],
+            sigma_T=u.more["sigma_T"],
+            radius=u.more["R"],
+            sharpness=m.numerics.sharpness * RHO0 * c * c / 7.0,
+        )
 
     def initial(self, case, p, n_f):
         # at the Laplace pressure inside, so that no pressure wave crosses the box first
@@ -77,29 +91,46 @@ class Drop(Scene):
         d, ph, nm = case.dim, case.model.physics, case.model.numerics
         cols = _columns(d)
         out = {
-            "Ca": ph.Ca, "Ma": ph.Ma, "ratios": ph.ratios.model_dump(), "radius": case.radius,
-            "R_over_dx": case.radius / case.dx, "sigma0": case.sigma0, "sigma_T": case.sigma_T,
-            "sharpness": nm.sharpness, "curvature": nm.curvature, "curvature_passes": nm.curvature_passes,
-            "dp_measured": diag["dp_measured"], "dp_laplace": diag["dp_laplace"],
+            "Ca": ph.Ca,
+            "Ma": ph.Ma,
+            "ratios": ph.ratios.model_dump(),
+            "radius": case.radius,
+            "R_over_dx": case.radius / case.dx,
+            "sigma0": case.sigma0,
+            "sigma_T": case.sigma_T,
+            "sharpness": nm.sharpness,
+            "curvature": nm.curvature,
+            "curvature_passes": nm.curvature_passes,
+            "dp_measured": diag["dp_measured"],
+            "dp_laplace": diag["dp_laplace"],
             "dp_error": diag["dp_measured"] / diag["dp_laplace"] - 1.0 if diag["dp_laplace"] else None,
-            "v_spurious_max": diag["v_spurious_max"], "centroid": diag["centroid"], "velocity": diag["velocity"],
-            "u_star": diag["u_star"], "deformation": diag["deformation"],
+            "v_spurious_max": diag["v_spurious_max"],
+            "centroid": diag["centroid"],
+            "velocity": diag["velocity"],
+            "u_star": diag["u_star"],
+            "deformation": diag["deformation"],
             "u_star_history": [[r[0], r[cols.index("u_star")]] for r in history],
             "drop_history_columns": cols,
             "drop_history": history,
         }
         if case.model.geometry.drop.semi_axes is not None:    # released deformed: its oscillation
             rho_o, rho_d = case.rho0_ph
-            out.update({"period_lamb": drops.lamb_period(d, case.sigma0, case.radius, rho_d, rho_o),
-                        "periods": drops.oscillation_periods([r[0] for r in history],
-                                                             [r[cols.index("deformation")] for r in history])})
+            out.update(
+                {
+                    "period_lamb": drops.lamb_period(d, case.sigma0, case.radius, rho_d, rho_o),
+                    "periods": drops.oscillation_periods(
+                        [r[0] for r in history], [r[cols.index("deformation")] for r in history]
+                    ),
+                }
+            )
         return out
 
     def result(self, s):
         if not s.get("dp_laplace"):
             return ""
-        return (f"; dp {s['dp_measured']:.5g} against Laplace {s['dp_laplace']:.5g} ({100 * s['dp_error']:+.2f}%), "
-                f"max |v| {s['v_spurious_max']:.3g}, U* {s['u_star']:.4f}, deformation {s['deformation']:+.4f}")
+        return (f"; dp {s['dp_measured']:.5g} against Laplace {s['dp_laplace']:.5g} "
+                f"({100 * s['dp_error']:+.2f}%), max |v| {s['v_spurious_max']:.3g}, U* {s['u_star']:.4f}, "
+                f"deformation {s['deformation']:+.4f}")
 
 
 SCENE = Drop()

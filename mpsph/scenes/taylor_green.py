@@ -42,8 +42,14 @@ class TaylorGreen(Scene):
 
     def summary(self, case, diag, history):
         rate = analytic.taylor_green_rate(case.nu)
-        out = {"amplitude": diag["amplitude"], "amplitude_exact": math.exp(-rate * diag["t"]), "decay_rate": None,
-               "decay_rate_exact": rate, "decay_rate_error": None, "amplitude_history": history}
+        out = {
+            "amplitude": diag["amplitude"],
+            "amplitude_exact": math.exp(-rate * diag["t"]),
+            "decay_rate": None,
+            "decay_rate_exact": rate,
+            "decay_rate_error": None,
+            "amplitude_history": history,
+        }
         good = [r for r in history if r[1] > 0]
         if len(good) >= 3:      # the slope of log(amplitude) over the checks
             fit = -np.polyfit([r[0] for r in good], np.log([r[1] for r in good]), 1)[0]
@@ -54,7 +60,8 @@ class TaylorGreen(Scene):
         if s.get("decay_rate") is None:
             return ""
         err = f" ({100 * s['decay_rate_error']:+.2f}%)" if s.get("decay_rate_error") is not None else ""
-        return f"; amplitude {s['amplitude']:.5g} against {s['amplitude_exact']:.5g}, decay rate {s['decay_rate']:.5g}{err}"
+        return (f"; amplitude {s['amplitude']:.5g} against {s['amplitude_exact']:.5g}, "
+                f"decay rate {s['decay_rate']:.5g}{err}")
 
 
 SCENE = TaylorGreen()

@@ -64,7 +64,8 @@ def measure(sim, where=False):
         _pairs(p.x, p.phase, p.kind, f, nl.start, nl.nbr, sim.r2max, closest, mixed)
     ratio = p.rho[f] / np.asarray(c.rho0_ph)[p.phase[f]] if n else np.zeros(0)
     total = mpi.allsum(sim.comm, n)
-    share = (lambda count: mpi.allsum(sim.comm, int(count)) / total if total else 0.0)
+    def share(count):
+        return (mpi.allsum(sim.comm, int(count)) / total if total else 0.0)
     low = mpi.allmin(sim.comm, float(closest.min(initial=math.inf)))
     out = {"closest_pair": math.sqrt(low) / c.dx,
             "density_deviation": mpi.allmax(sim.comm, float(np.abs(ratio - 1.0).max(initial=0.0))),
@@ -99,9 +100,9 @@ class Health:
         d = now["closest_pair"]
         if d < PAIR_LIMIT and at is not None:
             gid, x = at
-            raise Unstable(f"step {sim.step_count}, t = {sim.t:.6g}: particle gid {gid} at x = {x} is {d:.3g} dx from "
-                           f"its nearest neighbour (limit: closest pair >= {PAIR_LIMIT} dx; particles collapsing onto "
-                           "each other, as too long a time step makes them)",
+            raise Unstable(f"step {sim.step_count}, t = {sim.t:.6g}: particle gid {gid} at x = {x} is "
+                           f"{d:.3g} dx from its nearest neighbour (limit: closest pair >= {PAIR_LIMIT} dx; "
+                           "particles collapsing onto each other, as too long a time step makes them)",
                            step=sim.step_count, t=sim.t, gid=gid, x=x, limit="pair_distance", distance=d,
                            bound=PAIR_LIMIT)
 

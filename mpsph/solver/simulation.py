@@ -12,13 +12,13 @@ import math
 
 import numpy as np
 
-from mpsph.core import neighbours, timers
+from mpsph.core import neighbours
 from mpsph.decomposition import comm as mpi
 from mpsph.decomposition.balance import WALL_WEIGHT, Balance
 from mpsph.decomposition.halo import Halo
 from mpsph.decomposition.partition import rcb
 from mpsph.initial import continuation, lattice
-from mpsph.solver import backends, integrator, stability, stages, timestep
+from mpsph.solver import backends, integrator, stability, stages, timers, timestep
 from mpsph.sph import scheme, updates
 from mpsph.sph.kernels import sigma
 
@@ -47,7 +47,9 @@ class Simulation:
         d = case.dim
         return neighbours.Grid(g.origin[:d], g.dims[:d] * g.cell, g.cell / PARTITION_REFINE)
 
-    def __init__(self, case, particles=None, reorder=True, comm=None, boxes=None, scattered=False, start=None):
+    def __init__(
+        self, case, particles=None, reorder=True, comm=None, boxes=None, scattered=False, start=None
+    ):
         """`particles`: the whole set on every rank (default: built from the case's lattice), or,
         with `scattered`, any share of it per rank (rows read from a checkpoint), which goes to
         its owners.  `boxes`: an initial partition (cells, as decomposition.partition.rcb returns);
@@ -99,7 +101,7 @@ class Simulation:
         self.stages = stages.for_case(case)
         self.stage_models = {st.form: scheme.restricted(self.model, st.form) for st in self.stages}
         self.halo_plan = stages.halo_plan(self.stages)
-        self.rate_stages = [st for st in self.stages if not st.derived]   # when the derived fields are current
+        self.rate_stages = [st for st in self.stages if not st.derived]  # when the derived fields are current
         self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
         self.continuity_model = scheme.restricted(self.model, stages.CONTINUITY.form)
         self.integrator = integrator.INTEGRATORS[nm.integrator]()
@@ -223,8 +225,9 @@ class Simulation:
         """The stages' arguments bound by name: the particle arrays, the neighbour lists with the
         kernel, the model's constants and the owned-only outputs (mpsph.sph.scheme)."""
         c, p, nl = self.case, self.p, self.nl
-        P = scheme.Parts(p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m, p.phase, p.gc,
-                         p.curv)
+        P = scheme.Parts(
+            p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m, p.phase, p.gc, p.curv
+        )
         L = scheme.Pairs(nl.start, nl.nbr, nl.near, nl.n_near, c.h, self.sigma, self.r2max)
         return P, L, self.model, scheme.Owned(p.drho, p.dv, p.dT, p.dshift, self.gT, self.curv, self.vjump)
 
@@ -266,7 +269,7 @@ class Simulation:
     def sync(self, everything=False):
         """The host's particle arrays and outputs those of the state held (the CUDA backend keeps
         them on the device): before anything on the host reads them; `everything`, also what only
-        the stages read (backends.DEVICE_ONLY), for a comparison."""
+        the stages read (mpsph.gpu.backend.DEVICE_ONLY), for a comparison."""
         self.backend.to_host(everything)
 
     def _run(self, derived_only):

@@ -80,6 +80,6 @@ def _local(sim):
             out = (xa < sim.lo[a] - tol) | (xa > sim.hi[a] + tol)
             if out.any():
                 i = sim.fluid[np.flatnonzero(out)[0]]
-                raise Unstable(f"{where}: particle gid {p.gid[i]} left the domain through axis "
-                               f"{'xyz'[a]} at x = {p.x[i].tolist()} (limit: within dx/2 of the wall surface)",
+                raise Unstable(f"{where}: particle gid {p.gid[i]} left the domain through axis {'xyz'[a]} at "
+                               f"x = {p.x[i].tolist()} (limit: within dx/2 of the wall surface)",
                                **at(i, "wall", axis="xyz"[a], bound=tol))

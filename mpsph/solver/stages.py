@@ -50,16 +50,34 @@ def for_case(case):
                 out.append(Stage("curvature pass", scheme.keep_average, "fluid", (), ("curv",), ()))
             out.append(Stage("curvature average", scheme.smooth_curvature, "fluid",
                              ("x", "kind", "phase", "V", "gc", "curv"), (), geometric))
-    stress = ("gc",) if case.biphase and nm.surface_force == "stress" else ()   # the neighbours' surface stress
-    out.append(Stage("rates", scheme.rates, "fluid", ("x", "v", "vw", "kind", "phase", "rho", "p", "T", "V") + stress, (),
-                     geometric + ("visc_form", "surf_form", "flow", "energy", "biphase"), derived=False))
+    stress = (
+        ("gc",) if case.biphase and nm.surface_force == "stress" else ()
+    )  # the neighbours' surface stress
+    out.append(
+        Stage(
+            "rates",
+            scheme.rates,
+            "fluid",
+            ("x", "v", "vw", "kind", "phase", "rho", "p", "T", "V") + stress,
+            (),
+            geometric + ("visc_form", "surf_form", "flow", "energy", "biphase"),
+            derived=False,
+        )
+    )
     return out
 
 
 # the continuity equation alone: the kick-drift-kick integrator's density rate at the half-step
 # velocity, taken at the positions and volumes of the last evaluation (Solver.density_rate)
-CONTINUITY = Stage("continuity", scheme.continuity, "fluid", ("x", "v", "vw", "kind", "V"), (), ("dim", "kernel"),
-                   derived=False)
+CONTINUITY = Stage(
+    "continuity",
+    scheme.continuity,
+    "fluid",
+    ("x", "v", "vw", "kind", "V"),
+    (),
+    ("dim", "kernel"),
+    derived=False,
+)
 
 
 def halo_plan(stages, stale=STATE):

@@ -25,7 +25,8 @@ canonical order and never use fastmath, so they are bitwise reproducible on any 
 One definition serves 2D and 3D: vectors are carried as three scalars, the third zero in 2D.
 The loops compile once per form of the model (dimension, kernel, the case's switches: `Model`),
 with those known at compile time, so that a 2D scene does no third-component arithmetic and a
-single-phase isothermal one carries no interface or energy branch.  What each stage reads and writes, and so the halo updates between them, is
+single-phase isothermal one carries no interface or energy branch.  What each stage reads and writes, and so
+the halo updates between them, is
 declared in mpsph.solver.stages.
 """
 import math
@@ -80,9 +81,9 @@ Pairs = namedtuple("Pairs", "start nbr near n_near h s r2max")
 # test per particle, not per pair); then its form, what the loops compile for: the dimension, the
 # kernel id, the viscosity and curvature forms and the switches (flow, energy, bi-phase), each a
 # `static` value
-Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph mu_x kappa_x colour_x marangoni_ph gravity buoyancy T_ref rho0 P0 pb "
-                            "sigma0 sigma_T sharpness ratio_cap threshold summation "
-                            "dim kernel visc_form curv_form surf_form flow energy biphase")
+Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph mu_x kappa_x colour_x marangoni_ph gravity "
+                            "buoyancy T_ref rho0 P0 pb sigma0 sigma_T sharpness ratio_cap threshold "
+                            "summation dim kernel visc_form curv_form surf_form flow energy biphase")
 # outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
 # grad T, the averaged curvature and the viscous force of the jump in mu (owned-only arrays)
 Owned = namedtuple("Owned", "drho dv dT dshift gT curv vjump")
@@ -132,20 +133,36 @@ def model_of(case):
     nm = case.model.numerics
     colour_x, marangoni_ph = interface_weights(case)
     return Model(
-        rho0_ph=np.asarray(case.rho0_ph), P0_ph=np.asarray(case.P0_ph), mu_ph=np.asarray(case.mu_ph),
-        kappa_ph=np.asarray(case.kappa_ph), cp_ph=np.asarray(case.cp_ph),
+        rho0_ph=np.asarray(case.rho0_ph),
+        P0_ph=np.asarray(case.P0_ph),
+        mu_ph=np.asarray(case.mu_ph),
+        kappa_ph=np.asarray(case.kappa_ph),
+        cp_ph=np.asarray(case.cp_ph),
         mu_x=interface_means(case.mu_ph, nm.interface_mean)[0],
         kappa_x=interface_means(case.kappa_ph, nm.interface_mean)[1],
-        colour_x=colour_x, marangoni_ph=marangoni_ph,
-        gravity=np.asarray(case.gravity, dtype=np.float64), buoyancy=np.asarray(case.buoyancy, dtype=np.float64),
-        T_ref=float(case.T_ref), rho0=float(case.rho0), P0=float(case.P0),
+        colour_x=colour_x,
+        marangoni_ph=marangoni_ph,
+        gravity=np.asarray(case.gravity, dtype=np.float64),
+        buoyancy=np.asarray(case.buoyancy, dtype=np.float64),
+        T_ref=float(case.T_ref),
+        rho0=float(case.rho0),
+        P0=float(case.P0),
         pb=0.0 if nm.transport else case.P0 * case.background,
-        sigma0=float(case.sigma0), sigma_T=float(case.sigma_T),
-        sharpness=float(case.sharpness), ratio_cap=WALL_RATIO_CAP, threshold=CURVATURE_THRESHOLD / case.h,
-        dim=static(case.dim), kernel=static(case.kernel_id), visc_form=static(VISCOSITY_FORMS[nm.viscosity]),
-        curv_form=static(CURVATURE_FORMS[nm.curvature]), surf_form=static(SURFACE_FORMS[nm.surface_force]),
+        sigma0=float(case.sigma0),
+        sigma_T=float(case.sigma_T),
+        sharpness=float(case.sharpness),
+        ratio_cap=WALL_RATIO_CAP,
+        threshold=CURVATURE_THRESHOLD / case.h,
+        dim=static(case.dim),
+        kernel=static(case.kernel_id),
+        visc_form=static(VISCOSITY_FORMS[nm.viscosity]),
+        curv_form=static(CURVATURE_FORMS[nm.curvature]),
+        surf_form=static(SURFACE_FORMS[nm.surface_force]),
         summation=nm.density == "summation",
-        flow=static(case.do_flow), energy=static(case.do_energy), biphase=static(case.biphase))
+        flow=static(case.do_flow),
+        energy=static(case.do_energy),
+        biphase=static(case.biphase),
+    )
 
 
 @njit(inline="always", cache=True)
@@ -581,7 +598,9 @@ def curvature_at(i, P, L, M):
         return -d * (a00 + a11 + a22) / den
     if d == 2:
         return -trace_solve2(a00, a01, a10, a11, m00, m01, m01, m11)
-    return -trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m01, m11, m12, m02, m12, m22)
+    return -trace_solve3(
+        a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m01, m11, m12, m02, m12, m22
+    )
 
 
 @njit(inline="always", cache=True)
@@ -773,7 +792,8 @@ def rates_at(i, P, L, M, O):
     equation.  Properties are per phase; across phases mu and kappa take the harmonic means of
     eq. (2).  Bi-phase (M.biphase): the surface force (surface_force: by default CSF,
     (sigma_i curv_i n_i + s_i (I - n_i n_i) sigma_T grad T_i) |grad C_i| V_i / m_i, s_i the
-    phase's share of the Marangoni stress (M.marangoni_ph), sigma_i = sigma0 + sigma_T (T_i - T_ref)), the viscous force of the jump in mu, and the sharpness term
+    phase's share of the Marangoni stress (M.marangoni_ph), sigma_i = sigma0 + sigma_T (T_i - T_ref)), the
+    viscous force of the jump in mu, and the sharpness term
     Theta_i = -(sharpness / m_i) sum_{j other phase} (V_i^2 + V_j^2) grad_i W_ij.
 
     M.visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris

@@ -1,25 +1,32 @@
 """Linear stability of Rayleigh-Benard convection: the onset the convection scenes are measured against.
 
 Solves the Boussinesq problem of an infinite horizontal layer between two plates at fixed temperatures, heated
-from below, for a normal mode exp(i k x + sigma t) of horizontal wavenumber k (Chandrasekhar 1961, Hydrodynamic
+from below, for a normal mode exp(i k x + sigma t) of horizontal wavenumber k (Chandrasekhar 1961,
+Hydrodynamic
 and Hydromagnetic Stability, ch. II).  Lengths are in units of the layer height H.
 
 - `critical_rayleigh(k)`: the neutral curve Ra(k) of the stationary problem (exchange of stabilities),
-  (D^2 - k^2)^2 w = Ra k^2 theta, (D^2 - k^2) theta = -w, with w = theta = 0 and Dw = 0 (rigid, no-slip plates)
+  (D^2 - k^2)^2 w = Ra k^2 theta, (D^2 - k^2) theta = -w, with w = theta = 0 and Dw = 0 (rigid, no-slip
+  plates)
   or D^2 w = 0 (free, stress-free plates) at both plates.  Its minimum, `critical_point()`, is the textbook
   Ra_c = 1707.762, k_c = 3.1163 for rigid plates and 27 pi^4 / 4 = 657.51 at k = pi / sqrt(2) for free ones.
-- `growth_rate(Ra, k, Pr)`: the largest real part of sigma in free-fall units (velocity U_ff = sqrt(g beta dT H),
+- `growth_rate(Ra, k, Pr)`: the largest real part of sigma in free-fall units (velocity U_ff = sqrt(g beta dT
+H),
   time H / U_ff), where the equations read du/dt + u.grad u = -grad p + sqrt(Pr/Ra) lap u + T y and
   dT/dt + u.grad T = lap T / sqrt(Ra Pr), base state T = 1 - y on y in [0, 1]; linearised,
-  sigma (D^2 - k^2) w = sqrt(Pr/Ra) (D^2 - k^2)^2 w - k^2 theta, sigma theta = (D^2 - k^2) theta / sqrt(Ra Pr) + w.
+  sigma (D^2 - k^2) w = sqrt(Pr/Ra) (D^2 - k^2)^2 w - k^2 theta, sigma theta = (D^2 - k^2) theta / sqrt(Ra
+  Pr) + w.
 - `onset_rayleigh(width)`: the onset in a periodic box of that width, which admits only k = 2 pi m / width.
 
-Method: Chebyshev collocation on n points of y in [0, 1], unknowns at the interior points only, so every boundary
+Method: Chebyshev collocation on n points of y in [0, 1], unknowns at the interior points only, so every
+boundary
 condition is built into the operators and no boundary row makes spurious eigenvalues.  theta = 0 and, for free
 plates, w = D^2 w = 0 are Dirichlet conditions (then (D^2 - k^2)^2 is the Dirichlet operator squared, since
 (D^2 - k^2) w vanishes at the plates too); the clamped w = Dw = 0 uses w = (1 - z^2) g with g = 0 at z = +-1
-(Trefethen 2000, Spectral Methods in MATLAB, ch. 14).  The fourth-order operator has a norm of order n^8, so the
-eigenproblems are solved for the inverse (compact) operators, whose largest eigenvalues are the physical modes and
+(Trefethen 2000, Spectral Methods in MATLAB, ch. 14).  The fourth-order operator has a norm of order n^8, so
+the
+eigenproblems are solved for the inverse (compact) operators, whose largest eigenvalues are the physical
+modes and
 are found to round-off; a direct solve loses about half the digits by n = 40.
 """
 import math
@@ -33,7 +40,8 @@ Plates = Literal["rigid", "free"]
 
 
 def _cheb(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Chebyshev points z_j = cos(pi j / (n - 1)) on [-1, 1] and the differentiation matrix (Trefethen, cheb.m)."""
+    """Chebyshev points z_j = cos(pi j / (n - 1)) on [-1, 1] and the differentiation matrix (Trefethen,
+    cheb.m)."""
     z = np.cos(np.pi * np.arange(n) / (n - 1))
     c = np.r_[2.0, np.ones(n - 2), 2.0] * (-1.0) ** np.arange(n)
     dz = z[:, None] - z[None, :]
@@ -43,7 +51,8 @@ def _cheb(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _operators(k: float, n: int, plates: Plates) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(D^2 - k^2)^2 and (D^2 - k^2) on w, and (D^2 - k^2) on theta, at the n - 2 interior points of y in [0, 1]."""
+    """(D^2 - k^2)^2 and (D^2 - k^2) on w, and (D^2 - k^2) on theta, at the n - 2 interior points of y in [0,
+    1]."""
     if plates not in ("rigid", "free"):
         raise ValueError(f"plates must be 'rigid' or 'free', not {plates!r}")
     if not k > 0:
@@ -90,9 +99,9 @@ def growth_rate(Ra: float, k: float, Pr: float, n: int = 40, plates: Plates = "r
     eye, zero = np.eye(n - 2), np.zeros((n - 2, n - 2))
     a = np.block([[nu * l4, -k * k * eye], [eye, kappa * lap_t]])
     b = np.block([[lap_w, zero], [zero, eye]])
-    # shift-invert: the eigenvalues 1 / (sigma - s) of (A - s B)^-1 B.  At Ra = Ra(k) sigma = 0 makes A singular,
-    # so the shift is off the real axis, where the Rayleigh-Benard spectrum has none (Pellew & Southwell 1940),
-    # and of the size of the diffusive rates of the gravest mode
+    # shift-invert: the eigenvalues 1 / (sigma - s) of (A - s B)^-1 B.  At Ra = Ra(k) sigma = 0 makes A
+    # singular, so the shift is off the real axis, where the Rayleigh-Benard spectrum has none (Pellew &
+    # Southwell 1940), and of the size of the diffusive rates of the gravest mode
     shift = 1j * (math.pi**2 + k * k) * (nu + kappa)
     mu = sla.eigvals(sla.solve(a - shift * b, b))
     return float(np.max((shift + 1.0 / mu).real))
@@ -104,7 +113,8 @@ def admitted_wavenumbers(width: float, count: int = 4) -> list[float]:
 
 
 def onset_rayleigh(width: float, n: int = 40, plates: Plates = "rigid") -> tuple[float, float]:
-    """(Ra, k): the lowest neutral Rayleigh number over the wavenumbers a periodic box of that width admits."""
+    """(Ra, k): the lowest neutral Rayleigh number over the wavenumbers a periodic box of that width
+    admits."""
     # Ra(k) falls up to k_c and rises after it, so walk up the admitted wavenumbers until it rises: any width
     # works, however many wavenumbers lie below k_c
     m, k = 1, 2.0 * math.pi / width

@@ -34,7 +34,9 @@ PAPER_TABLE1 = {
 
 CLEVER_BUSSE = {2e3: 1.212, 3e3: 1.663, 5e3: 2.116, 1e4: 2.661, 2e4: 3.258}   # Ra: Nu
 CLEVER_BUSSE_K = 3.117
-CLEVER_BUSSE_SOURCE = "Clever & Busse (1974), Table 1, 2D rolls at k = 3.117 (secondary, quoted by public codes)"
+CLEVER_BUSSE_SOURCE = (
+    "Clever & Busse (1974), Table 1, 2D rolls at k = 3.117 (secondary, quoted by public codes)"
+)
 
 
 def nearest_ra(ra, table=DE_VAHL_DAVIS):
@@ -47,7 +49,8 @@ def nearest_ra(ra, table=DE_VAHL_DAVIS):
 
 CUBE = {
     # Ra: [(source, mean Nu on the hot wall)], the first the reference; the same on z = 1/2
-    1e4: dict(nu_hot=[("Tric et al. 2000", 2.0542), ("Wakashima & Saitoh 2004", 2.062), ("Fusegi et al. 1991", 2.100)],
+    1e4: dict(nu_hot=[("Tric et al. 2000", 2.0542), ("Wakashima & Saitoh "
+                                                     "2004", 2.062), ("Fusegi et al. 1991", 2.100)],
               nu_hot_midplane=[("Tric et al. 2000", 2.25), ("Fusegi et al. 1991", 2.302)]),
 }
 CUBE_SOURCE = "quoted from Wang, Sadat & Prax (2018), Table 1 (a secondary table)"

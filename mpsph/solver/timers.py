@@ -14,7 +14,7 @@ class Timers:
     def __init__(self, wait=None):
         self.seconds = {}
         self.calls = {}
-        self.wait = wait      # the backend's wait for its device (None: the CPU, or a run that does not profile)
+        self.wait = wait  # the backend's wait for its device (None: the CPU, or a run that does not profile)
 
     @classmethod
     def of(cls, case, backend):
