@@ -39,7 +39,7 @@ def resolution_for(case_name, count=None, fits=None):
     from mpsph.setup.case import load
 
     def at(res):
-        case = load(ROOT / "cases" / f"{case_name}.toml", [f"lattice.resolution={res}"])
+        case = load(ROOT / "cases" / f"{case_name}.toml", [f"geometry.resolution={res}"])
         return case, sum(lattice.kind_counts(case).values())
 
     ok = (lambda res: fits(at(res)[0])) if fits else (lambda res: at(res)[1] <= count)
@@ -59,7 +59,7 @@ def one(case_name, res, backend, steps):
     from mpsph.setup.case import load
     from mpsph.solver.simulation import Simulation
     comm = MPI.COMM_WORLD
-    sim = Simulation(load(ROOT / "cases" / f"{case_name}.toml", [f"lattice.resolution={res}",
+    sim = Simulation(load(ROOT / "cases" / f"{case_name}.toml", [f"geometry.resolution={res}",
                                                                  f"numerics.backend={backend}"]))
     for _ in range(2):
         sim.step()

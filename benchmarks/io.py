@@ -71,7 +71,7 @@ def one(folder, rnd, step_res, steps, sizes):
         os.makedirs(folder)
     records = []
     for res in [WARMUP_RES] + sizes:
-        cases = {m: load(CASE3D, [f"lattice.resolution={res}", f"output.collective={m != 'independent'}"])
+        cases = {m: load(CASE3D, [f"geometry.resolution={res}", f"output.collective={m != 'independent'}"])
                  for m in modes}
         p = lattice.build(
             cases[modes[0]], keep=lambda x: np.clip(np.floor(x[:, -1] * size), 0, size - 1) == rank
@@ -107,7 +107,7 @@ def one(folder, rnd, step_res, steps, sizes):
     if rank == 0:
         shutil.rmtree(folder)
     sim = Simulation(
-        load(CASE3D, [f"lattice.resolution={step_res}", "parallel.rebalance_every=0"]), comm=comm
+        load(CASE3D, [f"geometry.resolution={step_res}", "parallel.rebalance_every=0"]), comm=comm
     )
     sim.step()
     sim.step()
@@ -316,7 +316,7 @@ def report(launches, runs, cfg, fs, argv, elapsed):
         )
     # the shipped cases at their default end time, from the measured times
     big = cfg["sizes"][-1]
-    case3d = load(CASE3D, [f"lattice.resolution={big}"])
+    case3d = load(CASE3D, [f"geometry.resolution={big}"])
     step_particles = launches[0]["step_particles"]
     lines += ["", f"Estimated for the shipped end time {full_end:g} (interval {default2d.output_interval:g}, "
               "both scenes): share = (N_out t_out + N_ckpt t_ckpt) / (N_steps t_step + N_out t_out + N_ckpt "

@@ -45,7 +45,7 @@ def measure(name, resolution=None):
     sets = ["output.interval=0"]
     resolution = resolution or RESOLUTION.get(name)
     if resolution:
-        sets.append(f"lattice.resolution={resolution}")
+        sets.append(f"geometry.resolution={resolution}")
     path = ROOT / "cases" / f"{name}.toml"
     run(load(path, sets + ["run.max_steps=2"]), progress=False)            # warm-up
     case = load(path, sets + [f"run.max_steps={STEPS}"])

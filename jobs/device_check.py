@@ -41,10 +41,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("benard3d_layer", "cavity3d")
 SIZES = (1e4, 1e5, 1e6)
-BITWISE = (("cavity3d", ["lattice.resolution=8"]), ("droplet2d", []))
+BITWISE = (("cavity3d", ["geometry.resolution=8"]), ("droplet2d", []))
 # --tiny: the same steps on scenes the simulator runs in seconds
 TINY_SCENES = {"tgv2d": [12]}
-TINY_BITWISE = (("tgv2d", ["lattice.resolution=12"]),)
+TINY_BITWISE = (("tgv2d", ["geometry.resolution=12"]),)
 
 
 def resolution_for(case_name, count):
@@ -54,7 +54,7 @@ def resolution_for(case_name, count):
 
     def n(res):
         return sum(lattice.kind_counts(load(ROOT / "cases" / f"{case_name}.toml",
-                                             [f"lattice.resolution={res}"])).values())
+                                             [f"geometry.resolution={res}"])).values())
     lo, hi = 8, 2001
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -170,7 +170,7 @@ def one_scene(case_name, res, steps, profiled):
     ctx = cuda.current_context()
     free0 = ctx.get_memory_info().free
     t = time.perf_counter()
-    sim = simulation(case_name, [f"lattice.resolution={res}"])
+    sim = simulation(case_name, [f"geometry.resolution={res}"])
     built = time.perf_counter() - t
     t = time.perf_counter()
     sim.step()
@@ -221,7 +221,7 @@ def host_costs(case_name, res, per_step_counts, per_step_s, reps=200):
     reductions, and the share of a step they imply for the step's counts."""
     from mpsph.gpu import stages as cuda_stages
     from mpsph.sph import updates
-    sim = simulation(case_name, [f"lattice.resolution={res}"])
+    sim = simulation(case_name, [f"geometry.resolution={res}"])
     sim.step()
     one = sim.fluid[:1]
     U, C = sim.backend._current("U", sim.update_arrays()), sim._factors(0.0, 0.0)
@@ -363,7 +363,7 @@ def main(argv=None):
     largest = next(iter(scenes))
     rep.step("environment", environment)
     host = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child", "host", largest,
-                             json.dumps([f"lattice.resolution={scenes[largest][-1]}"])],
+                             json.dumps([f"geometry.resolution={scenes[largest][-1]}"])],
                             env={**os.environ, "NUMBA_NUM_THREADS": "1"}, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     figures = {}
@@ -405,7 +405,7 @@ def main(argv=None):
                     "--child",
                     "speed",
                     largest,
-                    json.dumps([f"lattice.resolution={figures[mid]['resolution']}", "numerics.gpu_fma=true"]),
+                    json.dumps([f"geometry.resolution={figures[mid]['resolution']}", "numerics.gpu_fma=true"]),
                     "--steps",
                     str(speed_steps),
                 ],

@@ -17,7 +17,7 @@ from mpsph.solver.simulation import Simulation
 
 
 def test_the_readme_command_prints_every_figure():
-    r = run_cli(["check", str(CASES / "cavity3d.toml"), "--ranks", "64", "--set", "lattice.resolution=100"],
+    r = run_cli(["check", str(CASES / "cavity3d.toml"), "--ranks", "64", "--set", "geometry.resolution=100"],
                 timeout=120)
     assert r.returncode == 0 and not r.stderr, r.stderr
     out = r.stdout
@@ -34,7 +34,7 @@ def test_the_time_estimate_of_a_measured_case_is_its_measurement(name):
     """Every case benchmarks/parts.py measured, at the resolution it measured: the estimate is the
     time it took, part by part (one rank)."""
     r = check.step_costs()["cases"][name]
-    case = load(CASES / f"{name}.toml", [f"lattice.resolution={r['resolution']}"])
+    case = load(CASES / f"{name}.toml", [f"geometry.resolution={r['resolution']}"])
     step, parts, ref, _ = check.time_estimate(case, 1, lattice.kind_counts(case))
     assert ref == f"{name} at resolution {r['resolution']}"
     assert step == pytest.approx(1e-6 * r["us_per_step"], rel=1e-9)
@@ -58,7 +58,7 @@ def test_the_time_estimate_scales_by_particles_neighbours_and_passes():
             }
         },
     }
-    case = load(CASES / "laplace2d.toml", ["lattice.resolution=20", "numerics.curvature_passes=4"])
+    case = load(CASES / "laplace2d.toml", ["geometry.resolution=20", "numerics.curvature_passes=4"])
     counts = lattice.kind_counts(case)
     nbr = check.neighbours_per_particle(case, counts) / 40.0
     step, parts, ref, machine = check.time_estimate(case, 1, counts, costs)
@@ -98,7 +98,7 @@ def test_steps_are_those_of_a_run_with_a_fixed_dt():
     assert f"about {s['steps']:,} at dt" in expect, (expect, s["steps"])
 
 
-@pytest.mark.parametrize("name,sets", [("tgv2d", []), ("cavity3d", ["lattice.resolution=14"])])
+@pytest.mark.parametrize("name,sets", [("tgv2d", []), ("cavity3d", ["geometry.resolution=14"])])
 def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
     """Set-up, two steps and a neighbour rebuild (while the old lists are alive), as traced by
     tracemalloc (numpy's allocations), against check.memory on one rank."""
@@ -119,7 +119,7 @@ def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
     assert sum(parts.values()) == pytest.approx(peak, rel=0.25)
 
 
-@pytest.mark.parametrize("name,sets", [("cavity3d", ["lattice.resolution=24"]), ("droplet2d", [])])
+@pytest.mark.parametrize("name,sets", [("cavity3d", ["geometry.resolution=24"]), ("droplet2d", [])])
 def test_gpu_memory_estimate_within_8_percent_of_the_backends_arrays(name, sets):
     """check.device_memory against the arrays the CUDA backend copies to the GPU (every array of
     the stages' and the updates' bundles, once, and their item rows, mpsph.solver.backends), on one rank; the

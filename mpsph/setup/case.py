@@ -233,11 +233,11 @@ def derive(m: CaseModel, source="<dict>", overrides=None) -> Case:
     size = tuple(m.geometry.size)
     for a in range(d):
         if periodic[a] and size[a] < 2.0 * (support + nm.skin * dx):
-            raise CaseError(f"lattice.size[{a}]: a periodic extent must be at least two kernel supports "
+            raise CaseError(f"geometry.size[{a}]: a periodic extent must be at least two kernel supports "
                             f"({2 * (support + nm.skin * dx):.4g}), got {size[a]}")
         n = size[a] / dx
         if abs(n - round(n)) > 1e-6:
-            raise CaseError(f"lattice.size[{a}]: must be a whole number of dx = 1/resolution, got {size[a]} "
+            raise CaseError(f"geometry.size[{a}]: must be a whole number of dx = 1/resolution, got {size[a]} "
                             f"with resolution {m.geometry.resolution}")
 
     scene = SCENES[ph.flow]
@@ -318,6 +318,6 @@ def _check_derived(c: Case):
         ambient, drop = lattice.phase_counts(c)[0]
         if min(ambient, drop) == 0:
             side = "drop" if drop == 0 else "ambient fluid"
-            raise CaseError(f"lattice.drop: the {side} gets no particles (center {m.geometry.drop.center}, "
+            raise CaseError(f"geometry.drop: the {side} gets no particles (center {m.geometry.drop.center}, "
                             f"radius {m.geometry.drop.radius}, in a box of {list(c.size)} at dx = "
                             f"{c.dx:.4g})")

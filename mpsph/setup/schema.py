@@ -313,9 +313,9 @@ class CaseModel(_Strict):
             raise ValueError(f"boundary.{extra[0]}: a {d}D case has only the faces "
                              f"{', '.join(FACES[:2 * d])}")
         if len(self.geometry.size) != d:
-            raise ValueError(f"lattice.size: needs {d} entries for dim = {d}, got {len(self.geometry.size)}")
+            raise ValueError(f"geometry.size: needs {d} entries for dim = {d}, got {len(self.geometry.size)}")
         if min(self.geometry.size) <= 0:
-            raise ValueError("lattice.size: every entry must be > 0")
+            raise ValueError("geometry.size: every entry must be > 0")
         for a, ax in enumerate("xyz"[:d]):
             lo, hi = getattr(self.boundary, f"{ax}_lo"), getattr(self.boundary, f"{ax}_hi")
             if (lo.type == "periodic") != (hi.type == "periodic"):
@@ -333,12 +333,12 @@ class CaseModel(_Strict):
                 raise ValueError(f"output.fields: '{f}' exists only in bi-phase scenes (flow {biphase})")
         drop = self.geometry.drop
         if scene.biphase != (drop is not None):
-            raise ValueError(f"lattice.drop: needed by flow {biphase}, and by no other flow")
+            raise ValueError(f"geometry.drop: needed by flow {biphase}, and by no other flow")
         if drop is not None:
             if len(drop.center) != d or (drop.semi_axes is not None and len(drop.semi_axes) != d):
-                raise ValueError(f"lattice.drop: center and semi_axes need {d} entries")
+                raise ValueError(f"geometry.drop: center and semi_axes need {d} entries")
             if drop.semi_axes is not None and min(drop.semi_axes) <= 0:
-                raise ValueError("lattice.drop.semi_axes: every entry must be > 0")
+                raise ValueError("geometry.drop.semi_axes: every entry must be > 0")
         if self.initial.T_linear and not {"y_lo", "y_hi"} <= set(self.fixed_temperatures()):
             raise ValueError("initial.T_linear: needs fixed temperatures on y_lo and y_hi (it runs between "
                              "them)")
