@@ -4,10 +4,9 @@ Layout: /particles/<field> for every per-particle field (the owned particles of 
 block of rows, blocks in rank order), each with a `checksum` attribute (io.checksum); the root
 attributes hold the format, what wrote it (version, git revision and dirty flag, dim: see
 mpsph.core.provenance.h5_attrs), the case (its source text, overrides, and resolved: as TOML in
-`case_resolved`, as JSON in `case_json`), step, time, dt and `state`: a JSON document of everything else the
-run needs to continue
-(partition, balance schedule, monitor history, output frames); `header_crc32` covers it and
-the case.
+`case_resolved`, as JSON in `case_json`), step, time, dt and `state`: a JSON document of everything else
+the run needs to continue (partition, balance schedule, monitor history, output frames); `header_crc32`
+covers it and the case.
 
 A checkpoint is written to a temporary name, closed (flushed), then renamed, so that the newest
 complete file is always intact whatever stops the run, a crash of the node included (the file

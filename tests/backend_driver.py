@@ -1,8 +1,7 @@
 """Run by tests/test_backends.py with NUMBA_ENABLE_CUDASIM=1: each case on the CPU backend and on
 the CUDA backend (simulated) side by side, a step at a time, comparing every particle field, the
-owned-only outputs, the neighbour lists and the time after each step.  Prints one JSON line: per case, the
-particle
-count, the largest relative difference of each field over the steps, and the first (step,
+owned-only outputs, the neighbour lists and the time after each step.  Prints one JSON line: per case,
+the particle count, the largest relative difference of each field over the steps, and the first (step,
 field) that differed (null: none).
 
     NUMBA_ENABLE_CUDASIM=1 python tests/backend_driver.py '[[CASE_FILE, STEPS, [KEY=VALUE, ...]], ...]'

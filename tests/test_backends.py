@@ -2,9 +2,9 @@
 simulator its kernels' threads run the stages' items on device copies of the arrays, so a run on
 it must be bitwise the CPU backend's run, in every scene, at every step (the issue asks 1e-12
 relative); a 2-rank run bitwise the 1-rank one; a restart may move a run from one backend to the
-other.  The control, a backend that never brings what the device wrote back to the host, differs.  Without a
-device the
-backend is refused with a one-line error, and a run too large for its GPU names its size."""
+other.  The control, a backend that never brings what the device wrote back to the host, differs.
+Without a device the backend is refused with a one-line error, and a run too large for its GPU names its
+size."""
 import json
 import os
 import subprocess

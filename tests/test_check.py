@@ -122,9 +122,9 @@ def test_memory_estimate_within_25_percent_of_the_allocated_peak(name, sets):
 @pytest.mark.parametrize("name,sets", [("cavity3d", ["geometry.resolution=24"]), ("droplet2d", [])])
 def test_gpu_memory_estimate_within_8_percent_of_the_backends_arrays(name, sets):
     """check.device_memory against the arrays the CUDA backend copies to the GPU (every array of
-    the stages' and the updates' bundles, once, and their item rows, mpsph.solver.backends), on one rank; the
-    estimate counts
-    every owned particle as deep inside the box, so it is high by the boundary's share."""
+    the stages' and the updates' bundles, once, and their item rows, mpsph.solver.backends), on one rank;
+    the estimate counts every owned particle as deep inside the box, so it is high by the boundary's
+    share."""
     case = load(CASES / f"{name}.toml", sets)
     sim = Simulation(case)
     P, L, _, O = sim.bundles()

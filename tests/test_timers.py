@@ -1,10 +1,10 @@
 """The parts of the step a scene runs, read from summary.json's "parts" (mpsph.solver.timers): a part a
 scene does not need never runs (no walls stage without walls, no interface stages in one
-phase, no number density again where nothing moves), the counts follow the integrator (two evaluations a step
-with the midpoint rule, one and
-a continuity pass with kick-drift-kick), the parts do not overlap (their shares sum to at most
-the wall time), and 2 ranks run the stages as often as one.  An isothermal scene has no energy
-stage to leave out: the energy terms are compiled out of the rates' loop (tests/test_forms.py)."""
+phase, no number density again where nothing moves), the counts follow the integrator (two evaluations a
+step with the midpoint rule, one and a continuity pass with kick-drift-kick), the parts do not overlap
+(their shares sum to at most the wall time), and 2 ranks run the stages as often as one.  An isothermal
+scene has no energy stage to leave out: the energy terms are compiled out of the rates' loop
+(tests/test_forms.py)."""
 import json
 
 from conftest import CASES, mpsph

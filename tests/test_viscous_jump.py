@@ -3,10 +3,9 @@
 Across the plane x = 1 between phases of viscosities mu_0 (x < 1) and mu_1, the shear flow
 v = (b y, 0) has its normal velocity varying along the interface.  It is divergence-free, and its
 viscous force div(mu (grad v + grad v^T)) is b (mu_1 - mu_0) delta(x - 1) e_y: per unit length
-of interface the total force along y is b (mu_1 - mu_0) (summed over 0.5 < x < 1.5, 0.5 < y < 1.5).  The Hu &
-Adams pair form alone,
-div(mu grad v), gives 0 (v_y = 0 everywhere), so without the jump term this test fails; it is
-the term that sets the migrating drop's speed (docs/validation/droplet.md)."""
+of interface the total force along y is b (mu_1 - mu_0) (summed over 0.5 < x < 1.5, 0.5 < y < 1.5).  The
+Hu & Adams pair form alone, div(mu grad v), gives 0 (v_y = 0 everywhere), so without the jump term this
+test fails; it is the term that sets the migrating drop's speed (docs/validation/droplet.md)."""
 import numpy as np
 import pytest
 from conftest import CASES

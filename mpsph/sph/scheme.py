@@ -25,9 +25,8 @@ canonical order and never use fastmath, so they are bitwise reproducible on any 
 One definition serves 2D and 3D: vectors are carried as three scalars, the third zero in 2D.
 The loops compile once per form of the model (dimension, kernel, the case's switches: `Model`),
 with those known at compile time, so that a 2D scene does no third-component arithmetic and a
-single-phase isothermal one carries no interface or energy branch.  What each stage reads and writes, and so
-the halo updates between them, is
-declared in mpsph.solver.stages.
+single-phase isothermal one carries no interface or energy branch.  What each stage reads and writes, and
+so the halo updates between them, is declared in mpsph.solver.stages.
 """
 import math
 from collections import namedtuple
@@ -422,12 +421,11 @@ def walls(items, P, L, M, O):
 # -- stage C -------------------------------------------------------------------------------
 @njit(inline="always", cache=True)
 def interface_at(i, P, L, M):
-    """(grad C, grad T) of fluid particle i, three components each (the third 0 in 2D): the
-    colour gradient of eq. (8),
-    grad C_i = (1/V_i) sum_{j other phase} (V_i^2 + V_j^2) rho0_i / (rho0_i + rho0_j) grad_i W_ij,
-    pointing into the other phase (rho0 the phases' reference densities, M.colour_x), and
-    grad T_i = sum_j (T_j - T_i) V_j grad_i W_ij (for the Marangoni stress).  Wall particles
-    count with the phase the walls stage gave them."""
+    """(grad C, grad T) of fluid particle i, three components each (the third 0 in 2D): the colour
+    gradient of eq. (8), grad C_i = (1/V_i) sum_{j other phase} (V_i^2 + V_j^2) rho0_i / (rho0_i +
+    rho0_j) grad_i W_ij, pointing into the other phase (rho0 the phases' reference densities,
+    M.colour_x), and grad T_i = sum_j (T_j - T_i) V_j grad_i W_ij (for the Marangoni stress).  Wall
+    particles count with the phase the walls stage gave them."""
     x, V, T, phase = P.x, P.V, P.T, P.phase
     d, kid = value(M.dim), value(M.kernel)
     hinv = 1.0 / L.h

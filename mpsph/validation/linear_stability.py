@@ -2,32 +2,29 @@
 
 Solves the Boussinesq problem of an infinite horizontal layer between two plates at fixed temperatures, heated
 from below, for a normal mode exp(i k x + sigma t) of horizontal wavenumber k (Chandrasekhar 1961,
-Hydrodynamic
-and Hydromagnetic Stability, ch. II).  Lengths are in units of the layer height H.
+Hydrodynamic and Hydromagnetic Stability, ch. II).  Lengths are in units of the layer height H.
 
 - `critical_rayleigh(k)`: the neutral curve Ra(k) of the stationary problem (exchange of stabilities),
   (D^2 - k^2)^2 w = Ra k^2 theta, (D^2 - k^2) theta = -w, with w = theta = 0 and Dw = 0 (rigid, no-slip
-  plates)
-  or D^2 w = 0 (free, stress-free plates) at both plates.  Its minimum, `critical_point()`, is the textbook
-  Ra_c = 1707.762, k_c = 3.1163 for rigid plates and 27 pi^4 / 4 = 657.51 at k = pi / sqrt(2) for free ones.
-- `growth_rate(Ra, k, Pr)`: the largest real part of sigma in free-fall units (velocity U_ff = sqrt(g beta dT
-H),
-  time H / U_ff), where the equations read du/dt + u.grad u = -grad p + sqrt(Pr/Ra) lap u + T y and
-  dT/dt + u.grad T = lap T / sqrt(Ra Pr), base state T = 1 - y on y in [0, 1]; linearised,
-  sigma (D^2 - k^2) w = sqrt(Pr/Ra) (D^2 - k^2)^2 w - k^2 theta, sigma theta = (D^2 - k^2) theta / sqrt(Ra
-  Pr) + w.
-- `onset_rayleigh(width)`: the onset in a periodic box of that width, which admits only k = 2 pi m / width.
+  plates) or D^2 w = 0 (free, stress-free plates) at both plates.  Its minimum, `critical_point()`, is
+  the textbook Ra_c = 1707.762, k_c = 3.1163 for rigid plates and 27 pi^4 / 4 = 657.51 at k = pi /
+  sqrt(2) for free ones.
+- `growth_rate(Ra, k, Pr)`: the largest real part of sigma in free-fall units (velocity U_ff = sqrt(g
+  beta dT H), time H / U_ff), where the equations read du/dt + u.grad u = -grad p + sqrt(Pr/Ra) lap u + T
+  y and dT/dt + u.grad T = lap T / sqrt(Ra Pr), base state T = 1 - y on y in [0, 1]; linearised, sigma
+  (D^2 - k^2) w = sqrt(Pr/Ra) (D^2 - k^2)^2 w - k^2 theta, sigma theta = (D^2 - k^2) theta / sqrt(Ra Pr)
+  + w.
+- `onset_rayleigh(width)`: the onset in a periodic box of that width, which admits only k = 2 pi m /
+  width.
 
 Method: Chebyshev collocation on n points of y in [0, 1], unknowns at the interior points only, so every
-boundary
-condition is built into the operators and no boundary row makes spurious eigenvalues.  theta = 0 and, for free
-plates, w = D^2 w = 0 are Dirichlet conditions (then (D^2 - k^2)^2 is the Dirichlet operator squared, since
-(D^2 - k^2) w vanishes at the plates too); the clamped w = Dw = 0 uses w = (1 - z^2) g with g = 0 at z = +-1
-(Trefethen 2000, Spectral Methods in MATLAB, ch. 14).  The fourth-order operator has a norm of order n^8, so
-the
-eigenproblems are solved for the inverse (compact) operators, whose largest eigenvalues are the physical
-modes and
-are found to round-off; a direct solve loses about half the digits by n = 40.
+boundary condition is built into the operators and no boundary row makes spurious eigenvalues.  theta = 0
+and, for free plates, w = D^2 w = 0 are Dirichlet conditions (then (D^2 - k^2)^2 is the Dirichlet
+operator squared, since (D^2 - k^2) w vanishes at the plates too); the clamped w = Dw = 0 uses w = (1 -
+z^2) g with g = 0 at z = +-1 (Trefethen 2000, Spectral Methods in MATLAB, ch. 14).  The fourth-order
+operator has a norm of order n^8, so the eigenproblems are solved for the inverse (compact) operators,
+whose largest eigenvalues are the physical modes and are found to round-off; a direct solve loses about
+half the digits by n = 40.
 """
 import math
 from typing import Literal
