@@ -10,17 +10,24 @@ from mpsph.core.provenance import version as _version
 __version__ = _version()   # single source: the package metadata (pyproject.toml)
 
 
+def _source_roots():
+    """{folder: name} of the package's sources: mpsph/ and the subpackages installed from
+    elsewhere (decomposition/ and io/ of a checkout)."""
+    roots = {Path(__file__).parent.resolve(): "mpsph"}
+    for sub in ("decomposition", "io"):
+        spec = importlib.util.find_spec(f"mpsph.{sub}")
+        for folder in (spec.submodule_search_locations or []) if spec else []:
+            roots.setdefault(Path(folder).resolve(), sub)
+    return roots
+
+
 def _source_key():
     """A digest of every source file of the package (its subpackages wherever they are installed
     from): numba's cache notices a change only in the file of the function it compiled, not in
     the functions it inlined from other files (the stages inline the kernels), so the cache is
     kept per state of the sources."""
     h = hashlib.sha1()
-    roots = [Path(__file__).parent]
-    for sub in ("mpsph.decomposition", "mpsph.io"):
-        spec = importlib.util.find_spec(sub)
-        roots += [Path(p) for p in (spec.submodule_search_locations or [])] if spec else []
-    for root in dict.fromkeys(roots):
+    for root in _source_roots():
         for f in sorted(root.rglob("*.py")):
             h.update(f.relative_to(root).as_posix().encode())
             h.update(f.read_bytes())
@@ -36,3 +43,37 @@ _cache = os.path.join(_base, "src-" + _source_key())
 os.environ["NUMBA_CACHE_DIR"] = _cache
 if "numba.core.config" in sys.modules:     # numba read its configuration before mpsph was imported
     sys.modules["numba.core.config"].CACHE_DIR = _cache
+
+
+def _cache_by_package_path():
+    """numba files a function's cache under a digest of its source folder's absolute path, so a
+    second checkout of the same sources (a fresh clone, a CI job) compiles everything again.  The
+    folder per state of the sources already tells the states apart: inside it, file the cache
+    by the source's path within the package instead, so that every checkout of that state
+    shares it."""
+    from numba.core import caching, config
+
+    roots = _source_roots()
+
+    def inside(py_file):
+        """The source's folder as a path within the package, or None outside it."""
+        folder = Path(py_file).resolve().parent
+        for root, name in roots.items():
+            if folder == root or root in folder.parents:
+                return os.path.join(name, os.path.relpath(folder, root))
+        return None
+
+    class PackageCacheLocator(caching.UserProvidedCacheLocator):
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            self._cache_path = os.path.join(config.CACHE_DIR, inside(py_file))
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            return super().from_function(py_func, py_file) if inside(py_file) else None
+
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl     # numba >= 0.61 / before
+    impl._locator_classes.insert(0, PackageCacheLocator)
+
+
+_cache_by_package_path()

@@ -1,0 +1,50 @@
+"""numba's cache is shared by every checkout of the same sources: a function compiled in one copy
+of the package is loaded, not compiled again, by a copy at another path (a fresh clone, a CI job)
+whose files are newer; a copy whose sources differ compiles its own."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+from conftest import ROOT
+
+# compile (or load) one cached function of the package and say how numba got it
+PROBE = ("import json, mpsph; from mpsph.sph.scheme import root7; root7(2.0); "
+         "s = root7.stats; print(json.dumps([sum(s.cache_hits.values()), "
+         "sum(s.cache_misses.values()), mpsph.__file__]))")
+
+
+def checkout(where):
+    """A copy of the package laid out as installed (decomposition/ and io/ inside mpsph/)."""
+    pkg = where / "mpsph"
+    shutil.copytree(ROOT / "mpsph", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("decomposition", "io"):
+        shutil.copytree(ROOT / name, pkg / name, ignore=shutil.ignore_patterns("__pycache__"))
+    return where
+
+
+def probe(tree, cache):
+    env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache))
+    r = subprocess.run([sys.executable, "-c", PROBE], cwd=tree, env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    hits, misses, path = json.loads(r.stdout.strip().splitlines()[-1])
+    assert path.startswith(str(tree)), path
+    return hits, misses
+
+
+def test_a_second_checkout_loads_what_the_first_compiled(tmp_path):
+    cache = tmp_path / "cache"
+    first, second = checkout(tmp_path / "a"), checkout(tmp_path / "b")
+    assert probe(first, cache) == (0, 1)
+    assert probe(second, cache) == (1, 0)
+
+
+def test_changed_sources_compile_their_own(tmp_path):
+    cache = tmp_path / "cache"
+    first, second = checkout(tmp_path / "a"), checkout(tmp_path / "b")
+    assert probe(first, cache) == (0, 1)
+    with open(second / "mpsph" / "core" / "particles.py", "a") as f:
+        f.write("\n# another state of the sources\n")
+    assert probe(second, cache) == (0, 1)
