@@ -76,4 +76,43 @@ def _cache_by_package_path():
     impl._locator_classes.insert(0, PackageCacheLocator)
 
 
+def _compile_once_across_processes():
+    """Processes that start together on a cold cache (the ranks of a run, the test workers)
+    would each compile the same functions at once; instead each function's compilation holds a
+    lock beside its cache index, so that one process compiles it and the others, once it is
+    written, load it.  Locks are taken caller before callee, along the call graph, so they cannot
+    deadlock; where the file system refuses them (some network file systems), numba compiles as
+    it would without."""
+    import fcntl
+
+    from numba.core.dispatcher import Dispatcher
+
+    compile_unlocked = Dispatcher.compile
+    held = set()        # the locks this process holds (a compile may nest another of the same)
+
+    def compile_locked(self, sig):
+        index = getattr(getattr(getattr(self, "_cache", None), "_cache_file", None), "_index_path", None)
+        if index is None or index in held:
+            return compile_unlocked(self, sig)
+        try:
+            fd = os.open(index + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError:
+            return compile_unlocked(self, sig)
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+            except OSError:
+                return compile_unlocked(self, sig)
+            held.add(index)
+            try:
+                return compile_unlocked(self, sig)
+            finally:
+                held.discard(index)
+        finally:
+            os.close(fd)
+
+    Dispatcher.compile = compile_locked
+
+
 _cache_by_package_path()
+_compile_once_across_processes()

@@ -48,3 +48,26 @@ def test_changed_sources_compile_their_own(tmp_path):
     with open(second / "mpsph" / "core" / "particles.py", "a") as f:
         f.write("\n# another state of the sources\n")
     assert probe(second, cache) == (0, 1)
+
+
+def test_a_function_being_compiled_elsewhere_is_waited_for(tmp_path):
+    """While another process holds a function's compile lock (it is compiling it), a process
+    that needs the function waits, then loads what was written instead of compiling it too."""
+    import fcntl
+    import time
+
+    from mpsph.sph.scheme import root7
+    lock = root7._cache._cache_file._index_path + ".lock"
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    try:
+        other = subprocess.Popen([sys.executable, "-c", PROBE], cwd=ROOT, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        time.sleep(8.0)            # the probe alone takes about 2 s
+        assert other.poll() is None, "the probe did not wait for the lock: " + other.stderr.read()[-500:]
+    finally:
+        os.close(fd)
+    out, err = other.communicate(timeout=120)
+    assert other.returncode == 0, err[-2000:]
+    hits, misses, _ = json.loads(out.strip().splitlines()[-1])
+    assert hits + misses == 1
