@@ -7,7 +7,7 @@ Each figure is the median of `--repeats` fresh processes; a process builds the s
 `warmup` steps (compiling or loading the kernels), then times `steps` steps with
 time.perf_counter, then `steps` more with a neighbour-list rebuild forced every 4.5 steps (the
 production-like figure: a production run of the cavity rebuilds every 4-5 steps at its
-velocity maximum, issue 13; the cavity of this table starts from rest and would not).
+velocity maximum; the cavity of this table starts from rest and would not).
 Compile time: the first two steps of a process against an empty NUMBA_CACHE_DIR (cold) and
 against the populated one (cached), minus two timed steps.
 """
@@ -38,7 +38,7 @@ RUNS = (("midpoint", "quintic"), ("midpoint", "wendland"), ("kdk", "quintic"), (
 
 
 def bare_pair_loop(sim, repeats=5):
-    """The peer the issue quotes: a bare thermal pair loop over cell lists (for each fluid
+    """The peer of the target: a bare thermal pair loop over cell lists (for each fluid
     particle, scan the 3^d neighbour cells, test distances, add the Cleary-Monaghan dT term), in
     particle evaluations per second; timed in the same process as the solver."""
     import numpy as np
@@ -240,11 +240,11 @@ def write(rows, comp, argv):
              "start, as a production run does).", "",
              "The production-like column times as many steps again in the same process with a neighbour-list "
              "rebuild (migration, reordering, ghosts, lists) forced every 4.5 steps, the rate at which a "
-             "production run of the cavity rebuilds at its velocity maximum (issue 13).", "",
+             "production run of the cavity rebuilds at its velocity maximum.", "",
              "The peer column times, in the same process, a bare thermal pair loop over cell lists (scan the "
              "neighbour cells, test distances, add the Cleary-Monaghan dT/dt term), in particle evaluations "
              "per second; the ratio of the two is what the machine's speed of the moment does not change. "
-             "Issue 13 asks for steps per second within 2x of a bare pair loop, a ratio of at least 0.5.", "",
+             "The target is steps per second within 2x of a bare pair loop, a ratio of at least 0.5.", "",
              "| scene | integrator | kernel | threads | fluid particles | all particles | neighbour pairs | "
              "rebuilds per step | M fluid-particle steps/s (min-max) | per core | production-like, M/s | "
              "bare pair loop, M evals/s | steps/s over bare loop |",
@@ -255,13 +255,13 @@ def write(rows, comp, argv):
                      f"({r['lo'] / 1e6:.3f}-{r['hi'] / 1e6:.3f}) | {r['median'] / r['threads'] / 1e6:.3f} | "
                      f"{r['production'] / 1e6:.3f} | {r['bare'] / 1e6:.2f} | {r['ratio']:.2f} |")
     lines += [""]
-    for scene, target in (("cavity2d", 0.8), ("cavity3d", 0.15)):   # issue 13's targets, per core
+    for scene, target in (("cavity2d", 0.8), ("cavity3d", 0.15)):   # the targets, per core
         for integrator in INTEGRATORS:
             ref = next(r for r in rows if r["scene"].startswith(scene) and r["kernel"] == "quintic"
                        and r["threads"] == 1 and r["integrator"] == integrator)
             per_core = ref["production"] / 1e6
             verdict = "met" if per_core >= target else f"short by {100 * (1 - per_core / target):.0f}%"
-            lines.append(f"- Against issue 13's target for {scene}, quintic, one core, {integrator}: "
+            lines.append(f"- Against the target for {scene}, quintic, one core, {integrator}: "
                          f"{per_core:.3f} M fluid-particle steps/s production-like "
                          f"({ref['median'] / 1e6:.3f} without rebuilds, {ref['ratio']:.2f} of the bare pair "
                          f"loop); target {target} M/s: {verdict}.")

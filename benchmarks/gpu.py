@@ -1,4 +1,4 @@
-"""The CUDA backend against the CPU backend, measured in one script on one machine (issue 16).
+"""The CUDA backend against the CPU backend, measured in one script on one machine.
 
     .venv/bin/python benchmarks/gpu.py                    # on a GPU machine -> docs/performance/gpu.md
     .venv/bin/python benchmarks/gpu.py --backends cpu1 cpu --sizes 2e4 --steps 3 --out /tmp/gpu.md
@@ -14,7 +14,7 @@ particles (the near lists of the rates stage) times the evaluations per step ove
 step.  The CPU on one core at the larger counts takes a minute a step in 3D: --cpu1-max leaves
 it out above a count.
 
-Targets (issue 16), on one H100-class GPU: at least 50 times one core of its host, at least
+Targets, on one H100-class GPU: at least 50 times one core of its host, at least
 2e9 FP64 pair interactions per second in 3D, 1e7 particles per 80 GB card.
 """
 import argparse

@@ -1,4 +1,4 @@
-"""The time integrators side by side (issue 13): the midpoint predictor-corrector with the
+"""The time integrators side by side: the midpoint predictor-corrector with the
 continuity equation (the default) and with the summation density, and kick-drift-kick (one
 evaluation a step) with each density, on Taylor-Green, the cavity at Ra 1e4 and 1e5, the
 static, the oscillating and the migrating drop: accuracy, cost, and the largest stable step.
@@ -211,7 +211,7 @@ def report():
     for k, v in verdicts.items():
         lines.append(f"- {k} holds against the default in every scene." if all(v) else
                      f"- {k} does not hold against the default in {v.count(False)} of {len(v)} scenes.")
-    lines += ["", "A method becomes the default only where it holds in every scene (issue 13)."]
+    lines += ["", "A method becomes the default only where it holds in every scene."]
     lines += ["", "## The largest stable step", "",
               "Every dt factor (" + ", ".join(f"`{k}` {v}" for k, v in FACTORS.items()) + ") times s; a run "
               "is stable when it reaches its end time (the shorter end times of the sweep: "

@@ -1,4 +1,4 @@
-"""mpsph beside PySPH on the Taylor-Green vortex (issue 13): the same scene (Re 100, the
+"""mpsph beside PySPH on the Taylor-Green vortex: the same scene (Re 100, the
 periodic unit square, quintic kernel, h = 4/3 dx, c = 10 U, t = 1, a lattice shaken by 0.2 dx),
 at nx 50 and 100, one thread each, runs interleaved; wall time of each code's time loop,
 particle-steps per second and the error of the decay rate, fitted alike for both codes (the
@@ -174,7 +174,7 @@ def report():
                          f"cheapest mpsph run as accurate ({m['method']}, nx {m['nx']}, "
                          f"{100 * m['error']:+.1f}%) took {m['loop_s']:.1f} s: "
                          f"{best['loop_s'] / m['loop_s']:.0f}x less wall time.")
-    lines.append("- Issue 13's targets: at least 4x PySPH WCSPH's particle-steps/s per core at equal "
+    lines.append("- The targets: at least 4x PySPH WCSPH's particle-steps/s per core at equal "
                  "settings (the lines above), and at least 10x less wall time than PySPH's best scheme at "
                  "equal or better accuracy (the line above).")
     _plot(recs)

@@ -1,4 +1,4 @@
-"""Throughput as production runs see it (issue 13): particles moving at the flow's full speed,
+"""Throughput as production runs see it: particles moving at the flow's full speed,
 so that neighbour lists are rebuilt as they go, over the neighbour-list skin; and a 3D box
 large enough to fill the cache hierarchy (over 200 000 particles).
 

@@ -1,5 +1,5 @@
 """Domain decomposition: ghost (halo) construction and updates.
 
 On one rank the halo holds the periodic images; the MPI path adds remote
-neighbours through the same plan (`Halo.src` / `Halo.shift`).
+neighbours through the same plan (`Halo.send_idx` / `Halo.send_shift`).
 """

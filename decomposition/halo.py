@@ -1,8 +1,8 @@
 """Ownership, migration, ghost particles and the halo plan.
 
 Space is cut into one box per rank (decomposition.partition, in cells of a global grid).
-`Halo.rebuild` wraps owned particles into the periodic box, sends those that left this rank's
-box to their new owner (migration), then sends every rank a copy of each owned particle within
+`Halo.migrate` wraps owned particles into the periodic box, sends those that left this rank's
+box to their new owner, and `Halo.plan_ghosts` sends every rank a copy of each owned particle within
 `width` of that rank's box, periodic images included (a rank is its own partner for those).
 The plan (which local rows go to which rank, with which shift, and where received rows land) is
 kept until the next rebuild and reused by every field update, so a ghost is always a bitwise

@@ -1,4 +1,4 @@
-"""The large 3D run of issue 15: cases/benard3d_layer.toml at resolution 25 (1.32 M particles,
+"""The large 3D run: cases/benard3d_layer.toml at resolution 25 (1.32 M particles,
 1.0 M of them fluid) on 2 ranks for a bounded number of steps, with field output and a
 checkpoint in the middle; then the second half again, restarted from that checkpoint, whose
 final state must equal the straight run's to the bit.

@@ -1,5 +1,5 @@
 """The net surface force on a migrating drop through a Stokes-limit run, for each form of the
-surface force (issue 14): what makes CSF's drop speed up as it moves.
+surface force: what makes CSF's drop speed up as it moves.
 
     .venv/bin/python jobs/stokes_net_force.py      # about 10 minutes on one core
 

@@ -490,7 +490,7 @@ def layer_section():
         f"({len(q['fields_compared'])} fields) |",
         "",
         f"A steady Ra 1e5 run to t = 200 takes about {q['steps_to_t200']:,} steps (`mpsph check`, at the "
-        f"acoustic dt): {cost_h:.0f} hours on these 2 cores at the rate above. The GPU path (issue 16) "
+        f"acoustic dt): {cost_h:.0f} hours on these 2 cores at the rate above. The GPU path "
         "is to be measured against the same case.",
         "",
     ]

@@ -158,7 +158,7 @@ def report(runs, argv):
             f"({c['steps']} steps); the steps grow as the resolution (dt by the sound speed's CFL) and the "
             "particles as its cube, so "
             + " and ".join(f"{r} would take about {hours * (r / rc) ** 4:.1f}" for r in finer)
-            + " core-hours here: for the GPU path (issue 16)."
+            + " core-hours here: for the GPU path."
         )
     plot(rows, ref)
     return "\n".join(out + ["", "![Nu against resolution](cube.png)", ""])

@@ -417,7 +417,7 @@ def migration_before_after(runs, ref):
            + ": resolution did not move them. The runs are kept (`m0_*`, `d0_*`, `k0_*`, `s0_*` in "
            "docs/validation/data/droplet/, made by revision 483a45c, whose code this job no longer "
            "runs).", "",
-           "Issue 14's candidates, each a run at R/dx 15 to t U_R/R = 2 with one setting changed against the "
+           "The candidates, each a run at R/dx 15 to t U_R/R = 2 with one setting changed against the "
            "case (`k0_r30_*` before the fix, `k2_r30_*` after), the plateau and its change against the "
            "case's own run at that revision:", "",
            "| candidate | plateau before | against the case, before | plateau after | against the case, "
@@ -763,8 +763,7 @@ def stokes_runs(runs):
                    f"holds about {particles / 1e6:.2f} M particles and takes about {steps:,.0f} steps to "
                    f"0.004 L² (the steps as (L/dx)² from the 18R run): about {hours:.0f} hours of one core "
                    "at the 3D rate of docs/performance/production.md (0.067 M particle-steps/s), for one "
-                   "box, whose walls' share no second method measures in 3D. It waits for the GPU path "
-                   "(issue 16).")
+                   "box, whose walls' share no second method measures in 3D. It waits for the GPU path.")
     new, old_, paper = runs.get("s2_L4"), runs.get("s0_L4"), runs.get("s0_L4_paper")
     if new and old_:
         out += [f"- Ratios 0.5, 4R box, CSF: {stokes_u(new)[0]:.4f} with the jump term against "
@@ -986,10 +985,10 @@ def report(runs, argv):
         top = mig3[-1]
         cost = top["wall_time_s"] * (10 / top["R_over_dx"]) ** 5 * (2.0 * top["radius"] / top["t_end"])
         lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {top['R_over_dx']:.0f} "
-                  f"differ by {100 * abs(a - b) / b:.1f}%. R/dx = 10 in the 4R cube, the resolution issue 14 "
-                  f"asks for, would take about {cost / 3600:.1f} hours of one core here to t U_R/R = 2 "
+                  f"differ by {100 * abs(a - b) / b:.1f}%. R/dx = 10 in the 4R cube would take about "
+                  f"{cost / 3600:.1f} hours of one core here to t U_R/R = 2 "
                   "(particles as (R/dx)³, steps as (R/dx)², from the finest run's wall time): not run; the "
-                  "CUDA path (issue 16) is for it."]
+                  "CUDA path is for it."]
         p3 = runs.get("d3_r12_pass3")
         if p3 is not None:
             one3 = next(s for s in mig3 if s["R_over_dx"] == p3["R_over_dx"])

@@ -1,4 +1,4 @@
-"""The interface's forces on their own against exact integrals (issue 14): the colour band, the
+"""The interface's forces on their own against exact integrals: the colour band, the
 Marangoni force and the normal force of a flat interface, a circle and a sphere at the start of
 the drop cases (mpsph.app.surface_check), over resolution, density ratio and a shaken lattice.
 

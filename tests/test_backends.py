@@ -1,6 +1,6 @@
 """The CUDA backend (numerics.backend = "cuda", mpsph.solver.backends) without a GPU: under numba-cuda's
 simulator its kernels' threads run the stages' items on device copies of the arrays, so a run on
-it must be bitwise the CPU backend's run, in every scene, at every step (the issue asks 1e-12
+it must be bitwise the CPU backend's run, in every scene, at every step (1e-12
 relative); a 2-rank run bitwise the 1-rank one; a restart may move a run from one backend to the
 other.  The control, a backend that never brings what the device wrote back to the host, differs.
 Without a device the backend is refused with a one-line error, and a run too large for its GPU names its

@@ -9,7 +9,8 @@ import pytest
 from conftest import mpsph, run_cli
 
 from mpsph.setup.case import CaseError, load
-from mpsph.solver.simulation import Simulation, Unstable
+from mpsph.solver.simulation import Simulation
+from mpsph.solver.stability import Unstable
 
 BAD = [
     (["--set", "physics.Rb=1e4"], "physics.Rb: unknown key"),

@@ -59,7 +59,8 @@ def test_a_division_by_zero_in_a_stage_is_a_diagnosis_not_a_crash(case_path):
     loops give inf or nan there (numpy's error model, mpsph.core.static.njit) and the run stops on the
     fields that are not finite; numba's default raised inside the parallel loop, a SystemError."""
     from mpsph.setup.case import load
-    from mpsph.solver.simulation import Simulation, Unstable
+    from mpsph.solver.simulation import Simulation
+    from mpsph.solver.stability import Unstable
     sim = Simulation(load(case_path("tgv2d"), ["geometry.resolution=12"]))
     i, j = int(sim.fluid[3]), int(sim.fluid[4])
     sim.p.x[j] = sim.p.x[i]

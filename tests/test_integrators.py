@@ -15,7 +15,7 @@ from mpsph.validation.analytic import taylor_green_amplitude, taylor_green_rate
 
 def test_the_density_pass_is_the_continuity_term_of_the_rates(case_path):
     """kdk with the continuity equation takes d(rho)/dt from a pass of eq. (1) alone
-    (Solver.density_rate): at a state whose rates were just evaluated it must be the rates
+    (Simulation.density_rate): at a state whose rates were just evaluated it must be the rates
     stage's, to the bit with the volumes of that evaluation, and to roundoff after a rebuild (new
     ghosts and lists, the derived fields computed again)."""
     sim = Simulation(load(case_path("cavity2d"), ["geometry.resolution=20", "numerics.integrator=kdk"]))

@@ -1,6 +1,6 @@
 """The README's first command on a fresh copy: the Makefile's `run` target, exactly as it
-stands, in a copy of the repository with no runs/ folder, must work (issue 11: it once failed
-because runs/ did not exist).  The copy uses this test session's virtual environment, which
+stands, in a copy of the repository with no runs/ folder, must work (the runs/ folder it
+writes into is made by the run).  The copy uses this test session's virtual environment, which
 make sees as up to date, so nothing is installed."""
 import os
 import shutil

@@ -1,4 +1,4 @@
-"""The interface's forces on their own against exact integrals (issue 14; mpsph.app.surface_check,
+"""The interface's forces on their own against exact integrals (mpsph.app.surface_check,
 at the start of the drop cases: the lattice, the initial linear temperature T = y):
 
 - a flat interface (the plane x = 1 between the phases) with T linear along it: the colour
@@ -123,7 +123,7 @@ def test_circle_marangoni_force_against_its_integral(resolution):
 @pytest.mark.parametrize("rho,within", [(1.0, 0.03), (0.1, 0.04)])
 def test_circle_marangoni_force_at_other_density_ratios(rho, within):
     """R/dx 15; measured 1.013 at the density ratio 1 and 1.034 at 0.1 (the colour band as much
-    too long: its excess on a curved interface grows as the ratio falls, issue 14)."""
+    too long: its excess on a curved interface grows as the ratio falls)."""
     r = _check("droplet2d", "circle", [f"physics.ratios.rho={rho}"])
     assert abs(r["marangoni"][1] - 1.0) < within, r["marangoni"]
 
@@ -135,7 +135,7 @@ def test_circle_band_curvature_and_net_force_at_equal_densities(resolution):
     Marangoni and normal forces cancel to 1% of either (measured +0.3%, +0.6%; one pass -0.3%,
     +0.2%).  Where the phases' weights differ (the density ratios 0.5 and 0.1, or mu_r = 0.5
     at rho_r = 1, whose Marangoni stress takes a third on the drop's side: +1.1% at R/dx 15)
-    they do not (docs/validation/surface-forces.md, issue 14)."""
+    they do not (docs/validation/surface-forces.md)."""
     r = _check("droplet2d", "circle", [f"geometry.resolution={resolution}", "physics.ratios.rho=1.0",
                                        "physics.ratios.mu=1.0"])
     assert abs(r["curvature"] - 1.0) < 0.01, r["curvature"]

@@ -131,7 +131,7 @@ def cmd_run(args):
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     from mpsph.io.checkpoint import CheckpointError
     from mpsph.run.runner import find_checkpoint, run
-    from mpsph.solver.simulation import Unstable
+    from mpsph.solver.stability import Unstable
     resume = None
     if args.restart is not None:   # the checkpoint is input too: checked before anything is written
         try:

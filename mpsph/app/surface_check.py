@@ -1,4 +1,4 @@
-"""The interface's forces at the start of a drop case, against their exact integrals (issue 14):
+"""The interface's forces at the start of a drop case, against their exact integrals:
 
     python -m mpsph.app.surface_check cases/droplet2d.toml                  # the case's drop
     python -m mpsph.app.surface_check cases/droplet2d.toml --shape flat     # the plane x = 1 instead

@@ -1,4 +1,4 @@
-"""The neighbour build on a GPU (issue 16): the cell sort in the canonical order (cell, then global
+"""The neighbour build on a GPU: the cell sort in the canonical order (cell, then global
 id) and the pair scan of mpsph.core.neighbours, on device copies of the positions, kinds and global ids.
 
 The lists are those neighbours.build makes on the host, entry for entry.  The pair scan is the

@@ -1,4 +1,4 @@
-"""A rebuild's decisions on a GPU (issue 16): the wrap into the periodic box, each owned particle's
+"""A rebuild's decisions on a GPU: the wrap into the periodic box, each owned particle's
 rank, the halo's selections of rows for each rank, the fluid's and the walls' rows, and the
 solver's order in memory, taken on the device's positions, kinds and global ids, so that only
 the blocks for other ranks cross to the host (and a few scalars: the counts that size arrays).

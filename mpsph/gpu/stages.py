@@ -1,4 +1,4 @@
-"""The stages on a GPU (issue 16, first step): a stage's CUDA kernel runs, in one thread per item,
+"""The stages on a GPU: a stage's CUDA kernel runs, in one thread per item,
 the same `scheme.<stage>_item` that its CPU loop runs in a `prange`, so no term of the model has
 a second copy.  numba-cuda compiles the item and the bodies it calls from their Python source
 for the device; under its simulator (NUMBA_ENABLE_CUDASIM=1) the kernel's threads run the

@@ -32,7 +32,7 @@ class KickDriftKick:
     the last evaluation, a drift of the positions with the half-step velocity (and the
     transport shift), the rates at the new positions, the second half kick.  With the
     continuity equation the density takes its whole step between the kicks, with the rate of
-    the half-step velocity at the old positions (Solver.density_rate, one pass of eq. 1 alone):
+    the half-step velocity at the old positions (Simulation.density_rate, one pass of eq. 1 alone):
     density and velocity then advance each other as Stormer-Verlet does, which keeps sound
     waves undamped and unamplified.  (With the rate of the evaluation before, they would
     advance as forward Euler does, which amplifies them.)  The rates of a step's evaluation

@@ -22,8 +22,6 @@ from mpsph.solver import backends, integrator, stability, stages, timers, timest
 from mpsph.sph import scheme, updates
 from mpsph.sph.kernels import sigma
 
-Unstable = stability.Unstable   # where the command and the tests have always found it
-
 # partition cells per neighbour cell along each axis
 PARTITION_REFINE = 4
 

@@ -68,7 +68,7 @@ def for_case(case):
 
 
 # the continuity equation alone: the kick-drift-kick integrator's density rate at the half-step
-# velocity, taken at the positions and volumes of the last evaluation (Solver.density_rate)
+# velocity, taken at the positions and volumes of the last evaluation (Simulation.density_rate)
 CONTINUITY = Stage(
     "continuity",
     scheme.continuity,

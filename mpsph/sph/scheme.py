@@ -14,7 +14,7 @@ Stage D  rates: continuity (eq. 1), momentum (eq. 3) with the Hu & Adams volume
          Marangoni stress and the interface sharpness term Theta (docs/model.md §4).
 
 Each stage is a particle body, `<stage>_at(i, P, L, M[, O])`: what particle i gathers from its
-neighbours, the same function for the CPU and (issue 16) the GPU, compiled to PTX by
+neighbours, the same function for the CPU and the GPU, compiled to PTX by
 tests/test_ptx.py.  Bodies take scalars and arrays only, bundled by name: P the particle arrays
 (`Parts`), L the neighbour lists and the kernel (`Pairs`), M the model's constants (`Model`), O
 the owned-only outputs (`Owned`); they allocate nothing.  `<stage>_item(k, items, P, L, M, O)`

@@ -1,12 +1,12 @@
-"""The per-particle updates of a step outside the stages (issue 16): the integrator's arithmetic
+"""The per-particle updates of a step outside the stages: the integrator's arithmetic
 on the state, and the per-particle values of the step's reductions (the dt limits' speeds, the
 skin test's displacement, the stability check), as one item, `update_item(k, op, items, U, C)`,
 that the CPU loop `update` runs in parallel spans and a GPU kernel (mpsph.gpu.stages) runs in
 one thread per item, so that on the CUDA backend the state never leaves the device between
 rebuilds.  `op` names the update; U bundles the arrays (`Arrays`), C the step's factors
 (`Factors`).  A reduction's per-item value lands in U.out[k], whose maximum the backend takes
-(exact in any order).  Each update does the arithmetic of mpsph.solver.integrator's formulas in their
-order, one rounding at a time, as numpy did before it, so the results did not change.
+(exact in any order).  Each update does the arithmetic of mpsph.solver.integrator's formulas in
+their order, one rounding at a time, as numpy's whole-array expressions would.
 """
 import math
 from collections import namedtuple
