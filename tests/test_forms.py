@@ -72,26 +72,34 @@ def test_2d_loops_carry_no_third_component(multiplications):
     assert m["cavity2d", "per pair"] < m["cavity3d", "per pair"], m
 
 
-def _statics_read(fn):
-    """The statics of the model (scheme.STATICS) that a compiled function's source reads."""
+def _statics_read(fn, seen=None):
+    """The statics of the model (scheme.STATICS) that a compiled function's source reads, and
+    those of every function of mpsph.sph.scheme it calls, down the calls."""
+    seen = set() if seen is None else seen
+    seen.add(fn)
     src = inspect.getsource(fn.py_func)
-    return set(re.findall(r"value\(M\.(\w+)\)", src)) & set(scheme.STATICS)
+    found = set(re.findall(r"value\(M\.(\w+)\)", src)) & set(scheme.STATICS)
+    for name in set(re.findall(r"\b(\w+)\(", src)):
+        callee = getattr(scheme, name, None)
+        if isinstance(callee, numba.core.registry.CPUDispatcher) and callee not in seen:
+            found |= _statics_read(callee, seen)
+    return found
 
 
 def test_every_stage_declares_the_statics_its_loop_reads(case_path):
     """A stage's loop is given the model with the statics outside its declared form set to 0
     (scheme.restricted), so one it reads undeclared would silently take the wrong branch: the
-    loop, its item and its particle body may read only the declared ones.  The walls' set shows the scan
-    finds what it looks for."""
+    loop, its item, its particle body and what they call may read only the declared ones.  The
+    walls' set shows the scan finds what it looks for; the rates' surface form, read only in a
+    function the rates' body calls, that it follows the calls."""
     found = {}
     for st in stages.for_case(load(case_path("droplet2d"))) + [stages.CONTINUITY]:
-        item = getattr(scheme, st.run.__name__ + "_item")
-        body = getattr(scheme, st.run.__name__ + "_at", None)  # none where a stage gathers nothing
-        found[st.name] = (
-            _statics_read(st.run) | _statics_read(item) | (_statics_read(body) if body else set())
-        )
+        found[st.name] = _statics_read(st.run)
         assert found[st.name] <= set(st.form), (st.name, found[st.name], st.form)
     assert found["walls"] == {"dim", "kernel", "flow", "energy", "biphase"}
+    direct = {f for fn in (scheme.rates, scheme.rates_span, scheme.rates_item, scheme.rates_at)
+              for f in re.findall(r"value\(M\.(\w+)\)", inspect.getsource(fn.py_func))}
+    assert "surf_form" in found["rates"] and "surf_form" not in direct
 
 
 def test_each_span_compiles_once_per_form():

@@ -26,6 +26,13 @@ from mpsph.sph.kernels import sigma
 PARTITION_REFINE = 4
 
 
+def bind(bundle, source, **given):
+    """The namedtuple `bundle` with each field bound by its name: from `given`, else the attribute
+    of that name of `source` (a bundle is never filled by position, so a field added to it or
+    moved within it cannot take another's array)."""
+    return bundle(**{f: given[f] if f in given else getattr(source, f) for f in bundle._fields})
+
+
 class Simulation:
     @staticmethod
     def grid_of(case):
@@ -157,7 +164,7 @@ class Simulation:
         """The arrays of the step's updates (mpsph.sph.updates.Arrays) beside the particles': the
         integrator's copy of the fluid's state, the reductions' values, the check's box."""
         nf, d, zeros = self.fluid.size, self.dim, self.backend.zeros
-        self.saved = (zeros((nf, d)), zeros((nf, d)), zeros(nf), zeros(nf))
+        self.saved = dict(x0=zeros((nf, d)), v0=zeros((nf, d)), rho0=zeros(nf), T0=zeros(nf))
         self.owned = self.backend.arange(self.p.n_own)
         self.out = zeros(self.p.n_own)
 
@@ -222,22 +229,20 @@ class Simulation:
     def bundles(self):
         """The stages' arguments bound by name: the particle arrays, the neighbour lists with the
         kernel, the model's constants and the owned-only outputs (mpsph.sph.scheme)."""
-        c, p, nl = self.case, self.p, self.nl
-        P = scheme.Parts(
-            p.x, p.v, p.vw, p.wn, p.wd, p.kind, p.tbc, p.Tw, p.T, p.rho, p.p, p.V, p.m, p.phase, p.gc, p.curv
-        )
-        L = scheme.Pairs(nl.start, nl.nbr, nl.near, nl.n_near, c.h, self.sigma, self.r2max)
-        return P, L, self.model, scheme.Owned(p.drho, p.dv, p.dT, p.dshift, self.gT, self.curv, self.vjump)
+        p, nl = self.p, self.nl
+        P = bind(scheme.Parts, p)
+        L = bind(scheme.Pairs, nl, h=self.case.h, s=self.sigma, r2max=self.r2max)
+        O = bind(scheme.Owned, p, gT=self.gT, curv=self.curv, vjump=self.vjump)
+        return P, L, self.model, O
 
     def update_arrays(self):
         """The arrays of the step's updates (mpsph.sph.updates.Arrays)."""
-        p = self.p
-        return updates.Arrays(p.x, p.xr, p.v, p.rho, p.T, p.dv, p.drho, p.dT, p.dshift, *self.saved, self.out,
-                              self.box_lo, self.box_hi)
+        return bind(updates.Arrays, self.p, **self.saved, out=self.out, lo=self.box_lo, hi=self.box_hi)
 
     def _factors(self, a, b):
         c = self.case
-        return updates.Factors(float(a), float(b), bool(c.do_flow), bool(c.do_energy), bool(self.transport))
+        return updates.Factors(a=float(a), b=float(b), flow=bool(c.do_flow), energy=bool(c.do_energy),
+                               transport=bool(self.transport))
 
     def apply(self, op, a=0.0, b=0.0):
         """Update `op` of mpsph.sph.updates at the owned fluid, with factors a, b (updates.Factors)."""
