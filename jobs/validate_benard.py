@@ -23,6 +23,7 @@ import numpy as np
 from campaigns import failed_runs, main, run_case
 
 from mpsph.core.particles import FLUID
+from mpsph.io import summary as summary_io
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "runs" / "validation" / "benard"
@@ -145,18 +146,17 @@ def keep_planes(name, out):
 
 
 def load_all():
-    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("*.json"))}
+    return {p.stem: summary_io.read(p) for p in sorted(KEPT.glob("*.json"))}
 
 
 def history(s, column):
-    cols = s["scene_history_columns"]
-    return np.array([r[cols.index(column)] for r in s["scene_history"]])
+    return np.array(summary_io.history(s, column))
 
 
 def rate(s):
     """The kinetic energy's rate over the onset window, sigma = d ln(KE)/dt / 2."""
     from mpsph.scenes.benard import growth_rate
-    return growth_rate(s["scene_history"], start=ONSET_WINDOW[0])
+    return growth_rate(s["history"], start=ONSET_WINDOW[0])
 
 
 def ke_dip(s):
@@ -191,7 +191,7 @@ def onset_section(runs):
         dip, t_dip = ke_dip(s)
         res = round(1 / s["dx"])
         by_res.setdefault((label, res), []).append((s["Ra"], r))
-        rho = f"{history(s, 'rho_mean')[-1]:.5f}" if "rho_mean" in s["scene_history_columns"] else ""
+        rho = f"{history(s, 'rho_mean')[-1]:.5f}" if "rho_mean" in s["history_columns"] else ""
         out.append(f"| {s['Ra']:.0f} | {label} | {res} | {r:+.5f} | {lin:+.5f} | {r - lin:+.5f} | "
                    f"{dip:.3g} at {t_dip:.1f} | {rho} | {s['wall_time_s']:.0f} |")
     out.append("")
@@ -239,7 +239,7 @@ def onset_density_section(runs):
     pairs = [
         (c, m)
         for c, m in pairs
-        if c is not None and m is not None and "rho_mean" in c["scene_history_columns"]
+        if c is not None and m is not None and "rho_mean" in c["history_columns"]
     ]
     if not pairs:
         return []
@@ -407,7 +407,7 @@ def boxes_section(runs):
 
 def late(s):
     """The monitor's samples over the second half of a run: {column: its values}."""
-    cols, h = s["scene_history_columns"], np.array(s["scene_history"])
+    cols, h = s["history_columns"], np.array(s["history"])
     return dict(zip(cols, h[h[:, 0] >= h[-1, 0] / 2].T))
 
 

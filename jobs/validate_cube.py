@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from campaigns import failed_runs, main, run_case
 
+from mpsph.io import summary as summary_io
 from mpsph.validation import reference
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,8 +49,7 @@ def one(name, threads=1):
 
 
 def load_all():
-    import json
-    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("cube_*.json"))}
+    return {p.stem: summary_io.read(p) for p in sorted(KEPT.glob("cube_*.json"))}
 
 
 def report(runs, argv):
@@ -111,7 +111,7 @@ def report(runs, argv):
                        + (" (under twice that): the continuation comes to the run from rest's steady state."
                           if gap < 2 * spread else ", more than twice that."))
     for name, s in every:
-        if s.get("scene_history"):
+        if s["history"]:
             out.append("- " + window_means(name, s, ref))
     for s in rows:
         if s.get("restarts"):
@@ -166,9 +166,9 @@ def report(runs, argv):
 
 def window_means(name, s, ref, checks=10):
     """The Nusselt numbers' means (and half ranges) over a run's last `checks` checks, for a run
-    that kept them (the cavity's scene_history): the final values above are one state's."""
-    cols = s["scene_history_columns"]
-    last = np.array(s["scene_history"][-checks:])
+    that kept them (its history): the final values above are one state's."""
+    cols = s["history_columns"]
+    last = np.array(s["history"][-checks:])
     said = []
     for k, label, t in MEASURES:
         col = last[:, cols.index({"nu_hot_midplane": "nu_hot_mid"}.get(k, k))]

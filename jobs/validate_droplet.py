@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from campaigns import main, run_case  # noqa: E402
 
+from mpsph.io import summary as summary_io  # noqa: E402
 from mpsph.validation.reference import MA_2013_SOURCE, MA_2013_U_STAR  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "droplet"
@@ -372,12 +373,11 @@ NOT_RUNS = ("stokes_box", "before_split")
 
 def load_all():
     """The kept run summaries (not stokes_box.json, jobs/stokes_box.py's figures, nor before_split.json)."""
-    return {p.stem: json.loads(p.read_text()) for p in sorted(KEPT.glob("*.json")) if p.stem not in NOT_RUNS}
+    return {p.stem: summary_io.read(p) for p in sorted(KEPT.glob("*.json")) if p.stem not in NOT_RUNS}
 
 
 def column(s, name):
-    cols = s["drop_history_columns"]
-    return np.array([r[cols.index(name)] for r in s["drop_history"]])
+    return np.array(summary_io.history(s, name))
 
 
 PLATEAU = (1.0, 2.0)   # t U_R / R: past the start-up, before the hot wall slows the drop

@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from campaigns import keeper, main, run_case, slug  # noqa: E402
 
+from mpsph.io import summary as summary_io  # noqa: E402
 from mpsph.validation.reference import CLEVER_BUSSE, DE_VAHL_DAVIS, MA_2013_U_STAR  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "pareto"
@@ -70,7 +71,7 @@ def _laplace_error(s):
     """The pressure jump against Laplace's, its mean over the run's second half (the jump rings
     about its value: the end state alone would rank a lucky crossing first), and the standard
     deviation there as the error bar."""
-    rows, cols = s.get("drop_history"), s.get("drop_history_columns")
+    rows, cols = s["history"], s["history_columns"]
     if not rows or not cols or not s.get("dp_laplace"):
         return None
     t = np.array([r[0] for r in rows])
@@ -97,7 +98,7 @@ MIGRATION_WINDOW = (1.0, 2.0)    # t U_R / R: past the start-up, before the hot 
 def _migration_error(s):
     """The drop's mean U* over MIGRATION_WINDOW against the reference curve's over the same window
     (Ma 2013, digitised: 0.1412), the bars the standard deviation of U* there (its particle noise)."""
-    rows, cols = s.get("drop_history"), s.get("drop_history_columns")
+    rows, cols = s["history"], s["history_columns"]
     if not rows or not cols:
         return None
     t = np.array([r[0] for r in rows]) / s["radius"]
@@ -206,8 +207,8 @@ keep = keeper(
         "monitor_history",
         "dp_error",
         "dp_laplace",
-        "drop_history",
-        "drop_history_columns",
+        "history",
+        "history_columns",
         "radius",
         "nu_mean",
         "v_max",
@@ -231,7 +232,7 @@ def kept(scene):
     for name, (s_, _, _, label, res) in CAMPAIGN.items():
         p = KEPT / f"{name}.json"
         if s_ == scene and p.exists():
-            yield name, label, res, json.loads(p.read_text())
+            yield name, label, res, summary_io.read(p)
 
 
 def points(runs):

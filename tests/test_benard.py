@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from mpsph.io import summary as summary_io
 from mpsph.measures import convection
 from mpsph.run.runner import run
 from mpsph.scenes.base import hydrostatic_pressure
@@ -79,8 +80,7 @@ def test_mode_grows_above_onset_and_decays_below_at_the_linear_rate(case_path, r
     density; -0.030 and +0.183 with the continuity one)."""
     s = benard(case_path, f"physics.Ra={ra}", "run.end_time=12.0")
     sigma = linear_stability.growth_rate(ra, math.pi, 0.71)
-    rows = np.asarray(s["scene_history"])
-    t, ke = rows[:, 0], rows[:, 1]
+    t, ke = (np.asarray(summary_io.history(s, c)) for c in ("t", "kinetic_energy"))
     sel = t >= 4.0
     measured = 0.5 * np.polyfit(t[sel], np.log(ke[sel]), 1)[0]
     assert np.sign(measured) == np.sign(sigma)

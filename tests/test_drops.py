@@ -5,6 +5,7 @@ against the reference simulation of the same scene (Ma 2013, mpsph.validation.re
 import numpy as np
 import pytest
 
+from mpsph.io import summary as summary_io
 from mpsph.measures import drops
 from mpsph.run.runner import run
 from mpsph.setup.case import load
@@ -32,9 +33,7 @@ def test_laplace_pressure_3d_within_3_percent(case_path):
     the jump must stay there)."""
     s = summary(case_path, "laplace3d", "run.end_time=0.6", "run.check_every=10")
     assert s["R_over_dx"] == pytest.approx(8.0)
-    errors = [
-        r[s["drop_history_columns"].index("dp_measured")] / s["dp_laplace"] - 1 for r in s["drop_history"]
-    ]
+    errors = [dp / s["dp_laplace"] - 1 for dp in summary_io.history(s, "dp_measured")]
     assert len(errors) >= 4 and max(abs(e) for e in errors) < 0.03, errors
     assert s["v_spurious_max"] < 2e-2
 

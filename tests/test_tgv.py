@@ -19,7 +19,7 @@ def test_decay_rate_within_2_percent(case_path):
     assert s["amplitude"] == pytest.approx(
         taylor_green_amplitude(sim.p.x[sim.fluid], sim.p.v[sim.fluid]), rel=1e-12
     )
-    assert len(s["amplitude_history"]) == s["steps"] // 20
+    assert s["history_columns"] == ["t", "amplitude"] and len(s["history"]) == s["steps"] // 20
     assert abs(s["decay_rate_error"]) < 0.02, (
         f"decay rate {s['decay_rate']:.4f}, exact {s['decay_rate_exact']:.4f}"
     )

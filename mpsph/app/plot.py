@@ -3,13 +3,13 @@ history.png, the run's histories from summary.json (the monitored quantity, and 
 of the scene's own history: Nu, kinetic energy, U*, deformation ...), and fields.png, a field
 frame (the last by default) of the fluid particles: T, speed and phase where written, as points
 in 2D, on the mid-planes z = 1/2 and y = 1/2 of the box in 3D (a slab one spacing thick)."""
-import json
 import math
 import os
 
 import numpy as np
 
 from mpsph.io import frames as frames_io
+from mpsph.io import summary as summary_io
 
 FLUID = 0
 
@@ -27,14 +27,11 @@ def histories(summary):
     mon = np.asarray(summary.get("monitor_history") or [], dtype=np.float64).reshape(-1, 3)
     if len(mon):
         out.append((f"monitored: {summary.get('monitored', 'the steady-state test')}", mon[:, 1], mon[:, 2]))
-    for cols_key, rows_key in (
-        ("scene_history_columns", "scene_history"),
-        ("drop_history_columns", "drop_history"),
-    ):
-        cols, rows = summary.get(cols_key), summary.get(rows_key)
-        if cols and rows:
-            rows = np.asarray(rows, dtype=np.float64).reshape(len(rows), -1)
-            out += [(name, rows[:, 0], rows[:, k]) for k, name in enumerate(cols) if k > 0]
+    s = summary_io.normalized(summary)
+    cols, rows = s["history_columns"], s["history"]
+    if cols and rows:
+        rows = np.asarray(rows, dtype=np.float64).reshape(len(rows), -1)
+        out += [(name, rows[:, 0], rows[:, k]) for k, name in enumerate(cols) if k > 0]
     return out
 
 
@@ -137,10 +134,7 @@ def plot(out_dir, which=-1):
     `which`, when field files exist); returns the paths written.  Raises NoFrames (one line)
     when the folder has neither."""
     summary_path = os.path.join(out_dir, "summary.json")
-    summary = None
-    if os.path.isfile(summary_path):
-        with open(summary_path) as fh:
-            summary = json.load(fh)
+    summary = summary_io.read(summary_path) if os.path.isfile(summary_path) else None
     try:
         found = frames_io.paths(out_dir)
     except frames_io.NoFrames:

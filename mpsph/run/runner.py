@@ -192,6 +192,9 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
         "health": monitor.health.state(),
         "monitored": case.scene.monitored(case),  # what monitor_history's third column is
         "monitor_history": [list(hv) for hv in history],
+        # the scene's rows at each check, by named columns (mpsph.io.summary.history reads them)
+        "history_columns": list(case.scene.history_columns(case)),
+        "history": monitor.rows,
         "case_resolved": case.resolved(),
     }
     if unstable is None:     # the last measures, of the final state's derived fields

@@ -129,10 +129,13 @@ class Scene:
         return "kinetic energy"
 
     def history_row(self, sim, diag):
-        """A row of the scene's history at each check, or None."""
+        """A row of the scene's history at each check (its history_columns, in order), or None."""
         return None
 
-    history_columns = ()
+    def history_columns(self, case):
+        """The names of the columns of history_row: summary.json's "history_columns" beside its
+        rows, "history", which plots and scripts read by name (mpsph.io.summary.history)."""
+        return ()
 
     def summary(self, case, diag, history):
         """The scene's keys of summary.json from its last measures and its history rows."""

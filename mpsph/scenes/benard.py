@@ -48,6 +48,9 @@ class Benard(NaturalConvection):
         # drift) would take for steady (Ra 2000: stopped at t = 16); Nu - 1 grows with them
         return diag["nu_mean"] - 1.0, f"Nu {diag['nu_mean']:.4f} KE {diag['kinetic_energy']:.3g}"
 
+    def history_columns(self, case):
+        return COLUMNS
+
     def history_row(self, sim, diag):
         return [sim.t, *(float(diag[k]) for k in COLUMNS[1:])]
 
@@ -56,8 +59,6 @@ class Benard(NaturalConvection):
         out.update(
             nu_local_hot=diag["nu_hot_x"].tolist(),
             nu_local_cold=diag["nu_cold_x"].tolist(),  # [x, Nu(x)]
-            scene_history_columns=list(COLUMNS),
-            scene_history=history,
             growth_rate=growth_rate(history),
         )
         return out

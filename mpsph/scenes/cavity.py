@@ -15,11 +15,6 @@ QUANTITIES = (("nu_mean", "Nu-bar"), ("nu_hot", "Nu0 (hot wall)"), ("u_max", "u_
               ("u_max_y", "  at y"), ("v_max", "v_max (alpha/L)"), ("v_max_x", "  at x"))
 
 
-def history_columns(dim):
-    """The columns of the cavity's history rows (3D adds the hot wall's Nu on z = 1/2)."""
-    return ("t", "nu_mean", "nu_hot", "nu_cold") + (("nu_hot_mid",) if dim == 3 else ())
-
-
 def is_cavity(case):
     """A differentially heated cavity: x walls at two different temperatures (its Nusselt
     numbers are scaled by their difference)."""
@@ -60,9 +55,15 @@ class NaturalConvection(Scene):
             return super().monitor(sim, diag)
         return diag["nu_mean"], f"Nu {diag['nu_mean']:.4f}"
 
-    def history_row(self, sim, diag):
+    def history_columns(self, case):
         # the Nusselt numbers at every check: a steady run's time means, beside its final values
-        return None if diag is None else [sim.t, *(float(diag[k]) for k in history_columns(sim.case.dim)[1:])]
+        # (3D adds the hot wall's Nu on z = 1/2)
+        return ("t", "nu_mean", "nu_hot", "nu_cold") + (("nu_hot_mid",) if case.dim == 3 else ())
+
+    def history_row(self, sim, diag):
+        if diag is None:
+            return None
+        return [sim.t, *(float(diag[k]) for k in self.history_columns(sim.case)[1:])]
 
     def summary(self, case, diag, history):
         if diag is None:
@@ -72,8 +73,6 @@ class NaturalConvection(Scene):
             nu_local_hot=diag["nu_hot_y"].tolist(),
             nu_local_cold=diag["nu_cold_y"].tolist(),  # [y, Nu(y)]
             nu_hot_midplane=diag.get("nu_hot_mid"),
-            scene_history_columns=list(history_columns(case.dim)),
-            scene_history=history,
         )
         return out
 

@@ -83,6 +83,9 @@ class Drop(Scene):
             return super().monitor(sim, diag)
         return diag["u_star"], f"U* {diag['u_star']:.4f}"
 
+    def history_columns(self, case):
+        return _columns(case.dim)
+
     def history_row(self, sim, diag):
         return [sim.t, *diag["centroid"], *diag["velocity"], diag["u_star"], diag["deformation"],
                 diag["dp_measured"], diag["v_spurious_max"]]
@@ -110,8 +113,6 @@ class Drop(Scene):
             "u_star": diag["u_star"],
             "deformation": diag["deformation"],
             "u_star_history": [[r[0], r[cols.index("u_star")]] for r in history],
-            "drop_history_columns": cols,
-            "drop_history": history,
         }
         if case.model.geometry.drop.semi_axes is not None:    # released deformed: its oscillation
             rho_o, rho_d = case.rho0_ph

@@ -35,7 +35,8 @@ class TaylorGreen(Scene):
         den = mpi.exact_sum(sim.comm, np.einsum("ij,ij->i", mode, mode))
         return {"amplitude": num / den if den > 0 else 0.0, "t": sim.t}
 
-    history_columns = ("t", "amplitude")
+    def history_columns(self, case):
+        return ("t", "amplitude")
 
     def history_row(self, sim, diag):
         return [sim.t, diag["amplitude"]]
@@ -48,7 +49,6 @@ class TaylorGreen(Scene):
             "decay_rate": None,
             "decay_rate_exact": rate,
             "decay_rate_error": None,
-            "amplitude_history": history,
         }
         good = [r for r in history if r[1] > 0]
         if len(good) >= 3:      # the slope of log(amplitude) over the checks
