@@ -200,9 +200,15 @@ def _mb(b):
 
 def report(case, ranks=1):
     """The lines `mpsph check` prints."""
-    m = case.model
-    nm, rc = m.numerics, m.run
-    d, dx = case.dim, case.dx
+    counts = lattice.kind_counts(case)
+    steps = _steps(case)
+    return (_derived_lines(case) + _step_lines(case, steps) + _size_lines(case, ranks, counts)
+            + _time_lines(case, ranks, counts, steps) + _output_lines(case, counts))
+
+
+def _derived_lines(case):
+    """The box, the kernel, the properties and the sound speed."""
+    m, nm, d, dx = case.model, case.model.numerics, case.dim, case.dx
     lines = [f"{case.name}: {d}D {m.physics.flow}, box {' x '.join(f'{s:g}' for s in case.size)}, "
              f"dx = {dx:.6g} (resolution {m.geometry.resolution})"]
     lines.append(f"kernel {nm.kernel}: h = {case.h:.6g} ({case.h / dx:.4g} dx), support {case.support:.6g}, "
@@ -219,27 +225,41 @@ def report(case, ranks=1):
         where = "transport velocity" if nm.transport else "momentum equation"
         lines.append(f"sound speed c = {case.c:.6g} (set by the {binds}; bounds: {bounds}); P0 = "
                      f"{case.P0:.6g}, background pressure {case.background:g} P0 on the {where}")
+    return lines
+
+
+def _steps(case):
+    """(dt at the expected velocity, its limits, the steps to the end)."""
+    rc = case.model.run
     lim = timestep.limits(case, case.v_ref, 0.0)
     dt = min(lim.values())
+    ends = [s for s in (rc.end_time / dt if rc.end_time is not None else None, rc.max_steps) if s is not None]
+    return dt, lim, min(ends)
+
+
+def _step_lines(case, steps):
+    rc = case.model.run
+    dt, lim, n = steps
     binding = min(lim, key=lim.get)
-    lines.append("dt limits at |v| = " + f"{case.v_ref:g} (the expected velocity scale): "
-                 + ", ".join(f"{k} {v:.4g}" + (" (binds)" if k == binding else "") for k, v in lim.items())
-                 + ("; the force limit depends on the flow and may bind later" if case.do_flow else ""))
-    steps = [
-        s for s in (rc.end_time / dt if rc.end_time is not None else None, rc.max_steps) if s is not None
-    ]
+    lines = ["dt limits at |v| = " + f"{case.v_ref:g} (the expected velocity scale): "
+             + ", ".join(f"{k} {v:.4g}" + (" (binds)" if k == binding else "") for k, v in lim.items())
+             + ("; the force limit depends on the flow and may bind later" if case.do_flow else "")]
     end = (f"run.end_time = {rc.end_time:g}" if rc.end_time is not None else "") + \
           (" / " if rc.end_time is not None and rc.max_steps is not None else "") + \
           (f"run.max_steps = {rc.max_steps}" if rc.max_steps is not None else "")
-    lines.append(f"steps to {end}: about {_n(math.ceil(min(steps)))} at dt = {dt:.4g}"
+    lines.append(f"steps to {end}: about {_n(math.ceil(n))} at dt = {dt:.4g}"
                  + (" (the steady-state stop may end it sooner)" if rc.steady_tol > 0 else ""))
-    counts = lattice.kind_counts(case)
+    return lines
+
+
+def _size_lines(case, ranks, counts):
+    """The particles, and the memory a rank holds on the host and on a GPU."""
     total = sum(counts.values())
     (ambient, drop), exact = lattice.phase_counts(case)
     phases = (f" (ambient {_n(ambient)}, drop "
               f"{_n(drop)}{'' if exact else ', estimated'})" if case.biphase else "")
-    lines.append(f"particles: {_n(total)}: fluid {_n(counts['fluid'])}{phases}, wall {_n(counts['wall'])}, "
-                 f"mirror {_n(counts['mirror'])}")
+    lines = [f"particles: {_n(total)}: fluid {_n(counts['fluid'])}{phases}, wall {_n(counts['wall'])}, "
+             f"mirror {_n(counts['mirror'])}"]
     parts, own, ghosts = memory(case, ranks, counts)
     lines.append(f"on {ranks} rank{'s' if ranks > 1 else ''}: about {_n(own)} owned and {_n(ghosts)} ghost "
                  f"particles on the busiest rank; memory about {_mb(sum(parts.values()))} per rank ("
@@ -250,23 +270,30 @@ def report(case, ranks=1):
                  + " and one of 80 GB about ".join(f"{g * 1024**3 / each / 1e6:.3g} "
                                                    "million" for g in (40, 80))
                  + " of this case's particles")
+    return lines
+
+
+def _time_lines(case, ranks, counts, steps):
     est = time_estimate(case, ranks, counts)
     if est is None:
-        lines.append(f"time: no run of flow '{m.physics.flow}' in {d}D measured by benchmarks/parts.py to "
-                     "scale from")
-    else:
-        step, parts, ref, machine = est
-        top = sorted(parts.items(), key=lambda kv: -kv[1])
-        lines.append(f"time: about {1e3 * step:.3g} ms a step on the busiest rank, "
-                     f"{_duration(step * min(steps))} to the end (one core a rank, scaled from {ref} as "
-                     f"benchmarks/parts.py measured it on {machine}, its neighbour rebuilds as often; output "
-                     "and checkpoints not counted): "
-                     + ", ".join(f"{k} {100 * v / step:.0f}%" for k, v in top if v >= 0.005 * step))
+        return [f"time: no run of flow '{case.model.physics.flow}' in {case.dim}D measured by "
+                "benchmarks/parts.py to scale from"]
+    step, parts, ref, machine = est
+    top = sorted(parts.items(), key=lambda kv: -kv[1])
+    return [f"time: about {1e3 * step:.3g} ms a step on the busiest rank, "
+            f"{_duration(step * steps[2])} to the end (one core a rank, scaled from {ref} as "
+            f"benchmarks/parts.py measured it on {machine}, its neighbour rebuilds as often; output "
+            "and checkpoints not counted): "
+            + ", ".join(f"{k} {100 * v / step:.0f}%" for k, v in top if v >= 0.005 * step)]
+
+
+def _output_lines(case, counts):
+    m, rc = case.model, case.model.run
     interval = case.output_interval
     frames = (int(math.floor(rc.end_time / interval + 1e-9)) + 1) if interval > 0 and rc.end_time else 0
     ff = field_file_bytes(case, counts)
-    ck = total * field_bytes(checkpoint_fields(integrator.INTEGRATORS[m.numerics.integrator]), d)
+    ck = sum(counts.values()) * field_bytes(checkpoint_fields(integrator.INTEGRATORS[m.numerics.integrator]),
+                                            case.dim)
     out = (f"{_n(frames)} field files of {_mb(ff)} ({_mb(frames * ff)})" if frames
            else "no field files" if interval == 0 else f"a field file of {_mb(ff)} every {interval:g}")
-    lines.append(f"output: {out}; checkpoints of {_mb(ck)}, {m.checkpoint.keep} kept")
-    return lines
+    return [f"output: {out}; checkpoints of {_mb(ck)}, {m.checkpoint.keep} kept"]

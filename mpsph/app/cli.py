@@ -102,66 +102,25 @@ def _prepare_out(path):
                       f"{exc.strerror}") from None
 
 
-def cmd_run(args):
-    from mpsph.gpu.backend import BackendError, unavailable
-    from mpsph.setup.case import CaseError, load
-    sets = args.sets + ([f"numerics.backend={args.backend}"] if args.backend else [])
-    sets += ["run.profile=true"] if args.profile else []
-    try:
-        case = load(args.case, sets)
-    except CaseError as exc:
-        return _fail(str(exc), EXIT_BAD_INPUT)
-    problem = unavailable(case.model.numerics.backend)
-    if problem:
-        return _fail(problem, EXIT_BAD_INPUT)
-    if args.threads is not None and args.threads < 1:
-        return _fail(f"--threads: must be >= 1, got {args.threads}", EXIT_BAD_INPUT)
-    from mpi4py import MPI
-    comm = MPI.COMM_WORLD
-    limit = None
-    if args.max_walltime is not None:
-        limit, problem = _walltime(args.max_walltime, comm)
-        if problem:
-            return _fail(f"--max-walltime: {problem}", EXIT_BAD_INPUT)
-    out = args.out or os.path.join("runs", case.name)
-    import numba
+class _BadInput(Exception):
+    """A one-line reason the command refuses its input (exit EXIT_BAD_INPUT, nothing written)."""
 
-    from mpsph.decomposition.comm import default_threads
-    threads = args.threads if args.threads is not None else default_threads(comm)
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    from mpsph.io.checkpoint import CheckpointError
-    from mpsph.run.runner import find_checkpoint, run
+
+def cmd_run(args):
+    from mpsph.gpu.backend import BackendError
+    from mpsph.run.runner import run
     from mpsph.solver.stability import Unstable
-    resume = None
-    if args.restart is not None:   # the checkpoint is input too: checked before anything is written
-        try:
-            resume = find_checkpoint(case, args.restart, out, comm,
-                                     warn=lambda m: print(m, file=sys.stderr, flush=True))
-        except CheckpointError as exc:
-            return _fail(str(exc), EXIT_BAD_INPUT)
-        if _root():
-            h = resume.head
-            print(f"restart from {h['path']}: step {h['step']}, t = {h['t']:.6g}, written on {h['ranks']} "
-                  f"rank(s), now {comm.Get_size()}", file=sys.stderr, flush=True)
-    start = None
-    if resume is None and case.model.initial.from_checkpoint is not None:   # input too
-        from mpsph.initial.continuation import read
-        try:
-            start = read(case, comm)
-        except CheckpointError as exc:
-            return _fail(str(exc), EXIT_BAD_INPUT)
-        if _root():
-            print(f"start from {start.path}: step {start.step}, t = {start.t:.6g}, dx = {start.dx:.4g}, "
-                  f"fitted onto dx = {case.dx:.4g}", file=sys.stderr, flush=True)
-    problem = None
-    if comm.Get_rank() == 0:
-        try:
-            _prepare_out(out)
-        except OSError as exc:
-            problem = str(exc)
-    problem = comm.bcast(problem, root=0)
-    if problem:
-        return _fail(problem, EXIT_BAD_INPUT)
+    try:
+        case = _case(args)
+        from mpi4py import MPI
+        comm = MPI.COMM_WORLD
+        limit = _walltime_limit(args, comm)
+        out = args.out or os.path.join("runs", case.name)
+        _set_threads(args, comm)
+        resume, start = _restart_or_start(case, args, out, comm)
+        _prepare_out_everywhere(out, comm)
+    except _BadInput as exc:
+        return _fail(str(exc), EXIT_BAD_INPUT)
     again = _resume_command(args.argv, out)
     try:
         s = run(case, out, progress=not args.quiet, resume=resume, max_walltime=limit, started=STARTED,
@@ -170,20 +129,100 @@ def cmd_run(args):
         return _fail(f"run unstable: {exc}", EXIT_UNSTABLE)
     except BackendError as exc:        # every rank meets it (backend.CUDA._check_memory)
         return _fail(str(exc), EXIT_BAD_INPUT)
-    if not _root():
-        return 0
+    if _root():
+        _report(case, s, out, again)
+    return 0
+
+
+def _case(args):
+    """The case of `mpsph run`, with the command's options as overrides, checked."""
+    from mpsph.gpu.backend import unavailable
+    from mpsph.setup.case import CaseError, load
+    sets = args.sets + ([f"numerics.backend={args.backend}"] if args.backend else [])
+    sets += ["run.profile=true"] if args.profile else []
+    try:
+        case = load(args.case, sets)
+    except CaseError as exc:
+        raise _BadInput(str(exc)) from None
+    problem = unavailable(case.model.numerics.backend)
+    if problem:
+        raise _BadInput(problem)
+    if args.threads is not None and args.threads < 1:
+        raise _BadInput(f"--threads: must be >= 1, got {args.threads}")
+    return case
+
+
+def _walltime_limit(args, comm):
+    if args.max_walltime is None:
+        return None
+    limit, problem = _walltime(args.max_walltime, comm)
+    if problem:
+        raise _BadInput(f"--max-walltime: {problem}")
+    return limit
+
+
+def _set_threads(args, comm):
+    import numba
+
+    from mpsph.decomposition.comm import default_threads
+    threads = args.threads if args.threads is not None else default_threads(comm)
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+
+
+def _restart_or_start(case, args, out, comm):
+    """(the checkpoint a restart continues, a continuation's start): input too, so checked before
+    anything is written."""
+    from mpsph.io.checkpoint import CheckpointError
+    from mpsph.run.runner import find_checkpoint
+    if args.restart is not None:
+        try:
+            resume = find_checkpoint(case, args.restart, out, comm,
+                                     warn=lambda m: print(m, file=sys.stderr, flush=True))
+        except CheckpointError as exc:
+            raise _BadInput(str(exc)) from None
+        if _root():
+            h = resume.head
+            print(f"restart from {h['path']}: step {h['step']}, t = {h['t']:.6g}, written on {h['ranks']} "
+                  f"rank(s), now {comm.Get_size()}", file=sys.stderr, flush=True)
+        return resume, None
+    if case.model.initial.from_checkpoint is None:
+        return None, None
+    from mpsph.initial.continuation import read
+    try:
+        start = read(case, comm)
+    except CheckpointError as exc:
+        raise _BadInput(str(exc)) from None
+    if _root():
+        print(f"start from {start.path}: step {start.step}, t = {start.t:.6g}, dx = {start.dx:.4g}, "
+              f"fitted onto dx = {case.dx:.4g}", file=sys.stderr, flush=True)
+    return None, start
+
+
+def _prepare_out_everywhere(out, comm):
+    problem = None
+    if comm.Get_rank() == 0:
+        try:
+            _prepare_out(out)
+        except OSError as exc:
+            problem = str(exc)
+    problem = comm.bcast(problem, root=0)
+    if problem:
+        raise _BadInput(problem)
+
+
+def _report(case, s, out, again):
+    """The command's last lines: where a run stopped early and how to resume it, else its result."""
     if s["stopped_by"]:
         print(f"{s['case']}: stopped by {s['stopped_by']} at step {s['steps']}, t = {s['t_end']:.6g}; "
               f"checkpoint {s['checkpoint']}")
         print(f"resume with: {again}")
-        return 0
+        return
     rate = s["particle_steps_per_s"]
     line = (f"{s['case']}: {s['steps']} steps to t = {s['t_end']:.5g} in {s['wall_time_s']:.1f} s "
             + (f"({rate / 1e6:.3f} M particle-steps/s)" if rate else "(nothing left to do)"))
     line += case.scene.result(s)
     print(line)
     print(f"summary: {os.path.join(out, 'summary.json')}")
-    return 0
 
 
 def _walltime(text, comm):

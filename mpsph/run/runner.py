@@ -78,141 +78,192 @@ def run(case, out_dir=None, progress=True, sim=None, resume=None, max_walltime=N
     `resume`: a Resume to continue from.
     `resume_command`: the command line that continues the run, printed when it stops early.
     `start`: a fresh run's fluid state (Simulation's)."""
-    rc = case.model.run
-    comm = sim.comm if sim is not None else mpi.world()
     prior = resume.head if resume is not None else {}
     if sim is None:
-        sim = (
-            Simulation.resume(case, resume.rows, prior, comm)
-            if resume
-            else Simulation(case, comm=comm, start=start)
-        )
-    root = sim.rank == 0
-    made_by = provenance.stamp(comm)
-    if out_dir and root:
+        comm = mpi.world()
+        sim = (Simulation.resume(case, resume.rows, prior, comm) if resume
+               else Simulation(case, comm=comm, start=start))
+    made_by = provenance.stamp(sim.comm)
+    if out_dir and sim.rank == 0:
         write_resolved(os.path.join(out_dir, RESOLVED_FILE), case, made_by)
-    wall0 = time.perf_counter()
-    sim.timers = timers.Timers.of(case, sim.backend)    # this run's parts (not the set-up's first rebuild)
-    # the handlers, each on its own schedule after every step
-    monitor = Monitor(case, prior)
-    prog = Progress(progress and root, rc.log_every, rc.end_time, rc.max_steps, (sim.step_count, sim.t))
-    writer = FieldWriter(out_dir, case, comm, prior.get("frames", ()), made_by) if out_dir else None
-    ckpts = Checkpoints(out_dir, case, made_by, prior, wall0, prog) if out_dir else None
-    stops = StopRequests(comm, out_dir, max_walltime, started)
-    if out_dir:
-        stops.clear_stop_file()
-        stops.install()
-    fluid_steps = 0
-    stopped_by = None
+    r = Run(case, sim, out_dir, prior, made_by)
+    r.handlers(progress, max_walltime, started)
+    r.loop()
+    summary = r.summary(resumed=resume is not None)
+    r.finish(summary, resume_command)
+    if r.unstable is not None:
+        raise r.unstable
+    return summary
 
-    def state():   # what a checkpoint keeps beside the solver's own state
-        return {**monitor.state(), "frames": writer.frames if writer else []}
 
-    unstable = None
-    try:
-        if writer and not writer.frames and writer.enabled:
-            sim.refresh()
-            writer.write(sim)    # the initial state
-        while not monitor.steady and not _finished(rc, sim):
-            t_step = time.perf_counter()
-            sim.step((rc.end_time - sim.t) if rc.end_time is not None else math.inf)
-            fluid_steps += sim.fluid.size
-            writing = writer is not None and writer.due(sim.t)
-            if writing or monitor.due(sim):
-                # the measures and the field files read the derived fields of the state held;
-                # the next step's first evaluation takes them as they are
+class Run:
+    """One run's simulation, handlers and outcome, from the first step to summary.json."""
+
+    def __init__(self, case, sim, out_dir, prior, made_by):
+        self.case, self.sim, self.out_dir, self.prior, self.made_by = case, sim, out_dir, prior, made_by
+        self.wall0 = time.perf_counter()
+        # this run's parts (not the set-up's first rebuild)
+        sim.timers = timers.Timers.of(case, sim.backend)
+        self.fluid_steps = 0
+        self.stopped_by = None
+        self.unstable = None
+
+    def handlers(self, progress, max_walltime, started):
+        """The handlers, each on its own schedule after every step."""
+        case, sim, out_dir, prior, rc = self.case, self.sim, self.out_dir, self.prior, self.case.model.run
+        self.monitor = Monitor(case, prior)
+        self.progress = Progress(progress and sim.rank == 0, rc.log_every, rc.end_time, rc.max_steps,
+                                 (sim.step_count, sim.t))
+        self.writer = self.ckpts = None
+        if out_dir:
+            self.writer = FieldWriter(out_dir, case, sim.comm, prior.get("frames", ()), self.made_by)
+            self.ckpts = Checkpoints(out_dir, case, self.made_by, prior, self.wall0, self.progress)
+        self.stops = StopRequests(sim.comm, out_dir, max_walltime, started)
+        if out_dir:
+            self.stops.clear_stop_file()
+            self.stops.install()
+
+    def _state(self):
+        """What a checkpoint keeps beside the solver's own state."""
+        return {**self.monitor.state(), "frames": self.writer.frames if self.writer else []}
+
+    def loop(self):
+        """Step until the run stops: its stop criterion, a steady state, a stop request, or an
+        instability (on every rank, stability.check: kept for the summary, raised after it)."""
+        sim, writer, ckpts, monitor = self.sim, self.writer, self.ckpts, self.monitor
+        rc = self.case.model.run
+        try:
+            if writer and not writer.frames and writer.enabled:
                 sim.refresh()
-            monitor.after_step(sim)
-            if writing:
-                writer.write(sim)
-            prog.update(sim.step_count, sim.t, sim.dt, monitor.label)
-            if ckpts is None:
-                continue
-            stopped_by, due = stops.check(time.perf_counter() - t_step, ckpts.due(sim))
-            if stopped_by:
-                break
-            if due and not monitor.steady:
-                stops.checkpoint_time = max(stops.checkpoint_time, ckpts.save(sim, state()))
-        if ckpts is not None and (stopped_by or case.model.checkpoint.at_end):
-            ckpts.save(sim, state())
-    except Unstable as exc:     # on every rank (stability.check): its summary, then the error
-        unstable = exc
-    finally:
-        stops.uninstall()
-        prog.close()
-    wall = mpi.allmax(sim.comm, time.perf_counter() - wall0)
-    fluid_steps = mpi.allsum(sim.comm, fluid_steps)
-    out_time = mpi.allmax(sim.comm, writer.write_time) if writer else 0.0
-    ckpt_time = mpi.allmax(sim.comm, ckpts.time if ckpts else 0.0)
-    sim.timers.add("output", writer.write_time if writer else 0.0, writer.writes if writer else 0)
-    sim.timers.add("checkpoints", ckpts.time if ckpts else 0.0, ckpts.count if ckpts else 0)
-    history = monitor.history
-    summary = {
-        "case": case.name,
-        "dim": case.dim,
-        **made_by,
-        "source": case.source,
-        "overrides": case.overrides,
-        "ranks": sim.nranks,
-        "threads": _threads(),
-        "particles": int(mpi.allsum(sim.comm, sim.p.n_own)),
-        "fluid_particles": int(mpi.allsum(sim.comm, sim.fluid.size)),
-        "imbalance": sim.balance.last_imbalance,
-        "steps": int(sim.step_count),
-        "t_end": sim.t,
-        "dt_last": sim.dt,
-        "completed": stopped_by is None and unstable is None,
-        "stopped_by": "unstable" if unstable else stopped_by,
-        # what broke, where and when (stability.Unstable), for maps built from the summaries
-        "unstable": {"message": str(unstable), **unstable.diagnosis} if unstable else None,
-        "restarts": prior.get("restarts", -1) + 1 if resume else 0,
-        "resumed_from": prior.get("path"),
-        "started_from": case.model.initial.from_checkpoint,
-        "checkpoint": ckpts.path if ckpts else prior.get("path"),
-        "wall_time_s": wall,
-        "wall_time_total_s": prior.get("wall_time_s", 0.0) + wall,
-        "particle_steps_per_s": fluid_steps / wall if wall > 0 and fluid_steps else None,
-        "output_files": writer.writes if writer else 0,
-        "output_time_s": out_time,
-        "checkpoints_written": ckpts.count if ckpts else 0,
-        "checkpoint_time_s": ckpt_time,
-        "io_share": (out_time + ckpt_time) / wall if wall > 0 else None,
-        # each part of the step (mpsph.solver.timers): calls, seconds and share of the wall time,
-        # costliest first
-        "parts": timers.table(sim.comm, sim.timers, wall),
-        "kernel": case.model.numerics.kernel,
-        "flow": case.model.physics.flow,
-        "Ra": case.model.physics.Ra,
-        "Pr": case.model.physics.Pr,
-        "Re": case.model.physics.Re,
-        "dx": case.dx,
-        "sound_speed": case.c,
-        "steady": monitor.steady,
-        # the worst of each health value over the run's checks (mpsph.solver.health), with when it was seen
-        "health": monitor.health.state(),
-        "monitored": case.scene.monitored(case),  # what monitor_history's third column is
-        "monitor_history": [list(hv) for hv in history],
-        # the scene's rows at each check, by named columns (mpsph.io.summary.history reads them)
-        "history_columns": list(case.scene.history_columns(case)),
-        "history": monitor.rows,
-        "case_resolved": case.resolved(),
-    }
-    if unstable is None:     # the last measures, of the final state's derived fields
-        sim.refresh()
-        summary.update(kinetic_energy=flow.kinetic_energy(sim), max_speed=flow.max_speed(sim))
-        # the scene's own keys, from its last measures and its history rows (they may refine the above)
-        summary.update(case.scene.summary(case, case.scene.measure(sim), monitor.rows))
-    if out_dir is not None and root:
-        summary_io.write(os.path.join(out_dir, "summary.json"), summary)
-        marker = os.path.join(out_dir, RESUME_FILE)
-        if stopped_by:
+                writer.write(sim)    # the initial state
+            while not monitor.steady and not _finished(rc, sim):
+                t_step = time.perf_counter()
+                sim.step((rc.end_time - sim.t) if rc.end_time is not None else math.inf)
+                self.fluid_steps += sim.fluid.size
+                writing = writer is not None and writer.due(sim.t)
+                if writing or monitor.due(sim):
+                    # the measures and the field files read the derived fields of the state held;
+                    # the next step's first evaluation takes them as they are
+                    sim.refresh()
+                monitor.after_step(sim)
+                if writing:
+                    writer.write(sim)
+                self.progress.update(sim.step_count, sim.t, sim.dt, monitor.label)
+                if ckpts is None:
+                    continue
+                self.stopped_by, due = self.stops.check(time.perf_counter() - t_step, ckpts.due(sim))
+                if self.stopped_by:
+                    break
+                if due and not monitor.steady:
+                    saved = ckpts.save(sim, self._state())
+                    self.stops.checkpoint_time = max(self.stops.checkpoint_time, saved)
+            if ckpts is not None and (self.stopped_by or self.case.model.checkpoint.at_end):
+                ckpts.save(sim, self._state())
+        except Unstable as exc:
+            self.unstable = exc
+        finally:
+            self.stops.uninstall()
+            self.progress.close()
+
+    def summary(self, resumed):
+        """summary.json's figures: what ran, its outcome and cost, its histories, and the scene's
+        own keys from its last measures."""
+        case, sim, unstable = self.case, self.sim, self.unstable
+        summary = {**self._identity(), **self._outcome(resumed), **self._cost(), **self._histories()}
+        if unstable is None:     # the last measures, of the final state's derived fields
+            sim.refresh()
+            summary.update(kinetic_energy=flow.kinetic_energy(sim), max_speed=flow.max_speed(sim))
+            # the scene's own keys, from its last measures and its history rows (they may refine the above)
+            summary.update(case.scene.summary(case, case.scene.measure(sim), self.monitor.rows))
+        return summary
+
+    def _identity(self):
+        case, sim = self.case, self.sim
+        ph = case.model.physics
+        return {
+            "case": case.name,
+            "dim": case.dim,
+            **self.made_by,
+            "source": case.source,
+            "overrides": case.overrides,
+            "ranks": sim.nranks,
+            "threads": _threads(),
+            "particles": int(mpi.allsum(sim.comm, sim.p.n_own)),
+            "fluid_particles": int(mpi.allsum(sim.comm, sim.fluid.size)),
+            "imbalance": sim.balance.last_imbalance,
+            "kernel": case.model.numerics.kernel,
+            "flow": ph.flow,
+            "Ra": ph.Ra,
+            "Pr": ph.Pr,
+            "Re": ph.Re,
+            "dx": case.dx,
+            "sound_speed": case.c,
+            "case_resolved": case.resolved(),
+        }
+
+    def _outcome(self, resumed):
+        sim, prior, unstable, stopped_by = self.sim, self.prior, self.unstable, self.stopped_by
+        return {
+            "steps": int(sim.step_count),
+            "t_end": sim.t,
+            "dt_last": sim.dt,
+            "completed": stopped_by is None and unstable is None,
+            "stopped_by": "unstable" if unstable else stopped_by,
+            # what broke, where and when (stability.Unstable), for maps built from the summaries
+            "unstable": {"message": str(unstable), **unstable.diagnosis} if unstable else None,
+            "restarts": prior.get("restarts", -1) + 1 if resumed else 0,
+            "resumed_from": prior.get("path"),
+            "started_from": self.case.model.initial.from_checkpoint,
+            "checkpoint": self.ckpts.path if self.ckpts else prior.get("path"),
+            "steady": self.monitor.steady,
+            # the worst of each health value over the run's checks (mpsph.solver.health), with when
+            # it was seen
+            "health": self.monitor.health.state(),
+        }
+
+    def _cost(self):
+        sim, writer, ckpts = self.sim, self.writer, self.ckpts
+        wall = mpi.allmax(sim.comm, time.perf_counter() - self.wall0)
+        fluid_steps = mpi.allsum(sim.comm, self.fluid_steps)
+        out_time = mpi.allmax(sim.comm, writer.write_time) if writer else 0.0
+        ckpt_time = mpi.allmax(sim.comm, ckpts.time if ckpts else 0.0)
+        sim.timers.add("output", writer.write_time if writer else 0.0, writer.writes if writer else 0)
+        sim.timers.add("checkpoints", ckpts.time if ckpts else 0.0, ckpts.count if ckpts else 0)
+        return {
+            "wall_time_s": wall,
+            "wall_time_total_s": self.prior.get("wall_time_s", 0.0) + wall,
+            "particle_steps_per_s": fluid_steps / wall if wall > 0 and fluid_steps else None,
+            "output_files": writer.writes if writer else 0,
+            "output_time_s": out_time,
+            "checkpoints_written": ckpts.count if ckpts else 0,
+            "checkpoint_time_s": ckpt_time,
+            "io_share": (out_time + ckpt_time) / wall if wall > 0 else None,
+            # each part of the step (mpsph.solver.timers): calls, seconds and share of the wall time,
+            # costliest first
+            "parts": timers.table(sim.comm, sim.timers, wall),
+        }
+
+    def _histories(self):
+        case, monitor = self.case, self.monitor
+        return {
+            "monitored": case.scene.monitored(case),  # what monitor_history's third column is
+            "monitor_history": [list(hv) for hv in monitor.history],
+            # the scene's rows at each check, by named columns (mpsph.io.summary.history reads them)
+            "history_columns": list(case.scene.history_columns(case)),
+            "history": monitor.rows,
+        }
+
+    def finish(self, summary, resume_command):
+        """summary.json, and the resume marker of a run that stopped early (removed otherwise)."""
+        if self.out_dir is None or self.sim.rank != 0:
+            return
+        summary_io.write(os.path.join(self.out_dir, "summary.json"), summary)
+        marker = os.path.join(self.out_dir, RESUME_FILE)
+        if self.stopped_by:
             with open(marker, "w") as fh:
                 fh.write((resume_command or "") + "\n")
         elif os.path.exists(marker):
             os.remove(marker)
-    if unstable is not None:
-        raise unstable
-    return summary
 
 
 def _finished(rc, sim):

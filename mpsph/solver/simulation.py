@@ -52,31 +52,66 @@ class Simulation:
         d = case.dim
         return neighbours.Grid(g.origin[:d], g.dims[:d] * g.cell, g.cell / PARTITION_REFINE)
 
-    def __init__(
-        self, case, particles=None, reorder=True, comm=None, boxes=None, scattered=False, start=None
-    ):
-        """`particles`: the whole set on every rank (default: built from the case's lattice), or,
-        with `scattered`, any share of it per rank (rows read from a checkpoint), which goes to
-        its owners.  `boxes`: an initial partition (cells, as decomposition.partition.rcb returns);
-        default: recursive bisection of the initial work (cells of partition_grid_of).  `start`:
-        the built lattice's fluid state (a continuation.Source; default: the case's
-        initial.from_checkpoint read here, if it names one)."""
+    def __init__(self, case, comm=None, boxes=None, start=None, reorder=True):
+        """A fresh run of `case`: each rank builds its own part of the lattice.  `boxes`: an initial
+        partition (cells, as decomposition.partition.rcb returns); default: recursive bisection
+        of the initial work (cells of partition_grid_of).  `start`: the lattice's fluid state (a
+        continuation.Source; default: the case's initial.from_checkpoint read here, if it names
+        one).  `reorder`: sort the particles in memory by cell at every rebuild."""
+        self._domain(case, comm)
+        self._solver(reorder)
+        if boxes is None:
+            boxes = rcb(lattice.work_histogram(case, self.pgrid, WALL_WEIGHT, self.halo.wrap), self.nranks)
+        self.halo.set_partition(boxes)
+        if start is None and case.model.initial.from_checkpoint is not None:
+            start = continuation.read(case, self.comm)
+        self.p = lattice.build(case, keep=self._mine, start=start)
+        self._alloc_owned()
+        self.rebuild(reference=True)
+
+    @classmethod
+    def resume(cls, case, rows, state, comm=None):
+        """Continue from a checkpoint: `rows` is this rank's share of its particles, `state` its
+        scalars (io.checkpoint).  Ownership, ghosts and neighbour lists are rebuilt from the
+        positions of the last rebuild (rows.xr), as the interrupted run had them, so that the
+        continuation is bitwise that run's on any rank count; then the current positions return.
+        The partition is the checkpoint's on as many ranks, else one balanced for the rows."""
+        sim = cls.__new__(cls)
+        sim._domain(case, comm)
+        sim._solver(reorder=True)
+        rows.x, rows.xr = rows.xr, rows.x
+        sim.p = rows
+        if state["ranks"] == sim.nranks:
+            boxes = state["boxes"]
+        else:
+            sim.halo.wrap(rows.x[: rows.n_own])
+            boxes = sim.balance.boxes(rows)
+        sim.halo.set_partition(boxes)
+        sim._alloc_owned()
+        # the rows go to their owners, with their positions at the last rebuild (now in x)
+        sim.rebuild(everyone=True, reference=False)
+        sim.sync()                     # the host's arrays are the truth for the swap (a backend on a GPU)
+        p = sim.p
+        p.x, p.xr = p.xr, p.x          # ghosts carried both, so they swap back alike
+        sim.t, sim.step_count, sim.dt = state["t"], state["step"], state["dt"]
+        sim.balance.rebalances = state["rebalances"]
+        sim.balance.next_check = state["next_balance"]
+        sim.balance.last_imbalance = state["imbalance"]
+        sim.have_rates = bool(state.get("rates", False))
+        return sim
+
+    def _domain(self, case, comm):
+        """The box, the grids and the decomposition's halo and balance of `case` on `comm`."""
         self.case = case
         self.comm = comm if comm is not None else mpi.world()
         self.rank = self.comm.Get_rank()
         self.nranks = self.comm.Get_size()
         d = case.dim
         self.dim = d
-        nm = case.model.numerics
-        self.skin = nm.skin * case.dx
+        self.skin = case.model.numerics.skin * case.dx
         self.radius = case.support + self.skin
         self.sigma = sigma(case.kernel_id, d, case.h)
         self.r2max = case.support**2
-        # background pressure: the paper's P0 in the momentum equation (eq. 3, scheme.model_of), or
-        # a stronger one on the transport velocity only (Adami et al. 2013), which keeps the
-        # particles ordered
-        self.transport = nm.transport
-        self.pb_shift = case.P0 * case.background if self.transport else 0.0
         self.lo = np.zeros(d)
         self.hi = np.asarray(case.size, dtype=np.float64)
         # the box the stability check holds the fluid in, open along the periodic axes
@@ -87,19 +122,15 @@ class Simulation:
         self.halo = Halo(self.comm, self.pgrid, self.lo, case.size, case.periodic, self.radius)
         par = case.model.parallel
         self.balance = Balance(self.comm, self.pgrid, par.rebalance_every, par.imbalance)
-        self.p = particles
-        if boxes is None and scattered:
-            self.halo.wrap(particles.x[: particles.n_own])
-            boxes = self.balance.boxes(particles)
-        elif boxes is None:
-            boxes = rcb(lattice.work_histogram(case, self.pgrid, WALL_WEIGHT, self.halo.wrap), self.nranks)
-        self.halo.set_partition(boxes)
-        if particles is None:  # each rank builds only its own part of the lattice
-            if start is None and case.model.initial.from_checkpoint is not None:
-                start = continuation.read(case, self.comm)
-            self.p = lattice.build(case, keep=self._mine, start=start)
-        elif not scattered:
-            particles.keep_owned(np.flatnonzero(self._mine(particles.x[: particles.n_own])))
+
+    def _solver(self, reorder):
+        """The model, the stages and their halo plan, the integrator, the backend, the clock."""
+        case, nm = self.case, self.case.model.numerics
+        # background pressure: the paper's P0 in the momentum equation (eq. 3, scheme.model_of), or
+        # a stronger one on the transport velocity only (Adami et al. 2013), which keeps the
+        # particles ordered
+        self.transport = nm.transport
+        self.pb_shift = case.P0 * case.background if self.transport else 0.0
         # the model's constants bound by name, the stages, and the halo updates between them from
         # what each stage declares it reads and writes
         self.model = scheme.model_of(case)
@@ -122,29 +153,6 @@ class Simulation:
         self.rebuilds = 0
         self.nl = None
         self.fluid = None
-        self._alloc_owned()
-        # scattered rows (a restart) carry their current positions in xr: see resume
-        self.rebuild(everyone=scattered, reference=not scattered)
-
-    @classmethod
-    def resume(cls, case, rows, state, comm=None):
-        """Continue from a checkpoint: `rows` is this rank's share of its particles, `state` its
-        scalars (io.checkpoint).  Ownership, ghosts and neighbour lists are rebuilt from the
-        positions of the last rebuild (rows.xr), as the interrupted run had them, so that the
-        continuation is bitwise that run's on any rank count; then the current positions return."""
-        comm = comm if comm is not None else mpi.world()
-        rows.x, rows.xr = rows.xr, rows.x
-        boxes = state["boxes"] if state["ranks"] == comm.Get_size() else None
-        sim = cls(case, particles=rows, comm=comm, boxes=boxes, scattered=True)
-        sim.sync()                     # the host's arrays are the truth for the swap (a backend on a GPU)
-        p = sim.p
-        p.x, p.xr = p.xr, p.x          # ghosts carried both, so they swap back alike
-        sim.t, sim.step_count, sim.dt = state["t"], state["step"], state["dt"]
-        sim.balance.rebalances = state["rebalances"]
-        sim.balance.next_check = state["next_balance"]
-        sim.balance.last_imbalance = state["imbalance"]
-        sim.have_rates = bool(state.get("rates", False))
-        return sim
 
     def state(self):
         """The scalars a checkpoint keeps beside the particles (see resume)."""
