@@ -318,10 +318,51 @@ def walls_at(i, P, L, M):
     an interface meeting the face goes on through it (the colour gradient sees the whole kernel:
     a mirror for a symmetry face, a right contact angle at a wall), and its density from that
     phase's EOS."""
-    x, v, vw, wn, wd, T, rho, p, kind = P.x, P.v, P.vw, P.wn, P.wd, P.T, P.rho, P.p, P.kind
+    v, vw, wn, wd, T, p, kind = P.v, P.vw, P.wn, P.wd, P.T, P.p, P.kind
+    d = value(M.dim)
+    h, T_ref = L.h, M.T_ref
+    n0, n1, n2 = wn[i, 0], wn[i, 1], comp(wn, i, 2, d)
+    sw, sp, sT, sdist, sv0, sv1, sv2, sc = wall_sums(i, P, L, M)
+    pi, v0, v1, v2, Ti = p[i], v[i, 0], v[i, 1], comp(v, i, 2, d), T[i]
+    if sw > 0.0:
+        ratio = wd[i] / max(sdist / sw, 1e-12 * h)
+        if ratio > M.ratio_cap:
+            ratio = M.ratio_cap
+        if value(M.flow):
+            pi = sp / sw
+            if kind[i] == MIRROR:
+                # the fluid's mean velocity with its normal part reflected, scaled by the ratio
+                m0, m1, m2 = sv0 / sw, sv1 / sw, sv2 / sw
+                vn = (1.0 + ratio) * (m0 * n0 + m1 * n1 + m2 * n2)
+                v0, v1, v2 = m0 - vn * n0, m1 - vn * n1, m2 - vn * n2
+            else:
+                v0 = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
+                v1 = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
+                v2 = comp(vw, i, 2, d) - ratio * (sv2 / sw - comp(vw, i, 2, d))
+        if value(M.energy):
+            if P.tbc[i] == T_DIRICHLET and kind[i] != MIRROR:
+                Ti = P.Tw[i] - ratio * (sT / sw - P.Tw[i])
+            else:
+                Ti = sT / sw
+    else:
+        pi, v0, v1, v2 = 0.0, vw[i, 0], vw[i, 1], comp(vw, i, 2, d)
+        if value(M.energy):
+            Ti = P.Tw[i] if P.tbc[i] == T_DIRICHLET else T_ref
+    ph = 1 if value(M.biphase) and sc > 0.5 * sw else 0
+    rho0 = M.rho0_ph[ph]
+    rhoi = eos_inverse(pi, rho0, M.P0_ph[ph]) if value(M.flow) else rho0
+    # the dummy's mass is the ambient phase's: its volume is that of the lattice either way
+    return pi, v0, v1, v2, Ti, rhoi, P.m[i] / rhoi * (rho0 / M.rho0), ph
+
+
+@njit(inline="always", cache=True)
+def wall_sums(i, P, L, M):
+    """The kernel-weighted sums over the fluid around wall particle i that walls_at extrapolates
+    from: (sum W, of the pressure with the body force's hydrostatic part, of T, of the distance
+    in front of the wall, of each velocity component, of the drop phase's W)."""
+    x, v, wn, wd, T, rho, p, kind = P.x, P.v, P.wn, P.wd, P.T, P.rho, P.p, P.kind
     d, kid = value(M.dim), value(M.kernel)
-    h = L.h
-    hinv = 1.0 / h
+    hinv = 1.0 / L.h
     gravity, buoyancy, T_ref = M.gravity, M.buoyancy, M.T_ref
     g0, g1, g2 = gravity[0], gravity[1], (gravity[2] if d > 2 else 0.0)
     b0, b1, b2 = buoyancy[0], buoyancy[1], (buoyancy[2] if d > 2 else 0.0)
@@ -355,36 +396,7 @@ def walls_at(i, P, L, M):
             sv0 += v[j, 0] * wij
             sv1 += v[j, 1] * wij
             sv2 += comp(v, j, 2, d) * wij
-    pi, v0, v1, v2, Ti = p[i], v[i, 0], v[i, 1], comp(v, i, 2, d), T[i]
-    if sw > 0.0:
-        ratio = wd[i] / max(sdist / sw, 1e-12 * h)
-        if ratio > M.ratio_cap:
-            ratio = M.ratio_cap
-        if value(M.flow):
-            pi = sp / sw
-            if kind[i] == MIRROR:
-                # the fluid's mean velocity with its normal part reflected, scaled by the ratio
-                m0, m1, m2 = sv0 / sw, sv1 / sw, sv2 / sw
-                vn = (1.0 + ratio) * (m0 * n0 + m1 * n1 + m2 * n2)
-                v0, v1, v2 = m0 - vn * n0, m1 - vn * n1, m2 - vn * n2
-            else:
-                v0 = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
-                v1 = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
-                v2 = comp(vw, i, 2, d) - ratio * (sv2 / sw - comp(vw, i, 2, d))
-        if value(M.energy):
-            if P.tbc[i] == T_DIRICHLET and kind[i] != MIRROR:
-                Ti = P.Tw[i] - ratio * (sT / sw - P.Tw[i])
-            else:
-                Ti = sT / sw
-    else:
-        pi, v0, v1, v2 = 0.0, vw[i, 0], vw[i, 1], comp(vw, i, 2, d)
-        if value(M.energy):
-            Ti = P.Tw[i] if P.tbc[i] == T_DIRICHLET else T_ref
-    ph = 1 if value(M.biphase) and sc > 0.5 * sw else 0
-    rho0 = M.rho0_ph[ph]
-    rhoi = eos_inverse(pi, rho0, M.P0_ph[ph]) if value(M.flow) else rho0
-    # the dummy's mass is the ambient phase's: its volume is that of the lattice either way
-    return pi, v0, v1, v2, Ti, rhoi, P.m[i] / rhoi * (rho0 / M.rho0), ph
+    return sw, sp, sT, sdist, sv0, sv1, sv2, sc
 
 
 @njit(inline="always", cache=True)
@@ -544,16 +556,34 @@ def curvature_at(i, P, L, M):
         kernel gradient corrected on the neighbours present (exact for a linear n field).
     With n pointing out of its own phase the curvature is negative on the convex side, so that
     sigma curv grad C pulls both sides toward the centre of curvature."""
-    kind, phase, gc, x, V = P.kind, P.phase, P.gc, P.x, P.V
-    d, kid = value(M.dim), value(M.kernel)
-    hinv = 1.0 / L.h
+    gc, d = P.gc, value(M.dim)
     t2 = M.threshold * M.threshold
     g2 = square_norm(gc, i, d)
     if g2 <= t2:
         return 0.0
     gi = math.sqrt(g2)
+    ni = (gc[i, 0] / gi, gc[i, 1] / gi, (gc[i, 2] / gi if d > 2 else 0.0))
+    (a00, a01, a02, a10, a11, a12, a20, a21, a22), (m00, m01, m02, m11, m12, m22), den = \
+        curvature_sums(i, P, L, M, ni, t2)
+    if den == 0.0:
+        return 0.0
+    if value(M.curv_form) == CURV_PAPER:
+        return -d * (a00 + a11 + a22) / den
+    if d == 2:
+        return -trace_solve2(a00, a01, a10, a11, m00, m01, m01, m11)
+    return -trace_solve3((a00, a01, a02, a10, a11, a12, a20, a21, a22),
+                         (m00, m01, m02, m01, m11, m12, m02, m12, m22))
+
+
+@njit(inline="always", cache=True)
+def curvature_sums(i, P, L, M, ni, t2):
+    """The sums of curvature_at over the neighbours of fluid particle i, whose own normal is ni
+    (a 3-tuple): A row by row, the upper half of the symmetric M, and sum_j |r_ij . grad_i W_ij| V_j."""
+    kind, phase, gc, x, V = P.kind, P.phase, P.gc, P.x, P.V
+    d, kid = value(M.dim), value(M.kernel)
+    hinv = 1.0 / L.h
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
-    ni0, ni1, ni2 = gc[i, 0] / gi, gc[i, 1] / gi, (gc[i, 2] / gi if d > 2 else 0.0)
+    ni0, ni1, ni2 = ni
     # A and M as scalars; the third row and column stay 0 in 2D; M is symmetric, so only its
     # upper half is summed
     a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
@@ -590,15 +620,7 @@ def curvature_at(i, P, L, M):
             m12 -= d1 * d2 * fV
             m22 -= d2 * d2 * fV
         den += abs(rr * fV)
-    if den == 0.0:
-        return 0.0
-    if value(M.curv_form) == CURV_PAPER:
-        return -d * (a00 + a11 + a22) / den
-    if d == 2:
-        return -trace_solve2(a00, a01, a10, a11, m00, m01, m01, m11)
-    return -trace_solve3(
-        a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m01, m11, m12, m02, m12, m22
-    )
+    return (a00, a01, a02, a10, a11, a12, a20, a21, a22), (m00, m01, m02, m11, m12, m22), den
 
 
 @njit(inline="always", cache=True)
@@ -698,9 +720,11 @@ def trace_solve2(a00, a01, a10, a11, m00, m01, m10, m11):
 
 
 @njit(inline="always", cache=True)
-def trace_solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, m00, m01, m02, m10, m11, m12, m20, m21, m22):
-    """tr(A M^-1) of 3 x 3 matrices, by the adjugate: (M^-1)_ba = c_ba / det, the adjugate's rows
-    being the cofactors transposed."""
+def trace_solve3(a, m):
+    """tr(A M^-1) of 3 x 3 matrices given row by row (9-tuples), by the adjugate: (M^-1)_ba =
+    c_ba / det, the adjugate's rows being the cofactors transposed."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = m
     c00 = m11 * m22 - m12 * m21
     c01 = m02 * m21 - m01 * m22
     c02 = m01 * m12 - m02 * m11
@@ -728,9 +752,13 @@ def gradient_factors(kid, rr, hinv, s, eps2):
 
 
 @njit(inline="always", cache=True)
-def continuity_term(P, j, vi0, vi1, vi2, u0, u1, u2, d0, d1, d2, fij, d):
-    """Neighbour j's share of sum_j V_j (v_i - v_j) . grad_i W_ij, u = v_i - v_j; a wall
-    particle enters at its own velocity, not at the extrapolated one of the no-slip condition."""
+def continuity_term(P, j, vi, u, r, fij, d):
+    """Neighbour j's share of sum_j V_j (v_i - v_j) . grad_i W_ij, with the 3-tuples vi = v_i,
+    u = v_i - v_j and r = x_i - x_j; a wall particle enters at its own velocity, not at the
+    extrapolated one of the no-slip condition."""
+    vi0, vi1, vi2 = vi
+    u0, u1, u2 = u
+    d0, d1, d2 = r
     if P.kind[j] != FLUID:
         u0 = vi0 - P.vw[j, 0]
         u1 = vi1 - P.vw[j, 1]
@@ -754,8 +782,8 @@ def continuity_at(i, P, L, M):
         j = L.near[k]
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
         fij, fs = gradient_factors(kid, rr, hinv, L.s, eps2)
-        acc += continuity_term(P, j, vi0, vi1, vi2, vi0 - v[j, 0], vi1 - v[j, 1], vi2 - comp(v, j, 2, d),
-                               d0, d1, d2, fij, d)
+        acc += continuity_term(P, j, (vi0, vi1, vi2), (vi0 - v[j, 0], vi1 - v[j, 1], vi2 - comp(v, j, 2, d)),
+                               (d0, d1, d2), fij, d)
     return P.rho[i] * acc
 
 
@@ -792,43 +820,22 @@ def rates_at(i, P, L, M, O):
     (sigma_i curv_i n_i + s_i (I - n_i n_i) sigma_T grad T_i) |grad C_i| V_i / m_i, s_i the
     phase's share of the Marangoni stress (M.marangoni_ph), sigma_i = sigma0 + sigma_T (T_i - T_ref)), the
     viscous force of the jump in mu, and the sharpness term
-    Theta_i = -(sharpness / m_i) sum_{j other phase} (V_i^2 + V_j^2) grad_i W_ij.
-
-    M.visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris
-    1997); VISC_PAPER: eq. (3)'s (2 + d) mu (r_ij . v_ij) / (r^2 + eps^2) (V_i^2 + V_j^2) grad W,
-    whose fourth lattice moment is anisotropic at h = 4dx/3 (Poiseuille flow 3.9% off at
-    dx = 1/30, against 0.3%).
-    """
+    Theta_i = -(sharpness / m_i) sum_{j other phase} (V_i^2 + V_j^2) grad_i W_ij.  The viscous
+    forms: momentum_pair."""
     kind, phase = P.kind, P.phase
     x, v, rho, p, T, V = P.x, P.v, P.rho, P.p, P.T, P.V
-    mu_ph, kappa_ph = M.mu_ph, M.kappa_ph
-    gravity, buoyancy = M.gravity, M.buoyancy
-    do_flow, do_energy, biphase, pb = value(M.flow) > 0, value(M.energy) > 0, value(M.biphase) > 0, M.pb
+    do_flow, do_energy, biphase = value(M.flow) > 0, value(M.energy) > 0, value(M.biphase) > 0
     d, kid = value(M.dim), value(M.kernel)
     h = L.h
     eps2 = EPS2_OVER_H2 * h * h
     hinv = 1.0 / h
-    paper = value(M.visc_form) == VISC_PAPER
-    vfac = (2.0 + d) if paper else 1.0
-    g2 = gravity[2] if d > 2 else 0.0
-    b2 = buoyancy[2] if d > 2 else 0.0
+    vfac = (2.0 + d) if value(M.visc_form) == VISC_PAPER else 1.0
     xi0, xi1, xi2 = x[i, 0], x[i, 1], comp(x, i, 2, d)
     vi0, vi1, vi2 = v[i, 0], v[i, 1], comp(v, i, 2, d)
     Vi2 = V[i] * V[i]
     pi, rhoi, Ti, phi = p[i], rho[i], T[i], phase[i]
-    mui, kappai = mu_ph[phi], kappa_ph[phi]
-    visc = vfac * mui
-    acc_rho = 0.0
-    acc_T = 0.0
-    a0 = 0.0
-    a1 = 0.0
-    a2 = 0.0
-    s0 = 0.0
-    s1 = 0.0
-    s2 = 0.0
-    th0 = 0.0
-    th1 = 0.0
-    th2 = 0.0
+    visc = vfac * M.mu_ph[phi]
+    acc_rho = acc_T = a0 = a1 = a2 = s0 = s1 = s2 = th0 = th1 = th2 = 0.0
     for k in range(L.start[i], L.start[i] + L.n_near[i]):
         j = L.near[k]
         d0, d1, d2, rr = separation(x, xi0, xi1, xi2, j, d)
@@ -843,29 +850,66 @@ def rates_at(i, P, L, M, O):
             th1 += vf * d1
             th2 += vf * d2
         if do_flow:
-            u0 = vi0 - v[j, 0]
-            u1 = vi1 - v[j, 1]
-            u2 = vi2 - comp(v, j, 2, d)
-            acc_rho += continuity_term(P, j, vi0, vi1, vi2, u0, u1, u2, d0, d1, d2, fij, d)
-            pt = (pi * rho[j] + p[j] * rhoi) / (rhoi + rho[j])
-            vf = vt * fij
-            if paper:
-                coef = (-(pt + pb) + vij * (d0 * u0 + d1 * u1 + d2 * u2) / (rr + eps2)) * vf
-                cvel = 0.0
-            else:
-                coef = -(pt + pb) * vf
-                cvel = vij * vt * fs
-            a0 += coef * d0 + cvel * u0
-            a1 += coef * d1 + cvel * u1
-            a2 += coef * d2 + cvel * u2
-            s0 += vf * d0
-            s1 += vf * d1
-            s2 += vf * d2
+            c_rho, c0, c1, c2, t0, t1, t2 = momentum_pair(P, j, (pi, rhoi, vi0, vi1, vi2),
+                                                          (d0, d1, d2, rr, fij, fs, vt), vij, M, eps2)
+            acc_rho += c_rho
+            a0 += c0
+            a1 += c1
+            a2 += c2
+            s0 += t0
+            s1 += t1
+            s2 += t2
         if do_energy:
             if cross:
                 acc_T += M.kappa_x[phi, phase[j]] * (Ti - T[j]) * vt * fs
             else:
                 acc_T += (Ti - T[j]) * vt * fs
+    return rates_of(i, P, L, M, O, (acc_rho, acc_T, a0, a1, a2, s0, s1, s2, th0, th1, th2))
+
+
+@njit(inline="always", cache=True)
+def momentum_pair(P, j, own, pair, vij, M, eps2):
+    """Neighbour j's shares of fluid particle i's sums in rates_at: the continuity term, the
+    pressure and viscous force (three components), the transport sum (three); `own` is i's
+    (p, rho, v0, v1, v2), `pair` (r_ij, r^2, the gradient factors, V_i^2 + V_j^2).
+
+    M.visc_form VISC_HU_ADAMS: mu (V_i^2 + V_j^2) (v_i - v_j) (1/r) dW/dr (Hu & Adams 2006, Morris
+    1997); VISC_PAPER: eq. (3)'s (2 + d) mu (r_ij . v_ij) / (r^2 + eps^2) (V_i^2 + V_j^2) grad W,
+    whose fourth lattice moment is anisotropic at h = 4dx/3 (Poiseuille flow 3.9% off at
+    dx = 1/30, against 0.3%)."""
+    v, rho, p = P.v, P.rho, P.p
+    d = value(M.dim)
+    pi, rhoi, vi0, vi1, vi2 = own
+    d0, d1, d2, rr, fij, fs, vt = pair
+    pb = M.pb
+    u0 = vi0 - v[j, 0]
+    u1 = vi1 - v[j, 1]
+    u2 = vi2 - comp(v, j, 2, d)
+    c_rho = continuity_term(P, j, (vi0, vi1, vi2), (u0, u1, u2), (d0, d1, d2), fij, d)
+    pt = (pi * rho[j] + p[j] * rhoi) / (rhoi + rho[j])
+    vf = vt * fij
+    if value(M.visc_form) == VISC_PAPER:
+        coef = (-(pt + pb) + vij * (d0 * u0 + d1 * u1 + d2 * u2) / (rr + eps2)) * vf
+        cvel = 0.0
+    else:
+        coef = -(pt + pb) * vf
+        cvel = vij * vt * fs
+    return (c_rho, coef * d0 + cvel * u0, coef * d1 + cvel * u1, coef * d2 + cvel * u2,
+            vf * d0, vf * d1, vf * d2)
+
+
+@njit(inline="always", cache=True)
+def rates_of(i, P, L, M, O, sums):
+    """rates_at's result for fluid particle i from its sums over the neighbours (rates_at's order)."""
+    acc_rho, acc_T, a0, a1, a2, s0, s1, s2, th0, th1, th2 = sums
+    V, T, phase = P.V, P.T, P.phase
+    gravity, buoyancy = M.gravity, M.buoyancy
+    do_flow, do_energy, biphase = value(M.flow) > 0, value(M.energy) > 0, value(M.biphase) > 0
+    d = value(M.dim)
+    g2 = gravity[2] if d > 2 else 0.0
+    b2 = buoyancy[2] if d > 2 else 0.0
+    rhoi, Ti, phi = P.rho[i], T[i], phase[i]
+    kappai = M.kappa_ph[phi]
     mi = P.m[i]
     drhoi = f0 = f1 = f2 = dTi = h0 = h1 = h2 = 0.0
     if do_flow:

@@ -25,6 +25,7 @@ Arrays = namedtuple("Arrays", "x xr v rho T dv drho dT dshift x0 v0 rho0 T0 out 
 # distance past the box a particle may go), and what the case advances
 Factors = namedtuple("Factors", "a b flow energy transport")
 
+# the integrator's updates, then the reductions' values from SPEED2 on (update_item dispatches so)
 SAVE = 0        # x0, v0, rho0, T0 <- the state
 PREDICT = 1     # the midpoint predictor from the saved state, a = dt/2
 CORRECT = 2     # the midpoint corrector from the saved state, a = dt, b = dt^2 p_b / 2
@@ -49,9 +50,18 @@ def norm2(a, i):
 
 @njit(inline="always", cache=True)
 def update_item(k, op, items, U, C):
-    """Update `op` at particle items[k]."""
+    """Update `op` at particle items[k]: a step of the integrator's, or a reduction's value."""
+    if op < SPEED2:
+        advance_item(k, op, items, U, C)
+    else:
+        value_item(k, op, items, U, C)
+
+
+@njit(inline="always", cache=True)
+def advance_item(k, op, items, U, C):
+    """The integrator's update `op` (SAVE to DRIFT) of the state of particle items[k]."""
     i = items[k]
-    x, v, rho, T, out = U.x, U.v, U.rho, U.T, U.out
+    x, v, rho, T = U.x, U.v, U.rho, U.T
     x0, v0, rho0, T0 = U.x0, U.v0, U.rho0, U.T0
     d = x.shape[1]
     if op == SAVE:
@@ -93,7 +103,15 @@ def update_item(k, op, items, U, C):
             x[i, c] += C.a * v[i, c]
             if C.transport:
                 x[i, c] += C.b * U.dshift[i, c]
-    elif op == SPEED2:
+
+
+@njit(inline="always", cache=True)
+def value_item(k, op, items, U, C):
+    """Reduction `op`'s value (SPEED2 to UNSTABLE) at particle items[k], into U.out[k]."""
+    i = items[k]
+    x, v, rho, T, out = U.x, U.v, U.rho, U.T, U.out
+    d = x.shape[1]
+    if op == SPEED2:
         out[k] = norm2(v, i)
     elif op == ACCEL2:
         out[k] = norm2(U.dv, i)
