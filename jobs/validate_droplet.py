@@ -456,7 +456,8 @@ def migration_before_after(runs, ref):
             "μ_r = 1. The Stokes runs below show it directly, and eq. (3)'s viscous form, a central pair "
             "force that carries the transposed gradient, gave the reference's plateau before the fix "
             "(`numerics.viscosity = \"paper\"`, the table's first row). mpsph now adds (∇v)ᵀ·∇μ/ρ at the "
-            "interface (scheme.viscous_jump_at), keeping the Hu & Adams form, whose Poiseuille flow is 0.25% "
+            "interface (mpsph.sph.interface.viscous_jump_at), keeping the Hu & Adams form, whose Poiseuille "
+            "flow is 0.25% "
             "off against eq. (3)'s 3.9%; tests/test_viscous_jump.py checks its shear force on a flat "
             "interface (1.0018 of the exact, 0 without the term), and tests/test_drops.py the plateau at "
             "R/dx 10 against the reference (within 10%)."]

@@ -15,7 +15,7 @@ from mpsph.gpu import neighbours as cn
 from mpsph.gpu import rebuild as cr
 from mpsph.gpu import stages as cs
 from mpsph.solver import stages
-from mpsph.sph import scheme
+from mpsph.sph import model
 
 ty = numba.typeof
 
@@ -28,9 +28,9 @@ def _stages(sim):
         used.append(stages.CONTINUITY)
     out = {}
     for st in used:
-        M = scheme.restricted(sim.model, st.form)
-        out[f"stage {st.name}"] = (
-            cs.kernel_source(cs.item_of(st.run)),
+        M = model.restricted(sim.model, st.form)
+        out[f"stage {st.run.__name__}"] = (
+            cs.kernel_source(st.run.item),
             (int64, ty(cs.Launch(items[st.items], P, L, M, O))),
         )
     return out

@@ -106,7 +106,7 @@ def test_migration_plateau_against_the_reference_simulation(case_path):
     (2013)'s 0.1412 over the same window, within 10%.  Measured +7.5% with the case's three
     passes of the curvature average, +6.7% with one (R/dx 15: -1.6%, +2.7%;
     docs/validation/droplet.md); +21% before the viscous force of the viscosity jump
-    (scheme.viscous_jump_at), which this test exists to keep."""
+    (mpsph.sph.interface.viscous_jump_at), which this test exists to keep."""
     s = summary(case_path, "droplet2d", "geometry.resolution=20", "run.end_time=1.0")
     t, u = np.array(s["u_star_history"]).T
     t = t / s["radius"]

@@ -17,7 +17,7 @@ from conftest import CASES
 from mpsph.setup.case import load
 from mpsph.solver import stages
 from mpsph.solver.simulation import Simulation
-from mpsph.sph import scheme
+from mpsph.sph import loops, model, number_density, rates, walls
 
 # scene -> (overrides that keep it small, the loops compared); the light loops where they show
 # the switch (the walls for flow and energy), since each compiles afresh
@@ -31,17 +31,21 @@ FORMS = {
 }
 
 
+LOOPS = {"walls": walls.walls, "number_density": number_density.number_density, "rates": rates.rates}
+
+
 @pytest.fixture(scope="module")
 def multiplications():
     """{(scene, loop): floating-point multiplications in the compiled loop of that scene's form}."""
     out = {}
-    for name, (sets, loops) in FORMS.items():
+    for name, (sets, compared) in FORMS.items():
         sim = Simulation(load(CASES / f"{name}.toml", sets))
         P, L, M, O = sim.bundles()
-        for loop in loops:
+        for loop in compared:
             items = sim.walls if loop == "walls" else sim.fluid
             args = (items, P, L, M, O)
-            fn = numba.njit(getattr(scheme, loop).py_func)
+            fn = numba.njit(loops.run.py_func)
+            args = (LOOPS[loop].which, *args)
             sig = tuple(numba.typeof(a) for a in args)
             fn.compile(sig)
             ir = fn.inspect_llvm(sig)
@@ -73,14 +77,14 @@ def test_2d_loops_carry_no_third_component(multiplications):
 
 
 def _statics_read(fn, seen=None):
-    """The statics of the model (scheme.STATICS) that a compiled function's source reads, and
-    those of every function of mpsph.sph.scheme it calls, down the calls."""
+    """The statics of the model (mpsph.sph.model.STATICS) that a compiled function's source reads, and
+    those of every compiled function it calls, down the calls."""
     seen = set() if seen is None else seen
     seen.add(fn)
     src = inspect.getsource(fn.py_func)
-    found = set(re.findall(r"value\(M\.(\w+)\)", src)) & set(scheme.STATICS)
+    found = set(re.findall(r"value\(M\.(\w+)\)", src)) & set(model.STATICS)
     for name in set(re.findall(r"\b(\w+)\(", src)):
-        callee = getattr(scheme, name, None)
+        callee = fn.py_func.__globals__.get(name)
         if isinstance(callee, numba.core.registry.CPUDispatcher) and callee not in seen:
             found |= _statics_read(callee, seen)
     return found
@@ -88,26 +92,33 @@ def _statics_read(fn, seen=None):
 
 def test_every_stage_declares_the_statics_its_loop_reads(case_path):
     """A stage's loop is given the model with the statics outside its declared form set to 0
-    (scheme.restricted), so one it reads undeclared would silently take the wrong branch: the
+    (mpsph.sph.model.restricted), so one it reads undeclared would silently take the wrong branch: the
     loop, its item, its particle body and what they call may read only the declared ones.  The
     walls' set shows the scan finds what it looks for; the rates' surface form, read only in a
     function the rates' body calls, that it follows the calls."""
     found = {}
     for st in stages.for_case(load(case_path("droplet2d"))) + [stages.CONTINUITY]:
-        found[st.name] = _statics_read(st.run)
+        found[st.name] = _statics_read(loops.run) | _statics_read(st.run.item)
         assert found[st.name] <= set(st.form), (st.name, found[st.name], st.form)
     assert found["walls"] == {"dim", "kernel", "flow", "energy", "biphase"}
-    direct = {f for fn in (scheme.rates, scheme.rates_span, scheme.rates_item, scheme.rates_at)
+    direct = {f for fn in (loops.run, rates.rates_item, rates.rates_at)
               for f in re.findall(r"value\(M\.(\w+)\)", inspect.getsource(fn.py_func))}
     assert "surf_form" in found["rates"] and "surf_form" not in direct
+
+
+def _uncast(which, items, P, L, M, O):
+    for c in numba.prange(loops.spans(items)):
+        loops.span(c, which, items, P, L, M, O)
 
 
 def test_each_span_compiles_once_per_form():
     """numba types a prange index as int64 before the loop becomes parallel and as uint64 after:
     a span called with it would compile twice per form (the heaviest compile of a stage).  The
-    loops cast it; a parallel loop compiled afresh asks its span for int64 alone."""
+    loop casts it, and a span refuses any other index: a loop without the cast does not compile."""
     sim = Simulation(load(CASES / "tgv2d.toml", ["geometry.resolution=12"]))
     P, L, M, O = sim.bundles()
-    M = scheme.restricted(M, stages.for_case(sim.case)[0].form)
-    numba.njit(parallel=True)(scheme.number_density.py_func)(sim.fluid, P, L, M, O)
-    assert {sig[0] for sig in scheme.number_density_span.signatures} == {numba.int64}
+    M = model.restricted(M, stages.for_case(sim.case)[0].form)
+    args = (number_density.number_density.which, sim.fluid, P, L, M, O)
+    numba.njit(parallel=True)(loops.run.py_func)(*args)
+    with pytest.raises(numba.core.errors.TypingError, match="not int64"):
+        numba.njit(parallel=True)(_uncast)(*args)

@@ -10,7 +10,7 @@ import sys
 from conftest import ROOT
 
 # compile (or load) one cached function of the package and say how numba got it
-PROBE = ("import json, mpsph; from mpsph.sph.scheme import root7; root7(2.0); "
+PROBE = ("import json, mpsph; from mpsph.sph.eos import root7; root7(2.0); "
          "s = root7.stats; print(json.dumps([sum(s.cache_hits.values()), "
          "sum(s.cache_misses.values()), mpsph.__file__]))")
 
@@ -56,7 +56,7 @@ def test_a_function_being_compiled_elsewhere_is_waited_for(tmp_path):
     import fcntl
     import time
 
-    from mpsph.sph.scheme import root7
+    from mpsph.sph.eos import root7
     lock = root7._cache._cache_file._index_path + ".lock"
     fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
     fcntl.flock(fd, fcntl.LOCK_EX)

@@ -21,7 +21,7 @@ from numba.cuda import compiler  # noqa: E402
 from mpsph.gpu import stages as cuda_stages  # noqa: E402
 from mpsph.setup.case import CaseError, load  # noqa: E402
 from mpsph.solver.simulation import Simulation  # noqa: E402
-from mpsph.sph import scheme  # noqa: E402
+from mpsph.sph import eos, loops  # noqa: E402
 
 CCS = ((8, 0), (9, 0))
 # forms no case file uses but a user may set: the rates with the surface stress, the continuity pass
@@ -89,9 +89,7 @@ def test_every_kernel_compiles_without_contraction(key):
 
 def test_the_cases_cover_2d_and_3d_and_every_stage():
     names = {k[0] for k in KERNELS}
-    every = {"number density", "walls", "colour gradient", "curvature", "curvature pass", "curvature average",
-             "rates", "continuity"}
-    assert {f"stage {n}" for n in every} <= names, names
+    assert {f"stage {n}" for n in loops.ITEMS} <= names, names
     assert len([sig for (name, sig) in KERNELS if name == "pairs, list"]) == 2, "the 2D and the 3D build"
 
 
@@ -107,7 +105,7 @@ def _pow7(r):
 
 
 def _root7(r):
-    return scheme.root7(r)
+    return eos.root7(r)
 
 
 @pytest.mark.parametrize("fn, calls", [(_pow7, ["__nv_pow"]), (_root7, [])], ids=["pow", "root7"])
@@ -122,12 +120,3 @@ def _cpu_only(x):
 def test_a_body_calling_a_cpu_only_function_does_not_compile():
     with pytest.raises(Exception, match="Unknown attribute 'fsum'"):   # numba-cuda's TypingError
         cuda.compile_ptx(_cpu_only, (numba.float64,), device=True, cc=(9, 0))
-
-
-def test_every_stage_loop_has_an_item():
-    """A CPU loop added to mpsph.sph.scheme without an item would have no GPU kernel."""
-    loops = sorted(n for n in dir(scheme) if isinstance(getattr(scheme, n), numba.core.registry.CPUDispatcher)
-                   and getattr(scheme, n).targetoptions.get("parallel"))
-    assert loops == sorted(("number_density", "walls", "interface", "curvature", "smooth_curvature",
-                            "keep_average", "continuity", "rates"))
-    assert all(cuda_stages.item_of(getattr(scheme, n)) is getattr(scheme, n + "_item") for n in loops)

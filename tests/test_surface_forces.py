@@ -9,7 +9,7 @@ at the start of the drop cases: the lattice, the initial linear temperature T = 
   vanishes;
 - where the interface meets a face: the plane through the y walls (and the z symmetry faces in
   3D), and a drop cut in half (a quarter) by symmetry faces through its centre; the wall and
-  mirror particles take the phase of the fluid before them (scheme.walls_at), so the colour
+  mirror particles take the phase of the fluid before them (mpsph.sph.walls.walls_at), so the colour
   band and the Marangoni force are as in the interior (before that, the plane's band and force
   fell 1-4% short near the walls with a spurious normal force of 0.84 of the Marangoni force,
   and the half drop's normal force was 9.5-17% too large);
@@ -18,10 +18,11 @@ at the start of the drop cases: the lattice, the initial linear temperature T = 
 - the surface stress's form (numerics.surface_force = "stress"): no net force on a shaken
   lattice, where CSF's is a few per cent of the Marangoni force, and the flat interface's
   Marangoni force as CSF's.
-The totals are those of the rates stage's own surface force (scheme.surface_force).  Scaling CSF's Marangoni
-part by 1.1 fails the flat and the curved tests (tried: the flat totals come out 1.102, the
-circles 1.119-1.123, the sphere 1.127), and the plane through the walls in 2D and 3D (tried: all 7
-fail); the cut-drop tests compare against the whole drop or the normal force and pass either way."""
+The totals are those of the rates stage's own surface force (mpsph.sph.surface.surface_force).
+Scaling CSF's Marangoni part by 1.1 fails the flat and the curved tests (tried: the flat totals come
+out 1.102, the circles 1.119-1.123, the sphere 1.127), and the plane through the walls in 2D and 3D
+(tried: all 7 fail); the cut-drop tests compare against the whole drop or the normal force and pass
+either way."""
 import json
 
 import numpy as np

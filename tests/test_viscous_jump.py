@@ -1,4 +1,4 @@
-"""The viscous force where the viscosity jumps (scheme.viscous_jump_at, docs/model.md §4).
+"""The viscous force where the viscosity jumps (mpsph.sph.interface.viscous_jump_at, docs/model.md §4).
 
 Across the plane x = 1 between phases of viscosities mu_0 (x < 1) and mu_1, the shear flow
 v = (b y, 0) has its normal velocity varying along the interface.  It is divergence-free, and its

@@ -98,7 +98,7 @@ def neighbours_per_particle(case, counts):
 
 def device_memory(case, ranks, counts):
     """Estimated bytes on the GPU of the busiest rank with backend 'cuda' (mpsph.solver.backends): the
-    particle arrays the stages take, owned and ghost (scheme.Parts and the rates), the owned-only
+    particle arrays the stages take, owned and ghost (model.Parts and the rates), the owned-only
     outputs (grad T, the averaged curvature, the viscous jump), one neighbour list with its
     within-support part (int32 each), offsets and counts, the item rows (fluid or walls, and all
     owned), the integrator's copy of the state and the reductions' values (mpsph.sph.updates)."""
@@ -108,11 +108,11 @@ def device_memory(case, ranks, counts):
 def device_bytes(case, counts, own, ghosts):
     """device_memory for `own` owned and `ghosts` ghost particles."""
     from mpsph.core.particles import RATES
-    from mpsph.sph import scheme
+    from mpsph.sph import model
     d = case.dim
     per_own = (8 * (1 + 2 * d) + (4 + 4) * neighbours_per_particle(case, counts) + 8 + 8 + 8 + 8
                + 8 * (2 * d + 2) + 8)
-    fields = scheme.Parts._fields + RATES + ("xr",)
+    fields = model.Parts._fields + RATES + ("xr",)
     return (own + ghosts) * field_bytes(fields, d) + own * per_own
 
 

@@ -12,7 +12,7 @@ side x > 1 becomes phase 1, so that the interface is the plane x = 1 with T line
 the totals cover the particles with 0.5 < y (and z) < 1.5, one unit of interface length (area)
 away from the walls; `flat-walls`: the same plane, the totals over all of it, to the y walls (and
 the z faces) that it meets.  The totals (surface_forces) are those of the rates stage's own surface
-force, scheme.surface_force (numerics.surface_force: CSF or the surface stress's divergence),
+force, surface.surface_force (numerics.surface_force: CSF or the surface stress's divergence),
 split on each particle into its parts along and across the interface normal; the exact integrals of a sharp
 interface (the part of the drop in the box:
 these times its share, the normal force along y as well):
@@ -39,7 +39,7 @@ from mpsph.core.particles import FLUID
 from mpsph.core.static import value
 from mpsph.decomposition import comm as mpi
 from mpsph.setup.case import CaseError, load
-from mpsph.sph.scheme import surface_force
+from mpsph.sph.surface import surface_force
 
 FLAT_AT = 1.0            # the plane x = FLAT_AT
 WINDOW = (0.5, 1.5)      # the stretch of y (and z) the flat totals cover
@@ -48,7 +48,7 @@ SHAPES = ("circle", "flat", "flat-walls")
 
 @njit(cache=True)
 def _surface_forces(items, P, L, M, O):
-    """Per particle of `items`: the surface force of the rates stage (scheme.surface_force times
+    """Per particle of `items`: the surface force of the rates stage (surface.surface_force times
     m), its part tangential to the interface, (I - n n) times it, and |grad C| V.  For CSF that
     part is the Marangoni stress alone (the curvature's force is along n)."""
     d = value(M.dim)

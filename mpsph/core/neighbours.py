@@ -50,7 +50,7 @@ class Grid:
 class NeighbourList:
     """CSR list: neighbours of owned particle i are nbr[start[i]:start[i+1]], self excluded;
     `near` and `n_near`, the room for those within the kernel's support, are the number
-    density's to fill (mpsph.sph.scheme.Pairs)."""
+    density's to fill (mpsph.sph.model.Pairs)."""
 
     def __init__(self, start, nbr):
         self.start = start

@@ -1,12 +1,12 @@
 """The stages on a GPU: a stage's CUDA kernel runs, in one thread per item,
-the same `scheme.<stage>_item` that its CPU loop runs in a `prange`, so no term of the model has
+the same `<stage>_item` that its CPU loop (mpsph.sph.loops) runs in a `prange`, so no term of the model has
 a second copy.  numba-cuda compiles the item and the bodies it calls from their Python source
 for the device; under its simulator (NUMBA_ENABLE_CUDASIM=1) the kernel's threads run the
 item's Python source, which calls the CPU-compiled bodies: that is how the tests check the
 launches without a GPU.
 
 The arguments travel as one bundle (`Launch`) of the stage's items and the bundles of
-mpsph.sph.scheme: the simulator passes a tuple's arrays through as they are (a bare array argument
+mpsph.sph.model: the simulator passes a tuple's arrays through as they are (a bare array argument
 it would wrap in a simulated device array, which a CPU-compiled item cannot take), and the GPU
 takes a tuple of device arrays as it does a bare one.  The per-particle updates of a step
 (mpsph.sph.updates: the integrator, the values the step's reductions take the largest of) run the
@@ -22,7 +22,7 @@ import numba
 import numpy as np
 from numba import cuda
 
-from mpsph.sph import scheme, updates
+from mpsph.sph import updates
 
 THREADS_PER_BLOCK = 128
 
@@ -86,11 +86,6 @@ def launch_grid(n):
     return (n + THREADS_PER_BLOCK - 1) // THREADS_PER_BLOCK, THREADS_PER_BLOCK
 
 
-def item_of(loop):
-    """The item (scheme.<stage>_item) of a stage's CPU loop (scheme.<stage>)."""
-    return getattr(scheme, loop.__name__ + "_item")
-
-
 @functools.cache
 def device_function(jitted):
     """A CPU-jitted function (an item, a body) compiled from its Python source as a device function
@@ -120,7 +115,7 @@ def launch(loop, items, P, L, M, O):
     device arrays (host arrays under the simulator, device_bundle)."""
     n = items.shape[0]
     if n:
-        kernel(item_of(loop))[launch_grid(n)](
+        kernel(loop.item)[launch_grid(n)](
             n, Launch(items, P, L, M, O))
 
 

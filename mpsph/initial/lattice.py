@@ -7,7 +7,7 @@ rank keeps its own part without ever holding the whole.
 import numpy as np
 
 from mpsph.core.particles import FLUID, MIRROR, T_ADIABATIC, T_DIRICHLET, T_NONE, WALL, Particles
-from mpsph.sph.scheme import CLAMP
+from mpsph.sph.eos import CLAMP
 
 
 def _axes(case):

@@ -24,7 +24,7 @@ from mpsph.decomposition import comm as mpi
 from mpsph.measures import flow
 from mpsph.sph.kernels import Kernel
 from mpsph.sph.kernels import f as kf
-from mpsph.sph.scheme import separation
+from mpsph.sph.vectors import separation
 
 
 @njit(cache=True)

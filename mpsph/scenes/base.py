@@ -9,7 +9,7 @@ import numpy as np
 
 from mpsph.initial.lattice import linear_start
 from mpsph.measures import flow
-from mpsph.sph.scheme import CLAMP
+from mpsph.sph.eos import CLAMP
 
 
 class NoReference(ValueError):

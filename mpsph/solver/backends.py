@@ -1,5 +1,5 @@
 """Where the stages and the step's updates run (numerics.backend): on the CPU, each stage's numba
-loop (mpsph.sph.scheme) and the loop of mpsph.sph.updates; with "cuda", their CUDA kernels on
+loop (mpsph.sph.loops) and the loop of mpsph.sph.updates; with "cuda", their CUDA kernels on
 this rank's GPU (mpsph.gpu.backend)."""
 import numpy as np
 

@@ -20,7 +20,8 @@ from numba import njit, prange
 from mpsph.core.particles import FLUID
 from mpsph.decomposition import comm as mpi
 from mpsph.solver.stability import Unstable
-from mpsph.sph.scheme import CLAMP, comp, separation
+from mpsph.sph.eos import CLAMP
+from mpsph.sph.vectors import comp, separation
 
 PAIR_LIMIT = 0.005    # in dx: closer than this two particles have collapsed onto each other
 

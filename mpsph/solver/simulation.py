@@ -19,7 +19,7 @@ from mpsph.decomposition.halo import Halo
 from mpsph.decomposition.partition import rcb
 from mpsph.initial import continuation, lattice
 from mpsph.solver import backends, integrator, stability, stages, timers, timestep
-from mpsph.sph import scheme, updates
+from mpsph.sph import model, updates
 from mpsph.sph.kernels import sigma
 
 # partition cells per neighbour cell along each axis
@@ -126,20 +126,20 @@ class Simulation:
     def _solver(self, reorder):
         """The model, the stages and their halo plan, the integrator, the backend, the clock."""
         case, nm = self.case, self.case.model.numerics
-        # background pressure: the paper's P0 in the momentum equation (eq. 3, scheme.model_of), or
+        # background pressure: the paper's P0 in the momentum equation (eq. 3, model.model_of), or
         # a stronger one on the transport velocity only (Adami et al. 2013), which keeps the
         # particles ordered
         self.transport = nm.transport
         self.pb_shift = case.P0 * case.background if self.transport else 0.0
         # the model's constants bound by name, the stages, and the halo updates between them from
         # what each stage declares it reads and writes
-        self.model = scheme.model_of(case)
+        self.model = model.model_of(case)
         self.stages = stages.for_case(case)
-        self.stage_models = {st.form: scheme.restricted(self.model, st.form) for st in self.stages}
+        self.stage_models = {st.form: model.restricted(self.model, st.form) for st in self.stages}
         self.halo_plan = stages.halo_plan(self.stages)
         self.rate_stages = [st for st in self.stages if not st.derived]  # when the derived fields are current
         self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
-        self.continuity_model = scheme.restricted(self.model, stages.CONTINUITY.form)
+        self.continuity_model = model.restricted(self.model, stages.CONTINUITY.form)
         self.integrator = integrator.INTEGRATORS[nm.integrator]()
         self.backend = backends.make(nm.backend, self.comm, fma=nm.gpu_fma)   # where the stages run
         self.timers = timers.Timers.of(case, self.backend)    # each part's wall time on this rank
@@ -236,11 +236,11 @@ class Simulation:
     # -- one evaluation of the rates ----------------------------------------------
     def bundles(self):
         """The stages' arguments bound by name: the particle arrays, the neighbour lists with the
-        kernel, the model's constants and the owned-only outputs (mpsph.sph.scheme)."""
+        kernel, the model's constants and the owned-only outputs (mpsph.sph.model)."""
         p, nl = self.p, self.nl
-        P = bind(scheme.Parts, p)
-        L = bind(scheme.Pairs, nl, h=self.case.h, s=self.sigma, r2max=self.r2max)
-        O = bind(scheme.Owned, p, gT=self.gT, curv=self.curv, vjump=self.vjump)
+        P = bind(model.Parts, p)
+        L = bind(model.Pairs, nl, h=self.case.h, s=self.sigma, r2max=self.r2max)
+        O = bind(model.Owned, p, gT=self.gT, curv=self.curv, vjump=self.vjump)
         return P, L, self.model, O
 
     def update_arrays(self):
@@ -289,7 +289,7 @@ class Simulation:
         ran (so a refresh for a measure or an output costs the next evaluation nothing); with
         `derived_only`, they alone, and the ghosts of every field they leave stale that the rates
         would read.  Each stage takes the model restricted to the statics it reads, so that its
-        loop compiles once for every case that agrees on those (scheme.restricted)."""
+        loop compiles once for every case that agrees on those (mpsph.sph.model.restricted)."""
         P, L, _, O = self.bundles()
         items = {"fluid": self.fluid, "walls": self.walls}
         if self.derived_current:

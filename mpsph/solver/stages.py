@@ -2,7 +2,7 @@
 and the fields it writes; the halo updates between them follow from the declarations
 (`halo_plan`), so a new stage never needs a hand-written one.
 
-A stage runs its CPU loop (mpsph.sph.scheme) over the owned fluid or the owned wall particles.  A
+A stage runs its CPU loop (mpsph.sph.loops) over the owned fluid or the owned wall particles.  A
 field read at a neighbour must be current on the ghosts; one that a stage writes is stale on
 them until the next update.  Before each stage the plan updates every stale field that the
 stage reads at its neighbours, and with it every stale field a later stage reads before any
@@ -11,7 +11,7 @@ fields the integrator changed (STATE) stale.
 """
 from typing import Callable, NamedTuple
 
-from mpsph.sph import scheme
+from mpsph.sph import continuity, curvature, interface, number_density, rates, walls
 
 # what the integrator advances: stale on the ghosts when an evaluation starts
 STATE = ("x", "v", "rho", "T")
@@ -19,11 +19,11 @@ STATE = ("x", "v", "rho", "T")
 
 class Stage(NamedTuple):
     name: str
-    run: Callable          # run(items, P, L, M, O), the names of mpsph.sph.scheme
+    run: Callable          # run(items, P, L, M, O): a stage's Loop (mpsph.sph.loops)
     items: str             # "fluid" or "walls": the owned particles it updates
     reads: tuple           # fields read at neighbours (their ghosts must be current)
     writes: tuple          # particle fields written on the owned particles
-    form: tuple            # the statics of the model its loop reads (scheme.STATICS): it compiles for these
+    form: tuple            # the statics its loop reads (mpsph.sph.model.STATICS): it compiles for these
     derived: bool = True   # a stage of the derived fields (V, p, the walls, the interface), before the rates
     # its results follow from the positions and densities alone (with the neighbour lists): it is
     # skipped while they are those it ran on (Simulation.volumes_current), as in a scene whose
@@ -35,20 +35,20 @@ def for_case(case):
     """The stages of an evaluation of `case`, in order."""
     nm = case.model.numerics
     geometric = ("dim", "kernel")
-    colour = ("phase",) if case.biphase else ()    # the walls' phase (scheme.walls_at)
-    out = [Stage("number density", scheme.number_density, "fluid", ("x",),
+    colour = ("phase",) if case.biphase else ()    # the walls' phase (mpsph.sph.walls.walls_at)
+    out = [Stage("number density", number_density.number_density, "fluid", ("x",),
                  ("V", "p", "rho") if nm.density == "summation" else ("V", "p"), geometric, positional=True),
-           Stage("walls", scheme.walls, "walls", ("x", "kind", "T", "p", "rho", "v") + colour,
+           Stage("walls", walls.walls, "walls", ("x", "kind", "T", "p", "rho", "v") + colour,
                  ("p", "v", "T", "rho", "V") + colour, geometric + ("flow", "energy", "biphase"))]
     if case.biphase:
-        out += [Stage("colour gradient", scheme.interface, "fluid", ("x", "phase", "V", "T", "v"), ("gc",),
+        out += [Stage("colour gradient", interface.interface, "fluid", ("x", "phase", "V", "T", "v"), ("gc",),
                       geometric + ("energy", "flow", "visc_form")),
-                Stage("curvature", scheme.curvature, "fluid", ("x", "kind", "phase", "V", "gc"), ("curv",),
+                Stage("curvature", curvature.curvature, "fluid", ("x", "kind", "phase", "V", "gc"), ("curv",),
                       geometric + ("curv_form",))]
         for k in range(nm.curvature_passes):   # each pass averages the last one's curvature
             if k:
-                out.append(Stage("curvature pass", scheme.keep_average, "fluid", (), ("curv",), ()))
-            out.append(Stage("curvature average", scheme.smooth_curvature, "fluid",
+                out.append(Stage("curvature pass", curvature.keep_average, "fluid", (), ("curv",), ()))
+            out.append(Stage("curvature average", curvature.smooth_curvature, "fluid",
                              ("x", "kind", "phase", "V", "gc", "curv"), (), geometric))
     stress = (
         ("gc",) if case.biphase and nm.surface_force == "stress" else ()
@@ -56,7 +56,7 @@ def for_case(case):
     out.append(
         Stage(
             "rates",
-            scheme.rates,
+            rates.rates,
             "fluid",
             ("x", "v", "vw", "kind", "phase", "rho", "p", "T", "V") + stress,
             (),
@@ -71,7 +71,7 @@ def for_case(case):
 # velocity, taken at the positions and volumes of the last evaluation (Simulation.density_rate)
 CONTINUITY = Stage(
     "continuity",
-    scheme.continuity,
+    continuity.continuity,
     "fluid",
     ("x", "v", "vw", "kind", "V"),
     (),

@@ -103,3 +103,13 @@ class Kernel:
 
     def f(self, r):
         return _f_array(self.id, np.asarray(r, dtype=np.float64) / self.h, self.sigma, self.h)
+
+
+@njit(inline="always", cache=True)
+def gradient_factors(kid, rr, hinv, s, eps2):
+    """(1/r) dW/dr, so that grad_i W_ij = f (x_i - x_j), and f r^2 / (r^2 + eps^2), from one
+    division."""
+    r = math.sqrt(rr)
+    g = dwdq(kid, r * hinv, s)
+    inv = hinv / (r * (rr + eps2))
+    return g * (rr + eps2) * inv, g * rr * inv

@@ -15,7 +15,7 @@ import numpy as np
 from numba import prange
 
 from mpsph.core.static import njit
-from mpsph.sph.scheme import SPAN, spans
+from mpsph.sph.loops import SPAN, spans
 
 # the state and rates of mpsph.core.particles, the integrator's copies of the state at the start of
 # a step (indexed by item), the reductions' values (by item) and the box the check holds the
