@@ -14,8 +14,7 @@ import time
 
 import numpy as np
 
-from mpsph.core.neighbours import spatial_order
-from mpsph.core.particles import FIELDS, FLUID, Image
+from mpsph.core.particles import FIELDS, Image
 
 from . import decide
 from .exchange import exchange
@@ -81,10 +80,9 @@ class Halo:
 
     def migrate(self, particles, rows, everyone=False):
         """Wrap, then move owned particles that left this rank's box to their owner (a partner;
-        any rank when `everyone`, after a new partition).  Drops the ghosts.  `rows` takes the
-        decisions (decomposition.decide) and moves the particles' rows where they are (HostRows,
-        or the CUDA backend's on its GPU, whose blocks for other ranks are device buffers where
-        MPI takes them)."""
+        any rank when `everyone`, after a new partition).  Drops the ghosts.  `rows` (a
+        mpsph.decomposition.rows.Rows) takes the decisions (decomposition.decide) and moves the
+        particles' rows where they are, on the host or on a GPU."""
         p = particles
         n = p.n_own
         rows.wrap(self.lo, self.size, self.per)
@@ -130,8 +128,8 @@ class Halo:
     # -- field updates ---------------------------------------------------------------------
     def update(self, particles, names, rows):
         """Refresh the ghost copies of the named fields from their owners; this rank's own
-        periodic images are copied in place, without packing.  `rows` makes the copies: HostRows
-        on the particles' own arrays, or the CUDA backend's on the device (mpsph.solver.backends)."""
+        periodic images are copied in place, without packing.  `rows` (a mpsph.decomposition.rows.Rows)
+        makes the copies, on the host or on a GPU."""
         p = particles
         if not self.partners:
             return
@@ -161,84 +159,3 @@ def owners_of(x, grid, owner, gid=None):
     if bad >= 0:
         grid.cells(x[bad:bad + 1], None if gid is None else gid[bad:bad + 1])
     return dest
-
-
-class HostRows:
-    """The halo's copies of rows, and a rebuild's decisions and moves of them, on the particles'
-    host arrays (the CUDA backend's twin: mpsph.gpu.backend.DeviceRows)."""
-
-    def __init__(self, p):
-        self.p = p
-
-    # -- a rebuild's decisions (decomposition.decide), on the owned particles --
-    def wrap(self, lo, size, periodic):
-        decide.wrap(self.p.x[: self.p.n_own], lo, size, periodic)
-
-    def owners(self, grid, owner):
-        """Each owned particle's rank; a particle outside the grid is an error that names it."""
-        n = self.p.n_own
-        return owners_of(self.p.x[:n], grid, owner, self.p.gid[:n])
-
-    @staticmethod
-    def where(dest, r):
-        """The rows whose destination is rank r, in order."""
-        return np.flatnonzero(dest == r)
-
-    def inside(self, boxes):
-        """For each (shift, lo, hi) of `boxes`, the owned rows that, moved by shift, lie in [lo, hi), in
-        order."""
-        return [decide.inside(self.p.x[: self.p.n_own], shift, lo, hi) for shift, lo, hi in boxes]
-
-    @staticmethod
-    def join(parts):
-        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
-
-    @staticmethod
-    def repeat(parts, d):
-        """Rows of d columns: each (count, vector) of parts, the vector count times."""
-        return (np.concatenate([np.broadcast_to(s, (k, d)) for k, s in parts]) if parts
-                else np.zeros((0, d)))
-
-    def spatial_order(self, grid):
-        """The solver's order in memory of the owned particles (neighbours.spatial_order)."""
-        p, n = self.p, self.p.n_own
-        return spatial_order(p.x[:n], p.gid[:n], p.kind[:n], grid)
-
-    def kinds(self):
-        """The owned fluid's rows with their selector (Particles.fluid_rows), and the other kinds' rows."""
-        p = self.p
-        fluid, fsel = p.fluid_rows()
-        return fluid, fsel, np.flatnonzero(p.kind[: p.n_own] != FLUID)
-
-    def assemble(self, keep, incoming, ghosts):
-        """The new layout of Particles.set_owned_and_ghosts."""
-        self.p.set_owned_and_ghosts(keep, incoming, ghosts)
-
-    def reorder(self, idx):
-        """The owned particles idx (in that order), no ghosts (Particles.keep_owned)."""
-        self.p.keep_owned(idx)
-
-    def reference(self):
-        """The positions taken as the skin test's reference (xr)."""
-        self.p.xr[:] = self.p.x
-
-    def send(self, idx, names, shift):
-        """Rows idx of the named fields as one block for another rank (positions shifted: shift,
-        rows x dim)."""
-        return self.p.pack(idx, names, shift=shift)
-
-    # the receive buffers of the blocks from other ranks: on the host here
-    empty = staticmethod(np.empty)
-
-    def image(self, start, idx, names, shift):
-        """Rows idx of the named fields into rows start.. (positions shifted), in place."""
-        k = len(idx)
-        for name in names:
-            a = getattr(self.p, name)
-            a[start:start + k] = a[idx] + shift if name == "x" else a[idx]
-
-    def place(self, start, block, names):
-        """A received block of the named fields into rows start.."""
-        k = len(block)
-        for name, c, w in self.p.columns(names)[0]:
-            getattr(self.p, name)[start:start + k] = block[:, c] if w == 1 else block[:, c:c + w]

@@ -12,14 +12,16 @@ device buffers: devices.gpu_mpi), and the counts that size arrays.  The host's a
 of their shape that a sync fills: a field crosses back only when the host reads it, before a
 measure, an output or a checkpoint (Simulation.sync), for a rebalance's measure (fetch), and
 when the check flags a particle, for the host's diagnosis.  The arrays the host makes for the
-device (zeros, the item lists) are made there too (zeros, `made`), not copied.
+device (zeros, the item lists) are made there too (mpsph.gpu.copies.DeviceCopies.made_for), not
+copied.
 """
 import numpy as np
 
 from mpsph.core import neighbours
-from mpsph.core.particles import FIELDS, GHOST_FIELDS, RATES, Image
+from mpsph.core.particles import FIELDS, GHOST_FIELDS, Image
 from mpsph.decomposition import comm as mpi
 from mpsph.gpu import devices
+from mpsph.gpu.copies import DeviceCopies, Key, key_of
 from mpsph.sph import updates
 
 
@@ -62,48 +64,31 @@ class CUDA:
         self.gpu, self.gpu_name, _, self.memory = found[devices.device_of(mpi.local_rank(comm), len(found))]
         self.sharing = mpi.sharing(comm, self.gpu)      # the ranks of this node on the same GPU
         cuda_stages.select(self.gpu)
-        self.dev = {}           # key -> (the host array, its device copy); keys: _key
-        self.newer = set()      # the keys whose device copy was written since the host's
-        self.models = {}  # id of a restricted Model the solver holds -> (it, its device copy)
-        self.made = {}  # id of a host array -> (it, the device array made for it), until _copy takes it
-        self.used = set()       # the constants' keys a rebuild used (DeviceRows._const)
+        self.copies = DeviceCopies(cuda_stages)     # the device copies of the host's arrays
         # a field update's blocks for other ranks go from device buffers (devices.gpu_mpi)
         self.direct = devices.gpu_mpi()[0] == "device"
         self.reductions = cuda_stages.Largest()      # a step's reductions, read back together
-        self.scratch = {}       # the halo exchanges' buffers, made once a rebuild (DeviceRows._scratch)
 
     def rebuilding(self, p):
-        """The old neighbour lists freed (the rows move), and the memory check, for the rows the
-        rebuild makes on the device before its lists; what was made for the host's arrays of the
-        last one and not taken is dropped, and the constants it did not use (an old partition's)."""
-        for key in [k for k in self.dev if k[0] == "L"]:
-            del self.dev[key]
-        self.newer = {key for key in self.newer if key[0] != "L"}
-        self.made.clear()
-        self.scratch = {}
-        for key in [k for k in self.dev if k[0] == "const" and k not in self.used]:
-            del self.dev[key]
-        self.used = set()
+        """The old neighbour lists freed (DeviceCopies.rebuilding), and the memory check, for the
+        rows the rebuild makes on the device before its lists."""
+        self.copies.rebuilding()
         self.count = p.x.shape[0]
         self._check_memory(_lists_bytes(p, 0))
 
     def fetch(self, p, names):
-        for f in names:
-            key = ("P", f)
-            if key in self.newer:
-                self.cs.download(self.dev[key][1], getattr(p, f))
-                self.newer.discard(key)
+        self.copies.download(Key("P", f) for f in names)
 
     def zeros(self, shape, dtype=np.float64):
         """A host array of zeros, whose device copy is made on the device."""
         host = np.zeros(shape, dtype)
-        self.made[id(host)] = host, self.cs.device_zeros(shape, dtype)
+        self.copies.made_for(host, self.cs.device_zeros(shape, dtype))
         return host
 
     def arange(self, n):
         """0..n-1 on the host, and made on the device for it."""
         host = np.arange(n)
-        self.made[id(host)] = host, self.cr.arange(n)
+        self.copies.made_for(host, self.cr.arange(n))
         return host
 
     def neighbours(self, p, grid, radius):
@@ -112,7 +97,7 @@ class CUDA:
         arrays of their shapes, which a sync fills (the host reads them only for a measure)."""
         start, nbr = self.cn.build(
             p.n_own,
-            *(self._copy(("P", f), getattr(p, f)) for f in ("x", "gid", "kind")),
+            *(self.copies.of(Key("P", f), getattr(p, f)) for f in ("x", "gid", "kind")),
             grid,
             radius,
             lambda pairs: self._check_memory(_lists_bytes(p, pairs)),
@@ -124,8 +109,7 @@ class CUDA:
             ("near", self.cs.device_empty(nbr.shape, nbr.dtype)),
             ("n_near", self.cs.device_zeros(nl.n_near.shape, nl.n_near.dtype)),
         ):
-            self.dev[("L", field)] = getattr(nl, field), dev
-        self.newer.update((("L", "start"), ("L", "nbr")))
+            self.copies.put(Key("L", field), getattr(nl, field), dev, newer=field in ("start", "nbr"))
         return nl
 
     def rebuilt(self, *bundles):
@@ -142,46 +126,27 @@ class CUDA:
         self.cs.synchronize()
 
     def to_host(self, everything=False):
-        for key in sorted(self.newer - (set() if everything else DEVICE_ONLY)):
-            host, dev = self.dev[key]
-            self.cs.download(dev, host)
-            self.newer.discard(key)
+        self.copies.to_host(everything)
 
     def run(self, st, items, P, L, M, O):
-        if id(M) not in self.models:
-            self.models[id(M)] = (M, self.cs.device_bundle(M))
-        dev = [self._current(tag, b) for tag, b in (("P", P), ("L", L), ("O", O))]
-        self.cs.launch(
-            st.run, self._copy(("items", st.items), items), dev[0], dev[1], self.models[id(M)][1], dev[2]
-        )
-        self.newer.update(("P", f) for f in st.writes)
-        self.newer.update(("L", f) for f in ("near", "n_near"))  # the number density's within-support lists
-        self.newer.update(_key("O", f) for f in O._fields)
+        c = self.copies
+        self.cs.launch(st.run, c.of(Key("items", st.items), items), c.bundle("P", P), c.bundle("L", L),
+                       c.model(M), c.bundle("O", O))
+        c.wrote(Key("P", f) for f in st.writes)
+        c.wrote(Key("L", f) for f in ("near", "n_near"))  # the number density's within-support lists
+        c.wrote(key_of("O", f) for f in O._fields)
 
     def update(self, op, rows, items, U, C):
-        self.cs.update(op, self._copy(("items", rows), items), self._current("U", U), C)
-        self.newer.update(_key("U", f) for f in updates.WRITES.get(op, ()))
+        c = self.copies
+        self.cs.update(op, c.of(Key("items", rows), items), c.bundle("U", U), C)
+        c.wrote(key_of("U", f) for f in updates.WRITES.get(op, ()))
 
     def largest(self, reductions):
         """Each reduction into a slot on the device, the slots read back together."""
+        c = self.copies
         for op, rows, items, U, C in reductions:
-            self.reductions.take(op, self._copy(("items", rows), items), self._current("U", U), C)
+            self.reductions.take(op, c.of(Key("items", rows), items), c.bundle("U", U), C)
         return self.reductions.read()
-
-    def _current(self, tag, bundle):
-        """The bundle with device copies of its arrays.  The host writes no array in place between
-        rebuilds, and a rebuild replaces them all: a host array that is a new one gets a new copy."""
-        return type(bundle)(*(self._copy(_key(tag, field), a) if hasattr(a, "shape") else a
-                              for field, a in zip(bundle._fields, bundle)))
-
-    def _copy(self, key, a):
-        """The device copy of host array `a` under `key` (a new one for a new host array: the one
-        made for it on the device, else a copy)."""
-        if self.dev.get(key, (None,))[0] is not a:
-            made = self.made.pop(id(a), (None, None))
-            self.dev[key] = a, made[1] if made[0] is a else self.cs.to_device(a)
-            self.newer.discard(key)
-        return self.dev[key][1]
 
     def _check_memory(self, need):
         """In a rebuild, where every rank comes (it is collective: never where a rank's data decide),
@@ -224,6 +189,7 @@ class DeviceRows:
 
     def __init__(self, backend, p):
         self.be, self.cs, self.cr, self.p = backend, backend.cs, backend.cr, p
+        self.copies = backend.copies
         self.taken = {}         # the scratch buffers this update (or rebuild) took, by use and shape
 
     def _field(self, name):
@@ -231,21 +197,16 @@ class DeviceRows:
         return dev.reshape(dev.shape[0], 1) if dev.ndim == 1 else dev
 
     def _flat(self, name):
-        return self.be._copy(("P", name), getattr(self.p, name))
+        return self.copies.of(Key("P", name), getattr(self.p, name))
 
     def _const(self, a):
-        """The device copy of a host array that does not change (a box's bounds, a period shift,
-        the partition's owner map), made once."""
-        key = ("const", id(a))
-        self.be.used.add(key)
-        return self.be._copy(key, a)
+        return self.copies.constant(a)
 
-    # -- a rebuild's decisions, on the owned particles (HostRows') --
     def wrap(self, lo, size, periodic):
         self.cr.wrap(
             self._field("x"), self.p.n_own, self._const(lo), self._const(size), self._const(periodic)
         )
-        self.be.newer.add(("P", "x"))
+        self.copies.wrote([Key("P", "x")])
 
     def owners(self, grid, owner):
         n = self.p.n_own
@@ -290,7 +251,7 @@ class DeviceRows:
                 self.cs.download(a, h)
             fsel = host[0]
         for h, a in zip(host, (fluid, other)):
-            self.be.made[id(h)] = h, a
+            self.copies.made_for(h, a)
         return host[0], fsel, host[1]
 
     # -- a rebuild's moves and the field updates' copies --
@@ -313,7 +274,7 @@ class DeviceRows:
         taken again by the same use at each update: the k-th of a shape in an update is its own."""
         key = (use, shape, np.dtype(dtype).str, device)
         self.taken[key] = k = self.taken.get(key, -1) + 1
-        made = self.be.scratch
+        made = self.copies.scratch
         if (key, k) not in made:
             made[key, k] = self.cs.device_empty(shape, dtype) if device else np.empty(shape, dtype)
         return made[key, k]
@@ -345,13 +306,13 @@ class DeviceRows:
         for group in by_type.values():
             self.cs.copy_images(len(idx), start, [self._field(f) for f in group], idx, shift,
                                 group.index("x") if "x" in group else -1)
-        self.be.newer.update(("P", f) for f in names)
+        self.copies.wrote(Key("P", f) for f in names)
 
     def place(self, start, block, names):
         blk = self._device(block)
         for name, c, w in self.p.columns(names)[0]:
             self.cs.copy_rows(len(block), self._field(name), start, 0, blk, c, w)
-        self.be.newer.update(("P", f) for f in names)
+        self.copies.wrote(Key("P", f) for f in names)
 
     def assemble(self, keep, incoming, ghosts):
         """The new layout of Particles.set_owned_and_ghosts, every field on the device: kept rows
@@ -400,7 +361,7 @@ class DeviceRows:
         """xr = x on the device."""
         x = self._field("x")
         self.cs.copy_rows(x.shape[0], self._field("xr"), 0, 0, x, 0, x.shape[1])
-        self.be.newer.add(("P", "xr"))
+        self.copies.wrote([Key("P", "xr")])
 
     def _replace(self, f, new):
         """Field f's device array replaced by `new` (rows x columns); the host's becomes an array
@@ -408,25 +369,11 @@ class DeviceRows:
         shape = (new.shape[0], self.p.dim) if FIELDS[f][1] else (new.shape[0],)
         host = np.empty(shape, FIELDS[f][0])
         setattr(self.p, f, host)
-        self.be.dev[("P", f)] = host, new.reshape(shape)
-        self.be.newer.add(("P", f))
-
-
-# the number density's within-support lists, which the stages alone read: as long as the pair list,
-# rewritten at every evaluation, and no host code reads them (the host's measures read start and
-# nbr), so a sync leaves them on the device
-DEVICE_ONLY = frozenset({("L", "near"), ("L", "n_near")})
+        self.copies.put(Key("P", f), host, new.reshape(shape))
 
 
 def _lists_bytes(p, pairs):
     """The device bytes of particles p's fields and of neighbour lists of `pairs` entries."""
     return (sum(getattr(p, f).nbytes for f in FIELDS) + (p.n_own + 1) * 8 + p.n_own * 8
             + 2 * pairs * np.dtype(neighbours.NBR).itemsize)
-
-
-def _key(tag, field):
-    """Where a bundle's array is kept on the device: a particle field under ("P", name), whichever
-    bundle holds it (the stages' rates are the particles' own); else under its bundle's tag."""
-    shared = tag == "P" or (tag == "O" and field in RATES) or (tag == "U" and field in FIELDS)
-    return ("P", field) if shared else (tag, field)
 

@@ -4,7 +4,7 @@ this rank's GPU (mpsph.gpu.backend)."""
 import numpy as np
 
 from mpsph.core import neighbours
-from mpsph.decomposition.halo import HostRows
+from mpsph.decomposition.rows import HostRows
 from mpsph.sph import updates
 
 BACKENDS = ("cpu", "cuda")
@@ -50,8 +50,7 @@ class CPU:
         """The solver replaced its arrays (a rebuild): `bundles` are all of them."""
 
     def halo_rows(self, p):
-        """What makes the halo's copies of rows (decomposition.halo.Halo.update): the particles'
-        host arrays."""
+        """What copies and moves particles p's rows (mpsph.decomposition.rows.Rows): their host arrays."""
         return HostRows(p)
 
     def to_host(self, everything=False):

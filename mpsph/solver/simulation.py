@@ -70,25 +70,25 @@ class Simulation:
         self.rebuild(reference=True)
 
     @classmethod
-    def resume(cls, case, rows, state, comm=None):
-        """Continue from a checkpoint: `rows` is this rank's share of its particles, `state` its
+    def resume(cls, case, share, state, comm=None):
+        """Continue from a checkpoint: `share` is this rank's share of its particles, `state` its
         scalars (io.checkpoint).  Ownership, ghosts and neighbour lists are rebuilt from the
-        positions of the last rebuild (rows.xr), as the interrupted run had them, so that the
+        positions of the last rebuild (share.xr), as the interrupted run had them, so that the
         continuation is bitwise that run's on any rank count; then the current positions return.
-        The partition is the checkpoint's on as many ranks, else one balanced for the rows."""
+        The partition is the checkpoint's on as many ranks, else one balanced for them."""
         sim = cls.__new__(cls)
         sim._domain(case, comm)
         sim._solver(reorder=True)
-        rows.x, rows.xr = rows.xr, rows.x
-        sim.p = rows
+        share.x, share.xr = share.xr, share.x
+        sim.p = share
         if state["ranks"] == sim.nranks:
             boxes = state["boxes"]
         else:
-            sim.halo.wrap(rows.x[: rows.n_own])
-            boxes = sim.balance.boxes(rows)
+            sim.halo.wrap(share.x[: share.n_own])
+            boxes = sim.balance.boxes(share)
         sim.halo.set_partition(boxes)
         sim._alloc_owned()
-        # the rows go to their owners, with their positions at the last rebuild (now in x)
+        # the particles go to their owners, with their positions at the last rebuild (now in x)
         sim.rebuild(everyone=True, reference=False)
         sim.sync()                     # the host's arrays are the truth for the swap (a backend on a GPU)
         p = sim.p
