@@ -152,11 +152,11 @@ run: venv
 
 test: venv
 	$(PY) -m ruff check --no-cache .
-	$(PY) -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist worksteal) --durations=15 $(PYTEST_ARGS)
+	$(PY) -m pytest $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist worksteal) --durations=15 --quick-promise $(PYTEST_ARGS)
 
 test-quick: venv
 	$(PY) -m ruff check --no-cache .
-	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
+	$(PY) -m pytest -m "not slow" --quick-promise $(PYTEST_ARGS)
 
 info: venv
 	$(VENV)/bin/mpsph info

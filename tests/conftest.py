@@ -11,6 +11,9 @@ import pytest
 if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
+# `--quick-promise` (make test, make test-quick): the time of the tests not marked slow, kept
+from quick_promise import pytest_addoption, pytest_configure  # noqa: E402, F401
+
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
 

@@ -58,6 +58,7 @@ def _driver(cases, *extra):
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=[f"{c}-{i}" for i, (c, _, _) in enumerate(SCENES)])
+@pytest.mark.slow
 def test_the_cuda_backend_is_the_cpu_backend_in_every_scene(scene):
     """One driver per scene, so that the test workers share them out."""
     (case, sets, entry), = _driver([scene])
@@ -65,6 +66,7 @@ def test_the_cuda_backend_is_the_cpu_backend_in_every_scene(scene):
     assert max(entry["worst"].values()) <= 1e-12 and entry["first"] is None, (case, sets, entry)
 
 
+@pytest.mark.slow
 def test_a_backend_that_never_brings_the_device_fields_back_differs():
     (_, _, entry), = _driver(SCENES[:1], "--no-sync")
     assert entry["first"] is not None and max(entry["worst"].values()) > 1e-3
@@ -91,6 +93,7 @@ def _run(n, out, steps, *extra, env=SIM):
 
 
 @pytest.mark.parametrize("buffers", ["host", "device"])
+@pytest.mark.slow
 def test_two_simulated_gpu_ranks_are_bitwise_one(tmp_path, buffers):
     """The halo's blocks staged through the host, or in device buffers that MPI sends itself
     (MPSPH_GPU_MPI=device: a CUDA-aware MPI; under the simulator a device array is a host one)."""
@@ -160,6 +163,7 @@ if MPI.COMM_WORLD.Get_rank() == 0:       # one line: two ranks' prints may land 
 
 
 @pytest.mark.parametrize("buffers", ["host", "device"])
+@pytest.mark.slow
 def test_with_a_cuda_aware_mpi_the_field_updates_cross_nothing(buffers):
     """On 2 ranks the ghosts' field updates (Halo.update) move no byte between host and device
     when MPI takes device buffers, and a rebuild only the counts that size its arrays (under
@@ -179,6 +183,7 @@ def test_with_a_cuda_aware_mpi_the_field_updates_cross_nothing(buffers):
                    and m["rebuild_up"] >= m["ghosts"] for m in ranks), ranks
 
 
+@pytest.mark.slow
 def test_a_rebalance_on_two_simulated_gpu_ranks_is_the_cpus(tmp_path):
     """From a lopsided start (rank 0 holds nearly everything) a rebalance before the first step
     migrates most particles: their rows move on the device (DeviceRows), in blocks between the
@@ -210,6 +215,7 @@ def test_a_rebalance_on_two_simulated_gpu_ranks_is_the_cpus(tmp_path):
         assert np.array_equal(out["cpu"][name], out["cuda"][name]), name
 
 
+@pytest.mark.slow
 def test_a_restart_moves_a_run_between_backends_bitwise(tmp_path):
     straight = _run(0, tmp_path / "cpu", 4)
     _run(0, tmp_path / "to_cuda", 2)
@@ -220,6 +226,7 @@ def test_a_restart_moves_a_run_between_backends_bitwise(tmp_path):
         assert moved[1:] == straight[1:] and first_difference(moved[0], straight[0]) is None
 
 
+@pytest.mark.slow
 def test_without_a_device_the_cuda_backend_is_refused(tmp_path):
     from mpsph.gpu import devices
     if devices.cuda_devices()[0]:
@@ -231,6 +238,7 @@ def test_without_a_device_the_cuda_backend_is_refused(tmp_path):
     assert "use backend 'cpu'" in lines[0] and not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_an_unknown_gpu_mpi_mode_is_refused(tmp_path):
     r = mpsph(0, ["run", str(CASES / "droplet2d.toml"), "--out", str(tmp_path / "o"), "--backend", "cuda"],
               env=dict(SIM, MPSPH_GPU_MPI="gpu"))
@@ -240,6 +248,7 @@ def test_an_unknown_gpu_mpi_mode_is_refused(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_a_run_too_large_for_its_gpu_says_how_large():
     code = ("from mpsph.setup.case import load\nfrom mpsph.solver.simulation import Simulation\nsim = "
             f"Simulation(load({str(CASES / 'droplet2d.toml')!r}, ['geometry.resolution=8', "
@@ -287,6 +296,7 @@ if comm.Get_rank() == 0:        # one line: two ranks' prints may land on one li
 """
 
 
+@pytest.mark.slow
 def test_ranks_that_share_a_gpu_must_fit_it_together():
     """Two ranks of one node take the one (simulated) GPU: each one's particles would fit it,
     both together do not, and every rank stops with the error that names both."""
@@ -315,6 +325,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_a_rebuild_moves_no_field_across():
     """On one rank a rebuild decides on the device (the wrap, the owners, the periodic images, the
     order in memory, the fluid's rows) and moves every field's rows there: what crosses is the
@@ -354,6 +365,7 @@ print(json.dumps(dict(plain=plain, more=moved["down"], near=nl.near.nbytes + nl.
 """
 
 
+@pytest.mark.slow
 def test_a_sync_leaves_the_lists_only_the_stages_read_on_the_device():
     """A check's sync brings the fields back, not the number density's within-support lists
     (as long as the pair list, and read by the stages alone); a sync of everything brings them."""
@@ -372,6 +384,7 @@ def test_a_sync_leaves_the_lists_only_the_stages_read_on_the_device():
     assert m["more"] == m["near"] > 0, m
 
 
+@pytest.mark.slow
 def test_the_gpu_benchmark_counts_the_cpus_pairs_on_the_simulated_gpu():
     """benchmarks/gpu.py, the script a GPU machine runs once: one configuration on each backend
     (under the simulator) counts the same pair interactions, read from the device's lists."""

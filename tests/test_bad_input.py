@@ -92,6 +92,7 @@ def _refused(rc, out, err, what):
     assert lines[0].startswith("mpsph: error: ") and not out, f"{what}: {err!r} {out!r}"
 
 
+@pytest.mark.slow
 def test_every_leaf_key_refuses_non_finite_strings_and_wrong_lists(capsys):
     corpus = list(_corpus())
     assert len(corpus) > 3000          # 11 case files x about 60 keys x 6 values
@@ -152,6 +153,7 @@ SAMPLE = [  # through `mpsph run`: exit 2, one line, no output folder
 
 
 @pytest.mark.parametrize("extra,expect", SAMPLE, ids=[s[1][:40] for s in SAMPLE])
+@pytest.mark.slow
 def test_a_refused_run_writes_nothing(extra, expect, tmp_path, case_path):
     out = tmp_path / "deeper" / "out"
     r = run_cli(["run", case_path("cavity2d"), "--out", str(out), *extra], timeout=120)
@@ -161,6 +163,7 @@ def test_a_refused_run_writes_nothing(extra, expect, tmp_path, case_path):
     assert not (tmp_path / "deeper").exists()
 
 
+@pytest.mark.slow
 def test_a_damaged_file_through_run_writes_nothing(tmp_path):
     bad = tmp_path / "junk.toml"
     bad.write_bytes(bytes(range(256)))

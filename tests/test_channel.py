@@ -1,5 +1,6 @@
 """Body-force-driven channel flow against the parabolic (Poiseuille) profile."""
 import numpy as np
+import pytest
 
 from mpsph.run.runner import run
 from mpsph.setup.case import load
@@ -7,6 +8,7 @@ from mpsph.solver.simulation import Simulation
 from mpsph.validation.analytic import poiseuille
 
 
+@pytest.mark.slow
 def test_poiseuille_profile_within_2_percent(case_path):
     case = load(case_path("channel2d"))
     sim = Simulation(case)

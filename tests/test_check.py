@@ -16,6 +16,7 @@ from mpsph.setup.case import load
 from mpsph.solver.simulation import Simulation
 
 
+@pytest.mark.slow
 def test_the_readme_command_prints_every_figure():
     r = run_cli(["check", str(CASES / "cavity3d.toml"), "--ranks", "64", "--set", "geometry.resolution=100"],
                 timeout=120)
@@ -75,6 +76,7 @@ def test_the_time_estimate_scales_by_particles_neighbours_and_passes():
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in CASES.glob("*.toml")))
+@pytest.mark.slow
 def test_counts_are_those_of_the_built_lattice(name):
     case = load(CASES / f"{name}.toml")
     p = lattice.build(case)
@@ -145,6 +147,7 @@ def test_ghosts_of_a_split_box_are_a_neighbour_radius_deep():
 
 
 @pytest.mark.parametrize("name,ranks", [("cavity2d", 3), ("tgv2d", 2)])
+@pytest.mark.slow
 def test_owned_and_ghosts_on_real_ranks_are_near_the_estimate(name, ranks):
     """Real ranks: the busiest rank's owned and ghost particles against the bisected-box
     estimate (measured here: within 7% on 2-4 ranks of cavity2d, tgv2d and laplace3d)."""

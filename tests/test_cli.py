@@ -30,6 +30,7 @@ BAD = [
 
 
 @pytest.mark.parametrize("extra,expect", BAD)
+@pytest.mark.slow
 def test_bad_input_one_line_exit_2_nothing_written(extra, expect, tmp_path, case_path):
     out = tmp_path / "out"
     r = run_cli(["run", case_path("cavity2d"), "--out", str(out), *extra], timeout=120)
@@ -41,6 +42,7 @@ def test_bad_input_one_line_exit_2_nothing_written(extra, expect, tmp_path, case
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_missing_case_file(tmp_path):
     r = run_cli(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")], timeout=60)
     assert r.returncode == 2 and "not found" in r.stderr and len(r.stderr.strip().splitlines()) == 1
@@ -60,6 +62,7 @@ def test_flow_needs_its_groups(case_path):
         load(case_path("cavity2d"), ["physics.flow=taylor-green"])
 
 
+@pytest.mark.slow
 def test_unwritable_output_folder(tmp_path, case_path):
     ro = tmp_path / "ro"
     ro.mkdir()
@@ -99,6 +102,7 @@ def test_a_particle_behind_a_wall_is_diagnosed_with_its_axis(case_path):
 
 
 @pytest.mark.parametrize("ranks", [0, 2])
+@pytest.mark.slow
 def test_unstable_cli_exit_code(tmp_path, case_path, ranks):
     """Driven past every safeguard (no background pressure, so tensile-unstable; Ra = 1e6 at
     dx = 1/20; the sound speed lowered to Mach 0.3, CFL 0.5) the cavity blows up within a few
@@ -150,6 +154,7 @@ def test_unstable_cli_exit_code(tmp_path, case_path, ranks):
     assert not (out / "RESUME").exists()
 
 
+@pytest.mark.slow
 def test_summary_fields(tmp_path, case_path):
     out = tmp_path / "s"
     r = run_cli(["run", case_path("cavity2d"), "--out", str(out), "--quiet", "--set", "run.max_steps=20",
@@ -166,6 +171,7 @@ def test_summary_fields(tmp_path, case_path):
     assert np.mean(prof[:, 1]) == __import__("pytest").approx(s["nu_hot"])
 
 
+@pytest.mark.slow
 def test_compare_prints_reference_table(tmp_path):
     import subprocess
     import sys

@@ -59,6 +59,7 @@ def source(tmp_path_factory):
     return sorted((out / "checkpoints").glob("ckpt_*.h5"))[-1]
 
 
+@pytest.mark.slow
 def test_continued_run_is_bitwise_the_same_on_two_ranks(source, tmp_path):
     states = []
     for n in (1, 2):
@@ -96,6 +97,7 @@ def test_continued_run_is_bitwise_the_same_on_two_ranks(source, tmp_path):
     ("cavity2d", ["geometry.size=[1.0, 2.0]"], "written for box (geometry.size) [1.0, 1.0]"),
     ("tgv2d", [], "written for flow natural-convection, this case has taylor-green"),
 ])
+@pytest.mark.slow
 def test_another_dimension_or_box_is_refused_before_anything_is_written(source, tmp_path, case, sets, said):
     out = tmp_path / "out"
     args = ["run", f"cases/{case}.toml", "--out", str(out), "--set", f"initial.from_checkpoint={source}"]
@@ -110,6 +112,7 @@ def test_another_dimension_or_box_is_refused_before_anything_is_written(source, 
     assert r.returncode == 2 and said in r.stderr and not r.stdout, r.stderr
 
 
+@pytest.mark.slow
 def test_check_names_the_start(source):
     r = run_cli(["check", "cases/cavity2d.toml", "--set", "geometry.resolution=14", "--set",
                  f"initial.from_checkpoint={source}"])
@@ -121,6 +124,7 @@ def test_check_names_the_start(source):
     (["initial.from_checkpoint=no/such/ckpt.h5"], "no such file"),
     (["initial.from_checkpoint=x.h5", "initial.T_perturb=0.1"], "the temperature comes from the checkpoint"),
 ])
+@pytest.mark.slow
 def test_bad_start_is_one_line(tmp_path, sets, said):
     out = tmp_path / "out"
     args = ["run", "cases/cavity2d.toml", "--out", str(out)]
@@ -131,6 +135,7 @@ def test_bad_start_is_one_line(tmp_path, sets, said):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_drops_are_not_continued(tmp_path):
     r = run_cli(
         [

@@ -99,6 +99,7 @@ def simulated():
 
 
 @pytest.mark.parametrize("scene", [s[0] for s in SCENES], ids=lambda s: os.path.basename(s))
+@pytest.mark.slow
 def test_the_device_lists_are_the_hosts(simulated, scene):
     got = simulated[scene]
     assert got["start"] and got["nbr"] and got["dtype"], got

@@ -18,6 +18,7 @@ def by_gid(sim, name):
     ("tgv2d", ["geometry.resolution=24"]),
     ("cavity3d", ["geometry.resolution=10"]),
 ])
+@pytest.mark.slow
 def test_storage_order_does_not_change_any_bit(case, sets, case_path):
     c = load(case_path(case), sets)
     a = Simulation(c)                     # stored in spatial order, re-sorted at every rebuild

@@ -32,6 +32,7 @@ def results(tmp_path_factory):
     return json.loads((out / "device_check.json").read_text())
 
 
+@pytest.mark.slow
 def test_every_step_ran_without_an_error(results):
     assert list(results) == list(STEPS)
     assert {k: v for k, v in results.items() if "error" in v or "skipped" in v} == {}

@@ -26,6 +26,7 @@ def test_each_rank_takes_its_local_rank_mod_the_devices():
     assert [devices.device_of(r, 1) for r in range(3)] == [0, 0, 0]
 
 
+@pytest.mark.slow
 def test_info_lists_the_simulated_device_and_the_ranks_it_serves():
     out = _info(NUMBA_ENABLE_CUDASIM="1")
     assert (
@@ -35,6 +36,7 @@ def test_info_lists_the_simulated_device_and_the_ranks_it_serves():
     assert "rank 0 -> GPU 0" in out
 
 
+@pytest.mark.slow
 def test_info_says_why_there_is_no_device_or_lists_them():
     out = _info()
     assert re.search(r"^CUDA devices: none \(.+\)$", out, re.M) or re.search(
@@ -43,6 +45,7 @@ def test_info_says_why_there_is_no_device_or_lists_them():
 
 
 @pytest.mark.skipif(shutil.which("ompi_info") is None, reason="no ompi_info")
+@pytest.mark.slow
 def test_info_reads_cuda_awareness_as_ompi_info_says():
     """A library built without CUDA takes no device buffers (one built with it may have it
     switched off at run time, which MPIX_Query_cuda_support tells)."""
@@ -59,6 +62,7 @@ def test_info_reads_cuda_awareness_as_ompi_info_says():
         assert re.search(r"^CUDA-aware MPI: (yes|no)$", out, re.M), out
 
 
+@pytest.mark.slow
 def test_info_says_where_the_halo_blocks_wait_for_mpi_when_told():
     out = _info(NUMBA_ENABLE_CUDASIM="1", MPSPH_GPU_MPI="device")
     assert (

@@ -34,6 +34,7 @@ def _unstable(out, ranks, case, sets):
 
 
 @pytest.mark.parametrize("limit", sorted(MODES))
+@pytest.mark.slow
 def test_the_run_stops_on_the_limit_the_map_found_on_1_and_2_ranks(tmp_path, case_path, limit):
     case, sets = MODES[limit]
     one = _unstable(tmp_path / "r1", 0, case_path(case), sets)

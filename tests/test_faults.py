@@ -133,6 +133,7 @@ def test_damaged_checkpoint(tmp_path, case_path, reference, how, expect):
     assert same_state(particles(out / final), particles(reference / final))
 
 
+@pytest.mark.slow
 def test_read_only_output_folder(tmp_path, case_path):
     if os.geteuid() == 0:      # root writes through permission bits; sysfs refuses everyone
         target = "/sys/mpsph-test-out"
@@ -146,6 +147,7 @@ def test_read_only_output_folder(tmp_path, case_path):
     assert r.stderr.count("mpsph: error:") == 1 and "step" not in r.stderr
 
 
+@pytest.mark.slow
 def test_missing_parents_of_the_output_folder_are_created(tmp_path, case_path):
     target = tmp_path / "no" / "such" / "out"
     r = mpsph(2, args(case_path, target, 10))
@@ -153,6 +155,7 @@ def test_missing_parents_of_the_output_folder_are_created(tmp_path, case_path):
     assert (target / "summary.json").is_file() and (target / "case.resolved.toml").is_file()
 
 
+@pytest.mark.slow
 def test_an_output_folder_that_cannot_be_made_leaves_nothing(tmp_path, case_path):
     (tmp_path / "afile").write_text("")          # a parent that is a file, not a folder
     r = mpsph(0, args(case_path, tmp_path / "afile" / "deeper" / "out", 10))

@@ -64,6 +64,7 @@ def _per_pair(ir):
     return sum(len(re.findall(r"\bfmul\b", b)) for b, c in zip(blocks, calls) if c) / sum(calls)
 
 
+@pytest.mark.slow
 def test_each_switch_removes_its_arithmetic(multiplications):
     m = multiplications
     assert m["channel2d", "walls"] < m["cavity2d", "walls"]        # no energy
@@ -111,6 +112,7 @@ def _uncast(which, items, P, L, M, O):
         loops.span(c, which, items, P, L, M, O)
 
 
+@pytest.mark.slow
 def test_each_span_compiles_once_per_form():
     """numba types a prange index as int64 before the loop becomes parallel and as uint64 after:
     a span called with it would compile twice per form (the heaviest compile of a stage).  The

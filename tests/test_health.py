@@ -45,6 +45,7 @@ def test_a_particle_of_the_ambient_inside_the_drop_is_mixed(case_path):
     assert health.measure(sim)["mixed_share"] == pytest.approx(1 / f.size, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_the_summary_keeps_the_worst_over_the_run(tmp_path, case_path):
     out = tmp_path / "h"
     r = run_cli(["run", case_path("tgv2d"), "--out", str(out), "--quiet", "--set", "geometry.resolution=20",

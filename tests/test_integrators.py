@@ -67,6 +67,7 @@ def test_kdk_decays_the_taylor_green_vortex_as_the_midpoint_rule_does(case_path,
 
 
 @pytest.mark.parametrize("integrator,kept", [("midpoint", False), ("kdk", True)])
+@pytest.mark.slow
 def test_a_checkpoint_keeps_the_rates_only_for_kdk(tmp_path, case_path, integrator, kept):
     """kdk starts a step from the rates of the last evaluation, so its checkpoints keep them
     (read back with plain h5py: present, and nonzero); the midpoint rule does not need them,

@@ -96,6 +96,7 @@ def test_restart_chain_ends_bitwise_where_one_run_does(tmp_path):
     (["--set", "run.max_steps=5"], {"CHAIN_MAX": "1", "MPSPH_WALLTIME": "0.001"}, 1,
      "not complete after CHAIN_MAX=1 jobs"),
 ])
+@pytest.mark.slow
 def test_chain_stops_on_failure_and_at_its_limit(extra, env, code, says, tmp_path):
     out = tmp_path / "chain"
     r = run(["bash", "jobs/chain.sh", CASE, str(out), "--", *SMALL, *extra],
@@ -105,6 +106,7 @@ def test_chain_stops_on_failure_and_at_its_limit(extra, env, code, says, tmp_pat
     assert submitted(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_local_runs_two_ranks(tmp_path):
     out = tmp_path / "local"
     env = job_env(tmp_path, OUT=str(out), CORES="4")

@@ -29,6 +29,7 @@ def _fresh_copy(dest):
 
 @pytest.mark.skipif(VENV is None or shutil.which("make") is None,
                     reason="needs make and the virtual environment `make venv` builds")
+@pytest.mark.slow
 def test_make_run_works_in_a_fresh_copy(tmp_path):
     copy = tmp_path / "clone"
     copy.mkdir()

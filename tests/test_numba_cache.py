@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 
+import pytest
 from conftest import ROOT
 
 # compile (or load) one cached function of the package and say how numba got it
@@ -34,6 +35,7 @@ def probe(tree, cache):
     return hits, misses
 
 
+@pytest.mark.slow
 def test_a_second_checkout_loads_what_the_first_compiled(tmp_path):
     cache = tmp_path / "cache"
     first, second = checkout(tmp_path / "a"), checkout(tmp_path / "b")
@@ -41,6 +43,7 @@ def test_a_second_checkout_loads_what_the_first_compiled(tmp_path):
     assert probe(second, cache) == (1, 0)
 
 
+@pytest.mark.slow
 def test_changed_sources_compile_their_own(tmp_path):
     cache = tmp_path / "cache"
     first, second = checkout(tmp_path / "a"), checkout(tmp_path / "b")
@@ -50,6 +53,7 @@ def test_changed_sources_compile_their_own(tmp_path):
     assert probe(second, cache) == (0, 1)
 
 
+@pytest.mark.slow
 def test_a_function_being_compiled_elsewhere_is_waited_for(tmp_path):
     """While another process holds a function's compile lock (it is compiling it), a process
     that needs the function waits, then loads what was written instead of compiling it too."""

@@ -73,6 +73,7 @@ def test_two_rank_series_read_by_vtk_equals_one_rank_series(tmp_path, case_path,
         assert set(np.unique(f1["kind"])) == ({0, 1} if walls else {0})
 
 
+@pytest.mark.slow
 def test_the_paraview_script_opens_the_series_coloured_by_T(tmp_path, case_path):
     """jobs/paraview_fields.py --check opens fields.xdmf with the reader ParaView's XDMF Reader
     wraps: every frame, its particles and T's range as mpsph.io.load reads them from the HDF5

@@ -47,6 +47,7 @@ def counted():
 
 
 @pytest.mark.parametrize("name", sorted(SCENES))
+@pytest.mark.slow
 def test_a_step_stays_within_its_counts(counted, name):
     got = counted[name]["step"]
     assert {k: v for k, v in got.items() if v > STEP[k]} == {}, got

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import tomllib
 
+import pytest
 from conftest import ROOT
 
 
@@ -20,6 +21,7 @@ def test_pyproject_lists_every_package_folder():
     assert found - listed == set(), f"package folders pyproject.toml leaves out: {sorted(found - listed)}"
 
 
+@pytest.mark.slow
 def test_an_installed_copy_imports_every_module(tmp_path):
     src, site = tmp_path / "src", tmp_path / "site"
     src.mkdir()

@@ -87,6 +87,7 @@ def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, ranks, steps, tmp_
         assert float(one["t"]) == float(other["t"])
 
 
+@pytest.mark.slow
 def test_summaries_are_the_same_to_the_bit(tmp_path):
     """Every figure of a 2-rank summary is the 1-rank one: fields are, and sums over ranks are
     exact (the steady-state stop acts on them)."""
@@ -120,6 +121,7 @@ def test_summaries_are_the_same_to_the_bit(tmp_path):
     assert out[1]["monitor_history"] == out[2]["monitor_history"]
 
 
+@pytest.mark.slow
 def test_failure_on_one_rank_ends_all_ranks(tmp_path):
     """Rank 1 raises at step 5 while rank 0 carries on into the next collective: the job must end
     within 10 s of the failure, print the message once with the rank, and exit non-zero."""
@@ -135,6 +137,7 @@ def test_failure_on_one_rank_ends_all_ranks(tmp_path):
     assert not (tmp_path / "f.npz").exists()
 
 
+@pytest.mark.slow
 def test_ranks_do_not_oversubscribe_threads(tmp_path):
     """Without NUMBA_NUM_THREADS, two ranks on this node take cores // 2 threads each."""
     d = tmp_path / "t"

@@ -41,6 +41,7 @@ def drop_out(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_load_returns_every_frame_sorted_by_global_id(drop_out):
     frames = load(drop_out)
     files = sorted((drop_out / "fields").glob("fields_*.h5"))
@@ -61,6 +62,7 @@ def _shows_something(path):
     assert img[..., :3].std() > 0.05, path          # not a blank canvas
 
 
+@pytest.mark.slow
 def test_plot_writes_the_histories_and_the_last_frame(drop_out):
     r = run_cli(["plot", str(drop_out)])
     assert r.returncode == 0, r.stderr
@@ -74,6 +76,7 @@ def test_plot_writes_the_histories_and_the_last_frame(drop_out):
     assert s["monitored"] == "U*" and len(s["monitor_history"]) == 3      # a check after each step
 
 
+@pytest.mark.slow
 def test_plot_draws_the_mid_planes_of_a_3d_box(tmp_path):
     out = tmp_path / "cube"
     r = run_cli(

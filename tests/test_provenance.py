@@ -37,6 +37,7 @@ def _resolved_of(toml_text):
     return from_dict(tomllib.loads(toml_text)).resolved()
 
 
+@pytest.mark.slow
 def test_summary_fields_and_checkpoints_record_what_made_them(first_run):
     s = json.loads((first_run / "summary.json").read_text())
     version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
@@ -85,6 +86,7 @@ def test_only_an_edit_to_the_package_makes_a_run_modified(tmp_path, monkeypatch)
     assert dirty is True and len(rev) == 40
 
 
+@pytest.mark.slow
 def test_the_resolved_case_file_reproduces_the_run(first_run, tmp_path):
     again = tmp_path / "again"
     r = run_cli(["run", str(first_run / "case.resolved.toml"), "--out", str(again), "--quiet"], timeout=300)
@@ -97,6 +99,7 @@ def test_the_resolved_case_file_reproduces_the_run(first_run, tmp_path):
             assert np.array_equal(fa["particles"][name][...], fb["particles"][name][...]), name
 
 
+@pytest.mark.slow
 def test_restart_from_the_resolved_file_warns_of_another_version(first_run, tmp_path):
     out = tmp_path / "r"
     r = run_cli(["run", str(first_run / "case.resolved.toml"), "--out", str(out), "--quiet",

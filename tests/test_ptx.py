@@ -81,6 +81,7 @@ def defects(lib, cc):
 
 
 @pytest.mark.parametrize("key", sorted(KERNELS), ids=[f"{k[0]} [{v[2]}]" for k, v in sorted(KERNELS.items())])
+@pytest.mark.slow
 def test_every_kernel_compiles_without_contraction(key):
     fn, sig, _ = KERNELS[key]
     lib = _compiled(fn, sig)
@@ -93,6 +94,7 @@ def test_the_cases_cover_2d_and_3d_and_every_stage():
     assert len([sig for (name, sig) in KERNELS if name == "pairs, list"]) == 2, "the 2D and the 3D build"
 
 
+@pytest.mark.slow
 def test_contraction_on_fuses_multiply_adds(monkeypatch):
     """numerics.gpu_fma: the same kernel with the hook's contraction on."""
     fn, sig, _ = next(v for k, v in sorted(KERNELS.items()) if k[0] == "stage rates")

@@ -59,6 +59,7 @@ def test_restart_of_a_finished_run_extends_it(tmp_path, case_path):
     assert final_state(out)[2] == 60
 
 
+@pytest.mark.slow
 def test_restart_refuses_another_case(tmp_path, case_path):
     out = tmp_path / "o"
     run(0, case_path, "cavity2d", out, 20)
@@ -71,6 +72,7 @@ def test_restart_refuses_another_case(tmp_path, case_path):
     )
 
 
+@pytest.mark.slow
 def test_restart_latest_without_checkpoints(tmp_path, case_path):
     r = mpsph(0, ["run", case_path("cavity2d"), "--out", str(tmp_path / "o"), "--restart", "latest"])
     assert r.returncode == 2 and "no checkpoint in" in r.stderr

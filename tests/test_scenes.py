@@ -55,6 +55,7 @@ COARSE = {"cavity3d": 8, "benard3d": 8, "benard3d_layer": 8, "droplet3d": 8, "la
 
 
 @pytest.mark.parametrize("case", sorted(p.stem for p in CASES.glob("*.toml")))
+@pytest.mark.slow
 def test_a_run_of_one_step_ends_with_its_scenes_summary_and_plots(case, tmp_path):
     """A run shorter than its monitor's first rows (a smoke run, a time-limited job's first
     segment) still ends with the scene's summary: its measures of the state held and the keys

@@ -13,6 +13,7 @@ spec.loader.exec_module(stokes_box)
 
 
 @pytest.mark.parametrize("ratio, tol", [(1.0, 0.01), (0.5, 0.05)])
+@pytest.mark.slow
 def test_far_walls_give_the_unbounded_limit(ratio, tol):
     """24R box, 10 cells per R: measured -0.2% (ratios 1) and -4.3% (ratios 0.5; its grid error
     is first order: -1.0% extrapolated from 10 and 20 cells per R, the report's table)."""

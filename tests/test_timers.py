@@ -7,6 +7,7 @@ scene has no energy stage to leave out: the energy terms are compiled out of the
 (tests/test_forms.py)."""
 import json
 
+import pytest
 from conftest import CASES, mpsph
 
 from mpsph.run.runner import run
@@ -60,6 +61,7 @@ def test_the_drop_runs_the_interface_and_each_curvature_pass():
     )
 
 
+@pytest.mark.slow
 def test_two_ranks_run_the_stages_as_often_as_one(tmp_path):
     one = _parts("droplet2d", "geometry.resolution=8")
     r = mpsph(
