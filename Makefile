@@ -2,7 +2,7 @@
 #
 #   make test              build the venv if needed, lint (ruff), then pytest: the full suite, 2 workers
 #                          (PYTEST_ARGS=..., TEST_WORKERS=0|N)
-#   make test-quick        the same without the tests marked slow, in one process
+#   make test-quick        the same without the tests marked slow, in one process (under 2 minutes, cache filled)
 #   make run               run the heated cavity (cases/cavity2d.toml) and compare with de Vahl Davis  (ARGS=..., LAUNCH="mpirun -n 4")
 #   make info              print `mpsph info`
 #   make clean             remove .venv/ and runs/

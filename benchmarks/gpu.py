@@ -145,7 +145,7 @@ def report(rows, a, gpu_line):
               "checkpoint copies back the fields and the outputs the device wrote since the last one, and "
               "the neighbour lists after a rebuild (the closest-pair and Nusselt measures read them), never "
               "the number density's within-support lists, which only the stages read "
-              "(mpsph/solver/backends.py, DEVICE_ONLY). Without a GPU, tests/test_ptx.py compiles every "
+              "(mpsph/gpu/copies.py, DEVICE_ONLY). Without a GPU, tests/test_ptx.py compiles every "
               "kernel to PTX for sm_80 and sm_90, and tests/test_backends.py runs every scene on both "
               "backends under numba-cuda's simulator: bitwise equal at every step, on 2 ranks as on 1, and "
               "across a restart from one backend to the other."]

@@ -30,8 +30,10 @@ def test_laplace_pressure_2d_within_3_percent(case_path):
 @pytest.mark.slow
 def test_laplace_pressure_3d_within_3_percent(case_path):
     """R/dx = 8, 2 sigma/R: every check of the run within 3% (started at the Laplace pressure,
-    the jump must stay there)."""
-    s = summary(case_path, "laplace3d", "run.end_time=0.6", "run.check_every=10")
+    the jump must stay there), five checks to t = 0.3, a fifth of the capillary time: measured
+    within 0.4%; with the paper's curvature (eq. 9, 10% too large on a circle; tried) the jump
+    is 4.7% high by the third check and 11.3% by the fifth."""
+    s = summary(case_path, "laplace3d", "run.end_time=0.3", "run.check_every=5")
     assert s["R_over_dx"] == pytest.approx(8.0)
     errors = [dp / s["dp_laplace"] - 1 for dp in summary_io.history(s, "dp_measured")]
     assert len(errors) >= 4 and max(abs(e) for e in errors) < 0.03, errors

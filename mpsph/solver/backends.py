@@ -55,7 +55,8 @@ class CPU:
 
     def to_host(self, everything=False):
         """The host's arrays current: what the device wrote since it last did, copied back (on a
-        device: all but the stages' within-support lists, DEVICE_ONLY, unless `everything`)."""
+        device: all but the stages' within-support lists, mpsph.gpu.copies.DEVICE_ONLY, unless
+        `everything`)."""
 
 
 def make(name, comm, fma=False):

@@ -280,7 +280,7 @@ class Simulation:
     def sync(self, everything=False):
         """The host's particle arrays and outputs those of the state held (the CUDA backend keeps
         them on the device): before anything on the host reads them; `everything`, also what only
-        the stages read (mpsph.gpu.backend.DEVICE_ONLY), for a comparison."""
+        the stages read (mpsph.gpu.copies.DEVICE_ONLY), for a comparison."""
         self.backend.to_host(everything)
 
     def _run(self, derived_only):
