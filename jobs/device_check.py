@@ -220,12 +220,13 @@ def host_costs(case_name, res, per_step_counts, per_step_s, reps=200):
     """The host's time for one launch of the update kernel (one item) and one blocking read of the
     reductions, and the share of a step they imply for the step's counts."""
     from mpsph.gpu import stages as cuda_stages
+    from mpsph.gpu.copies import Key
     from mpsph.sph import updates
     sim = simulation(case_name, [f"geometry.resolution={res}"])
     sim.step()
     one = sim.fluid[:1]
-    U, C = sim.backend._current("U", sim.update_arrays()), sim._factors(0.0, 0.0)
-    items = sim.backend._copy(("items", "one"), one)
+    U, C = sim.backend.copies.bundle("U", sim.update_arrays()), sim._factors(0.0, 0.0)
+    items = sim.backend.copies.of(Key("items", "one"), one)
     cuda_stages.synchronize()
     t = time.perf_counter()
     for _ in range(reps):

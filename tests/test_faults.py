@@ -16,7 +16,9 @@ from conftest import finish, mpsph
 from mpsph.io import checkpoint
 
 SETS = ["--set", "geometry.resolution=20", "--set", "output.interval=0.05", "--quiet"]
-LONG = 1500
+# the stopped runs are stopped once their second field file is written (t = 0.1, about step 20 at
+# dt 0.005): a run of LONG steps leaves the signal hundreds of steps to land in
+LONG = 500
 
 
 def args(case_path, out, steps, *extra):
@@ -227,7 +229,9 @@ def test_slurm_time_left(tmp_path, monkeypatch, left, expect):
 
 @pytest.mark.slow
 def test_max_walltime_slurm_stops_before_the_jobs_limit(tmp_path, case_path):
-    """squeue says 65 s are left: 60 s go to the teardown, so the run stops within 5 s."""
+    """squeue says 65 s are left: 60 s go to the teardown, so the run stops within 5 s, or after
+    its first step when that alone takes longer (it compiles the kernels when numba's cache does
+    not hold them yet)."""
     (tmp_path / "squeue").write_text('#!/bin/sh\necho "1:05"\n')
     (tmp_path / "squeue").chmod(0o755)
     out = tmp_path / "o"
@@ -235,6 +239,6 @@ def test_max_walltime_slurm_stops_before_the_jobs_limit(tmp_path, case_path):
     r = mpsph(0, args(case_path, out, 100000, "--max-walltime", "slurm"), env=env, timeout=120)
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
-    assert s["stopped_by"] == "max-walltime" and s["wall_time_s"] < 5.0
+    assert s["stopped_by"] == "max-walltime" and (s["wall_time_s"] < 5.0 or s["steps"] == 1), s
     r = mpsph(0, args(case_path, tmp_path / "p", 10, "--max-walltime", "slurm"), env={"SLURM_JOB_ID": ""})
     assert r.returncode == 2 and "--max-walltime: not inside a SLURM job" in r.stderr
