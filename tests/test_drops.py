@@ -87,7 +87,11 @@ def test_drop_migrates_toward_the_hot_wall(migration):
 
 @pytest.mark.slow
 def test_no_marangoni_stress_no_migration(case_path):
-    s = summary(case_path, "droplet2d", *MIGRATION, "physics.marangoni=false")
+    """To t U/R = 0.5, half the migration runs' time: the centroid moves 5e-9 and U* is 4e-7
+    (measured); with the Marangoni stress left on (tried) the drop has moved 0.025 by then at
+    U* 0.145."""
+    s = summary(case_path, "droplet2d", "geometry.resolution=20", "run.end_time=0.25", "run.check_every=25",
+                "physics.marangoni=false")
     assert abs(s["centroid"][1] - 1.0) < 1e-3 and s["u_star"] < 5e-3, (s["centroid"], s["u_star"])
 
 

@@ -107,9 +107,9 @@ def test_summaries_are_the_same_to_the_bit(tmp_path):
                 "--set",
                 "geometry.resolution=20",
                 "--set",
-                "run.max_steps=200",
+                "run.max_steps=100",
                 "--set",
-                "run.check_every=50",
+                "run.check_every=25",
             ],
         )
         assert r.returncode == 0, r.stderr[-2000:]

@@ -96,8 +96,9 @@ def test_the_cases_cover_2d_and_3d_and_every_stage():
 
 @pytest.mark.slow
 def test_contraction_on_fuses_multiply_adds(monkeypatch):
-    """numerics.gpu_fma: the same kernel with the hook's contraction on."""
-    fn, sig, _ = next(v for k, v in sorted(KERNELS.items()) if k[0] == "stage rates")
+    """numerics.gpu_fma: a kernel of the step's updates (x0 + dt v and the like, the cheapest to
+    compile of those with multiply-adds) with the hook's contraction on."""
+    fn, sig, _ = next(v for k, v in sorted(KERNELS.items()) if k[0] == "updates")
     monkeypatch.setattr(cuda_stages, "CONTRACT", True)
     assert "fma.rn.f64" in defects(_compiled(fn, sig), CCS[-1])[0]
 
