@@ -48,13 +48,21 @@ SCENES = [
 ]
 
 
-def _driver(cases, *extra):
-    spec = json.dumps([[str(CASES / f"{c}.toml"), steps, sets] for c, steps, sets in cases])
-    r = subprocess.run([sys.executable, str(ROOT / "tests" / "backend_driver.py"), spec, *extra],
-                       env=dict(os.environ, **SIM), cwd=ROOT, stdin=subprocess.DEVNULL,
-                       capture_output=True, text=True, timeout=900)
+def simulated(args, timeout=600):
+    """`python ARGS` under numba-cuda's simulator, from the checkout's root."""
+    return subprocess.run([sys.executable, *args], env=dict(os.environ, **SIM), cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+def last_json(r):
+    """The JSON object a driver prints last, once it exited cleanly."""
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def _driver(cases, *extra):
+    spec = json.dumps([[str(CASES / f"{c}.toml"), steps, sets] for c, steps, sets in cases])
+    return last_json(simulated([str(ROOT / "tests" / "backend_driver.py"), spec, *extra], timeout=900))
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=[f"{c}-{i}" for i, (c, _, _) in enumerate(SCENES)])
@@ -254,15 +262,7 @@ def test_a_run_too_large_for_its_gpu_says_how_large():
             f"Simulation(load({str(CASES / 'droplet2d.toml')!r}, ['geometry.resolution=8', "
             "'numerics.backend=cuda']))\nsim.backend.memory = 2**16\ntry:\n    sim.rebuild()\nexcept "
             "Exception as e:\n    print(type(e).__name__, e)\nelse:\n    print('fits')\n")
-    r = subprocess.run(
-        [sys.executable, "-c", code],
-        env=dict(os.environ, **SIM),
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        stdin=subprocess.DEVNULL,
-    )
+    r = simulated(["-c", code])
     out = r.stdout.strip()
     assert out.startswith("BackendError numerics.backend = 'cuda': the 576 particles of rank "
                           "0"), out + r.stderr[-2000:]
@@ -333,17 +333,8 @@ def test_a_rebuild_moves_no_field_across():
     6.4 KB (a periodic scene: images; the drop: walls, two phases)."""
     scenes = [(str(CASES / "tgv2d.toml"), ["geometry.resolution=12"]),
               (str(CASES / "droplet2d.toml"), ["geometry.resolution=8"])]
-    r = subprocess.run(
-        [sys.executable, "-c", CROSSINGS, json.dumps(scenes)],
-        env=dict(os.environ, **SIM),
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        stdin=subprocess.DEVNULL,
-    )
-    assert r.returncode == 0, r.stderr[-3000:]
-    for name, m in json.loads(r.stdout.strip().splitlines()[-1]).items():
+    r = simulated(["-c", CROSSINGS, json.dumps(scenes)])
+    for name, m in last_json(r).items():
         assert m["down"] < 1024 and m["up"] < 1024 and m["x"] >= 6400, (name, m)
 
 
@@ -369,17 +360,8 @@ print(json.dumps(dict(plain=plain, more=moved["down"], near=nl.near.nbytes + nl.
 def test_a_sync_leaves_the_lists_only_the_stages_read_on_the_device():
     """A check's sync brings the fields back, not the number density's within-support lists
     (as long as the pair list, and read by the stages alone); a sync of everything brings them."""
-    r = subprocess.run(
-        [sys.executable, "-c", SYNCED, str(CASES / "droplet2d.toml")],
-        env=dict(os.environ, **SIM),
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        stdin=subprocess.DEVNULL,
-    )
-    assert r.returncode == 0, r.stderr[-3000:]
-    m = json.loads(r.stdout.strip().splitlines()[-1])
+    r = simulated(["-c", SYNCED, str(CASES / "droplet2d.toml")])
+    m = last_json(r)
     assert 0 < m["plain"] <= m["fields"] + 4096, m          # the fields and the owned-only outputs
     assert m["more"] == m["near"] > 0, m
 
@@ -390,15 +372,6 @@ def test_the_gpu_benchmark_counts_the_cpus_pairs_on_the_simulated_gpu():
     (under the simulator) counts the same pair interactions, read from the device's lists."""
     out = {}
     for backend in ("cpu", "cuda"):
-        r = subprocess.run(
-            [sys.executable, str(ROOT / "benchmarks" / "gpu.py"), "--one", "tgv2d", "20", backend, "1"],
-            env=dict(os.environ, **SIM),
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=600,
-            stdin=subprocess.DEVNULL,
-        )
-        assert r.returncode == 0, r.stderr[-3000:]
-        out[backend] = json.loads(r.stdout.strip().splitlines()[-1])
+        r = simulated([str(ROOT / "benchmarks" / "gpu.py"), "--one", "tgv2d", "20", backend, "1"])
+        out[backend] = last_json(r)
     assert out["cuda"]["pairs"] == out["cpu"]["pairs"] > 0 and out["cuda"]["particles"] == 400, out
