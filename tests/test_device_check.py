@@ -11,9 +11,8 @@ from conftest import ROOT
 
 pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
 
-STEPS = ("environment", "scene tgv2d r12", "host "
-                                           "costs", "registers", "bitwise", "ranks", "fma", "warm compile",
-         "host core")
+STEPS = ("environment", "scene tgv2d r12", "host costs", "registers", "bitwise", "ranks", "fma",
+         "warm compile", "host core")
 
 
 @pytest.fixture(scope="module")
