@@ -1,6 +1,7 @@
 """numba's cache is shared by every checkout of the same sources: a function compiled in one copy
 of the package is loaded, not compiled again, by a copy at another path (a fresh clone, a CI job)
-whose files are newer; a copy whose sources differ compiles its own."""
+whose files are newer; a copy whose compiled code's sources differ compiles its own, and one that
+differs elsewhere (the command line) loads what the first compiled."""
 import json
 import os
 import shutil
@@ -9,6 +10,8 @@ import sys
 
 import pytest
 from conftest import ROOT
+
+from mpsph.core.numba_cache import compiled_sources
 
 # compile (or load) one cached function of the package and say how numba got it
 PROBE = ("import json, mpsph; from mpsph.sph.eos import root7; root7(2.0); "
@@ -51,6 +54,24 @@ def test_changed_sources_compile_their_own(tmp_path):
     with open(second / "mpsph" / "core" / "particles.py", "a") as f:
         f.write("\n# another state of the sources\n")
     assert probe(second, cache) == (0, 1)
+
+
+@pytest.mark.slow
+def test_a_change_outside_the_compiled_sources_keeps_the_cache(tmp_path):
+    cache = tmp_path / "cache"
+    first, second = checkout(tmp_path / "a"), checkout(tmp_path / "b")
+    assert probe(first, cache) == (0, 1)
+    with open(second / "mpsph" / "app" / "cli.py", "a") as f:
+        f.write("\n# the command line changed\n")
+    assert probe(second, cache) == (1, 0)
+
+
+def test_the_compiled_sources_are_the_numba_modules_and_what_they_import():
+    found = set(compiled_sources())
+    assert {"mpsph.sph.rates", "mpsph.sph.loops", "mpsph.decomposition.decide", "mpsph.gpu.stages",
+            "mpsph.measures.convection"} <= found                                   # numba functions
+    assert {"mpsph.core.particles", "mpsph.sph.model", "mpsph.core.static"} <= found  # what they import
+    assert not found & {"mpsph.app.cli", "mpsph.run.runner", "mpsph.setup.schema", "mpsph.scenes.cavity"}
 
 
 @pytest.mark.slow

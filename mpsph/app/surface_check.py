@@ -12,7 +12,7 @@ side x > 1 becomes phase 1, so that the interface is the plane x = 1 with T line
 the totals cover the particles with 0.5 < y (and z) < 1.5, one unit of interface length (area)
 away from the walls; `flat-walls`: the same plane, the totals over all of it, to the y walls (and
 the z faces) that it meets.  The totals (surface_forces) are those of the rates stage's own surface
-force, surface.surface_force (numerics.surface_force: CSF or the surface stress's divergence),
+force, mpsph.sph.surface.surface_force (numerics.surface_force: CSF or the surface stress's divergence),
 split on each particle into its parts along and across the interface normal; the exact integrals of a sharp
 interface (the part of the drop in the box:
 these times its share, the normal force along y as well):
@@ -33,42 +33,15 @@ import math
 import sys
 
 import numpy as np
-from numba import njit
 
 from mpsph.core.particles import FLUID
-from mpsph.core.static import value
 from mpsph.decomposition import comm as mpi
 from mpsph.setup.case import CaseError, load
-from mpsph.sph.surface import surface_force
+from mpsph.sph.surface import surface_force_parts
 
 FLAT_AT = 1.0            # the plane x = FLAT_AT
 WINDOW = (0.5, 1.5)      # the stretch of y (and z) the flat totals cover
 SHAPES = ("circle", "flat", "flat-walls")
-
-
-@njit(cache=True)
-def _surface_forces(items, P, L, M, O):
-    """Per particle of `items`: the surface force of the rates stage (surface.surface_force times
-    m), its part tangential to the interface, (I - n n) times it, and |grad C| V.  For CSF that
-    part is the Marangoni stress alone (the curvature's force is along n)."""
-    d = value(M.dim)
-    n = items.shape[0]
-    full, tangential, colour = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
-    gc = P.gc
-    for k in range(n):
-        i = items[k]
-        q = surface_force(i, P, L, M, O)
-        g2 = 0.0
-        for a in range(d):
-            g2 += gc[i, a] * gc[i, a]
-        qn = 0.0
-        for a in range(d):
-            full[k, a] = P.m[i] * q[a]
-            qn += full[k, a] * gc[i, a]
-        for a in range(d):
-            tangential[k, a] = full[k, a] - (qn * gc[i, a] / g2 if g2 > 0.0 else 0.0)
-        colour[k] = np.sqrt(g2) * P.V[i]
-    return full, tangential, colour
 
 
 def surface_forces(sim, select=None):
@@ -78,7 +51,7 @@ def surface_forces(sim, select=None):
     for; "force": the total surface force the momentum equation receives; "marangoni": its
     part tangential to the interface, (I - n n) sigma_T grad T for CSF; "normal": the rest}."""
     items = sim.fluid if select is None else sim.fluid[select]
-    full, tang, colour = _surface_forces(items, *sim.bundles())
+    full, tang, colour = surface_force_parts(items, *sim.bundles())
     d = sim.case.dim
     tot = mpi.exact_sum(sim.comm, np.column_stack([full[:, :d], tang[:, :d], colour]))
     return {

@@ -1,13 +1,19 @@
 """numba's on-disk cache for the package: outside the checkout, one folder per state of the
-sources, shared by every checkout of that state, each function compiled by one process at a
-time.  `configure()` runs when mpsph is imported, before any of its functions is compiled."""
+sources the compiled code depends on, shared by every checkout of that state, each function
+compiled by one process at a time.  `configure()` runs when mpsph is imported, before any of its
+functions is compiled."""
+import ast
 import hashlib
 import importlib.util
 import os
+import re
 import sys
 from pathlib import Path
 
 import mpsph
+
+# what marks a module that defines numba functions (CPU or CUDA) or numba overloads
+COMPILED = re.compile(r"@njit|@cuda\.jit|@overload|\bnjit\(|cuda\.jit\(")
 
 
 def _source_roots():
@@ -21,17 +27,80 @@ def _source_roots():
     return roots
 
 
-def _source_key():
-    """A digest of every source file of the package (its subpackages wherever they are installed
-    from): numba's cache notices a change only in the file of the function it compiled, not in
-    the functions it inlined from other files (the stages inline the kernels), so the cache is
-    kept per state of the sources."""
-    h = hashlib.sha1()
-    for root in _source_roots():
+def _modules():
+    """{dotted name: file} of the package's modules, wherever its subpackages are installed from."""
+    out = {}
+    for root, name in _source_roots().items():
+        prefix = ["mpsph"] if name == "mpsph" else ["mpsph", name]
         for f in sorted(root.rglob("*.py")):
-            h.update(f.relative_to(root).as_posix().encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+            parts = [q for q in f.relative_to(root).with_suffix("").parts if q != "__init__"]
+            out.setdefault(".".join(prefix + parts), f)
+    return out
+
+
+def _imports(name, path, tree, modules):
+    """The package's modules that module `name` imports, anywhere in it (inside functions too)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                base = ".".join(parts[: len(parts) - node.level + 1] + ([base] if base else []))
+            found.add(base)
+            found.update(f"{base}.{a.name}" for a in node.names)
+    return found & set(modules)
+
+
+def compiled_sources():
+    """The modules whose state numba's cached code depends on: those that define numba functions,
+    and every module of the package they import, down the imports (a compiled function takes in
+    the functions it calls and the globals it reads, constants frozen into its code, from them)."""
+    modules = _modules()
+    texts = {m: f.read_text() for m, f in modules.items()}
+    todo = [m for m, t in texts.items() if COMPILED.search(t)]
+    found = set()
+    while todo:
+        m = todo.pop()
+        if m not in found:
+            found.add(m)
+            todo.extend(_imports(m, modules[m], ast.parse(texts[m]), modules) - found)
+    return {m: modules[m] for m in sorted(found)}
+
+
+def _source_key(base):
+    """A digest of the modules the compiled code depends on (compiled_sources): numba's cache
+    notices a change only in the file of the function it compiled, not in the functions it
+    inlined from other files (the stages inline the kernels) nor in the constants it read from
+    them, so the cache is kept per state of these; a change elsewhere (the command line, the
+    scenes, the set-up) keeps it.  Finding them parses the sources (a fifth of a second), so the
+    digest is kept under `base` for each state of all the sources, which is quick to hash."""
+    modules = _modules()
+    whole = hashlib.sha1()
+    for name, f in modules.items():
+        whole.update(name.encode())
+        whole.update(f.read_bytes())
+    known = Path(base) / "keys" / whole.hexdigest()[:16]
+    try:
+        return known.read_text().strip()
+    except OSError:
+        pass
+    h = hashlib.sha1()
+    for name, f in compiled_sources().items():
+        h.update(name.encode())
+        h.update(f.read_bytes())
+    key = h.hexdigest()[:16]
+    try:
+        known.parent.mkdir(parents=True, exist_ok=True)
+        tmp = known.with_name(f"{known.name}.{os.getpid()}")
+        tmp.write_text(key + "\n")
+        os.replace(tmp, known)
+    except OSError:         # a read-only cache folder: found again next time
+        pass
+    return key
 
 
 def _cache_by_package_path():
@@ -104,8 +173,8 @@ def _compile_once_across_processes():
 
 
 def configure():
-    """NUMBA_CACHE_DIR set to the folder of this state of the sources (the environment's value, or
-    ~/.cache/mpsph/numba, as its base), the functions filed there by their path in the package,
+    """NUMBA_CACHE_DIR set to the folder of this state of the compiled sources (the environment's
+    value, or ~/.cache/mpsph/numba, as its base), the functions filed there by their path in the package,
     and compilation locked per function."""
     # numba writes its cache next to the sources by default; keep it out of the clone (so CI and
     # editable installs do not recompile or dirty the tree), in a folder per state of the sources
@@ -113,7 +182,7 @@ def configure():
             or os.path.join(os.path.expanduser("~"), ".cache", "mpsph", "numba"))
     if os.path.basename(base).startswith("src-"):      # inherited from a process that imported mpsph
         base = os.path.dirname(base)
-    cache = os.path.join(base, "src-" + _source_key())
+    cache = os.path.join(base, "src-" + _source_key(base))
     os.environ["NUMBA_CACHE_DIR"] = cache
     if "numba.core.config" in sys.modules:     # numba read its configuration before mpsph was imported
         sys.modules["numba.core.config"].CACHE_DIR = cache

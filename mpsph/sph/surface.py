@@ -2,6 +2,8 @@
 stress, or the divergence of the surface stress (numerics.surface_force)."""
 import math
 
+import numpy as np
+
 from mpsph.core.particles import FLUID
 from mpsph.core.static import njit, value
 from mpsph.sph.kernels import gradient_factors
@@ -99,3 +101,28 @@ def csf(i, P, M, O, rhoi):
         q1 += m * (t1 - tn * n1)
         q2 += m * (t2 - tn * n2)
     return q0, q1, q2
+
+
+@njit(cache=True)
+def surface_force_parts(items, P, L, M, O):
+    """Per particle of `items`: the surface force of the rates stage (surface_force times m), its
+    part tangential to the interface, (I - n n) times it, and |grad C| V (mpsph.app.surface_check
+    sums them).  For CSF that part is the Marangoni stress alone (the curvature's force is along n)."""
+    d = value(M.dim)
+    n = items.shape[0]
+    full, tangential, colour = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
+    gc = P.gc
+    for k in range(n):
+        i = items[k]
+        q = surface_force(i, P, L, M, O)
+        g2 = 0.0
+        for a in range(d):
+            g2 += gc[i, a] * gc[i, a]
+        qn = 0.0
+        for a in range(d):
+            full[k, a] = P.m[i] * q[a]
+            qn += full[k, a] * gc[i, a]
+        for a in range(d):
+            tangential[k, a] = full[k, a] - (qn * gc[i, a] / g2 if g2 > 0.0 else 0.0)
+        colour[k] = np.sqrt(g2) * P.V[i]
+    return full, tangential, colour
