@@ -3,7 +3,9 @@ numba's cache filled.  Each of them may take QUICK_LIMIT seconds at most and all
 QUICK_BUDGET seconds together, numba's compiling in the test's own process aside (an empty cache
 compiles in any test; the cache keeps what it compiles for the next run); a run given
 --quick-promise (`make test`, `make test-quick`) fails otherwise, naming each test to mark slow.
-A test's time includes the set-up of the fixtures it is the first to take."""
+A test's time includes the set-up of the fixtures it is the first to take: a fixture shared with
+a slow test is charged to it in `make test` and to the quick test in `make test-quick`, so the
+latter is where such a test shows."""
 import time
 
 import pytest

@@ -107,6 +107,7 @@ def test_the_device_lists_are_the_hosts(simulated, scene):
 
 
 @pytest.mark.parametrize("scene", [s[0] for s in SCENES], ids=lambda s: os.path.basename(s))
+@pytest.mark.slow
 def test_the_device_decides_a_rebuild_as_the_host(simulated, scene):
     """The order in memory, the fluid's and the walls' rows, the rows inside a widened box under a
     period shift, the owners: those of the host, from rows in no order (mixed)."""

@@ -37,6 +37,7 @@ def test_every_step_ran_without_an_error(results):
     assert {k: v for k, v in results.items() if "error" in v or "skipped" in v} == {}
 
 
+@pytest.mark.slow
 def test_the_backends_and_the_rank_counts_agree(results):
     assert set(results["bitwise"]) - {"step_seconds"} == {"tgv2d geometry.resolution=12"}
     assert results["bitwise"]["tgv2d geometry.resolution=12"] == "bitwise"

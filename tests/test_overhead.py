@@ -54,6 +54,7 @@ def test_a_step_stays_within_its_counts(counted, name):
 
 
 @pytest.mark.parametrize("name", sorted(SCENES))
+@pytest.mark.slow
 def test_a_rebuild_stays_within_its_counts(counted, name):
     got = counted[name]["rebuild"]
     assert {k: v for k, v in got.items() if v > REBUILD[k]} == {}, got

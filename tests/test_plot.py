@@ -109,6 +109,7 @@ def test_plot_draws_the_mid_planes_of_a_3d_box(tmp_path):
 
 
 @pytest.mark.parametrize("what", ["missing", "empty", "bad frame"])
+@pytest.mark.slow
 def test_nothing_to_plot_is_one_line_and_exit_2(tmp_path, drop_out, what):
     target = {"missing": tmp_path / "nope", "empty": tmp_path, "bad frame": drop_out}[what]
     r = run_cli(["plot", str(target)] + (["--frame", "9"] if what == "bad frame" else []))
