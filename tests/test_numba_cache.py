@@ -38,32 +38,31 @@ def probe(tree, cache):
     return hits, misses
 
 
-@pytest.mark.slow
-def test_a_second_checkout_loads_what_the_first_compiled(tmp_path):
+def second_probe(tmp_path, changed=None):
+    """Probe a first checkout on an empty cache, then a second one with a comment appended to its
+    file `changed` (a path within mpsph/, or none): how numba got the function the second time."""
     cache = tmp_path / "cache"
     first, second = checkout(tmp_path / "a"), checkout(tmp_path / "b")
     assert probe(first, cache) == (0, 1)
-    assert probe(second, cache) == (1, 0)
+    if changed:
+        with open(second / "mpsph" / changed, "a") as f:
+            f.write("\n# another state of the sources\n")
+    return probe(second, cache)
+
+
+@pytest.mark.slow
+def test_a_second_checkout_loads_what_the_first_compiled(tmp_path):
+    assert second_probe(tmp_path) == (1, 0)
 
 
 @pytest.mark.slow
 def test_changed_sources_compile_their_own(tmp_path):
-    cache = tmp_path / "cache"
-    first, second = checkout(tmp_path / "a"), checkout(tmp_path / "b")
-    assert probe(first, cache) == (0, 1)
-    with open(second / "mpsph" / "core" / "particles.py", "a") as f:
-        f.write("\n# another state of the sources\n")
-    assert probe(second, cache) == (0, 1)
+    assert second_probe(tmp_path, "core/particles.py") == (0, 1)
 
 
 @pytest.mark.slow
 def test_a_change_outside_the_compiled_sources_keeps_the_cache(tmp_path):
-    cache = tmp_path / "cache"
-    first, second = checkout(tmp_path / "a"), checkout(tmp_path / "b")
-    assert probe(first, cache) == (0, 1)
-    with open(second / "mpsph" / "app" / "cli.py", "a") as f:
-        f.write("\n# the command line changed\n")
-    assert probe(second, cache) == (1, 0)
+    assert second_probe(tmp_path, "app/cli.py") == (1, 0)
 
 
 def test_the_compiled_sources_are_the_numba_modules_and_what_they_import():
