@@ -277,7 +277,7 @@ def cpu_against_gpu(scenes, steps):
     return out
 
 
-def run_child(args, timeout, env=None, ranks=0):
+def run_child(args, timeout, ranks=0):
     cmd = [sys.executable, str(Path(__file__).resolve()), *args]
     if ranks:
         launcher = shutil.which("mpirun") or shutil.which("mpiexec")
@@ -289,7 +289,9 @@ def run_child(args, timeout, env=None, ranks=0):
         capture_output=True,
         text=True,
         timeout=timeout,
-        env={**os.environ, **(env or {})},
+        # Python's copy of the environment: the C one carries what this process's MPI singleton set,
+        # which an mpirun started from it would take for its own
+        env=dict(os.environ),
         stdin=subprocess.DEVNULL,
     )
     if r.returncode:
@@ -381,7 +383,8 @@ def main(argv=None):
     if mid:
         rep.step("host costs", lambda: host_costs(largest, figures[mid]["resolution"],
                                                   {k: v["per_step"] for k, v in figures.items()},
-                                                  {k: v["per_step_s"] for k, v in figures.items()}))
+                                                  {k: v["per_step_s"] for k, v in figures.items()},
+                                                  reps=20 if tiny else 200))
     rep.step("registers", registers)
     rep.step("bitwise", lambda: cpu_against_gpu(bitwise, bit_steps), need=30)
     name, sets = bitwise[0]
@@ -395,10 +398,11 @@ def main(argv=None):
     rep.step("ranks", ranks, need=40)
 
     def fma():
-        env = {"NUMBA_CACHE_DIR": str(tmp / "numba-fma")}
+        # numerics.gpu_fma changes only the CUDA kernels, which are compiled in each process and never
+        # filed in numba's disk cache: the child loads the CPU functions from the shared cache
         fused = tmp / f"{name}-fma.npz"
         run_child(["--child", "final", name, json.dumps([*sets, "numerics.gpu_fma=true"]), "--steps",
-                   str(bit_steps), "--save", str(fused)], max(30.0, rep.left() - 30), env=env)
+                   str(bit_steps), "--save", str(fused)], max(30.0, rep.left() - 30))
         out = {"difference after the steps": compare_saved(one_rank, fused)}
         if mid:
             s = run_child(
@@ -412,7 +416,6 @@ def main(argv=None):
                     str(speed_steps),
                 ],
                 max(30.0, rep.left() - 20),
-                env=env,
             )
             out.update({"scene": mid, "per_step_s": s["per_step_s"],
                         "speed against no fma": figures[mid]["per_step_s"] / s["per_step_s"]})

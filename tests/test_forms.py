@@ -2,7 +2,8 @@
 component, a scene without flow, energy or a second phase none of their arithmetic.  Read from
 the optimised LLVM IR of each form's loops by its floating-point multiplications (compiled
 afresh, since a loop loaded from numba's cache keeps no IR, and serially, which compiles in a
-third of the time and specialises alike): were the switches runtime values, every form would
+third of the time and specialises alike; the counts are kept per state of the sources by
+tests/compile_memo.py): were the switches runtime values, every form would
 compile to one function and the counts would be equal, as they were before the loops were
 specialised.  The third component is one multiplication a pair, which LLVM's unrolling of the
 pair loop (by 2 in 2D, not in 3D, with numba 0.68) would hide in the whole loop's count: that
@@ -12,6 +13,7 @@ import re
 
 import numba
 import pytest
+from compile_memo import memo
 from conftest import CASES
 
 from mpsph.setup.case import load
@@ -36,23 +38,31 @@ LOOPS = {"walls": walls.walls, "number_density": number_density.number_density, 
 
 @pytest.fixture(scope="module")
 def multiplications():
-    """{(scene, loop): floating-point multiplications in the compiled loop of that scene's form}."""
+    """{(scene, loop): floating-point multiplications in the compiled loop of that scene's form}, each
+    compiled once per state of the sources (tests/compile_memo.py)."""
     out = {}
     for name, (sets, compared) in FORMS.items():
         sim = Simulation(load(CASES / f"{name}.toml", sets))
         P, L, M, O = sim.bundles()
         for loop in compared:
             items = sim.walls if loop == "walls" else sim.fluid
-            args = (items, P, L, M, O)
-            fn = numba.njit(loops.run.py_func)
-            args = (LOOPS[loop].which, *args)
+            args = (LOOPS[loop].which, items, P, L, M, O)
             sig = tuple(numba.typeof(a) for a in args)
-            fn.compile(sig)
-            ir = fn.inspect_llvm(sig)
-            out[name, loop] = len(re.findall(r"\bfmul\b", ir))
+            pair = loop == "number_density"
+            got = memo(["forms", name, loop, str(sig)], [__file__], lambda: _counted(sig, pair))
+            out[name, loop] = got["fmul"]
             if loop == "number_density":
-                out[name, "per pair"] = _per_pair(ir)
+                out[name, "per pair"] = got["per pair"]
     return out
+
+
+def _counted(sig, per_pair):
+    """The multiplications of loops.run compiled afresh for `sig`: in all, and per pair (_per_pair)
+    where asked."""
+    fn = numba.njit(loops.run.py_func)
+    fn.compile(sig)
+    ir = fn.inspect_llvm(sig)
+    return {"fmul": len(re.findall(r"\bfmul\b", ir)), "per pair": _per_pair(ir) if per_pair else None}
 
 
 def _per_pair(ir):

@@ -16,6 +16,7 @@ from conftest import CASES
 
 cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip install -e '.[cuda]'")
 import kernel_types  # noqa: E402
+from compile_memo import memo  # noqa: E402
 from numba.cuda import compiler  # noqa: E402
 
 from mpsph.gpu import stages as cuda_stages  # noqa: E402
@@ -72,20 +73,42 @@ def libdevice_calls(lib):
     return sorted(set(re.findall(r"call [^(]*@\"?(__nv_\w+)", lib.get_llvm_str())) - EXACT)
 
 
-def defects(lib, cc):
-    """What makes the kernel's PTX for `cc` round otherwise than the CPU: fused multiply-adds, and
-    calls to libdevice."""
+def facts(lib, cc):
+    """What the checks read from the kernel's PTX for `cc`: its targets, entries and fused
+    multiply-adds."""
     ptx = lib.get_asm_str(cc=cc)
-    assert f".target sm_{cc[0]}{cc[1]}" in ptx and ".entry" in ptx
-    return ([f"{ptx.count('fma.rn.f64')} fma.rn.f64"] if "fma.rn.f64" in ptx else []) + libdevice_calls(lib)
+    return {"targets": re.findall(r"\.target (\w+)", ptx), "entries": ptx.count(".entry"),
+            "fma": ptx.count("fma.rn.f64")}
+
+
+def defects(found, calls, cc):
+    """What makes the kernel's PTX for `cc` round otherwise than the CPU: fused multiply-adds, and
+    calls to libdevice (`found`: facts(); `calls`: libdevice_calls())."""
+    assert f"sm_{cc[0]}{cc[1]}" in found["targets"] and found["entries"]
+    return ([f"{found['fma']} fma.rn.f64"] if found["fma"] else []) + calls
+
+
+def defects_of(lib, cc):
+    return defects(facts(lib, cc), libdevice_calls(lib), cc)
+
+
+def kernel_facts(key):
+    """facts() for every target and libdevice_calls() of the kernel KERNELS[key], compiled once per
+    state of the sources (tests/compile_memo.py)."""
+    fn, sig, _ = KERNELS[key]
+
+    def make():
+        lib = _compiled(fn, sig)
+        return {"ptx": {f"{a}{b}": facts(lib, (a, b)) for a, b in CCS}, "calls": libdevice_calls(lib)}
+    return memo(["ptx", *key, fn.__module__, fn.__qualname__], [__file__, kernel_types.__file__], make)
 
 
 @pytest.mark.parametrize("key", sorted(KERNELS), ids=[f"{k[0]} [{v[2]}]" for k, v in sorted(KERNELS.items())])
 @pytest.mark.slow
 def test_every_kernel_compiles_without_contraction(key):
-    fn, sig, _ = KERNELS[key]
-    lib = _compiled(fn, sig)
-    assert {f"sm_{a}{b}": defects(lib, (a, b)) for a, b in CCS} == {f"sm_{a}{b}": [] for a, b in CCS}
+    got = kernel_facts(key)
+    found = {f"sm_{a}{b}": defects(got["ptx"][f"{a}{b}"], got["calls"], (a, b)) for a, b in CCS}
+    assert found == {f"sm_{a}{b}": [] for a, b in CCS}
 
 
 def test_the_cases_cover_2d_and_3d_and_every_stage():
@@ -100,7 +123,7 @@ def test_contraction_on_fuses_multiply_adds(monkeypatch):
     compile of those with multiply-adds) with the hook's contraction on."""
     fn, sig, _ = next(v for k, v in sorted(KERNELS.items()) if k[0] == "updates")
     monkeypatch.setattr(cuda_stages, "CONTRACT", True)
-    assert "fma.rn.f64" in defects(_compiled(fn, sig), CCS[-1])[0]
+    assert "fma.rn.f64" in defects_of(_compiled(fn, sig), CCS[-1])[0]
 
 
 def _pow7(r):
