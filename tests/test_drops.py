@@ -53,14 +53,19 @@ def test_lamb_period_and_measured_periods():
 @pytest.mark.slow
 def test_oscillation_period_within_5_percent_of_lamb(case_path):
     """The n = 2 oscillation of a drop released from an ellipse, the case's settings at its
-    R/dx = 20 in a 4R box (its 10R box costs six times more): the first full period longer than
-    Lamb's inviscid one, by less than 5% (measured +4.6%; in the 6R box +4.0%, in the 10R box
-    +3.4%: docs/validation/droplet.md)."""
+    R/dx = 20 in a 4R box (its 10R box costs six times more), to t = 5, past the second zero
+    crossing of the deformation: twice the first half period (between the first two crossings)
+    longer than Lamb's inviscid period, by less than 5%.  Measured +1.5% (the first full period of
+    the same run, to t = 8: +4.6%; in the 6R box +4.0%, in the 10R box +3.4%:
+    docs/validation/droplet.md).  With the surface tension 9% weaker (Ca 0.011 against the
+    reference's 0.01; tried) it is +7.1%."""
     s = summary(case_path, "oscillation2d", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]",
-                "run.end_time=8.0")
+                "run.end_time=5.0")
     assert s["period_lamb"] == pytest.approx(2 * np.pi / np.sqrt(1.2))
-    assert len(s["periods"]) >= 1, s["periods"]
-    ratio = s["periods"][0] / s["period_lamb"]
+    t, deformation = summary_io.history(s, "t"), summary_io.history(s, "deformation")
+    z = drops.zero_crossings(t, deformation)
+    assert len(z) >= 2, z
+    ratio = 2 * (z[1] - z[0]) / s["period_lamb"]
     assert 1.0 < ratio < 1.05, ratio
 
 
