@@ -60,3 +60,20 @@ def test_an_installed_copy_imports_every_module(tmp_path):
                        env=dict(os.environ, PYTHONPATH=str(site)), timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip().startswith(str(site))
+
+
+def test_a_run_that_builds_no_k_d_tree_does_not_import_scipy_spatial(tmp_path):
+    """scipy.spatial is a third of a second of a process's start: a run whose measures need no k-d
+    tree (the Taylor-Green vortex) leaves it unimported (numba imports scipy, not its spatial
+    part); the cavity's wall fit imports it."""
+    sets = ["geometry.resolution=12", "run.max_steps=2", "run.check_every=1"]
+    probe = ("import os, sys; os.makedirs(sys.argv[2]); from mpsph.run.runner import run; "
+             f"from mpsph.setup.case import load; run(load(sys.argv[1], {sets!r}), out_dir=sys.argv[2], "
+             "progress=False); print('scipy.spatial' in sys.modules)")
+    found = {}
+    for case in ("tgv2d", "cavity2d"):
+        args = [sys.executable, "-c", probe, str(ROOT / "cases" / f"{case}.toml"), str(tmp_path / case)]
+        r = subprocess.run(args, capture_output=True, text=True, cwd=ROOT, timeout=300)
+        assert r.returncode == 0, r.stderr[-2000:]
+        found[case] = r.stdout.strip().splitlines()[-1]
+    assert found == {"tgv2d": "False", "cavity2d": "True"}

@@ -1,7 +1,6 @@
 """Pairs of points within a radius from k-d trees, in a fixed order: the wall-Nusselt fit and a
 continuation's fit of one run's state onto another's lattice take their neighbours from here."""
 import numpy as np
-from scipy.spatial import cKDTree
 
 
 def pairs(targets, points, size, periodic, radius):
@@ -9,6 +8,8 @@ def pairs(targets, points, size, periodic, radius):
     the `periodic` axes, in a fixed order (by target, then point), whatever the tree's (coincident
     points are pairs too), with their separations points[j] - targets[k] (the nearest image
     along the periodic axes)."""
+    # imported here, not with the module: a third of a second of every run's start
+    from scipy.spatial import cKDTree
     size = np.asarray(size, dtype=np.float64)
     per = np.asarray(periodic, dtype=bool)
     # periodic axes wrap; the others get a box too large to wrap within a radius
