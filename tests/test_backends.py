@@ -100,12 +100,18 @@ def _run(n, out, steps, *extra, env=SIM):
     return final_state(out)
 
 
+@pytest.fixture(scope="module")
+def one_simulated_gpu(tmp_path_factory):
+    """The final state of four steps of the drop on one simulated GPU."""
+    return _run(0, tmp_path_factory.mktemp("one_gpu"), 4, "--backend", "cuda")
+
+
 @pytest.mark.parametrize("buffers", ["host", "device"])
 @pytest.mark.slow
-def test_two_simulated_gpu_ranks_are_bitwise_one(tmp_path, buffers):
+def test_two_simulated_gpu_ranks_are_bitwise_one(tmp_path, buffers, one_simulated_gpu):
     """The halo's blocks staged through the host, or in device buffers that MPI sends itself
     (MPSPH_GPU_MPI=device: a CUDA-aware MPI; under the simulator a device array is a host one)."""
-    one = _run(0, tmp_path / "one", 4, "--backend", "cuda")
+    one = one_simulated_gpu
     two = _run(2, tmp_path / "two", 4, "--backend", "cuda", env=dict(SIM, MPSPH_GPU_MPI=buffers))
     assert one[1:] == two[1:] and first_difference(one[0], two[0]) is None, first_difference(one[0], two[0])
 
