@@ -40,8 +40,9 @@ def start(n, argv, env=None):
     return conftest.start(n, ["-m", "mpsph.app.cli", *argv], env)
 
 
-def wait_for(cond, proc, timeout=60):
-    """Wait until cond() holds; a run that never gets there is killed with all its ranks."""
+def wait_for(cond, proc, timeout=300):
+    """Wait until cond() holds; a run that never gets there is killed with all its ranks (the
+    limit allows for a cold numba cache on a loaded machine: 60 s was once too little)."""
     t0 = time.monotonic()
     while not cond():
         if time.monotonic() - t0 > timeout:

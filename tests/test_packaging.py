@@ -62,6 +62,7 @@ def test_an_installed_copy_imports_every_module(tmp_path):
     assert r.stdout.strip().startswith(str(site))
 
 
+@pytest.mark.slow
 def test_a_run_that_builds_no_k_d_tree_does_not_import_scipy_spatial(tmp_path):
     """scipy.spatial is a third of a second of a process's start: a run whose measures need no k-d
     tree (the Taylor-Green vortex) leaves it unimported (numba imports scipy, not its spatial
