@@ -92,6 +92,7 @@ def test_counts_are_those_of_the_built_lattice(name):
     )
 
 
+@pytest.mark.slow
 def test_steps_are_those_of_a_run_with_a_fixed_dt():
     """Conduction: particles at rest, dt is the diffusion limit from the first step on."""
     case = load(CASES / "conduction2d.toml")

@@ -115,6 +115,7 @@ def test_the_device_decides_a_rebuild_as_the_host(simulated, scene):
     assert got["order"] and got["kinds"] and got["inside"] and got["owners"] and got["mixed"], got
 
 
+@pytest.mark.slow
 def test_the_periodic_scene_has_ghosts(simulated):
     assert simulated[SCENES[2][0]]["ghosts"] > 0
 

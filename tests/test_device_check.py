@@ -45,6 +45,7 @@ def test_the_backends_and_the_rank_counts_agree(results):
     assert results["fma"]["difference after the steps"] == "bitwise"    # the simulator does not fuse
 
 
+@pytest.mark.slow
 def test_the_scene_figures_are_there(results):
     scene = results["scene tgv2d r12"]
     assert scene["particles"] > 0 and scene["per_step_s"] > 0 and scene["pair_interactions_per_s"] > 0

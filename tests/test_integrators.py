@@ -13,6 +13,7 @@ from mpsph.solver.simulation import Simulation
 from mpsph.validation.analytic import taylor_green_amplitude, taylor_green_rate
 
 
+@pytest.mark.slow
 def test_the_density_pass_is_the_continuity_term_of_the_rates(case_path):
     """kdk with the continuity equation takes d(rho)/dt from a pass of eq. (1) alone
     (Simulation.density_rate): at a state whose rates were just evaluated it must be the rates

@@ -60,6 +60,7 @@ def test_a_rebuild_stays_within_its_counts(counted, name):
     assert {k: v for k, v in got.items() if v > REBUILD[k]} == {}, got
 
 
+@pytest.mark.slow
 def test_a_step_reads_its_reductions_together(counted):
     """Its four reductions in two reads, or one with kick-drift-kick (one at a time, they took four)."""
     assert {name: c["step"]["reads"] for name, c in counted.items()} == READS
