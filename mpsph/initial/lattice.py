@@ -6,6 +6,7 @@ rank keeps its own part without ever holding the whole.
 """
 import numpy as np
 
+from mpsph.core.faces import behind
 from mpsph.core.particles import FLUID, MIRROR, T_ADIABATIC, T_DIRICHLET, T_NONE, WALL, Particles
 from mpsph.sph.eos import CLAMP
 
@@ -98,7 +99,7 @@ def _particles(case, x, fluid, gid):
     condition of the face they lie behind (deepest penetration, ties to the lower axis)."""
     d, dx = case.dim, case.dx
     n = len(x)
-    below, above, axis, side_hi = _behind(case, x)
+    below, above, axis, side_hi = behind(case.size, x)
     wall = ~fluid
     nvec = below - above
     wd = np.where(wall, np.linalg.norm(nvec, axis=1), 0.0)
@@ -125,15 +126,6 @@ def _particles(case, x, fluid, gid):
     return {"x": x, "kind": kind, "tbc": tbc, "Tw": Tw, "vw": vw, "phase": phase,
             "v": vw.copy(), "wn": wn, "wd": wd, "m": rho0 * dx**d, "V": np.full(n, dx**d), "rho": rho0,
             "T": T, "gid": gid}
-
-
-def _behind(case, x):
-    """How far points lie behind the low and the high faces per axis, and the face each belongs
-    to: the axis of deepest penetration (ties, as the floats fall, to the lower axis) and side."""
-    below = np.maximum(0.0, -x)
-    above = np.maximum(0.0, x - np.asarray(case.size))
-    axis = np.argmax(np.maximum(below, above), axis=1)
-    return below, above, axis, above[np.arange(len(x)), axis] > 0.0
 
 
 def linear_start(case):
@@ -211,7 +203,7 @@ def kind_counts(case):
     weight = np.prod(np.stack(np.meshgrid(*weights, indexing="ij"), axis=-1).reshape(-1, d), axis=1)
     x = (idx + 0.5) * case.dx
     fluid = np.all((x > 0.0) & (x < np.asarray(case.size)), axis=1)
-    _, _, axis, side_hi = _behind(case, x)
+    _, _, axis, side_hi = behind(case.size, x)
     mirror = np.array([case.face("xyz"[a] + ("_hi" if hi else "_lo")).type == "symmetry"
                        for a, hi in zip(axis, side_hi)], dtype=bool) & ~fluid
     return {"fluid": int(round(weight[fluid].sum())), "wall": int(round(weight[~fluid & ~mirror].sum())),

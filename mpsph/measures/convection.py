@@ -5,6 +5,11 @@
   from a kernel-gradient-corrected SPH gradient (walls carry their extrapolated T).
 - The layer heated from below (Rayleigh-Benard) the same way along y: Nu-bar of the vertical heat
   flux, each plate's Nu(x) from the fit below, and the rolls counted on the mid-height line.
+- The heat each face passes to the fluid as the scheme passes it: the energy equation's pair terms
+  between fluid particles and the wall particles behind that face (wall_heat), in the units of
+  Nu.  The fluid-fluid terms cancel pair by pair, so the faces' sum is the fluid's heat gain per
+  unit time: zero, to rounding, in a steady state.  Nu of the hot and cold walls measured so is
+  what the scheme conserves; the fit below estimates the same from the temperature field.
 - Nu(y) on the hot and cold walls from a kernel-weighted least-squares fit of T across the
   first particle layers, T = T0 + a s + b s^2 + (c + e s) (y - y_k) [+ (c' + e' s)(z - z_k)],
   s the distance from the wall, so Nu = -dT/dx at the wall without differencing the wall and
@@ -12,18 +17,21 @@
   the dummy particles (5e-5 in steady conduction at dx = 1/50) would otherwise read as a 0.5%
   error in the gradient.
 - u_max on x = 0.5 and v_max on y = 0.5 (mid-plane z = 0.5 in 3D), interpolated with a
-  Shepard-normalised kernel sum at the line, in alpha/L units, with their positions.
+  Shepard-normalised kernel sum at the line, in alpha/L units, with their positions, and the
+  profiles they are the peaks of: u(y) at x = 1/2, v(x) and T(x) at y = 1/2.
 """
 
 import numpy as np
 from numba import njit, prange
 
+from mpsph.core.faces import face_index
 from mpsph.core.pairs import pairs
 from mpsph.core.particles import FLUID
 from mpsph.decomposition import comm as mpi
 from mpsph.measures import flow
-from mpsph.sph.kernels import Kernel
+from mpsph.sph.kernels import Kernel, gradient_factors
 from mpsph.sph.kernels import f as kf
+from mpsph.sph.model import EPS2_OVER_H2
 from mpsph.sph.vectors import separation
 
 
@@ -84,6 +92,58 @@ def corrected_gradient(x, phi, V, kind, start, nbr, items, kid, h, s, r2max):
                     M[b, a] -= xij[b] * ga
         out[i] = _solve(M, g)
     return out
+
+
+@njit(parallel=True, cache=True)
+def wall_heat_sums(x, T, V, kind, face, start, nbr, items, kid, h, s, r2max, n_faces):
+    """Per fluid particle of `items`, the conduction term of the energy equation (mpsph.sph.rates)
+    over its wall neighbours, one column per face they lie behind (`face`):
+    sum_j (T_i - T_j)(V_i^2 + V_j^2) fs_ij, the heat the walls pass to particle i per unit time
+    and unit conductivity."""
+    d = x.shape[1]
+    hinv = 1.0 / h
+    eps2 = EPS2_OVER_H2 * h * h
+    out = np.zeros((items.shape[0], n_faces))
+    for k_item in prange(items.shape[0]):
+        i = items[k_item]
+        xi2 = x[i, 2] if d > 2 else 0.0
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            if kind[j] == FLUID:
+                continue
+            _, _, _, rr = separation(x, x[i, 0], x[i, 1], xi2, j, d)
+            if rr >= r2max:
+                continue
+            _, fs = gradient_factors(kid, rr, hinv, s, eps2)
+            out[k_item, face[j]] += (T[i] - T[j]) * (V[i] * V[i] + V[j] * V[j]) * fs
+    return out
+
+
+def wall_heat(sim, axis):
+    """The heat each face (x_lo, x_hi, y_lo, ...) passes to the fluid per unit time, summed exactly
+    over ranks, in units of kappa dT A / L for the faces across `axis` (dT their temperature
+    difference, L the box along it, A their area): the hot face's value is its Nusselt number,
+    the cold face's minus its own, and their sum with the others' the fluid's heat gain."""
+    c, p, nl = sim.case, sim.p, sim.nl
+    walls = p.kind != FLUID
+    face = np.zeros(len(p.kind), dtype=np.int64)
+    face[walls] = face_index(c.size, c.periodic, p.x[walls])
+    sums = wall_heat_sums(p.x, p.T, p.V, p.kind, face, nl.start, nl.nbr, sim.fluid, c.kernel_id, c.h,
+                          sim.sigma, sim.r2max, 2 * c.dim)
+    area = float(np.prod([c.size[b] for b in range(c.dim) if b != axis]))
+    return mpi.exact_sum(sim.comm, sums) * c.size[axis] / (_delta_T(c, axis) * area)
+
+
+def heat_balance(sim, axis):
+    """{nu_hot_q, nu_cold_q, heat_imbalance} across `axis` (wall_heat): the Nusselt numbers of the
+    hot and cold faces as the scheme passes their heat, and the fluid's net heat gain over the
+    hot face's input."""
+    q = wall_heat(sim, axis)
+    n = "xyz"[axis]
+    lo, hi = (float(sim.case.face(f"{n}_{s}").temperature) for s in ("lo", "hi"))
+    hot, cold = (2 * axis, 2 * axis + 1) if lo >= hi else (2 * axis + 1, 2 * axis)
+    return {"nu_hot_q": float(q[hot]), "nu_cold_q": float(-q[cold]),
+            "heat_imbalance": float(q.sum() / q[hot])}
 
 
 def _fluid_near(sim, select):
@@ -159,17 +219,17 @@ def wall_nusselt(sim, face):
 
 
 def line_profile(sim, axis_along, comp, n=201):
-    """Shepard-interpolated velocity component `comp` along the line through the cavity centre
-    parallel to axis `axis_along`; returns (coordinates, values)."""
+    """Shepard-interpolated velocity component `comp` (or the temperature, comp "T") along the line
+    through the cavity centre parallel to axis `axis_along`; returns (coordinates, values)."""
     c = sim.case
     d = c.dim
     kern = Kernel(c.model.numerics.kernel, d, c.h)
     centre = 0.5 * np.asarray(c.size)
     others = [a for a in range(d) if a != axis_along]
-    xn, v, _, Vn = _fluid_near(
+    xn, v, T, Vn = _fluid_near(
         sim, lambda x: np.all(np.abs(x[:, others] - centre[others]) < c.support, axis=1)
     )
-    vn = v[:, comp]
+    vn = T if comp == "T" else v[:, comp]
     L = c.size[axis_along]
     coords = np.linspace(0.0, L, n)
     vals = np.empty(n)
@@ -205,12 +265,15 @@ def cavity(sim):
         nz = cols.shape[1]
         out["nu_hot_mid"] = float(np.mean(cols[:, (nz - 1) // 2:nz // 2 + 1]))
     _, out["nu_cold"], out["nu_cold_y"] = wall_nusselt(sim, "x_hi")
+    out.update(heat_balance(sim, 0))
     unit = c.alpha / c.size[0]
     y, u = line_profile(sim, 1, 0)
     umax, yu = _peak(y, u)
     x, v = line_profile(sim, 0, 1)
     vmax, xv = _peak(x, v)
-    out.update(u_max=umax / unit, u_max_y=yu, v_max=vmax / unit, v_max_x=xv)
+    _, T = line_profile(sim, 0, "T")
+    out.update(u_max=umax / unit, u_max_y=yu, v_max=vmax / unit, v_max_x=xv,
+               profiles={"y": y, "u": u / unit, "x": x, "v": v / unit, "T": T})
     return out
 
 
@@ -220,6 +283,7 @@ def benard(sim):
     out = {"nu_mean": nusselt_mean(sim, 1)}
     _, out["nu_hot"], out["nu_hot_x"] = wall_nusselt(sim, "y_lo")
     _, out["nu_cold"], out["nu_cold_x"] = wall_nusselt(sim, "y_hi")
+    out.update(heat_balance(sim, 1))
     out["kinetic_energy"] = flow.kinetic_energy(sim)
     out["rho_mean"] = flow.mean_density(sim)
     _, v = line_profile(sim, 0, 1)

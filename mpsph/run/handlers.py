@@ -91,7 +91,7 @@ class Monitor:
     """Every run.check_every steps: the scene's measures (which only read the state), its
     monitored quantity (summed exactly, so the same on any rank count) into `history`, the
     scene's history row into `rows`, the worst of the health values (mpsph.solver.health) and the
-    steady-state test."""
+    steady-state test, which every watched quantity must pass (series)."""
 
     def __init__(self, case, prior):
         self.case = case
@@ -100,7 +100,11 @@ class Monitor:
         self.history = [tuple(h) for h in np.asarray(prior.get("history", np.zeros((0, 3)))).tolist()]
         # "drop_history": the name a checkpoint of mpsph 0.2.0 gave the rows
         rows = prior.get("scene_history", prior.get("drop_history", np.zeros((0, 0))))
-        self.rows = [list(r) for r in np.asarray(rows).tolist()]
+        # a checkpoint of a version with fewer columns: those added since (at the end) are nan there
+        width = len(self.scene.history_columns(case))
+        self.rows = [r + [math.nan] * (width - len(r)) for r in np.asarray(rows).tolist()]
+        self.columns = self.scene.history_columns(case)
+        self.watched = self.scene.steady_columns(case)
         self.steady = bool(prior.get("steady", False))
         self.health = Health(prior.get("health"))
         self.label = ""      # for the progress line
@@ -119,8 +123,33 @@ class Monitor:
         if row is not None:
             self.rows.append(row)
         self.health.after_check(sim)
-        if rc.steady_tol > 0 and is_steady([h[2] for h in self.history], rc.steady_window, rc.steady_tol):
+        if rc.steady_tol > 0 and self.all_steady():
             self.steady = True
+
+    def all_steady(self):
+        """Whether every watched quantity (series) passes is_steady."""
+        rc = self.rc
+        return all(is_steady(v, rc.steady_window, rc.steady_tol) for v in self.series().values())
+
+    def series(self):
+        """{name: values at every check} of what the steady-state test watches: the monitored
+        quantity ("monitored") and the scene's steady columns."""
+        out = {"monitored": [h[2] for h in self.history]}
+        for name in self.watched:
+            k = self.columns.index(name)
+            out[name] = [r[k] for r in self.rows]
+        return out
+
+    def window(self):
+        """{name: {mean, spread}} of each watched quantity over the last run.steady_window checks
+        (spread: half the range), or {} before a whole window."""
+        w = self.rc.steady_window
+        out = {}
+        for name, values in self.series().items():
+            if len(values) >= w:
+                last = np.asarray(values[-w:], dtype=np.float64)
+                out[name] = {"mean": float(last.mean()), "spread": float(0.5 * (last.max() - last.min()))}
+        return out
 
     def state(self):
         """What a checkpoint keeps of it."""

@@ -216,6 +216,8 @@ class Run:
             "started_from": self.case.model.initial.from_checkpoint,
             "checkpoint": self.ckpts.path if self.ckpts else prior.get("path"),
             "steady": self.monitor.steady,
+            # each quantity the steady test watches over its last window: mean and half its range
+            "steady_window": self.monitor.window(),
             # the worst of each health value over the run's checks (mpsph.solver.health), with when
             # it was seen
             "health": self.monitor.health.state(),

@@ -137,6 +137,12 @@ class Scene:
         rows, "history", which plots and scripts read by name (mpsph.io.summary.history)."""
         return ()
 
+    def steady_columns(self, case):
+        """The history columns the steady-state test watches beside the monitored quantity: every
+        quantity the scene's results are compared by, so that a run is steady only when each of
+        them is."""
+        return ()
+
     def summary(self, case, diag, history):
         """The scene's keys of summary.json from its last measures and its history rows."""
         return {}

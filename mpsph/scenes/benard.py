@@ -13,7 +13,8 @@ from mpsph.scenes.cavity import NaturalConvection
 from mpsph.validation import reference
 
 # the history rows: a check's measures
-COLUMNS = ("t", "kinetic_energy", "nu_mean", "nu_hot", "nu_cold", "rolls", "rho_mean")
+COLUMNS = ("t", "kinetic_energy", "nu_mean", "nu_hot", "nu_cold", "rolls", "rho_mean", "nu_hot_q",
+           "nu_cold_q", "heat_imbalance")
 
 
 class Benard(NaturalConvection):
@@ -54,8 +55,12 @@ class Benard(NaturalConvection):
     def history_row(self, sim, diag):
         return [sim.t, *(float(diag[k]) for k in COLUMNS[1:])]
 
+    def steady_columns(self, case):
+        return ("nu_mean", "nu_hot", "nu_cold", "nu_hot_q", "nu_cold_q")
+
     def summary(self, case, diag, history):
-        out = {k: diag[k] for k in ("nu_mean", "nu_hot", "nu_cold", "kinetic_energy", "rolls", "rho_mean")}
+        out = {k: diag[k] for k in ("nu_mean", "nu_hot", "nu_cold", "nu_hot_q", "nu_cold_q", "heat_imbalance",
+                                    "kinetic_energy", "rolls", "rho_mean")}
         out.update(
             nu_local_hot=diag["nu_hot_x"].tolist(),
             nu_local_cold=diag["nu_cold_x"].tolist(),  # [x, Nu(x)]

@@ -56,9 +56,17 @@ class NaturalConvection(Scene):
         return diag["nu_mean"], f"Nu {diag['nu_mean']:.4f}"
 
     def history_columns(self, case):
-        # the Nusselt numbers at every check: a steady run's time means, beside its final values
-        # (3D adds the hot wall's Nu on z = 1/2)
-        return ("t", "nu_mean", "nu_hot", "nu_cold") + (("nu_hot_mid",) if case.dim == 3 else ())
+        # what the results are compared by, at every check: a steady run's time means beside its
+        # final values (3D adds the hot wall's Nu on z = 1/2)
+        return (("t", "nu_mean", "nu_hot", "nu_cold") + (("nu_hot_mid",) if case.dim == 3 else ())
+                + ("nu_hot_q", "nu_cold_q", "heat_imbalance", "u_max", "v_max"))
+
+    def steady_columns(self, case):
+        # all but the imbalance, a difference near zero that a relative drift cannot judge; a box
+        # that is no cavity has no rows (its monitor alone decides)
+        if not is_cavity(case):
+            return ()
+        return tuple(k for k in self.history_columns(case)[1:] if k != "heat_imbalance")
 
     def history_row(self, sim, diag):
         if diag is None:
@@ -68,11 +76,14 @@ class NaturalConvection(Scene):
     def summary(self, case, diag, history):
         if diag is None:
             return {}
-        out = {k: diag[k] for k in ("nu_hot", "nu_cold", "nu_mean", "u_max", "u_max_y", "v_max", "v_max_x")}
+        out = {k: diag[k] for k in ("nu_hot", "nu_cold", "nu_mean", "nu_hot_q", "nu_cold_q", "heat_imbalance",
+                                    "u_max", "u_max_y", "v_max", "v_max_x")}
         out.update(
             nu_local_hot=diag["nu_hot_y"].tolist(),
             nu_local_cold=diag["nu_cold_y"].tolist(),  # [y, Nu(y)]
             nu_hot_midplane=diag.get("nu_hot_mid"),
+            # the mid-line profiles: u(y) at x = 1/2, v(x) and T(x) at y = 1/2 (alpha/L units)
+            profiles={k: np.asarray(v).tolist() for k, v in diag["profiles"].items()},
         )
         return out
 

@@ -5,6 +5,9 @@ mark numerical solution. Int. J. Numer. Meth. Fluids 3, 249-264 (Pr = 0.71).
 Patino-Narino et al., the paper mpsph implements, Table 1 (SPH, dx = 1/50,
 1/100, 1/200) and the FEM values of Wan, Patnaik & Wei (2001) it quotes.
 
+Le Quere, P. (1991) Accurate solutions to the square thermally driven cavity at high Rayleigh
+number. Computers & Fluids 20, 29-41 (pseudo-spectral): Nu-bar, as quoted by a secondary table.
+
 Clever, R. M. & Busse, F. H. (1974) Transition to time-dependent convection. J. Fluid Mech. 65,
 625-645, Table 1: Nu of steady 2D rolls at wavenumber 3.117 between rigid plates, as quoted
 (identically) by several public codes, a secondary source; Clever & Busse put their own values
@@ -31,6 +34,8 @@ PAPER_TABLE1 = {
     1e5: dict(sph50=4.346, sph100=4.518, sph200=4.481, fem=4.598),
     1e6: dict(sph50=8.283, sph100=8.734, sph200=9.207, fem=8.976),
 }
+
+LE_QUERE = {1e5: 4.521, 1e6: 8.825}      # Ra: Nu-bar (secondary)
 
 CLEVER_BUSSE = {2e3: 1.212, 3e3: 1.663, 5e3: 2.116, 1e4: 2.661, 2e4: 3.258}   # Ra: Nu
 CLEVER_BUSSE_K = 3.117

@@ -1,0 +1,46 @@
+"""The steady-state test (mpsph.run.handlers): window means of every watched quantity, so that a run
+whose Nu-bar has settled is not steady while a velocity or a wall's Nu it is compared by still
+drifts; a checkpoint's history from a version with fewer columns is read with the new ones nan."""
+import math
+
+import pytest
+
+from mpsph.run.handlers import Monitor, is_steady
+from mpsph.setup.case import load
+
+
+def test_window_means_not_the_noise_decide():
+    noisy = [1.0 + 0.01 * (-1) ** k for k in range(30)]            # +-1% noise, no drift
+    assert is_steady(noisy, 10, 1e-3)
+    drifting = [1.0 + 1e-3 * k for k in range(30)]                  # 1% per window
+    assert not is_steady(drifting, 10, 1e-3)
+    assert not is_steady(noisy[:29], 10, 1e-3)                      # three whole windows first
+
+
+@pytest.fixture
+def monitor(case_path):
+    m = Monitor(load(case_path("cavity2d"), ["run.steady_window=4", "run.steady_tol=1e-3"]), {})
+    m.history = [(200 * k, 0.1 * k, 4.5) for k in range(12)]         # Nu-bar settled
+    width = len(m.columns)
+    m.rows = [[0.1 * k] + [4.5] * (width - 1) for k in range(12)]
+    return m
+
+
+def test_every_compared_quantity_must_be_steady(monitor):
+    assert set(monitor.watched) >= {"nu_mean", "nu_hot", "nu_cold", "nu_hot_q", "nu_cold_q", "u_max", "v_max"}
+    assert monitor.all_steady()
+    k = monitor.columns.index("v_max")
+    for i, r in enumerate(monitor.rows):
+        r[k] = 60.0 + 0.1 * i                                       # v_max still rising
+    assert not monitor.all_steady()
+    w = monitor.window()
+    assert w["v_max"]["mean"] == pytest.approx(60.0 + 0.1 * 9.5)
+    assert w["v_max"]["spread"] == pytest.approx(0.15)
+    assert w["monitored"] == {"mean": 4.5, "spread": 0.0}
+
+
+def test_rows_of_an_older_checkpoint_get_the_new_columns_as_nan(case_path):
+    case = load(case_path("cavity2d"))
+    m = Monitor(case, {"scene_history": [[0.0, 4.5, 4.4, 4.6]]})
+    assert len(m.rows[0]) == len(m.columns) and m.rows[0][:4] == [0.0, 4.5, 4.4, 4.6]
+    assert all(math.isnan(v) for v in m.rows[0][4:])
