@@ -3,9 +3,9 @@ numba's cache filled.  Each of them may take QUICK_LIMIT seconds at most and all
 QUICK_BUDGET seconds together, numba's compiling in the test's own process aside (an empty cache
 compiles in any test; the cache keeps what it compiles for the next run); a run given
 --quick-promise (`make test`, `make test-quick`) fails otherwise, naming each test to mark slow.
-A test's time includes the set-up of the fixtures it is the first to take: a fixture shared with
-a slow test is charged to it in `make test` and to the quick test in `make test-quick`, so the
-latter is where such a test shows."""
+A test's time includes the set-up of the fixtures it is the first to take; a fixture wider than
+a function that a slow test set up first is charged, once, to the first test not marked slow that
+takes it, as `make test-quick` (which runs no slow test) would charge it."""
 import time
 
 import pytest
@@ -72,24 +72,54 @@ def pytest_configure(config):
 
 
 class Measure:
-    """Each phase's report carries the seconds numba spent compiling in it (to the controller too)."""
+    """Each phase's report carries the seconds numba spent compiling in it (to the controller too)
+    and, at set-up, the fixtures wider than a function that the test takes and a slow test set
+    up: [(name and where it is defined, seconds it took, compiling aside)]."""
+
+    def __init__(self):
+        self.slow_item = False
+        self.by_slow = {}       # (fixture, where) -> seconds of its set-up, for those a slow test made
+
+    def pytest_runtest_setup(self, item):
+        self.slow_item = item.get_closest_marker("slow") is not None
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_fixture_setup(self, fixturedef, request):
+        t0 = time.time()
+        yield
+        t1 = time.time()
+        if fixturedef.scope != "function" and self.slow_item:
+            self.by_slow[fixturedef.argname, fixturedef.baseid] = max(0.0, t1 - t0 - COMPILING.within(t0, t1))
 
     @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_makereport(self, item, call):
         outcome = yield
-        outcome.get_result().user_properties.append(("compiling_s", COMPILING.within(call.start, call.stop)))
+        report = outcome.get_result()
+        report.user_properties.append(("compiling_s", COMPILING.within(call.start, call.stop)))
+        if call.when == "setup":
+            defs = item._fixtureinfo.name2fixturedefs.values()
+            used = {(d.argname, d.baseid) for chain in defs for d in chain}
+            report.user_properties.append(
+                ("slow_fixtures", [[f"{k[0]}@{k[1]}", t] for k, t in self.by_slow.items() if k in used]))
 
 
 class Promise:
     def __init__(self, limit, budget):
         self.limit, self.budget = limit, budget
         self.times = {}     # nodeid -> seconds, compiling aside, of the tests not marked slow
+        self.charged = set()    # the slow tests' fixtures charged to a test not marked slow
 
     def pytest_runtest_logreport(self, report):
         if "slow" in report.keywords:
             return
-        compiling = sum(v for k, v in report.user_properties if k == "compiling_s")
-        self.times[report.nodeid] = self.times.get(report.nodeid, 0.0) + max(0.0, report.duration - compiling)
+        props = report.user_properties
+        compiling = sum(v for k, v in props if k == "compiling_s")
+        t = max(0.0, report.duration - compiling)
+        for name, seconds in (f for k, v in props if k == "slow_fixtures" for f in v):
+            if name not in self.charged:
+                self.charged.add(name)
+                t += seconds
+        self.times[report.nodeid] = self.times.get(report.nodeid, 0.0) + t
 
     def broken(self):
         over = sorted(((t, n) for n, t in self.times.items() if t > self.limit), reverse=True)

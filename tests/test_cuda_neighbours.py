@@ -121,11 +121,13 @@ def test_the_periodic_scene_has_ghosts(simulated):
 
 
 @pytest.mark.parametrize("n", [1, 255, 256, 257, 70000])
+@pytest.mark.slow
 def test_the_device_prefix_sum_is_numpys(simulated, n):
     """70000 entries take three levels of chunks (cuda_neighbours.CHUNK = 256)."""
     assert simulated[f"scan {n}"]
 
 
+@pytest.mark.slow
 def test_a_particle_outside_the_grid_is_the_hosts_error(simulated):
     host, device = simulated["errors"]
     assert host == device and "is outside the cell grid" in host and "particle gid" in host

@@ -62,3 +62,39 @@ def test_the_tests_within_their_limits_and_budget_pass(tmp_path):
 def test_all_of_them_over_the_budget_fail_the_run(tmp_path):
     r = promise(tmp_path, 0.3, "--quick-limit", "0.4", "--quick-budget", "0.2")
     assert r.returncode == 1 and "over 0.2 s: mark the slowest slow" in r.stdout, r.stdout
+
+
+SHARED = '''
+import time
+import pytest
+
+@pytest.fixture(scope="module")
+def costly():
+    time.sleep(0.6)
+
+@pytest.mark.slow
+def test_slow_first(costly):
+    pass
+
+def test_quick_after(costly):
+    pass
+
+def test_quick_again(costly):
+    pass
+'''
+
+
+@pytest.mark.slow
+def test_a_fixture_a_slow_test_set_up_is_charged_once_to_the_quick_test_taking_it(tmp_path):
+    """As make test-quick runs it: the quick test is the first to take the fixture there."""
+    (tmp_path / "test_sample.py").write_text(SHARED)
+    (tmp_path / "pytest.ini").write_text("[pytest]\nmarkers =\n    slow: slow\n")
+    r = subprocess.run([sys.executable, "-m", "pytest", "-p", "quick_promise", "--quick-promise",
+                        "-p", "no:cacheprovider", "--quick-limit", "0.4", str(tmp_path)],
+                       cwd=tmp_path, env={"PYTHONPATH": str(TESTS), "PATH": "/usr/bin:/bin"},
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1, r.stdout
+    tail = r.stdout.split("make test-quick:")[1]
+    assert "test_sample.py::test_quick_after: over 0.4 s, mark it slow" in tail
+    assert "test_quick_again" not in tail and "test_slow_first" not in tail
+
