@@ -192,15 +192,13 @@ def report(rows):
               "and 1e6 (secondary); the paper's own SPH at each resolution and the FEM of Wan et al.",
               "(2001) it quotes (its Table 1).", "",
               "| Ra | de Vahl Davis Nu-bar | Nu hot | u_max @ y | v_max @ x | Le Quéré Nu-bar "
-              "| paper SPH 1/50 | 1/100 "
-              "| 1/200 | FEM (Wan 2001) |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "| paper SPH 1/50 | 1/100 | 1/200 | FEM (Wan 2001) | DSC (Wan 2001) | SPH (Szewc 2011) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for ra, ref in DE_VAHL_DAVIS.items():
         t = PAPER_TABLE1[ra]
         lines.append(f"| {ra:.0e} | {ref['nu_mean']} | {ref['nu_hot']} | {ref['u_max']} @ {ref['u_max_y']} | "
                      f"{ref['v_max']} @ {ref['v_max_x']} | {LE_QUERE.get(ra, '—')} | {t['sph50']} | "
-                     f"{t['sph100']} | "
-                     f"{t['sph200']} | {t['fem']} |")
+                     f"{t['sph100']} | {t['sph200']} | {t['fem']} | {t['dsc']} | {t['szewc'] or '—'} |")
     lines += ["", "![Nu-bar against resolution, and the histories of the finest runs](cavity2d.png)", "",
               f"Report written on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores); "
               "each run's "
@@ -237,7 +235,8 @@ def plot(rows):
     ax[1].axhline(1.0, color="k", lw=0.8)
     ax[1].set_xlabel("t (free-fall times, from the run's start)")
     ax[1].set_ylabel("Nu-bar / de Vahl Davis")
-    ax[1].legend(fontsize=8)
+    if ax[1].get_legend_handles_labels()[0]:
+        ax[1].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(DOC.with_suffix(".png"), dpi=90)
 

@@ -2,8 +2,9 @@
 
 de Vahl Davis, G. (1983) Natural convection of air in a square cavity: a bench
 mark numerical solution. Int. J. Numer. Meth. Fluids 3, 249-264 (Pr = 0.71).
-Patino-Narino et al., the paper mpsph implements, Table 1 (SPH, dx = 1/50,
-1/100, 1/200) and the FEM values of Wan, Patnaik & Wei (2001) it quotes.
+Patino-Narino et al., the paper mpsph implements, Table 1 in full: its SPH at dx = 1/50, 1/100,
+1/200 and the values it quotes, de Vahl Davis's FDM, the FEM and DSC of Wan, Patnaik & Wei (2001)
+and the SPH of Szewc et al. (2011).
 
 Le Quere, P. (1991) Accurate solutions to the square thermally driven cavity at high Rayleigh
 number. Computers & Fluids 20, 29-41 (pseudo-spectral): Nu-bar, as quoted by a secondary table.
@@ -28,11 +29,12 @@ DE_VAHL_DAVIS = {
 }
 
 PAPER_TABLE1 = {
-    # Ra: Nu-bar of the paper's SPH at dx = 1/50, 1/100, 1/200, and FEM (Wan et al. 2001)
-    1e3: dict(sph50=1.075, sph100=1.099, sph200=1.127, fem=1.117),
-    1e4: dict(sph50=2.247, sph100=2.248, sph200=2.266, fem=2.254),
-    1e5: dict(sph50=4.346, sph100=4.518, sph200=4.481, fem=4.598),
-    1e6: dict(sph50=8.283, sph100=8.734, sph200=9.207, fem=8.976),
+    # Ra: Nu-bar of the paper's SPH at dx = 1/50, 1/100, 1/200, the FDM it quotes (de Vahl Davis),
+    # the FEM and DSC of Wan et al. (2001) and the SPH of Szewc et al. (2011; none at 1e6)
+    1e3: dict(sph50=1.075, sph100=1.099, sph200=1.127, fdm=1.118, fem=1.117, dsc=1.073, szewc=1.04),
+    1e4: dict(sph50=2.247, sph100=2.248, sph200=2.266, fdm=2.243, fem=2.254, dsc=2.155, szewc=2.18),
+    1e5: dict(sph50=4.346, sph100=4.518, sph200=4.481, fdm=4.519, fem=4.598, dsc=4.358, szewc=4.34),
+    1e6: dict(sph50=8.283, sph100=8.734, sph200=9.207, fdm=8.800, fem=8.976, dsc=8.632, szewc=None),
 }
 
 LE_QUERE = {1e5: 4.521, 1e6: 8.825}      # Ra: Nu-bar (secondary)
