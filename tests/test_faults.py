@@ -190,7 +190,8 @@ def test_clean_early_stop_prints_the_resume_line(tmp_path, case_path, long_refer
     assert s["completed"] is False and s["stopped_by"] == how
     assert (out / "RESUME").read_text().strip() == resume
     if how == "max-walltime":
-        assert s["wall_time_s"] < 6.0
+        # within the limit, or, when the first step alone outlasts it (a cold cache compiling), after it
+        assert s["wall_time_s"] < 6.0 or s["steps"] == 1, s
         return
     # the same command line, with --restart latest, finishes the run as if never stopped
     r = mpsph(ranks, resume.split()[1:])

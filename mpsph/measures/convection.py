@@ -95,12 +95,13 @@ def corrected_gradient(x, phi, V, kind, start, nbr, items, kid, h, s, r2max):
 
 
 @njit(parallel=True, cache=True)
-def wall_heat_sums(x, T, V, kind, face, start, nbr, items, kid, h, s, r2max, n_faces):
+def wall_heat_sums(x, T, V, kind, face, start, nbr, items, kernel, n_faces):
     """Per fluid particle of `items`, the conduction term of the energy equation (mpsph.sph.rates)
     over its wall neighbours, one column per face they lie behind (`face`):
     sum_j (T_i - T_j)(V_i^2 + V_j^2) fs_ij, the heat the walls pass to particle i per unit time
-    and unit conductivity."""
+    and unit conductivity.  `kernel`: (kernel id, h, its normalisation, the support squared)."""
     d = x.shape[1]
+    kid, h, s, r2max = kernel
     hinv = 1.0 / h
     eps2 = EPS2_OVER_H2 * h * h
     out = np.zeros((items.shape[0], n_faces))
@@ -128,8 +129,8 @@ def wall_heat(sim, axis):
     walls = p.kind != FLUID
     face = np.zeros(len(p.kind), dtype=np.int64)
     face[walls] = face_index(c.size, c.periodic, p.x[walls])
-    sums = wall_heat_sums(p.x, p.T, p.V, p.kind, face, nl.start, nl.nbr, sim.fluid, c.kernel_id, c.h,
-                          sim.sigma, sim.r2max, 2 * c.dim)
+    sums = wall_heat_sums(p.x, p.T, p.V, p.kind, face, nl.start, nl.nbr, sim.fluid,
+                          (c.kernel_id, c.h, sim.sigma, sim.r2max), 2 * c.dim)
     area = float(np.prod([c.size[b] for b in range(c.dim) if b != axis]))
     return mpi.exact_sum(sim.comm, sums) * c.size[axis] / (_delta_T(c, axis) * area)
 
