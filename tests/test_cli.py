@@ -199,3 +199,12 @@ def test_compare_prints_reference_table(tmp_path):
     )
     assert out.returncode == 0
     assert "2.2430" in out.stdout and "0.31%" in out.stdout   # de Vahl Davis Nu-bar and the error
+    assert "Nu hot (scheme)" not in out.stdout                 # a summary without the walls' heat
+    s.update(nu_hot_q=2.26, nu_cold_q=2.25, heat_imbalance=0.0044)
+    path.write_text(json.dumps(s))
+    out = subprocess.run(
+        [sys.executable, "-m", "mpsph.app.compare", str(path)], capture_output=True, text=True
+    )
+    assert out.returncode == 0
+    assert "Nu hot (scheme)" in out.stdout and "0.98%" in out.stdout          # 2.26 against 2.238
+    assert "hot 2.2600, cold 2.2500, the fluid's net gain +0.44%" in out.stdout

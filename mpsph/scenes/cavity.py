@@ -124,6 +124,10 @@ def _square(s, key):
     ref = reference.DE_VAHL_DAVIS[key]
     lines = [_head(s, key), f"{'quantity':22s} {'mpsph':>10s} {'de Vahl Davis':>12s} {'error':>8s}"]
     lines += [_row(label, s[k], ref[k]) for k, label in QUANTITIES if s.get(k) is not None]
+    if s.get("nu_hot_q") is not None:       # the walls' heat as the scheme passes it
+        lines.append(_row("Nu hot (scheme)", s["nu_hot_q"], ref["nu_hot"]))
+        lines.append(f"heat through the walls: hot {s['nu_hot_q']:.4f}, cold {s['nu_cold_q']:.4f}, "
+                     f"the fluid's net gain {100 * s['heat_imbalance']:+.2f}% of the hot wall's")
     t1 = reference.PAPER_TABLE1[key]
     lines.append(f"paper (Table 1) Nu-bar: SPH 1/50 {t1['sph50']}, 1/100 {t1['sph100']}, "
                  f"1/200 {t1['sph200']}; FEM {t1['fem']}")
