@@ -39,6 +39,11 @@ def test_a_growing_difference_is_divergent():
     assert r["kind"] == "divergent" and not agrees(r, 1.0)
 
 
+def test_equal_finest_values_are_converged_not_nan():
+    r = study([0.02, 0.01, 0.005], [1.02, 1.0, 1.0])
+    assert r["kind"] == "converged" and r["extrapolated"] == 1.0 and agrees(r, 1.0) and not agrees(r, 1.01)
+
+
 def test_bad_studies_are_refused():
     with pytest.raises(ValueError, match="three resolutions"):
         study([0.02, 0.01], [1.0, 1.1])

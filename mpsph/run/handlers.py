@@ -100,10 +100,10 @@ class Monitor:
         self.history = [tuple(h) for h in np.asarray(prior.get("history", np.zeros((0, 3)))).tolist()]
         # "drop_history": the name a checkpoint of mpsph 0.2.0 gave the rows
         rows = prior.get("scene_history", prior.get("drop_history", np.zeros((0, 0))))
-        # a checkpoint of a version with fewer columns: those added since (at the end) are nan there
-        width = len(self.scene.history_columns(case))
-        self.rows = [r + [math.nan] * (width - len(r)) for r in np.asarray(rows).tolist()]
         self.columns = self.scene.history_columns(case)
+        # a checkpoint of a version with fewer columns: those added since (at the end) are nan there
+        width = len(self.columns)
+        self.rows = [r + [math.nan] * (width - len(r)) for r in np.asarray(rows).tolist()]
         self.watched = self.scene.steady_columns(case)
         self.steady = bool(prior.get("steady", False))
         self.health = Health(prior.get("health"))

@@ -37,9 +37,9 @@ def observed_order(h, phi, iterations=100):
 def study(h, phi):
     """The convergence study of values phi at spacings h (three each, any order): {h, phi (finest
     first), ratio (e21/e32, the convergence ratio), kind (monotone, oscillatory, divergent or
-    converged), order, extrapolated, gci (relative, of the finest), uncertainty (absolute, of
-    the extrapolated value)}; order, extrapolated, gci and uncertainty are None unless the
-    convergence is monotone."""
+    converged: the two finest equal), order, extrapolated, gci (relative, of the finest),
+    uncertainty (absolute, of the extrapolated value)}; extrapolated, gci and uncertainty are None
+    unless the convergence is monotone or converged, the order unless it is monotone."""
     if len(h) != 3 or len(phi) != 3:
         raise ValueError(f"a convergence study takes three resolutions, got {len(h)} spacings and "
                          f"{len(phi)} values")
@@ -51,7 +51,7 @@ def study(h, phi):
     e21, e32 = f2 - f1, f3 - f2
     out = {"h": h, "phi": phi, "ratio": None, "kind": None, "order": None, "extrapolated": None, "gci": None,
            "uncertainty": None}
-    if e21 == 0.0 and e32 == 0.0:
+    if e21 == 0.0:          # the two finest equal: nothing left to extrapolate
         out.update(kind="converged", ratio=0.0, extrapolated=f1, gci=0.0, uncertainty=0.0)
         return out
     if e32 == 0.0:
