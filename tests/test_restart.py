@@ -2,6 +2,7 @@
 rank count, and any other: docs/model.md §7), its output series continues, and a restart refuses a
 checkpoint of another case."""
 import json
+import shutil
 
 import pytest
 from conftest import final_state, first_difference, mpsph
@@ -29,23 +30,43 @@ def run(n, case_path, scene, out, steps, restart=False, extra=()):
     return r
 
 
+@pytest.fixture(scope="module")
+def stopped(tmp_path_factory, case_path):
+    """(the unbroken run's folder, the folder of the run stopped halfway) of a scene on a rank
+    count, each run once for every rank count the test continues it on."""
+    made = {}
+
+    def get(scene, before):
+        if (scene, before) not in made:
+            steps = SCENES[scene][2]
+            top = tmp_path_factory.mktemp(f"{scene}-{before}")
+            run(before, case_path, scene, top / "straight", steps)
+            run(before, case_path, scene, top / "broken", steps // 2)
+            made[scene, before] = top / "straight", top / "broken"
+        return made[scene, before]
+
+    return get
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scene,before,after", [("cavity2d", 2, 2), ("cavity2d", 2, 0), ("tgv2d", 0, 2),
                                                 ("cavity3d", 2, 2), ("tgv2d-kdk", 2, 0)])
-def test_stopped_and_continued_run_is_bitwise_the_unbroken_run(tmp_path, case_path, scene, before, after):
+def test_stopped_and_continued_run_is_bitwise_the_unbroken_run(tmp_path, case_path, stopped, scene, before,
+                                                               after):
     steps = SCENES[scene][2]
-    run(before, case_path, scene, tmp_path / "straight", steps)
-    run(before, case_path, scene, tmp_path / "broken", steps // 2)
-    r = run(after, case_path, scene, tmp_path / "broken", steps, restart=True)
+    straight, half = stopped(scene, before)
+    broken = tmp_path / "broken"
+    shutil.copytree(half, broken)
+    r = run(after, case_path, scene, broken, steps, restart=True)
     assert f"step {steps // 2}" in r.stderr
-    a, ta, sa = final_state(tmp_path / "straight")
-    b, tb, sb = final_state(tmp_path / "broken")
+    a, ta, sa = final_state(straight)
+    b, tb, sb = final_state(broken)
     assert sa == sb == steps and ta == tb
     assert first_difference(a, b) is None, f"field, gid of the first difference: {first_difference(a, b)}"
-    s = json.loads((tmp_path / "broken" / "summary.json").read_text())
+    s = json.loads((broken / "summary.json").read_text())
     assert s["restarts"] == 1 and s["completed"] and s["steps"] == steps
     # the output series continues where the checkpoint left it: the same frames as the unbroken run
-    frames = [(tmp_path / d / "fields.xdmf").read_text() for d in ("straight", "broken")]
+    frames = [(d / "fields.xdmf").read_text() for d in (straight, broken)]
     assert frames[0] == frames[1]
 
 
