@@ -1,6 +1,8 @@
 """initial.from_checkpoint (mpsph.initial.continuation): the fit onto a new lattice is exact for linear
 fields, walls and periodic seams included; a continued run is bitwise the same on 1 and 2 ranks;
 a checkpoint of another flow, dimension or box is refused before anything is written."""
+import json
+
 import numpy as np
 import pytest
 from conftest import final_state, first_difference, mpsph, run_cli
@@ -91,6 +93,12 @@ def test_continued_run_is_bitwise_the_same_on_two_ranks(source, tmp_path):
         for s in (final_state(source.parents[1])[0], states[0])
     ]
     assert abs(speed[1] / speed[0] - 1) < 0.2, speed
+    # restarted with the start left off the command line, the summary still names the start
+    r = mpsph(0, ["run", "cases/cavity2d.toml", "--quiet", "--out", str(tmp_path / "r1"), "--set",
+                  "geometry.resolution=14", "--set", "run.max_steps=60", "--restart", "latest"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads((tmp_path / "r1" / "summary.json").read_text())
+    assert s["restarts"] == 1 and s["steps"] == 60 and s["started_from"] == str(source), s["started_from"]
 
 
 @pytest.mark.parametrize("case, sets, said", [

@@ -192,6 +192,12 @@ class Monitor:
                 "health": self.health.state()}
 
 
+def started_from(case, prior):
+    """The checkpoint a continued run started from: the case's initial.from_checkpoint, or, on a
+    restart (which need not name it), the one the checkpoint resumed from kept."""
+    return case.model.initial.from_checkpoint or prior.get("started_from")
+
+
 class Checkpoints:
     """Checkpoints of a run in out_dir: due every checkpoint.wall_interval seconds of wall time
     and every checkpoint.every_steps steps; at most one per step."""
@@ -223,7 +229,8 @@ class Checkpoints:
         # every rank to write the same value (rank-local clocks differ in the last digits)
         wall_so_far = mpi.allmax(sim.comm, time.perf_counter() - self.wall0)
         state = {**sim.state(), **extra, "wall_time_s": self.prior.get("wall_time_s", 0.0) + wall_so_far,
-                 "restarts": self.prior.get("restarts", -1) + 1}
+                 "restarts": self.prior.get("restarts", -1) + 1,
+                 "started_from": started_from(self.case, self.prior)}
         self.path = checkpoint.write(
             self.out_dir,
             sim.comm,

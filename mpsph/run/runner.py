@@ -11,7 +11,7 @@ from mpsph.io import checkpoint
 from mpsph.io import summary as summary_io
 from mpsph.io.fields import FieldWriter
 from mpsph.measures import flow
-from mpsph.run.handlers import Checkpoints, Monitor, Progress
+from mpsph.run.handlers import Checkpoints, Monitor, Progress, started_from
 from mpsph.run.stopping import StopRequests
 from mpsph.setup.case import RESTART_MUTABLE, restart_mismatch
 from mpsph.solver import timers
@@ -213,7 +213,7 @@ class Run:
             "unstable": {"message": str(unstable), **unstable.diagnosis} if unstable else None,
             "restarts": prior.get("restarts", -1) + 1 if resumed else 0,
             "resumed_from": prior.get("path"),
-            "started_from": self.case.model.initial.from_checkpoint,
+            "started_from": started_from(self.case, prior),
             "checkpoint": self.ckpts.path if self.ckpts else prior.get("path"),
             "steady": self.monitor.steady,
             # each quantity the steady test watches over its last window: mean and half its range
