@@ -32,7 +32,7 @@ DOC = ROOT / "docs" / "validation" / "benard.md"
 
 ONSET_RA = (1500.0, 1650.0, 1700.0, 1750.0, 1800.0, 2000.0)
 ONSET_WINDOW = (20.0, 60.0)     # free-fall times: past the seed's adjustment to the mode, still linear
-CB_RESOLUTIONS = (20, 30, 40)
+CB_RESOLUTIONS = (20, 30, 45)     # a constant refinement ratio, 1.5
 CB_RA = (2000.0, 3000.0, 5000.0, 10000.0, 20000.0)
 
 # name -> (group, case, settings)
