@@ -1,8 +1,8 @@
 """What the validation jobs share: a named run of a case file with its settings, whose
 summary.json is kept when it completes, the command line that runs what is missing and rebuilds
 the report (jobs/validate_droplet.py, validate_benard.py, validate_cube.py), and how a report
-reads a kept summary: its provenance, a window mean, how the run ended (those and
-jobs/validate_cavity2d.py, jobs/verify.py)."""
+reads a kept summary and writes its figures: its provenance, a window mean and its standard error,
+how the run ended, a figure and a percentage (those and jobs/validate_cavity2d.py, jobs/verify.py)."""
 import argparse
 import functools
 import json
@@ -121,6 +121,22 @@ def window_mean(s, key, column=None):
     window for it; None where it has neither."""
     w = (s.get("steady_window") or {}).get(column or key)
     return w["mean"] if w else s.get(key)
+
+
+def window_stderr(s, key):
+    """The standard error of a quantity's mean over the last window (summary.json's
+    steady_window), or None where the summary has no window for it."""
+    return ((s.get("steady_window") or {}).get(key) or {}).get("stderr")
+
+
+def fmt(v, digits=4):
+    """A figure of a report's table; a dash where there is none."""
+    return "—" if v is None else f"{v:.{digits}f}"
+
+
+def pct(v, ref):
+    """v's difference from ref in percent, signed; a dash where either is missing."""
+    return f"{100 * (v - ref) / ref:+.2f}%" if v is not None and ref else "—"
 
 
 def drifting(s):

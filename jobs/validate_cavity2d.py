@@ -28,7 +28,16 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from campaigns import completed, provenance, run_state, unstable, window_mean  # noqa: E402
+from campaigns import (  # noqa: E402
+    completed,
+    fmt,
+    pct,
+    provenance,
+    run_state,
+    unstable,
+    window_mean,
+    window_stderr,
+)
 
 from mpsph.io.checkpoint import listing  # noqa: E402
 from mpsph.validation import convergence  # noqa: E402
@@ -113,14 +122,6 @@ def load_all():
     return rows
 
 
-def pct(v, r):
-    return f"{100 * (v - r) / r:+.2f}%" if v is not None and r else "—"
-
-
-def fmt(v, digits=4):
-    return "—" if v is None else f"{v:.{digits}f}"
-
-
 def pct_or_dash(v):
     return "—" if v is None else f"{100 * v:+.2f}%"
 
@@ -145,13 +146,8 @@ def value(s, key):
     return window_mean(s, key)
 
 
-def stderr(s, key):
-    w = (s.get("steady_window") or {}).get(key) or {}
-    return w.get("stderr")
-
-
 def with_se(s, key, digits=4):
-    v, se = value(s, key), stderr(s, key)
+    v, se = value(s, key), window_stderr(s, key)
     return fmt(v, digits) + ("" if se is None else f" ± {se:.{digits}f}")
 
 

@@ -17,7 +17,7 @@ are kept beside them and tabulated as they are.
 """
 from pathlib import Path
 
-from campaigns import failed_runs, keeper, main, provenance, run_case, run_state, window_mean
+from campaigns import failed_runs, fmt, keeper, main, pct, provenance, run_case, run_state, window_mean
 
 from mpsph.io import summary as summary_io
 from mpsph.validation import convergence, reference
@@ -73,14 +73,6 @@ def value(s, key):
     return window_mean(s, key, WINDOW_KEY.get(key, key))
 
 
-def num(v):
-    return "—" if v is None else f"{v:.4f}"
-
-
-def pct(v, want):
-    return "—" if v is None else f"{100 * (v / want - 1):+.2f}%"
-
-
 def chain_section(runs, ref):
     links = [(r, runs.get(chain_name(r))) for r in CHAIN]
     out = ["## The convergence study", "",
@@ -101,11 +93,11 @@ def chain_section(runs, ref):
         cells = []
         for k, _, t in MEASURES:
             v = value(s, k)
-            cells += [num(v), pct(v, ref[t][0][1])]
+            cells += [fmt(v), pct(v, ref[t][0][1])]
         began = f"from `{SOURCE[chain_name(r)]}`" if chain_name(r) in SOURCE else "at rest"
         imb = s.get("heat_imbalance")
         out.append(f"| {r} | {began} | {s['particles']} | {s['steps']} | {s['t_end']:.1f} | {run_state(s)} | "
-                   + " | ".join(cells) + f" | {num(value(s, 'nu_cold_q'))} | "
+                   + " | ".join(cells) + f" | {fmt(value(s, 'nu_cold_q'))} | "
                    + ("—" if imb is None else f"{100 * imb:+.2f}%")
                    + f" | {s.get('wall_time_total_s', s['wall_time_s']):.0f} | {provenance(s)} |")
     out += ["", "Per measure over the three links (Celik et al. 2008, `mpsph.validation.convergence`): the "
