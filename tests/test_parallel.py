@@ -42,13 +42,15 @@ def first_difference(a, b, steps, every):
 KDK = ["numerics.integrator=kdk"]
 SUMMATION = ["numerics.density=summation"]
 # case, settings, the rank counts beside one, steps.  Three ranks (an uneven cut, a rank between
-# two others) where the stages or the geometry differ most; 200 steps hold two or more rebuilds
-# (migrations) of each moving 2D scene, 100 of the 3D cavity (about eight); the Benard layers
-# stay at rest that long (no rebuild), so 50 steps test what they test, the halo of the start.
+# two others) where the stages or the geometry differ most; the steps hold the set-up's build and
+# two or more rebuilds (migrations) on one rank: 200 steps of the slower 2D scenes, 120 of the
+# oscillating drop (4 builds), 80 of the Taylor-Green vortex (17), 100 of the 3D cavity (5); the
+# Benard layers stay at rest that long (no rebuild), so 50 steps test what they test, the halo of
+# the start.
 SCENES = [
     ("cavity2d", ["geometry.resolution=20"], (2,), 200),
     ("cavity3d", ["geometry.resolution=10"], (2, 3), 100),
-    ("tgv2d", ["geometry.resolution=24"], (2, 3), 200),
+    ("tgv2d", ["geometry.resolution=24"], (2, 3), 80),
     ("laplace2d", ["geometry.resolution=20"], (2,), 200),
     ("droplet2d", ["geometry.resolution=16"], (2, 3), 200),
     # the random temperature perturbation, a function of the global id
@@ -59,7 +61,7 @@ SCENES = [
         "oscillation2d",
         ["geometry.resolution=20", "geometry.size=[2.0,2.0]", "geometry.drop.center=[1.0,1.0]"],
         (2, 3),
-        200,
+        120,
     ),
     # the one-evaluation integrator: rates carried from step to step, through migrations; with
     # the continuity equation its density pass uses the ghosts' volumes of the last evaluation
@@ -77,7 +79,7 @@ IDS = [
 def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, ranks, steps, tmp_path):
     every = steps // 4
     one = drive(1, case, tmp_path / "r1.npz", sets, steps=steps, every=every)
-    assert int(one["rebuilds"]) >= (3 if steps >= 100 else 1)    # the set-up's build, then the migrations
+    assert int(one["rebuilds"]) >= (3 if steps > 50 else 1)    # the set-up's build, then the migrations
     for n in ranks:
         other = drive(n, case, tmp_path / f"r{n}.npz", sets, steps=steps, every=every)
         diff = first_difference(one, other, steps, every)
