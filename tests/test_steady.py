@@ -27,6 +27,18 @@ def test_a_drift_the_noise_hides_passes_and_a_trend_does_not():
     assert not is_steady(1.0 + noise + 1e-3 * np.arange(30), 10, 1e-3)   # 1% a window beside it
 
 
+def test_a_quantity_its_noise_does_not_resolve_is_held_to_the_tolerance():
+    # Nu - 1 of a Benard layer still conducting (a resolution-45 run stopped as steady at t = 8):
+    # 9e-5 with 8% noise, growing 18% a window, inside twice the noise of a difference
+    rng = np.random.default_rng(5)
+    growing = 9e-5 * (1.0 + 0.018 * np.arange(30)) * (1.0 + 0.25 * rng.standard_normal(30))
+    d = drift(growing, 10)
+    assert d["window_stderr"] > 0.01 * d["mean"] and abs(d["diffs"][0]) < 2.0 * d["stderr"][0]
+    assert not is_steady(growing, 10, 1e-4)
+    # the rolls' Nu - 1, 0.27 known to 0.14%, flat: steady by its noise
+    assert is_steady(0.27 * (1.0 + 0.0045 * rng.standard_normal(30)), 10, 1e-4)
+
+
 @pytest.fixture
 def monitor(case_path):
     m = Monitor(load(case_path("cavity2d"), ["run.steady_window=4", "run.steady_tol=1e-3"]), {})

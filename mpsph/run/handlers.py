@@ -89,27 +89,36 @@ def drift(values, window):
     m = [float(w.mean()) for w in wins]
     se = [float(w.std(ddof=1)) / math.sqrt(window) for w in wins]
     return {"mean": m[0], "diffs": (m[0] - m[1], m[1] - m[2]),
-            "stderr": (math.hypot(se[0], se[1]), math.hypot(se[1], se[2]))}
+            "stderr": (math.hypot(se[0], se[1]), math.hypot(se[1], se[2])), "window_stderr": se[0]}
 
 
 # how many standard errors of a difference of window means a drift may be and still count as noise
 NOISE_SE = 2.0
+# a quantity whose newest window mean its samples give to no better than this (the standard error
+# relative to the mean) is not resolved by them, and its noise excuses no drift: Nu - 1 of a Benard
+# layer still conducting, 9e-5 known to 8%, grows 18% a window inside twice its noise
+NOISE_RESOLVED = 0.01
 
 
 def is_steady(values, window, tol):
     """Steady when each of the two differences of consecutive window means (drift) is below
     tol relative, or below NOISE_SE standard errors of that difference: a drift the particle
-    noise does not let one tell from zero.  Comparing means of windows is a drift test noise does
-    not defeat; asking it of two consecutive pairs keeps it from firing at the turning point of
-    a slow oscillation (seen at Ra 1e4: a pair of windows straddling the minimum looks flat)."""
+    noise does not let one tell from zero, in a quantity its samples resolve (bounds).  Comparing
+    means of windows is a drift test noise does not defeat; asking it of two consecutive pairs
+    keeps it from firing at the turning point of a slow oscillation (seen at Ra 1e4: a pair of
+    windows straddling the minimum looks flat)."""
     d = drift(values, window)
     return d is not None and all(abs(diff) <= b for diff, b in zip(d["diffs"], bounds(d, tol)))
 
 
 def bounds(d, tol):
     """The bound is_steady holds each of drift()'s differences `d` to: tol relative to the newest
-    window mean, or NOISE_SE standard errors of the difference, whichever is larger."""
-    return tuple(max(tol * abs(d["mean"]), NOISE_SE * se) for se in d["stderr"])
+    window mean, or NOISE_SE standard errors of the difference, whichever is larger; tol alone
+    where the newest window's standard error exceeds NOISE_RESOLVED of its mean."""
+    strict = tol * abs(d["mean"])
+    if d["window_stderr"] > NOISE_RESOLVED * abs(d["mean"]):
+        return (strict, strict)
+    return tuple(max(strict, NOISE_SE * se) for se in d["stderr"])
 
 
 class Monitor:

@@ -238,7 +238,8 @@ class Run(_Strict):
         lt=1,
         description="stop when the window means of the monitored quantity and of every quantity the scene "
                     "is compared by, over the last three windows, each drift less than this (relative) from "
-                    "one to the next, or less than two standard errors of that difference; 0 = off",
+                    "one to the next, or less than two standard errors of that difference (where the window "
+                    "mean is known to 1%); 0 = off",
     )
     steady_window: int = Field(5, ge=2, le=1000, description="number of checks in the steady-state window")
     check_every: int = Field(200, ge=1, description="steps between diagnostics checks")
