@@ -20,7 +20,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from campaigns import failed_runs, main, run_case
+from campaigns import failed_runs, fmt, main, pct, provenance, run_case, run_state, window_mean, window_stderr
 
 from mpsph.core.particles import FLUID
 from mpsph.io import summary as summary_io
@@ -32,6 +32,7 @@ DOC = ROOT / "docs" / "validation" / "benard.md"
 
 ONSET_RA = (1500.0, 1650.0, 1700.0, 1750.0, 1800.0, 2000.0)
 ONSET_WINDOW = (20.0, 60.0)     # free-fall times: past the seed's adjustment to the mode, still linear
+ONSET_RESOLUTIONS = (20, 30, 45)   # the summation variants' convergence study (ratio 1.5)
 CB_RESOLUTIONS = (20, 30, 45)     # a constant refinement ratio, 1.5
 CB_RA = (2000.0, 3000.0, 5000.0, 10000.0, 20000.0)
 
@@ -70,7 +71,7 @@ CAMPAIGN = {
             ],
         )
         for ra in ONSET_RA
-        for r in (20, 30)
+        for r in ONSET_RESOLUTIONS
     },
     # by summation from a lattice shaken by 0.1 dx: the regular lattice's rearrangement near t = 32-41
     # (the kinetic energy falls by a third at Ra 1800) is then much weaker
@@ -88,7 +89,7 @@ CAMPAIGN = {
             ],
         )
         for ra in ONSET_RA
-        for r in (20, 30)
+        for r in ONSET_RESOLUTIONS
     },
     # steady rolls, to the steady-state stop (the window means of Nu - 1 within 1e-4) or t = 200
     **{
@@ -168,9 +169,34 @@ def ke_dip(s):
 
 
 ONSET_DENSITIES = (("on_", "continuity"), ("onsum_", "summation"), ("onshake_", "summation, shaken lattice"))
+# the variants the onset is measured with, one of which the report stands on
+ONSET_VARIANTS = ("summation", "summation, shaken lattice")
+
+
+def fit_residual(s):
+    """The root-mean-square residual of ln KE about the straight line `rate` fits over the onset
+    window: how well one exponential describes the run (the criterion that picks the lattice
+    variant, which does not look at the linear rates)."""
+    t, ke = history(s, "t"), history(s, "kinetic_energy")
+    sel = (t >= ONSET_WINDOW[0]) & (ke > 0)
+    coef = np.polyfit(t[sel], np.log(ke[sel]), 1)
+    return float(np.sqrt(np.mean((np.log(ke[sel]) - np.polyval(coef, t[sel])) ** 2)))
+
+
+def onset_ra(pts):
+    """The onset of (Ra, sigma) points: sigma interpolated linearly to zero between the last run
+    that decays and the next, as (Ra, the two bracketing Ra), or None where the runs do not
+    bracket it."""
+    ra, sig = np.asarray(sorted(pts)).T
+    below = np.flatnonzero(sig < 0)
+    if len(below) == 0 or below[-1] + 1 >= len(ra):
+        return None
+    k = int(below[-1]) + 1
+    return float(ra[k - 1] - sig[k - 1] * (ra[k] - ra[k - 1]) / (sig[k] - sig[k - 1])), (ra[k - 1], ra[k])
 
 
 def onset_section(runs):
+    from mpsph.validation import convergence
     from mpsph.validation import linear_stability as ls
     ra_box, k_box = ls.onset_rayleigh(2.0)
     rows = [(label, s) for prefix, label in ONSET_DENSITIES for n, s in runs.items() if n.startswith(prefix)]
@@ -178,58 +204,66 @@ def onset_section(runs):
            "cases/benard2d_periodic.toml (width 2, periodic; it admits k = π, whose onset is Ra "
            f"{ra_box:.2f}, within {100 * (ra_box / 1707.762 - 1):.4f}% of the infinite layer's 1707.76), the "
            f"mode k = π seeded at 0.01 and run to t = {ONSET_WINDOW[1]:g}, with the density from the "
-           "continuity equation and by summation (the case's); σ is the rate of the kinetic energy's "
+           "continuity equation and by summation (the case's), the summation on the case's even lattice and "
+           "on one shaken by 0.1 dx (`initial.perturb = 0.1`); σ is the rate of the kinetic energy's "
            f"amplitude, d ln(KE)/dt / 2, fitted over t = {ONSET_WINDOW[0]:g}–{ONSET_WINDOW[1]:g}, beside the "
-           "linear solver's σ(Ra, π, 0.71) (mpsph.validation.linear_stability, free-fall units).", ""]
+           "linear solver's σ(Ra, π, 0.71) (mpsph.validation.linear_stability, free-fall units); the fit "
+           "residual is the RMS of ln KE about that fit.", ""]
     if not rows:
-        return out + ["Not run yet: `jobs/validate_benard.py --only onset onset-summation`.", ""]
-    out += ["| Ra | density | resolution | σ, mpsph | σ, linear | difference | KE's smallest / first in the "
-            "window, at t | mean density at the end | wall s |", "|---|---|---|---|---|---|---|---|---|"]
-    by_res = {}
+        return out + ["Not run yet: `jobs/validate_benard.py --only onset-summation onset-shaken`.", ""]
+    out += ["| Ra | density | resolution | σ, mpsph | σ, linear | difference | fit residual | KE's "
+            "smallest / first in the window, at t | mean density at the end | wall s | made by |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    by_res, resid = {}, {}
     for label, s in sorted(rows, key=lambda q: (q[0], round(1 / q[1]["dx"]), q[1]["Ra"])):
         r, lin = rate(s), ls.growth_rate(s["Ra"], math.pi, s["Pr"])
         dip, t_dip = ke_dip(s)
         res = round(1 / s["dx"])
         by_res.setdefault((label, res), []).append((s["Ra"], r))
+        resid.setdefault((label, res), []).append(fit_residual(s))
         rho = f"{history(s, 'rho_mean')[-1]:.5f}" if "rho_mean" in s["history_columns"] else ""
         out.append(f"| {s['Ra']:.0f} | {label} | {res} | {r:+.5f} | {lin:+.5f} | {r - lin:+.5f} | "
-                   f"{dip:.3g} at {t_dip:.1f} | {rho} | {s['wall_time_s']:.0f} |")
-    out.append("")
+                   f"{fit_residual(s):.2e} | {dip:.3g} at {t_dip:.1f} | {rho} | {s['wall_time_s']:.0f} | "
+                   f"{provenance(s)} |")
+    out += ["", "Onset by variant and resolution (σ interpolated to zero between the last run that decays "
+            "and the next), with each variant's largest fit residual over its runs:", "",
+            "| density | resolution | onset Ra | bracket | against the linear | largest fit residual |",
+            "|---|---|---|---|---|---|"]
+    onsets = {}
     for (label, res), pts in sorted(by_res.items()):
-        ra, sig = np.asarray(sorted(pts)).T
-        below = np.flatnonzero(sig < 0)
-        if len(below) == 0 or below[-1] + 1 >= len(ra):
-            out.append(f"- {label.capitalize()}, resolution {res}: the runs do not bracket onset.")
+        got = onset_ra(pts)
+        worst = max(resid[label, res])
+        if got is None:
+            out.append(f"| {label} | {res} | the runs do not bracket onset | | | {worst:.2e} |")
             continue
-        k = int(below[-1]) + 1          # the first run above the last one that decays
-        zero = ra[k - 1] - sig[k - 1] * (ra[k] - ra[k - 1]) / (sig[k] - sig[k - 1])
-        err = zero / ra_box - 1
-        out.append(f"- {label.capitalize()}, resolution {res}: onset at Ra {zero:.1f} (σ interpolated "
-                   f"between the last run that decays, Ra {ra[k - 1]:.0f}, and {ra[k]:.0f}), "
-                   f"{100 * err:+.2f}% from the linear {ra_box:.2f} (target 1%: "
-                   f"{'met' if abs(err) < 0.01 else 'not met'}).")
+        onsets[label, res] = got[0]
+        out.append(f"| {label} | {res} | {got[0]:.1f} | {got[1][0]:.0f}–{got[1][1]:.0f} | "
+                   f"{pct(got[0], ra_box)} | {worst:.2e} |")
+    out += ["", "The variant the onset verdict stands on is chosen before the comparison, by a criterion "
+            "that does not look at the linear rates: the smaller largest fit residual at the finest "
+            f"resolution ({ONSET_RESOLUTIONS[-1]}), the variant whose runs one exponential describes best.",
+            ""]
+    top = ONSET_RESOLUTIONS[-1]
+    finest = {v: max(resid[v, top]) for v in ONSET_VARIANTS if (v, top) in resid}
+    if len(finest) == len(ONSET_VARIANTS):
+        chosen = min(finest, key=finest.get)
+        out.append(f"Chosen: {chosen} (largest fit residual at resolution {top}: "
+                   + ", ".join(f"{v} {r:.2e}" for v, r in finest.items()) + ").")
+    else:
+        out.append(f"Not chosen yet: the resolution-{top} runs of every variant are not all kept.")
+    out += ["", "| density | convergence | p | onset Ra, extrapolated ± U | against the linear | agrees |",
+            "|---|---|---|---|---|---|"]
+    for v in ONSET_VARIANTS:
+        vals = [onsets.get((v, r)) for r in ONSET_RESOLUTIONS]
+        if any(x is None for x in vals):
+            have = ", ".join(str(r) for r, x in zip(ONSET_RESOLUTIONS, vals) if x is not None) or "none"
+            out.append(f"| {v} | not bracketed at all three resolutions (at: {have}) | | | | |")
+            continue
+        st = convergence.study([1 / r for r in ONSET_RESOLUTIONS], vals)
+        kind, order, shown, verdict = convergence.cells(st, ra_box, digits=5)
+        out.append(f"| {v} | {kind} | {order} | {shown} | {pct(st['extrapolated'], ra_box)} | {verdict} |")
     plot_onset(by_res, ls)
-    return out + ["", "![growth rates against "
-                      "Ra](benard_onset.png)", ""] + ONSET_NOTES + onset_density_section(runs)
-
-
-# what the onset runs show, written from the table above (revisit when it changes)
-ONSET_NOTES = [
-    "With the continuity density the rates below onset are not a measurement of the method. Its mean density "
-    "rises steadily through the runs (the table below), and where the kinetic energy falls inside the window "
-    "to a small fraction of its first value and rises again (the KE column: Ra 1500 at both resolutions, "
-    "1650 and 1700 at resolution 30) the amplitude of the two-roll pattern (the rolls stay 2) has crossed "
-    "zero: what decays at first, near the linear rate (tests/test_benard.py: resolution 16, t = 4–12), is "
-    "overtaken by a flow of the same pattern that grows with the drift, which the linear problem does not "
-    "have (at Ra 1500 its slowest k = π rate is −0.044). By summation the mean density stays within 7e-4 of "
-    "1, but on the even lattice the runs near onset are disturbed by the particles' rearrangement between t "
-    "≈ 30 and 45 (at Ra 1800 the kinetic energy falls by a third and both plates' Nu dip to 0.992), and "
-    "their rates scatter: at resolution 20 Ra 1700 decays faster than 1650. From a lattice shaken by 0.1 dx "
-    "(`initial.perturb = 0.1`) the rearrangement is spread over the start instead, and the rates follow the "
-    "linear ones in order: at resolution 30 within 0.0012 of them from Ra 1700 to 2000, the decay below "
-    "onset slower than linear (by 0.005 at Ra 1650, 0.012 at 1500), and the onset interpolated between them "
-    "within 1% of the box's. That is the onset this report stands on; the case file keeps the even lattice, "
-    "with which the Nusselt runs below were made.", ""]
+    return out + ["", "![growth rates against Ra](benard_onset.png)", ""] + onset_density_section(runs)
 
 
 def onset_density_section(runs):
@@ -285,54 +319,75 @@ def plot_onset(by_res, ls):
     plt.close(fig)
 
 
-def clever_busse_section(runs):
-    from mpsph.validation import reference
+# the quantities of the rolls' convergence studies: (summary key, label)
+CB_COMPARED = (("nu_mean", "Nu (volume)"), ("nu_hot_q", "Nu hot plate (scheme)"),
+               ("nu_cold_q", "Nu cold plate (scheme)"), ("nu_hot", "Nu hot plate (fit)"))
 
-    rows = {
-        (s["Ra"], round(1 / s["dx"])): s
-        for n, s in runs.items()
-        if n.startswith("cb_") and "_summation" not in n
-    }
+
+def with_se(s, key):
+    v, se = window_mean(s, key), window_stderr(s, key)
+    return fmt(v) + ("" if se is None else f" ± {se:.4f}")
+
+
+def clever_busse_section(runs):
+    from mpsph.validation import convergence, reference
+
+    rows = {(s["Ra"], round(1 / s["dx"])): (n, s) for n, s in runs.items() if n.startswith("cb_")
+            and round(1 / s["dx"]) in CB_RESOLUTIONS}
     out = ["## Nu of steady rolls against Clever & Busse (1974)", "",
-           "cases/benard2d_periodic.toml to the steady-state stop (the window means of the volume-average "
-           "Nu − 1 within 1e-4) or t = 200. Nu is the volume average of the vertical heat flux (vT − "
-           "α∂T/∂y) and each plate's least-squares fit (the spread column is their largest difference, "
-           f"relative). Reference: {reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, "
+           "cases/benard2d_periodic.toml at resolutions " + ", ".join(map(str, CB_RESOLUTIONS))
+           + f" (refinement ratio {CB_RESOLUTIONS[1] / CB_RESOLUTIONS[0]:g}), each to its steady-state stop "
+           "(every watched quantity's window means steady: docs/model.md §1) or t = 200. Figures are window "
+           "means over the last 10 checks ± the standard error of that mean. Nu (volume) is the volume "
+           "average of the vertical heat flux (vT − α∂T/∂y); a plate's Nu (scheme) is the heat its wall "
+           "particles pass to the fluid through the scheme's conduction terms, summed exactly, in units of "
+           "κΔT A/H; (fit) is the least-squares wall gradient of the fluid's temperature. The imbalance is "
+           "the fluid's net heat gain over the hot plate's heat at the last check (zero in a steady state). "
+           f"Reference: {reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, "
            f"{100 * (math.pi / reference.CLEVER_BUSSE_K - 1):.1f}% above their "
            f"{reference.CLEVER_BUSSE_K}.", ""]
     failed = failed_runs(KEPT, "cb_")
     if not rows and not failed:
         return out + ["Not run yet: `jobs/validate_benard.py --only clever-busse`.", ""]
-    out += ["| Ra | Clever–Busse | " + " | ".join(f"Nu, resolution {r}" for r in CB_RESOLUTIONS)
-            + " | error at the finest | spread at the finest | its volume Nu's peak after t = 20 → at the "
-            "end | its mean density at the end | steady | rolls "
-            "|", "|---|---|" + "---|" * len(CB_RESOLUTIONS) + "---|---|---|---|---|---|"]
-    for ra, ref in reference.CLEVER_BUSSE.items():
-        have = [rows.get((ra, r)) for r in CB_RESOLUTIONS]
-        fine = next((s for s in reversed(have) if s is not None), None)
-        if fine is None:
-            continue
-        cells = [f"{s['nu_mean']:.4f}" if s else "" for s in have]
-        nus = [fine["nu_mean"], fine["nu_hot"], fine["nu_cold"]]
-        out.append(f"| {ra:.0f} | {ref:.3f} | " + " | ".join(cells) + " | "
-                   f"{100 * (fine['nu_mean'] / ref - 1):+.2f}% | "
-                   f"{100 * (max(nus) - min(nus)) / fine['nu_mean']:.2f}% | {drift(fine)} | "
-                   f"{fine.get('rho_mean', float('nan')):.4f} | {fine['steady']} | {fine['rolls']} |")
+    out += ["| Ra | resolution | Nu (volume) | err | Nu hot plate (scheme) | err | Nu cold plate (scheme) | "
+            "Nu hot plate (fit) | err | imbalance | rolls | mean density | state | t | wall s | made by |",
+            "|" + "---|" * 16]
+    for (ra, res), (name, s) in sorted(rows.items()):
+        ref = reference.CLEVER_BUSSE.get(ra)
+        v = {k: window_mean(s, k) for k, _ in CB_COMPARED}
+        imb = s.get("heat_imbalance")
+        out.append(f"| {ra:.0f} | {res} | {with_se(s, 'nu_mean')} | {pct(v['nu_mean'], ref)} | "
+                   f"{with_se(s, 'nu_hot_q')} | {pct(v['nu_hot_q'], ref)} | {with_se(s, 'nu_cold_q')} | "
+                   f"{with_se(s, 'nu_hot')} | {pct(v['nu_hot'], ref)} | "
+                   f"{'—' if imb is None else f'{100 * imb:+.3f}%'} | {s['rolls']} | "
+                   f"{fmt(s.get('rho_mean'))} | {run_state(s)} | {s['t_end']:.0f} | {s['wall_time_s']:.0f} | "
+                   f"{provenance(s)} |")
     if failed:
-        out += ["", "Runs that did not complete: " + "; "
-                                                     "".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
-    trend = []
+        out += ["", "Runs that did not complete: "
+                + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
+    out += ["", "### Convergence studies", "",
+            "Per Ra and quantity, over the three resolutions: the observed order p, the "
+            "Richardson-extrapolated value and its uncertainty (the fine grid's GCI band, Celik et al. 2008: "
+            "`mpsph.validation.convergence`). A row agrees when the reference lies within the extrapolated "
+            "value ± its uncertainty; oscillatory or divergent convergence gives no extrapolation and never "
+            "agrees.", "",
+            "| Ra | quantity | Clever–Busse | convergence | p | extrapolated ± U | err of extrapolated "
+            "| agrees |",
+            "|---|---|---|---|---|---|---|---|"]
     for ra, ref in reference.CLEVER_BUSSE.items():
-        have = [(r, rows[(ra, r)]) for r in CB_RESOLUTIONS if (ra, r) in rows]
-        if len(have) > 1:
-            trend.append(f"Ra {ra:.0f}: " + " → ".join(
-                f"{100 * (s['nu_mean'] / ref - 1):+.1f}% (volume), "
-                f"{100 * (0.5 * (s['nu_hot'] + s['nu_cold']) / ref - 1):+.1f}% (plates' mean) at "
-                f"{r}" for r, s in have))
-    if trend:
-        out += ["", "Convergence, error against Clever & Busse by resolution: " + "; ".join(trend) + "."]
-    return out + ["", "Target: within 2% at the finest resolution, "
-                      "converging.", ""] + continuity_section(runs)
+        got = [rows.get((ra, res)) for res in CB_RESOLUTIONS]
+        for key, label in CB_COMPARED:
+            vals = [None if g is None or not g[1].get("completed") else window_mean(g[1], key) for g in got]
+            if any(v is None for v in vals):
+                have = ", ".join(str(r) for r, v in zip(CB_RESOLUTIONS, vals) if v is not None) or "none"
+                out.append(f"| {ra:.0f} | {label} | {ref} | not all three completed (completed: {have}) "
+                           "| | | | |")
+                continue
+            st = convergence.study([1 / r for r in CB_RESOLUTIONS], vals)
+            kind, order, shown, verdict = convergence.cells(st, ref)
+            out.append(f"| {ra:.0f} | {label} | {ref} | {kind} | {order} | {shown} | "
+                       f"{pct(st['extrapolated'], ref)} | {verdict} |")
+    return out + [""] + continuity_section(runs)
 
 
 def continuity_section(runs):
