@@ -309,7 +309,7 @@ def write_report(argv):
         + " (README.md, exit code 3, says what each limit is).",
         "",
     ]
-    lines += _health_lines() + ["", "## What the maps show", ""] + CONCLUSIONS + [""]
+    lines += _health_lines() + [""] + _pairing_lines() + ["## What the maps show", ""] + CONCLUSIONS + [""]
     for m, spec in MAPS.items():
         png = f"stability_{m}.png"
         plot_map(m, spec, DOC.parent / png)
@@ -320,6 +320,64 @@ def write_report(argv):
         lines += _table(m, spec)
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
+
+
+def _closest(name):
+    s = _load(name)
+    cp = (s or {}).get("health", {}).get("closest_pair")
+    return None if cp is None else cp["value"]
+
+
+def _pairing_lines():
+    """The closest pair of particles (summary.json's health) by kernel and h/dx over the
+    resolution map's runs (the Taylor-Green vortex) and by kernel and Ra over the Rayleigh map's
+    (the heated cavity at CFL 0.25 and 0.5): where particles pair up."""
+    by_h, by_ra = {}, {}
+    for name, (m, _case, _sets, label, xv, yv) in CAMPAIGN.items():
+        cp = _closest(name)
+        if cp is None:
+            continue
+        kernel = label.split(", ")[1]
+        if m == "resolution":
+            by_h.setdefault((kernel, yv), []).append(cp)
+        elif m == "rayleigh" and yv <= 0.5:
+            by_ra.setdefault((kernel, xv), []).append(cp)
+    if not by_h and not by_ra:
+        return []
+    out = ["## Particles that pair up", "",
+           "The closest pair of particles over each run (in dx, summary.json's health), by kernel: over the "
+           "resolution map's Taylor–Green runs by h/dx (every resolution and integrator), and over the "
+           "Rayleigh map's cavity runs by Ra (both integrators, CFL 0.25 and 0.5). A lattice's closest pair "
+           "is 1; a pair much closer than its neighbours has paired up.", "",
+           "| kernel | h / dx | runs | closest pair, smallest | median |", "|---|---|---|---|---|"]
+    for (kernel, h), v in sorted(by_h.items()):
+        out.append(f"| {kernel} | {h:g} | {len(v)} | {min(v):.3f} | {np.median(v):.3f} |")
+    out += ["", "| kernel | Ra | runs | closest pair, smallest | median |", "|---|---|---|---|---|"]
+    for (kernel, ra), v in sorted(by_ra.items()):
+        out.append(f"| {kernel} | {ra:.0e} | {len(v)} | {min(v):.3f} | {np.median(v):.3f} |")
+    kernels = sorted({k for k, _ in by_ra})
+    medians = {k: np.median([c for (kk, _), v in by_ra.items() if kk == k for c in v]) for k in kernels}
+    if medians:
+        out += ["", "Over the cavity runs the median closest pair is "
+                + ", ".join(f"{v:.3f} dx with the {k} kernel" for k, v in sorted(medians.items()))
+                + ". At each kernel's default h a lattice's nearest neighbours stand at q = r/h = dx/h, "
+                "beside the q where the kernel's gradient is largest; a pair closer than that repels less "
+                "the closer it gets (the pairing instability): "
+                + "; ".join(f"{k} {q:.2f} against {top:.2f}" for k, (q, top) in _gradient_peaks().items())
+                + "."]
+    return out + [""]
+
+
+def _gradient_peaks():
+    """{kernel: (dx/h at its default h, the q = r/h where |dW/dr| is largest)}, from mpsph.sph.kernels."""
+    from mpsph.sph import kernels as kn
+    out = {}
+    for name, kid in kn.KERNELS.items():
+        k = kn.Kernel(name, 2, 1.0)
+        q = np.linspace(1e-4, kn.SUPPORT[kid], 20001)
+        grad = np.abs(k.f(q) * q)
+        out[name] = (1.0 / kn.H_FACTOR[kid], float(q[np.argmax(grad)]))
+    return out
 
 
 def _health_lines():
