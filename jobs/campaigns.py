@@ -150,13 +150,35 @@ def drifting(s):
 
 def run_state(s):
     """How a kept run ended, for a report: unstable (when, on which limit), steady, or not steady
-    (with the quantities still drifting)."""
+    (with the quantities still drifting); and its closest pair of particles over the run, where
+    the summary keeps its health (particles that pair up come far closer than the lattice's dx)."""
     if s.get("stopped_by") == "unstable":
-        return f"unstable at t = {s['unstable']['t']:.1f} ({s['unstable']['limit']})"
-    if s["steady"]:
-        return "steady"
-    d = drifting(s)
-    return "not steady" + (f": {', '.join(d)} drift" if d else "")
+        state = f"unstable at t = {s['unstable']['t']:.1f} ({s['unstable']['limit']})"
+    elif s["steady"]:
+        state = "steady"
+    else:
+        d = drifting(s)
+        state = "not steady" + (f": {', '.join(d)} drift" if d else "")
+    cp = (s.get("health") or {}).get("closest_pair")
+    return state + ("" if cp is None else f"; closest pair {cp['value']:.3f} dx")
+
+
+def pairing_line(summaries):
+    """A report's sentence on the closest pairs of particles over its kept runs (their health),
+    the completed runs' beside the unstable ones', with where the pairing is measured; [] where
+    no summary keeps its health."""
+    done, broke = [], []
+    for s in summaries:
+        cp = (s.get("health") or {}).get("closest_pair")
+        if cp is not None:
+            (broke if s.get("stopped_by") == "unstable" else done).append(cp["value"])
+    if not done and not broke:
+        return []
+    span = ", ".join(f"the {what} runs' {min(v):.3f}–{max(v):.3f} dx" for what, v in
+                     (("completed", done), ("unstable", broke)) if v)
+    return [f"The closest pair of particles over each run (its state column): {span}. Particles that "
+            "come that close have paired up, as the quintic kernel at its default h = 4dx/3 pairs them and "
+            "Wendland C2 at its own does not (docs/validation/stability.md, \"Particles that pair up\")."]
 
 
 def failed_runs(kept, prefix):

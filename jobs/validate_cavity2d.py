@@ -31,6 +31,7 @@ sys.path.insert(0, str(ROOT))
 from campaigns import (  # noqa: E402
     completed,
     fmt,
+    pairing_line,
     pct,
     provenance,
     run_state,
@@ -311,7 +312,8 @@ def report(rows):
         "the quantities whose last window mean still drifted beyond the test's bound.", "",
         "Regenerate: `.venv/bin/python jobs/validate_cavity2d.py` (the missing links), then `--report-only`",
         "to rebuild this page from the kept summaries in `docs/validation/data/cavity2d/`.", ""]
-    lines += runs_table(rows) + [""] + balance_table(rows) + [""] + studies_table(rows) + [""]
+    lines += runs_table(rows) + [""] + pairing_line(rows.values()) + [""] + balance_table(rows) + [""]
+    lines += studies_table(rows) + [""]
     lines += profile_lines(rows) + [""] + references_table()
     lines += ["", "![Nu-bar against resolution, and the histories of the finest runs](cavity2d.png)", "",
               "![Mid-plane profiles and the hot wall's local Nu](cavity2d-profiles.png)", "",

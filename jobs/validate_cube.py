@@ -17,7 +17,18 @@ are kept beside them and tabulated as they are.
 """
 from pathlib import Path
 
-from campaigns import failed_runs, fmt, keeper, main, pct, provenance, run_case, run_state, window_mean
+from campaigns import (
+    failed_runs,
+    fmt,
+    keeper,
+    main,
+    pairing_line,
+    pct,
+    provenance,
+    run_case,
+    run_state,
+    window_mean,
+)
 
 from mpsph.io import summary as summary_io
 from mpsph.validation import convergence, reference
@@ -50,7 +61,7 @@ KEEP = keeper(["case", "dim", "mpsph_version", "git_revision", "git_dirty", "par
                "t_end", "completed", "stopped_by", "unstable", "steady", "steady_window", "threads",
                "wall_time_s", "wall_time_total_s", "restarts", "started_from", "history_columns", "history",
                "monitor_history", "nu_hot", "nu_cold", "nu_mean", "nu_hot_midplane", "nu_hot_q",
-               "nu_cold_q", "heat_imbalance"])
+               "nu_cold_q", "heat_imbalance", "health"])
 
 
 def one(name, threads=1):
@@ -154,7 +165,8 @@ def report(runs, argv):
     if failed:
         out += ["Runs that did not complete: "
                 + "; ".join(f"`{n}` ({why})" for n, why in failed.items()) + ".", ""]
-    out += chain_section(runs, ref) + [""] + earlier_section(runs, ref)
+    links = [runs[chain_name(r)] for r in CHAIN if chain_name(r) in runs]
+    out += chain_section(runs, ref) + [""] + pairing_line(links) + [""] + earlier_section(runs, ref)
     plot(runs, ref)
     return "\n".join(out + ["", "![Nu against resolution](cube.png)", ""])
 
