@@ -129,6 +129,18 @@ def window_stderr(s, key):
     return ((s.get("steady_window") or {}).get(key) or {}).get("stderr")
 
 
+def with_se(s, key, digits=4):
+    """A quantity's window mean ± the standard error of that mean, as a report's figure."""
+    v, se = window_mean(s, key), window_stderr(s, key)
+    return fmt(v, digits) + ("" if se is None else f" ± {se:.{digits}f}")
+
+
+def closest_pair(s):
+    """The closest pair of particles over a kept run (its health, in dx), or None."""
+    cp = (s.get("health") or {}).get("closest_pair")
+    return None if cp is None else cp["value"]
+
+
 def fmt(v, digits=4):
     """A figure of a report's table; a dash where there is none."""
     return "—" if v is None else f"{v:.{digits}f}"
@@ -159,8 +171,8 @@ def run_state(s):
     else:
         d = drifting(s)
         state = "not steady" + (f": {', '.join(d)} drift" if d else "")
-    cp = (s.get("health") or {}).get("closest_pair")
-    return state + ("" if cp is None else f"; closest pair {cp['value']:.3f} dx")
+    cp = closest_pair(s)
+    return state + ("" if cp is None else f"; closest pair {cp:.3f} dx")
 
 
 def pairing_line(summaries):
@@ -169,9 +181,9 @@ def pairing_line(summaries):
     no summary keeps its health."""
     done, broke = [], []
     for s in summaries:
-        cp = (s.get("health") or {}).get("closest_pair")
+        cp = closest_pair(s)
         if cp is not None:
-            (broke if s.get("stopped_by") == "unstable" else done).append(cp["value"])
+            (broke if s.get("stopped_by") == "unstable" else done).append(cp)
     if not done and not broke:
         return []
     span = ", ".join(f"the {what} runs' {min(v):.3f}–{max(v):.3f} dx" for what, v in

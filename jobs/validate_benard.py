@@ -20,7 +20,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from campaigns import failed_runs, fmt, main, pct, provenance, run_case, run_state, window_mean, window_stderr
+from campaigns import failed_runs, fmt, main, pct, provenance, run_case, run_state, window_mean, with_se
 
 from mpsph.core.particles import FLUID
 from mpsph.io import summary as summary_io
@@ -220,10 +220,11 @@ def onset_section(runs):
         dip, t_dip = ke_dip(s)
         res = round(1 / s["dx"])
         by_res.setdefault((label, res), []).append((s["Ra"], r))
-        resid.setdefault((label, res), []).append(fit_residual(s))
+        fit = fit_residual(s)
+        resid.setdefault((label, res), []).append(fit)
         rho = f"{history(s, 'rho_mean')[-1]:.5f}" if "rho_mean" in s["history_columns"] else ""
         out.append(f"| {s['Ra']:.0f} | {label} | {res} | {r:+.5f} | {lin:+.5f} | {r - lin:+.5f} | "
-                   f"{fit_residual(s):.2e} | {dip:.3g} at {t_dip:.1f} | {rho} | {s['wall_time_s']:.0f} | "
+                   f"{fit:.2e} | {dip:.3g} at {t_dip:.1f} | {rho} | {s['wall_time_s']:.0f} | "
                    f"{provenance(s)} |")
     out += ["", "Onset by variant and resolution (σ interpolated to zero between the last run that decays "
             "and the next), with each variant's largest fit residual over its runs:", "",
@@ -322,11 +323,6 @@ def plot_onset(by_res, ls):
 # the quantities of the rolls' convergence studies: (summary key, label)
 CB_COMPARED = (("nu_mean", "Nu (volume)"), ("nu_hot_q", "Nu hot plate (scheme)"),
                ("nu_cold_q", "Nu cold plate (scheme)"), ("nu_hot", "Nu hot plate (fit)"))
-
-
-def with_se(s, key):
-    v, se = window_mean(s, key), window_stderr(s, key)
-    return fmt(v) + ("" if se is None else f" ± {se:.4f}")
 
 
 def clever_busse_section(runs):

@@ -37,7 +37,7 @@ from campaigns import (  # noqa: E402
     run_state,
     unstable,
     window_mean,
-    window_stderr,
+    with_se,
 )
 
 from mpsph.io.checkpoint import listing  # noqa: E402
@@ -145,11 +145,6 @@ def value(s, key):
         e = extremes(s)
         return None if e is None else e[0 if key == "nu_max" else 2]
     return window_mean(s, key)
-
-
-def with_se(s, key, digits=4):
-    v, se = value(s, key), window_stderr(s, key)
-    return fmt(v, digits) + ("" if se is None else f" ± {se:.{digits}f}")
 
 
 def usable(s):

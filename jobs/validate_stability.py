@@ -26,7 +26,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from campaigns import keeper, main, run_case, slug, tag  # noqa: E402
+from campaigns import closest_pair, keeper, main, run_case, slug, tag  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "stability"
 KEPT = ROOT / "docs" / "validation" / "data" / "stability"
@@ -322,19 +322,13 @@ def write_report(argv):
     print(f"wrote {DOC.relative_to(ROOT)}")
 
 
-def _closest(name):
-    s = _load(name)
-    cp = (s or {}).get("health", {}).get("closest_pair")
-    return None if cp is None else cp["value"]
-
-
 def _pairing_lines():
     """The closest pair of particles (summary.json's health) by kernel and h/dx over the
     resolution map's runs (the Taylor-Green vortex) and by kernel and Ra over the Rayleigh map's
     (the heated cavity at CFL 0.25 and 0.5): where particles pair up."""
     by_h, by_ra = {}, {}
     for name, (m, _case, _sets, label, xv, yv) in CAMPAIGN.items():
-        cp = _closest(name)
+        cp = closest_pair(_load(name) or {})
         if cp is None:
             continue
         kernel = label.split(", ")[1]
