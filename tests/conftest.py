@@ -32,9 +32,12 @@ def run_cli(args, cwd=None, timeout=600):
                           stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout)
 
 
+# A rank waiting on a message yields its core: the suite runs its ranks beside the other worker's
+# tests on two cores, where Open MPI's busy polling (its default unless it sees more ranks than
+# slots) took the core from the rank being waited for and doubled test_parallel's time.
 MPI_ENV = dict(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_btl_vader_single_copy_mechanism="none",
-               NUMBA_NUM_THREADS="1")
+               OMPI_MCA_mpi_yield_when_idle="1", NUMBA_NUM_THREADS="1")
 
 
 def mpi_command(n, args):

@@ -3,9 +3,14 @@ fields gathered to rank 0 in global-id order and saved (npz), with the summary.
 
     mpirun -n R python tests/mpi_driver.py CASE STEPS OUT.npz [--set k=v ...] [--bad-start [--rebalance-now]]
         [--fail-rank R --fail-step S]
+    mpirun -n R python tests/mpi_driver.py --plan PLAN.json
+
+A plan is a JSON list of such argument lists, run one after the other in the same processes: a
+process's start (imports, MPI, numba's cache) costs more than most of the runs a test compares.
 """
 import argparse
 import faulthandler
+import json
 import signal
 import sys
 import time
@@ -13,7 +18,7 @@ import time
 import numpy as np
 
 
-def main():
+def parser():
     ap = argparse.ArgumentParser()
     ap.add_argument("case")
     ap.add_argument("steps", type=int)
@@ -24,7 +29,16 @@ def main():
     ap.add_argument("--every", type=int, default=0, help="also save the fields every this many steps")
     ap.add_argument("--fail-rank", type=int, default=-1)
     ap.add_argument("--fail-step", type=int, default=-1)
-    a = ap.parse_args()
+    return ap
+
+
+def main():
+    argv = sys.argv[1:]
+    if argv[:1] == ["--plan"] and len(argv) == 2:
+        with open(argv[1]) as f:
+            runs = [parser().parse_args(r) for r in json.load(f)]
+    else:
+        runs = [parser().parse_args(argv)]
     faulthandler.register(signal.SIGUSR2, all_threads=True)   # as mpsph: conftest.finish asks for stacks
 
     from mpi4py import MPI
@@ -33,7 +47,7 @@ def main():
     from mpsph.setup.case import load
     from mpsph.solver.simulation import Simulation
 
-    def body():
+    def body(a):
         comm = MPI.COMM_WORLD
         case = load(a.case, a.sets)
         boxes = None
@@ -77,7 +91,11 @@ def main():
                      imbalance_end=imb, rebalances=sim.balance.rebalances, rebuilds=sim.rebuilds, **snaps)
         return 0
 
-    sys.exit(run_collectively(body))
+    for a in runs:
+        code = run_collectively(body, a)
+        if code:
+            sys.exit(code)
+    sys.exit(0)
 
 
 if __name__ == "__main__":

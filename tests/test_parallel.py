@@ -17,13 +17,19 @@ DRIVER = ROOT / "tests" / "mpi_driver.py"
 FIELDS = ("x", "v", "T", "rho")
 
 
-def drive(n, case, out, sets=(), extra=(), steps=200, every=50):
-    args = [str(DRIVER), str(ROOT / "cases" / f"{case}.toml"), str(steps), str(out), "--every", str(every)]
+def driver_args(case, out, sets=(), extra=(), steps=200, every=50):
+    """One run of tests/mpi_driver.py: its arguments."""
+    args = [str(ROOT / "cases" / f"{case}.toml"), str(steps), str(out), "--every", str(every)]
     for s in sets:
         args += ["--set", s]
-    r = mpirun(n, args + list(extra))
+    return args + list(extra)
+
+
+def drive_plan(n, runs, plan):
+    """Every run of `runs` (driver arguments) on n ranks, one after the other in one mpirun."""
+    plan.write_text(json.dumps(runs))
+    r = mpirun(n, [str(DRIVER), "--plan", str(plan)], timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
-    return np.load(out)
 
 
 def first_difference(a, b, steps, every):
@@ -74,19 +80,51 @@ IDS = [
 ]
 
 
+# the load balance: all the work starts on rank 0, a rebalance every 20 steps
+LOPSIDED = ["geometry.resolution=20", "parallel.rebalance_every=20"]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("case,sets,ranks,steps", SCENES, ids=IDS)
-def test_two_and_three_ranks_bitwise_equal_to_one(case, sets, ranks, steps, tmp_path):
-    every = steps // 4
-    one = drive(1, case, tmp_path / "r1.npz", sets, steps=steps, every=every)
-    assert int(one["rebuilds"]) >= (3 if steps > 50 else 1)    # the set-up's build, then the migrations
-    for n in ranks:
-        other = drive(n, case, tmp_path / f"r{n}.npz", sets, steps=steps, every=every)
-        diff = first_difference(one, other, steps, every)
-        assert diff is None, (
-            f"{case}, {n} ranks: first difference at step {diff[0]}, field {diff[1]}, gid {diff[2]}"
-        )
-        assert float(one["t"]) == float(other["t"])
+def test_two_and_three_ranks_bitwise_equal_to_one(tmp_path):
+    """Every scene's fields on 2 and 3 ranks are bitwise its fields on one, at every quarter of its
+    steps, and a run started lopsided (all the work on rank 0) rebalances to within 10% of even
+    with its fields still bitwise one rank's.  Each rank count's runs go in one mpirun."""
+    runs = {1: [], 2: [], 3: []}
+    for k, (case, sets, ranks, steps) in enumerate(SCENES):
+        for n in (1, *ranks):
+            runs[n].append(driver_args(case, tmp_path / f"{k}_r{n}.npz", sets, steps=steps, every=steps // 4))
+    runs[1].append(driver_args("cavity2d", tmp_path / "lopsided_r1.npz", LOPSIDED))
+    for n in (2, 3):
+        runs[n].append(driver_args("cavity2d", tmp_path / f"lopsided_r{n}.npz", LOPSIDED, ["--bad-start"]))
+    for n, plan in runs.items():
+        drive_plan(n, plan, tmp_path / f"plan{n}.json")
+
+    failures = []
+    for k, ((case, sets, ranks, steps), name) in enumerate(zip(SCENES, IDS)):
+        one = np.load(tmp_path / f"{k}_r1.npz")
+        if int(one["rebuilds"]) < (3 if steps > 50 else 1):   # the set-up's build, then the migrations
+            failures.append(f"{name}: {int(one['rebuilds'])} builds in {steps} steps")
+        for n in ranks:
+            other = np.load(tmp_path / f"{k}_r{n}.npz")
+            diff = first_difference(one, other, steps, steps // 4)
+            if diff is not None:
+                failures.append(f"{name}, {n} ranks: first difference at step {diff[0]}, field {diff[1]}, "
+                                f"gid {diff[2]}")
+            elif float(one["t"]) != float(other["t"]):
+                failures.append(f"{name}, {n} ranks: t {float(other['t'])!r} against {float(one['t'])!r}")
+    one = np.load(tmp_path / "lopsided_r1.npz")
+    for n in (2, 3):
+        bad = np.load(tmp_path / f"lopsided_r{n}.npz")
+        if not (float(bad["imbalance_start"]) >= n - 1 - 1e-9):      # rank 0 held everything
+            failures.append(f"lopsided, {n} ranks: started at imbalance {float(bad['imbalance_start']):.3f}")
+        if int(bad["rebalances"]) < 1 or float(bad["imbalance_end"]) >= 0.10:
+            failures.append(f"lopsided, {n} ranks: {int(bad['rebalances'])} rebalances, ended at imbalance "
+                            f"{float(bad['imbalance_end']):.3f}")
+        diff = first_difference(one, bad, 200, 50)
+        if diff is not None:
+            failures.append(f"lopsided, {n} ranks: first difference at step {diff[0]}, field {diff[1]}, "
+                            f"gid {diff[2]}")
+    assert not failures, "\n".join(failures)
 
 
 @pytest.mark.slow
@@ -161,20 +199,6 @@ def test_ranks_do_not_oversubscribe_threads(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((d / "summary.json").read_text())
     assert s["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("n", [2, 3])
-def test_rebalance_from_lopsided_start(n, tmp_path):
-    """All the work starts on rank 0; after rebalancing each rank is within 10% of even, and the
-    results are still bitwise those of one rank."""
-    sets = ["geometry.resolution=20", "parallel.rebalance_every=20"]
-    one = drive(1, "cavity2d", tmp_path / "one.npz", sets)
-    bad = drive(n, "cavity2d", tmp_path / "bad.npz", sets, extra=["--bad-start"])
-    assert float(bad["imbalance_start"]) >= n - 1 - 1e-9       # rank 0 held everything
-    assert int(bad["rebalances"]) >= 1
-    assert float(bad["imbalance_end"]) < 0.10
-    assert first_difference(one, bad, 200, 50) is None
 
 
 def test_rcb_balances_crowded_weights():
