@@ -18,6 +18,12 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
 
 
+def pytest_collection_modifyitems(items):
+    # the long tests first (a stable sort keeps each module's order); pytest-xdist's work stealing
+    # then evens out the short ones, instead of one worker running a long one alone at the end
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)
+
+
 @pytest.fixture(scope="session")
 def case_path():
     return lambda name: str(CASES / f"{name}.toml")

@@ -207,28 +207,14 @@ def test_a_rebalance_on_two_simulated_gpu_ranks_is_the_cpus(tmp_path):
     """From a lopsided start (rank 0 holds nearly everything) a rebalance before the first step
     migrates most particles: their rows move on the device (DeviceRows), in blocks between the
     ranks; then two steps.  The CUDA backend's particles are bitwise the CPU backend's."""
-    out = {}
-    for backend in ("cpu", "cuda"):
-        path = tmp_path / f"{backend}.npz"
-        r = mpirun(
-            2,
-            [
-                str(ROOT / "tests" / "mpi_driver.py"),
-                str(CASES / "droplet2d.toml"),
-                "2",
-                str(path),
-                "--set",
-                "geometry.resolution=8",
-                "--set",
-                f"numerics.backend={backend}",
-                "--bad-start",
-                "--rebalance-now",
-            ],
-            env=SIM,
-            timeout=600,
-        )
-        assert r.returncode == 0, r.stderr[-3000:]
-        out[backend] = np.load(path)
+    runs = [[str(CASES / "droplet2d.toml"), "2", str(tmp_path / f"{backend}.npz"), "--bad-start",
+             "--rebalance-now", "--set", "geometry.resolution=8", "--set", f"numerics.backend={backend}"]
+            for backend in ("cpu", "cuda")]
+    (tmp_path / "plan.json").write_text(json.dumps(runs))
+    r = mpirun(2, [str(ROOT / "tests" / "mpi_driver.py"), "--plan", str(tmp_path / "plan.json")], env=SIM,
+               timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = {backend: np.load(tmp_path / f"{backend}.npz") for backend in ("cpu", "cuda")}
     assert int(out["cuda"]["rebalances"]) == 1 and float(out["cuda"]["imbalance_start"]) > 0.5
     for name in ("gid", "x", "v", "T", "rho"):
         assert np.array_equal(out["cpu"][name], out["cuda"][name]), name

@@ -31,12 +31,14 @@ def results(tmp_path_factory):
     return json.loads((out / "device_check.json").read_text())
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_every_step_ran_without_an_error(results):
     assert list(results) == list(STEPS)
     assert {k: v for k, v in results.items() if "error" in v or "skipped" in v} == {}
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_the_backends_and_the_rank_counts_agree(results):
     assert set(results["bitwise"]) - {"step_seconds"} == {"tgv2d geometry.resolution=12"}
@@ -45,6 +47,7 @@ def test_the_backends_and_the_rank_counts_agree(results):
     assert results["fma"]["difference after the steps"] == "bitwise"    # the simulator does not fuse
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_the_scene_figures_are_there(results):
     scene = results["scene tgv2d r12"]

@@ -50,6 +50,7 @@ def test_lamb_period_and_measured_periods():
     assert len(p) == 11 and np.allclose(p, 3.0, atol=1e-3), p
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_oscillation_period_within_5_percent_of_lamb(case_path):
     """The n = 2 oscillation of a drop released from an ellipse, the case's settings at its
@@ -79,6 +80,7 @@ def migration(case_path):
     return summary(case_path, "droplet2d", *MIGRATION)
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_drop_migrates_toward_the_hot_wall(migration):
     s = migration
@@ -103,6 +105,7 @@ def test_no_marangoni_stress_no_migration(case_path):
     assert abs(s["centroid"][1] - 1.0) < 1e-3 and s["u_star"] < 5e-3, (s["centroid"], s["u_star"])
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_equal_properties_migrate_at_the_rate_the_ratios_give(case_path, migration):
     """Stokes limit, 2D: U* = 1 / (2 (1 + mu_r)(1 + k_r)) (docs/validation/droplet.md): 0.125 for
@@ -116,6 +119,7 @@ def test_equal_properties_migrate_at_the_rate_the_ratios_give(case_path, migrati
     assert ratio == pytest.approx(0.125 / (1 / (2 * 1.5 * 1.5)), rel=0.15), ratio
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_migration_plateau_against_the_reference_simulation(migration):
     """cases/droplet2d.toml at R/dx 10 to t U_R/R = 2: the mean U* over t U_R/R 1 to 2 against Ma

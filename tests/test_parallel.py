@@ -84,6 +84,7 @@ IDS = [
 LOPSIDED = ["geometry.resolution=20", "parallel.rebalance_every=20"]
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_two_and_three_ranks_bitwise_equal_to_one(tmp_path):
     """Every scene's fields on 2 and 3 ranks are bitwise its fields on one, at every quarter of its

@@ -190,16 +190,22 @@ def test_plane_through_walls_and_symmetry_faces_in_3d():
     assert np.all(np.abs(r["normal"]) < 1e-3), r["normal"]
 
 
+# shape, settings: the totals on two ranks, each rank count's checks in one mpirun
+ON_TWO_RANKS = [("flat", []), ("circle", []), ("flat-walls", []), ("circle", ["geometry.drop.center=[0,1]"]),
+                ("circle", ["initial.perturb=0.1", STRESS])]
+CHECKS = ("import json, sys; from mpsph.app.surface_check import main; "
+          "sys.exit(max(map(main, json.loads(sys.argv[1]))))")
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("shape,sets", [("flat", []), ("circle", []), ("flat-walls", []),
-                                        ("circle", ["geometry.drop.center=[0,1]"]),
-                                        ("circle", ["initial.perturb=0.1", STRESS])])
-def test_totals_on_two_ranks_are_the_one_rank_totals(tmp_path, shape, sets):
+def test_totals_on_two_ranks_are_the_one_rank_totals(tmp_path):
     out = {}
     for n in (1, 2):
-        r = mpirun(n, ["-m", "mpsph.app.surface_check", str(CASES / "droplet2d.toml"), "--shape", shape,
-                       "--json", str(tmp_path / f"{n}.json"), "--set", "geometry.resolution=20",
-                       *(a for s in sets for a in ("--set", s))])
+        checks = [[str(CASES / "droplet2d.toml"), "--shape", shape, "--json", str(tmp_path / f"{k}_{n}.json"),
+                   "--set", "geometry.resolution=20", *(a for s in sets for a in ("--set", s))]
+                  for k, (shape, sets) in enumerate(ON_TWO_RANKS)]
+        r = mpirun(n, ["-c", CHECKS, json.dumps(checks)])
         assert r.returncode == 0, r.stderr[-2000:]
-        out[n] = json.loads((tmp_path / f"{n}.json").read_text())
-    assert out[1] == out[2]
+        out[n] = [json.loads((tmp_path / f"{k}_{n}.json").read_text()) for k in range(len(ON_TWO_RANKS))]
+    for scene, one, two in zip(ON_TWO_RANKS, out[1], out[2]):
+        assert one == two, scene
