@@ -1,13 +1,16 @@
 """Bad input: one line naming the key and what is allowed, exit 2, nothing written.
 An unstable run stops with step, time, particle and the limit broken."""
+import faulthandler
 import json
 import os
+import signal
 import stat
 
 import numpy as np
 import pytest
 from conftest import mpsph, run_cli
 
+from mpsph.app import cli
 from mpsph.setup.case import CaseError, load
 from mpsph.solver.simulation import Simulation
 from mpsph.solver.stability import Unstable
@@ -30,13 +33,17 @@ BAD = [
 
 
 @pytest.mark.parametrize("extra,expect", BAD)
-@pytest.mark.slow
-def test_bad_input_one_line_exit_2_nothing_written(extra, expect, tmp_path, case_path):
+def test_bad_input_one_line_exit_2_nothing_written(extra, expect, tmp_path, case_path, capfd):
+    """The command's own function (test_missing_case_file runs the command in a process of its own)."""
     out = tmp_path / "out"
-    r = run_cli(["run", case_path("cavity2d"), "--out", str(out), *extra], timeout=120)
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
+    try:
+        code = cli.main(["run", case_path("cavity2d"), "--out", str(out), *extra])
+    finally:
+        faulthandler.unregister(signal.SIGUSR2)      # the run's stack dump, registered on the capture
+    err = capfd.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
     assert expect in lines[0], lines[0]
     assert lines[0].startswith("mpsph: error: ")
     assert not out.exists()
