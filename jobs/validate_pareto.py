@@ -29,7 +29,9 @@ sys.path.insert(0, str(ROOT))
 from campaigns import keeper, main, run_case, slug  # noqa: E402
 
 from mpsph.io import summary as summary_io  # noqa: E402
+from mpsph.solver.integrator import INTEGRATORS  # noqa: E402
 from mpsph.validation.reference import CLEVER_BUSSE, DE_VAHL_DAVIS, MA_2013_U_STAR  # noqa: E402
+from mpsph.validation.selection import FAILED, cheapest  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "pareto"
 KEPT = ROOT / "docs" / "validation" / "data" / "pareto"
@@ -64,7 +66,7 @@ def _tgv_error(s):
     if len(h) < 3 or np.any(h[:, 2] <= 0):
         return None
     rate = -0.5 * np.polyfit(h[:, 1], np.log(h[:, 2]), 1)[0]
-    return abs(rate / (8 * math.pi**2 / 100.0) - 1.0)
+    return rate / (8 * math.pi**2 / 100.0) - 1.0
 
 
 def _laplace_error(s):
@@ -76,20 +78,20 @@ def _laplace_error(s):
         return None
     t = np.array([r[0] for r in rows])
     dp = np.array([r[cols.index("dp_measured")] for r in rows])[t >= 0.5 * t[-1]]
-    return abs(dp.mean() / s["dp_laplace"] - 1.0), dp.std() / s["dp_laplace"]
+    return dp.mean() / s["dp_laplace"] - 1.0, dp.std() / s["dp_laplace"]
 
 
 def _cavity_error(s):
-    return abs(s["nu_mean"] / DE_VAHL_DAVIS[1e4]["nu_mean"] - 1.0) if s.get("nu_mean") else None
+    return s["nu_mean"] / DE_VAHL_DAVIS[1e4]["nu_mean"] - 1.0 if s.get("nu_mean") else None
 
 
 def _cavity_ra1e5_error(s):
-    """The larger of Nu-bar's and v_max's errors against de Vahl Davis: at Ra 1e5 the boundary
-    layer, which v_max measures, is thin where Nu-bar is an average."""
+    """The larger (in magnitude, with its sign) of Nu-bar's and v_max's errors against de Vahl
+    Davis: at Ra 1e5 the boundary layer, which v_max measures, is thin where Nu-bar is an average."""
     ref = DE_VAHL_DAVIS[1e5]
     if not s.get("nu_mean") or not s.get("v_max"):
         return None
-    return max(abs(s["nu_mean"] / ref["nu_mean"] - 1.0), abs(s["v_max"] / ref["v_max"] - 1.0))
+    return max(s["nu_mean"] / ref["nu_mean"] - 1.0, s["v_max"] / ref["v_max"] - 1.0, key=abs)
 
 
 MIGRATION_WINDOW = (1.0, 2.0)    # t U_R / R: past the start-up, before the hot wall slows the drop
@@ -106,17 +108,17 @@ def _migration_error(s):
         (t >= MIGRATION_WINDOW[0]) & (t <= MIGRATION_WINDOW[1])
     ]
     ref = np.mean([u_ for t_, u_ in MA_2013_U_STAR if MIGRATION_WINDOW[0] <= t_ <= MIGRATION_WINDOW[1]])
-    return (abs(u.mean() / ref - 1.0), u.std() / ref) if t[-1] >= 0.95 * MIGRATION_WINDOW[1] else None
+    return (u.mean() / ref - 1.0, u.std() / ref) if t[-1] >= 0.95 * MIGRATION_WINDOW[1] else None
 
 
 def _benard_error(s):
     """The volume-average Nu of the steady rolls against Clever & Busse's at Ra 1e4."""
-    return abs(s["nu_mean"] / CLEVER_BUSSE[1e4] - 1.0) if s.get("nu_mean") else None
+    return s["nu_mean"] / CLEVER_BUSSE[1e4] - 1.0 if s.get("nu_mean") else None
 
 
 def _oscillation_error(s):
     """The first full period of the n = 2 mode against Lamb's inviscid one."""
-    return abs(s["periods"][0] / s["period_lamb"] - 1.0) if s.get("periods") else None
+    return s["periods"][0] / s["period_lamb"] - 1.0 if s.get("periods") else None
 
 
 SCENES = {
@@ -235,15 +237,22 @@ def kept(scene):
             yield name, label, res, summary_io.read(p)
 
 
+def evaluations(label):
+    """The method's evaluations of the rates a step (its integrator's)."""
+    kdk = "numerics.integrator=kdk" in METHODS[label]
+    return INTEGRATORS["kdk" if kdk else "midpoint"].evaluations
+
+
 def points(runs):
-    """(label, resolution, wall s, particle-steps, error, name, error bar) of every run of a
-    scene's `runs` (kept()) that completed."""
+    """(label, resolution, wall s, force evaluations x particles, signed error, name, error bar) of
+    every run of a scene's `runs` (kept()) that completed."""
     out = []
     for name, label, res, s in runs:
         err = SCENES[CAMPAIGN[name][0]]["error"](s) if s.get("completed") else None
         if err is not None:
             err, bar = err if isinstance(err, tuple) else (err, 0.0)
-            out.append((label, res, s["wall_time_s"], s["steps"] * s["fluid_particles"], err, name, bar))
+            cost = s["steps"] * evaluations(label) * s["fluid_particles"]
+            out.append((label, res, s["wall_time_s"], cost, err, name, bar))
     return out
 
 
@@ -252,14 +261,19 @@ def stopped(runs):
     return [(label, res, s["unstable"]) for _, label, res, s in runs if s.get("unstable")]
 
 
+def upper(p):
+    """A point's |error| at the upper end of its bar (a fluctuating error counts there)."""
+    return abs(p[4]) + p[6]
+
+
 def front(pts, cost):
-    """The points no other point beats in both cost (index `cost`) and error with its bar (a
-    fluctuating error counts at its upper end), cheapest first."""
+    """The points no other point beats in both cost (index `cost`) and |error| with its bar,
+    cheapest first."""
     best, out = math.inf, []
-    for p in sorted(pts, key=lambda p: (p[cost], p[4] + p[6])):
-        if p[4] + p[6] < best:
+    for p in sorted(pts, key=lambda p: (p[cost], upper(p))):
+        if upper(p) < best:
             out.append(p)
-            best = p[4] + p[6]
+            best = upper(p)
     return out
 
 
@@ -277,7 +291,8 @@ def plot(scene, pts, path, stops):
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(15, 5.2), constrained_layout=True)
     marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d".split()))
-    for ax, cost, xl in ((axes[0], 2, "wall time (s, one core)"), (axes[1], 3, "fluid particle-steps")):
+    for ax, cost, xl in ((axes[0], 2, "wall time (s, one core, beside other work)"),
+                         (axes[1], 3, "force evaluations x fluid particles")):
         for label in METHODS:
             mine = [p for p in pts if p[0] == label]
             if mine:
@@ -285,7 +300,7 @@ def plot(scene, pts, path, stops):
                 hollow = label in stops
                 ax.scatter(
                     [p[cost] for p in mine],
-                    [p[4] for p in mine],
+                    [abs(p[4]) for p in mine],
                     marker=marks[label],
                     s=36,
                     alpha=0.8,
@@ -296,7 +311,7 @@ def plot(scene, pts, path, stops):
                 if any(p[6] for p in mine):
                     ax.errorbar(
                         [p[cost] for p in mine],
-                        [p[4] for p in mine],
+                        [abs(p[4]) for p in mine],
                         yerr=[p[6] for p in mine],
                         fmt="none",
                         ecolor=colour,
@@ -304,11 +319,11 @@ def plot(scene, pts, path, stops):
                         alpha=0.6,
                     )
         f = front(pts, cost)
-        ax.plot([p[cost] for p in f], [p[4] + p[6] for p in f], "k-", lw=1, zorder=0)
+        ax.plot([p[cost] for p in f], [upper(p) for p in f], "k-", lw=1, zorder=0)
         for p in f:
-            ax.annotate(f"{p[0]}, res "
-                        f"{p[1]}", (p[cost], p[4]), fontsize=6, xytext=(4, 3), textcoords="offset points")
-        if scene == "tgv":
+            ax.annotate(f"{p[0]}, res {p[1]}", (p[cost], abs(p[4])), fontsize=6, xytext=(4, 3),
+                        textcoords="offset points")
+        if scene == "tgv" and cost == 2:
             peers = peer_points()
             ax.scatter([p[cost] for p in peers], [p[4] for p in peers], marker="x", c="k", s=50,
                        label="PySPH (peer benchmark, docs/performance/peer.md)")
@@ -397,16 +412,28 @@ def write_report(argv):
              "`--report-only` rebuilds this page from the summaries kept in "
              "`docs/validation/data/pareto/`).", "",
              f"Machine: {platform.node()}, one numba thread per run, two runs at a time beside other work: "
-             "the wall times carry that machine's load; the particle-steps do not. Each scene is its case "
-             "file with one method's settings and a resolution. The methods are set against the code's "
-             "defaults (midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on the transport "
-             "velocity: the first row of each table), which every case file kept until this page. An error "
-             "that changes sign with resolution passes near zero at one of them: a point far below the same "
-             "method's at the other resolutions is such a crossing, not a converged method. So a cheapest "
-             "line below takes a method at a resolution only where its error, bar included, stays within "
-             "the level at every finer resolution it was run at, and never a method that stopped at one of "
-             "them (hollow on the charts); the fronts are drawn over every point that completed.", "",
-             "## Defaults changed on these charts", "", *DEFAULTS, ""]
+             "the wall times carry that machine's load and decide nothing here; the cost is force "
+             "evaluations x particles (steps x the integrator's evaluations of the rates a step, two for the "
+             "midpoint rule, one for kick-drift-kick, x fluid particles), which the machine does not change. "
+             "Each scene is its case file with one method's settings and a resolution. The methods are set "
+             "against the code's defaults (midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on "
+             "the transport velocity: the first row of each table). Errors are signed. The rule "
+             "(mpsph.validation.selection, fixed before these runs were compared): a method reaches a "
+             "level at a resolution when its error, bar included, is within the level there and at every "
+             "finer resolution it was run at, and either through at least two finer resolutions the error "
+             "keeps one sign and shrinks, or its three finest resolutions converge monotonically (Celik et "
+             "al. 2008) to an error whose band, |extrapolated| + uncertainty, is within the level, the "
+             "errors from that "
+             "resolution on having the extrapolated error's sign. So an error that crosses zero reaches "
+             "nothing at its crossing, and a finest resolution never passes for want of finer ones. A method "
+             f"that stopped at a resolution (hollow on the charts), or has a run off by more than "
+             f"{100 * FAILED:g}%, takes no part. The fronts are drawn over every point that completed, by "
+             "|error| at the upper end of its bar.", "",
+             "## Defaults changed on these charts", "",
+             "The case files' methods below rest on |error| within the level at every finer resolution run "
+             "(the figures are magnitudes; the tables give their signs), a weaker rule than the one above; "
+             "each is to be decided again under it once its scene has the resolutions the rule needs (the "
+             "lines under each table say which levels any method reaches now).", "", *DEFAULTS, ""]
     for scene, spec in SCENES.items():
         runs = list(kept(scene))
         pts = points(runs)
@@ -421,12 +448,12 @@ def write_report(argv):
         }  # a method that stopped at one resolution is no setting at any
         plot(scene, pts, DOC.parent / png, stops)
         lines += [f"![{scene}]({png})", "",
-                  "| method | resolution | wall s | M particle-steps | error | on the front (wall time) "
+                  "| method | resolution | wall s | M force evaluations x particles | error | on the front "
                   "|", "|---|---|---|---|---|---|"]
-        on = {p[5] for p in front(pts, 2)}
+        on = {p[5] for p in front(pts, 3)}
         for p in sorted(pts, key=lambda p: (list(METHODS).index(p[0]), p[1])):
             bar = f" ± {100 * p[6]:.2f}%" if p[6] else ""
-            lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:.2f}%{bar} | "
+            lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:+.2f}%{bar} | "
                          f"{'yes' if p[5] in on else ''} |")
         lines.append("")
         if gone:
@@ -435,29 +462,27 @@ def write_report(argv):
                                   f"{u['t']:.3g}"
                                   for label, res, u in gone) + ".", ""]
         mine = [p for p in front(pts, 3) if p[0] == own(scene)]
-        lines.append(f"- The case file's own method ({own(scene)}) on the particle-step front: "
+        lines.append(f"- The case file's own method ({own(scene)}) on the front: "
                      + (", ".join(f"resolution {p[1]}" for p in mine) if mine else "nowhere") + ".")
-        sound = [p for p in pts if p[0] not in stops]
         if stops:
             lines.append("- Left out of the lines below, as they stopped at a resolution of this scene: "
                          + "; ".join(m.rstrip(".") for m in METHODS if m in stops) + ".")
-        # a level is reached where the error, its bar included, is within it there and at every
-        # finer resolution of the method (a crossing of zero at one resolution is not a setting)
-        onwards = {p[5]: max(q[4] + q[6] for q in sound if q[0] == p[0] and q[1] >= p[1]) for p in sound}
+        failed = sorted({p[0] for p in pts if abs(p[4]) > FAILED} - stops, key=list(METHODS).index)
+        if failed:
+            lines.append(f"- Failed (a run off by more than {100 * FAILED:g}%), left out too: "
+                         + "; ".join(failed) + ".")
+        chosen = [{"method": p[0], "resolution": p[1], "cost": p[3], "error": p[4], "bar": p[6], "point": p}
+                  for p in pts]
         for lvl in (0.01, 0.0025):
-            ok = [p for p in sound if onwards[p[5]] <= lvl]
-            if ok:
-                for cost, what in ((3, "particle-steps"), (2, "wall time")):
-                    c = min(ok, key=lambda p: p[cost])
-                    lines.append(f"- Cheapest to {100 * lvl:g}% (its error bar included, there and at the "
-                                 f"method's finer resolutions) by {what}: {c[0]} at resolution {c[1]} "
-                                 f"({100 * c[4]:.2f}%, {c[2]:.1f} s, {c[3] / 1e6:.2f} M particle-steps): "
-                                 + case_lines(c[0], c[1], scene))
-            elif sound:
-                b = min(sound, key=lambda p: onwards[p[5]])
-                bar = f" ± {100 * b[6]:.2f}%" if b[6] else ""
-                lines.append(f"- {100 * lvl:g}% not reached; the best (there and at its finer resolutions): "
-                             f"{b[0]} at resolution {b[1]} ({100 * b[4]:.2f}%{bar}, {b[2]:.1f} s)")
+            c = cheapest(chosen, lvl, left_out=stops)
+            if c:
+                p = c["point"]
+                lines.append(f"- Cheapest to {100 * lvl:g}%: {p[0]} at resolution {p[1]} "
+                             f"({100 * p[4]:+.2f}%, {p[3] / 1e6:.2f} M force evaluations x particles): "
+                             + case_lines(p[0], p[1], scene))
+            else:
+                lines.append(f"- {100 * lvl:g}% reached by no method under the rule above "
+                             f"({len(spec['resolutions'])} resolutions run).")
         lines.append("")
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")

@@ -13,6 +13,7 @@ class Midpoint:
     the positions take the background-pressure shift, (dt^2 / 2) p_b dshift."""
 
     carries_rates = False     # a step needs no rates from the one before (checkpoints keep none)
+    evaluations = 2           # evaluations of the rates a step: the cost docs/validation/pareto.md counts
 
     def advance(self, sim, dt_max):
         sim.evaluate()
@@ -40,6 +41,7 @@ class KickDriftKick:
     continues bitwise."""
 
     carries_rates = True
+    evaluations = 1           # and, with the continuity equation, one pass of its density rate
 
     def advance(self, sim, dt_max):
         if not sim.have_rates:          # the first step, or a checkpoint that kept no rates

@@ -1,0 +1,63 @@
+"""Which method reaches an error level, from which resolution, and at what cost: the rules of
+docs/validation/pareto.md.  A method's errors are signed (relative to the reference), each with
+its error bar; its cost is machine-free, force evaluations x particles (steps x the integrator's
+evaluations a step x particles): the wall time of a run made beside other work carries that
+machine's load, so it decides nothing here."""
+from mpsph.validation.convergence import study
+
+# a run whose error exceeds this has failed, whether or not it completed
+FAILED = 1.0
+
+
+def one_sign(values):
+    return all(v > 0 for v in values) or all(v < 0 for v in values)
+
+
+def reached_at(errors, level):
+    """The coarsest resolution from which a method reaches `level`, or None.  errors: {resolution:
+    (signed error, bar)} of the runs it completed.  A resolution counts when the error, its bar
+    included, is within the level there and at every finer resolution run, and either
+
+    - through at least two finer resolutions the error keeps one sign and shrinks, or
+    - the method's three finest resolutions converge monotonically (mpsph.validation.convergence)
+      to an error whose band, |extrapolated| + its uncertainty, lies within the level, and the
+      errors from this resolution on have the extrapolated error's sign.
+
+    An error that crosses zero (+, -, -) so reaches nothing at the resolution of its crossing, and
+    the finest resolution run never passes for want of finer ones alone."""
+    res = sorted(errors)
+    limit = None
+    if len(res) >= 3:
+        s = study([1.0 / r for r in res[-3:]], [errors[r][0] for r in res[-3:]])
+        if s["kind"] in ("monotone", "converged") and abs(s["extrapolated"]) + s["uncertainty"] <= level:
+            limit = s["extrapolated"]
+    for i, r in enumerate(res):
+        onwards = [errors[q] for q in res[i:]]
+        if any(abs(e) + bar > level for e, bar in onwards):
+            continue
+        values = [e for e, _ in onwards]
+        if len(values) >= 3 and one_sign(values) and all(abs(b) < abs(a) for a, b in zip(values, values[1:])):
+            return r
+        if limit is not None and all(v * limit >= 0 for v in values):
+            return r
+    return None
+
+
+def cheapest(points, level, left_out=()):
+    """The point (a dict with method, resolution, cost, error, bar) of least cost among those at
+    which their method reaches `level` (reached_at), or None.  A method in `left_out` (one that
+    stopped at a resolution), or with a run over FAILED, takes no part."""
+    methods = {}
+    for p in points:
+        methods.setdefault(p["method"], []).append(p)
+    best = None
+    for method, runs in methods.items():
+        if method in left_out or any(abs(p["error"]) > FAILED for p in runs):
+            continue
+        r = reached_at({p["resolution"]: (p["error"], p["bar"]) for p in runs}, level)
+        if r is None:
+            continue
+        p = next(p for p in runs if p["resolution"] == r)
+        if best is None or p["cost"] < best["cost"]:
+            best = p
+    return best

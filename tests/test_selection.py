@@ -1,0 +1,61 @@
+"""The selection of docs/validation/pareto.md (mpsph.validation.selection): a method reaches an
+error level only where its signed error keeps one sign and shrinks through two finer resolutions,
+or converges to within the level; the cheapest is by force evaluations x particles, whatever the
+wall times of runs made beside other work."""
+import pytest
+
+from mpsph.validation.selection import cheapest, reached_at
+
+
+def runs(method, errors, cost_per_res=lambda r: r * r, wall=None):
+    return [{"method": method, "resolution": r, "error": e, "bar": 0.0, "cost": cost_per_res(r),
+             "wall": (wall or {}).get(r, r * r / 100.0)} for r, e in errors.items()]
+
+
+def test_a_crossing_of_zero_is_not_a_resolution_that_reaches_the_level():
+    # the Ra 1e4 cavity's midpoint-Wendland errors: +0.74, -0.64, -0.82% at resolutions 20, 30, 40
+    errors = {20: (0.0074, 0.0), 30: (-0.0064, 0.0), 40: (-0.0082, 0.0)}
+    assert reached_at(errors, 0.01) == 30           # settled on the side it converges to, below 1%
+    assert reached_at(errors, 0.0025) is None
+
+
+def test_one_sign_and_shrinking_through_two_finer_resolutions():
+    errors = {20: (0.03, 0.0), 30: (0.008, 0.0), 40: (0.0045, 0.0), 60: (0.002, 0.0)}
+    assert reached_at(errors, 0.01) == 30
+    # only the finest below the level: nothing finer confirms it, and the study's band is wider
+    assert reached_at({20: (0.03, 0.0), 30: (0.02, 0.0), 40: (0.0095, 0.0)}, 0.01) is None
+
+
+def test_an_error_bar_counts_against_the_level():
+    errors = {20: (0.008, 0.003), 30: (0.004, 0.0), 40: (0.002, 0.0), 60: (0.001, 0.0)}
+    assert reached_at(errors, 0.01) == 30
+
+
+def test_a_method_converging_to_within_the_level_reaches_it_at_its_finest_resolutions():
+    # 1.2, 0.6, 0.4%: monotone toward about 0.3% (+- 0.1%), within 1%
+    assert reached_at({20: (0.012, 0.0), 30: (0.006, 0.0), 40: (0.004, 0.0)}, 0.01) == 30
+
+
+def test_the_selection_takes_neither_a_crossing_nor_a_load_inflated_time():
+    crossing = runs("crossing", {20: 0.0074, 30: -0.0064, 40: -0.0082})
+    # converged, and cheaper by force evaluations at resolution 30 than at 40, though its run at
+    # 30 was made beside other work: 70.6 s against 38.7 s at 40
+    loaded = runs("loaded", {20: 0.02, 30: 0.009, 40: 0.006, 60: 0.003}, cost_per_res=lambda r: r * r / 4,
+                  wall={30: 70.6, 40: 38.7})
+    best = cheapest(crossing + loaded, 0.01)
+    assert (best["method"], best["resolution"]) == ("loaded", 30)
+    # alone, the crossing method is taken only where it has settled on one side
+    assert cheapest(crossing, 0.01)["resolution"] == 30
+
+
+def test_a_method_that_stopped_or_failed_takes_no_part():
+    good = runs("good", {20: 0.02, 30: 0.009, 40: 0.006, 60: 0.003})
+    stopped = runs("stopped", {20: 0.005, 30: 0.004, 40: 0.003}, cost_per_res=lambda r: 1.0)
+    failed = runs("failed", {10: 1.9, 20: 0.005, 30: 0.004, 40: 0.003}, cost_per_res=lambda r: 1.0)
+    assert cheapest(good + stopped + failed, 0.01, left_out={"stopped"})["method"] == "good"
+    assert cheapest(stopped, 0.01, left_out={"stopped"}) is None
+
+
+@pytest.mark.parametrize("level", [0.01, 0.0025])
+def test_nothing_reaches_a_level_no_run_is_within(level):
+    assert reached_at({20: (0.05, 0.0), 30: (0.04, 0.0), 40: (0.03, 0.0)}, level) is None
