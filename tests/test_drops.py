@@ -25,6 +25,7 @@ def test_laplace_pressure_2d_within_3_percent(case_path):
     assert abs(s["dp_error"]) < 0.03, s["dp_error"]
     assert s["v_spurious_max"] < 1e-2, s["v_spurious_max"]
     assert abs(s["deformation"]) < 1e-3
+    assert s["failed"] == []
 
 
 @pytest.mark.slow

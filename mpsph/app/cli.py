@@ -224,6 +224,8 @@ def _report(case, s, out, again):
     line = (f"{s['case']}: {s['steps']} steps to t = {s['t_end']:.5g} in {s['wall_time_s']:.1f} s "
             + (f"({rate / 1e6:.3f} M particle-steps/s)" if rate else "(nothing left to do)"))
     line += case.scene.result(s)
+    if s.get("failed"):
+        line += "; FAILED: " + "; ".join(s["failed"])
     print(line)
     print(f"summary: {os.path.join(out, 'summary.json')}")
 

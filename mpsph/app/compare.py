@@ -6,7 +6,9 @@ cube against Tric et al. (2000) with Wakashima & Saitoh and Fusegi et al. beside
     python -m mpsph.compare runs/cavity2d/summary.json
 
 A summary with no reference table (another scene, an Ra that is not tabulated, a summary that
-does not say its dimension) is refused with a one-line reason and exit 2.
+does not say its dimension) is refused with a one-line reason and exit 2.  A run whose physics
+went wrong though it ran to its end (its summary's "failed": mpsph.scenes.base.Scene.failures)
+is flagged first, a line "FAILED: why" each, and the command exits 1.
 """
 import argparse
 import sys
@@ -15,12 +17,12 @@ from mpsph.io import summary as summary_io
 from mpsph.scenes import SCENES, NoReference
 
 
-def table(s):
-    """The comparison as text, by the summary's scene; raises NoReference when there is none."""
+def scene_of(s):
+    """The summary's scene; NoReference when it names none mpsph knows."""
     scene = SCENES.get(s.get("flow"))
     if scene is None:
         raise NoReference(f"{s.get('case', '?')}: the summary names no flow mpsph knows ({s.get('flow')!r})")
-    return scene.compare(s)
+    return scene
 
 
 def main(argv=None):
@@ -29,12 +31,16 @@ def main(argv=None):
     a = ap.parse_args(argv)
     try:
         s = summary_io.read(a.summary)
-        print(table(s))
+        scene = scene_of(s)
+        failed = scene.failures(s)
+        for why in failed:
+            print(f"FAILED: {why}")
+        print(scene.compare(s))
     except (OSError, ValueError) as exc:
         why = exc if isinstance(exc, NoReference) else f"cannot read {a.summary}: {exc}"
         print(f"mpsph.compare: error: {why}", file=sys.stderr)
         return 2
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -175,6 +175,7 @@ class Run:
             summary.update(kinetic_energy=flow.kinetic_energy(sim), max_speed=flow.max_speed(sim))
             # the scene's own keys, from its last measures and its history rows (they may refine the above)
             summary.update(case.scene.summary(case, case.scene.measure(sim), self.monitor.rows))
+        summary["failed"] = case.scene.failures(summary)
         return summary
 
     def _identity(self):

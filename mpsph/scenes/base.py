@@ -151,6 +151,18 @@ class Scene:
         """The scene's part of the command's result line, from the summary."""
         return ""
 
+    def failures(self, s):
+        """Why a run's physics has gone wrong though it ran to its end (one line each; [] when
+        nothing says so), from its summary: summary.json's "failed", the result line and
+        `mpsph compare` say it.  Of a bi-phase scene: particles with more than three quarters of
+        their fluid neighbours of the other phase (none at a resolved interface, even at R/dx 10:
+        mpsph.solver.health), the phases mixing."""
+        mixed = (s.get("health") or {}).get("mixed_share")
+        if self.biphase and mixed and mixed["value"] > 0.0:
+            return [f"the phases mixing: {100 * mixed['value']:.2g}% of the particles have more than three "
+                    f"quarters of their neighbours of the other phase (t = {mixed['t']:.4g})"]
+        return []
+
     def compare(self, s):
         """The summary beside its published references (text); NoReference when there are none."""
         raise NoReference(f"{s.get('case', '?')}: flow '{self.flow}' has no published reference in "

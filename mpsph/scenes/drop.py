@@ -126,6 +126,21 @@ class Drop(Scene):
             )
         return out
 
+    def failures(self, s):
+        """Beside the phases mixing: a drop at rest (no Marangoni stress, not released deformed)
+        whose pressure jump is off Laplace's by more than the jump itself, or whose spurious
+        currents reach a tenth of the capillary velocity sigma0 / mu (a resolved drop keeps them
+        under a hundredth: tests/test_drops.py)."""
+        out = super().failures(s)
+        at_rest = not s.get("sigma_T") and "period_lamb" not in s
+        if at_rest and s.get("dp_error") is not None and abs(s["dp_error"]) > SPURIOUS["jump"]:
+            out.append(f"the pressure jump {1 + s['dp_error']:.3g} times Laplace's")
+        if at_rest and s.get("v_spurious_max") is not None and s.get("Ca"):
+            share = s["v_spurious_max"] * s["Ca"]      # sigma0 / mu = 1 / Ca in the drop's units
+            if share > SPURIOUS["currents"]:
+                out.append(f"spurious currents {share:.2g} of the capillary velocity")
+        return out
+
     def result(self, s):
         if not s.get("dp_laplace"):
             return ""
@@ -133,5 +148,9 @@ class Drop(Scene):
                 f"({100 * s['dp_error']:+.2f}%), max |v| {s['v_spurious_max']:.3g}, U* {s['u_star']:.4f}, "
                 f"deformation {s['deformation']:+.4f}")
 
+
+# a drop at rest has failed past these: its jump off Laplace's by more than the jump itself, its
+# spurious currents a tenth of the capillary velocity
+SPURIOUS = {"jump": 1.0, "currents": 0.1}
 
 SCENE = Drop()
