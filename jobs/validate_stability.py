@@ -2,9 +2,10 @@
 time (the CFL factor and the Mach number, the background pressure and the Reynolds number, the
 density and viscosity ratios of a drop, its Laplace number, the Rayleigh number, the resolution
 and h/dx), each with both integrators and both kernels; a map per pair (PNG) of the runs that
-stayed stable and accurate, stable but inaccurate (the error above the map's stated limit) and
-unstable, with the limit each unstable run broke, built from the runs' summary.json files (a run
-that goes unstable writes one too: mpsph.solver.stability).
+stayed stable and accurate, stable but inaccurate (the error above the map's stated limit), failed
+(ran to its end off by more than 100%, counted with the failures) and unstable, with the limit
+each unstable run broke, built from the runs' summary.json files (a run that goes unstable writes
+one too: mpsph.solver.stability).
 
     .venv/bin/python jobs/validate_stability.py                 # run what is missing, 2 at a time
     .venv/bin/python jobs/validate_stability.py --only cfl      # one map: cfl, background, ratios,
@@ -27,6 +28,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from campaigns import closest_pair, keeper, main, run_case, slug, tag  # noqa: E402
+
+from mpsph.validation.selection import FAILED  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "stability"
 KEPT = ROOT / "docs" / "validation" / "data" / "stability"
@@ -189,7 +192,8 @@ def one(name, threads):
 
 
 def classify(s, spec, name=None):
-    """'unstable', 'inaccurate' (the error above the map's limit), 'stable', 'refused' (the case
+    """'unstable', 'failed' (ran to its end with an error over FAILED, 100%: counted with the
+    unstable runs), 'inaccurate' (the error above the map's limit), 'stable', 'refused' (the case
     validator refused the settings: exit 2) or None (not run); and the error."""
     if s is None:
         failed = KEPT / f"{name}.failed.txt"
@@ -199,6 +203,8 @@ def classify(s, spec, name=None):
     if not s.get("completed"):
         return "unstable", None
     err = spec["error"](s) if spec["error"] else None
+    if err is not None and err > FAILED:
+        return "failed", err
     return ("inaccurate" if err is not None and err > spec["limit"] else "stable"), err
 
 
@@ -227,6 +233,7 @@ def plot_map(m, spec, path):
     colours = {
         "stable": "tab:green",
         "inaccurate": "tab:orange",
+        "failed": "tab:purple",
         "unstable": "tab:red",
         "refused": "0.55",
         None: "0.9",
@@ -253,6 +260,7 @@ def plot_map(m, spec, path):
         for k, t in (
             ("stable", "stable"),
             ("inaccurate", f"stable, error > {100 * spec['limit']:g}%" if spec["limit"] else ""),
+            ("failed", f"ran to its end, error > {100 * FAILED:g}%: failed"),
             ("unstable", "unstable (letter: the limit)"),
             ("refused", "refused by the case validator"),
             (None, "not run"),
@@ -278,13 +286,17 @@ CONCLUSIONS = [
     "period, two kernel supports). Within 5% takes 30 particles a period at each kernel's default h, and 15 "
     "with h = 2 dx (quintic) or 10 (Wendland). h = dx is never within 5%.",
     "- **Density ratio** (La 10, R/dx 10, two capillary times of the drop). A drop 1000 times denser than "
-    "its ambient goes unstable in 11 of the 12 runs (N: a field not finite; P: particles collapsing), and "
-    "100 times denser in 6 of 12; the rest are off by more than 5%. Ten times denser stays stable, but 8 of "
-    "its 12 runs are off by more than 5%. A bubble (0.1) holds in all 12, 4 of them inaccurate. The "
-    "water-in-air ratio is out of reach at this resolution, whatever the method.",
+    "its ambient goes unstable in 11 of the 12 runs (N: a field not finite; P: particles collapsing); the "
+    "twelfth (kick-drift-kick, quintic, viscosity ratio 10) runs to its end with the jump 7.4 times "
+    "Laplace's: failed. 100 times denser goes unstable in 6 of 12, and two more (Wendland, equal "
+    "viscosities) end with the jump 11.6 and 5.6 times Laplace's; the rest are off by more than 5%. Ten "
+    "times denser stays stable, but 8 of its 12 runs are off by more than 5%. A bubble (0.1) holds in all "
+    "12, 4 of them inaccurate. The water-in-air ratio is out of reach at this resolution, whatever the "
+    "method.",
     "- **Laplace number.** With equal densities every method holds and stays within 5% from La 10 to 1e6. A "
     "bubble (0.1) is off by more than 5% in half its runs. The drop 1000 times denser breaks in 8 of 20 "
-    "runs, all at La 10 and 100, and holds from La 1e3 up, but within 5% only with Wendland at La 1e6.",
+    "runs, all at La 10 and 100; at La 1e3 every method runs to its end with the jump 4 to 23 times "
+    "Laplace's (failed); from La 1e4 up it holds, within 5% only with Wendland at La 1e6.",
     "- **Rayleigh number.** At the default CFL factor, 0.25, no method breaks up to Ra 1e8 at dx = 1/20 over "
     "20 free-fall times. At 0.5 only the midpoint rule with Wendland does, from Ra 1e7 (a particle crosses a "
     "wall). At 1 every method but kick-drift-kick with the quintic kernel breaks at every Ra from 1e4, the "
@@ -306,7 +318,8 @@ def write_report(argv):
         "time, particle and the limit it broke): the maps below are built from those files. Letters on "
         "the maps: "
         + ", ".join(f"{v} = {k}" for k, v in LIMIT_MARK.items())
-        + " (README.md, exit code 3, says what each limit is).",
+        + " (README.md, exit code 3, says what each limit is). A run that reaches its end off by more "
+        f"than {100 * FAILED:g}% has failed as surely, and is counted so (purple on the maps).",
         "",
     ]
     lines += _health_lines() + [""] + _pairing_lines() + ["## What the maps show", ""] + CONCLUSIONS + [""]
@@ -405,11 +418,11 @@ def _table(m, spec):
     """Per method: how many runs of each kind, and the first unstable setting along x for each y."""
     xk, xs, xl, _ = spec["x"]
     yk, ys, yl, _ = spec["y"]
-    out = [f"| method | stable | inaccurate | unstable | refused | not run | unstable from ({xl}) at each "
-           f"{yl} |",
-           "|---|---|---|---|---|---|---|"]
+    out = [f"| method | stable | inaccurate | failed (error > {100 * FAILED:g}%) | unstable | refused "
+           f"| not run | unstable from ({xl}) at each {yl} |",
+           "|---|---|---|---|---|---|---|---|"]
     for label in METHODS:
-        counts = {"stable": 0, "inaccurate": 0, "unstable": 0, "refused": 0, None: 0}
+        counts = {"stable": 0, "inaccurate": 0, "failed": 0, "unstable": 0, "refused": 0, None: 0}
         first = []
         for yv in ys:
             hit = None
@@ -421,7 +434,8 @@ def _table(m, spec):
                 if kind == "unstable" and hit is None:
                     hit = f"{xv:g} ({s['unstable']['limit']}, step {s['unstable']['step']})"
             first.append(f"{yv:g}: {hit or '—'}")
-        out.append(f"| {label} | {counts['stable']} | {counts['inaccurate']} | {counts['unstable']} | "
+        out.append(f"| {label} | {counts['stable']} | {counts['inaccurate']} | {counts['failed']} | "
+                   f"{counts['unstable']} | "
                    f"{counts['refused']} | {counts[None]} | "
                    + "; ".join(first) + " |")
     return out + [""]
