@@ -125,7 +125,7 @@ SCENES = {
     "tgv": dict(
         case="tgv2d",
         sets=["run.check_every=50"],
-        resolutions=[25, 50, 75],
+        resolutions=[25, 50, 75, 100],
         error=_tgv_error,
         pin=["numerics.background=15"],
         own="midpoint, quintic, background 30 P0",
@@ -482,7 +482,7 @@ def write_report(argv):
                              + case_lines(p[0], p[1], scene))
             else:
                 lines.append(f"- {100 * lvl:g}% reached by no method under the rule above "
-                             f"({len(spec['resolutions'])} resolutions run).")
+                             f"({len({p[1] for p in pts})} resolutions run).")
         lines.append("")
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
