@@ -286,17 +286,15 @@ CONCLUSIONS = [
     "period, two kernel supports). Within 5% takes 30 particles a period at each kernel's default h, and 15 "
     "with h = 2 dx (quintic) or 10 (Wendland). h = dx is never within 5%.",
     "- **Density ratio** (La 10, R/dx 10, two capillary times of the drop). A drop 1000 times denser than "
-    "its ambient goes unstable in 11 of the 12 runs (N: a field not finite; P: particles collapsing); the "
-    "twelfth (kick-drift-kick, quintic, viscosity ratio 10) runs to its end with the jump 7.4 times "
-    "Laplace's: failed. 100 times denser goes unstable in 6 of 12, and two more (Wendland, equal "
-    "viscosities) end with the jump 11.6 and 5.6 times Laplace's; the rest are off by more than 5%. Ten "
-    "times denser stays stable, but 8 of its 12 runs are off by more than 5%. A bubble (0.1) holds in all "
-    "12, 4 of them inaccurate. The water-in-air ratio is out of reach at this resolution, whatever the "
-    "method.",
+    "its ambient goes unstable in 11 of the 12 runs (N: a field not finite; P: particles collapsing) and "
+    "the twelfth fails (its error listed under the map), 100 times denser in 6 of 12 with two more "
+    "failing; the rest are off by more than 5%. Ten times denser stays stable, but 8 of its 12 runs are off "
+    "by more than 5%. A bubble (0.1) holds in all 12, 4 of them inaccurate. The water-in-air ratio is out "
+    "of reach at this resolution, whatever the method.",
     "- **Laplace number.** With equal densities every method holds and stays within 5% from La 10 to 1e6. A "
     "bubble (0.1) is off by more than 5% in half its runs. The drop 1000 times denser breaks in 8 of 20 "
-    "runs, all at La 10 and 100; at La 1e3 every method runs to its end with the jump 4 to 23 times "
-    "Laplace's (failed); from La 1e4 up it holds, within 5% only with Wendland at La 1e6.",
+    "runs, all at La 10 and 100; at La 1e3 every method runs to its end and fails, its jump several times "
+    "Laplace's (listed under the map); from La 1e4 up it holds, within 5% only with Wendland at La 1e6.",
     "- **Rayleigh number.** At the default CFL factor, 0.25, no method breaks up to Ra 1e8 at dx = 1/20 over "
     "20 free-fall times. At 0.5 only the midpoint rule with Wendland does, from Ra 1e7 (a particle crosses a "
     "wall). At 1 every method but kick-drift-kick with the quintic kernel breaks at every Ra from 1e4, the "
@@ -330,7 +328,7 @@ def write_report(argv):
                                                         f"{100 * spec['limit']:g}%."
                                                        if spec["limit"] else "accuracy not classified.")
                   + (f" {spec['note']}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
-        lines += _table(m, spec)
+        lines += _table(m, spec) + _failed_lines(m, spec)
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
 
@@ -412,6 +410,22 @@ def _health_lines():
         ". A run stops when it falls below 0.005 dx (the limit `pair_distance`, checked at each check)."
     )
     return out
+
+
+def _failed_lines(m, spec):
+    """The map's runs that reached their end off by more than FAILED, each with its error."""
+    xk, xs, xl, _ = spec["x"]
+    yk, ys, yl, _ = spec["y"]
+    out = []
+    for label in METHODS:
+        for xv in xs:
+            for yv in ys:
+                name = f"{m}_{slug(label)}_{tag(xv)}_{tag(yv)}"
+                kind, err = classify(_load(name), spec, name)
+                if kind == "failed":
+                    out.append(f"{label}, {xl} {xv:g}, {yl} {yv:g}: off by {100 * err:.0f}%")
+    return ([f"Failed (ran to the end, off by more than {100 * FAILED:g}%): " + "; ".join(out) + ".", ""]
+            if out else [])
 
 
 def _table(m, spec):
