@@ -257,8 +257,22 @@ def points(runs):
 
 
 def stopped(runs):
-    """(label, resolution, diagnosis) of every run of a scene's `runs` that went unstable."""
-    return [(label, res, s["unstable"]) for _, label, res, s in runs if s.get("unstable")]
+    """(label, resolution, diagnosis, health) of every run of a scene's `runs` that went unstable."""
+    return [(label, res, s["unstable"], s.get("health") or {})
+            for _, label, res, s in runs if s.get("unstable")]
+
+
+def health_at_stop(h):
+    """What a stopped run's health (mpsph.solver.health) had come to: its largest density
+    deviation and its closest pair, each with when."""
+    out = []
+    if "density_deviation" in h:
+        d = h["density_deviation"]
+        out.append(f"|ρ/ρ0 − 1| up to {d['value']:.3f} (t {d['t']:.3g})")
+    if "closest_pair" in h:
+        c = h["closest_pair"]
+        out.append(f"closest pair {c['value']:.3f} dx (t {c['t']:.3g})")
+    return ", ".join(out)
 
 
 def upper(p):
@@ -443,9 +457,7 @@ def write_report(argv):
             lines += [f"Not run yet: `.venv/bin/python jobs/validate_pareto.py --only {scene}`.", ""]
             continue
         gone = stopped(runs)
-        stops = {
-            label for label, _, _ in gone
-        }  # a method that stopped at one resolution is no setting at any
+        stops = {label for label, *_ in gone}       # a method that stopped at one resolution: no setting
         plot(scene, pts, DOC.parent / png, stops)
         lines += [f"![{scene}]({png})", "",
                   "| method | resolution | wall s | M force evaluations x particles | error | on the front "
@@ -457,10 +469,20 @@ def write_report(argv):
                          f"{'yes' if p[5] in on else ''} |")
         lines.append("")
         if gone:
-            lines += ["Stopped before the end (no point on the chart): "
+            lines += ["Stopped before the end (no point on the chart), with what its health had come to: "
                       + "; ".join(f"{label}, resolution {res}: limit `{u['limit']}` at step {u['step']}, t = "
-                                  f"{u['t']:.3g}"
-                                  for label, res, u in gone) + ".", ""]
+                                  f"{u['t']:.3g} ({health_at_stop(h)})"
+                                  for label, res, u, h in gone) + ".", ""]
+        walls = [h["density_deviation"]["value"] for _, _, u, h in gone
+                 if u["limit"] == "wall" and "density_deviation" in h]
+        if walls:
+            done = [s["health"]["density_deviation"]["value"] for *_, s in runs
+                    if s.get("completed") and "density_deviation" in (s.get("health") or {})]
+            ended = (f"{min(done):.3f} to {max(done):.3f} (median {np.median(done):.3f}) over the "
+                     f"{len(done)} runs that reached their end" if done else "no run that reached its end")
+            lines += [f"The {len(walls)} runs stopped at a wall (a particle through it) had let the density "
+                      f"drift: their largest |ρ/ρ0 − 1| {min(walls):.3f} to {max(walls):.3f}, against "
+                      f"{ended}.", ""]
         mine = [p for p in front(pts, 3) if p[0] == own(scene)]
         lines.append(f"- The case file's own method ({own(scene)}) on the front: "
                      + (", ".join(f"resolution {p[1]}" for p in mine) if mine else "nowhere") + ".")
