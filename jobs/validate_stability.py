@@ -138,12 +138,17 @@ MAPS = {
 }
 
 
+def run_name(m, label, xv, yv):
+    """The name of a map's run: its kept summary's file and its output folder."""
+    return f"{m}_{slug(label)}_{tag(xv)}_{tag(yv)}"
+
+
 CAMPAIGN = {}
 for _m, _spec in MAPS.items():
     for _label, _msets in METHODS.items():
         for _xv in _spec["x"][1]:
             for _yv in _spec["y"][1]:
-                _name = f"{_m}_{slug(_label)}_{tag(_xv)}_{tag(_yv)}"
+                _name = run_name(_m, _label, _xv, _yv)
                 CAMPAIGN[_name] = (
                     _m,
                     _spec["case"],
@@ -241,7 +246,7 @@ def plot_map(m, spec, path):
     for ax, label in zip(axes, METHODS):
         for i, xv in enumerate(xs):
             for j, yv in enumerate(ys):
-                name = f"{m}_{slug(label)}_{tag(xv)}_{tag(yv)}"
+                name = run_name(m, label, xv, yv)
                 s = _load(name)
                 kind, _ = classify(s, spec, name)
                 ax.scatter([i], [j], s=260, c=colours[kind], marker="s", edgecolors="k", linewidths=0.5)
@@ -414,16 +419,12 @@ def _health_lines():
 
 def _failed_lines(m, spec):
     """The map's runs that reached their end off by more than FAILED, each with its error."""
-    xk, xs, xl, _ = spec["x"]
-    yk, ys, yl, _ = spec["y"]
+    xl, yl = spec["x"][2], spec["y"][2]
     out = []
-    for label in METHODS:
-        for xv in xs:
-            for yv in ys:
-                name = f"{m}_{slug(label)}_{tag(xv)}_{tag(yv)}"
-                kind, err = classify(_load(name), spec, name)
-                if kind == "failed":
-                    out.append(f"{label}, {xl} {xv:g}, {yl} {yv:g}: off by {100 * err:.0f}%")
+    for name, (m_, _case, _sets, label, xv, yv) in CAMPAIGN.items():
+        kind, err = classify(_load(name), spec, name) if m_ == m else (None, None)
+        if kind == "failed":
+            out.append(f"{label}, {xl} {xv:g}, {yl} {yv:g}: off by {100 * err:.0f}%")
     return ([f"Failed (ran to the end, off by more than {100 * FAILED:g}%): " + "; ".join(out) + ".", ""]
             if out else [])
 
@@ -441,7 +442,7 @@ def _table(m, spec):
         for yv in ys:
             hit = None
             for xv in xs:
-                name = f"{m}_{slug(label)}_{tag(xv)}_{tag(yv)}"
+                name = run_name(m, label, xv, yv)
                 s = _load(name)
                 kind, _ = classify(s, spec, name)
                 counts[kind] += 1

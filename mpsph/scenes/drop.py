@@ -10,6 +10,7 @@ import numpy as np
 
 from mpsph.measures import drops
 from mpsph.scenes.base import CP, RHO0, Scene, Units
+from mpsph.validation.selection import FAILED
 
 
 # t, centroid, velocity, U*, deformation, pressure jump, largest |v|: a row per check
@@ -133,11 +134,11 @@ class Drop(Scene):
         under a hundredth: tests/test_drops.py)."""
         out = super().failures(s)
         at_rest = not s.get("sigma_T") and "period_lamb" not in s
-        if at_rest and s.get("dp_error") is not None and abs(s["dp_error"]) > SPURIOUS["jump"]:
+        if at_rest and s.get("dp_error") is not None and abs(s["dp_error"]) > FAILED:
             out.append(f"the pressure jump {1 + s['dp_error']:.3g} times Laplace's")
         if at_rest and s.get("v_spurious_max") is not None and s.get("Ca"):
             share = s["v_spurious_max"] * s["Ca"]      # sigma0 / mu = 1 / Ca in the drop's units
-            if share > SPURIOUS["currents"]:
+            if share > SPURIOUS_FAILED:
                 out.append(f"spurious currents {share:.2g} of the capillary velocity")
         return out
 
@@ -149,8 +150,7 @@ class Drop(Scene):
                 f"deformation {s['deformation']:+.4f}")
 
 
-# a drop at rest has failed past these: its jump off Laplace's by more than the jump itself, its
-# spurious currents a tenth of the capillary velocity
-SPURIOUS = {"jump": 1.0, "currents": 0.1}
+# a drop at rest has failed whose spurious currents reach this share of the capillary velocity
+SPURIOUS_FAILED = 0.1
 
 SCENE = Drop()
