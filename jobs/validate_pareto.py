@@ -432,7 +432,7 @@ def write_report(argv):
              "Each scene is its case file with one method's settings and a resolution. The methods are set "
              "against the code's defaults (midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on "
              "the transport velocity: the first row of each table). Errors are signed. The rule "
-             "(mpsph.validation.selection, fixed before these runs were compared): a method reaches a "
+             "(mpsph.validation.selection, fixed before it was applied to these runs): a method reaches a "
              "level at a resolution when its error, bar included, is within the level there and at every "
              "finer resolution it was run at, and either through at least two finer resolutions the error "
              "keeps one sign and shrinks, or its three finest resolutions converge monotonically (Celik et "
