@@ -56,6 +56,37 @@ def _laplace_error(s):
     return abs(s["dp_error"]) if s.get("dp_error") is not None else None
 
 
+def _cfl_lines():
+    """What the CFL map's errors do as the CFL factor rises (its stable runs, at each Mach number):
+    a time-step error would grow with dt; a damping each step adds falls with the steps taken."""
+    spec, falls, rows, signs, example = MAPS["cfl"], 0, 0, set(), None
+    for label in METHODS:
+        for yv in spec["y"][1]:
+            errs = []
+            for xv in spec["x"][1]:
+                s = _load(run_name("cfl", label, xv, yv))
+                if classify(s, spec)[0] == "stable":
+                    e = s["amplitude"] / math.exp(-8.0 * math.pi**2 * s["t_end"] / 100.0) - 1.0
+                    errs.append((xv, e))
+            if len(errs) < 2:
+                continue
+            rows += 1
+            signs |= {e > 0 for _, e in errs}
+            falls += abs(errs[-1][1]) < abs(errs[0][1])
+            if example is None:
+                example = f"{label} at Mach {yv:g}: " + ", ".join(f"{100 * e:+.2f}% at {x:g}"
+                                                                  for x, e in errs)
+    if not rows:
+        return []
+    sign = {frozenset({False}): "every one of them negative (the mode decays faster than it should)",
+            frozenset({True}): "every one of them positive"}.get(frozenset(signs), "of both signs")
+    return [f"Along the CFL factor the error of the stable runs is smaller at the largest stable factor "
+            f"than at 0.25 in {falls} of the {rows} method and Mach rows, {sign}; {example}. An error of "
+            "the time step would grow with dt: in those rows the error at t = 0.5 is set by what the scheme "
+            "adds each step (a damping that falls with the number of steps), not by the step's truncation, "
+            "so this map says which dt stays stable, not how accurate a dt is.", ""]
+
+
 # the code's default methods, 15 P0 of background included (tgv2d.toml's 30 came after these maps):
 # 3.4% at t = 0.5
 TGV = ["geometry.resolution=30", "run.end_time=0.5", "run.check_every=10", "numerics.background=15"]
@@ -333,7 +364,7 @@ def write_report(argv):
                                                         f"{100 * spec['limit']:g}%."
                                                        if spec["limit"] else "accuracy not classified.")
                   + (f" {spec['note']}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
-        lines += _table(m, spec) + _failed_lines(m, spec)
+        lines += _table(m, spec) + _failed_lines(m, spec) + (_cfl_lines() if m == "cfl" else [])
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
 

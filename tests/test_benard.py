@@ -30,14 +30,15 @@ def test_sound_speed_comes_from_the_height_not_the_width(case_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("density, bound", [("continuity", 3e-4), ("summation", 2e-3)])
-def test_hydrostatic_start_stays_at_rest_below_onset(case_path, density, bound):
+@pytest.mark.parametrize("sets, bound", [(["numerics.density=continuity", "numerics.transport=false"], 5e-4),
+                                         (["numerics.density=summation"], 2e-3)])
+def test_hydrostatic_start_stays_at_rest_below_onset(case_path, sets, bound):
     """Ra 1000, no perturbation, to t = 2 at resolution 16: max |v| under the bound, in free-fall
-    velocities.  Measured 2.0e-4 with the continuity density (the pressure carried by the
-    density), 1.0e-3 by summation (the lattice at the hydrostatic spacing: the next test); the
-    continuity density started at zero pressure gives 3.9e-3."""
-    s = benard(case_path, "physics.Ra=1000.0", "initial.T_perturb=0.0", "run.end_time=2.0",
-               f"numerics.density={density}")
+    velocities.  Measured 3.2e-4 with the continuity density (the pressure carried by the
+    density; with the background pressure in the momentum equation, since the transport shift is
+    refused with it, test_bad_benard_cases_are_refused_in_one_line), 1.0e-3 by summation (the
+    lattice at the hydrostatic spacing: the next test)."""
+    s = benard(case_path, "physics.Ra=1000.0", "initial.T_perturb=0.0", "run.end_time=2.0", *sets)
     assert s["max_speed"] < bound, s["max_speed"]
 
 
@@ -101,6 +102,8 @@ def test_rolls_are_counted_from_sign_changes():
     (["geometry.size=[2.0,2.0]"], "benard: geometry.size[1] is the layer's height"),
     (["initial.T_mode=[1,2]"], "initial.T_mode: one mode number per horizontal axis (x)"),
     (["initial.T_mode=[-1]"], "initial.T_mode"),
+    (["numerics.density=continuity"],
+     "benard: numerics.density = 'continuity' with numerics.transport = true is refused"),
 ])
 def test_bad_benard_cases_are_refused_in_one_line(case_path, sets, expect):
     with pytest.raises(CaseError) as e:

@@ -6,6 +6,7 @@ import json
 import pytest
 from conftest import run_cli
 
+from mpsph.run.runner import run
 from mpsph.setup.case import load
 from mpsph.solver import health
 from mpsph.solver.simulation import Simulation
@@ -43,6 +44,24 @@ def test_a_particle_of_the_ambient_inside_the_drop_is_mixed(case_path):
     assert sim.p.phase[f[centre]] == 1
     sim.p.phase[f[centre]] = 0
     assert health.measure(sim)["mixed_share"] == pytest.approx(1 / f.size, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_the_continuity_density_leaves_the_particles_that_the_transport_shift_moves(case_path):
+    """The cavity at Ra 1e4, resolution 16, to t = 8 with the continuity density: its largest
+    departure from m/V reaches 5.3% with the transport velocity's shift (the particles gather at
+    the walls, the density does not follow) and stays at 0.58% with the background pressure in
+    the momentum equation instead; at resolution 20 the shifted run's density is 3.4 to 3.9% high by
+    t = 40 and 5.7 to 6.2% by t = 100 (by distance from the walls), while the particles' own mean
+    is not.  By summation it is rounding."""
+    def drift(*sets):
+        s = run(load(case_path("cavity2d"), ["geometry.resolution=16", "run.end_time=8.0", "run.steady_tol=0",
+                                             "run.check_every=50", *sets]), progress=False)
+        return s["health"]["density_drift"]["value"]
+    shifted, unshifted = drift(), drift("numerics.transport=false")
+    assert shifted > 0.03 and shifted > 5.0 * unshifted, (shifted, unshifted)
+    assert unshifted < 0.01, unshifted
+    assert drift("numerics.density=summation", "run.end_time=1.0") < 1e-12
 
 
 @pytest.mark.slow

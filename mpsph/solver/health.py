@@ -1,6 +1,9 @@
 """What the state says about a run's health at each check, short of a stability limit
 (mpsph.solver.stability): the closest pair of particles (in dx; particles that clump or interpenetrate
-close it), the largest density deviation from the phase's reference and the share of the fluid
+close it), the largest density deviation from the phase's reference, the density's largest
+departure from the particles' own, m/V with V = 1/sum W (`density_drift`: zero by summation; with
+the continuity equation it grows when the particles move in a way the equation does not follow,
+as the transport velocity's shift moves them), the share of the fluid
 at the EOS clamp (rho/rho0 < 0.98, where the pressure stops falling: a fluid pulled apart), and,
 in a drop scene, the share of particles with more than three quarters of their fluid neighbours
 of the other phase (the phases mixing: at a resolved interface, even the curved one of a drop at
@@ -26,7 +29,8 @@ from mpsph.sph.vectors import comp, separation
 PAIR_LIMIT = 0.005    # in dx: closer than this two particles have collapsed onto each other
 
 # the worst values summary.json keeps, and in which direction "worse" lies
-WORST = {"closest_pair": min, "density_deviation": max, "eos_clamp_share": max, "mixed_share": max}
+WORST = {"closest_pair": min, "density_deviation": max, "density_drift": max, "eos_clamp_share": max,
+         "mixed_share": max}
 
 
 @njit(parallel=True, cache=True)
@@ -64,12 +68,14 @@ def measure(sim, where=False):
         nl = sim.nl
         _pairs(p.x, p.phase, p.kind, f, nl.start, nl.nbr, sim.r2max, closest, mixed)
     ratio = p.rho[f] / np.asarray(c.rho0_ph)[p.phase[f]] if n else np.zeros(0)
+    drift = np.abs(p.rho[f] * p.V[f] / p.m[f] - 1.0) if n else np.zeros(0)
     total = mpi.allsum(sim.comm, n)
     def share(count):
         return (mpi.allsum(sim.comm, int(count)) / total if total else 0.0)
     low = mpi.allmin(sim.comm, float(closest.min(initial=math.inf)))
     out = {"closest_pair": math.sqrt(low) / c.dx,
             "density_deviation": mpi.allmax(sim.comm, float(np.abs(ratio - 1.0).max(initial=0.0))),
+            "density_drift": mpi.allmax(sim.comm, float(drift.max(initial=0.0))),
             "eos_clamp_share": share(np.count_nonzero(ratio < CLAMP)),
             "mixed_share": share(np.count_nonzero(mixed)) if c.biphase else 0.0}
     if where:
@@ -103,7 +109,8 @@ class Health:
             gid, x = at
             raise Unstable(f"step {sim.step_count}, t = {sim.t:.6g}: particle gid {gid} at x = {x} is "
                            f"{d:.3g} dx from its nearest neighbour (limit: closest pair >= {PAIR_LIMIT} dx; "
-                           "particles collapsing onto each other, as too long a time step makes them)",
+                           "particles collapsing onto each other: a time step too long, or the quintic "
+                           "kernel's pairing at low viscosity, docs/validation/stability.md)",
                            step=sim.step_count, t=sim.t, gid=gid, x=x, limit="pair_distance", distance=d,
                            bound=PAIR_LIMIT)
 
