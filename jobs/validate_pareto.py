@@ -134,7 +134,7 @@ SCENES = {
     "laplace": dict(
         case="laplace2d",
         sets=[],
-        resolutions=[20, 30, 40],
+        resolutions=[20, 30, 40, 50],
         error=_laplace_error,
         what="static drop, La 10, t = 3 to 6: the mean pressure jump against Laplace's σ/R, the "
         "bars its standard deviation (R/dx = resolution / 2)",
@@ -142,7 +142,7 @@ SCENES = {
     "cavity": dict(
         case="cavity2d",
         sets=[],
-        resolutions=[20, 30, 40],
+        resolutions=[20, 30, 40, 50],
         error=_cavity_error,
         what="heated cavity, Ra 1e4, to its steady state: Nu-bar against de Vahl Davis's 2.243",
     ),
@@ -165,7 +165,7 @@ SCENES = {
     "migration": dict(
         case="droplet2d",
         sets=[f"run.end_time={MIGRATION_WINDOW[1] * 0.5}"],
-        resolutions=[20, 30],
+        resolutions=[20, 30, 40],
         error=_migration_error,
         what="thermocapillary migration (Re = Ma = 0.72): U* over t U_R/R 1 to 2 against Ma "
         "(2013)'s 0.1412 (digitised, secondary), the bars its standard deviation there "
