@@ -21,6 +21,7 @@ import json
 import math
 import platform
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -364,7 +365,8 @@ def write_report(argv):
                                                         f"{100 * spec['limit']:g}%."
                                                        if spec["limit"] else "accuracy not classified.")
                   + (f" {spec['note']}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
-        lines += _table(m, spec) + _failed_lines(m, spec) + (_cfl_lines() if m == "cfl" else [])
+        lines += _length_line(m, spec) + _table(m, spec) + _failed_lines(m, spec)
+        lines += _cfl_lines() if m == "cfl" else []
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
 
@@ -460,6 +462,23 @@ def _failed_lines(m, spec):
             if out else [])
 
 
+def _length_line(m, spec):
+    """How long the map's runs ran against the case file's own run."""
+    ends = sorted({_end_time(dict(x.split("=", 1) for x in sets))
+                   for m_, _c, sets, *_ in CAMPAIGN.values() if m_ == m})
+    own = tomllib.loads((ROOT / "cases" / f"{spec['case']}.toml").read_text())["run"]["end_time"]
+    span = f"t = {ends[0]:.3g}" if len(ends) == 1 else f"t = {ends[0]:.3g} to {ends[-1]:.3g}"
+    return [f"The map's runs end at {span}; `cases/{spec['case']}.toml` runs to t = {own:g}"
+            + (f": the map's {'shortest runs cover' if len(ends) > 1 else 'runs cover'} "
+               f"{100 * ends[0] / own:.0f}% of it, and a method that fails later is not on the map."
+               if ends[0] < own else "."), ""]
+
+
+def _end_time(overrides):
+    """The end time a map's run was set to run to."""
+    return float(overrides["run.end_time"])
+
+
 def _table(m, spec):
     """Per method: how many runs of each kind, and the first unstable setting along x for each y."""
     xk, xs, xl, _ = spec["x"]
@@ -478,7 +497,9 @@ def _table(m, spec):
                 kind, _ = classify(s, spec, name)
                 counts[kind] += 1
                 if kind == "unstable" and hit is None:
-                    hit = f"{xv:g} ({s['unstable']['limit']}, step {s['unstable']['step']})"
+                    u = s["unstable"]
+                    hit = (f"{xv:g} ({u['limit']}, step {u['step']}, t = {u['t']:.3g} of "
+                           f"{_end_time(s['overrides']):g})")
             first.append(f"{yv:g}: {hit or '—'}")
         out.append(f"| {label} | {counts['stable']} | {counts['inaccurate']} | {counts['failed']} | "
                    f"{counts['unstable']} | "

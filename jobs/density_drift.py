@@ -1,0 +1,125 @@
+"""The continuity density against the particles' own, m/V with V = 1/sum W, over long runs of the
+closed boxes (the heated cavity at Ra 1e4 and the cube), with the transport velocity's shift and
+without it (numerics.transport = false): by distance from the nearest wall, at every field output.
+
+Regenerate: `.venv/bin/python jobs/density_drift.py` (runs what is missing, one numba thread a
+run; `--report-only` rebuilds docs/validation/density-drift.md from
+docs/validation/data/density-drift/)."""
+import json
+import platform
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from campaigns import ROOT, main  # noqa: E402
+
+from mpsph.io import load as load_fields  # noqa: E402
+from mpsph.sph.kernels import KERNELS, SUPPORT, sigma, w  # noqa: E402
+
+RUNS = ROOT / "runs" / "validation" / "density-drift"
+KEPT = ROOT / "docs" / "validation" / "data" / "density-drift"
+DOC = ROOT / "docs" / "validation" / "density-drift.md"
+BANDS = ((0.0, 0.1), (0.1, 0.25), (0.25, 0.5))     # distance from the nearest wall
+
+# name -> (case, settings); each runs with fields every 10 time units
+NO_SHIFT = "numerics.transport=false"
+CAMPAIGN = {
+    "cavity_r20_shift": ("cavity2d", ["geometry.resolution=20", "run.end_time=100"]),
+    "cavity_r20_no-shift": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", NO_SHIFT]),
+    "cube_r10_shift": ("cavity3d", ["geometry.resolution=10", "run.end_time=45"]),
+    "cube_r10_no-shift": ("cavity3d", ["geometry.resolution=10", "run.end_time=45", NO_SHIFT]),
+}
+
+
+def walls(res, dim, layers):
+    """The wall particles of a unit box walled on every face: the lattice sites outside it."""
+    g = (np.arange(-layers, res + layers) + 0.5) / res
+    pts = np.stack(np.meshgrid(*[g] * dim, indexing="ij"), axis=-1).reshape(-1, dim)
+    return pts[~np.all((pts > 0.0) & (pts < 1.0), axis=1)]
+
+
+def bands(out):
+    """Per field output: t, and per band the mean m/V over rho0 and the mean rho over rho0."""
+    from scipy.spatial import cKDTree
+
+    case = json.loads((out / "summary.json").read_text())
+    resolved = (out / "case.resolved.toml").read_text()
+    c = tomllib.loads(resolved)
+    dim, res = c["case"]["dim"], c["geometry"]["resolution"]
+    kid = KERNELS[c["numerics"]["kernel"]]
+    dx = 1.0 / res
+    h = c["numerics"]["h_factor"] * dx
+    s = sigma(kid, dim, h)
+    wall = walls(res, dim, int(np.ceil(SUPPORT[kid] * h / dx - 1e-9)))
+    rows = []
+    for f in load_fields(out):
+        fluid = f["kind"] == 0
+        x, rho = f["x"][fluid, :dim], f["rho"][fluid]
+        pts = np.concatenate([x, wall])
+        tree = cKDTree(pts)
+        n = np.array([sum(w(kid, q, s) for q in np.linalg.norm(pts[js] - xi, axis=1) / h)
+                      for xi, js in zip(x, tree.query_ball_point(x, SUPPORT[kid] * h))])
+        dist = np.minimum(x, 1.0 - x).min(axis=1)
+        row = {"t": float(f["time"]), "mV": [], "rho": []}
+        for a, b in BANDS:
+            sel = (dist >= a) & (dist < b)
+            row["mV"].append(float(np.mean(n[sel]) * dx**dim))
+            row["rho"].append(float(np.mean(rho[sel])))
+        rows.append(row)
+    kept = ("case", "git_revision", "git_dirty", "completed", "unstable", "t_end", "health")
+    return {**{k: case.get(k) for k in kept}, "bands": rows}
+
+
+def one(name, threads):
+    case, sets = CAMPAIGN[name]
+    out = RUNS / name
+    cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / f"{case}.toml"), "--threads",
+           str(threads), "--out", str(out), "--quiet", "--set", "output.interval=10", "--set",
+           "run.steady_tol=0"]
+    for x in sets:
+        cmd += ["--set", x]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    code = subprocess.call(cmd)
+    if code in (0, 3):          # completed, or stopped by a stability limit with its summary
+        KEPT.mkdir(parents=True, exist_ok=True)
+        (KEPT / f"{name}.json").write_text(json.dumps(bands(out), indent=1) + "\n")
+    return 0 if code in (0, 3) else code
+
+
+def write_report(argv):
+    head = " | ".join(f"m/V, ρ at {a:g}–{b:g}" for a, b in BANDS)
+    intro, regen = (part.replace("\n", " ") for part in __doc__.split("\n\n")[:2])
+    lines = ["# The continuity density against the particles' own", "", intro, "", regen, "",
+             "Both in units of ρ0, averaged over the fluid particles at that distance from the nearest wall "
+             "(m/V from the positions of the field output and the walls' lattice). Where ρ leaves m/V the "
+             "pressure no longer answers the particles' spacing. summary.json's `health.density_drift` is "
+             "the largest |ρV/m − 1| of one particle over the run.", ""]
+    for name in CAMPAIGN:
+        p = KEPT / f"{name}.json"
+        if not p.exists():
+            lines += [f"## {name}", "", "not run", ""]
+            continue
+        k = json.loads(p.read_text())
+        u = k.get("unstable")
+        end = (f"stopped at t = {u['t']:.4g}: {u['limit']} ({u['message'].split(': ', 1)[1]})" if u
+               else f"ran to t = {k['t_end']:.4g}")
+        drift = k["health"]["density_drift"]
+        git = f"git {str(k['git_revision'])[:10]}{', modified' if k.get('git_dirty') else ''}"
+        lines += [f"## {name}", "", f"`{k['case']}` with `{' '.join(CAMPAIGN[name][1])}`; {end}; the largest "
+                  f"|ρV/m − 1| {100 * drift['value']:.1f}% (t = {drift['t']:.3g}). {git}.", "",
+                  f"| t | {head} |", "|---|" + "---|" * len(BANDS)]
+        for r in k["bands"]:
+            cells = " | ".join(f"{a:.4f}, {b:.4f}" for a, b in zip(r["mV"], r["rho"]))
+            lines.append(f"| {r['t']:.0f} | {cells} |")
+        lines.append("")
+    lines.append(f"Report written on {platform.node()}.")
+    DOC.write_text("\n".join(lines) + "\n")
+    print(f"wrote {DOC.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main(__doc__, {n: ("drift",) for n in CAMPAIGN}, KEPT, one, write_report)
