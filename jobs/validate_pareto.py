@@ -402,14 +402,11 @@ DEFAULTS = [
     "keeps the quintic kernel.",
     "- The pinned rows' combination, the continuity density with the transport velocity, is refused for "
     "`flow = 'benard'` (mpsph/scenes/benard.py): the transport velocity's shift moves the particles where "
-    "the continuity density does not follow. Measured on the kick-drift-kick, quintic row at resolution 20 "
-    "to t = 100 (fields every 10, the particles' own density m/V with V = 1/ΣW against ρ by height): the "
-    "particles gathered at the plates (m/V +4% within 0.1 of them, -5% at mid-height) while ρ rose by 10 to "
-    "13% everywhere. Without the shift (P0 in the momentum equation, the one continuity row that reached "
-    "t = 200 at both resolutions) ρ follows m/V: within 0.3% in the cavity at Ra 1e4, resolution 20, to "
-    "t = 50. The continuity equation taken at the shifted velocity (tried beside this page, not kept) held "
-    "the mean density (ρ 0.97 to 1.04 at t = 100) but gathered the particles at the plates faster (m/V "
-    "+20%). summary.json's `health.density_drift` measures the departure in every run.",
+    "the continuity density does not follow, and between the plates they gather at the walls until one "
+    "crosses. The one continuity row without the shift (P0 in the momentum equation) reached t = 200 at both "
+    "resolutions. docs/validation/density-drift.md measures the departure of ρ from the particles' own m/V "
+    "by distance from the walls in the cavity and the cube, with the shift and without; summary.json's "
+    "`health.density_drift` measures it in every run.",
 ]
 
 
