@@ -109,6 +109,9 @@ def write_report(argv):
                else f"ran to t = {k['t_end']:.4g}")
         drift = k["health"]["density_drift"]
         git = f"git {str(k['git_revision'])[:10]}{', modified' if k.get('git_dirty') else ''}"
+        last = k["bands"][-1]
+        gap = ", ".join(f"{100 * (b - a):+.1f}%" for a, b in zip(last["mV"], last["rho"]))
+        end += f"; at t = {last['t']:.3g}, ρ − m/V by band {gap}"
         lines += [f"## {name}", "", f"`{k['case']}` with `{' '.join(CAMPAIGN[name][1])}`; {end}; the largest "
                   f"|ρV/m − 1| {100 * drift['value']:.1f}% (t = {drift['t']:.3g}). {git}.", "",
                   f"| t | {head} |", "|---|" + "---|" * len(BANDS)]
