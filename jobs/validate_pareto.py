@@ -367,8 +367,10 @@ DEFAULTS = [
     "same particle-steps; the summation density comes near it (2.14%, 0.69%, 0.66%) but costs more at 75. "
     "The runs of this page, docs/validation/stability.md and docs/performance/peer.md keep their 15 P0 "
     "(pinned in their jobs); docs/validation/verification.md's Taylor–Green row is the new default's.",
-    "- `cases/laplace2d.toml` keeps the defaults: no method is below the first row (0.44%, 0.94%, 0.91%) at "
-    "every resolution; Wendland's 0.09% at 20 is a crossing (1.40%, 1.02% at 30, 40).",
+    "- `cases/laplace2d.toml` keeps the defaults: no method is below the first row (-0.44%, -0.94%, -0.91%, "
+    "-1.19% at 20 to 50) at every resolution, and the first row's error grows with resolution: it converges "
+    "away from Laplace's jump. Wendland's -0.09% at 20 is a crossing (-1.40%, -1.02%, -0.69% at 30, 40, 50); "
+    "the summation rows' bars (9 to 11%) are larger than their errors.",
     "- `cases/cavity2d.toml` keeps the defaults: at its resolution of 50 the trend of the first row (3.18%, "
     "1.12%, 0.53% at 20, 30, 40) beats Wendland's (0.74%, 0.64%, 0.82%), which stops converging. At Ra 1e5 "
     "(cavity1e5) v_max is the larger error of every method (Nu-bar is within 2.5% at resolution 50 with all "
