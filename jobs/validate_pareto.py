@@ -157,7 +157,7 @@ SCENES = {
     "oscillation": dict(
         case="oscillation2d",
         sets=["geometry.size=[3.0,3.0]", "geometry.drop.center=[1.5,1.5]", "run.end_time=10.0"],
-        resolutions=[20, 30],
+        resolutions=[20, 30, 40],
         error=_oscillation_error,
         what="oscillating drop, La 1e5, in a 6R periodic box: its first period against "
         "Lamb's (R/dx = resolution / 2)",
