@@ -371,8 +371,11 @@ DEFAULTS = [
     "-1.19% at 20 to 50) at every resolution, and the first row's error grows with resolution: it converges "
     "away from Laplace's jump. Wendland's -0.09% at 20 is a crossing (-1.40%, -1.02%, -0.69% at 30, 40, 50); "
     "the summation rows' bars (9 to 11%) are larger than their errors.",
-    "- `cases/cavity2d.toml` keeps the defaults: at its resolution of 50 the trend of the first row (3.18%, "
-    "1.12%, 0.53% at 20, 30, 40) beats Wendland's (0.74%, 0.64%, 0.82%), which stops converging. At Ra 1e5 "
+    "- `cases/cavity2d.toml` keeps the defaults: the first row (+3.18%, +1.12%, +0.53%, -0.03% at 20 to 50) "
+    "falls through the reference at 50 and has not converged; the midpoint rule with Wendland (+0.74%, "
+    "-0.64%, -0.82%, -0.85%) keeps one sign from 30 on and levels off short of -1%, so it reaches 1% by the "
+    "rule (the line below) but not 0.25%; a default changes only where it is as accurate in every scene "
+    "that uses it, and Wendland damps the Bénard rolls near onset (below). At Ra 1e5 "
     "(cavity1e5) v_max is the larger error of every method (Nu-bar is within 2.5% at resolution 50 with all "
     "of them): the first row's 10.6%, 8.5%, 7.0% at 30, 40, 50 converge slowly; the summation density cuts "
     "them at 40 and 50 (6.9%, 6.2%) and with Wendland reaches 1.6% at 50 (7.7%, 7.4% at 30, 40: not yet "
