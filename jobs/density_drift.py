@@ -9,7 +9,6 @@ import json
 import platform
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from campaigns import ROOT, main  # noqa: E402
 
 from mpsph.io import load as load_fields  # noqa: E402
-from mpsph.sph.kernels import KERNELS, SUPPORT, sigma, w  # noqa: E402
+from mpsph.setup.case import load as load_case  # noqa: E402
+from mpsph.sph.kernels import SUPPORT, sigma, w  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "density-drift"
 KEPT = ROOT / "docs" / "validation" / "data" / "density-drift"
@@ -46,32 +46,28 @@ def bands(out):
     """Per field output: t, and per band the mean m/V over rho0 and the mean rho over rho0."""
     from scipy.spatial import cKDTree
 
-    case = json.loads((out / "summary.json").read_text())
-    resolved = (out / "case.resolved.toml").read_text()
-    c = tomllib.loads(resolved)
-    dim, res = c["case"]["dim"], c["geometry"]["resolution"]
-    kid = KERNELS[c["numerics"]["kernel"]]
-    dx = 1.0 / res
-    h = c["numerics"]["h_factor"] * dx
-    s = sigma(kid, dim, h)
-    wall = walls(res, dim, int(np.ceil(SUPPORT[kid] * h / dx - 1e-9)))
+    summary = json.loads((out / "summary.json").read_text())
+    c = load_case(out / "case.resolved.toml")
+    support = SUPPORT[c.kernel_id] * c.h
+    s = sigma(c.kernel_id, c.dim, c.h)
+    wall = walls(round(1.0 / c.dx), c.dim, c.n_layers)
     rows = []
     for f in load_fields(out):
         fluid = f["kind"] == 0
-        x, rho = f["x"][fluid, :dim], f["rho"][fluid]
+        x, rho = f["x"][fluid, :c.dim], f["rho"][fluid]
         pts = np.concatenate([x, wall])
         tree = cKDTree(pts)
-        n = np.array([sum(w(kid, q, s) for q in np.linalg.norm(pts[js] - xi, axis=1) / h)
-                      for xi, js in zip(x, tree.query_ball_point(x, SUPPORT[kid] * h))])
+        n = np.array([sum(w(c.kernel_id, q, s) for q in np.linalg.norm(pts[js] - xi, axis=1) / c.h)
+                      for xi, js in zip(x, tree.query_ball_point(x, support))])
         dist = np.minimum(x, 1.0 - x).min(axis=1)
         row = {"t": float(f["time"]), "mV": [], "rho": []}
         for a, b in BANDS:
             sel = (dist >= a) & (dist < b)
-            row["mV"].append(float(np.mean(n[sel]) * dx**dim))
+            row["mV"].append(float(np.mean(n[sel]) * c.dx**c.dim))
             row["rho"].append(float(np.mean(rho[sel])))
         rows.append(row)
     kept = ("case", "git_revision", "git_dirty", "completed", "unstable", "t_end", "health")
-    return {**{k: case.get(k) for k in kept}, "bands": rows}
+    return {**{k: summary.get(k) for k in kept}, "bands": rows}
 
 
 def one(name, threads):

@@ -44,12 +44,15 @@ METHODS = {    # label -> settings: both integrators with both kernels (h/dx eac
 }
 
 
+def _tgv_signed_error(s):
+    """The Taylor-Green amplitude at the end over exp(-8 pi^2 t / Re), less one."""
+    re = float(s["overrides"].get("physics.Re", 100.0))
+    return s["amplitude"] / math.exp(-8.0 * math.pi**2 * s["t_end"] / re) - 1.0
+
+
 def _tgv_error(s):
     """The Taylor-Green amplitude at the end against exp(-8 pi^2 t / Re)."""
-    if s.get("amplitude") is None:
-        return None
-    re = float(s["overrides"].get("physics.Re", 100.0))
-    return abs(s["amplitude"] / math.exp(-8.0 * math.pi**2 * s["t_end"] / re) - 1.0)
+    return abs(_tgv_signed_error(s)) if s.get("amplitude") is not None else None
 
 
 def _laplace_error(s):
@@ -67,8 +70,7 @@ def _cfl_lines():
             for xv in spec["x"][1]:
                 s = _load(run_name("cfl", label, xv, yv))
                 if classify(s, spec)[0] == "stable":
-                    e = s["amplitude"] / math.exp(-8.0 * math.pi**2 * s["t_end"] / 100.0) - 1.0
-                    errs.append((xv, e))
+                    errs.append((xv, _tgv_signed_error(s)))
             if len(errs) < 2:
                 continue
             rows += 1

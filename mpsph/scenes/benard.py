@@ -35,7 +35,7 @@ class Benard(NaturalConvection):
             raise ValueError("benard: numerics.density = 'continuity' with numerics.transport = true is "
                              "refused: the transport velocity's shift moves the particles where the "
                              "continuity density does not follow, and between the plates the particles "
-                             "gather at the walls until they cross one (t = 85 to 185 at Ra 1e4, "
+                             "gather at the walls until they cross one (t = 88 to 185 at Ra 1e4, "
                              "docs/validation/pareto.md); use density = 'summation' (the case files') or "
                              "transport = false")
         for name in ("x_lo", "x_hi", "z_lo", "z_hi")[:2 * (m.case.dim - 1)]:
