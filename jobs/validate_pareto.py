@@ -368,9 +368,9 @@ DEFAULTS = [
     "The runs of this page, docs/validation/stability.md and docs/performance/peer.md keep their 15 P0 "
     "(pinned in their jobs); docs/validation/verification.md's Taylor–Green row is the new default's.",
     "- `cases/laplace2d.toml` keeps the defaults: no method is below the first row (-0.44%, -0.94%, -0.91%, "
-    "-1.19% at 20 to 50) at every resolution, and the first row's error grows with resolution: it converges "
-    "away from Laplace's jump. Wendland's -0.09% at 20 is a crossing (-1.40%, -1.02%, -0.69% at 30, 40, 50); "
-    "the summation rows' bars (9 to 11%) are larger than their errors.",
+    "-1.19% at 20 to 50) at every resolution, and the first row's error grows with resolution (not "
+    "monotonically: no convergence is seen). Wendland's -0.09% at 20 is a crossing (-1.40%, -1.02%, "
+    "-0.69% at 30, 40, 50); the summation rows' bars (9 to 11%) are larger than their errors.",
     "- `cases/cavity2d.toml` keeps the defaults: the first row (+3.18%, +1.12%, +0.53%, -0.03% at 20 to 50) "
     "falls through the reference at 50 and has not converged; the midpoint rule with Wendland (+0.74%, "
     "-0.64%, -0.82%, -0.85%) keeps one sign from 30 on and levels off short of -1%, so it reaches 1% by the "
