@@ -1,6 +1,7 @@
 """The continuity density against the particles' own, m/V with V = 1/sum W, over long runs of the
 closed boxes (the heated cavity at Ra 1e4 and the cube), with the transport velocity's shift and
-without it (numerics.transport = false): by distance from the nearest wall, at every field output.
+without it (numerics.transport = false): by distance from the nearest wall, at every field output;
+and the cavity's over its first eight free-fall times at resolutions 16, 32 and 64.
 
 Regenerate: `.venv/bin/python jobs/density_drift.py` (runs what is missing, one numba thread a
 run; `--report-only` rebuilds docs/validation/density-drift.md from
@@ -32,6 +33,9 @@ CAMPAIGN = {
     "cavity_r20_no-shift": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", NO_SHIFT]),
     "cube_r10_shift": ("cavity3d", ["geometry.resolution=10", "run.end_time=45"]),
     "cube_r10_no-shift": ("cavity3d", ["geometry.resolution=10", "run.end_time=45", NO_SHIFT]),
+    # the largest departure by resolution, over the flow's spin-up
+    **{f"cavity_r{r}_t8_shift": ("cavity2d", [f"geometry.resolution={r}", "run.end_time=8"])
+       for r in (16, 32, 64)},
 }
 
 
