@@ -1,7 +1,11 @@
 """The continuity density against the particles' own, m/V with V = 1/sum W, over long runs of the
-closed boxes (the heated cavity at Ra 1e4 and the cube), with the transport velocity's shift and
-without it (numerics.transport = false): by distance from the nearest wall, at every field output;
-and the cavity's over its first eight free-fall times at resolutions 16, 32 and 64.
+closed boxes (the heated cavity at Ra 1e4 and the cube): with the transport velocity's shift
+(eq. 1 at the fluid velocity, the case files' density), without it (numerics.transport = false),
+and with the shift and eq. (1) at the particles' motion, the shift included
+(numerics.density = "continuity_shift"); by distance from the nearest wall, at every field output;
+the cavity's over its first eight free-fall times at resolutions 16, 32 and 64; and the
+Benard rolls at Ra 1e4 (kick-drift-kick, the integrator of the earliest crossing of a plate) to
+t = 120, without the shift and with the density that follows it.
 
 Regenerate: `.venv/bin/python jobs/density_drift.py` (runs what is missing, one numba thread a
 run; `--report-only` rebuilds docs/validation/density-drift.md from
@@ -28,22 +32,42 @@ BANDS = ((0.0, 0.1), (0.1, 0.25), (0.25, 0.5))     # distance from the nearest w
 
 # name -> (case, settings); each runs with fields every 10 time units
 NO_SHIFT = "numerics.transport=false"
+FOLLOWS = "numerics.density=continuity_shift"
 CAMPAIGN = {
     "cavity_r20_shift": ("cavity2d", ["geometry.resolution=20", "run.end_time=100"]),
     "cavity_r20_no-shift": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", NO_SHIFT]),
+    "cavity_r20_shift-density": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", FOLLOWS]),
     "cube_r10_shift": ("cavity3d", ["geometry.resolution=10", "run.end_time=45"]),
     "cube_r10_no-shift": ("cavity3d", ["geometry.resolution=10", "run.end_time=45", NO_SHIFT]),
+    "cube_r10_shift-density": ("cavity3d", ["geometry.resolution=10", "run.end_time=45", FOLLOWS]),
     # the largest departure by resolution, over the flow's spin-up
-    **{f"cavity_r{r}_t8_shift": ("cavity2d", [f"geometry.resolution={r}", "run.end_time=8"])
-       for r in (16, 32, 64)},
+    **{f"cavity_r{r}_t8_{tag}": ("cavity2d", [f"geometry.resolution={r}", "run.end_time=8", *sets])
+       for tag, sets in (("shift", []), ("shift-density", [FOLLOWS])) for r in (16, 32, 64)},
+    # the Benard rolls at Ra 1e4 (periodic, width 2), past the time the shifted runs crossed a plate
+    **{f"benard_r20_{tag}": ("benard2d_periodic", ["physics.Ra=1e4", "geometry.resolution=20",
+                                                   "run.end_time=120", "numerics.integrator=kdk", *sets])
+       for tag, sets in (("no-shift", ["numerics.density=continuity", NO_SHIFT]),
+                         ("shift-density", [FOLLOWS]))},
 }
 
 
-def walls(res, dim, layers):
-    """The wall particles of a unit box walled on every face: the lattice sites outside it."""
-    g = (np.arange(-layers, res + layers) + 0.5) / res
-    pts = np.stack(np.meshgrid(*[g] * dim, indexing="ij"), axis=-1).reshape(-1, dim)
-    return pts[~np.all((pts > 0.0) & (pts < 1.0), axis=1)]
+def walls(c):
+    """The wall particles of the case's box, walled on every face that is not periodic: the lattice
+    sites outside it along the walled axes."""
+    axes = [np.arange(-c.n_layers if p else 0, round(n / c.dx) + (c.n_layers if p else 0)) for n, p in
+            zip(c.size, (not q for q in c.periodic))]
+    pts = np.stack(np.meshgrid(*[(g + 0.5) * c.dx for g in axes], indexing="ij"), axis=-1).reshape(-1, c.dim)
+    return pts[~np.all((pts > 0.0) & (pts < np.array(c.size)), axis=1)]
+
+
+def images(pts, c):
+    """pts with their periodic images one box length either side along every periodic axis."""
+    for a, p in enumerate(c.periodic):
+        if p:
+            shift = np.zeros(c.dim)
+            shift[a] = c.size[a]
+            pts = np.concatenate([pts, pts + shift, pts - shift])
+    return pts
 
 
 def bands(out):
@@ -54,16 +78,17 @@ def bands(out):
     c = load_case(out / "case.resolved.toml")
     support = SUPPORT[c.kernel_id] * c.h
     s = sigma(c.kernel_id, c.dim, c.h)
-    wall = walls(round(1.0 / c.dx), c.dim, c.n_layers)
+    wall = walls(c)
+    walled = [a for a, p in enumerate(c.periodic) if not p]
     rows = []
     for f in load_fields(out):
         fluid = f["kind"] == 0
         x, rho = f["x"][fluid, :c.dim], f["rho"][fluid]
-        pts = np.concatenate([x, wall])
+        pts = images(np.concatenate([x, wall]), c)
         tree = cKDTree(pts)
         n = np.array([sum(w(c.kernel_id, q, s) for q in np.linalg.norm(pts[js] - xi, axis=1) / c.h)
                       for xi, js in zip(x, tree.query_ball_point(x, support))])
-        dist = np.minimum(x, 1.0 - x).min(axis=1)
+        dist = np.minimum(x[:, walled], np.array(c.size)[walled] - x[:, walled]).min(axis=1)
         row = {"t": float(f["time"]), "mV": [], "rho": []}
         for a, b in BANDS:
             sel = (dist >= a) & (dist < b)
@@ -98,12 +123,20 @@ def write_report(argv):
              "(m/V from the positions of the field output and the walls' lattice). Where ρ leaves m/V the "
              "pressure no longer answers the particles' spacing. summary.json's `health.density_drift` is "
              "the largest |ρV/m − 1| of one particle over the run.", ""]
+    kept = {n: json.loads((KEPT / f"{n}.json").read_text()) for n in CAMPAIGN
+            if (KEPT / f"{n}.json").exists()}
+    lines += ["| run | settings | end | largest \\|ρV/m − 1\\| |", "|---|---|---|---|"]
+    for name, k in kept.items():
+        u = k.get("unstable")
+        end = f"stopped at t = {u['t']:.4g} ({u['limit']})" if u else f"t = {k['t_end']:.4g}"
+        lines.append(f"| {name} | `{' '.join(CAMPAIGN[name][1])}` | {end} | "
+                     f"{100 * k['health']['density_drift']['value']:.2f}% |")
+    lines.append("")
     for name in CAMPAIGN:
-        p = KEPT / f"{name}.json"
-        if not p.exists():
+        if name not in kept:
             lines += [f"## {name}", "", "not run", ""]
             continue
-        k = json.loads(p.read_text())
+        k = kept[name]
         u = k.get("unstable")
         end = (f"stopped at t = {u['t']:.4g}: {u['limit']} ({u['message'].split(': ', 1)[1]})" if u
                else f"ran to t = {k['t_end']:.4g}")

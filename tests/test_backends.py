@@ -21,7 +21,8 @@ SIM = dict(NUMBA_ENABLE_CUDASIM="1")
 # every scene, tiny: a few hundred particles (the 3D ones a few thousand), a few steps; midpoint and
 # kdk; the forms are those other tests compile, so that this one finds them in numba's cache
 SCENES = [
-    ("droplet2d", 3, ["geometry.resolution=8"]),  # drop: two phases, walls, energy
+    # drop: two phases, walls, energy; the density that follows the transport shift (its stage)
+    ("droplet2d", 3, ["geometry.resolution=8", "numerics.density=continuity_shift"]),
     ("benard2d_periodic", 3, ["geometry.resolution=8", "numerics.integrator=kdk"]),  # continuity pass
     ("cavity3d", 1, ["geometry.resolution=8"]),
     # the 3D interface (colour gradient, curvature, Marangoni stress) in a smaller cube

@@ -53,7 +53,8 @@ def test_the_continuity_density_leaves_the_particles_that_the_transport_shift_mo
     the walls, the density does not follow) and stays at 0.58% with the background pressure in
     the momentum equation instead; at resolution 20 the shifted run's density is 3.4 to 3.9% high by
     t = 40 and 5.7 to 6.2% by t = 100 (by distance from the walls), while the particles' own mean
-    is not.  By summation it is rounding."""
+    is not.  By summation it is rounding.  With eq. (1) taken at the particles' motion, the shift
+    included (density "continuity_shift"), the shifted run's density follows them: 0.45%."""
     def drift(*sets):
         s = run(load(case_path("cavity2d"), ["geometry.resolution=16", "run.end_time=8.0", "run.steady_tol=0",
                                              "run.check_every=50", *sets]), progress=False)
@@ -61,6 +62,8 @@ def test_the_continuity_density_leaves_the_particles_that_the_transport_shift_mo
     shifted, unshifted = drift(), drift("numerics.transport=false")
     assert shifted > 0.03 and shifted > 5.0 * unshifted, (shifted, unshifted)
     assert unshifted < 0.01, unshifted
+    followed = drift("numerics.density=continuity_shift")
+    assert followed < 0.01 and shifted > 5.0 * followed, (shifted, followed)
     assert drift("numerics.density=summation", "run.end_time=1.0") < 1e-12
 
 

@@ -28,7 +28,7 @@ SCENES = {"tgv2d": ("tgv2d", ["geometry.resolution=12"]),
           "tgv2d kdk": ("tgv2d", ["geometry.resolution=12", "numerics.integrator=kdk"])}
 READS = {"tgv2d": 2, "tgv2d kdk": 1}
 STEP = {"launches": 40, "allocations": 0, "uploads": 0, "reads": 2, "waits": 0}
-REBUILD = {"launches": 165, "allocations": 135, "uploads": 12, "reads": 10, "waits": 1}
+REBUILD = {"launches": 165, "allocations": 136, "uploads": 12, "reads": 10, "waits": 1}
 
 
 @pytest.fixture(scope="module")

@@ -47,6 +47,8 @@ def first_difference(a, b, steps, every):
 
 KDK = ["numerics.integrator=kdk"]
 SUMMATION = ["numerics.density=summation"]
+# the density that follows the transport shift: its stage reads the neighbours' dshift (their ghosts)
+FOLLOWS = ["numerics.density=continuity_shift"]
 # case, settings, the rank counts beside one, steps.  Three ranks (an uneven cut, a rank between
 # two others) where the stages or the geometry differ most; the steps hold the set-up's build and
 # two or more rebuilds (migrations) on one rank: 200 steps of the slower 2D scenes, 120 of the
@@ -57,7 +59,7 @@ SCENES = [
     ("cavity2d", ["geometry.resolution=20"], (2,), 200),
     ("cavity3d", ["geometry.resolution=10"], (2, 3), 100),
     ("tgv2d", ["geometry.resolution=24"], (2, 3), 80),
-    ("laplace2d", ["geometry.resolution=20"], (2,), 200),
+    ("laplace2d", ["geometry.resolution=20"] + FOLLOWS, (2,), 200),
     ("droplet2d", ["geometry.resolution=16"], (2, 3), 200),
     # the random temperature perturbation, a function of the global id
     ("benard2d_periodic", ["geometry.resolution=16", "initial.T_mode=random"], (2, 3), 50),
@@ -72,11 +74,12 @@ SCENES = [
     # the one-evaluation integrator: rates carried from step to step, through migrations; with
     # the continuity equation its density pass uses the ghosts' volumes of the last evaluation
     ("cavity2d", ["geometry.resolution=20"] + KDK, (2,), 200),
+    ("cavity2d", ["geometry.resolution=20"] + KDK + FOLLOWS, (2,), 200),
     ("droplet2d", ["geometry.resolution=16"] + KDK + SUMMATION, (2,), 200),
 ]
 IDS = [
-    c + ("-kdk" if "numerics.integrator=kdk" in sets else "") + ("-summation" if SUMMATION[0] in sets else "")
-    for c, sets, _, _ in SCENES
+    c + ("-kdk" if KDK[0] in sets else "") + ("-summation" if SUMMATION[0] in sets else "")
+    + ("-shift-density" if FOLLOWS[0] in sets else "") for c, sets, _, _ in SCENES
 ]
 
 

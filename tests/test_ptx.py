@@ -26,8 +26,9 @@ from mpsph.sph import eos, loops  # noqa: E402
 
 CCS = ((8, 0), (9, 0))
 # forms no case file uses but a user may set: the rates with the surface stress, the continuity pass
-# of kick-drift-kick
-VARIANTS = {"droplet2d.toml": ["numerics.surface_force=stress"], "cavity2d.toml": ["numerics.integrator=kdk"]}
+# of kick-drift-kick with the stage of the density that follows the transport shift
+VARIANTS = {"droplet2d.toml": ["numerics.surface_force=stress"],
+            "cavity2d.toml": ["numerics.integrator=kdk", "numerics.density=continuity_shift"]}
 
 
 def _sim(path, sets=()):

@@ -11,9 +11,11 @@ SCENES = {  # case, extra settings, steps straight, ranks before and after the r
     "cavity2d": ("cavity2d", ["geometry.resolution=20"], 200),
     "tgv2d": ("tgv2d", ["geometry.resolution=24"], 200),
     "cavity3d": ("cavity3d", ["geometry.resolution=10"], 60),
-    # the one-evaluation integrator starts each step from the rates the checkpoint keeps, and its
+    # the one-evaluation integrator starts each step from the rates the checkpoint keeps (with the
+    # density that follows the transport shift, its change under the shift among them), and its
     # density pass from volumes computed again
-    "tgv2d-kdk": ("tgv2d", ["geometry.resolution=24", "numerics.integrator=kdk"], 200),
+    "tgv2d-kdk": ("tgv2d", ["geometry.resolution=24", "numerics.integrator=kdk",
+                            "numerics.density=continuity_shift"], 200),
 }
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from conftest import CASES
 
-from mpsph.core.particles import FIELDS, GHOST_FIELDS
+from mpsph.core.particles import FIELDS
 from mpsph.setup.case import load
 from mpsph.solver import stages
 from mpsph.solver.simulation import Simulation
@@ -21,14 +21,15 @@ from mpsph.solver.simulation import Simulation
 # periodic cases that run every stage: single phase with walls across the periodic faces; two
 # phases, energy, walls and two curvature passes, the drop across the periodic faces and on the
 # bottom wall; and the surface stress, which reads the colour gradient at neighbours (it needs no
-# walls near the drop)
+# walls near the drop), with the density that follows the transport shift, whose stage reads the
+# neighbours' shift (a rate)
 PERIODIC_X = ["boundary.x_lo.type=periodic", "boundary.x_hi.type=periodic"]
 RUNS = {
     "benard2d_periodic": ["geometry.resolution=12"],
     "droplet2d": ["geometry.resolution=12", "numerics.curvature_passes=2", "geometry.drop.center=[0.0,0.5]",
                   *PERIODIC_X],
     "laplace2d": ["geometry.resolution=12", "numerics.surface_force=stress",
-                  "geometry.drop.center=[0.0,0.0]"],
+                  "geometry.drop.center=[0.0,0.0]", "numerics.density=continuity_shift"],
 }
 SIM_OUTPUTS = ("gT", "curv", "vjump")              # the owned-only outputs beside the particles'
 
@@ -74,7 +75,7 @@ def _found(sim, st):
     reference = _state(sim, items)
     reads, writes = set(), set()
     others = np.setdiff1d(np.arange(p.n), items) if st.items == "walls" else np.arange(n, p.n)
-    for f in GHOST_FIELDS:
+    for f in FIELDS:
         restore()
         a = getattr(p, f)
         a[others] = _nudged(a[others])
@@ -99,7 +100,7 @@ def found():
         sim = Simulation(load(CASES / f"{name}.toml", sets))
         sim.step()
         sim.evaluate()
-        sim._update_ghosts(GHOST_FIELDS)        # every ghost current, so that only the nudge differs
+        sim._update_ghosts(FIELDS)        # every ghost current, so that only the nudge differs
         assert sim.p.n > sim.p.n_own, "a periodic case has ghosts on one rank"
         items = {"fluid": sim.fluid, "walls": sim.walls}
         out[name] = {st.name: (st, _found(sim, st)) for st in stages.for_case(sim.case) + [stages.CONTINUITY]

@@ -42,8 +42,10 @@ FIELDS = {
     "dv": (np.float64, True),      # dv/dt
     "dT": (np.float64, False),     # dT/dt
     "dshift": (np.float64, True),  # transport acceleration per unit background pressure
+    # density = "continuity_shift": d(rho) per unit of the shift's factor b (x += b dshift)
+    "drho_shift": (np.float64, False),
 }
-RATES = ("drho", "dv", "dT", "dshift")
+RATES = ("drho", "dv", "dT", "dshift", "drho_shift")
 # what a ghost copy carries: not the rates (zero in ghost rows), which no stage reads at a neighbour
 GHOST_FIELDS = tuple(name for name in FIELDS if name not in RATES)
 

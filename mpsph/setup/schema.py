@@ -170,12 +170,13 @@ class Numerics(_Strict):
     interface_mean: Literal["harmonic", "arithmetic"] = Field(
         "harmonic", description="mean of mu and kappa between particles of different phases: harmonic (eq. "
                                 "2) or arithmetic")
-    density: Literal["continuity", "summation"] = Field(
-        "continuity", description="density from eq. (1) or from m sum W"
+    density: Literal["continuity", "continuity_shift", "summation"] = Field(
+        "continuity", description="density from eq. (1) at the fluid velocity, from eq. (1) at the "
+                                  "particles' motion (with the transport shift), or from m sum W"
     )
     integrator: Literal["midpoint", "kdk"] = Field(
         "midpoint", description="time integrator: the midpoint predictor-corrector (two evaluations a step), "
-                                "or kick-drift-kick (one, and with density = 'continuity' a pass of eq. (1) "
+                                "or kick-drift-kick (one, and with a continuity density a pass of eq. (1) "
                                 "alone)")
     cfl: float = Field(0.25, gt=0, le=4.0, description="acoustic CFL number: dt <= cfl h / (c + |v|max) "
                                                        "(where each method fails: "

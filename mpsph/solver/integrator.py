@@ -53,7 +53,7 @@ class KickDriftKick:
         if sim.case.do_flow:
             if not sim.model.summation:
                 sim.density_rate()
-                sim.apply(DENSITY, dt)
+                sim.apply(DENSITY, dt, h * dt * sim.pb_shift)
             sim.apply(DRIFT, dt, h * dt * sim.pb_shift)
             sim.state_changed()
         sim.evaluate()

@@ -59,11 +59,13 @@ def for_case(case):
             rates.rates,
             "fluid",
             ("x", "v", "vw", "kind", "phase", "rho", "p", "T", "V") + stress,
-            (),
+            ("drho", "dv", "dT", "dshift"),
             geometric + ("visc_form", "surf_form", "flow", "energy", "biphase"),
             derived=False,
         )
     )
+    if nm.density == "continuity_shift" and nm.transport:
+        out.append(SHIFT_DENSITY)
     return out
 
 
@@ -74,7 +76,20 @@ CONTINUITY = Stage(
     continuity.continuity,
     "fluid",
     ("x", "v", "vw", "kind", "V"),
-    (),
+    ("drho",),
+    ("dim", "kernel"),
+    derived=False,
+)
+
+
+# the density's change under the transport shift, at the neighbours' shifts of this evaluation
+# (numerics.density = "continuity_shift"; mpsph.sph.continuity)
+SHIFT_DENSITY = Stage(
+    "shift density",
+    continuity.shift_density,
+    "fluid",
+    ("x", "V", "dshift"),
+    ("drho_shift",),
     ("dim", "kernel"),
     derived=False,
 )

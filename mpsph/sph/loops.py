@@ -27,7 +27,7 @@ SPAN = 64
 # the stages' items in the order that numbers them: a number is part of a compiled loop's
 # signature, kept in numba's cache, so it is fixed here rather than by the order of imports
 ITEMS = ("number_density", "walls", "interface", "curvature", "smooth_curvature", "keep_average",
-         "continuity", "rates")
+         "continuity", "rates", "shift_density")
 _registered = {}
 
 

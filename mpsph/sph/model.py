@@ -77,7 +77,7 @@ Model = namedtuple("Model", "rho0_ph P0_ph mu_ph kappa_ph cp_ph mu_x kappa_x col
 
 # outputs of owned particles: the rates of stage D (particle fields, written in owned rows), and
 # grad T, the averaged curvature and the viscous force of the jump in mu (owned-only arrays)
-Owned = namedtuple("Owned", "drho dv dT dshift gT curv vjump")
+Owned = namedtuple("Owned", "drho dv dT dshift drho_shift gT curv vjump")
 
 
 # the fields of Model that are `static` (the form); a stage's loop compiles for those it reads

@@ -90,7 +90,7 @@ def momentum_pair(P, j, own, pair, vij, M, eps2):
     u0 = vi0 - v[j, 0]
     u1 = vi1 - v[j, 1]
     u2 = vi2 - comp(v, j, 2, d)
-    c_rho = continuity_term(P, j, (vi0, vi1, vi2), (u0, u1, u2), (d0, d1, d2), fij, d)
+    c_rho = continuity_term(P, j, (vi0, vi1, vi2), (u0, u1, u2), (d0, d1, d2), fij, d, P.vw)
     pt = (pi * rho[j] + p[j] * rhoi) / (rhoi + rho[j])
     vf = vt * fij
     if value(M.visc_form) == VISC_PAPER:

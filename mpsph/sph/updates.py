@@ -20,7 +20,7 @@ from mpsph.sph.loops import SPAN, spans
 # the state and rates of mpsph.core.particles, the integrator's copies of the state at the start of
 # a step (indexed by item), the reductions' values (by item) and the box the check holds the
 # particles in (-inf, inf on periodic axes)
-Arrays = namedtuple("Arrays", "x xr v rho T dv drho dT dshift x0 v0 rho0 T0 out lo hi")
+Arrays = namedtuple("Arrays", "x xr v rho T dv drho dT dshift drho_shift x0 v0 rho0 T0 out lo hi")
 # a: the step (dt or dt/2; the check: c^2), b: the transport shift's factor (the check: the
 # distance past the box a particle may go), and what the case advances
 Factors = namedtuple("Factors", "a b flow energy transport")
@@ -28,9 +28,9 @@ Factors = namedtuple("Factors", "a b flow energy transport")
 # the integrator's updates, then the reductions' values from SPEED2 on (update_item dispatches so)
 SAVE = 0        # x0, v0, rho0, T0 <- the state
 PREDICT = 1     # the midpoint predictor from the saved state, a = dt/2
-CORRECT = 2     # the midpoint corrector from the saved state, a = dt, b = dt^2 p_b / 2
+CORRECT = 2     # the midpoint corrector from the saved state, a = dt, b = dt^2 p_b / 2 (the shift's factor)
 KICK = 3        # v, T += a (dv, dT)
-DENSITY = 4     # rho += a drho
+DENSITY = 4     # rho += a drho (+ b drho_shift with the transport velocity, b the drift's)
 DRIFT = 5       # x += a v (+ b dshift with the transport velocity)
 SPEED2 = 6      # out = |v|^2
 ACCEL2 = 7      # out = |dv|^2
@@ -88,6 +88,8 @@ def advance_item(k, op, items, U, C):
                     x[i, c] += C.b * U.dshift[i, c]
                 v[i, c] = v1
             rho[i] = rho0[k] + C.a * U.drho[i]
+            if C.transport:
+                rho[i] += C.b * U.drho_shift[i]
         if C.energy:
             T[i] = T0[k] + C.a * U.dT[i]
     elif op == KICK:
@@ -98,6 +100,8 @@ def advance_item(k, op, items, U, C):
             T[i] += C.a * U.dT[i]
     elif op == DENSITY:
         rho[i] += C.a * U.drho[i]
+        if C.transport:
+            rho[i] += C.b * U.drho_shift[i]
     elif op == DRIFT:
         for c in range(d):
             x[i, c] += C.a * v[i, c]
