@@ -104,6 +104,8 @@ def test_rolls_are_counted_from_sign_changes():
     (["initial.T_mode=[-1]"], "initial.T_mode"),
     (["numerics.density=continuity"],
      "benard: numerics.density = 'continuity' with numerics.transport = true is refused"),
+    (["numerics.density=continuity_shift"],
+     "benard: numerics.density = 'continuity_shift' with numerics.transport = true is refused"),
 ])
 def test_bad_benard_cases_are_refused_in_one_line(case_path, sets, expect):
     with pytest.raises(CaseError) as e:
