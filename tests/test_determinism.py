@@ -1,5 +1,6 @@
-"""The determinism contract (docs/model.md §7): results do not depend on where particles are stored,
-and neighbour lists are complete and in canonical order (global cell, then global id)."""
+"""The determinism contract (docs/model.md §7): results do not depend on where particles are stored
+or on when the derived fields are refreshed for an output or a measure, and neighbour lists are
+complete and in canonical order (global cell, then global id)."""
 import numpy as np
 import pytest
 
@@ -102,3 +103,19 @@ def test_exact_sum_is_exact_and_the_same_however_the_rows_are_split():
         parts = [_exact_columns(a[:cut]), _exact_columns(a[cut:])]
         assert [p + q for p, q in zip(*parts)] == whole
     assert exact_sum(OneRank(), a[:, 0]) == got[0]
+
+
+@pytest.mark.parametrize("sets", [["numerics.integrator=kdk"], []])
+def test_a_refresh_between_steps_changes_no_bit(case_path, sets):
+    """An output or a measure refreshes the derived fields between steps (after kick-drift-kick's
+    last kick has changed v and T, which the walls' fields follow); the run refreshed every third
+    step is bitwise the run never refreshed."""
+    c = load(case_path("cavity2d"), ["geometry.resolution=16", *sets])
+    a, b = Simulation(c), Simulation(c)
+    for k in range(60):
+        a.step()
+        b.step()
+        if k % 3 == 0:
+            b.refresh()
+    for name in ("x", "v", "rho", "T"):
+        assert np.array_equal(by_gid(a, name), by_gid(b, name)), name

@@ -321,13 +321,11 @@ class Simulation:
 
     def density_rate(self):
         """d(rho)/dt of the owned fluid (into drho) from the continuity equation alone, at the
-        positions, volumes and velocity held.  The volumes are those of the last evaluation when
-        the particles have not moved since, and only the velocity's ghosts are updated; after a
-        rebuild the derived fields are computed again first."""
-        if self.volumes_current:
-            self._update_ghosts(("v",))
-        else:                   # then the derived fields are out of date too (see _run, rebuild)
-            self._run(derived_only=True)
+        positions and velocity held, with the derived fields of that state: the volumes are those
+        of the last evaluation when the particles have not moved since, the walls' (whose volumes
+        follow the fluid's v and T through their pressure) are computed again.  So a refresh
+        before it, for an output or a measure, changes no bit."""
+        self._run(derived_only=True)
         P, L, _, O = self.bundles()
         self._stage(stages.CONTINUITY, self.fluid, P, L, self.continuity_model, O)
 
