@@ -43,11 +43,26 @@ CAMPAIGN = {
     # the largest departure by resolution, over the flow's spin-up
     **{f"cavity_r{r}_t8_{tag}": ("cavity2d", [f"geometry.resolution={r}", "run.end_time=8", *sets])
        for tag, sets in (("shift", []), ("shift-density", [FOLLOWS])) for r in (16, 32, 64)},
-    # the Benard rolls at Ra 1e4 (periodic, width 2), past the time the shifted runs crossed a plate
+    # the Benard rolls at Ra 1e4 (periodic, width 2), past the time the shifted runs crossed a plate;
+    # the scene refuses the shift-density run since 782468e, its summary kept from that revision
     **{f"benard_r20_{tag}": ("benard2d_periodic", ["physics.Ra=1e4", "geometry.resolution=20",
                                                    "run.end_time=120", "numerics.integrator=kdk", *sets])
        for tag, sets in (("no-shift", ["numerics.density=continuity", NO_SHIFT]),
                          ("shift-density", [FOLLOWS]))},
+}
+
+# kick-drift-kick's density at the half-step positions (mpsph.solver.integrator) against the
+# midpoint rule's, with the shift and without
+KDK = "numerics.integrator=kdk"
+CAMPAIGN.update({f"cavity_r20_kdk_{tag}": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", KDK,
+                                                         *sets])
+                 for tag, sets in (("no-shift", [NO_SHIFT]), ("shift-density", [FOLLOWS]))})
+# runs of a form the code no longer has, kept from the revision their summaries record: name ->
+# (case, settings, what differed)
+EARLIER = {
+    "cavity_r20_kdk-old-positions_no-shift": (
+        "cavity2d", ["geometry.resolution=20", "run.end_time=100", KDK, NO_SHIFT],
+        "kick-drift-kick's density rate at the positions before the drift (up to 3f1ad03)"),
 }
 
 
@@ -123,16 +138,18 @@ def write_report(argv):
              "(m/V from the positions of the field output and the walls' lattice). Where ρ leaves m/V the "
              "pressure no longer answers the particles' spacing. summary.json's `health.density_drift` is "
              "the largest |ρV/m − 1| of one particle over the run.", ""]
-    kept = {n: json.loads((KEPT / f"{n}.json").read_text()) for n in CAMPAIGN
-            if (KEPT / f"{n}.json").exists()}
-    lines += ["| run | settings | end | largest \\|ρV/m − 1\\| |", "|---|---|---|---|"]
+    runs = {**{n: (case, sets) for n, (case, sets) in CAMPAIGN.items()},
+            **{n: (case, sets) for n, (case, sets, _) in EARLIER.items()}}
+    kept = {n: json.loads((KEPT / f"{n}.json").read_text()) for n in runs if (KEPT / f"{n}.json").exists()}
+    lines += ["| run | settings | end | largest \\|ρV/m − 1\\| | git |", "|---|---|---|---|---|"]
     for name, k in kept.items():
         u = k.get("unstable")
         end = f"stopped at t = {u['t']:.4g} ({u['limit']})" if u else f"t = {k['t_end']:.4g}"
-        lines.append(f"| {name} | `{' '.join(CAMPAIGN[name][1])}` | {end} | "
-                     f"{100 * k['health']['density_drift']['value']:.2f}% |")
+        lines.append(f"| {name} | `{' '.join(runs[name][1])}` | {end} | "
+                     f"{100 * k['health']['density_drift']['value']:.2f}% | {str(k['git_revision'])[:8]}"
+                     f"{', modified' if k.get('git_dirty') else ''} |")
     lines.append("")
-    for name in CAMPAIGN:
+    for name in runs:
         if name not in kept:
             lines += [f"## {name}", "", "not run", ""]
             continue
@@ -145,8 +162,9 @@ def write_report(argv):
         last = k["bands"][-1]
         gap = ", ".join(f"{100 * (b - a):+.1f}%" for a, b in zip(last["mV"], last["rho"]))
         end += f"; at t = {last['t']:.3g}, ρ − m/V by band {gap}"
-        lines += [f"## {name}", "", f"`{k['case']}` with `{' '.join(CAMPAIGN[name][1])}`; {end}; the largest "
-                  f"|ρV/m − 1| {100 * drift['value']:.1f}% (t = {drift['t']:.3g}). {git}.", "",
+        what = f" ({EARLIER[name][2]})" if name in EARLIER else ""
+        lines += [f"## {name}", "", f"`{k['case']}` with `{' '.join(runs[name][1])}`{what}; {end}; the "
+                  f"largest |ρV/m − 1| {100 * drift['value']:.1f}% (t = {drift['t']:.3g}). {git}.", "",
                   f"| t | {head} |", "|---|" + "---|" * len(BANDS)]
         for r in k["bands"]:
             cells = " | ".join(f"{a:.4f}, {b:.4f}" for a, b in zip(r["mV"], r["rho"]))

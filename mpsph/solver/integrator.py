@@ -31,17 +31,22 @@ class Midpoint:
 class KickDriftKick:
     """One evaluation a step (Adami, Hu & Adams 2013): half a kick of v and T with the rates of
     the last evaluation, a drift of the positions with the half-step velocity (and the
-    transport shift), the rates at the new positions, the second half kick.  With the
-    continuity equation the density takes its whole step between the kicks, with the rate of
-    the half-step velocity at the old positions (Simulation.density_rate, one pass of eq. 1 alone):
-    density and velocity then advance each other as Stormer-Verlet does, which keeps sound
-    waves undamped and unamplified.  (With the rate of the evaluation before, they would
-    advance as forward Euler does, which amplifies them.)  The rates of a step's evaluation
-    start the next one; they travel with the particles and are checkpointed, so a restart
-    continues bitwise."""
+    transport shift), the rates at the new positions, the second half kick.  With a
+    continuity density the drift goes in two halves, and the density takes its whole step
+    between them, with the rate of the half-step velocity at the half-step positions
+    (Simulation.density_rate: the volumes there, then one pass of eq. 1 alone): density and
+    velocity then advance each other as Stormer-Verlet does, which keeps sound waves undamped
+    and unamplified (with the rate of the evaluation before, they would advance as forward
+    Euler does, which amplifies them), and the density follows the particles' own to second
+    order (with the rate at the old positions it drifts from m/V at first order: 15% in the
+    Ra 1e4 cavity at resolution 20 by t = 100, docs/validation/density-drift.md).  The rates
+    of a step's evaluation start the next one; they travel with the particles and are
+    checkpointed, so a restart continues bitwise."""
 
     carries_rates = True
-    evaluations = 1           # and, with the continuity equation, one pass of its density rate
+    # and, with a continuity density, the number density and walls at the half-step positions
+    # and one pass of eq. (1)
+    evaluations = 1
 
     def advance(self, sim, dt_max):
         if not sim.have_rates:          # the first step, or a checkpoint that kept no rates
@@ -51,10 +56,15 @@ class KickDriftKick:
         sim.apply(KICK, h)
         sim.state_changed(moved=False)
         if sim.case.do_flow:
-            if not sim.model.summation:
+            shift = h * dt * sim.pb_shift
+            if sim.model.summation:
+                sim.apply(DRIFT, dt, shift)
+            else:
+                sim.apply(DRIFT, h, 0.5 * shift)
+                sim.state_changed()
                 sim.density_rate()
-                sim.apply(DENSITY, dt, h * dt * sim.pb_shift)
-            sim.apply(DRIFT, dt, h * dt * sim.pb_shift)
+                sim.apply(DENSITY, dt, shift)
+                sim.apply(DRIFT, h, 0.5 * shift)
             sim.state_changed()
         sim.evaluate()
         sim.apply(KICK, h)
