@@ -3,9 +3,9 @@ closed boxes (the heated cavity at Ra 1e4 and the cube): with the transport velo
 (eq. 1 at the fluid velocity, the case files' density), without it (numerics.transport = false),
 and with the shift and eq. (1) at the particles' motion, the shift included
 (numerics.density = "continuity_shift"); by distance from the nearest wall, at every field output;
-the cavity's over its first eight free-fall times at resolutions 16, 32 and 64; and the
-Benard rolls at Ra 1e4 (kick-drift-kick, the integrator of the earliest crossing of a plate) to
-t = 120, without the shift and with the density that follows it.
+the cavity's over its first eight free-fall times at resolutions 16, 32 and 64; the cavity with
+kick-drift-kick; and the Benard rolls at Ra 1e4 to t = 200, without the shift and with the
+density that follows it.
 
 Regenerate: `.venv/bin/python jobs/density_drift.py` (runs what is missing, one numba thread a
 run; `--report-only` rebuilds docs/validation/density-drift.md from
@@ -33,6 +33,7 @@ BANDS = ((0.0, 0.1), (0.1, 0.25), (0.25, 0.5))     # distance from the nearest w
 # name -> (case, settings); each runs with fields every 10 time units
 NO_SHIFT = "numerics.transport=false"
 FOLLOWS = "numerics.density=continuity_shift"
+KDK = "numerics.integrator=kdk"
 CAMPAIGN = {
     "cavity_r20_shift": ("cavity2d", ["geometry.resolution=20", "run.end_time=100"]),
     "cavity_r20_no-shift": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", NO_SHIFT]),
@@ -43,17 +44,18 @@ CAMPAIGN = {
     # the largest departure by resolution, over the flow's spin-up
     **{f"cavity_r{r}_t8_{tag}": ("cavity2d", [f"geometry.resolution={r}", "run.end_time=8", *sets])
        for tag, sets in (("shift", []), ("shift-density", [FOLLOWS])) for r in (16, 32, 64)},
-    # the Benard rolls at Ra 1e4 (periodic, width 2), past the time the shifted runs crossed a plate;
-    # the scene refuses the shift-density run since 782468e, its summary kept from that revision
+    # the Benard rolls at Ra 1e4 (periodic, width 2) to the case's end, past the times the runs with
+    # eq. (1) at the fluid velocity and the shift crossed a plate (t = 88 to 185)
     **{f"benard_r20_{tag}": ("benard2d_periodic", ["physics.Ra=1e4", "geometry.resolution=20",
-                                                   "run.end_time=120", "numerics.integrator=kdk", *sets])
-       for tag, sets in (("no-shift", ["numerics.density=continuity", NO_SHIFT]),
-                         ("shift-density", [FOLLOWS]))},
+                                                   "run.end_time=200", *sets])
+       for tag, sets in (("kdk_no-shift", [KDK, "numerics.density=continuity", NO_SHIFT]),
+                         ("kdk_shift-density", [KDK, FOLLOWS]), ("shift-density", [FOLLOWS]))},
+    "benard_r16_shift-density": ("benard2d_periodic", ["physics.Ra=1e4", "geometry.resolution=16",
+                                                       "run.end_time=200", FOLLOWS]),
 }
 
 # kick-drift-kick's density at the half-step positions (mpsph.solver.integrator) against the
 # midpoint rule's, with the shift and without
-KDK = "numerics.integrator=kdk"
 CAMPAIGN.update({f"cavity_r20_kdk_{tag}": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", KDK,
                                                          *sets])
                  for tag, sets in (("no-shift", [NO_SHIFT]), ("shift-density", [FOLLOWS]))})

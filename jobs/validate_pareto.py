@@ -56,6 +56,8 @@ METHODS = {
     "midpoint, quintic, background 5 P0": ["numerics.background=5"],
     "midpoint, quintic, background 30 P0": ["numerics.background=30"],
     "midpoint, quintic, P0 in the momentum eq.": ["numerics.transport=false"],
+    "midpoint, quintic, shift density": ["numerics.density=continuity_shift"],
+    "kdk, quintic, shift density": ["numerics.integrator=kdk", "numerics.density=continuity_shift"],
 }
 
 

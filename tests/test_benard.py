@@ -104,10 +104,23 @@ def test_rolls_are_counted_from_sign_changes():
     (["initial.T_mode=[-1]"], "initial.T_mode"),
     (["numerics.density=continuity"],
      "benard: numerics.density = 'continuity' with numerics.transport = true is refused"),
-    (["numerics.density=continuity_shift"],
-     "benard: numerics.density = 'continuity_shift' with numerics.transport = true is refused"),
 ])
 def test_bad_benard_cases_are_refused_in_one_line(case_path, sets, expect):
     with pytest.raises(CaseError) as e:
         load(case_path("benard2d_periodic"), sets)
     assert expect in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.long
+@pytest.mark.slow
+def test_the_density_that_follows_the_shift_keeps_the_rolls_off_the_plates(case_path):
+    """The rolls at Ra 1e4, resolution 20, with the transport velocity: with eq. (1) at the fluid
+    velocity the midpoint rule's particles gathered at the plates until one crossed at t = 113
+    (docs/validation/pareto.md), which the scene now refuses; with eq. (1) at the particles' own
+    motion the run goes past that time with its density within 5% of m/V (measured: 4.0% by
+    t = 200, docs/validation/density-drift.md)."""
+    sets = ["physics.Ra=1e4", "geometry.resolution=20", "run.end_time=120", "run.steady_tol=0",
+            "run.check_every=100", "numerics.density=continuity_shift"]
+    s = run(load(case_path("benard2d_periodic"), sets), progress=False)
+    assert s["completed"] and s["t_end"] >= 120.0 - 1e-9, s.get("unstable")
+    assert s["health"]["density_drift"]["value"] < 0.05, s["health"]["density_drift"]

@@ -31,14 +31,13 @@ class Benard(NaturalConvection):
         if m.geometry.size[1] != 1.0:
             raise ValueError("benard: geometry.size[1] is the layer's height, the unit of length: must be "
                              f"1.0, got {m.geometry.size[1]}")
-        if m.numerics.density != "summation" and m.numerics.transport:
-            raise ValueError(f"benard: numerics.density = '{m.numerics.density}' with "
-                             "numerics.transport = true is refused: between the plates the particles "
-                             "gather at the walls, where a continuity density does not follow them, until "
-                             "one crosses a plate (at Ra 1e4, t = 88 to 185 with eq. (1) at the fluid "
-                             "velocity, t = 98 with the shift in it; docs/validation/pareto.md, "
-                             "density-drift.md); use density = 'summation' (the case files') or "
-                             "transport = false")
+        if m.numerics.density == "continuity" and m.numerics.transport:
+            raise ValueError("benard: numerics.density = 'continuity' with numerics.transport = true is "
+                             "refused: the transport velocity's shift gathers the particles at the plates "
+                             "where eq. (1) at the fluid velocity does not follow them, until one crosses "
+                             "(t = 88 to 185 at Ra 1e4, docs/validation/pareto.md); use density = "
+                             "'continuity_shift' (eq. 1 at the particles' motion, docs/validation/"
+                             "density-drift.md), 'summation' (the case files') or transport = false")
         for name in ("x_lo", "x_hi", "z_lo", "z_hi")[:2 * (m.case.dim - 1)]:
             face = getattr(m.boundary, name)
             if face.type == "wall" and face.temperature != "adiabatic":
