@@ -160,7 +160,7 @@ def report():
              "predictor-corrector (two evaluations of every stage a step) with the continuity equation, the "
              "default, and with the summation density; kick-drift-kick (`numerics.integrator = \"kdk\"`, "
              "one evaluation a step) with each density (with the continuity equation it adds a pass of eq. "
-             "(1) alone, at the half-step velocity before the drift).", "",
+             "(1) alone at the half-step velocity and positions, between the drift's halves).", "",
              "## Accuracy and cost at the default time step", "",
              "| scene | quantity (against) | method | error | steps | wall s | wall / default's |",
              "|---|---|---|---|---|---|---|"]

@@ -407,12 +407,14 @@ DEFAULTS = [
     "t = 200, the kinetic energy falling; Clever & Busse 1.212, the quintic kernel 1.2374), at Ra 20000 Nu "
     "is 3.2852 (+0.83%; quintic +0.79%). Wendland damps the rolls near onset at this resolution, so the case "
     "keeps the quintic kernel.",
-    "- The pinned rows' combination, the continuity density with the transport velocity, is refused for "
-    "`flow = 'benard'` (mpsph/scenes/benard.py): the transport velocity's shift moves the particles where "
-    "the continuity density does not follow, and between the plates they gather at the walls until one "
+    "- The pinned rows' combination, eq. (1) at the fluid velocity with the transport velocity, is refused "
+    "for `flow = 'benard'` (mpsph/scenes/benard.py): the transport velocity's shift moves the particles "
+    "where that density does not follow, and between the plates they gather at the walls until one "
     "crosses. The one continuity row without the shift (P0 in the momentum equation) reached t = 200 at both "
-    "resolutions. docs/validation/density-drift.md measures the departure of ρ from the particles' own m/V "
-    "by distance from the walls in the cavity and the cube, with the shift and without; summary.json's "
+    "resolutions. The shift-density rows take eq. (1) at the particles' own motion, the shift included "
+    "(`numerics.density = 'continuity_shift'`), which the scene accepts. docs/validation/density-drift.md "
+    "measures the departure of ρ from the particles' own m/V by distance from the walls in the cavity, the "
+    "cube and the rolls, with the shift, without it and with the density that follows it; summary.json's "
     "`health.density_drift` measures it in every run.",
 ]
 
