@@ -55,7 +55,7 @@ def continuity_sum(i, v, vw, P, L, M):
 def continuity_at(i, P, L, M):
     """d(rho_i)/dt = rho_i sum_j V_j (v_i - v_j) . grad_i W_ij (eq. 1) alone, at the positions,
     velocities and volumes held: the kick-drift-kick integrator takes it at the half-step
-    velocity before the drift (mpsph.solver.integrator)."""
+    velocity and positions, between the drift's halves (mpsph.solver.integrator)."""
     return P.rho[i] * continuity_sum(i, P.v, P.vw, P, L, M)
 
 
