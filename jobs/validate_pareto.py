@@ -306,7 +306,7 @@ def plot(scene, pts, path, stops):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(15, 5.2), constrained_layout=True)
-    marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d".split()))
+    marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d H 8".split(), strict=True))
     for ax, cost, xl in ((axes[0], 2, "wall time (s, one core, beside other work)"),
                          (axes[1], 3, "force evaluations x fluid particles")):
         for label in METHODS:
