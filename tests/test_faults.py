@@ -17,8 +17,9 @@ from mpsph.io import checkpoint
 
 SETS = ["--set", "geometry.resolution=20", "--set", "output.interval=0.05", "--quiet"]
 # the stopped runs are stopped once their second field file is written (t = 0.1, about step 20 at
-# dt 0.005): a run of LONG steps leaves the signal hundreds of steps to land in
-LONG = 500
+# dt 0.005): a run of LONG steps leaves the signal hundreds of steps to land in, and the STOP file
+# a few of rank 0's polls (mpsph.run.stopping.STOP_FILE_POLL_S, 1 s; 500 steps took 0.9 s)
+LONG = 2000
 
 
 def args(case_path, out, steps, *extra):
