@@ -21,6 +21,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from campaigns import ROOT, main  # noqa: E402
 
+from mpsph.core.particles import FLUID  # noqa: E402
+from mpsph.initial.lattice import build  # noqa: E402
 from mpsph.io import load as load_fields  # noqa: E402
 from mpsph.setup.case import load as load_case  # noqa: E402
 from mpsph.sph.kernels import SUPPORT, sigma, w  # noqa: E402
@@ -68,15 +70,6 @@ EARLIER = {
 }
 
 
-def walls(c):
-    """The wall particles of the case's box, walled on every face that is not periodic: the lattice
-    sites outside it along the walled axes."""
-    axes = [np.arange(-c.n_layers if p else 0, round(n / c.dx) + (c.n_layers if p else 0)) for n, p in
-            zip(c.size, (not q for q in c.periodic))]
-    pts = np.stack(np.meshgrid(*[(g + 0.5) * c.dx for g in axes], indexing="ij"), axis=-1).reshape(-1, c.dim)
-    return pts[~np.all((pts > 0.0) & (pts < np.array(c.size)), axis=1)]
-
-
 def images(pts, c):
     """pts with their periodic images one box length either side along every periodic axis."""
     for a, p in enumerate(c.periodic):
@@ -95,11 +88,12 @@ def bands(out):
     c = load_case(out / "case.resolved.toml")
     support = SUPPORT[c.kernel_id] * c.h
     s = sigma(c.kernel_id, c.dim, c.h)
-    wall = walls(c)
+    lattice = build(c)                      # the walls' particles as the run placed them
+    wall = lattice.x[lattice.kind != FLUID, :c.dim]
     walled = [a for a, p in enumerate(c.periodic) if not p]
     rows = []
     for f in load_fields(out):
-        fluid = f["kind"] == 0
+        fluid = f["kind"] == FLUID
         x, rho = f["x"][fluid, :c.dim], f["rho"][fluid]
         pts = images(np.concatenate([x, wall]), c)
         tree = cKDTree(pts)
@@ -140,8 +134,7 @@ def write_report(argv):
              "(m/V from the positions of the field output and the walls' lattice). Where ρ leaves m/V the "
              "pressure no longer answers the particles' spacing. summary.json's `health.density_drift` is "
              "the largest |ρV/m − 1| of one particle over the run.", ""]
-    runs = {**{n: (case, sets) for n, (case, sets) in CAMPAIGN.items()},
-            **{n: (case, sets) for n, (case, sets, _) in EARLIER.items()}}
+    runs = {**CAMPAIGN, **{n: (case, sets) for n, (case, sets, _) in EARLIER.items()}}
     kept = {n: json.loads((KEPT / f"{n}.json").read_text()) for n in runs if (KEPT / f"{n}.json").exists()}
     lines += ["| run | settings | end | largest \\|ρV/m − 1\\| | git |", "|---|---|---|---|---|"]
     for name, k in kept.items():
