@@ -1,7 +1,8 @@
 """The parts of the step a scene runs, read from summary.json's "parts" (mpsph.solver.timers): a part a
 scene does not need never runs (no walls stage without walls, no interface stages in one
 phase, no number density again where nothing moves), the counts follow the integrator (two evaluations a
-step with the midpoint rule, one and a continuity pass with kick-drift-kick), the parts do not overlap
+step with the midpoint rule, one and a continuity pass with kick-drift-kick; the shift density
+once for each shift of the positions), the parts do not overlap
 (their shares sum to at most the wall time), and 2 ranks run the stages as often as one.  An isothermal
 scene has no energy stage to leave out: the energy terms are compiled out of the rates' loop
 (tests/test_forms.py)."""
@@ -37,6 +38,16 @@ def test_a_periodic_single_phase_scene_runs_no_walls_and_no_interface():
 def test_kick_drift_kick_evaluates_once_a_step_with_a_continuity_pass():
     calls = _parts("tgv2d", "geometry.resolution=12", "numerics.integrator=kdk")
     assert calls["continuity"] == STEPS and calls["rates"] == STEPS + 1, calls     # + the first evaluation
+
+
+@pytest.mark.parametrize("integrator,calls", [("midpoint", STEPS), ("kdk", STEPS + 1)])
+def test_the_shift_density_runs_once_for_each_shift_of_the_positions(integrator, calls):
+    """With the density that follows the transport shift, its stage runs where its result is used:
+    in the midpoint rule's second evaluation alone (the predictor does not shift the positions),
+    and at each kick-drift-kick evaluation (+ the first)."""
+    parts = _parts("tgv2d", "geometry.resolution=12", "numerics.density=continuity_shift",
+                   f"numerics.integrator={integrator}")
+    assert parts["shift density"] == calls, parts
 
 
 def test_a_walled_single_phase_scene_runs_the_walls_and_no_interface():

@@ -16,7 +16,7 @@ class Midpoint:
     evaluations = 2           # evaluations of the rates a step: the cost docs/validation/pareto.md counts
 
     def advance(self, sim, dt_max):
-        sim.evaluate()
+        sim.evaluate(shift=False)          # the predictor does not shift the positions
         dt = min(sim.time_step(), dt_max)
         sim.apply(SAVE)
         sim.apply(PREDICT, 0.5 * dt)

@@ -283,12 +283,13 @@ class Simulation:
         the stages read (mpsph.gpu.copies.DEVICE_ONLY), for a comparison."""
         self.backend.to_host(everything)
 
-    def _run(self, derived_only):
+    def _run(self, derived_only, shift=True):
         """The stages in order, each after the halo updates its declarations call for.  The
         derived stages run only when the state or the neighbour lists changed since they last
         ran (so a refresh for a measure or an output costs the next evaluation nothing); with
         `derived_only`, they alone, and the ghosts of every field they leave stale that the rates
-        would read.  Each stage takes the model restricted to the statics it reads, so that its
+        would read; without `shift`, not the stage of the density's change under the transport
+        shift.  Each stage takes the model restricted to the statics it reads, so that its
         loop compiles once for every case that agrees on those (mpsph.sph.model.restricted)."""
         P, L, _, O = self.bundles()
         items = {"fluid": self.fluid, "walls": self.walls}
@@ -301,6 +302,8 @@ class Simulation:
                 self._update_ghosts(update)
             if derived_only and not st.derived:
                 break
+            if st is stages.SHIFT_DENSITY and not shift:
+                continue
             if st.positional and self.volumes_current:
                 continue                  # what it would compute is what it left (stages.Stage.positional)
             if items[st.items].size:      # none: the walls stage of a scene without walls
@@ -315,9 +318,11 @@ class Simulation:
         self._run(derived_only=True)
         self.sync()
 
-    def evaluate(self):
-        """The rates of the state held (every stage; the derived ones unless current)."""
-        self._run(derived_only=False)
+    def evaluate(self, shift=True):
+        """The rates of the state held (every stage; the derived ones unless current); with
+        shift=False, for an update that does not shift the positions by them (the midpoint
+        rule's predictor), all but the density's change under the transport shift."""
+        self._run(derived_only=False, shift=shift)
 
     def density_rate(self):
         """d(rho)/dt of the owned fluid (into drho) from the continuity equation alone, at the
