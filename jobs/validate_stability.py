@@ -85,23 +85,34 @@ def _cfl_lines():
             frozenset({True}): "every one of them positive"}.get(frozenset(signs), "of both signs")
     return [f"Along the CFL factor the error of the stable runs is smaller at the largest stable factor "
             f"than at 0.25 in {falls} of the {rows} method and Mach rows, {sign}; {example}. An error of "
-            "the time step would grow with dt: in those rows the error at t = 0.5 is set by what the scheme "
-            "adds each step (a damping that falls with the number of steps), not by the step's truncation, "
-            "so this map says which dt stays stable, not how accurate a dt is.", ""]
+            f"the time step would grow with dt: in those rows the error at t = {TGV_END:g} is set by what "
+            "the scheme adds each step (a damping that falls with the number of steps), not by the step's "
+            "truncation, so this map says which dt stays stable, not how accurate a dt is.", ""]
 
 
 # the code's default methods, 15 P0 of background included (tgv2d.toml's 30 came after these maps):
-# 3.4% at t = 0.5
-TGV = ["geometry.resolution=30", "run.end_time=0.5", "run.check_every=10", "numerics.background=15"]
-# R/dx 10, two capillary times sqrt(rho R^3 / sigma) of the denser phase (3 for the ambient: a drop
-# 1000 times denser settles 32 times slower); a bubble (drop / ambient density below 1) sets the
-# sound speed by its Laplace pressure (0.1: 4.5 times the drop's), so its runs take that many more
-# steps: none lighter
+
+
+def _own_end(case):
+    """How long the case file's own run goes: every map's runs go at least that long, so a method
+    that fails in a production run fails on its map."""
+    return tomllib.loads((ROOT / "cases" / f"{case}.toml").read_text())["run"]["end_time"]
+
+
+TGV_END = _own_end("tgv2d")
+TGV_RUN = [f"run.end_time={TGV_END:g}", "run.check_every=10", "numerics.background=15"]
+TGV = ["geometry.resolution=30", *TGV_RUN]
+# R/dx 10, the case's four capillary times sqrt(rho R^3 / sigma) of the denser phase (6 for the
+# ambient: a drop 1000 times denser settles 32 times slower); a bubble (drop / ambient density below
+# 1) sets the sound speed by its Laplace pressure (0.1: 4.5 times the drop's), so its runs take that
+# many more steps: none lighter
 LAPLACE = ["geometry.resolution=20", "run.check_every=25"]
+LAPLACE_END = _own_end("laplace2d")
+CAVITY_END = _own_end("cavity2d")
 
 
 def _settle(ratio):
-    return [f"run.end_time={3.0 * max(1.0, ratio) ** 0.5:.6g}"]
+    return [f"run.end_time={LAPLACE_END * max(1.0, ratio) ** 0.5:.6g}"]
 
 # name -> the scene's case and settings (`more`: those that follow from the two values), the two
 # axes (setting, values, label, log scale), the error the map classifies by, its limit and what it is
@@ -113,7 +124,7 @@ MAPS = {
         y=("numerics.mach", [0.05, 0.1, 0.2, 0.3], "Mach number (c = U / Ma)", False),
         error=_tgv_error,
         limit=0.05,
-        what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100, dx = 1/30",
+        what=f"Taylor-Green amplitude at t = {TGV_END:g} against exp(-8 π² t/Re), Re 100, dx = 1/30",
     ),
     "background": dict(
         case="tgv2d",
@@ -122,16 +133,16 @@ MAPS = {
         y=("numerics.background", [0.0, 1.0, 5.0, 15.0, 30.0], "background pressure / P0", False),
         error=_tgv_error,
         limit=0.05,
-        what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), dx = 1/30",
+        what=f"Taylor-Green amplitude at t = {TGV_END:g} against exp(-8 π² t/Re), dx = 1/30",
     ),
     "resolution": dict(
         case="tgv2d",
-        sets=["run.end_time=0.5", "run.check_every=10", "numerics.background=15"],
+        sets=TGV_RUN,
         x=("geometry.resolution", [8, 10, 12, 15, 20, 30], "particles per period (1/dx)", False),
         y=("numerics.h_factor", [1.0, 1.2, 1.33, 1.5, 2.0], "h / dx", False),
         error=_tgv_error,
         limit=0.05,
-        what="Taylor-Green amplitude at t = 0.5 against exp(-8 π² t/Re), Re 100",
+        what=f"Taylor-Green amplitude at t = {TGV_END:g} against exp(-8 π² t/Re), Re 100",
     ),
     "ratios": dict(
         case="laplace2d",
@@ -141,7 +152,7 @@ MAPS = {
         more=lambda x, y: _settle(x),
         error=_laplace_error,
         limit=0.05,
-        what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser "
+        what="the static drop's pressure jump against Laplace's σ/R after four capillary times of the denser "
              "phase, La = 10, R/dx 10",
     ),
     "laplace": dict(
@@ -152,17 +163,17 @@ MAPS = {
         more=lambda x, y: _settle(y),
         error=_laplace_error,
         limit=0.05,
-        what="the static drop's pressure jump against Laplace's σ/R after two capillary times of the denser "
+        what="the static drop's pressure jump against Laplace's σ/R after four capillary times of the denser "
              "phase, R/dx 10",
     ),
     "rayleigh": dict(
         case="cavity2d",
-        sets=["geometry.resolution=20", "run.end_time=20", "run.steady_tol=0"],
+        sets=["geometry.resolution=20", f"run.end_time={CAVITY_END:g}", "run.steady_tol=0"],
         x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),
         y=("numerics.cfl", [0.25, 0.5, 1.0], "CFL factor", False),
         error=None,
         limit=None,
-        what="the heated cavity to 20 free-fall times at dx = 1/20 (stability only)",
+        what=f"the heated cavity to {CAVITY_END:g} free-fall times at dx = 1/20 (stability only)",
         note="The second axis is the CFL factor: the Mach number does not bind here, as the "
         "body force sets the sound speed (c = 3.16 against the velocity scale's 0.83 at "
         "Mach 0.3). At dx = 1/20 the boundary layers are unresolved from Ra 1e6 (Nu-bar "
