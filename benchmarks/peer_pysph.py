@@ -1,6 +1,8 @@
 """mpsph beside PySPH on the Taylor-Green vortex: the same scene (Re 100, the
 periodic unit square, quintic kernel, h = 4/3 dx, c = 10 U, t = 1, a lattice shaken by 0.2 dx),
-at nx 50 and 100, one thread each, runs interleaved; wall time of each code's time loop,
+at nx 50 and 100 (mpsph alone at 30 and 40 too), one thread each, runs interleaved; mpsph with
+its case file's own method and with kick-drift-kick and the summation density; wall time of each
+code's time loop,
 particle-steps per second and the error of the decay rate, fitted alike for both codes (the
 slope of log KE over the kinetic-energy samples, halved, against 8 pi^2 / Re).
 
@@ -58,14 +60,13 @@ def decay_error(t, ke):
 
 
 def run_mpsph(nx, integrator, out):
-    # 15 P0 of background pressure, the code's default, with which the kept figures were measured
-    # (tgv2d.toml's 30 came after them: docs/validation/pareto.md)
+    # the case file's own method (docs/validation/pareto.md), kick-drift-kick with the summation
+    # density beside it
     sets = [
         f"geometry.resolution={nx}",
         f"run.end_time={END}",
         "output.interval=0",
         "checkpoint.at_end=false",
-        "numerics.background=15",
     ]
     if integrator == "kdk":
         sets += ["numerics.integrator=kdk", "numerics.density=summation"]
@@ -110,22 +111,25 @@ def run_pysph(py, nx, scheme, out):
                 process_s=process, error=decay_error(res["t"], res["ke"]))
 
 
-def campaign(sizes):
+def campaign(sizes, own_sizes):
     py = ensure_pysph()
     records = []
     with tempfile.TemporaryDirectory(prefix="mpsph-peer-") as tmp:
         # a first PySPH run per scheme compiles its generated code: not timed
         for scheme in ("wcsph", "tvf"):
             run_pysph(py, 16, scheme, Path(tmp) / f"warm-{scheme}")
-        for nx in sizes:
-            for k, (kind, what) in enumerate((("mpsph", "midpoint"), ("pysph", "wcsph"), ("mpsph", "kdk"),
-                                              ("pysph", "tvf"))):
-                out = Path(tmp) / f"{nx}-{k}"
-                rec = run_mpsph(nx, what, out) if kind == "mpsph" else run_pysph(py, nx, what, out)
-                rec["rate"] = rec["particles"] * rec["steps"] / rec["loop_s"]
-                records.append(rec)
-                print(f"nx {nx:4d} {rec['method']:22s} {rec['loop_s']:8.1f} s  {rec['rate'] / 1e6:.3f} M "
-                      f"particle-steps/s  decay-rate error {100 * rec['error']:+.2f}%", flush=True)
+        # PySPH beside mpsph at each of `sizes`; mpsph alone at `own_sizes`, for the cheapest run
+        # of it as accurate as PySPH's best
+        plan = [(nx, run) for nx in sizes for run in (("mpsph", "midpoint"), ("pysph", "wcsph"),
+                                                      ("mpsph", "kdk"), ("pysph", "tvf"))]
+        plan += [(nx, run) for nx in own_sizes for run in (("mpsph", "midpoint"), ("mpsph", "kdk"))]
+        for k, (nx, (kind, what)) in enumerate(plan):
+            out = Path(tmp) / f"{nx}-{k}"
+            rec = run_mpsph(nx, what, out) if kind == "mpsph" else run_pysph(py, nx, what, out)
+            rec["rate"] = rec["particles"] * rec["steps"] / rec["loop_s"]
+            records.append(rec)
+            print(f"nx {nx:4d} {rec['method']:22s} {rec['loop_s']:8.1f} s  {rec['rate'] / 1e6:.3f} M "
+                  f"particle-steps/s  decay-rate error {100 * rec['error']:+.2f}%", flush=True)
     DATA.parent.mkdir(parents=True, exist_ok=True)
     DATA.write_text(json.dumps({"machine": f"{platform.node()}, {platform.machine()}, {os.cpu_count()} cores",
                                 "records": records}, indent=1) + "\n")
@@ -138,8 +142,9 @@ def report():
              "Regenerate: `.venv/bin/python benchmarks/peer_pysph.py` (installs PySPH into its own virtual "
              "environment the first time), or `--report-only` from `docs/performance/data/peer.json`.", "",
              f"Machine: {data['machine']}. One thread each, runs interleaved in one process tree. The scene "
-             "is PySPH's own example (`pysph.examples.taylor_green`) and mpsph's `cases/tgv2d.toml` with "
-             f"the same Re {RE:g}, quintic kernel, h/dx = 4/3, c = 10 U, end time {END:g} and a lattice "
+             "is PySPH's own example (`pysph.examples.taylor_green`) and mpsph's `cases/tgv2d.toml` (its "
+             "own method, 'mpsph midpoint', and 'mpsph kdk': kick-drift-kick with the summation density) "
+             f"with the same Re {RE:g}, quintic kernel, h/dx = 4/3, c = 10 U, end time {END:g} and a lattice "
              f"shaken by {PERTURB} dx. Wall time is each code's time loop (PySPH's 'Run took', mpsph's "
              "summary), after a first PySPH run that compiles its generated code. The decay rate is fitted "
              "alike for both: the slope of log KE over the kinetic-energy samples, halved, against 8 pi^2 / "
@@ -175,7 +180,7 @@ def report():
                          f"{100 * m['error']:+.1f}%) took {m['loop_s']:.1f} s: "
                          f"{best['loop_s'] / m['loop_s']:.0f}x less wall time.")
     lines.append("- The targets: at least 4x PySPH WCSPH's particle-steps/s per core at equal "
-                 "settings (the lines above), and at least 10x less wall time than PySPH's best scheme at "
+                 "settings (the lines above), and at least 50x less wall time than PySPH's best scheme at "
                  "equal or better accuracy (the line above).")
     _plot(recs)
     lines += ["", "![decay-rate error against wall time](peer.png)", ""]
@@ -205,10 +210,13 @@ def _plot(recs):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--report-only", action="store_true", help="rebuild the report from the kept figures")
-    ap.add_argument("--nx", type=int, nargs="*", default=[50, 100], help="lattice sizes (default 50 100)")
+    ap.add_argument("--nx", type=int, nargs="*", default=[50, 100],
+                    help="lattice sizes of both codes (default 50 100)")
+    ap.add_argument("--mpsph-nx", type=int, nargs="*", default=[30, 40],
+                    help="lattice sizes of mpsph alone (default 30 40)")
     a = ap.parse_args(argv)
     if not a.report_only:
-        campaign(a.nx)
+        campaign(a.nx, a.mpsph_nx)
     report()
     return 0
 

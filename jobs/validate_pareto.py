@@ -31,7 +31,7 @@ from campaigns import keeper, main, run_case, slug  # noqa: E402
 from mpsph.io import summary as summary_io  # noqa: E402
 from mpsph.solver.integrator import INTEGRATORS  # noqa: E402
 from mpsph.validation.reference import CLEVER_BUSSE, DE_VAHL_DAVIS, MA_2013_U_STAR  # noqa: E402
-from mpsph.validation.selection import FAILED, cheapest  # noqa: E402
+from mpsph.validation.selection import FAILED, band, cheapest, replaces  # noqa: E402
 
 RUNS = ROOT / "runs" / "validation" / "pareto"
 KEPT = ROOT / "docs" / "validation" / "data" / "pareto"
@@ -419,6 +419,62 @@ DEFAULTS = [
 ]
 
 
+def decision_points(scene):
+    """{method: [points as mpsph.validation.selection.replaces takes them]} of a scene's kept runs,
+    those that went unstable marked stopped."""
+    out = {}
+    runs = list(kept(scene))
+    for label, res, _wall, cost, err, _name, bar in points(runs):
+        out.setdefault(label, []).append({"resolution": res, "error": err, "bar": bar, "cost": cost})
+    for label, res, *_ in stopped(runs):
+        out.setdefault(label, []).append({"resolution": res, "stopped": True})
+    return out
+
+
+def decisions():
+    """Per case file that a scene runs: (case, its scenes, its method, {scene: its band}, the methods
+    that may replace it with their cost against its own at the finest resolution, summed over the
+    scenes, and the reasons the others may not)."""
+    cases = {}
+    for scene, spec in SCENES.items():
+        cases.setdefault(spec["case"], []).append(scene)
+    out = []
+    for case, scenes in cases.items():
+        mine = own(scenes[0])
+        by = {sc: decision_points(sc) for sc in scenes}
+        default = {sc: by[sc].get(mine, []) for sc in scenes}
+        bands = {sc: band({p["resolution"]: (p["error"], p["bar"]) for p in default[sc]
+                           if not p.get("stopped")}) for sc in scenes}
+        ok, no = [], []
+        for label in METHODS:
+            if label == mine:
+                continue
+            yes, why = replaces({sc: by[sc].get(label, []) for sc in scenes}, default)
+            if yes:
+                finest = [max(p["resolution"] for p in default[sc]) for sc in scenes]
+                cost = sum(next(p["cost"] for p in by[sc][label] if p["resolution"] == r)
+                           for sc, r in zip(scenes, finest))
+                base = sum(next(p["cost"] for p in default[sc] if p["resolution"] == r)
+                           for sc, r in zip(scenes, finest))
+                ok.append((label, cost / base))
+            else:
+                no.append((label, why[0]))
+        out.append((case, scenes, mine, bands, sorted(ok, key=lambda x: x[1]), no))
+    return out
+
+
+def decision_lines():
+    """The table of the defaults decided by the rule (mpsph.validation.selection.replaces)."""
+    lines = ["| case file | scenes | its method, band | may replace it (cost against its own) | the "
+             "others: the first reason each may not |", "|---|---|---|---|---|"]
+    for case, scenes, mine, bands, ok, no in decisions():
+        b = "; ".join(f"{sc} {'—' if v is None else f'{100 * v:.2f}%'}" for sc, v in bands.items())
+        lines.append(f"| `cases/{case}.toml` | {', '.join(scenes)} | {mine}: {b} | "
+                     + ("; ".join(f"{label} ({r:.2f})" for label, r in ok) or "none") + " | "
+                     + "; ".join(f"{label}: {why}" for label, why in no) + " |")
+    return lines + [""]
+
+
 def own(scene):
     """The row of the scene's case file's own method."""
     return SCENES[scene].get("own", next(iter(METHODS)))
@@ -459,11 +515,18 @@ def write_report(argv):
              f"that stopped at a resolution (hollow on the charts), or has a run off by more than "
              f"{100 * FAILED:g}%, takes no part. The fronts are drawn over every point that completed, by "
              "|error| at the upper end of its bar.", "",
-             "## Defaults changed on these charts", "",
-             "The case files' methods below rest on |error| within the level at every finer resolution run "
-             "(the figures are magnitudes; the tables give their signs), a weaker rule than the one above; "
-             "each is to be decided again under it once its scene has the resolutions the rule needs (the "
-             "lines under each table say which levels any method reaches now).", "", *DEFAULTS, ""]
+             "## The defaults decided by the rule", "",
+             "The rule (mpsph.validation.selection.replaces, fixed before it was applied to these runs): a "
+             "method replaces a case file's method only where, in every scene that runs the case file, it "
+             "completed each resolution the case's method ran without failing, its three finest of them "
+             "converge monotonically, its band is no wider than the case's method's, and its force "
+             "evaluations x particles are fewer at each of those resolutions. A method's band is "
+             "|extrapolated error| + its uncertainty where its three finest resolutions converge "
+             "monotonically, else the larger |error| + bar of its two finest (mpsph.validation.selection."
+             "band). Of the methods that may, the cheapest summed over the scenes at their finest "
+             "resolutions is taken, and its wall time is then measured on a quiet machine "
+             "(docs/performance/time-to-solution.md): it replaces the case's method only if it is faster "
+             "there too.", "", *decision_lines(), *DEFAULTS, ""]
     for scene, spec in SCENES.items():
         runs = list(kept(scene))
         pts = points(runs)

@@ -4,7 +4,7 @@ or converges to within the level; the cheapest is by force evaluations x particl
 wall times of runs made beside other work."""
 import pytest
 
-from mpsph.validation.selection import cheapest, reached_at
+from mpsph.validation.selection import band, cheapest, reached_at, replaces
 
 
 def runs(method, errors, cost_per_res=lambda r: r * r, wall=None):
@@ -59,3 +59,38 @@ def test_a_method_that_stopped_or_failed_takes_no_part():
 @pytest.mark.parametrize("level", [0.01, 0.0025])
 def test_nothing_reaches_a_level_no_run_is_within(level):
     assert reached_at({20: (0.05, 0.0), 30: (0.04, 0.0), 40: (0.03, 0.0)}, level) is None
+
+
+def points_of(errors, cost=1.0, stopped=()):
+    return [{"resolution": r, "error": e, "bar": 0.0, "cost": cost * r * r, "stopped": r in stopped}
+            for r, e in errors.items()]
+
+
+def test_the_band_is_the_converged_error_or_the_worse_of_the_two_finest():
+    # 3, 1.5, 0.75%: first order toward zero, the finest's GCI band 1.25 x 0.75%
+    assert band({20: (0.03, 0.0), 40: (0.015, 0.0), 80: (0.0075, 0.0)}) == pytest.approx(0.009375)
+    # a crossing that goes on swinging (+, -, +): no convergence shown, the worse of the two finest
+    assert band({20: (0.005, 0.0), 30: (-0.003, 0.0), 40: (0.002, 0.001)}) == pytest.approx(0.003)
+    assert band({20: (0.01, 0.0)}) is None
+
+
+def test_a_default_changes_only_for_a_method_as_accurate_in_every_scene_and_cheaper():
+    default = {"a": points_of({20: 0.03, 40: 0.015, 80: 0.0075}),
+               "b": points_of({20: 0.02, 30: 0.01, 40: 0.006})}
+    better = {"a": points_of({20: 0.02, 40: 0.008, 80: 0.004}, cost=0.5),
+              "b": points_of({20: 0.01, 30: 0.005, 40: 0.003}, cost=0.5)}
+    assert replaces(better, default) == (True, [])
+    # as accurate in one scene, not in the other
+    mixed = {"a": better["a"], "b": points_of({20: 0.03, 30: 0.02, 40: 0.015}, cost=0.5)}
+    ok, why = replaces(mixed, default)
+    assert not ok and why[0].startswith("b: less accurate")
+    # as accurate and no cheaper
+    ok, why = replaces({k: points_of({p["resolution"]: p["error"] for p in v}) for k, v in better.items()},
+                       default)
+    assert not ok and all("no cheaper" in w for w in why)
+    # a run that went unstable at a resolution the default completed
+    stopped = {"a": points_of({20: 0.02, 40: 0.008, 80: 0.004}, cost=0.5, stopped={80}), "b": better["b"]}
+    assert replaces(stopped, default) == (False, ["a: not completed at resolution 80"])
+    # smaller errors that swing through zero (+, -, +): no converged error to be as accurate by
+    swinging = {"a": points_of({20: 0.004, 40: -0.002, 80: 0.001}, cost=0.5), "b": better["b"]}
+    assert replaces(swinging, default) == (False, ["a: no convergence shown over resolutions 20, 40, 80"])

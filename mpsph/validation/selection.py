@@ -61,3 +61,59 @@ def cheapest(points, level, left_out=()):
         if best is None or p["cost"] < best["cost"]:
             best = p
     return best
+
+
+def converges(errors):
+    """The convergence study of a method's three finest resolutions (errors: {resolution: (signed
+    error, bar)}) where they converge monotonically, else None."""
+    res = sorted(errors)[-3:]
+    if len(res) < 3:
+        return None
+    s = study([1.0 / r for r in res], [errors[r][0] for r in res])
+    return s if s["kind"] in ("monotone", "converged") else None
+
+
+def band(errors):
+    """The error a method is known to be within, from the finest resolutions it ran (errors:
+    {resolution: (signed error, bar)}): where its three finest converge monotonically, the
+    converged error and its uncertainty, |extrapolated| + uncertainty (mpsph.validation.convergence);
+    otherwise, with no convergence shown, the larger |error| + bar of its two finest.  None with
+    fewer than two resolutions."""
+    if len(errors) < 2:
+        return None
+    s = converges(errors)
+    if s is not None:
+        return abs(s["extrapolated"]) + s["uncertainty"]
+    return max(abs(errors[r][0]) + errors[r][1] for r in sorted(errors)[-2:])
+
+
+def replaces(candidate, default):
+    """Whether a method may replace a case file's method, and why not (one line a reason).
+    candidate, default: {scene: [points]} (points as cheapest takes them, with "stopped": True on a
+    run that went unstable) over every scene that runs the case file.  It may where, in every
+    scene, it completed each resolution the default ran without failing, its three finest of them
+    converge monotonically (a method that has not shown convergence has no converged error to be
+    as accurate by), its band is no wider than the default's, and its cost is lower at each of
+    those resolutions."""
+    why = []
+    for scene, mine in default.items():
+        theirs = {p["resolution"]: p for p in candidate.get(scene, [])}
+        own = {p["resolution"]: p for p in mine if not p.get("stopped")}
+        gone = sorted(r for r in own if r not in theirs or theirs[r].get("stopped"))
+        if gone:
+            why.append(f"{scene}: not completed at resolution {', '.join(map(str, gone))}")
+            continue
+        if any(abs(theirs[r]["error"]) > FAILED for r in own):
+            why.append(f"{scene}: a run off by more than {100 * FAILED:g}%")
+            continue
+        b_own = band({r: (p["error"], p["bar"]) for r, p in own.items()})
+        new = {r: (theirs[r]["error"], theirs[r]["bar"]) for r in own}
+        b_new = band(new)
+        if converges(new) is None:
+            why.append(f"{scene}: no convergence shown over resolutions {', '.join(map(str, sorted(own)))}")
+        elif b_new > b_own:
+            why.append(f"{scene}: less accurate ({100 * b_new:.2f}% against {100 * b_own:.2f}%)")
+        dearer = sorted(r for r in own if theirs[r]["cost"] >= own[r]["cost"])
+        if dearer:
+            why.append(f"{scene}: no cheaper at resolution {', '.join(map(str, dearer))}")
+    return not why, why
