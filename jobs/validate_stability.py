@@ -380,6 +380,7 @@ def write_report(argv):
                   + (f" {spec['note']}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
         lines += _length_line(m, spec) + _table(m, spec) + _failed_lines(m, spec)
         lines += _cfl_lines() if m == "cfl" else []
+    lines += _production_lines()
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
 
@@ -461,6 +462,33 @@ def _health_lines():
         ". A run stops when it falls below 0.005 dx (the limit `pair_distance`, checked at each check)."
     )
     return out
+
+
+def _production_lines():
+    """The runs of docs/validation/pareto.md (each scene's case file at its own length, several
+    resolutions) that went unstable: which method, when in the run and on which limit, so that a
+    failure later than the maps' runs go is on this page too."""
+    import validate_pareto as pareto
+
+    rows = []
+    for name, (scene, case, sets, label, res) in pareto.CAMPAIGN.items():
+        p = pareto.KEPT / f"{name}.json"
+        s = json.loads(p.read_text()) if p.exists() else None
+        if s and s.get("unstable"):
+            u, end = s["unstable"], _end_time(s["overrides"]) if "run.end_time" in s["overrides"] else None
+            end = end or tomllib.loads((ROOT / "cases" / f"{case}.toml").read_text())["run"]["end_time"]
+            rows.append(f"| {scene} | {label} | {res} | {u['limit']} | {u['step']} | {u['t']:.3g} of "
+                        f"{end:g} |")
+    if not rows:
+        return []
+    return ["## Failures in production-length runs", "",
+            "The runs of docs/validation/pareto.md go as long as their case files' own runs (to the steady "
+            "state, past the drop's oscillation periods or the migration's plateau), with more methods than "
+            f"these maps: the {len(rows)} that went unstable, with when.", "",
+            "| scene | method | resolution | limit | step | t |", "|---|---|---|---|---|---|", *rows, "",
+            "The Bénard rows that stopped at a wall with the continuity density are of eq. (1) at the "
+            "fluid velocity with the transport velocity, which the scene now refuses "
+            "(docs/validation/density-drift.md says why).", ""]
 
 
 def _failed_lines(m, spec):
