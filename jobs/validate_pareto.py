@@ -20,6 +20,7 @@ import math
 import platform
 import sys
 import textwrap
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 from campaigns import keeper, main, run_case, slug  # noqa: E402
 
 from mpsph.io import summary as summary_io  # noqa: E402
+from mpsph.run.handlers import drift  # noqa: E402
 from mpsph.solver.integrator import INTEGRATORS  # noqa: E402
 from mpsph.validation.reference import CLEVER_BUSSE, DE_VAHL_DAVIS, MA_2013_U_STAR  # noqa: E402
 from mpsph.validation.selection import FAILED, band, cheapest, replaces  # noqa: E402
@@ -63,12 +65,27 @@ METHODS = {
 
 def _tgv_error(s):
     """The decay rate of the kinetic energy (the slope of log KE over the checks, halved) against
-    8 pi^2 / Re: the peer benchmark's measure (docs/performance/peer.md)."""
+    8 pi^2 / Re: the peer benchmark's measure (docs/performance/peer.md); the bar the fitted
+    slope's standard error."""
     h = np.asarray(s.get("monitor_history") or [], dtype=float)
-    if len(h) < 3 or np.any(h[:, 2] <= 0):
+    if len(h) < 4 or np.any(h[:, 2] <= 0):
         return None
-    rate = -0.5 * np.polyfit(h[:, 1], np.log(h[:, 2]), 1)[0]
-    return rate / (8 * math.pi**2 / 100.0) - 1.0
+    slope, cov = np.polyfit(h[:, 1], np.log(h[:, 2]), 1, cov=True)
+    exact = 8 * math.pi**2 / 100.0
+    return -0.5 * slope[0] / exact - 1.0, 0.5 * math.sqrt(cov[0, 0]) / exact
+
+
+def _steady_bar(s, ref):
+    """The spread of the monitored quantity's means over the three last windows of the steady test
+    (mpsph.run.handlers.drift, the case file's window), relative to `ref`: how far from steady the
+    run still was when it stopped."""
+    h = s.get("monitor_history") or []
+    window = tomllib.loads((ROOT / "cases" / f"{s['case']}.toml").read_text())["run"].get("steady_window", 5)
+    d = drift([r[2] for r in h], window)
+    if d is None:
+        return 0.0
+    means = (d["mean"], d["mean"] - d["diffs"][0], d["mean"] - d["diffs"][0] - d["diffs"][1])
+    return (max(means) - min(means)) / ref
 
 
 def _laplace_error(s):
@@ -84,7 +101,9 @@ def _laplace_error(s):
 
 
 def _cavity_error(s):
-    return s["nu_mean"] / DE_VAHL_DAVIS[1e4]["nu_mean"] - 1.0 if s.get("nu_mean") else None
+    """Nu-bar against de Vahl Davis's; the bar _steady_bar's."""
+    ref = DE_VAHL_DAVIS[1e4]["nu_mean"]
+    return (s["nu_mean"] / ref - 1.0, _steady_bar(s, ref)) if s.get("nu_mean") else None
 
 
 def _cavity_ra1e5_error(s):
@@ -93,7 +112,8 @@ def _cavity_ra1e5_error(s):
     ref = DE_VAHL_DAVIS[1e5]
     if not s.get("nu_mean") or not s.get("v_max"):
         return None
-    return max(s["nu_mean"] / ref["nu_mean"] - 1.0, s["v_max"] / ref["v_max"] - 1.0, key=abs)
+    return (max(s["nu_mean"] / ref["nu_mean"] - 1.0, s["v_max"] / ref["v_max"] - 1.0, key=abs),
+            _steady_bar(s, ref["nu_mean"]))
 
 
 MIGRATION_WINDOW = (1.0, 2.0)    # t U_R / R: past the start-up, before the hot wall slows the drop
@@ -114,8 +134,10 @@ def _migration_error(s):
 
 
 def _benard_error(s):
-    """The volume-average Nu of the steady rolls against Clever & Busse's at Ra 1e4."""
-    return s["nu_mean"] / CLEVER_BUSSE[1e4] - 1.0 if s.get("nu_mean") else None
+    """The volume-average Nu of the steady rolls against Clever & Busse's at Ra 1e4; the bar
+    _steady_bar's (the monitored Nu - 1 spreads as Nu does)."""
+    ref = CLEVER_BUSSE[1e4]
+    return (s["nu_mean"] / ref - 1.0, _steady_bar(s, ref)) if s.get("nu_mean") else None
 
 
 def _oscillation_error(s):
@@ -503,7 +525,11 @@ def write_report(argv):
              "midpoint rule, one for kick-drift-kick, x fluid particles), which the machine does not change. "
              "Each scene is its case file with one method's settings and a resolution. The methods are set "
              "against the code's defaults (midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on "
-             "the transport velocity: the first row of each table). Errors are signed. The rule "
+             "the transport velocity: the first row of each table). Errors are signed, each with its bar: "
+             "the standard deviation over the averaging window (the drops), the spread of the steady "
+             "test's three last window means (the cavity, the rolls: how far from steady the run still "
+             "was), the fitted decay rate's standard error (Taylor–Green); the oscillation's one period "
+             "has none. The rule "
              "(mpsph.validation.selection, fixed before it was applied to these runs): a method reaches a "
              "level at a resolution when its error, bar included, is within the level there and at every "
              "finer resolution it was run at, and either through at least two finer resolutions the error "
