@@ -83,7 +83,8 @@ def test_a_default_changes_only_for_a_method_as_accurate_in_every_scene_and_chea
     # as accurate in one scene, not in the other
     mixed = {"a": better["a"], "b": points_of({20: 0.03, 30: 0.02, 40: 0.015}, cost=0.5)}
     ok, why = replaces(mixed, default)
-    assert not ok and why[0].startswith("b: less accurate")
+    assert not ok and why == ["b: less accurate at resolution 20 (+3.00% against +2.00%), 30 (+2.00% against "
+                              "+1.00%), 40 (+1.50% against +0.60%)"]
     # as accurate and no cheaper
     ok, why = replaces({k: points_of({p["resolution"]: p["error"] for p in v}) for k, v in better.items()},
                        default)
@@ -91,6 +92,22 @@ def test_a_default_changes_only_for_a_method_as_accurate_in_every_scene_and_chea
     # a run that went unstable at a resolution the default completed
     stopped = {"a": points_of({20: 0.02, 40: 0.008, 80: 0.004}, cost=0.5, stopped={80}), "b": better["b"]}
     assert replaces(stopped, default) == (False, ["a: not completed at resolution 80"])
-    # smaller errors that swing through zero (+, -, +): no converged error to be as accurate by
-    swinging = {"a": points_of({20: 0.004, 40: -0.002, 80: 0.001}, cost=0.5), "b": better["b"]}
-    assert replaces(swinging, default) == (False, ["a: no convergence shown over resolutions 20, 40, 80"])
+
+
+def test_the_same_errors_for_less_cost_replace_the_default_and_a_noisier_one_does_not():
+    # the midpoint rule and kick-drift-kick on the oscillating drop: +15.38, +8.09, +3.99% and
+    # +15.37, +8.14, +3.99%
+    default = {"a": points_of({20: 0.1538, 30: 0.0809, 40: 0.0399})}
+    same = {"a": points_of({20: 0.1537, 30: 0.0814, 40: 0.0399}, cost=0.5)}
+    assert replaces(same, default) == (True, [])
+    # a smaller mean error that rings by more than the default's error (the static drop's jump
+    # with the summation density: bars of 9 to 11%) is no better
+    noisy = {"a": [dict(p, bar=0.09) for p in points_of({20: 0.01, 30: 0.01, 40: 0.01}, cost=0.5)]}
+    assert not replaces(noisy, default)[0]
+
+
+def test_a_default_that_crosses_zero_is_held_to_its_error_at_the_crossing():
+    default = {"a": points_of({20: 0.03, 40: 0.015, 80: -0.0003})}
+    converging = {"a": points_of({20: 0.02, 40: 0.008, 80: 0.004}, cost=0.5)}
+    assert replaces(converging, default) == (
+        False, ["a: less accurate at resolution 80 (+0.40% against -0.03%)"])

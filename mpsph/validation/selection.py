@@ -7,6 +7,10 @@ from mpsph.validation.convergence import study
 
 # a run whose error exceeds this has failed, whether or not it completed
 FAILED = 1.0
+# two errors within this share of each other are the same error when a default is decided: the
+# integrators' differences on a drop (+8.14% against +8.09%) decide nothing, a visibly worse method
+# (+1.74% against +1.12%) does not pass
+TIE = 0.05
 
 
 def one_sign(values):
@@ -91,10 +95,12 @@ def replaces(candidate, default):
     """Whether a method may replace a case file's method, and why not (one line a reason).
     candidate, default: {scene: [points]} (points as cheapest takes them, with "stopped": True on a
     run that went unstable) over every scene that runs the case file.  It may where, in every
-    scene, it completed each resolution the default ran without failing, its three finest of them
-    converge monotonically (a method that has not shown convergence has no converged error to be
-    as accurate by), its band is no wider than the default's, and its cost is lower at each of
-    those resolutions."""
+    scene, it completed each resolution the default ran without failing, at each of them its
+    |error| + bar is no larger than the default's (to within TIE of it: a fluctuating or a larger
+    error counts against it), and its cost is lower at each of them.  Every resolution counts, not
+    the extrapolated band alone: over three resolutions of low observed order the band swings with
+    differences far inside the bars, and a default that crosses zero at one resolution is held to
+    its error there."""
     why = []
     for scene, mine in default.items():
         theirs = {p["resolution"]: p for p in candidate.get(scene, [])}
@@ -106,13 +112,12 @@ def replaces(candidate, default):
         if any(abs(theirs[r]["error"]) > FAILED for r in own):
             why.append(f"{scene}: a run off by more than {100 * FAILED:g}%")
             continue
-        b_own = band({r: (p["error"], p["bar"]) for r, p in own.items()})
-        new = {r: (theirs[r]["error"], theirs[r]["bar"]) for r in own}
-        b_new = band(new)
-        if converges(new) is None:
-            why.append(f"{scene}: no convergence shown over resolutions {', '.join(map(str, sorted(own)))}")
-        elif b_new > b_own:
-            why.append(f"{scene}: less accurate ({100 * b_new:.2f}% against {100 * b_own:.2f}%)")
+        worse = [r for r in sorted(own) if abs(theirs[r]["error"]) + theirs[r]["bar"]
+                 > (1.0 + TIE) * (abs(own[r]["error"]) + own[r]["bar"])]
+        if worse:
+            pairs = (f"{r} ({100 * theirs[r]['error']:+.2f}% against {100 * own[r]['error']:+.2f}%)"
+                     for r in worse)
+            why.append(f"{scene}: less accurate at resolution " + ", ".join(pairs))
         dearer = sorted(r for r in own if theirs[r]["cost"] >= own[r]["cost"])
         if dearer:
             why.append(f"{scene}: no cheaper at resolution {', '.join(map(str, dearer))}")
