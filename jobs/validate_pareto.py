@@ -1,8 +1,9 @@
 """Validation campaign for speed against accuracy: each scene with a reference run over resolution
-and method (both kernels and integrators, the density by continuity or summation, h/dx, the
-background pressure and where it acts), its error against the reference beside its wall time and
-its particle-steps (which the machine's speed does not change), the Pareto front of each scene
-drawn and its methods named, and the cheapest settings that reach 1% and 0.25%.
+and method (both kernels and integrators, the density by continuity, summation or following the
+shift, h/dx, the background pressure and where it acts), its error against the reference beside
+its force evaluations x particles (which the machine's speed does not change), the Pareto front
+of each scene drawn and its methods named, the cheapest settings that reach 1% and 0.25%, and the
+case files' methods decided by mpsph.validation.selection.replaces.
 
     .venv/bin/python jobs/validate_pareto.py                 # run what is missing, 2 at a time
     .venv/bin/python jobs/validate_pareto.py --only tgv      # one scene: tgv, laplace, cavity, cavity1e5,
@@ -12,10 +13,9 @@ drawn and its methods named, and the cheapest settings that reach 1% and 0.25%.
 Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
 thread each; its output lands in runs/validation/pareto/, what the report needs of its summary is
 kept (committed) in docs/validation/data/pareto/, and the report is written to
-docs/validation/pareto.md (+ pareto_<scene>.png).  PySPH's Taylor-Green points are those of the
-peer benchmark (docs/performance/data/peer.json), whose error is measured alike.
+docs/validation/pareto.md (+ pareto_<scene>.png).  Wall times, measured on a quiet machine:
+benchmarks/time_to_solution.py.
 """
-import json
 import math
 import platform
 import sys
@@ -315,68 +315,38 @@ def front(pts, cost):
     return out
 
 
-def peer_points():
-    if not PEER.exists():
-        return []
-    return [(r["method"], r["nx"], r["loop_s"], r["steps"] * r["particles"], abs(r["error"]))
-            for r in json.loads(PEER.read_text())["records"] if r["code"] == "PySPH"]
-
-
 def plot(scene, pts, path, stops):
-    """The scene's chart; the methods in `stops` (a run of theirs stopped) hollow."""
+    """The scene's chart, |error| against force evaluations x particles; the methods in `stops` (a
+    run of theirs stopped) hollow."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(15, 5.2), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(10, 5.2), constrained_layout=True)
     marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d H 8".split(), strict=True))
-    for ax, cost, xl in ((axes[0], 2, "wall time (s, one core, beside other work)"),
-                         (axes[1], 3, "force evaluations x fluid particles")):
-        for label in METHODS:
-            mine = [p for p in pts if p[0] == label]
-            if mine:
-                colour = f"C{list(METHODS).index(label) % 10}"
-                hollow = label in stops
-                ax.scatter(
-                    [p[cost] for p in mine],
-                    [abs(p[4]) for p in mine],
-                    marker=marks[label],
-                    s=36,
-                    alpha=0.8,
-                    facecolors="none" if hollow else colour,
-                    edgecolors=colour,
-                    label=label + (" (hollow: a run of it stopped)" if hollow else ""),
-                )
-                if any(p[6] for p in mine):
-                    ax.errorbar(
-                        [p[cost] for p in mine],
-                        [abs(p[4]) for p in mine],
-                        yerr=[p[6] for p in mine],
-                        fmt="none",
-                        ecolor=colour,
-                        elinewidth=0.7,
-                        alpha=0.6,
-                    )
-        f = front(pts, cost)
-        ax.plot([p[cost] for p in f], [upper(p) for p in f], "k-", lw=1, zorder=0)
-        for p in f:
-            ax.annotate(f"{p[0]}, res {p[1]}", (p[cost], abs(p[4])), fontsize=6, xytext=(4, 3),
-                        textcoords="offset points")
-        if scene == "tgv" and cost == 2:
-            peers = peer_points()
-            ax.scatter([p[cost] for p in peers], [p[4] for p in peers], marker="x", c="k", s=50,
-                       label="PySPH (peer benchmark, docs/performance/peer.md)")
-            for p in peers:
-                ax.annotate(f"{p[0].replace('PySPH 1.0b2 ', 'PySPH ')}, nx "
-                            f"{p[1]}", (p[cost], p[4]), fontsize=6,
-                            xytext=(4, -8), textcoords="offset points")
-        for lvl in (0.01, 0.0025):
-            ax.axhline(lvl, color="0.6", lw=0.7, ls="--")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel(xl)
-        ax.set_ylabel("|error|")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=7, loc="outside right upper")
+    for label in METHODS:
+        mine = [p for p in pts if p[0] == label]
+        if not mine:
+            continue
+        colour = f"C{list(METHODS).index(label) % 10}"
+        hollow = label in stops
+        ax.scatter([p[3] for p in mine], [abs(p[4]) for p in mine], marker=marks[label], s=36, alpha=0.8,
+                   facecolors="none" if hollow else colour, edgecolors=colour,
+                   label=label + (" (hollow: a run of it stopped)" if hollow else ""))
+        if any(p[6] for p in mine):
+            ax.errorbar([p[3] for p in mine], [abs(p[4]) for p in mine], yerr=[p[6] for p in mine],
+                        fmt="none", ecolor=colour, elinewidth=0.7, alpha=0.6)
+    f = front(pts, 3)
+    ax.plot([p[3] for p in f], [upper(p) for p in f], "k-", lw=1, zorder=0)
+    for p in f:
+        ax.annotate(f"{p[0]}, res {p[1]}", (p[3], abs(p[4])), fontsize=6, xytext=(4, 3),
+                    textcoords="offset points")
+    for lvl in (0.01, 0.0025):
+        ax.axhline(lvl, color="0.6", lw=0.7, ls="--")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("force evaluations x fluid particles")
+    ax.set_ylabel("|error|")
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=7, loc="outside right upper")
     fig.suptitle(textwrap.fill(SCENES[scene]["what"] + "; the line: the Pareto front (of the errors' upper "
                                                        "ends)", 90),
                  fontsize=10)
@@ -519,10 +489,12 @@ def write_report(argv):
              "Regenerate: `.venv/bin/python jobs/validate_pareto.py --report-only` (runs what is missing; "
              "`--report-only` rebuilds this page from the summaries kept in "
              "`docs/validation/data/pareto/`).", "",
-             f"Machine: {platform.node()}, one numba thread per run, two runs at a time beside other work: "
-             "the wall times carry that machine's load and decide nothing here; the cost is force "
-             "evaluations x particles (steps x the integrator's evaluations of the rates a step, two for the "
-             "midpoint rule, one for kick-drift-kick, x fluid particles), which the machine does not change. "
+             f"Machine: {platform.node()}, one numba thread per run, two runs at a time beside other work, "
+             "so their wall times are not shown (quiet, interleaved ones: docs/performance/"
+             "time-to-solution.md); the cost is force evaluations x particles (steps x the integrator's "
+             "evaluations of the rates a step, two for the midpoint rule, one for kick-drift-kick, x fluid "
+             "particles), which the machine does not change; kick-drift-kick with a continuity density "
+             "adds a pass of the number density and eq. (1) alone a step, which it does not count. "
              "Each scene is its case file with one method's settings and a resolution. The methods are set "
              "against the code's defaults (midpoint, quintic, continuity, h = 4/3 dx, background 15 P0 on "
              "the transport velocity: the first row of each table). Errors are signed, each with its bar: "
@@ -569,12 +541,12 @@ def write_report(argv):
         stops = {label for label, *_ in gone}       # a method that stopped at one resolution: no setting
         plot(scene, pts, DOC.parent / png, stops)
         lines += [f"![{scene}]({png})", "",
-                  "| method | resolution | wall s | M force evaluations x particles | error | on the front "
-                  "|", "|---|---|---|---|---|---|"]
+                  "| method | resolution | M force evaluations x particles | error | on the front |",
+                  "|---|---|---|---|---|"]
         on = {p[5] for p in front(pts, 3)}
         for p in sorted(pts, key=lambda p: (list(METHODS).index(p[0]), p[1])):
             bar = f" ± {100 * p[6]:.2f}%" if p[6] else ""
-            lines.append(f"| {p[0]} | {p[1]} | {p[2]:.1f} | {p[3] / 1e6:.2f} | {100 * p[4]:+.2f}%{bar} | "
+            lines.append(f"| {p[0]} | {p[1]} | {p[3] / 1e6:.2f} | {100 * p[4]:+.2f}%{bar} | "
                          f"{'yes' if p[5] in on else ''} |")
         lines.append("")
         if gone:
