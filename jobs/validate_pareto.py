@@ -514,21 +514,24 @@ def write_report(argv):
              f"{100 * FAILED:g}%, takes no part. The fronts are drawn over every point that completed, by "
              "|error| at the upper end of its bar.", "",
              "## The defaults decided by the rule", "",
-             f"The rule (mpsph.validation.selection.replaces): a method replaces a case file's method "
-             f"only where, in every scene that runs the case file, it completed each resolution the "
-             f"case's method ran without failing, at each of them its |error| + bar is no larger than the"
-             f" case's method's (to within {100 * TIE:g}% of it: a fluctuating or larger error counts "
-             f"against it, and a method that crosses zero at a resolution is held to its error there), "
-             f"and its force evaluations x particles are fewer at each of them. The case's method's band,"
-             f" |extrapolated error| + uncertainty where its three finest resolutions converge "
-             f"monotonically, else the larger |error| + bar of its two finest "
-             f"(mpsph.validation.selection.band), is listed beside it, not decided by: over three "
-             f"resolutions of low observed order it swings with differences far inside the bars (kick-"
-             f"drift-kick and the midpoint rule on the oscillating drop, the same periods to 0.05 points:"
-             f" bands of 45% and 39%). Of the methods that may, the cheapest summed over the scenes at "
-             f"their finest resolutions is taken, and its wall time is then measured on a quiet machine "
-             f"(docs/performance/time-to-solution.md): it replaces the case's method only if it is faster"
-             f" there too.", "", *decision_lines(), *DEFAULTS, ""]
+             "The rule (mpsph.validation.selection.replaces): a method replaces a case file's "
+             "method only where, in every scene that runs the case file, it completed each "
+             "resolution the case's method ran without failing, and at each of them its "
+             f"|error| + bar is no larger than the case's method's (to within {100 * TIE:g}% of it: a "
+             "fluctuating or larger error counts against it, and a method that crosses zero at"
+             " a resolution is held to its error there) and its force evaluations x particles "
+             "are no more, and it is better at each of them in one of the two: fewer force "
+             f"evaluations, or an |error| + bar smaller by more than {100 * TIE:g}%. The case's "
+             "method's band, |extrapolated error| + uncertainty where its three finest "
+             "resolutions converge monotonically, else the larger |error| + bar of its two "
+             "finest (mpsph.validation.selection.band), is listed beside it, not decided by: "
+             "over three resolutions of low observed order it swings with differences far "
+             "inside the bars (kick-drift-kick and the midpoint rule on the oscillating drop, "
+             "the same periods to 0.05 points: bands of 45% and 39%). Of the methods that may,"
+             " the cheapest summed over the scenes at their finest resolutions is taken, and "
+             "its wall time is then measured on a quiet machine (docs/performance/time-to-"
+             "solution.md): it replaces the case's method only if it is no slower there.", "",
+             *decision_lines(), *DEFAULTS, ""]
     for scene, spec in SCENES.items():
         runs = list(kept(scene))
         pts = points(runs)

@@ -85,10 +85,16 @@ def test_a_default_changes_only_for_a_method_as_accurate_in_every_scene_and_chea
     ok, why = replaces(mixed, default)
     assert not ok and why == ["b: less accurate at resolution 20 (+3.00% against +2.00%), 30 (+2.00% against "
                               "+1.00%), 40 (+1.50% against +0.60%)"]
-    # as accurate and no cheaper
-    ok, why = replaces({k: points_of({p["resolution"]: p["error"] for p in v}) for k, v in better.items()},
-                       default)
-    assert not ok and all("no cheaper" in w for w in why)
+    # as dear and more accurate: the background pressure of 30 P0 against 15 on Taylor-Green
+    assert replaces({k: points_of({p["resolution"]: p["error"] for p in v}) for k, v in better.items()},
+                    default) == (True, [])
+    # as dear and as accurate, or dearer
+    ok, why = replaces(default, default)
+    assert not ok and why == ["a: neither cheaper nor more accurate at every resolution",
+                              "b: neither cheaper nor more accurate at every resolution"]
+    ok, why = replaces({k: points_of({p["resolution"]: p["error"] for p in v}, cost=2.0)
+                        for k, v in better.items()}, default)
+    assert not ok and why == ["a: dearer at resolution 20, 40, 80", "b: dearer at resolution 20, 30, 40"]
     # a run that went unstable at a resolution the default completed
     stopped = {"a": points_of({20: 0.02, 40: 0.008, 80: 0.004}, cost=0.5, stopped={80}), "b": better["b"]}
     assert replaces(stopped, default) == (False, ["a: not completed at resolution 80"])

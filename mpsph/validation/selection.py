@@ -91,16 +91,23 @@ def band(errors):
     return max(abs(errors[r][0]) + errors[r][1] for r in sorted(errors)[-2:])
 
 
+def _upper(p):
+    """A point's |error| at the upper end of its bar."""
+    return abs(p["error"]) + p["bar"]
+
+
 def replaces(candidate, default):
     """Whether a method may replace a case file's method, and why not (one line a reason).
     candidate, default: {scene: [points]} (points as cheapest takes them, with "stopped": True on a
     run that went unstable) over every scene that runs the case file.  It may where, in every
     scene, it completed each resolution the default ran without failing, at each of them its
     |error| + bar is no larger than the default's (to within TIE of it: a fluctuating or a larger
-    error counts against it), and its cost is lower at each of them.  Every resolution counts, not
-    the extrapolated band alone: over three resolutions of low observed order the band swings with
-    differences far inside the bars, and a default that crosses zero at one resolution is held to
-    its error there."""
+    error counts against it) and its cost no higher, and it is better at each of them in one of
+    the two: cheaper, or more accurate by more than TIE (so that a method as dear and more
+    accurate may replace the default, as one as accurate and cheaper may).  Every resolution
+    counts, not the extrapolated band alone: over three resolutions of low observed order the
+    band swings with differences far inside the bars, and a default that crosses zero at one
+    resolution is held to its error there."""
     why = []
     for scene, mine in default.items():
         theirs = {p["resolution"]: p for p in candidate.get(scene, [])}
@@ -112,13 +119,16 @@ def replaces(candidate, default):
         if any(abs(theirs[r]["error"]) > FAILED for r in own):
             why.append(f"{scene}: a run off by more than {100 * FAILED:g}%")
             continue
-        worse = [r for r in sorted(own) if abs(theirs[r]["error"]) + theirs[r]["bar"]
-                 > (1.0 + TIE) * (abs(own[r]["error"]) + own[r]["bar"])]
+        worse = [r for r in sorted(own) if _upper(theirs[r]) > (1.0 + TIE) * _upper(own[r])]
         if worse:
             pairs = (f"{r} ({100 * theirs[r]['error']:+.2f}% against {100 * own[r]['error']:+.2f}%)"
                      for r in worse)
             why.append(f"{scene}: less accurate at resolution " + ", ".join(pairs))
-        dearer = sorted(r for r in own if theirs[r]["cost"] >= own[r]["cost"])
+        dearer = sorted(r for r in own if theirs[r]["cost"] > own[r]["cost"])
         if dearer:
-            why.append(f"{scene}: no cheaper at resolution {', '.join(map(str, dearer))}")
+            why.append(f"{scene}: dearer at resolution {', '.join(map(str, dearer))}")
+        cheaper = all(theirs[r]["cost"] < own[r]["cost"] for r in own)
+        better = all(_upper(theirs[r]) < (1.0 - TIE) * _upper(own[r]) for r in own)
+        if not (worse or dearer or cheaper or better):
+            why.append(f"{scene}: neither cheaper nor more accurate at every resolution")
     return not why, why
