@@ -54,6 +54,11 @@ CAMPAIGN = {
                          ("kdk_shift-density", [KDK, FOLLOWS]), ("shift-density", [FOLLOWS]))},
     "benard_r16_shift-density": ("benard2d_periodic", ["physics.Ra=1e4", "geometry.resolution=16",
                                                        "run.end_time=200", FOLLOWS]),
+    # kick-drift-kick with the density that follows the shift, the rolls' candidate method in
+    # docs/validation/pareto.md, at a resolution either side
+    **{f"benard_r{r}_kdk_shift-density": ("benard2d_periodic", ["physics.Ra=1e4", f"geometry.resolution={r}",
+                                                                "run.end_time=200", KDK, FOLLOWS])
+       for r in (16, 30)},
 }
 
 # kick-drift-kick's density at the half-step positions (mpsph.solver.integrator) against the
