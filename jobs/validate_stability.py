@@ -90,9 +90,6 @@ def _cfl_lines():
             "truncation, so this map says which dt stays stable, not how accurate a dt is.", ""]
 
 
-# the code's default methods, 15 P0 of background included (tgv2d.toml's 30 came after these maps):
-
-
 def _own_end(case):
     """How long the case file's own run goes: every map's runs go at least that long, so a method
     that fails in a production run fails on its map."""
@@ -100,6 +97,7 @@ def _own_end(case):
 
 
 TGV_END = _own_end("tgv2d")
+# the code's default background, 15 P0 (tgv2d.toml's 30 came after these maps)
 TGV_RUN = [f"run.end_time={TGV_END:g}", "run.check_every=10", "numerics.background=15"]
 TGV = ["geometry.resolution=30", *TGV_RUN]
 # R/dx 10, the case's four capillary times sqrt(rho R^3 / sigma) of the denser phase (6 for the
@@ -323,33 +321,44 @@ def plot_map(m, spec, path):
     plt.close(fig)
 
 
-# what the maps show, as of the kept runs (read off the maps and tables below; rewrite it when they change)
+# what the maps show, read off the kept runs (the maps and tables below; rewrite it when they change)
 CONCLUSIONS = [
-    "- **CFL.** Every method stays stable and within 5% up to CFL 0.5 at every Mach number here, and "
-    "kick-drift-kick with the quintic kernel up to CFL 1. The midpoint rule with Wendland is the first to "
-    "break: at Mach 0.05 and CFL 0.75 a particle outruns the sound. Past CFL 1 the runs collapse: their "
-    "particles pair up (P) or lose most of the mode. The default, 0.25, leaves a margin of 2 to 4.",
-    "- **Background pressure.** Below 15 P0 every method loses more than 5% of the mode at dx = 1/30, at "
-    "every Reynolds number. At 15 (the default) and 30 P0 every method is accurate up to Re 1e6. Without it "
-    "(0 and 1 P0) 6 of the 24 runs from Re 1e3 up collapse (P), with both kernels.",
-    "- **Resolution.** No method goes unstable at any resolution the validator admits (down to 8 particles a "
-    "period, two kernel supports). Within 5% takes 30 particles a period at each kernel's default h, and 15 "
-    "with h = 2 dx (quintic) or 10 (Wendland). h = dx is never within 5%.",
-    "- **Density ratio** (La 10, R/dx 10, two capillary times of the drop). A drop 1000 times denser than "
-    "its ambient goes unstable in 11 of the 12 runs (N: a field not finite; P: particles collapsing) and "
-    "the twelfth fails (its error listed under the map), 100 times denser in 6 of 12 with two more "
-    "failing; the rest are off by more than 5%. Ten times denser stays stable, but 8 of its 12 runs are off "
-    "by more than 5%. A bubble (0.1) holds in all 12, 4 of them inaccurate. The water-in-air ratio is out "
-    "of reach at this resolution, whatever the method.",
-    "- **Laplace number.** With equal densities every method holds and stays within 5% from La 10 to 1e6. A "
-    "bubble (0.1) is off by more than 5% in half its runs. The drop 1000 times denser breaks in 8 of 20 "
-    "runs, all at La 10 and 100; at La 1e3 every method runs to its end and fails, its jump several times "
-    "Laplace's (listed under the map); from La 1e4 up it holds, within 5% only with Wendland at La 1e6.",
-    "- **Rayleigh number.** At the default CFL factor, 0.25, no method breaks up to Ra 1e8 at dx = 1/20 over "
-    "20 free-fall times. At 0.5 only the midpoint rule with Wendland does, from Ra 1e7 (a particle crosses a "
-    "wall). At 1 every method but kick-drift-kick with the quintic kernel breaks at every Ra from 1e4, the "
-    "same way, within its first 710 steps; kick-drift-kick with the quintic kernel holds at CFL 1 up to Ra "
-    "1e8, as it does in the Taylor–Green map.",
+    "- **CFL** (Taylor–Green to t = 1). Up to CFL 0.75 every method but the midpoint rule with Wendland "
+    "stays stable at every Mach number here, and kick-drift-kick with the quintic kernel up to CFL 1. The"
+    " midpoint rule with the quintic kernel breaks at CFL 1 and Mach 0.05 (a particle outruns the sound "
+    "at t = 0.51, past the end of the map's earlier runs to t = 0.5), with Wendland at 0.75 and Mach 0.05"
+    " and at 1 for the rest. Past CFL 1 the runs collapse (P) or lose most of the mode. The default, "
+    "0.25, leaves a margin of 3 to 4; at Mach 0.05 and 0.25 every method is off by more than 5% (6.4 to "
+    "10.5%).",
+    "- **Background pressure** (t = 1, dx = 1/30). The quintic kernel pairs up (P) from Re 1e3 at every "
+    "background below 30 P0: 17 of its 32 runs there, at t = 0.34 to 0.84, so at 15 P0 (the maps' and "
+    "pareto.md's pinned background) both quintic rows break from Re 1e3 after t = 0.5, where the earlier "
+    "runs stopped. At 30 P0 (tgv2d.toml's) the quintic runs hold within 5% to Re 1e3 (1.5%, 4.3%), are "
+    "off by 6.4 to 6.9% from Re 1e4, and kick-drift-kick breaks at Re 1e6 (t = 0.43). Wendland's runs "
+    "break only without a background from Re 1e4, and at 30 P0 hold within 5% up to Re 1e6 (4.4 to 4.9%);"
+    " at 15 P0 they are off by 6.9 to 7.6% from Re 1e3.",
+    "- **Resolution** (t = 1, Re 100). No method goes unstable at any resolution the validator admits "
+    "(down to 8 particles a period, two kernel supports). Within 5% takes 30 particles a period at h = "
+    "4/3 dx with the quintic kernel (4.7, 4.8%) and at 1.5 dx with Wendland (4.1, 4.4%), and 15 with h = "
+    "2 dx (quintic) or 10 (Wendland). h = dx is never within 5%.",
+    "- **Density ratio** (La 10, R/dx 10, four capillary times of the denser phase). A drop 1000 times "
+    "denser than its ambient goes unstable in all 12 runs (N: a field not finite; P: particles "
+    "collapsing), at t = 14 to 93, and 100 times denser in 8 of the 12, the other four off by 17 to 27%; "
+    "at the maps' earlier two capillary times 11 and 6 of them had gone. Ten times denser goes unstable "
+    "with the quintic kernel at viscosity ratio 0.1 (t = 12.8, 15.6) and is off by 6 to 9% in every other"
+    " run but one. Equal densities hold within 1% in all 12. A bubble (0.1) holds in all 12, off by 5 to "
+    "7%. The water-in-air ratio is out of reach at this resolution, whatever the method.",
+    "- **Laplace number** (R/dx 10). With equal densities every method holds within 1% from La 10 to 1e6."
+    " A bubble (0.1) is off by more than 5% at La 10 and 1e4 with every method. The drop 1000 times "
+    "denser breaks in all 8 runs at La 10 and 100 (t = 18 to 79); at La 1e3 every method runs to its end "
+    "and fails, its jump 50 to 108 times Laplace's, at La 1e4 one fails (6.2 times) and three are off by "
+    "11 to 75%, and at La 1e6 only the quintic kernel comes near (5%, 6%).",
+    "- **Rayleigh number** (dx = 1/20, 40 free-fall times). At the default CFL factor, 0.25, no method "
+    "breaks up to Ra 1e8. At 0.5 only the midpoint rule with Wendland does, from Ra 1e6 (a particle "
+    "crosses a wall, t = 17.9 to 27.1; the map's earlier 20 free-fall times saw it from 1e7 only). At 1 "
+    "every method but kick-drift-kick with the quintic kernel breaks at every Ra from 1e4, the midpoint "
+    "rule with the quintic kernel at t = 6.3 to 13.5, both Wendland rows within t = 0.6; kick-drift-kick "
+    "with the quintic kernel holds at CFL 1 up to Ra 1e8 over the whole 40.",
 ]
 
 
