@@ -1,7 +1,8 @@
 """The parts of the step a scene runs, read from summary.json's "parts" (mpsph.solver.timers): a part a
 scene does not need never runs (no walls stage without walls, no interface stages in one
 phase, no number density again where nothing moves), the counts follow the integrator (two evaluations a
-step with the midpoint rule, one and a continuity pass with kick-drift-kick; the shift density
+step with the midpoint rule, one and a continuity pass with kick-drift-kick, which takes the
+volumes and walls it reads and not the interface; the shift density
 once for each shift of the positions), the parts do not overlap
 (their shares sum to at most the wall time), and 2 ranks run the stages as often as one.  An isothermal
 scene has no energy stage to leave out: the energy terms are compiled out of the rates' loop
@@ -70,6 +71,15 @@ def test_the_drop_runs_the_interface_and_each_curvature_pass():
         calls["curvature average"] == passes * calls["rates"]
         and calls.get("curvature pass", 0) == (passes - 1) * calls["rates"]
     )
+
+
+def test_kick_drift_kick_passes_the_density_with_the_volumes_and_walls_not_the_interface():
+    """The continuity pass between the drift's halves reads the volumes and the walls' fields
+    (stages.feeding): the drop's interface runs at the evaluations alone (fails when the pass
+    runs every derived stage: 2 * STEPS + 1 colour gradients)."""
+    calls = _parts("droplet2d", "geometry.resolution=8", "numerics.integrator=kdk")
+    assert calls["continuity"] == STEPS and calls["number density"] == calls["walls"] == 2 * STEPS + 1, calls
+    assert calls["colour gradient"] == calls["curvature"] == calls["rates"] == STEPS + 1, calls
 
 
 @pytest.mark.slow

@@ -135,11 +135,13 @@ class Simulation:
         # what each stage declares it reads and writes
         self.model = model.model_of(case)
         self.stages = stages.for_case(case)
-        self.stage_models = {st.form: model.restricted(self.model, st.form) for st in self.stages}
+        self.stage_models = {st.form: model.restricted(self.model, st.form)
+                             for st in [*self.stages, stages.CONTINUITY]}
         self.halo_plan = stages.halo_plan(self.stages)
         self.rate_stages = [st for st in self.stages if not st.derived]  # when the derived fields are current
         self.rate_plan = stages.halo_plan(self.rate_stages, stale=())
-        self.continuity_model = model.restricted(self.model, stages.CONTINUITY.form)
+        self.density_stages = stages.feeding(self.stages, stages.CONTINUITY)   # kdk's density pass
+        self.density_plan = stages.halo_plan(self.density_stages)
         self.integrator = integrator.INTEGRATORS[nm.integrator]()
         self.backend = backends.make(nm.backend, self.comm, fma=nm.gpu_fma)   # where the stages run
         self.timers = timers.Timers.of(case, self.backend)    # each part's wall time on this rank
@@ -291,12 +293,18 @@ class Simulation:
         would read; without `shift`, not the stage of the density's change under the transport
         shift.  Each stage takes the model restricted to the statics it reads, so that its
         loop compiles once for every case that agrees on those (mpsph.sph.model.restricted)."""
-        P, L, _, O = self.bundles()
-        items = {"fluid": self.fluid, "walls": self.walls}
         if self.derived_current:
             todo = () if derived_only else zip(self.rate_stages, self.rate_plan)
         else:
             todo = zip(self.stages, self.halo_plan)
+        self._run_stages(todo, derived_only, shift)
+        self.derived_current = self.volumes_current = True
+        self.have_rates = self.have_rates or not derived_only
+
+    def _run_stages(self, todo, derived_only=False, shift=True):
+        """(stage, halo update before it) pairs in order (see _run)."""
+        P, L, _, O = self.bundles()
+        items = {"fluid": self.fluid, "walls": self.walls}
         for st, update in todo:
             if update:
                 self._update_ghosts(update)
@@ -308,8 +316,6 @@ class Simulation:
                 continue                  # what it would compute is what it left (stages.Stage.positional)
             if items[st.items].size:      # none: the walls stage of a scene without walls
                 self._stage(st, items[st.items], P, L, self.stage_models[st.form], O)
-        self.derived_current = self.volumes_current = True
-        self.have_rates = self.have_rates or not derived_only
 
     def refresh(self):
         """The derived fields (volumes, pressure, wall fields, the interface) and every ghost
@@ -326,13 +332,15 @@ class Simulation:
 
     def density_rate(self):
         """d(rho)/dt of the owned fluid (into drho) from the continuity equation alone, at the
-        positions and velocity held, with the derived fields of that state: the volumes are those
-        of the last evaluation when the particles have not moved since, the walls' (whose volumes
-        follow the fluid's v and T through their pressure) are computed again.  So a refresh
+        positions and velocity held, with the derived fields of that state it reads: the volumes
+        are those of the last evaluation when the particles have not moved since, the walls'
+        (whose volumes follow the fluid's v and T through their pressure) are computed again,
+        the interface (which it does not read) is left to the next evaluation.  So a refresh
         before it, for an output or a measure, changes no bit."""
-        self._run(derived_only=True)
-        P, L, _, O = self.bundles()
-        self._stage(stages.CONTINUITY, self.fluid, P, L, self.continuity_model, O)
+        todo = (((stages.CONTINUITY, ()),) if self.derived_current
+                else zip(self.density_stages, self.density_plan))
+        self._run_stages(todo)
+        self.volumes_current = True
 
     def _stage(self, st, items, P, L, M, O):
         t0 = self.timers.start()

@@ -95,6 +95,18 @@ SHIFT_DENSITY = Stage(
 )
 
 
+def feeding(stages, target):
+    """The derived stages of `stages` whose writes `target` reads, directly or through another of
+    them, in order, then `target`: the kick-drift-kick density pass needs the volumes and the
+    walls, not the interface."""
+    need, out = set(target.reads), []
+    for st in reversed([st for st in stages if st.derived]):
+        if need & set(st.writes):
+            out.append(st)
+            need |= set(st.reads)
+    return out[::-1] + [target]
+
+
 def halo_plan(stages, stale=STATE):
     """For each stage, the fields whose ghosts are updated just before it (a tuple, maybe empty)."""
     stale = list(stale)
