@@ -364,8 +364,11 @@ def stokes_3d(mu_r, k_r):
 
 
 def one(name, threads=1):
+    """The run, with the midpoint rule: the integrator of the kept runs (the 2D drops' case files
+    take kick-drift-kick since, which gives the same to a few hundredths of a point,
+    docs/validation/pareto.md)."""
     _, case, sets = CAMPAIGN[name]
-    return run_case(RUNS, KEPT, name, case, sets, threads)
+    return run_case(RUNS, KEPT, name, case, ["numerics.integrator=midpoint", *sets], threads)
 
 
 # the figures other than run summaries kept beside them
@@ -960,7 +963,9 @@ def report(runs, argv):
              f"Regenerate: `.venv/bin/python jobs/validate_droplet.py{' ' + ' '.join(argv) if argv else ''}` "
              "(runs what is missing; `--report-only` rebuilds this page from the summaries kept in "
              "`docs/validation/data/droplet/`).", "",
-             f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run.", "",
+             f"Machine: {platform.node()}, {os.cpu_count()} cores; one numba thread per run, the midpoint "
+             "rule (the 2D drops' case files take kick-drift-kick since these runs, which gives the same "
+             "errors to a few hundredths of a point: docs/validation/pareto.md).", "",
              "The code columns give the revision each run was made by; \"with changes\": the tree had "
              "modified tracked files when it started (until 2026-12-17 an edit to the docs or the jobs "
              "counted too; since then only the package's code, `mpsph/`).", ""]

@@ -145,6 +145,8 @@ def _oscillation_error(s):
     return s["periods"][0] / s["period_lamb"] - 1.0 if s.get("periods") else None
 
 
+# the drops' case files take kick-drift-kick, decided on these runs of the midpoint rule's defaults
+MIDPOINT = "numerics.integrator=midpoint"
 SCENES = {
     "tgv": dict(
         case="tgv2d",
@@ -158,6 +160,8 @@ SCENES = {
     "laplace": dict(
         case="laplace2d",
         sets=[],
+        pin=[MIDPOINT],
+        own="kdk, quintic",
         resolutions=[20, 30, 40, 50],
         error=_laplace_error,
         what="static drop, La 10, t = 3 to 6: the mean pressure jump against Laplace's σ/R, the "
@@ -180,6 +184,8 @@ SCENES = {
     ),
     "oscillation": dict(
         case="oscillation2d",
+        pin=[MIDPOINT],
+        own="kdk, quintic",
         sets=["geometry.size=[3.0,3.0]", "geometry.drop.center=[1.5,1.5]", "run.end_time=10.0"],
         resolutions=[20, 30, 40],
         error=_oscillation_error,
@@ -188,6 +194,8 @@ SCENES = {
     ),
     "migration": dict(
         case="droplet2d",
+        pin=[MIDPOINT],
+        own="kdk, quintic",
         sets=[f"run.end_time={MIGRATION_WINDOW[1] * 0.5}"],
         resolutions=[20, 30, 40],
         error=_migration_error,

@@ -64,7 +64,7 @@ def test_a_scene_whose_particles_never_move_sums_its_volumes_once():
 
 
 def test_the_drop_runs_the_interface_and_each_curvature_pass():
-    calls = _parts("droplet2d", "geometry.resolution=8")
+    calls = _parts("droplet2d", "geometry.resolution=8", "numerics.integrator=midpoint")
     passes = load(str(CASES / "droplet2d.toml")).model.numerics.curvature_passes
     assert calls["colour gradient"] == calls["curvature"] == calls["rates"] == 2 * STEPS, calls
     assert (
