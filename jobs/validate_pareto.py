@@ -60,6 +60,10 @@ METHODS = {
     "midpoint, quintic, P0 in the momentum eq.": ["numerics.transport=false"],
     "midpoint, quintic, shift density": ["numerics.density=continuity_shift"],
     "kdk, quintic, shift density": ["numerics.integrator=kdk", "numerics.density=continuity_shift"],
+    # Taylor-Green's case file has 30 P0 (the others' background, 15, is pinned there): its
+    # kick-drift-kick candidate with it
+    "kdk, quintic, summation, background 30 P0": ["numerics.integrator=kdk", "numerics.density=summation",
+                                                  "numerics.background=30"],
 }
 
 
@@ -330,7 +334,7 @@ def plot(scene, pts, path, stops):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(10, 5.2), constrained_layout=True)
-    marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d H 8".split(), strict=True))
+    marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d H 8 1".split(), strict=True))
     for label in METHODS:
         mine = [p for p in pts if p[0] == label]
         if not mine:
