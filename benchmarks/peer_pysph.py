@@ -1,7 +1,8 @@
 """mpsph beside PySPH on the Taylor-Green vortex: the same scene (Re 100, the
 periodic unit square, quintic kernel, h = 4/3 dx, c = 10 U, t = 1, a lattice shaken by 0.2 dx),
 at nx 50 and 100 (mpsph alone at 30 and 40 too), one thread each, runs interleaved; mpsph with
-its case file's own method and with kick-drift-kick and the summation density; wall time of each
+its case file's own method (kick-drift-kick, the summation density) and the midpoint rule with
+eq. (1); wall time of each
 code's time loop,
 particle-steps per second and the error of the decay rate, fitted alike for both codes (the
 slope of log KE over the kinetic-energy samples, halved, against 8 pi^2 / Re).
@@ -60,16 +61,16 @@ def decay_error(t, ke):
 
 
 def run_mpsph(nx, integrator, out):
-    # the case file's own method (docs/validation/pareto.md), kick-drift-kick with the summation
-    # density beside it
+    # with the case file's 30 P0: its own method (kick-drift-kick, the summation density) and the
+    # midpoint rule with eq. (1), the code's defaults (docs/validation/pareto.md)
     sets = [
         f"geometry.resolution={nx}",
         f"run.end_time={END}",
         "output.interval=0",
         "checkpoint.at_end=false",
+        f"numerics.integrator={integrator}",
+        "numerics.density=" + ("summation" if integrator == "kdk" else "continuity"),
     ]
-    if integrator == "kdk":
-        sets += ["numerics.integrator=kdk", "numerics.density=summation"]
     cmd = [
         str(ROOT / ".venv" / "bin" / "mpsph"),
         "run",
@@ -143,8 +144,9 @@ def report():
              "environment the first time), or `--report-only` from `docs/performance/data/peer.json`.", "",
              f"Machine: {data['machine']}. One thread each, runs interleaved in one process tree. The scene "
              "is PySPH's own example (`pysph.examples.taylor_green`) and mpsph's `cases/tgv2d.toml` (its "
-             "own method, 'mpsph midpoint', and 'mpsph kdk': kick-drift-kick with the summation density) "
-             f"with the same Re {RE:g}, quintic kernel, h/dx = 4/3, c = 10 U, end time {END:g} and a lattice "
+             "own method, 'mpsph kdk': kick-drift-kick with the summation density, and 'mpsph midpoint': "
+             f"the midpoint rule with eq. (1)) with the same Re {RE:g}, quintic kernel, h/dx = 4/3, c = 10 "
+             f"U, end time {END:g} and a lattice "
              f"shaken by {PERTURB} dx. Wall time is each code's time loop (PySPH's 'Run took', mpsph's "
              "summary), after a first PySPH run that compiles its generated code. The decay rate is fitted "
              "alike for both: the slope of log KE over the kinetic-energy samples, halved, against 8 pi^2 / "

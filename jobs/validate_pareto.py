@@ -60,8 +60,7 @@ METHODS = {
     "midpoint, quintic, P0 in the momentum eq.": ["numerics.transport=false"],
     "midpoint, quintic, shift density": ["numerics.density=continuity_shift"],
     "kdk, quintic, shift density": ["numerics.integrator=kdk", "numerics.density=continuity_shift"],
-    # Taylor-Green's case file has 30 P0 (the others' background, 15, is pinned there): its
-    # kick-drift-kick candidate with it
+    # Taylor-Green's case file's method (the others' background, 15, is pinned there)
     "kdk, quintic, summation, background 30 P0": ["numerics.integrator=kdk", "numerics.density=summation",
                                                   "numerics.background=30"],
 }
@@ -149,7 +148,8 @@ def _oscillation_error(s):
     return s["periods"][0] / s["period_lamb"] - 1.0 if s.get("periods") else None
 
 
-# the drops' case files take kick-drift-kick, decided on these runs of the midpoint rule's defaults
+# the case files that took kick-drift-kick (the drops', Taylor-Green's) did on these runs of the
+# midpoint rule's defaults
 MIDPOINT = "numerics.integrator=midpoint"
 SCENES = {
     "tgv": dict(
@@ -157,8 +157,8 @@ SCENES = {
         sets=["run.check_every=50"],
         resolutions=[25, 50, 75, 100],
         error=_tgv_error,
-        pin=["numerics.background=15"],
-        own="midpoint, quintic, background 30 P0",
+        pin=["numerics.background=15", MIDPOINT, "numerics.density=continuity"],
+        own="kdk, quintic, summation, background 30 P0",
         what="Taylor–Green vortex, Re 100, t = 1: decay rate of the kinetic energy against 8π²/Re",
     ),
     "laplace": dict(
@@ -334,7 +334,7 @@ def plot(scene, pts, path, stops):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(10, 5.2), constrained_layout=True)
-    marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d H 8 1".split(), strict=True))
+    marks = dict(zip(METHODS, "o s ^ v D P X < > h p * d H 8 o".split(), strict=True))
     for label in METHODS:
         mine = [p for p in pts if p[0] == label]
         if not mine:

@@ -97,8 +97,10 @@ def _own_end(case):
 
 
 TGV_END = _own_end("tgv2d")
-# the code's default background, 15 P0 (tgv2d.toml's 30 came after these maps)
-TGV_RUN = [f"run.end_time={TGV_END:g}", "run.check_every=10", "numerics.background=15"]
+# the code's default background and density, 15 P0 and eq. (1) (tgv2d.toml's 30 and the summation
+# came after these maps)
+TGV_RUN = [f"run.end_time={TGV_END:g}", "run.check_every=10", "numerics.background=15",
+           "numerics.density=continuity"]
 TGV = ["geometry.resolution=30", *TGV_RUN]
 # R/dx 10, the case's four capillary times sqrt(rho R^3 / sigma) of the denser phase (6 for the
 # ambient: a drop 1000 times denser settles 32 times slower); a bubble (drop / ambient density below

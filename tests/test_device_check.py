@@ -52,5 +52,6 @@ def test_the_backends_and_the_rank_counts_agree(results):
 def test_the_scene_figures_are_there(results):
     scene = results["scene tgv2d r12"]
     assert scene["particles"] > 0 and scene["per_step_s"] > 0 and scene["pair_interactions_per_s"] > 0
-    assert scene["per_step"]["reads"] == 2 and scene["per_step"]["allocations"] == 0
+    # tgv2d's kick-drift-kick reads its reductions once a step (the midpoint rule twice)
+    assert scene["per_step"]["reads"] == 1 and scene["per_step"]["allocations"] == 0
     assert "rates" in scene["parts_profiled_s"]

@@ -6,8 +6,9 @@ import json
 import pytest
 from conftest import mpsph
 
-# the stability map's method: the code's defaults, 15 P0 of background pressure included
-TGV = ["geometry.resolution=20", "run.end_time=1", "run.check_every=5", "numerics.background=15"]
+# the stability map's method: the code's defaults, 15 P0 of background pressure and eq. (1) included
+TGV = ["geometry.resolution=20", "run.end_time=1", "run.check_every=5", "numerics.background=15",
+       "numerics.integrator=midpoint", "numerics.density=continuity"]
 MODES = {     # limit -> case, settings
     # past CFL 1.5 at low Mach every method of the map loses most of its kinetic energy with every
     # field finite and every particle slower than sound: its particles collapse onto each other

@@ -24,8 +24,10 @@ pytest.importorskip("numba.cuda", reason="numba-cuda is not installed: pip insta
 # a periodic 2D scene (its images are copied on the device) on each integrator (a scene with walls
 # and two phases counts as this one does, and takes the simulator a minute more); skin 1 dx, so that
 # a few steps pass without a rebuild
-SCENES = {"tgv2d": ("tgv2d", ["geometry.resolution=12"]),
-          "tgv2d kdk": ("tgv2d", ["geometry.resolution=12", "numerics.integrator=kdk"])}
+SCENES = {"tgv2d": ("tgv2d", ["geometry.resolution=12", "numerics.integrator=midpoint",
+                             "numerics.density=continuity"]),
+          "tgv2d kdk": ("tgv2d", ["geometry.resolution=12", "numerics.integrator=kdk",
+                                  "numerics.density=continuity"])}
 READS = {"tgv2d": 2, "tgv2d kdk": 1}
 STEP = {"launches": 40, "allocations": 0, "uploads": 0, "reads": 2, "waits": 0}
 REBUILD = {"launches": 165, "allocations": 136, "uploads": 12, "reads": 10, "waits": 1}

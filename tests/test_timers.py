@@ -30,14 +30,15 @@ def _parts(name, *sets):
 
 
 def test_a_periodic_single_phase_scene_runs_no_walls_and_no_interface():
-    calls = _parts("tgv2d", "geometry.resolution=12")
+    calls = _parts("tgv2d", "geometry.resolution=12", "numerics.integrator=midpoint")
     assert not set(calls) & {"walls", *INTERFACE}, calls
     assert calls["rates"] == calls["number density"] == 2 * STEPS       # the midpoint rule
     assert calls["halo"] > 0 and calls["updates"] > 0 and calls["reductions"] > 0
 
 
 def test_kick_drift_kick_evaluates_once_a_step_with_a_continuity_pass():
-    calls = _parts("tgv2d", "geometry.resolution=12", "numerics.integrator=kdk")
+    calls = _parts("tgv2d", "geometry.resolution=12", "numerics.integrator=kdk",
+                   "numerics.density=continuity")
     assert calls["continuity"] == STEPS and calls["rates"] == STEPS + 1, calls     # + the first evaluation
 
 
