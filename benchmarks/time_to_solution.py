@@ -118,7 +118,8 @@ def report():
              "Levels by the rule of docs/validation/pareto.md "
              "(mpsph.validation.selection.reached_at) over its kept runs; a run here is that page's run of "
              f"the same name again, without output; wall time the median of {data['repeats']} interleaved "
-             "repeats (min-max).", "",
+             "repeats (min-max). The case files' methods are those of that revision: a replacement timed "
+             "here is one a case file took since (docs/validation/pareto.md).", "",
              "| scene | level | method | resolution | wall s, median (min-max) | steps |",
              "|---|---|---|---|---|---|"]
     for scene, (mine, new) in data["methods"].items():
