@@ -366,60 +366,44 @@ def plot(scene, pts, path, stops):
     plt.close(fig)
 
 
-# what the charts changed in the case files, and why the others keep the code's defaults
+# what the decision table decided, read off the kept runs and the timings (rewrite it when they change)
 DEFAULTS = [
-    "- `cases/tgv2d.toml`: `numerics.background = 30` (30 P0 of background pressure). Its decay-rate error "
-    "is 2.67%, 0.87%, 0.50% at resolutions 25, 50, 75 against the first row's 8.58%, 3.12%, 1.91%, for the "
-    "same particle-steps; the summation density comes near it (2.14%, 0.69%, 0.66%) but costs more at 75. "
-    "The runs of this page, docs/validation/stability.md and docs/performance/peer.md keep their 15 P0 "
-    "(pinned in their jobs); docs/validation/verification.md's Taylor–Green row is the new default's.",
-    "- `cases/laplace2d.toml` keeps the defaults: no method is below the first row (-0.44%, -0.94%, -0.91%, "
-    "-1.19% at 20 to 50) at every resolution, and the first row's error grows with resolution (not "
-    "monotonically: no convergence is seen). Wendland's -0.09% at 20 is a crossing (-1.40%, -1.02%, "
-    "-0.69% at 30, 40, 50); the summation rows' bars (9 to 11%) are larger than their errors.",
-    "- `cases/cavity2d.toml` keeps the defaults: the first row (+3.18%, +1.12%, +0.53%, -0.03% at 20 to 50) "
-    "falls through the reference at 50 and has not converged; the midpoint rule with Wendland (+0.74%, "
-    "-0.64%, -0.82%, -0.85%) keeps one sign from 30 on and levels off short of -1%, so it reaches 1% by the "
-    "rule (the line below) but not 0.25%; a default changes only where it is as accurate in every scene "
-    "that uses it, and Wendland damps the Bénard rolls near onset (below). At Ra 1e5 "
-    "(cavity1e5) v_max is the larger error of every method (Nu-bar is within 2.5% at resolution 50 with all "
-    "of them): the first row's 10.6%, 8.5%, 7.0% at 30, 40, 50 converge slowly; the summation density cuts "
-    "them at 40 and 50 (6.9%, 6.2%) and with Wendland reaches 1.6% at 50 (7.7%, 7.4% at 30, 40: not yet "
-    "converging), but costs the Ra 1e4 cavity a little (3.94%, 1.24%, 0.59%), so the case, which serves Ra "
-    "1e3 to 1e6, keeps the continuity equation.",
-    "- `cases/oscillation2d.toml` keeps its method: at R/dx 10 and 15 the shorter kernel (h 1.2 dx against "
-    "4/3) is the best (12.57%, 4.91% against the first row's 15.38%, 8.09%), but at the case's R/dx 20 a "
-    "shorter kernel lengthens the period (h 1.15 dx: 1.0513 of Lamb's against 1.0399, "
-    "docs/validation/droplet.md), where the error is the interface band's and falls with dx/R. At La 1e5 six "
-    "quintic runs stop on `pair_distance` (t 5.5 to 9.7: summation density at R/dx 15, 5 or 30 P0 of "
-    "background pressure at 15, P0 in the momentum equation at 10 and 15); no Wendland run does, and the "
-    "case's own method does not.",
-    "- `cases/droplet2d.toml` keeps its method. h 1.6 dx is the best here (2.72%, 0.30% at R/dx 10 and 15, "
-    "the case's, against the first row's 7.78%, 2.47%, for 70-75% of the particle-steps), but not at R/dx "
-    "20: 0.1456, +3.1% (one run beside this page: `--set numerics.h_factor=1.6 --set geometry.resolution=40 "
-    "--set run.end_time=1.0`, 393 s), where the case's method gives -2.5% (docs/validation/droplet.md). Both "
-    "settle within about 3% of the digitised curve, which is good to 2-3 figures, and U* fluctuates by 2-4% "
-    "over the window (the bars). Wendland is no kernel for this drop: at R/dx 15 its U* fluctuates by 18% "
-    "and its mean is 33% (continuity) and 52% (summation) off, where at R/dx 10 it is 6% and 3%.",
-    "- `cases/benard2d_periodic.toml` keeps the summation density: with the continuity equation (the other "
-    "rows, pinned) 12 of the 18 runs stop (a particle through a plate, t 88 to 185, or two particles "
-    "collapsing), as docs/validation/benard.md found; the six that reach the end are no setting (each "
-    "stopped at its other resolution, or its error grows with it: P0 in the momentum equation, 0.39% at 20, "
-    "2.06% at 30). Among the summation rows the midpoint rule with Wendland is the best at both resolutions "
-    "(2.49%, 0.44% against the case's 4.18%, 1.00%), but not across the Ra the case serves (two runs beside "
-    "this page, resolution 30, `--set numerics.kernel=wendland`): at Ra 2000 the rolls die away (Nu 0.996 at "
-    "t = 200, the kinetic energy falling; Clever & Busse 1.212, the quintic kernel 1.2374), at Ra 20000 Nu "
-    "is 3.2852 (+0.83%; quintic +0.79%). Wendland damps the rolls near onset at this resolution, so the case "
-    "keeps the quintic kernel.",
-    "- The pinned rows' combination, eq. (1) at the fluid velocity with the transport velocity, is refused "
-    "for `flow = 'benard'` (mpsph/scenes/benard.py): the transport velocity's shift moves the particles "
-    "where that density does not follow, and between the plates they gather at the walls until one "
-    "crosses. The one continuity row without the shift (P0 in the momentum equation) reached t = 200 at both "
-    "resolutions. The shift-density rows take eq. (1) at the particles' own motion, the shift included "
-    "(`numerics.density = 'continuity_shift'`), which the scene accepts. docs/validation/density-drift.md "
-    "measures the departure of ρ from the particles' own m/V by distance from the walls in the cavity, the "
-    "cube and the rolls, with the shift, without it and with the density that follows it; summary.json's "
-    "`health.density_drift` measures it in every run.",
+    "- `cases/tgv2d.toml` takes kick-drift-kick and the summation density with its 30 P0: decay-rate "
+    "errors -1.69%, -0.65%, -0.24%, -0.13% at resolutions 25 to 100 against +2.67%, +0.87%, +0.50%, "
+    "+0.34% with the midpoint rule and eq. (1) (the 30 P0 alone, which had replaced the code's defaults, "
+    "+8.58% to +1.33%), for half the force evaluations and, on a quiet machine, 58% and 55% of the wall "
+    "time at nx 50 and 100 (docs/performance/peer.md, interleaved with PySPH). This page's Taylor–Green "
+    "rows and docs/validation/stability.md's maps pin the midpoint rule, eq. (1) and 15 P0, with which "
+    "they were run; docs/validation/verification.md's row was run again with the new method.",
+    "- `cases/laplace2d.toml`, `cases/oscillation2d.toml` and `cases/droplet2d.toml` take kick-drift-"
+    "kick: at every resolution the same errors as the midpoint rule to a few hundredths of a point (the "
+    "static drop -0.44%, -0.94%, -0.91%, -1.19% with both; the oscillation +15.37%, +8.14%, +3.99% "
+    "against +15.38%, +8.09%, +3.99%; the migration +7.77%, -2.47%, -2.51% against +7.78%, -2.47%, "
+    "-2.51%) for half the force evaluations, and 84%, 85% and 77% of the wall time at the finest "
+    "resolution (docs/performance/time-to-solution.md). Its continuity pass takes the volumes and the "
+    "walls alone, not the interface (mpsph.solver.stages.feeding). This page's drop rows and "
+    "docs/validation/droplet.md pin the midpoint rule, with which they were run.",
+    "- `cases/cavity2d.toml` keeps its method: no method is as accurate at every resolution of both "
+    "cavities. Kick-drift-kick comes nearest (+2.89%, +1.19%, +0.37%, -0.07% against +3.18%, +1.12%, "
+    "+0.53%, -0.03% at Ra 1e4; at Ra 1e5 -11.68%, -9.66%, -6.65% against -10.61%, -8.49%, -7.01%), the "
+    "case's method crossing zero at resolution 50, where it is held to its -0.03%.",
+    "- `cases/benard2d_periodic.toml` keeps the summation density, though the rule passes kick-drift-kick"
+    " with the density that follows the shift (+3.50% ± 0.41, +0.61% ± 0.16 at resolutions 20 and 30 "
+    "against +4.18% ± 0.14, +1.00% ± 0.01, steady in 46% of the wall time): that changes the density's "
+    "discretisation, which the scene measures at Ra 1e4 alone while the case serves Ra 2000 to 20000 "
+    "(docs/validation/benard.md, whose rows near onset are not run with it), and over t = 200 its density"
+    " drifts 10.8%, 6.9% and 4.7% from m/V at resolutions 16, 20 and 30 (docs/validation/density-"
+    "drift.md), where the summation density follows m/V by construction. It waits for its rows at Ra 2000"
+    " and 20000.",
+    "- The other case files (the 3D ones, `benard2d`, `channel2d`, `conduction2d`, `hydrostatic2d`) keep "
+    "theirs: no scene of this page runs them.",
+    "- The pinned Bénard rows' combination, eq. (1) at the fluid velocity with the transport velocity, is"
+    " refused for `flow = 'benard'` (mpsph/scenes/benard.py): the transport velocity's shift moves the "
+    "particles where that density does not follow, and between the plates they gather at the walls until "
+    "one crosses (t = 88 to 185). The shift-density rows take eq. (1) at the particles' own motion, the "
+    "shift included (`numerics.density = 'continuity_shift'`), which the scene accepts, and reach t = "
+    "200; docs/validation/density-drift.md measures the departure of ρ from m/V in the cavity, the cube "
+    "and the rolls.",
 ]
 
 
