@@ -211,7 +211,7 @@ SCENES = {
     "benard": dict(
         case="benard2d_periodic",
         sets=["physics.Ra=1e4"],
-        resolutions=[20, 30],
+        resolutions=[20, 30, 40],
         error=_benard_error,
         pin=["numerics.density=continuity"],
         own="midpoint, quintic, summation",
