@@ -32,10 +32,11 @@ DOC = ROOT / "docs" / "performance" / "integrators.md"
 DATA = ROOT / "docs" / "performance" / "data" / "integrators.json"
 PLOT = ROOT / "docs" / "performance" / "integrators.png"
 
-METHODS = {  # name -> settings, evaluations of the stages per step
-    "midpoint, continuity": ([], 2),
-    "midpoint, summation": (["numerics.density=summation"], 2),
-    "kdk, continuity": (["numerics.integrator=kdk"], 1),
+# name -> settings (both named: some case files set their own), evaluations of the stages per step
+METHODS = {
+    "midpoint, continuity": (["numerics.integrator=midpoint", "numerics.density=continuity"], 2),
+    "midpoint, summation": (["numerics.integrator=midpoint", "numerics.density=summation"], 2),
+    "kdk, continuity": (["numerics.integrator=kdk", "numerics.density=continuity"], 1),
     "kdk, summation": (["numerics.integrator=kdk", "numerics.density=summation"], 1),
 }
 # each kdk method and the midpoint method with the same density
