@@ -30,9 +30,10 @@ SCENES = [  # name, case, overrides, timed steps
     ("tgv2d 1/100", "tgv2d", ["geometry.resolution=100"], 100),
     ("cavity3d 1/30", "cavity3d", ["geometry.resolution=30"], 10),
 ]
-# integrator (and density, where not the default continuity equation) -> its settings; kdk (one
+# integrator and density -> their settings (both named: tgv2d.toml sets its own); kdk (one
 # evaluation a step) is timed with the quintic kernel only
-INTEGRATORS = {"midpoint": [], "kdk": ["numerics.integrator=kdk"],
+INTEGRATORS = {"midpoint": ["numerics.integrator=midpoint", "numerics.density=continuity"],
+               "kdk": ["numerics.integrator=kdk", "numerics.density=continuity"],
                "kdk, summation": ["numerics.integrator=kdk", "numerics.density=summation"]}
 RUNS = (("midpoint", "quintic"), ("midpoint", "wendland"), ("kdk", "quintic"), ("kdk, summation", "quintic"))
 

@@ -20,7 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "performance" / "production.md"
 DATA = ROOT / "docs" / "performance" / "data" / "production.json"
-INTEGRATORS = {"midpoint": [], "kdk": ["numerics.integrator=kdk", "numerics.density=summation"]}
+# both named: tgv2d.toml sets its own
+INTEGRATORS = {"midpoint": ["numerics.integrator=midpoint", "numerics.density=continuity"],
+               "kdk": ["numerics.integrator=kdk", "numerics.density=summation"]}
 SKINS = (0.1, 0.25, 0.5, 0.75, 1.0)
 # name, case, settings
 SKIN_SCENE = ("tgv2d 1/100, t = 0.3", "tgv2d", ["geometry.resolution=100", "run.end_time=0.3"])
