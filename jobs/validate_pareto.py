@@ -137,9 +137,9 @@ def _migration_error(s):
 
 
 def _benard_error(s):
-    """The volume-average Nu of the steady rolls against Clever & Busse's at Ra 1e4; the bar
+    """The volume-average Nu of the steady rolls against Clever & Busse's at the run's Ra; the bar
     _steady_bar's (the monitored Nu - 1 spreads as Nu does)."""
-    ref = CLEVER_BUSSE[1e4]
+    ref = CLEVER_BUSSE[float(s["overrides"]["physics.Ra"])]
     return (s["nu_mean"] / ref - 1.0, _steady_bar(s, ref)) if s.get("nu_mean") else None
 
 
@@ -218,6 +218,17 @@ SCENES = {
         what="Rayleigh–Bénard rolls, Ra 1e4, periodic box of width 2, to the steady state: the "
         "volume-average Nu against Clever & Busse's 2.661",
     ),
+    # the Ra the case serves either side (docs/validation/benard.md): near onset, and twice 1e4
+    **{f"benard{ra:g}": dict(
+        case="benard2d_periodic",
+        sets=[f"physics.Ra={ra:g}"],
+        resolutions=[20, 30, 40],
+        error=_benard_error,
+        pin=["numerics.density=continuity"],
+        own="midpoint, quintic, summation",
+        what=f"Rayleigh–Bénard rolls, Ra {ra:g}, periodic box of width 2, to the steady state: the "
+        f"volume-average Nu against Clever & Busse's {CLEVER_BUSSE[ra]}",
+    ) for ra in (2000.0, 20000.0)},
 }
 
 CAMPAIGN = {}
