@@ -398,14 +398,15 @@ DEFAULTS = [
     "cavities. Kick-drift-kick comes nearest (+2.89%, +1.19%, +0.37%, -0.07% against +3.18%, +1.12%, "
     "+0.53%, -0.03% at Ra 1e4; at Ra 1e5 -11.68%, -9.66%, -6.65% against -10.61%, -8.49%, -7.01%), the "
     "case's method crossing zero at resolution 50, where it is held to its -0.03%.",
-    "- `cases/benard2d_periodic.toml` keeps the summation density, though the rule passes kick-drift-kick"
-    " with the density that follows the shift (+3.50% ± 0.41, +0.61% ± 0.16 at resolutions 20 and 30 "
-    "against +4.18% ± 0.14, +1.00% ± 0.01, steady in 46% of the wall time): that changes the density's "
-    "discretisation, which the scene measures at Ra 1e4 alone while the case serves Ra 2000 to 20000 "
-    "(docs/validation/benard.md, whose rows near onset are not run with it), and over t = 200 its density"
-    " drifts 10.8%, 6.9% and 4.7% from m/V at resolutions 16, 20 and 30 (docs/validation/density-"
-    "drift.md), where the summation density follows m/V by construction. It waits for its rows at Ra 2000"
-    " and 20000.",
+    "- `cases/benard2d_periodic.toml` keeps the midpoint rule and the summation density. At Ra 1e4 three "
+    "methods pass the rule against it through resolutions 20, 30 and 40 (the case's +4.18%, +1.00%, "
+    "+0.34%): kick-drift-kick with the same kernel and density (+3.57%, +0.84%, +0.20%), with Wendland "
+    "(+4.08%, +0.64%, -0.17%) and with the density that follows the shift (+3.50%, +0.61%, +0.05%), for "
+    "about half the force evaluations. The case serves Ra 2000 to 20000 (docs/validation/benard.md), so "
+    "its scenes here are Ra 2000, 1e4 and 20000, and a method replaces the case's only where it passes at"
+    " all three: the table above says which runs the other two lack. Over t = 200 the shift density "
+    "drifts 10.8%, 6.9% and 4.7% from m/V at resolutions 16, 20 and 30 (docs/validation/density-"
+    "drift.md), which the summation density cannot.",
     "- The other case files (the 3D ones, `benard2d`, `channel2d`, `conduction2d`, `hydrostatic2d`) keep "
     "theirs: no scene of this page runs them.",
     "- The pinned Bénard rows' combination, eq. (1) at the fluid velocity with the transport velocity, is"
