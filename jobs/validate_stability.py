@@ -174,13 +174,20 @@ MAPS = {
         error=None,
         limit=None,
         what=f"the heated cavity to {CAVITY_END:g} free-fall times at dx = 1/20 (stability only)",
-        note="The second axis is the CFL factor: the Mach number does not bind here, as the "
-        "body force sets the sound speed (c = 3.16 against the velocity scale's 0.83 at "
-        "Mach 0.3). At dx = 1/20 the boundary layers are unresolved from Ra 1e6 (Nu-bar "
-        "11.7-12.0 there, against de Vahl Davis's 8.80, with every method): the map says "
-        "only where a method breaks.",
+        note=lambda: "The second axis is the CFL factor: the Mach number does not bind here, as the "
+        "body force sets the sound speed (c = 3.16 against the velocity scale's 0.83 at Mach 0.3). At "
+        f"dx = 1/20 the boundary layers are unresolved from Ra 1e6 (Nu-bar {_nu_span(1e6)} there, "
+        "against de Vahl Davis's 8.80, over the runs that reached their end): the map says only where "
+        "a method breaks.",
     ),
 }
+
+
+def _nu_span(ra):
+    """The range of Nu-bar over the Rayleigh map's runs at `ra` that reached their end."""
+    nu = [s["nu_mean"] for label in METHODS for yv in MAPS["rayleigh"]["y"][1]
+          if (s := _load(run_name("rayleigh", label, ra, yv))) and s.get("completed") and s.get("nu_mean")]
+    return f"{min(nu):.1f}-{max(nu):.1f}" if nu else "not measured"
 
 
 def run_name(m, label, xv, yv):
@@ -388,7 +395,7 @@ def write_report(argv):
         lines += [f"## {m}", "", f"{spec['what']}; " + ("stable but inaccurate: error above "
                                                         f"{100 * spec['limit']:g}%."
                                                        if spec["limit"] else "accuracy not classified.")
-                  + (f" {spec['note']}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
+                  + (f" {spec['note']()}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
         lines += _length_line(m, spec) + _table(m, spec) + _failed_lines(m, spec)
         lines += _cfl_lines() if m == "cfl" else []
     lines += _production_lines()
