@@ -398,15 +398,17 @@ DEFAULTS = [
     "cavities. Kick-drift-kick comes nearest (+2.89%, +1.19%, +0.37%, -0.07% against +3.18%, +1.12%, "
     "+0.53%, -0.03% at Ra 1e4; at Ra 1e5 -11.68%, -9.66%, -6.65% against -10.61%, -8.49%, -7.01%), the "
     "case's method crossing zero at resolution 50, where it is held to its -0.03%.",
-    "- `cases/benard2d_periodic.toml` keeps the midpoint rule and the summation density. At Ra 1e4 three "
-    "methods pass the rule against it through resolutions 20, 30 and 40 (the case's +4.18%, +1.00%, "
-    "+0.34%): kick-drift-kick with the same kernel and density (+3.57%, +0.84%, +0.20%), with Wendland "
-    "(+4.08%, +0.64%, -0.17%) and with the density that follows the shift (+3.50%, +0.61%, +0.05%), for "
-    "about half the force evaluations. The case serves Ra 2000 to 20000 (docs/validation/benard.md), so "
-    "its scenes here are Ra 2000, 1e4 and 20000, and a method replaces the case's only where it passes at"
-    " all three: the table above says which runs the other two lack. Over t = 200 the shift density "
-    "drifts 10.8%, 6.9% and 4.7% from m/V at resolutions 16, 20 and 30 (docs/validation/density-"
-    "drift.md), which the summation density cannot.",
+    "- `cases/benard2d_periodic.toml` keeps the midpoint rule and the summation density. Its scenes are "
+    "the Ra it serves (docs/validation/benard.md), 2000, 1e4 and 20000, at resolutions 20, 30 and 40. "
+    "Kick-drift-kick with the same kernel and density is as accurate at 1e4 (+3.57%, +0.84%, +0.20% "
+    "against +4.18%, +1.00%, +0.34%) and 20000 (+0.65%, -0.05% against +1.38%, +0.06% at 30 and 40) for "
+    "about half the force evaluations, but misses at Ra 2000 and resolution 30 (+2.15% ± 0.07 against "
+    "+2.06% ± 0.03, beyond the 5%; +4.77% and +1.16% against +4.77% and +1.14% at 20 and 40). With "
+    "Wendland, or with the density that follows the shift, the rolls at Ra 2000 die away at resolution 30"
+    " (-17.8%, -18.2%), though both pass at 1e4. At Ra 20000 and resolution 20 the case's method and "
+    "kick-drift-kick both stop on `pair_distance` at t = 10.7; from 30 on they hold. Over t = 200 the "
+    "shift density drifts 10.8%, 6.9% and 4.7% from m/V at resolutions 16, 20 and 30 at Ra 1e4 "
+    "(docs/validation/density-drift.md).",
     "- The other case files (the 3D ones, `benard2d`, `channel2d`, `conduction2d`, `hydrostatic2d`) keep "
     "theirs: no scene of this page runs them.",
     "- The pinned Bénard rows' combination, eq. (1) at the fluid velocity with the transport velocity, is"
