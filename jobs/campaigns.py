@@ -14,8 +14,16 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from mpsph.io.checkpoint import listing
+from mpsph.setup.case import load
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+@functools.lru_cache(maxsize=None)
+def case_run(case):
+    """The [run] settings of cases/<case>.toml as the code resolves them, its defaults included
+    (read once a job)."""
+    return load(ROOT / "cases" / f"{case}.toml").model.run
 
 
 def tag(value):

@@ -20,14 +20,13 @@ import math
 import platform
 import sys
 import textwrap
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from campaigns import keeper, main, run_case, slug  # noqa: E402
+from campaigns import case_run, keeper, main, run_case, slug  # noqa: E402
 
 from mpsph.io import summary as summary_io  # noqa: E402
 from mpsph.run.handlers import drift  # noqa: E402
@@ -83,8 +82,7 @@ def _steady_bar(s, ref):
     (mpsph.run.handlers.drift, the case file's window), relative to `ref`: how far from steady the
     run still was when it stopped."""
     h = s.get("monitor_history") or []
-    window = tomllib.loads((ROOT / "cases" / f"{s['case']}.toml").read_text())["run"].get("steady_window", 5)
-    d = drift([r[2] for r in h], window)
+    d = drift([r[2] for r in h], case_run(s["case"]).steady_window)
     if d is None:
         return 0.0
     means = (d["mean"], d["mean"] - d["diffs"][0], d["mean"] - d["diffs"][0] - d["diffs"][1])

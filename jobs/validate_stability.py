@@ -21,14 +21,13 @@ import json
 import math
 import platform
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from campaigns import closest_pair, keeper, main, run_case, slug, tag  # noqa: E402
+from campaigns import case_run, closest_pair, keeper, main, run_case, slug, tag  # noqa: E402
 
 from mpsph.validation.selection import FAILED  # noqa: E402
 
@@ -90,13 +89,9 @@ def _cfl_lines():
             "truncation, so this map says which dt stays stable, not how accurate a dt is.", ""]
 
 
-def _own_end(case):
-    """How long the case file's own run goes: every map's runs go at least that long, so a method
-    that fails in a production run fails on its map."""
-    return tomllib.loads((ROOT / "cases" / f"{case}.toml").read_text())["run"]["end_time"]
-
-
-TGV_END = _own_end("tgv2d")
+# every map's runs go as long as their case file's own run, so a method that fails in a
+# production run fails on its map
+TGV_END = case_run("tgv2d").end_time
 # the code's default background and density, 15 P0 and eq. (1) (tgv2d.toml's 30 and the summation
 # came after these maps)
 TGV_RUN = [f"run.end_time={TGV_END:g}", "run.check_every=10", "numerics.background=15",
@@ -107,8 +102,8 @@ TGV = ["geometry.resolution=30", *TGV_RUN]
 # 1) sets the sound speed by its Laplace pressure (0.1: 4.5 times the drop's), so its runs take that
 # many more steps: none lighter
 LAPLACE = ["geometry.resolution=20", "run.check_every=25"]
-LAPLACE_END = _own_end("laplace2d")
-CAVITY_END = _own_end("cavity2d")
+LAPLACE_END = case_run("laplace2d").end_time
+CAVITY_END = case_run("cavity2d").end_time
 
 
 def _settle(ratio):
@@ -489,14 +484,13 @@ def _production_lines():
     import validate_pareto as pareto
 
     rows = []
-    for name, (scene, case, sets, label, res) in pareto.CAMPAIGN.items():
-        p = pareto.KEPT / f"{name}.json"
-        s = json.loads(p.read_text()) if p.exists() else None
-        if s and s.get("unstable"):
-            u, end = s["unstable"], _end_time(s["overrides"]) if "run.end_time" in s["overrides"] else None
-            end = end or tomllib.loads((ROOT / "cases" / f"{case}.toml").read_text())["run"]["end_time"]
-            rows.append(f"| {scene} | {label} | {res} | {u['limit']} | {u['step']} | {u['t']:.3g} of "
-                        f"{end:g} |")
+    for scene, spec in pareto.SCENES.items():
+        for _name, label, res, s in pareto.kept(scene):
+            if s.get("unstable"):
+                u = s["unstable"]
+                end = float(s["overrides"].get("run.end_time", case_run(spec["case"]).end_time))
+                rows.append(f"| {scene} | {label} | {res} | {u['limit']} | {u['step']} | {u['t']:.3g} of "
+                            f"{end:g} |")
     if not rows:
         return []
     return ["## Failures in production-length runs", "",
@@ -525,7 +519,7 @@ def _length_line(m, spec):
     """How long the map's runs ran against the case file's own run."""
     ends = sorted({_end_time(dict(x.split("=", 1) for x in sets))
                    for m_, _c, sets, *_ in CAMPAIGN.values() if m_ == m})
-    own = tomllib.loads((ROOT / "cases" / f"{spec['case']}.toml").read_text())["run"]["end_time"]
+    own = case_run(spec["case"]).end_time
     span = f"t = {ends[0]:.3g}" if len(ends) == 1 else f"t = {ends[0]:.3g} to {ends[-1]:.3g}"
     return [f"The map's runs end at {span}; `cases/{spec['case']}.toml` runs to t = {own:g}"
             + (f": the map's {'shortest runs cover' if len(ends) > 1 else 'runs cover'} "

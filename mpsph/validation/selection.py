@@ -30,11 +30,9 @@ def reached_at(errors, level):
     An error that crosses zero (+, -, -) so reaches nothing at the resolution of its crossing, and
     the finest resolution run never passes for want of finer ones alone."""
     res = sorted(errors)
-    limit = None
-    if len(res) >= 3:
-        s = study([1.0 / r for r in res[-3:]], [errors[r][0] for r in res[-3:]])
-        if s["kind"] in ("monotone", "converged") and abs(s["extrapolated"]) + s["uncertainty"] <= level:
-            limit = s["extrapolated"]
+    s = converges(errors)
+    within = s is not None and abs(s["extrapolated"]) + s["uncertainty"] <= level
+    limit = s["extrapolated"] if within else None
     for i, r in enumerate(res):
         onwards = [errors[q] for q in res[i:]]
         if any(abs(e) + bar > level for e, bar in onwards):
