@@ -74,10 +74,12 @@ def run(name, out, steps=None):
 
 def campaign(repeats, steps):
     chosen = methods()
-    whole, per_step = {}, {}
+    whole, per_step, levels = {}, {}, {}
     for scene, (mine, new) in chosen.items():
         for label in filter(None, (mine, new)):
-            for lvl, res in reached(scene, label).items():
+            levels.setdefault(scene, {})[label] = {f"{lvl:g}": res
+                                                   for lvl, res in reached(scene, label).items()}
+            for res in levels[scene][label].values():
                 if res is not None:
                     whole[f"{scene}_{res}_{slug(label)}"] = []
             if new:
@@ -98,7 +100,8 @@ def campaign(repeats, steps):
     DATA.parent.mkdir(parents=True, exist_ok=True)
     DATA.write_text(json.dumps({"machine": f"{platform.node()}, {platform.machine()}, {os.cpu_count()} cores",
                                 **stamp(), "repeats": repeats, "steps": steps,
-                                "methods": chosen, "whole": whole, "per_step": per_step}, indent=1) + "\n")
+                                "methods": chosen, "levels": levels, "whole": whole, "per_step": per_step},
+                               indent=1) + "\n")
 
 
 def _kept(name):
@@ -126,9 +129,10 @@ def report():
         for label, role in ((mine, "the case's"), (new, "its replacement")):
             if label is None:
                 continue
-            for lvl, res in reached(scene, label).items():
+            for lvl in LEVELS:        # the resolutions the rule gave when the figures were measured
+                res = data["levels"][scene][label][f"{lvl:g}"]
                 name = f"{scene}_{res}_{slug(label)}"
-                if res is None or name not in data["whole"]:
+                if res is None:
                     lines.append(f"| {scene} | {100 * lvl:g}% | {label} ({role}) | not reached by the rule "
                                  "| — | — |")
                 else:
@@ -169,18 +173,14 @@ def _decision_lines(data):
            "| scene | method | resolution | ms a step, median (min-max) | steps | wall s "
            "| against the case's |",
            "|---|---|---|---|---|---|---|"]
-    for scene, (mine, new) in data["methods"].items():
-        if new is None:
-            continue
-        finest = max(p["resolution"] for p in pareto.decision_points(scene)[mine])
-        base = None
-        for label in (mine, new):
-            name = f"{scene}_{finest}_{slug(label)}"
-            steps = _kept(name)["steps"]
-            wall = statistics.median(data["per_step"][name]) * steps
-            base = base or wall
-            ms = _span([1e3 * v for v in data["per_step"][name]], "{:.2f}")
-            out.append(f"| {scene} | {label} | {finest} | {ms} | {steps} | {wall:.0f} | {wall / base:.2f} |")
+    base = {}
+    for name, per in data["per_step"].items():      # each scene's case method first, as measured
+        scene, _case, _sets, label, res = pareto.CAMPAIGN[name]
+        steps = _kept(name)["steps"]
+        wall = statistics.median(per) * steps
+        base.setdefault(scene, wall)
+        ms = _span([1e3 * v for v in per], "{:.2f}")
+        out.append(f"| {scene} | {label} | {res} | {ms} | {steps} | {wall:.0f} | {wall / base[scene]:.2f} |")
     return out + [""]
 
 
