@@ -46,10 +46,12 @@ from mpsph.validation.reference import DE_VAHL_DAVIS, LE_QUERE, PAPER_TABLE1, WA
 
 RUNS = ROOT / "runs" / "validation" / "cavity2d"
 KEPT = ROOT / "docs" / "validation" / "data" / "cavity2d"
-# a chain's kernel, each with its own runs and kept summaries: the case file's quintic at h = 4dx/3,
-# and Wendland C2 at its own h = 1.5 dx, the kernel that does not pair particles
-# (docs/validation/stability.md, "Particles that pair up")
-KERNELS = {"quintic": (), "wendland": ("numerics.kernel=wendland",)}
+# a chain's method, each with its own runs and kept summaries: the case file's (quintic at h = 4dx/3,
+# eq. 1 at the fluid velocity), and Wendland C2 at its own h = 1.5 dx with the density by summation,
+# chosen without the references as the method whose particles do not pair (docs/validation/
+# stability.md, "Particles that pair up") and whose density is the particles' own m/V
+# (docs/validation/density-drift.md)
+METHODS = {"case": (), "wendland-summation": ("numerics.kernel=wendland", "numerics.density=summation")}
 DOC = ROOT / "docs" / "validation" / "cavity2d.md"
 RAS = (1e3, 1e4, 1e5, 1e6)
 RESOLUTIONS = (50, 100, 200)
@@ -71,18 +73,18 @@ def newest_checkpoint(folder):
     return Path(found[0]) if found else None
 
 
-def link(kernel, ra, res, threads, start_from=None):
+def link(method, ra, res, threads, start_from=None):
     """Run one link (resuming it, or starting it from the coarser link's state); returns the exit
     code.  Its summary is kept when it completes."""
-    out = RUNS / kernel / name(ra, res)
-    sets = [*KERNELS[kernel], f"physics.Ra={ra:g}", f"geometry.resolution={res}",
+    out = RUNS / method / name(ra, res)
+    sets = [*METHODS[method], f"physics.Ra={ra:g}", f"geometry.resolution={res}",
             f"run.end_time={END_TIME[ra]}", "run.log_every=2000", "output.interval=0",
             "checkpoint.wall_interval=600"]
     if newest_checkpoint(out) is not None:
         extra = ["--restart", "latest"]
     else:
         coarser = [r for r in RESOLUTIONS if r < res]
-        source = (RUNS / kernel / name(ra, coarser[-1]) if coarser
+        source = (RUNS / method / name(ra, coarser[-1]) if coarser
                   else Path(start_from) / name(ra, res) if start_from else None)
         start = newest_checkpoint(source) if source else None
         if source is not None and start is None:
@@ -98,19 +100,19 @@ def link(kernel, ra, res, threads, start_from=None):
                            env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))
     print(f"{name(ra, res)}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
     if (r.returncode == 0 and completed(out / "summary.json")) or unstable(out / "summary.json"):
-        (KEPT / kernel).mkdir(parents=True, exist_ok=True)
-        (KEPT / kernel / f"{name(ra, res)}.json").write_text((out / "summary.json").read_text())
+        (KEPT / method).mkdir(parents=True, exist_ok=True)
+        (KEPT / method / f"{name(ra, res)}.json").write_text((out / "summary.json").read_text())
     return r.returncode
 
 
-def chain(kernel, ra, resolutions, threads, start_from):
+def chain(method, ra, resolutions, threads, start_from):
     """The links of one Ra, coarse to fine, each after the one it starts from; a link whose kept
     summary is complete, or records it unstable, is skipped."""
     for res in resolutions:
-        kept, ran = KEPT / kernel / f"{name(ra, res)}.json", RUNS / kernel / name(ra, res) / "summary.json"
+        kept, ran = KEPT / method / f"{name(ra, res)}.json", RUNS / method / name(ra, res) / "summary.json"
         if (completed(kept) and completed(ran)) or (unstable(kept) and unstable(ran)):
             continue
-        code = link(kernel, ra, res, threads, start_from)
+        code = link(method, ra, res, threads, start_from)
         if code:
             return code
     return 0
@@ -118,13 +120,13 @@ def chain(kernel, ra, resolutions, threads, start_from):
 
 # -- the report ---------------------------------------------------------------------------------
 
-def load_all(kernel):
-    """{(Ra, resolution): kept summary} of one kernel's chains: the completed links and the ones
+def load_all(method):
+    """{(Ra, resolution): kept summary} of one method's chains: the completed links and the ones
     that went unstable."""
     rows = {}
-    for p in sorted((KEPT / kernel).glob("*.json")):
+    for p in sorted((KEPT / method).glob("*.json")):
         s = json.loads(p.read_text())
-        s["_file"] = f"docs/validation/data/cavity2d/{kernel}/{p.name}"
+        s["_file"] = f"docs/validation/data/cavity2d/{method}/{p.name}"
         rows[s["Ra"], round(1 / s["dx"])] = s
     return rows
 
@@ -410,8 +412,8 @@ def main():
     ap.add_argument("--ra", type=float, nargs="+", default=list(RAS), help="the chains to run (default: all)")
     ap.add_argument("--res", type=int, nargs="+", default=list(RESOLUTIONS), choices=RESOLUTIONS,
                     help="the links of each chain to run, coarse to fine (default: all)")
-    ap.add_argument("--kernel", choices=KERNELS, default="quintic",
-                    help="the chains' kernel (default: the case file's quintic)")
+    ap.add_argument("--method", choices=METHODS, default="case",
+                    help="the chains' method (default: the case file's)")
     ap.add_argument("--jobs", type=int, default=2, help="chains at a time")
     ap.add_argument("--threads", type=int, default=1, help="numba threads per run")
     ap.add_argument("--start-from", metavar="DIR",
@@ -424,11 +426,11 @@ def main():
         ap.error(f"--ra {bad[0]:g}: the table's Rayleigh numbers are {', '.join(f'{r:g}' for r in RAS)}")
     if not a.report_only:
         with ThreadPoolExecutor(a.jobs) as pool:
-            codes = list(pool.map(lambda ra: chain(a.kernel, ra, sorted(a.res), a.threads, a.start_from),
+            codes = list(pool.map(lambda ra: chain(a.method, ra, sorted(a.res), a.threads, a.start_from),
                                   a.ra))
         if any(codes):
             print("some links failed; see the .log files beside their output folders", file=sys.stderr)
-    report(load_all("quintic"))
+    report(load_all("case"))
 
 
 if __name__ == "__main__":
