@@ -46,12 +46,16 @@ from mpsph.validation.reference import DE_VAHL_DAVIS, LE_QUERE, PAPER_TABLE1, WA
 
 RUNS = ROOT / "runs" / "validation" / "cavity2d"
 KEPT = ROOT / "docs" / "validation" / "data" / "cavity2d"
-# a chain's method, each with its own runs and kept summaries: the case file's (quintic at h = 4dx/3,
-# eq. 1 at the fluid velocity), and Wendland C2 at its own h = 1.5 dx with the density by summation,
-# chosen without the references as the method whose particles do not pair (docs/validation/
+# a chain's method, each with its own runs and kept summaries, in the order the page gives them:
+# its title and its settings.  Wendland C2 at its own h = 1.5 dx with the density by summation was
+# chosen without the references, as the method whose particles do not pair (docs/validation/
 # stability.md, "Particles that pair up") and whose density is the particles' own m/V
 # (docs/validation/density-drift.md)
-METHODS = {"case": (), "wendland-summation": ("numerics.kernel=wendland", "numerics.density=summation")}
+METHODS = {
+    "wendland-summation": ("Wendland C2 (h = 1.5 dx), density by summation",
+                           ("numerics.kernel=wendland", "numerics.density=summation")),
+    "case": ("The case file's method: quintic (h = 4dx/3), eq. (1) at the fluid velocity", ()),
+}
 DOC = ROOT / "docs" / "validation" / "cavity2d.md"
 RAS = (1e3, 1e4, 1e5, 1e6)
 RESOLUTIONS = (50, 100, 200)
@@ -77,7 +81,7 @@ def link(method, ra, res, threads, start_from=None):
     """Run one link (resuming it, or starting it from the coarser link's state); returns the exit
     code.  Its summary is kept when it completes."""
     out = RUNS / method / name(ra, res)
-    sets = [*METHODS[method], f"physics.Ra={ra:g}", f"geometry.resolution={res}",
+    sets = [*METHODS[method][1], f"physics.Ra={ra:g}", f"geometry.resolution={res}",
             f"run.end_time={END_TIME[ra]}", "run.log_every=2000", "output.interval=0",
             "checkpoint.wall_interval=600"]
     if newest_checkpoint(out) is not None:
@@ -169,7 +173,7 @@ def study_row(ra, key, rows):
 
 
 def runs_table(rows):
-    out = ["## Runs", "",
+    out = ["### Runs", "",
            "Each figure is its quantity's mean over the run's last window of 10 checks (± the standard",
            "error of that mean, from the window's spread); Nu_max and Nu_min are the hot wall's local",
            "fitted Nu at the last check, per row of particles, at the row's height. Errors against de",
@@ -197,7 +201,7 @@ def runs_table(rows):
 
 
 def balance_table(rows):
-    out = ["## Energy balance", "",
+    out = ["### Energy balance", "",
            "The heat the hot wall passes to the fluid and the heat the cold wall takes from it, each",
            "summed exactly over the scheme's conduction terms between wall and fluid particles, beside",
            "the volume's Nu-bar (window means). In a steady state the three are one number; the",
@@ -216,7 +220,7 @@ def balance_table(rows):
 
 
 def studies_table(rows):
-    out = ["## Convergence studies", "",
+    out = ["### Convergence studies", "",
            "Per Ra and quantity, over the completed links at dx = 1/50, 1/100, 1/200 (refinement ratio",
            "2): the observed order p, the Richardson-extrapolated value and its uncertainty (the fine",
            "grid's GCI band, Celik et al. 2008, J. Fluids Eng. 130, 078001:",
@@ -263,9 +267,9 @@ def references_table():
 def profile_lines(rows):
     """The profiles' section: what they are compared against, and per Ra the largest difference
     between its two finest completed links and, at Ra 1e6, against Wang et al.'s u(y)."""
-    out = ["## Profiles", "",
+    out = ["### Profiles", "",
            "u(y) on x = 1/2, v(x) and T(x) on y = 1/2 (Shepard-interpolated at 201 points) and the hot",
-           "wall's local fitted Nu(y), at the last check of each link (`cavity2d-profiles.png`). No",
+           "wall's local fitted Nu(y), at the last check of each link (the plot below). No",
            "published tabulation of these profiles by a spectral or high-order solution was found; they",
            "are compared with de Vahl Davis's extremes and their positions (the markers), with the seven",
            "points of u(y) at Ra 1e6 of Wang, Faghri & Bergman (2010) (secondary, likely read off a",
@@ -299,33 +303,83 @@ def profile_lines(rows):
     return out
 
 
-def report(rows):
+def table1(every):
+    """The paper's Table 1 in the page's terms: Nu-bar per Ra and resolution for each method, its
+    convergence study, beside de Vahl Davis and the paper's own SPH."""
+    out = ["## Table 1", "",
+           "Nu-bar (window means) at each resolution, per method, with the convergence study over the",
+           "three (order p, extrapolated value ± its GCI uncertainty) and its error against de Vahl",
+           "Davis; the paper's SPH at the same resolutions beside them. A dash: the link did not",
+           "complete (its state is in the method's table of runs).", "",
+           "| Ra | de Vahl Davis | method | 1/50 | 1/100 | 1/200 | p | extrapolated ± U | err | agrees "
+           "| paper SPH 1/50 | 1/100 | 1/200 |",
+           "|" + "---|" * 13]
+    for ra in RAS:
+        ref, paper = DE_VAHL_DAVIS[ra]["nu_mean"], PAPER_TABLE1[ra]
+        for method in METHODS:
+            rows = every[method]
+            got = [rows.get((ra, res)) for res in RESOLUTIONS]
+            shown = [f"{value(g, 'nu_mean'):.4f} ({pct(value(g, 'nu_mean'), ref)})" if usable(g) else "—"
+                     for g in got]
+            r = study_row(ra, "nu_mean", rows)
+            if r is None:
+                study = ["not all three completed", "", "", ""]
+            else:
+                kind, order, band, verdict = convergence.cells(r, ref, digits=5)
+                study = [order if kind == "monotone" else kind, band, pct(r["extrapolated"], ref), verdict]
+            out.append(f"| {ra:.0e} | {ref} | {method} | " + " | ".join(shown + study) +
+                       f" | {paper['sph50']} | {paper['sph100']} | {paper['sph200']} |")
+    return out
+
+
+def method_section(method, rows):
+    lines = [f"## {METHODS[method][0]}", "",
+             f"Kept summaries: `docs/validation/data/cavity2d/{method}/`.", ""]
+    if not rows:
+        return lines + ["No link of this method has completed yet.", ""]
+    lines += runs_table(rows) + [""] + pairing_line(rows.values()) + [""] + balance_table(rows) + [""]
+    lines += studies_table(rows) + [""] + profile_lines(rows) + [""]
+    if any(s.get("profiles") for s in rows.values()):
+        lines += [f"![Mid-plane profiles and the hot wall's local Nu](cavity2d-profiles-{method}.png)", ""]
+    return lines
+
+
+def report(every):
     lines = [
         "# 2D heated cavity: the paper's Table 1 as convergence studies", "",
         "Differentially heated square cavity, Pr = 0.71, hot wall x = 0, cold wall x = 1, adiabatic top and",
-        "bottom; the defaults of `cases/cavity2d.toml` (quintic kernel, h = 4dx/3). Each Ra is a chain of",
-        "resolutions 1/50, 1/100, 1/200, each finer run started from the coarser one's final state (from",
-        "its newest checkpoint where it went unstable); a run stops when every compared quantity is",
-        "steady (window means of 10 checks, three windows each within 0.1% of the next or within two",
-        "standard errors of the difference: docs/model.md §1) or at its end time. Nu-bar is the volume",
-        "average of the horizontal heat flux; Nu hot (scheme) the heat the hot wall passes to the fluid",
-        "through the scheme's own conduction terms, Nu cold (scheme) the cold wall's; Nu hot (fit) a",
+        "bottom (`cases/cavity2d.toml`), run by two methods. Each Ra is a chain of resolutions 1/50,",
+        "1/100, 1/200, each finer run started from the coarser one's final state (from its newest",
+        "checkpoint where it went unstable); a run stops when every compared quantity is steady",
+        "(window means of 10 checks, three windows each within 0.1% of the next or within two standard",
+        "errors of the difference: docs/model.md §1) or at its end time. Nu-bar is the volume average",
+        "of the horizontal heat flux; Nu hot (scheme) the heat the hot wall passes to the fluid through",
+        "the scheme's own conduction terms, Nu cold (scheme) the cold wall's; Nu hot (fit) a",
         "least-squares fit of T across the first particle layers; velocities in alpha/L units,",
         "Shepard-interpolated on the mid-lines. The state column names, for a run that is not steady,",
         "the quantities whose last window mean still drifted beyond the test's bound.", "",
-        "Regenerate: `.venv/bin/python jobs/validate_cavity2d.py` (the missing links), then `--report-only`",
-        "to rebuild this page from the kept summaries in `docs/validation/data/cavity2d/`.", ""]
-    lines += runs_table(rows) + [""] + pairing_line(rows.values()) + [""] + balance_table(rows) + [""]
-    lines += studies_table(rows) + [""]
-    lines += profile_lines(rows) + [""] + references_table()
-    lines += ["", "![Nu-bar against resolution, and the histories of the finest runs](cavity2d.png)", "",
-              "![Mid-plane profiles and the hot wall's local Nu](cavity2d-profiles.png)", "",
-              f"Report written on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores); "
+        "The two methods: the case file's (the paper's quintic kernel at h = 4dx/3, the density by",
+        "eq. (1) at the fluid velocity), and Wendland C2 at h = 1.5 dx with the density by summation.",
+        "The second was chosen before any of its runs, without the references, by two properties the",
+        "case file's method lacks at these resolutions: its particles do not pair (the quintic kernel's",
+        "do, docs/validation/stability.md, \"Particles that pair up\", and its links stop on",
+        "`pair_distance` below) and its density is the particles' own m/V, where eq. (1) at the fluid",
+        "velocity drifts from it by 10-16% in this cavity (docs/validation/density-drift.md).", "",
+        "Regenerate: `.venv/bin/python jobs/validate_cavity2d.py --method wendland-summation` (or",
+        "`--method case`; the missing links), then `--report-only` to rebuild this page from the kept",
+        "summaries in `docs/validation/data/cavity2d/`.", ""]
+    lines += table1(every) + [""]
+    lines += ["![Nu-bar against resolution, and the histories of the finest runs](cavity2d.png)", ""]
+    for method in METHODS:
+        lines += method_section(method, every[method])
+    lines += references_table()
+    lines += ["", f"Report written on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores); "
               "each run's own machine, threads and wall time are in its kept summary.", ""]
     DOC.parent.mkdir(parents=True, exist_ok=True)
     DOC.write_text("\n".join(lines))
-    plot(rows)
-    plot_profiles(rows)
+    plot(every)
+    for method, rows in every.items():
+        plot_profiles(method, rows)
     print(f"wrote {DOC}")
 
 
@@ -336,38 +390,46 @@ def _pyplot():
     return plt
 
 
-def plot(rows):
+def plot(every):
+    """Nu-bar's error against dx per Ra, a line style per method, and the histories of each Ra's
+    finest link of the first method that has one."""
     plt = _pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-    for ra in RAS:
-        have = sorted(res for (r, res) in rows if r == ra)
-        if not have:
-            continue
+    styles = dict(zip(METHODS, ("o-", "s--")))
+    for i, ra in enumerate(RAS):
         ref = DE_VAHL_DAVIS[ra]["nu_mean"]
-        errors = [100 * (value(rows[ra, res], "nu_mean") / ref - 1) for res in have]
-        ax[0].plot([1 / res for res in have], errors, "o-", label=f"Ra {ra:.0e}")
-        s = rows[ra, have[-1]]
-        cols = s.get("history_columns") or []
-        if "t" in cols and "nu_mean" in cols:
-            t = [r[cols.index("t")] for r in s["history"]]
-            nu = [r[cols.index("nu_mean")] / ref for r in s["history"]]
-            ax[1].plot(t, nu, label=f"Ra {ra:.0e}, 1/{have[-1]}")
+        drawn = False
+        for method in METHODS:
+            rows = every[method]
+            have = sorted(res for (r, res) in rows if r == ra)
+            if not have:
+                continue
+            errors = [100 * (value(rows[ra, res], "nu_mean") / ref - 1) for res in have]
+            ax[0].plot([1 / res for res in have], errors, styles[method], color=f"C{i}",
+                       label=f"Ra {ra:.0e}, {method}")
+            s = rows[ra, have[-1]]
+            cols = s.get("history_columns") or []
+            if not drawn and "t" in cols and "nu_mean" in cols:
+                t = [r[cols.index("t")] for r in s["history"]]
+                nu = [r[cols.index("nu_mean")] / ref for r in s["history"]]
+                ax[1].plot(t, nu, color=f"C{i}", label=f"Ra {ra:.0e}, 1/{have[-1]}, {method}")
+                drawn = True
     ax[0].axhline(0.0, color="k", lw=0.8)
     ax[0].set_xscale("log")
     ax[0].set_xlabel("dx")
     ax[0].set_ylabel("Nu-bar against de Vahl Davis (%)")
-    ax[0].legend(fontsize=8)
+    ax[0].legend(fontsize=7)
     ax[1].axhline(1.0, color="k", lw=0.8)
     ax[1].set_xlabel("t (free-fall times, from the run's start)")
     ax[1].set_ylabel("Nu-bar / de Vahl Davis")
     if ax[1].get_legend_handles_labels()[0]:
-        ax[1].legend(fontsize=8)
+        ax[1].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(DOC.with_suffix(".png"), dpi=90)
     plt.close(fig)
 
 
-def plot_profiles(rows):
+def plot_profiles(method, rows):
     """One row of four panels per Ra with profiles: u(y), v(x), T(x), the hot wall's Nu(y), a
     line per link, de Vahl Davis's extremes as markers (and Wang et al.'s u(y) at Ra 1e6)."""
     ras = [ra for ra in RAS if any(rows.get((ra, res), {}).get("profiles") for res in RESOLUTIONS)]
@@ -403,7 +465,7 @@ def plot_profiles(rows):
         ax[3].set_ylabel("y")
         ax[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(DOC.with_name("cavity2d-profiles.png"), dpi=80)
+    fig.savefig(DOC.with_name(f"cavity2d-profiles-{method}.png"), dpi=80)
     plt.close(fig)
 
 
@@ -430,7 +492,7 @@ def main():
                                   a.ra))
         if any(codes):
             print("some links failed; see the .log files beside their output folders", file=sys.stderr)
-    report(load_all("case"))
+    report({method: load_all(method) for method in METHODS})
 
 
 if __name__ == "__main__":
