@@ -393,7 +393,7 @@ def write_report(argv):
                   + (f" {spec['note']()}" if spec.get("note") else ""), "", f"![{m}]({png})", ""]
         lines += _length_line(m, spec) + _table(m, spec) + _failed_lines(m, spec)
         lines += _cfl_lines() if m == "cfl" else []
-    lines += _production_lines()
+    lines += _production_lines() + _campaign_lines()
     DOC.write_text("\n".join(lines) + "\n")
     print(f"wrote {DOC.relative_to(ROOT)}")
 
@@ -501,6 +501,32 @@ def _production_lines():
             "The Bénard rows that stopped at a wall with the continuity density are of eq. (1) at the "
             "fluid velocity with the transport velocity, which the scene now refuses "
             "(docs/validation/density-drift.md says why).", ""]
+
+
+def _campaign_lines():
+    """The validation campaigns' runs (the cavity's Table 1 per method, the cube) that went
+    unstable, with their closest pair of particles, kept beside the pareto runs' failures: they
+    run longer and finer than either."""
+    data = ROOT / "docs" / "validation" / "data"
+    rows = []
+    for p in sorted((data / "cavity2d").glob("*/*.json")) + sorted((data / "cube").glob("*.json")):
+        s = json.loads(p.read_text())
+        u = s.get("unstable")
+        if not u:
+            continue
+        end = (s.get("overrides") or {}).get("run.end_time")
+        cp = closest_pair(s)
+        rows.append(f"| `{p.relative_to(data)}` | {s['case']} | {round(1 / s['dx'])} | {u['limit']} | "
+                    f"{u['step']} | {u['t']:.3g}{f' of {float(end):g}' if end else ''} | "
+                    f"{'—' if cp is None else f'{cp:.3f} dx'} |")
+    if not rows:
+        return []
+    return ["## Failures in the validation campaigns", "",
+            "The kept runs of docs/validation/cavity2d.md (per method) and cube.md that went unstable, "
+            "continuations of coarser runs and finer than the maps: the limit, when, and the closest pair "
+            "of particles over the run.", "",
+            "| kept summary | case | resolution | limit | step | t | closest pair |",
+            "|---|---|---|---|---|---|---|", *rows, ""]
 
 
 def _failed_lines(m, spec):
