@@ -143,6 +143,18 @@ def with_se(s, key, digits=4):
     return fmt(v, digits) + ("" if se is None else f" ± {se:.{digits}f}")
 
 
+# the methods a validation campaign runs a case by, each with its own runs and kept summaries, in the
+# order a report gives them: its title and its settings.  Wendland C2 at its own h = 1.5 dx with the
+# density by summation was chosen without the references, as the method whose particles do not pair
+# (docs/validation/stability.md, "Particles that pair up") and whose density is the particles' own
+# m/V (docs/validation/density-drift.md); the case files' is the paper's quintic with eq. (1)
+METHODS = {
+    "wendland-summation": ("Wendland C2 (h = 1.5 dx), density by summation",
+                           ("numerics.kernel=wendland", "numerics.density=summation")),
+    "case": ("The case file's method: quintic (h = 4dx/3), eq. (1) at the fluid velocity", ()),
+}
+
+
 def closest_pair(s):
     """The closest pair of particles over a kept run (its health, in dx), or None."""
     cp = (s.get("health") or {}).get("closest_pair")

@@ -29,6 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from campaigns import (  # noqa: E402
+    METHODS,
     completed,
     fmt,
     pairing_line,
@@ -46,16 +47,6 @@ from mpsph.validation.reference import DE_VAHL_DAVIS, LE_QUERE, PAPER_TABLE1, WA
 
 RUNS = ROOT / "runs" / "validation" / "cavity2d"
 KEPT = ROOT / "docs" / "validation" / "data" / "cavity2d"
-# a chain's method, each with its own runs and kept summaries, in the order the page gives them:
-# its title and its settings.  Wendland C2 at its own h = 1.5 dx with the density by summation was
-# chosen without the references, as the method whose particles do not pair (docs/validation/
-# stability.md, "Particles that pair up") and whose density is the particles' own m/V
-# (docs/validation/density-drift.md)
-METHODS = {
-    "wendland-summation": ("Wendland C2 (h = 1.5 dx), density by summation",
-                           ("numerics.kernel=wendland", "numerics.density=summation")),
-    "case": ("The case file's method: quintic (h = 4dx/3), eq. (1) at the fluid velocity", ()),
-}
 DOC = ROOT / "docs" / "validation" / "cavity2d.md"
 RAS = (1e3, 1e4, 1e5, 1e6)
 RESOLUTIONS = (50, 100, 200)

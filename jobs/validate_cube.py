@@ -18,6 +18,7 @@ are kept beside them and tabulated as they are.
 from pathlib import Path
 
 from campaigns import (
+    METHODS,
     failed_runs,
     fmt,
     keeper,
@@ -46,16 +47,18 @@ MEASURES = (("nu_hot_q", "Nu hot wall (scheme)", "nu_hot"), ("nu_hot", "Nu hot w
 WINDOW_KEY = {"nu_hot_midplane": "nu_hot_mid"}
 
 
-def chain_name(r):
-    return f"cube_chain_r{r}"
+def chain_name(method, r):
+    return f"cube_chain_r{r}" if method == "case" else f"cube_{method}_r{r}"
 
 
-# each link of the chain after the first starts from the coarser link's newest checkpoint, one
-# every 1000 steps (at resolution 10 the run from rest leaves the domain at t = 39.5, before a
-# steady state and in less time than the checkpoints' wall-clock interval)
-CAMPAIGN = {chain_name(r): ("chain", "cavity3d", [f"geometry.resolution={r}", "checkpoint.every_steps=1000"])
-            for r in CHAIN}
-SOURCE = {chain_name(b): chain_name(a) for a, b in zip(CHAIN, CHAIN[1:])}
+# a chain per method; each link after the first starts from the coarser link's newest checkpoint,
+# one every 1000 steps (at resolution 10 the case's method from rest leaves the domain at t = 39.5,
+# before a steady state and in less time than the checkpoints' wall-clock interval)
+CAMPAIGN = {chain_name(m, r): ("chain", "cavity3d", [*METHODS[m][1], f"geometry.resolution={r}",
+                                                     "checkpoint.every_steps=1000"])
+            for m in METHODS for r in CHAIN}
+SOURCE = {chain_name(m, b): chain_name(m, a) for m in METHODS for a, b in zip(CHAIN, CHAIN[1:])}
+CHAINED = set(CAMPAIGN)
 # an unstable link is kept (its state before the failure is the next link's start)
 KEEP = keeper(["case", "dim", "mpsph_version", "git_revision", "git_dirty", "particles", "dx", "steps",
                "t_end", "completed", "stopped_by", "unstable", "steady", "steady_window", "threads",
@@ -84,9 +87,9 @@ def value(s, key):
     return window_mean(s, key, WINDOW_KEY.get(key, key))
 
 
-def chain_section(runs, ref):
-    links = [(r, runs.get(chain_name(r))) for r in CHAIN]
-    out = ["## The convergence study", "",
+def chain_section(method, runs, ref):
+    links = [(r, runs.get(chain_name(method, r))) for r in CHAIN]
+    out = [f"## {METHODS[method][0]}", "",
            "Resolutions 10, 20, 40 (ratio 2), 10 from rest and each finer one continued from the coarser "
            "one's newest checkpoint (`initial.from_checkpoint`), each to its steady-state stop (every "
            "compared quantity's window means steady: docs/model.md §1) or t = 40. Figures are window means "
@@ -105,7 +108,7 @@ def chain_section(runs, ref):
         for k, _, t in MEASURES:
             v = value(s, k)
             cells += [fmt(v), pct(v, ref[t][0][1])]
-        began = f"from `{SOURCE[chain_name(r)]}`" if chain_name(r) in SOURCE else "at rest"
+        began = f"from `{SOURCE[chain_name(method, r)]}`" if chain_name(method, r) in SOURCE else "at rest"
         imb = s.get("heat_imbalance")
         out.append(f"| {r} | {began} | {s['particles']} | {s['steps']} | {s['t_end']:.1f} | {run_state(s)} | "
                    + " | ".join(cells) + f" | {fmt(value(s, 'nu_cold_q'))} | "
@@ -131,7 +134,7 @@ def chain_section(runs, ref):
 
 def earlier_section(runs, ref):
     """The runs of the earlier campaign, as kept: final values, the fit alone."""
-    rows = sorted(((n, s) for n, s in runs.items() if not n.startswith("cube_chain_")),
+    rows = sorted(((n, s) for n, s in runs.items() if n not in CHAINED),
                   key=lambda kv: (-kv[1]["dx"], kv[0]))
     if not rows:
         return []
@@ -165,8 +168,16 @@ def report(runs, argv):
     if failed:
         out += ["Runs that did not complete: "
                 + "; ".join(f"`{n}` ({why})" for n, why in failed.items()) + ".", ""]
-    links = [runs[chain_name(r)] for r in CHAIN if chain_name(r) in runs]
-    out += chain_section(runs, ref) + [""] + pairing_line(links) + [""] + earlier_section(runs, ref)
+    out += ["One convergence study per method: the case file's, and Wendland C2 with the density by "
+            "summation, chosen without the references as the method whose particles do not pair and whose "
+            "density is the particles' own m/V (docs/validation/stability.md, docs/validation/"
+            "density-drift.md). Chains: "
+            + "; ".join(f"{m}, `{chain_name(m, CHAIN[0])}` to `{chain_name(m, CHAIN[-1])}`" for m in METHODS)
+            + ".", ""]
+    for method in METHODS:
+        links = [runs[chain_name(method, r)] for r in CHAIN if chain_name(method, r) in runs]
+        out += chain_section(method, runs, ref) + [""] + pairing_line(links) + [""]
+    out += earlier_section(runs, ref)
     plot(runs, ref)
     return "\n".join(out + ["", "![Nu against resolution](cube.png)", ""])
 
@@ -176,11 +187,15 @@ def plot(runs, ref):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.5, 4.0))
-    links = [(r, runs[chain_name(r)]) for r in CHAIN if chain_name(r) in runs]
-    earlier = sorted(((round(1 / s["dx"]), s) for n, s in runs.items() if not n.startswith("cube_chain_")),
+    earlier = sorted(((round(1 / s["dx"]), s) for n, s in runs.items() if n not in CHAINED),
                      key=lambda rs: rs[0])
     for (k, label, t), mark in zip(MEASURES, "osd^"):
-        line, = ax.plot([r for r, _ in links], [value(s, k) for _, s in links], mark + "-", label=label)
+        line = None
+        for method, style in zip(METHODS, ("-", "--")):
+            links = [(r, runs[chain_name(method, r)]) for r in CHAIN if chain_name(method, r) in runs]
+            drawn, = ax.plot([r for r, _ in links], [value(s, k) for _, s in links], mark + style,
+                             color=None if line is None else line.get_color(), label=f"{label}, {method}")
+            line = line or drawn
         if k != "nu_hot_q" and earlier:
             ax.plot([r for r, _ in earlier], [s[k] for _, s in earlier], mark, mfc="none",
                     color=line.get_color())
