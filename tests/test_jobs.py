@@ -7,8 +7,10 @@ last finds nothing left to do and completes).  Submission is a shim that logs it
 execs bash on the script, so the whole chain runs synchronously, one job after the other."""
 import json
 import os
+import signal
 import stat
 import subprocess
+import time
 from pathlib import Path
 
 import h5py
@@ -89,6 +91,44 @@ def test_restart_chain_ends_bitwise_where_one_run_does(tmp_path):
     for name in a:
         assert a[name].dtype == b[name].dtype and np.array_equal(a[name], b[name]), \
             f"field {name} differs after the chain"
+
+
+@pytest.mark.slow
+def test_chain_killed_and_submitted_again_ends_bitwise_where_one_run_does(tmp_path):
+    """A job killed outright (a node lost, scancel without a grace period) leaves the chain
+    stopped at its newest checkpoint; submitting the chain again with the same arguments runs on
+    from there, on 2 ranks, to the state of one unbroken run."""
+    sets = SMALL + ["--set", "run.max_steps=40", "--set", "checkpoint.every_steps=10"]
+    ref = tmp_path / "ref"
+    r = run([str(MPSPH), "run", CASE, "--out", str(ref), *sets], job_env(tmp_path))
+    assert r.returncode == 0, r.stderr[-2000:]
+
+    out = tmp_path / "chain"
+    cmd = ["bash", "jobs/chain.sh", CASE, str(out), "--", *sets]
+    env = job_env(tmp_path, MPSPH_LAUNCH="mpirun -n 2", CHAIN_MAX="2")
+    job = subprocess.Popen(cmd, cwd=ROOT, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 600
+        while not list((out / "checkpoints").glob("ckpt_*.h5")) and job.poll() is None:
+            assert time.monotonic() < deadline, "no checkpoint within 10 minutes"
+            time.sleep(0.05)
+    finally:
+        os.killpg(job.pid, signal.SIGKILL)
+        job.wait()
+    kept = sorted(p.name for p in (out / "checkpoints").glob("ckpt_*.h5"))
+    assert kept and kept[-1] != newest_checkpoint(ref).name, "the first job finished before the kill"
+    assert not (out / "summary.json").exists()
+
+    r = run(cmd, env)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    assert "--restart latest" in r.stdout and "chain done" in r.stdout
+    s = json.loads((out / "summary.json").read_text())
+    assert s["completed"] and s["steps"] == 40 and s["ranks"] == 2 and s["restarts"] == 1
+    a, b = particles(newest_checkpoint(ref)), particles(newest_checkpoint(out))
+    assert a.keys() == b.keys()
+    for name in a:
+        assert np.array_equal(a[name], b[name]), f"field {name} differs after the kill and the restart"
 
 
 @pytest.mark.parametrize("extra,env,code,says", [
