@@ -175,6 +175,18 @@ MAPS = {
         "against de Vahl Davis's 8.80, over the runs that reached their end): the map says only where "
         "a method breaks.",
     ),
+    "benard": dict(
+        case="benard2d_periodic",
+        sets=["geometry.resolution=20", f"run.end_time={case_run('benard2d_periodic').end_time:g}"],
+        x=("physics.Ra", [1e4, 2e4], "Rayleigh number", True),
+        y=("numerics.cfl", [0.125, 0.25], "CFL factor", False),
+        error=None,
+        limit=None,
+        what="the Rayleigh-Bénard rolls (the case's density by summation) to their steady state or t = "
+             f"{case_run('benard2d_periodic').end_time:g} at resolution 20 (stability only)",
+        note=lambda: "The second axis halves the time step: a failure it removes is the time step's, one "
+        "it does not is the method's.",
+    ),
 }
 
 
