@@ -102,6 +102,8 @@ CAMPAIGN = {
         for r in (20, 30, 40, 60)
         for tag, change in (("", []), ("_pass1", [ONE_PASS]))
     },
+    # R/dx 7.5, the coarsest of the convergence study over 7.5, 15, 30
+    "m2_r15": ("migration2d", "droplet2d", ["geometry.resolution=15", "run.end_time=2.0"]),
     **{
         f"k2_r30_{name}": (
             "candidates",
@@ -229,7 +231,7 @@ CAMPAIGN = {
     },
     **{
         f"o2_r{r}": ("oscillation", "oscillation2d", [f"geometry.resolution={r}", "run.end_time=9.0"])
-        for r in (30, 40, 60)
+        for r in (15, 30, 40, 60)
     },
     # the images of the drop in the periodic box: sides 4R, 6R and 8R against the case's 10R, at R/dx = 20
     **{
@@ -509,27 +511,43 @@ def migration_before_after(runs, ref):
 STOKES_WINDOW = 0.5    # the mean over the second half of a Stokes run (two viscous times of the box)
 
 
-def laplace_convergence(lap):
-    """The Laplace error's convergence study over R/dx 7.5, 15, 30 (no Θ), the kept runs' own."""
-    by_res = {round(s["R_over_dx"] * 2): s for s in lap if s["sharpness"] == 0}
-    res = (15, 30, 60)
-    if not all(r in by_res for r in res):
-        return ["", "Convergence study: not all of R/dx 7.5, 15, 30 run."]
-    got = [by_res[r] for r in res]
-    out = ["", "Convergence study of dp / (σ/R) over R/dx 7.5, 15, 30 (ratio 2, no Θ; Celik et al. 2008, "
+# the resolutions of the drops' convergence studies: R/dx 7.5, 15, 30 (ratio 2)
+STUDY = (15, 30, 60)
+
+
+def study_lines(what, got, measure, reference, against, unit, cause="The cause is not found."):
+    """A drop's convergence study over STUDY (Celik et al. 2008, `mpsph.validation.convergence`):
+    `got` the kept runs by resolution (None where not run), `measure` a run's value, `reference` the
+    value it is compared with (named `against`), `unit` how the row shows a value, `cause` what the
+    page says where the study converges away from the reference."""
+    if any(g is None for g in got):
+        missing = ", ".join(f"{r / 2:g}" for r, g in zip(STUDY, got) if g is None)
+        return ["", f"Convergence study of {what} over R/dx 7.5, 15, 30: not run at R/dx {missing}."]
+    values = [measure(g) for g in got]
+    if any(math.isnan(v) for v in values):
+        return ["", f"Convergence study of {what} over R/dx 7.5, 15, 30: no value at R/dx "
+                + ", ".join(f"{r / 2:g}" for r, v in zip(STUDY, values) if math.isnan(v)) + "."]
+    st = convergence.study([1 / r for r in STUDY], values)
+    made = ", ".join(sorted({revision(g) for g in got}))
+    out = ["", f"Convergence study of {what} over R/dx 7.5, 15, 30 (ratio 2; Celik et al. 2008, "
            "`mpsph.validation.convergence`): the observed order, the Richardson-extrapolated value ± its "
-           "uncertainty (the fine grid's GCI band); it agrees when σ/R lies within it.", "",
-           "| R/dx 7.5 | 15 | 30 | convergence | p | extrapolated dp / (σ/R) ± U | agrees | made by |",
-           "|---|---|---|---|---|---|---|---|"]
-    st = convergence.study([1 / r for r in res], [1 + s["dp_error"] for s in got])
-    made = ", ".join(sorted({revision(s) for s in got}))
-    out.append("| " + " | ".join(f"{100 * s['dp_error']:+.2f}%" for s in got) + " | "
-               + " | ".join(convergence.cells(st, 1.0, digits=4)) + f" | {made} |")
-    if st["extrapolated"] is not None and not convergence.agrees(st, 1.0):
-        err = 100 * (st["extrapolated"] - 1)
-        out += ["", f"The jump converges, at order {st['order']:.1f}, to {err:+.2f}% "
-                f"of σ/R (± {100 * st['uncertainty']:.2g}%): away from it. The cause is not found."]
+           f"uncertainty (the fine grid's GCI band); it agrees when {against} lies within it.", "",
+           "| R/dx 7.5 | 15 | 30 | convergence | p | extrapolated ± U | agrees | made by |",
+           "|---|---|---|---|---|---|---|---|",
+           "| " + " | ".join(unit(v) for v in values) + " | "
+           + " | ".join(convergence.cells(st, reference, digits=4)) + f" | {made} |"]
+    if st["kind"] == "monotone" and not convergence.agrees(st, reference):
+        err = 100 * (st["extrapolated"] / reference - 1)
+        out += ["", f"It converges, at order {st['order']:.1f}, to {err:+.2f}% of {against} "
+                f"(± {100 * st['uncertainty'] / abs(reference):.2g}%): away from it. {cause}"]
     return out
+
+
+def laplace_convergence(lap):
+    """The Laplace jump's convergence study (no Θ), the kept runs' own."""
+    by_res = {round(s["R_over_dx"] * 2): s for s in lap if s["sharpness"] == 0}
+    return study_lines("dp / (σ/R) (no Θ)", [by_res.get(r) for r in STUDY], lambda g: 1 + g["dp_error"], 1.0,
+                       "σ/R", lambda v: f"{100 * (v - 1):+.2f}%")
 
 
 def stokes_u(s):
@@ -999,6 +1017,9 @@ def report(runs, argv):
         lines += ["", "Convergence, 2D: the plateaus of the two finest runs (R/dx = "
                   f"{mig2[-2]['R_over_dx']:.0f}, {mig2[-1]['R_over_dx']:.0f}) differ by "
                   f"{100 * abs(a - b) / b:.1f}% (target 3%: {verdict})."]
+    got = [runs.get(f"m2_r{r}") for r in STUDY]
+    lines += study_lines("the 2D plateau U*", got, lambda g: plateau(g)[1], ref,
+                         f"Ma (2013)'s {ref:.4f}", lambda v: f"{v:.4f}")
     one = [(s, runs.get(f"m2_r{round(2 * s['R_over_dx'])}_pass1")) for s in mig2]
     one = [(s["R_over_dx"], plateau(q)[1], plateau(q)[1] / ref - 1) for s, q in one if q is not None]
     if one:
@@ -1198,6 +1219,10 @@ def report(runs, argv):
                   f"{', '.join(f'{q:.0f}' for q, _ in means)}. So the error is the CSF force's, first order "
                   "in dx/R (the force acts on particles a mean 0.75 dx from the interface, where the mode "
                   "moves more slowly than at it), and it falls with resolution."]
+    got = [runs.get(f"o2_r{r}") for r in STUDY]
+    lines += study_lines("the mean period / Lamb's", got,
+                         lambda g: float(np.mean(periods(g))) if periods(g) else math.nan, 1.0,
+                         "Lamb's period", lambda v: f"{v:.4f}")
     st3, st1 = runs.get("o2_r40_box6_static"), runs.get("o2_r40_box6_static_pass1")
     one = sens.get("pass1")
     if (
