@@ -417,9 +417,9 @@ def migration_before_after(runs, ref):
            "Before the viscous force of the viscosity jump was added (docs/model.md §4), the 2D plateaus "
            "were "
            + ", ".join(f"{plateau(s)[1]:.4f} ({100 * (plateau(s)[1] / ref - 1):+.0f}%, R/dx "
-                       f"{s['R_over_dx']:.0f})" for s in before2)
+                       f"{s['R_over_dx']:g})" for s in before2)
            + " against the reference" + (", and the 3D ones " + ", ".join(
-               f"{plateau(s)[1]:.4f} (R/dx {s['R_over_dx']:.0f})" for s in before3) if before3 else "")
+               f"{plateau(s)[1]:.4f} (R/dx {s['R_over_dx']:g})" for s in before3) if before3 else "")
            + ": resolution did not move them. The runs are kept (`m0_*`, `d0_*`, `k0_*`, `s0_*` in "
            "docs/validation/data/droplet/, made by revision 483a45c, whose code this job no longer "
            "runs).", "",
@@ -493,7 +493,7 @@ def migration_before_after(runs, ref):
             + ". With three passes of the curvature average (the oscillating drop's setting, which cuts "
             "the spurious currents, and now the case's) the plateaus are "
             + ", ".join(
-                f"{plateau(q)[1]:.4f} ({100 * (plateau(q)[1] / ref - 1):+.1f}%, R/dx {q['R_over_dx']:.0f})"
+                f"{plateau(q)[1]:.4f} ({100 * (plateau(q)[1] / ref - 1):+.1f}%, R/dx {q['R_over_dx']:g})"
                 for q in (runs.get(f"m2_r{r}") for r in (30, 40, 60))
                 if q is not None
             )
@@ -536,7 +536,10 @@ def study_lines(what, got, measure, reference, against, unit, cause="The cause i
            "|---|---|---|---|---|---|---|---|",
            "| " + " | ".join(unit(v) for v in values) + " | "
            + " | ".join(convergence.cells(st, reference, digits=4)) + f" | {made} |"]
-    if st["kind"] == "monotone" and not convergence.agrees(st, reference):
+    if not convergence.asymptotic(st):
+        out += ["", f"The observed order, {st['order']:.2f}, is below {convergence.MIN_ORDER:g}: the three "
+                "resolutions are not in the asymptotic range, and the study gives no verdict."]
+    elif st["kind"] == "monotone" and not convergence.agrees(st, reference):
         err = 100 * (st["extrapolated"] / reference - 1)
         out += ["", f"It converges, at order {st['order']:.1f}, to {err:+.2f}% of {against} "
                 f"(± {100 * st['uncertainty'] / abs(reference):.2g}%): away from it. {cause}"]
@@ -738,7 +741,7 @@ def stokes_runs(runs):
         r = s["ratios"]["mu"]
         lim = stokes_2d(r, s["ratios"]["kappa"])
         ref = second_method(s, boxes)
-        out.append(f"| {box_side(s):.0f} | {ratios_label(s)} | {s['R_over_dx']:.0f} | {variant(n, s)} | "
+        out.append(f"| {box_side(s):.0f} | {ratios_label(s)} | {s['R_over_dx']:g} | {variant(n, s)} | "
                    f"{s['particles']} | {s['steps']} | {u:.4f} | {100 * drift:+.1f}% | {u / lim:.3f} | "
                    f"{'' if ref is None else format(ref, '.4f')} | "
                    f"{'' if ref is None else format(u / ref, '.3f')} | {code(n, s)} | {s['wall_time_s']:.0f} "
@@ -1008,14 +1011,14 @@ def report(runs, argv):
     for s, lim in [(s, s2) for s in mig2] + [(s, s3) for s in mig3]:
         end, mean = plateau(s)
         vs = f"{mean / ref:.3f}" if s in mig2 else ""
-        lines.append(f"| {s['case']} | {s['R_over_dx']:.0f} | {s['particles']} | {s['steps']} | "
+        lines.append(f"| {s['case']} | {s['R_over_dx']:g} | {s['particles']} | {s['steps']} | "
                      f"{s['t_end'] / s['radius']:.2f} | {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {vs} | "
                      f"{revision(s)} | {s['wall_time_s']:.0f} |")
     if len(mig2) >= 2:
         a, b = plateau(mig2[-2])[1], plateau(mig2[-1])[1]
         verdict = "met" if abs(a - b) / b < 0.03 else "not met"
         lines += ["", "Convergence, 2D: the plateaus of the two finest runs (R/dx = "
-                  f"{mig2[-2]['R_over_dx']:.0f}, {mig2[-1]['R_over_dx']:.0f}) differ by "
+                  f"{mig2[-2]['R_over_dx']:g}, {mig2[-1]['R_over_dx']:g}) differ by "
                   f"{100 * abs(a - b) / b:.1f}% (target 3%: {verdict})."]
     got = [runs.get(f"m2_r{r}") for r in STUDY]
     lines += study_lines("the 2D plateau U*", got, lambda g: plateau(g)[1], ref,
@@ -1035,7 +1038,7 @@ def report(runs, argv):
         a, b = plateau(mig3[-2])[1], plateau(mig3[-1])[1]
         top = mig3[-1]
         cost = top["wall_time_s"] * (10 / top["R_over_dx"]) ** 5 * (2.0 * top["radius"] / top["t_end"])
-        lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:.0f} and {top['R_over_dx']:.0f} "
+        lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:g} and {top['R_over_dx']:g} "
                   f"differ by {100 * abs(a - b) / b:.1f}%. R/dx = 10 in the 4R cube would take about "
                   f"{cost / 3600:.1f} hours of one core here to t U_R/R = 2 "
                   "(particles as (R/dx)³, steps as (R/dx)², from the finest run's wall time): not run; the "
@@ -1044,13 +1047,13 @@ def report(runs, argv):
         if p3 is not None:
             one3 = next(s for s in mig3 if s["R_over_dx"] == p3["R_over_dx"])
             lines += ["With the 2D case's three passes of the curvature average the 3D plateau at R/dx "
-                      f"{p3['R_over_dx']:.0f} is {plateau(p3)[1]:.4f}, "
+                      f"{p3['R_over_dx']:g} is {plateau(p3)[1]:.4f}, "
                       f"{100 * (plateau(p3)[1] / plateau(one3)[1] - 1):+.1f}% against one pass (the 3D case "
                       "keeps one)."]
     near = [s for s in mig2 if abs(plateau(s)[1] / ref - 1) < 0.03]
 
     def resolutions(sel):
-        return ", ".join(f"R/dx {s['R_over_dx']:.0f}" for s in sel) or "no resolution"
+        return ", ".join(f"R/dx {s['R_over_dx']:g}" for s in sel) or "no resolution"
     lines += ["", f"The walls at 2R: the unbounded Stokes limits are {s2:.4f} (2D, below) and {s3:.4f} (3D, "
               "Young, Goldstein & Block 1959); the ratio column is how much of that speed the drop keeps "
               "between the walls of the benchmark box, with its finite Re and Ma; after the plateau the hot "
@@ -1059,18 +1062,18 @@ def report(runs, argv):
               f"from {MA_2013_SOURCE}. Its plateau, over the same window t U_R/R 1 to 2, is {ref:.4f}. "
               "mpsph's 2D plateaus are "
               + ", ".join(f"{100 * (plateau(s)[1] / ref - 1):+.1f}% (R/dx "
-                          f"{s['R_over_dx']:.0f})" for s in mig2)
-              + " from it: the target, within 3%, is met at " + resolutions(near)
-              + (" and missed at "
+                          f"{s['R_over_dx']:g})" for s in mig2)
+              + " from it: within 3% at " + resolutions(near)
+              + (" and not at "
                  f"{resolutions([s for s in mig2 if s not in near])}" if len(near) < len(mig2) else "")
-              + "."]
+              + ". The target's verdict is the convergence study's (above), not one resolution's."]
     stress = [runs[f"m2_r{r}_stress"] for r in (20, 30, 40) if f"m2_r{r}_stress" in runs]
     csf = [next(c for c in mig2 if c["R_over_dx"] == s["R_over_dx"]) for s in stress]
     closer = [s for s, c in zip(stress, csf) if abs(plateau(s)[1] / ref - 1) < abs(plateau(c)[1] / ref - 1)]
     if stress:
         lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, the Stokes "
                   "runs below) the plateaus are " + ", ".join(
-                      f"{plateau(s)[1]:.4f} at R/dx {s['R_over_dx']:.0f} "
+                      f"{plateau(s)[1]:.4f} at R/dx {s['R_over_dx']:g} "
                       f"({100 * (plateau(s)[1] / ref - 1):+.1f}%)"
                       for s in stress) + " from the reference, where CSF's, at the same resolutions, are "
                   + ", ".join(f"{100 * (plateau(c)[1] / ref - 1):+.1f}%" for c in csf)
@@ -1139,7 +1142,7 @@ def report(runs, argv):
         lines += ["", "With the surface stress's form (`numerics.surface_force = \"stress\"`, no Θ): "
                   + ", ".join(f"dp / (σ/R) − 1 = {100 * s['dp_error']:+.2f}% and max |v| "
                               f"{s['v_spurious_max']:.2e} at R/dx = "
-                              f"{s['R_over_dx']:.0f}" for s in lap_stress) + "."]
+                              f"{s['R_over_dx']:g}" for s in lap_stress) + "."]
     lines += laplace_convergence(lap)
     lines += ["", "Density ratio (drop/ambient; R/dx = 15, no Θ):", "",
               "| ρ_d/ρ_o | dp / (σ/R) − 1 | max \\|v\\| | steps |", "|---|---|---|---|"]
@@ -1169,7 +1172,7 @@ def report(runs, argv):
         band, width = band_period_factor([f"geometry.resolution={round(2 * s['R_over_dx'])}"])
         means.append((s["R_over_dx"], np.mean(ps) if ps else math.nan))
         rest.append(means[-1][1] / band - 1)
-        lines.append(f"| {s['R_over_dx']:.0f} | {s['particles']} | "
+        lines.append(f"| {s['R_over_dx']:g} | {s['particles']} | "
                      f"{', '.join(f'{p:.3f}' for p in ps) or '(no full period)'} | {means[-1][1]:.3f} | "
                      f"{band:.3f} | {width:.2f} | {s['wall_time_s']:.0f} |")
     boxes = [(k, runs.get(f"o2_r40_box{k}")) for k in (4, 6, 8)] + [
@@ -1211,12 +1214,12 @@ def report(runs, argv):
         ]
     if means and not math.isnan(means[-1][1]):
         r, m = means[-1]
-        lines += ["", f"Target: within 5% of Lamb's. The finest run, R/dx = {r:.0f}, is "
-                  f"{100 * (m - 1):+.1f}%: {'met' if abs(m - 1) < 0.05 else 'not met'} (R/dx = "
-                  f"{', '.join(f'{q:.0f}: {100 * (p - 1):+.1f}%' for q, p in means)}). The width of the "
+        lines += ["", "Target: within 5% of Lamb's, by the convergence study below, not by one run. The "
+                  f"finest run, R/dx = {r:g}, is {100 * (m - 1):+.1f}% (R/dx = "
+                  f"{', '.join(f'{q:g}: {100 * (p - 1):+.1f}%' for q, p in means)}). The width of the "
                   "interface band explains nearly all of it: measured / band alone is "
                   f"{', '.join(f'{100 * q:+.1f}%' for q in rest)} at R/dx = "
-                  f"{', '.join(f'{q:.0f}' for q, _ in means)}. So the error is the CSF force's, first order "
+                  f"{', '.join(f'{q:g}' for q, _ in means)}. So the error is the CSF force's, first order "
                   "in dx/R (the force acts on particles a mean 0.75 dx from the interface, where the mode "
                   "moves more slowly than at it), and it falls with resolution."]
     got = [runs.get(f"o2_r{r}") for r in STUDY]
@@ -1314,7 +1317,7 @@ def plot(runs):
             continue
         t = column(s, "t") / s["radius"]
         ax.plot(t, column(s, "u_star"), ("-" if n.startswith("m2_") else "--"),
-                label=f"{'2D' if n.startswith('m2_') else '3D'}, R/dx = {s['R_over_dx']:.0f}")
+                label=f"{'2D' if n.startswith('m2_') else '3D'}, R/dx = {s['R_over_dx']:g}")
     if "m0_r30" in runs:
         s = runs["m0_r30"]
         ax.plot(column(s, "t") / s["radius"], column(s, "u_star"), color="0.6", lw=0.8,

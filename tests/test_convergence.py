@@ -62,3 +62,14 @@ def test_a_reports_cells_say_what_the_study_found():
     assert (kind, order, verdict) == ("monotone", "2.00", "yes") and value.startswith("8.8 ± ")
     assert cells(good, 9.0)[3] == "no"
     assert cells(study([0.02, 0.01, 0.005], [1.0, 0.9, 1.05]), 1.0) == ["oscillatory", "—", "—", "no"]
+
+
+def test_an_order_too_low_to_trust_agrees_with_nothing():
+    # the oscillating drop's periods over R/dx 7.5, 15, 30: differences shrinking by 0.88, p = 0.18,
+    # a band 0.71 wide around 0.44 that holds the reference 1.0
+    r = study([1 / 15, 1 / 30, 1 / 60], [1.1638, 1.0765, 0.9996])
+    assert r["kind"] == "monotone" and r["order"] == pytest.approx(0.18, abs=0.01)
+    assert abs(1.0 - r["extrapolated"]) <= r["uncertainty"]
+    assert not agrees(r, 1.0)
+    assert cells(r, 1.0)[3] == "no (p < 0.5)"
+

@@ -11,6 +11,11 @@ phi_ext +- that.  Oscillatory convergence (the two differences of opposite sign)
 import math
 
 SAFETY = 1.25
+# below this observed order the three resolutions are taken as outside the asymptotic range: the GCI
+# band, 1.25 |f1 - f2| / (r^p - 1), widens without bound as p falls (p = 0.18 at r = 2: 9.6 times the
+# finest difference), so such a study agrees with nothing (Celik et al.: an apparent order far from
+# the formal one means the extrapolation is not to be trusted)
+MIN_ORDER = 0.5
 
 
 def observed_order(h, phi, iterations=100):
@@ -75,16 +80,23 @@ def study(h, phi):
 
 def agrees(result, reference):
     """Whether the reference lies within the extrapolated value +- its uncertainty (False where the
-    study did not converge monotonically)."""
-    if result["kind"] not in ("monotone", "converged"):
+    study did not converge monotonically, or did at an order below MIN_ORDER)."""
+    if result["kind"] not in ("monotone", "converged") or not asymptotic(result):
         return False
     return abs(reference - result["extrapolated"]) <= result["uncertainty"]
 
 
+def asymptotic(result):
+    """Whether a monotone study's observed order reaches MIN_ORDER (True for every other kind)."""
+    return result["kind"] != "monotone" or result["order"] >= MIN_ORDER
+
+
 def cells(result, reference, digits=4):
     """A study's cells of a report's row: its kind, the order, 'extrapolated ± uncertainty' and
-    whether it agrees with the reference ('yes'/'no'); a dash where the study gives none."""
+    whether it agrees with the reference ('yes'/'no', 'no (p < 0.5)' where the order is too low to
+    trust the band); a dash where the study gives none."""
     ext, band = result["extrapolated"], result["uncertainty"]
+    verdict = ("yes" if agrees(result, reference) else "no" if asymptotic(result)
+               else f"no (p < {MIN_ORDER:g})")
     return [result["kind"], "—" if result["order"] is None else f"{result['order']:.2f}",
-            "—" if ext is None else f"{ext:.{digits}g} ± {band:.2g}",
-            "yes" if agrees(result, reference) else "no"]
+            "—" if ext is None else f"{ext:.{digits}g} ± {band:.2g}", verdict]
