@@ -404,7 +404,10 @@ DEFAULTS = [
     "+2.06% ± 0.03, beyond the 5%; +4.77% and +1.16% against +4.77% and +1.14% at 20 and 40). With "
     "Wendland, or with the density that follows the shift, the rolls at Ra 2000 die away at resolution 30"
     " (-17.8%, -18.2%), though both pass at 1e4. At Ra 20000 and resolution 20 the case's method and "
-    "kick-drift-kick both stop on `pair_distance` at t = 10.7; from 30 on they hold. Over t = 200 the "
+    "kick-drift-kick both stop on `pair_distance` at t = 10.7 (closest pairs 0.0006 and 0.0005 dx at "
+    "the hot plate); from 30 on they hold. That is the quintic kernel's pairing, not the time step: on "
+    "stability.md's Bénard map a halved CFL factor removes none of these failures, and Wendland's runs "
+    "hold with no pair closer than 0.5 dx. Over t = 200 the "
     "shift density drifts 10.8%, 6.9% and 4.7% from m/V at resolutions 16, 20 and 30 at Ra 1e4 "
     "(docs/validation/density-drift.md).",
     "- The other case files (the 3D ones, `benard2d`, `channel2d`, `conduction2d`, `hydrostatic2d`) keep "

@@ -184,10 +184,28 @@ MAPS = {
         limit=None,
         what="the Rayleigh-Bénard rolls (the case's density by summation) to their steady state or t = "
              f"{case_run('benard2d_periodic').end_time:g} at resolution 20 (stability only)",
-        note=lambda: "The second axis halves the time step: a failure it removes is the time step's, one "
-        "it does not is the method's.",
+        note=lambda: _benard_note(),
     ),
 }
+
+
+def _benard_note():
+    """What halving the time step does to the Bénard map's failures, and the closest pairs by kernel."""
+    spec = MAPS["benard"]
+    (small, large), removed, added, pairs = spec["y"][1], 0, 0, {}
+    for label in METHODS:
+        for ra in spec["x"][1]:
+            broke = {c: classify(_load(run_name("benard", label, ra, c)), spec)[0] == "unstable"
+                     for c in (small, large)}
+            removed += broke[large] and not broke[small]
+            added += broke[small] and not broke[large]
+            for c in (small, large):
+                cp = closest_pair(_load(run_name("benard", label, ra, c)) or {})
+                if cp is not None:
+                    pairs.setdefault(label.split(", ")[1], []).append(cp)
+    span = "; ".join(f"{k} {min(v):.3f}–{max(v):.3f} dx" for k, v in sorted(pairs.items()))
+    return (f"The second axis halves the time step: of the failures at CFL {large:g}, it removes {removed}, "
+            f"and it adds {added} at CFL {small:g}. The closest pair over each run, by kernel: {span}.")
 
 
 def _nu_span(ra):
