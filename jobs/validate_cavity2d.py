@@ -323,6 +323,38 @@ def table1(every):
     return out
 
 
+# the targets the page is held to: Nu-bar within 1% at 1/100 and 0.25% at 1/200 with a study that
+# agrees, u_max and v_max within 1% at 1/200
+TARGETS = ((("nu_mean", 100), 0.01), (("nu_mean", 200), 0.0025), (("u_max", 200), 0.01),
+           (("v_max", 200), 0.01))
+
+
+def targets(every):
+    """Per Ra and method, each target met or not, with the figure it is decided by."""
+    out = ["## Targets", "",
+           "Nu-bar within 1% of de Vahl Davis at 1/100 and 0.25% at 1/200, its convergence study agreeing "
+           "(the reference within the extrapolated value ± its uncertainty); u_max and v_max within 1% at "
+           "1/200. A dash: the link did not complete.", "",
+           "| Ra | method | Nu-bar, 1/100 (1%) | Nu-bar, 1/200 (0.25%) | Nu-bar's study agrees | "
+           "u_max, 1/200 (1%) | v_max, 1/200 (1%) |",
+           "|---|---|---|---|---|---|---|"]
+    for ra in RAS:
+        for method in METHODS:
+            rows, cells = every[method], []
+            for (key, res), bound in TARGETS:
+                s = rows.get((ra, res))
+                v = value(s, key) if usable(s) else None
+                if v is None:
+                    cells.append("—")
+                    continue
+                err = v / DE_VAHL_DAVIS[ra][key] - 1
+                cells.append(f"{'yes' if abs(err) <= bound else 'no'} ({100 * err:+.2f}%)")
+            r = study_row(ra, "nu_mean", rows)
+            cells.insert(2, "—" if r is None else convergence.cells(r, DE_VAHL_DAVIS[ra]["nu_mean"])[3])
+            out.append(f"| {ra:.0e} | {method} | " + " | ".join(cells) + " |")
+    return out
+
+
 def method_section(method, rows):
     lines = [f"## {METHODS[method][0]}", "",
              f"Kept summaries: `docs/validation/data/cavity2d/{method}/`.", ""]
@@ -359,7 +391,7 @@ def report(every):
         "Regenerate: `.venv/bin/python jobs/validate_cavity2d.py --method wendland-summation` (or",
         "`--method case`; the missing links), then `--report-only` to rebuild this page from the kept",
         "summaries in `docs/validation/data/cavity2d/`.", ""]
-    lines += table1(every) + [""]
+    lines += table1(every) + [""] + targets(every) + [""]
     lines += ["![Nu-bar against resolution, and the histories of the finest runs](cavity2d.png)", ""]
     for method in METHODS:
         lines += method_section(method, every[method])
