@@ -43,6 +43,17 @@ METHODS = {    # label -> settings: both integrators with both kernels (h/dx eac
 }
 
 
+# tgv2d.toml's own method, run on the Taylor-Green maps beside the four (their background and density
+# pinned as the maps' are, but for this row)
+TGV_OWN = {"kdk, quintic, summation, 30 P0": ["numerics.integrator=kdk", "numerics.kernel=quintic",
+                                              "numerics.density=summation", "numerics.background=30"]}
+
+
+def methods(m):
+    """The methods a map runs: the four, and the map's own (`methods` in its spec)."""
+    return {**METHODS, **MAPS[m].get("methods", {})}
+
+
 def _tgv_signed_error(s):
     """The Taylor-Green amplitude at the end over exp(-8 pi^2 t / Re), less one."""
     re = float(s["overrides"].get("physics.Re", 100.0))
@@ -63,7 +74,7 @@ def _cfl_lines():
     """What the CFL map's errors do as the CFL factor rises (its stable runs, at each Mach number):
     a time-step error would grow with dt; a damping each step adds falls with the steps taken."""
     spec, falls, rows, signs, example = MAPS["cfl"], 0, 0, set(), None
-    for label in METHODS:
+    for label in methods("cfl"):
         for yv in spec["y"][1]:
             errs = []
             for xv in spec["x"][1]:
@@ -119,6 +130,7 @@ MAPS = {
         y=("numerics.mach", [0.05, 0.1, 0.2, 0.3], "Mach number (c = U / Ma)", False),
         error=_tgv_error,
         limit=0.05,
+        methods=TGV_OWN,
         what=f"Taylor-Green amplitude at t = {TGV_END:g} against exp(-8 π² t/Re), Re 100, dx = 1/30",
     ),
     "background": dict(
@@ -128,6 +140,7 @@ MAPS = {
         y=("numerics.background", [0.0, 1.0, 5.0, 15.0, 30.0], "background pressure / P0", False),
         error=_tgv_error,
         limit=0.05,
+        methods=TGV_OWN,
         what=f"Taylor-Green amplitude at t = {TGV_END:g} against exp(-8 π² t/Re), dx = 1/30",
     ),
     "resolution": dict(
@@ -137,6 +150,7 @@ MAPS = {
         y=("numerics.h_factor", [1.0, 1.2, 1.33, 1.5, 2.0], "h / dx", False),
         error=_tgv_error,
         limit=0.05,
+        methods=TGV_OWN,
         what=f"Taylor-Green amplitude at t = {TGV_END:g} against exp(-8 π² t/Re), Re 100",
     ),
     "ratios": dict(
@@ -222,7 +236,7 @@ def run_name(m, label, xv, yv):
 
 CAMPAIGN = {}
 for _m, _spec in MAPS.items():
-    for _label, _msets in METHODS.items():
+    for _label, _msets in methods(_m).items():
         for _xv in _spec["x"][1]:
             for _yv in _spec["y"][1]:
                 _name = run_name(_m, _label, _xv, _yv)
@@ -309,8 +323,9 @@ def plot_map(m, spec, path):
     import matplotlib.pyplot as plt
     xk, xs, xl, xlog = spec["x"]
     yk, ys, yl, ylog = spec["y"]
+    labels = methods(m)
     fig, axes = plt.subplots(
-        1, len(METHODS), figsize=(4.2 * len(METHODS), 3.6), sharey=True, constrained_layout=True
+        1, len(labels), figsize=(4.2 * len(labels), 3.6), sharey=True, constrained_layout=True
     )
     colours = {
         "stable": "tab:green",
@@ -320,7 +335,7 @@ def plot_map(m, spec, path):
         "refused": "0.55",
         None: "0.9",
     }
-    for ax, label in zip(axes, METHODS):
+    for ax, label in zip(axes, labels):
         for i, xv in enumerate(xs):
             for j, yv in enumerate(ys):
                 name = run_name(m, label, xv, yv)
@@ -595,7 +610,7 @@ def _table(m, spec):
     out = [f"| method | stable | inaccurate | failed (error > {100 * FAILED:g}%) | unstable | refused "
            f"| not run | unstable from ({xl}) at each {yl} |",
            "|---|---|---|---|---|---|---|---|"]
-    for label in METHODS:
+    for label in methods(m):
         counts = {"stable": 0, "inaccurate": 0, "failed": 0, "unstable": 0, "refused": 0, None: 0}
         first = []
         for yv in ys:
