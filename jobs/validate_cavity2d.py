@@ -59,8 +59,16 @@ COMPARED = (("nu_mean", "Nu-bar", "nu_mean"), ("nu_hot_q", "Nu hot (scheme)", "n
             ("nu_min", "Nu_min (fit)", "nu_min"), ("u_max", "u_max", "u_max"), ("v_max", "v_max", "v_max"))
 
 
-def name(ra, res):
-    return f"Ra{ra:.0e}_r{res}".replace("+0", "")
+def name(ra, res, variant=None):
+    return f"Ra{ra:.0e}_r{res}".replace("+0", "") + (f"_{variant}" if variant else "")
+
+
+# what the converged Nu-bar's offset from the reference depends on: a link continued from its
+# method's link at the same Ra and resolution with one setting changed, and the question it asks
+VARIANTS = {
+    "drho": ("numerics.delta_rho=0.0125",
+             "δρ 0.0125 for 0.05: the sound speed doubled, the compressibility a quarter"),
+}
 
 
 def newest_checkpoint(folder):
@@ -68,18 +76,20 @@ def newest_checkpoint(folder):
     return Path(found[0]) if found else None
 
 
-def link(method, ra, res, threads, start_from=None):
-    """Run one link (resuming it, or starting it from the coarser link's state); returns the exit
-    code.  Its summary is kept when it completes."""
-    out = RUNS / method / name(ra, res)
-    sets = [*METHODS[method][1], f"physics.Ra={ra:g}", f"geometry.resolution={res}",
+def link(method, ra, res, threads, start_from=None, variant=None):
+    """Run one link (resuming it, or starting it from the coarser link's state, or a variant from
+    its own link's); returns the exit code.  Its summary is kept when it completes."""
+    out = RUNS / method / name(ra, res, variant)
+    sets = [*METHODS[method][1], *([VARIANTS[variant][0]] if variant else []),
+            f"physics.Ra={ra:g}", f"geometry.resolution={res}",
             f"run.end_time={END_TIME[ra]}", "run.log_every=2000", "output.interval=0",
             "checkpoint.wall_interval=600"]
     if newest_checkpoint(out) is not None:
         extra = ["--restart", "latest"]
     else:
         coarser = [r for r in RESOLUTIONS if r < res]
-        source = (RUNS / method / name(ra, coarser[-1]) if coarser
+        source = (RUNS / method / name(ra, res) if variant
+                  else RUNS / method / name(ra, coarser[-1]) if coarser
                   else Path(start_from) / name(ra, res) if start_from else None)
         start = newest_checkpoint(source) if source else None
         if source is not None and start is None:
@@ -96,7 +106,7 @@ def link(method, ra, res, threads, start_from=None):
     print(f"{name(ra, res)}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
     if (r.returncode == 0 and completed(out / "summary.json")) or unstable(out / "summary.json"):
         (KEPT / method).mkdir(parents=True, exist_ok=True)
-        (KEPT / method / f"{name(ra, res)}.json").write_text((out / "summary.json").read_text())
+        (KEPT / method / f"{name(ra, res, variant)}.json").write_text((out / "summary.json").read_text())
     return r.returncode
 
 
@@ -121,6 +131,8 @@ def load_all(method):
     rows = {}
     for p in sorted((KEPT / method).glob("*.json")):
         s = json.loads(p.read_text())
+        if p.stem != name(s["Ra"], round(1 / s["dx"])):
+            continue
         s["_file"] = f"docs/validation/data/cavity2d/{method}/{p.name}"
         rows[s["Ra"], round(1 / s["dx"])] = s
     return rows
@@ -355,13 +367,39 @@ def targets(every):
     return out
 
 
+def variant_lines(method, rows):
+    """The method's variants: each beside the link it continued, Nu-bar and the hot wall's Nu (scheme)."""
+    out = []
+    for p in sorted((KEPT / method).glob("*_*_*.json")):
+        v = json.loads(p.read_text())
+        ra, res, variant = v["Ra"], round(1 / v["dx"]), p.stem.rsplit("_", 1)[1]
+        base = rows.get((ra, res))
+        if variant not in VARIANTS or not usable(base):
+            continue
+        cells = []
+        for key in ("nu_mean", "nu_hot_q"):
+            a, b = value(v, key), value(base, key)
+            cells += [with_se(v, key), pct(a, DE_VAHL_DAVIS[ra]["nu_mean" if key == "nu_mean" else "nu_hot"]),
+                      pct(a, b)]
+        out.append(f"| {ra:.0e} | 1/{res} | {VARIANTS[variant][1]} | " + " | ".join(cells)
+                   + f" | {run_state(v)} | {v['t_end']:.1f} | {provenance(v)} | `{p.name}` |")
+    if not out:
+        return []
+    return ["### What Nu-bar's offset depends on", "",
+            "Links continued from the method's link at the same Ra and resolution with one setting changed "
+            "(`--variant`): their window means against de Vahl Davis and against the link they continue.", "",
+            "| Ra | dx | variant | Nu-bar | err | against the link | Nu hot (scheme) | err "
+            "| against the link | state | t_end | made by | summary |",
+            "|" + "---|" * 13, *out, ""]
+
+
 def method_section(method, rows):
     lines = [f"## {METHODS[method][0]}", "",
              f"Kept summaries: `docs/validation/data/cavity2d/{method}/`.", ""]
     if not rows:
         return lines + ["No link of this method has completed yet.", ""]
     lines += runs_table(rows) + [""] + pairing_line(rows.values()) + [""] + balance_table(rows) + [""]
-    lines += studies_table(rows) + [""] + profile_lines(rows) + [""]
+    lines += studies_table(rows) + [""] + variant_lines(method, rows) + profile_lines(rows) + [""]
     if any(s.get("profiles") for s in rows.values()):
         lines += [f"![Mid-plane profiles and the hot wall's local Nu](cavity2d-profiles-{method}.png)", ""]
     return lines
@@ -504,12 +542,21 @@ def main():
     ap.add_argument("--start-from", metavar="DIR",
                     help="a folder of earlier runs named as these (Ra1e6_r50, ...): the 1/50 links start "
                          "from their newest checkpoints instead of rest")
+    ap.add_argument("--variant", choices=VARIANTS,
+                    help="run, for each --ra and --res, the link continued from that link's final state "
+                         "with the variant's setting changed ("
+                         + "; ".join(f"{k}: {v[1]}" for k, v in VARIANTS.items()) + ")")
     ap.add_argument("--report-only", action="store_true")
     a = ap.parse_args()
     bad = [ra for ra in a.ra if ra not in RAS]
     if bad:
         ap.error(f"--ra {bad[0]:g}: the table's Rayleigh numbers are {', '.join(f'{r:g}' for r in RAS)}")
-    if not a.report_only:
+    if a.variant and not a.report_only:
+        jobs = [(ra, res) for ra in a.ra for res in a.res
+                if not completed(KEPT / a.method / f"{name(ra, res, a.variant)}.json")]
+        with ThreadPoolExecutor(a.jobs) as pool:
+            codes = list(pool.map(lambda j: link(a.method, *j, a.threads, variant=a.variant), jobs))
+    elif not a.report_only:
         with ThreadPoolExecutor(a.jobs) as pool:
             codes = list(pool.map(lambda ra: chain(a.method, ra, sorted(a.res), a.threads, a.start_from),
                                   a.ra))
