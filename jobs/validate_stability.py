@@ -203,6 +203,33 @@ MAPS = {
 }
 
 
+def _own_lines():
+    """The Taylor-Green maps' fifth row, tgv2d.toml's own method, read off its runs."""
+    label = next(iter(TGV_OWN))
+
+    def kind(m, xv, yv):
+        return classify(_load(run_name(m, label, xv, yv)), MAPS[m])[0]
+
+    cfl, mach = MAPS["cfl"]["x"][1], MAPS["cfl"]["y"][1]
+    good = [x for i, x in enumerate(cfl)
+            if all(kind("cfl", c, y) == "stable" for c in cfl[:i + 1] for y in mach)]
+    res, bgs = MAPS["background"]["x"][1], MAPS["background"]["y"][1]
+    pairs = []
+    for bg in bgs:
+        first = next((re for re in res if kind("background", re, bg) == "unstable"), None)
+        if first is not None:
+            u = _load(run_name("background", label, first, bg))["unstable"]
+            pairs.append(f"{bg:g} P0 from Re {first:g} ({u['limit']}, t = {u['t']:.2g})")
+    n = MAPS["resolution"]["x"][1]
+    fine = [r for i, r in enumerate(n) if all(kind("resolution", q, 1.33) == "stable" for q in n[i:])]
+    if not fine and not good:
+        return []
+    return [f"- **tgv2d.toml's own method** ({label}, the Taylor-Green maps' fifth row). Within 5% at every "
+            f"Mach number here up to CFL {good[-1] if good else '(none)'}; unstable on the background map at "
+            + ("; ".join(pairs) or "no setting") + "; within 5% at h = 4/3 dx from "
+            + (f"{fine[0]} particles a period" if fine else "no resolution of the map") + "."]
+
+
 def _benard_note():
     """What halving the time step does to the Bénard map's failures, and the closest pairs by kernel."""
     spec = MAPS["benard"]
@@ -428,7 +455,8 @@ def write_report(argv):
         f"than {100 * FAILED:g}% has failed as surely, and is counted so (purple on the maps).",
         "",
     ]
-    lines += _health_lines() + [""] + _pairing_lines() + ["## What the maps show", ""] + CONCLUSIONS + [""]
+    lines += (_health_lines() + [""] + _pairing_lines() + ["## What the maps show", ""] + CONCLUSIONS
+              + _own_lines() + [""])
     for m, spec in MAPS.items():
         png = f"stability_{m}.png"
         plot_map(m, spec, DOC.parent / png)
