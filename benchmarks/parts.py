@@ -62,6 +62,7 @@ def costs_row(case, s, shares):
         col: (counts["wall"] + counts["mirror"]) if col == "walls" else counts["fluid"] for col in shares
     }
     return {"flow": case.model.physics.flow, "dim": case.dim, "resolution": case.model.geometry.resolution,
+            "kernel": case.model.numerics.kernel, "density": case.model.numerics.density,
             "fluid": counts["fluid"], "walls": counts["wall"] + counts["mirror"],
             "neighbours": check.neighbours_per_particle(case, counts),
             "curvature_passes": case.model.numerics.curvature_passes, "us_per_step": per_step_us,

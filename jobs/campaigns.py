@@ -144,14 +144,16 @@ def with_se(s, key, digits=4):
 
 
 # the methods a validation campaign runs a case by, each with its own runs and kept summaries, in the
-# order a report gives them: its title and its settings.  Wendland C2 at its own h = 1.5 dx with the
-# density by summation was chosen without the references, as the method whose particles do not pair
+# order a report gives them: its title and its settings, named outright so that a case file's
+# default does not change what a kept run was.  Wendland C2 at its own h = 1.5 dx with the density
+# by summation was chosen without the references, as the method whose particles do not pair
 # (docs/validation/stability.md, "Particles that pair up") and whose density is the particles' own
-# m/V (docs/validation/density-drift.md); the case files' is the paper's quintic with eq. (1)
+# m/V (docs/validation/density-drift.md); the other is the paper's
 METHODS = {
     "wendland-summation": ("Wendland C2 (h = 1.5 dx), density by summation",
                            ("numerics.kernel=wendland", "numerics.density=summation")),
-    "case": ("The case file's method: quintic (h = 4dx/3), eq. (1) at the fluid velocity", ()),
+    "quintic-continuity": ("The paper's method: quintic (h = 4dx/3), eq. (1) at the fluid velocity",
+                           ("numerics.kernel=quintic", "numerics.density=continuity")),
 }
 
 

@@ -66,11 +66,23 @@ CAMPAIGN = {
 CAMPAIGN.update({f"cavity_r20_kdk_{tag}": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", KDK,
                                                          *sets])
                  for tag, sets in (("no-shift", [NO_SHIFT]), ("shift-density", [FOLLOWS]))})
+# the cavity's runs measure eq. (1): the paper's kernel and density, named (the case file's are
+# Wendland's and the summation's), the runs' own settings after them
+PAPER = ["numerics.kernel=quintic", "numerics.density=continuity"]
+
+
+def paper(sets):
+    """The paper's kernel and density where the run's settings leave them, before its settings."""
+    own = {x.split("=")[0] for x in sets}
+    return [p for p in PAPER if p.split("=")[0] not in own] + sets
+
+
+CAMPAIGN.update({n: (c, paper(sets)) for n, (c, sets) in CAMPAIGN.items() if c == "cavity2d"})
 # runs of a form the code no longer has, kept from the revision their summaries record: name ->
 # (case, settings, what differed)
 EARLIER = {
     "cavity_r20_kdk-old-positions_no-shift": (
-        "cavity2d", ["geometry.resolution=20", "run.end_time=100", KDK, NO_SHIFT],
+        "cavity2d", paper(["geometry.resolution=20", "run.end_time=100", KDK, NO_SHIFT]),
         "kick-drift-kick's density rate at the positions before the drift (up to 3f1ad03)"),
 }
 

@@ -48,11 +48,11 @@ WINDOW_KEY = {"nu_hot_midplane": "nu_hot_mid"}
 
 
 def chain_name(method, r):
-    return f"cube_chain_r{r}" if method == "case" else f"cube_{method}_r{r}"
+    return f"cube_chain_r{r}" if method == "quintic-continuity" else f"cube_{method}_r{r}"
 
 
 # a chain per method; each link after the first starts from the coarser link's newest checkpoint,
-# one every 1000 steps (at resolution 10 the case's method from rest leaves the domain at t = 39.5,
+# one every 1000 steps (at resolution 10 the paper's method from rest leaves the domain at t = 39.5,
 # before a steady state and in less time than the checkpoints' wall-clock interval)
 CAMPAIGN = {chain_name(m, r): ("chain", "cavity3d", [*METHODS[m][1], f"geometry.resolution={r}",
                                                      "checkpoint.every_steps=1000"])
@@ -168,9 +168,9 @@ def report(runs, argv):
     if failed:
         out += ["Runs that did not complete: "
                 + "; ".join(f"`{n}` ({why})" for n, why in failed.items()) + ".", ""]
-    out += ["One convergence study per method: the case file's, and Wendland C2 with the density by "
-            "summation, chosen without the references as the method whose particles do not pair and whose "
-            "density is the particles' own m/V (docs/validation/stability.md, docs/validation/"
+    out += ["One convergence study per method: the paper's (the case file's), and Wendland C2 with the "
+            "density by summation, chosen without the references as the method whose particles do not pair "
+            "and whose density is the particles' own m/V (docs/validation/stability.md, docs/validation/"
             "density-drift.md). Chains: "
             + "; ".join(f"{m}, `{chain_name(m, CHAIN[0])}` to `{chain_name(m, CHAIN[-1])}`" for m in METHODS)
             + ".", ""]

@@ -169,9 +169,13 @@ SCENES = {
         what="static drop, La 10, t = 3 to 6: the mean pressure jump against Laplace's σ/R, the "
         "bars its standard deviation (R/dx = resolution / 2)",
     ),
+    # the case's method is Wendland with the summation density (docs/validation/cavity2d.md): the
+    # methods' quintic and continuity rows pinned
     "cavity": dict(
         case="cavity2d",
         sets=[],
+        pin=["numerics.kernel=quintic", "numerics.density=continuity"],
+        own="midpoint, Wendland, summation",
         resolutions=[20, 30, 40, 50],
         error=_cavity_error,
         what="heated cavity, Ra 1e4, to its steady state: Nu-bar against de Vahl Davis's 2.243",
@@ -179,6 +183,8 @@ SCENES = {
     "cavity1e5": dict(
         case="cavity2d",
         sets=["physics.Ra=1e5", "run.end_time=70.0"],
+        pin=["numerics.kernel=quintic", "numerics.density=continuity"],
+        own="midpoint, Wendland, summation",
         resolutions=[30, 40, 50],
         error=_cavity_ra1e5_error,
         what="heated cavity, Ra 1e5, to its steady state: the larger of Nu-bar's and v_max's "
@@ -392,10 +398,12 @@ DEFAULTS = [
     "resolution (docs/performance/time-to-solution.md). Its continuity pass takes the volumes and the "
     "walls alone, not the interface (mpsph.solver.stages.feeding). This page's drop rows and "
     "docs/validation/droplet.md pin the midpoint rule, with which they were run.",
-    "- `cases/cavity2d.toml` keeps its method: no method is as accurate at every resolution of both "
-    "cavities. Kick-drift-kick comes nearest (+2.89%, +1.19%, +0.37%, -0.07% against +3.18%, +1.12%, "
-    "+0.53%, -0.03% at Ra 1e4; at Ra 1e5 -11.68%, -9.66%, -6.65% against -10.61%, -8.49%, -7.01%), the "
-    "case's method crossing zero at resolution 50, where it is held to its -0.03%.",
+    "- `cases/cavity2d.toml` takes Wendland C2 with the summation density by the criterion of its Table 1 "
+    "campaign (docs/validation/cavity2d.md), not by this page's rule: a method whose particles do not "
+    "pair and whose density is m/V, chosen before its runs. The paper's method, quintic with eq. (1), "
+    "which the case file had, is the more accurate here at resolutions 20 to 50 (+3.18%, +1.12%, +0.53%, "
+    "-0.03% at Ra 1e4) by a crossing of zero; from dx 1/100 its Table 1 runs pair up and stop. This "
+    "page's rule, applied to the case's new method, is the table above.",
     "- `cases/benard2d_periodic.toml` keeps the midpoint rule and the summation density. Its scenes are "
     "the Ra it serves (docs/validation/benard.md), 2000, 1e4 and 20000, at resolutions 20, 30 and 40. "
     "Kick-drift-kick with the same kernel and density is as accurate at 1e4 (+3.57%, +0.84%, +0.20% "

@@ -177,7 +177,9 @@ MAPS = {
     ),
     "rayleigh": dict(
         case="cavity2d",
-        sets=["geometry.resolution=20", f"run.end_time={CAVITY_END:g}", "run.steady_tol=0"],
+        # the maps' methods with eq. (1), as the rest of the maps (the case file's is by summation)
+        sets=["geometry.resolution=20", f"run.end_time={CAVITY_END:g}", "run.steady_tol=0",
+              "numerics.density=continuity"],
         x=("physics.Ra", [1e4, 1e5, 1e6, 1e7, 1e8], "Rayleigh number", True),
         y=("numerics.cfl", [0.25, 0.5, 1.0], "CFL factor", False),
         error=None,

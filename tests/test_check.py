@@ -32,10 +32,12 @@ def test_the_readme_command_prints_every_figure():
 
 @pytest.mark.parametrize("name", sorted(check.step_costs()["cases"]))
 def test_the_time_estimate_of_a_measured_case_is_its_measurement(name):
-    """Every case benchmarks/parts.py measured, at the resolution it measured: the estimate is the
-    time it took, part by part (one rank)."""
+    """Every case benchmarks/parts.py measured, at the resolution, kernel and density it measured:
+    the estimate is the time it took, part by part (one rank)."""
     r = check.step_costs()["cases"][name]
-    case = load(CASES / f"{name}.toml", [f"geometry.resolution={r['resolution']}"])
+    measured = [f"geometry.resolution={r['resolution']}", f"numerics.kernel={r['kernel']}",
+                f"numerics.density={r['density']}"]
+    case = load(CASES / f"{name}.toml", measured)
     step, parts, ref, _ = check.time_estimate(case, 1, lattice.kind_counts(case))
     assert ref == f"{name} at resolution {r['resolution']}"
     assert step == pytest.approx(1e-6 * r["us_per_step"], rel=1e-9)

@@ -111,8 +111,9 @@ def test_a_particle_behind_a_wall_is_diagnosed_with_its_axis(case_path):
 @pytest.mark.parametrize("ranks", [0, 2])
 @pytest.mark.slow
 def test_unstable_cli_exit_code(tmp_path, case_path, ranks):
-    """Driven past every safeguard (no background pressure, so tensile-unstable; Ra = 1e6 at
-    dx = 1/20; the sound speed lowered to Mach 0.3, CFL 0.5) the cavity blows up within a few
+    """Driven past every safeguard (the paper's quintic kernel and eq. (1) density, no background
+    pressure, so tensile-unstable; Ra = 1e6 at dx = 1/20; the sound speed lowered to Mach 0.3, CFL
+    0.5) the cavity blows up within a few
     hundred steps: the run must stop with the diagnosis, exit 3, and a summary that says so
     (completed false, the diagnosis as the error line gives it), no RESUME marker; on 2 ranks
     every rank stops at the same step, with one diagnosis."""
@@ -124,6 +125,10 @@ def test_unstable_cli_exit_code(tmp_path, case_path, ranks):
             case_path("cavity2d"),
             "--out",
             str(out),
+            "--set",
+            "numerics.kernel=quintic",
+            "--set",
+            "numerics.density=continuity",
             "--set",
             "numerics.transport=false",
             "--set",
