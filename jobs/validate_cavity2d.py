@@ -393,6 +393,59 @@ def variant_lines(method, rows):
             "|" + "---|" * 13, *out, ""]
 
 
+SLAB = KEPT / "slab-conduction.json"
+# the kernels and h/dx the slab is conducted with (each method's own first), and its resolutions
+SLAB_RUNS = [("wendland", h) for h in (1.5, 1.3, 1.8, 2.0)] + [("quintic", h) for h in (4 / 3, 1.0, 1.2, 1.5)]
+SLAB_RES = (20, 40)
+
+
+def slab_conduction():
+    """Steady conduction between two walls (cases/conduction2d.toml, periodic along y) by kernel,
+    h/dx and resolution: the heat the hot wall passes as the scheme passes it, in units of
+    k dT / L, which is 1 exactly; kept with the version and revision that made it."""
+    from mpsph.core.provenance import git_state, version
+    from mpsph.measures import convection
+    from mpsph.setup.case import load
+    from mpsph.solver.simulation import Simulation
+    rows = []
+    for kernel, h in SLAB_RUNS:
+        for res in SLAB_RES:
+            sim = Simulation(load(ROOT / "cases" / "conduction2d.toml", [
+                f"geometry.resolution={res}", "geometry.size=[1.0,0.5]", f"numerics.kernel={kernel}",
+                f"numerics.h_factor={h!r}"]))
+            while sim.t < 2.5:              # e^(-pi^2 t): the transient below 1e-10
+                sim.step()
+            sim.evaluate()
+            rows.append({"kernel": kernel, "h_factor": h, "resolution": res,
+                         "nu_hot_q": convection.heat_balance(sim, 0)["nu_hot_q"]})
+            print(f"slab {kernel} h {h:.3g} dx, 1/{res}: {rows[-1]['nu_hot_q']:.5f}", flush=True)
+    rev, dirty = git_state()
+    SLAB.write_text(json.dumps({"mpsph_version": version(), "git_revision": rev, "git_dirty": dirty,
+                                "rows": rows}, indent=1) + "\n")
+
+
+def slab_lines():
+    """The slab's table: what the scheme's conduction is on a lattice, by kernel and h/dx."""
+    if not SLAB.exists():
+        return []
+    k = json.loads(SLAB.read_text())
+    by = {}
+    for r in k["rows"]:
+        by.setdefault((r["kernel"], r["h_factor"]), {})[r["resolution"]] = r["nu_hot_q"]
+    out = ["## The scheme's conduction on a lattice", "",
+           "Steady conduction between two walls (`cases/conduction2d.toml`, periodic along y): the heat the "
+           "hot wall passes to the fluid through the scheme's conduction terms, in units of k ΔT / L, which "
+           "is 1. At a fixed h/dx the lattice sum of the SPH Laplacian's weights differs from its "
+           "integral by a constant that refinement does not remove, and the slab conducts that much more "
+           "or less than k says. Regenerate: `.venv/bin/python jobs/validate_cavity2d.py --slab`.", "",
+           "| kernel | h / dx | " + " | ".join(f"1/{r}" for r in SLAB_RES) + " |",
+           "|---|---|" + "---|" * len(SLAB_RES)]
+    for (kernel, h), got in by.items():
+        out.append(f"| {kernel} | {h:.3g} | " + " | ".join(f"{got[r]:.5f} ({100 * (got[r] - 1):+.2f}%)"
+                                                         for r in SLAB_RES) + " |")
+    return out + ["", f"Made by {provenance(k)}.", ""]
+
+
 def method_section(method, rows):
     lines = [f"## {METHODS[method][0]}", "",
              f"Kept summaries: `docs/validation/data/cavity2d/{method}/`.", ""]
@@ -419,17 +472,17 @@ def report(every):
         "least-squares fit of T across the first particle layers; velocities in alpha/L units,",
         "Shepard-interpolated on the mid-lines. The state column names, for a run that is not steady,",
         "the quantities whose last window mean still drifted beyond the test's bound.", "",
-        "The two methods: the case file's (the paper's quintic kernel at h = 4dx/3, the density by",
-        "eq. (1) at the fluid velocity), and Wendland C2 at h = 1.5 dx with the density by summation.",
+        "The two methods: the paper's (the quintic kernel at h = 4dx/3, the density by eq. (1) at the",
+        "fluid velocity), and Wendland C2 at h = 1.5 dx with the density by summation, the case file's.",
         "The second was chosen before any of its runs, without the references, by two properties the",
-        "case file's method lacks at these resolutions: its particles do not pair (the quintic kernel's",
+        "paper's method lacks at these resolutions: its particles do not pair (the quintic kernel's",
         "do, docs/validation/stability.md, \"Particles that pair up\", and its links stop on",
         "`pair_distance` below) and its density is the particles' own m/V, where eq. (1) at the fluid",
         "velocity drifts from it by 10-16% in this cavity (docs/validation/density-drift.md).", "",
-        "Regenerate: `.venv/bin/python jobs/validate_cavity2d.py --method wendland-summation` (or",
-        "`--method case`; the missing links), then `--report-only` to rebuild this page from the kept",
+        "Regenerate: `.venv/bin/python jobs/validate_cavity2d.py` (or `--method quintic-continuity`;",
+        "the missing links), then `--report-only` to rebuild this page from the kept",
         "summaries in `docs/validation/data/cavity2d/`.", ""]
-    lines += table1(every) + [""] + targets(every) + [""]
+    lines += table1(every) + [""] + targets(every) + [""] + slab_lines()
     lines += ["![Nu-bar against resolution, and the histories of the finest runs](cavity2d.png)", ""]
     for method in METHODS:
         lines += method_section(method, every[method])
@@ -535,8 +588,8 @@ def main():
     ap.add_argument("--ra", type=float, nargs="+", default=list(RAS), help="the chains to run (default: all)")
     ap.add_argument("--res", type=int, nargs="+", default=list(RESOLUTIONS), choices=RESOLUTIONS,
                     help="the links of each chain to run, coarse to fine (default: all)")
-    ap.add_argument("--method", choices=METHODS, default="case",
-                    help="the chains' method (default: the case file's)")
+    ap.add_argument("--method", choices=METHODS, default="wendland-summation",
+                    help="the chains' method (default: wendland-summation, the case file's)")
     ap.add_argument("--jobs", type=int, default=2, help="chains at a time")
     ap.add_argument("--threads", type=int, default=1, help="numba threads per run")
     ap.add_argument("--start-from", metavar="DIR",
@@ -546,12 +599,17 @@ def main():
                     help="run, for each --ra and --res, the link continued from that link's final state "
                          "with the variant's setting changed ("
                          + "; ".join(f"{k}: {v[1]}" for k, v in VARIANTS.items()) + ")")
+    ap.add_argument("--slab", action="store_true",
+                    help="measure the scheme's conduction between two walls by kernel and h/dx (a minute), "
+                         "kept in docs/validation/data/cavity2d/slab-conduction.json, then the report")
     ap.add_argument("--report-only", action="store_true")
     a = ap.parse_args()
     bad = [ra for ra in a.ra if ra not in RAS]
     if bad:
         ap.error(f"--ra {bad[0]:g}: the table's Rayleigh numbers are {', '.join(f'{r:g}' for r in RAS)}")
-    if a.variant and not a.report_only:
+    if a.slab:
+        slab_conduction()
+    elif a.variant and not a.report_only:
         jobs = [(ra, res) for ra in a.ra for res in a.res
                 if not completed(KEPT / a.method / f"{name(ra, res, a.variant)}.json")]
         with ThreadPoolExecutor(a.jobs) as pool:
