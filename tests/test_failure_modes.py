@@ -16,9 +16,9 @@ MODES = {     # limit -> case, settings
     # at CFL 1 and Mach 0.05 a particle outruns the sound (the map: from CFL 0.75 with Wendland)
     "sound_speed": ("tgv2d", TGV + ["numerics.cfl=1", "numerics.mach=0.05"]),
     # the heated cavity at CFL 1: with Wendland a particle crosses a wall within 20 steps at every Ra
-    # of the Rayleigh map (kick-drift-kick: step 12)
+    # of the Rayleigh map (kick-drift-kick: step 12), whose runs take eq. (1)
     "wall": ("cavity2d", ["geometry.resolution=20", "numerics.cfl=1", "numerics.kernel=wendland",
-                          "numerics.integrator=kdk", "run.end_time=1"]),
+                          "numerics.density=continuity", "numerics.integrator=kdk", "run.end_time=1"]),
 }
 
 

@@ -26,7 +26,8 @@ from mpsph.sph import loops, model, number_density, rates, walls
 FORMS = {
     "channel2d": (["geometry.resolution=30"], ("walls",)),                    # 2D, flow
     "conduction2d": ([], ("walls",)),                                         # 2D, energy
-    "cavity2d": (["geometry.resolution=12"], ("walls", "number_density")),   # 2D, flow and energy
+    "cavity2d": (["geometry.resolution=12", "numerics.kernel=quintic", "numerics.density=continuity"],
+                 ("walls", "number_density")),                                # 2D, flow and energy
     "cavity3d": (["geometry.resolution=8"], ("number_density",)),            # 3D, flow and energy
     "tgv2d": (["geometry.resolution=12"], ("rates",)),                        # 2D, flow, one phase
     "droplet2d": (["geometry.resolution=12"], ("rates",)),                    # 2D, flow, energy, two phases

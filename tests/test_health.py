@@ -11,6 +11,9 @@ from mpsph.setup.case import load
 from mpsph.solver import health
 from mpsph.solver.simulation import Simulation
 
+# the paper's kernel and density, which the cavity's case file leaves for Wendland's and the summation
+PAPER = ["numerics.kernel=quintic", "numerics.density=continuity"]
+
 
 def _fresh(case_path, name, *sets):
     sim = Simulation(load(case_path(name), list(sets)))
@@ -19,8 +22,9 @@ def _fresh(case_path, name, *sets):
 
 
 def test_an_unperturbed_lattice_has_its_closest_pair_one_spacing_apart(case_path):
-    # the first wall layer sits dx/2 behind the wall surface, the first fluid layer dx/2 before it
-    h = health.measure(_fresh(case_path, "cavity2d", "geometry.resolution=10"))
+    # the first wall layer sits dx/2 behind the wall surface, the first fluid layer dx/2 before it; the
+    # density from eq. (1), which starts at the EOS's
+    h = health.measure(_fresh(case_path, "cavity2d", "geometry.resolution=10", "numerics.density=continuity"))
     assert h["closest_pair"] == pytest.approx(1.0, rel=1e-12)
     assert h["density_deviation"] < 1e-3 and h["eos_clamp_share"] == 0.0 and h["mixed_share"] == 0.0
 
@@ -57,7 +61,7 @@ def test_the_continuity_density_leaves_the_particles_that_the_transport_shift_mo
     included (density "continuity_shift"), the shifted run's density follows them: 0.45%."""
     def drift(*sets):
         s = run(load(case_path("cavity2d"), ["geometry.resolution=16", "run.end_time=8.0", "run.steady_tol=0",
-                                             "run.check_every=50", *sets]), progress=False)
+                                             "run.check_every=50", *PAPER, *sets]), progress=False)
         return s["health"]["density_drift"]["value"]
     shifted, unshifted = drift(), drift("numerics.transport=false")
     assert shifted > 0.03 and shifted > 5.0 * unshifted, (shifted, unshifted)
