@@ -16,6 +16,7 @@ alone.
 """
 import argparse
 import json
+import math
 import os
 import platform
 import subprocess
@@ -424,6 +425,19 @@ def slab_conduction():
                                 "rows": rows}, indent=1) + "\n")
 
 
+def lattice_sum(kernel, h_factor):
+    """The SPH Laplacian's weights summed over a square lattice of unit spacing in 2D, sum_j x_j^2
+    (-(1/r) dW/dr)(r_j), which is 1 for the kernel's integral: the factor by which the fluid's
+    interior conducts a linear temperature, walls aside."""
+    from mpsph.sph.kernels import Kernel
+    k = Kernel(kernel, 2, h_factor)
+    n = int(math.ceil(k.support)) + 1
+    x, y = (a.ravel().astype(float) for a in np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1)))
+    r = np.hypot(x, y)
+    inside = (r > 0) & (r < k.support)
+    return float(np.sum(x[inside] ** 2 * -k.f(r[inside])))
+
+
 def slab_lines():
     """The slab's table: what the scheme's conduction is on a lattice, by kernel and h/dx."""
     if not SLAB.exists():
@@ -435,14 +449,18 @@ def slab_lines():
     out = ["## The scheme's conduction on a lattice", "",
            "Steady conduction between two walls (`cases/conduction2d.toml`, periodic along y): the heat the "
            "hot wall passes to the fluid through the scheme's conduction terms, in units of k ΔT / L, which "
-           "is 1. At a fixed h/dx the lattice sum of the SPH Laplacian's weights differs from its "
-           "integral by a constant that refinement does not remove, and the slab conducts that much more "
-           "or less than k says. Regenerate: `.venv/bin/python jobs/validate_cavity2d.py --slab`.", "",
-           "| kernel | h / dx | " + " | ".join(f"1/{r}" for r in SLAB_RES) + " |",
-           "|---|---|" + "---|" * len(SLAB_RES)]
+           "is 1; refinement at a fixed h/dx leaves it where it is. Beside it, the lattice sum of the SPH "
+           "Laplacian's weights (`lattice_sum`: sum_j x_j² F(r_j) over a square lattice, 1 for the kernel's "
+           "integral), the factor by which the fluid's interior alone conducts a linear temperature; what "
+           "it does not account for lies where the fluid meets the walls. Regenerate: "
+           "`.venv/bin/python jobs/validate_cavity2d.py --slab`.", "",
+           "| kernel | h / dx | " + " | ".join(f"1/{r}" for r in SLAB_RES) + " | interior's lattice sum |",
+           "|---|---|" + "---|" * (len(SLAB_RES) + 1)]
     for (kernel, h), got in by.items():
+        ls = lattice_sum(kernel, h)
         out.append(f"| {kernel} | {h:.3g} | " + " | ".join(f"{got[r]:.5f} ({100 * (got[r] - 1):+.2f}%)"
-                                                         for r in SLAB_RES) + " |")
+                                                         for r in SLAB_RES)
+                   + f" | {ls:.5f} ({100 * (ls - 1):+.2f}%) |")
     return out + ["", f"Made by {provenance(k)}.", ""]
 
 
