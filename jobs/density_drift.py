@@ -66,8 +66,8 @@ CAMPAIGN = {
 CAMPAIGN.update({f"cavity_r20_kdk_{tag}": ("cavity2d", ["geometry.resolution=20", "run.end_time=100", KDK,
                                                          *sets])
                  for tag, sets in (("no-shift", [NO_SHIFT]), ("shift-density", [FOLLOWS]))})
-# the cavity's runs measure eq. (1): the paper's kernel and density, named (the case file's are
-# Wendland's and the summation's), the runs' own settings after them
+# the cavity's and the cube's runs measure eq. (1): the paper's kernel and density, named (the case
+# files' are Wendland's and the summation's), the runs' own settings after them
 PAPER = ["numerics.kernel=quintic", "numerics.density=continuity"]
 
 
@@ -77,7 +77,7 @@ def paper(sets):
     return [p for p in PAPER if p.split("=")[0] not in own] + sets
 
 
-CAMPAIGN.update({n: (c, paper(sets)) for n, (c, sets) in CAMPAIGN.items() if c == "cavity2d"})
+CAMPAIGN.update({n: (c, paper(sets)) for n, (c, sets) in CAMPAIGN.items() if c in ("cavity2d", "cavity3d")})
 # runs of a form the code no longer has, kept from the revision their summaries record: name ->
 # (case, settings, what differed)
 EARLIER = {

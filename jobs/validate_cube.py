@@ -168,8 +168,8 @@ def report(runs, argv):
     if failed:
         out += ["Runs that did not complete: "
                 + "; ".join(f"`{n}` ({why})" for n, why in failed.items()) + ".", ""]
-    out += ["One convergence study per method: the paper's (the case file's), and Wendland C2 with the "
-            "density by summation, chosen without the references as the method whose particles do not pair "
+    out += ["One convergence study per method: the paper's, and Wendland C2 with the density by summation "
+            "(the case file's), chosen without the references as the method whose particles do not pair "
             "and whose density is the particles' own m/V (docs/validation/stability.md, docs/validation/"
             "density-drift.md). Chains: "
             + "; ".join(f"{m}, `{chain_name(m, CHAIN[0])}` to `{chain_name(m, CHAIN[-1])}`" for m in METHODS)

@@ -22,8 +22,8 @@ def test_the_readme_command_prints_every_figure():
                 timeout=120)
     assert r.returncode == 0 and not r.stderr, r.stderr
     out = r.stdout
-    for part in ("sound speed c = 3.16228", "h = 0.0133333", "dt limits", "(binds)", "viscous", "diffusion",
-                 "particles: 1,259,712: fluid 1,000,000, wall 259,712, mirror 0", "on 64 ranks",
+    for part in ("sound speed c = 3.16228", "h = 0.015", "dt limits", "(binds)", "viscous", "diffusion",
+                 "particles: 1,191,016: fluid 1,000,000, wall 191,016, mirror 0", "on 64 ranks",
                  "memory about", "steps to run.end_time = 40: "
                                  "about", "field files", "ms a step on the busiest rank",
                  "scaled from cavity3d at resolution"):

@@ -28,7 +28,8 @@ FORMS = {
     "conduction2d": ([], ("walls",)),                                         # 2D, energy
     "cavity2d": (["geometry.resolution=12", "numerics.kernel=quintic", "numerics.density=continuity"],
                  ("walls", "number_density")),                                # 2D, flow and energy
-    "cavity3d": (["geometry.resolution=8"], ("number_density",)),            # 3D, flow and energy
+    "cavity3d": (["geometry.resolution=8", "numerics.kernel=quintic", "numerics.density=continuity"],
+                 ("number_density",)),                                        # 3D, flow and energy
     "tgv2d": (["geometry.resolution=12"], ("rates",)),                        # 2D, flow, one phase
     "droplet2d": (["geometry.resolution=12"], ("rates",)),                    # 2D, flow, energy, two phases
 }
