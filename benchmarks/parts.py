@@ -19,6 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "performance" / "parts.md"
 COSTS = ROOT / "mpsph" / "app" / "step_costs.json"
 STEPS = 20
+# the machine's 1-minute load average as the benchmark starts: what else shared its cores
+LOAD_BEFORE = os.getloadavg()[0]
 # the 3D cases and the production layer coarser than their files
 RESOLUTION = {"cavity3d": 12, "benard3d": 10, "droplet3d": 12, "laplace3d": 12, "benard3d_layer": 8}
 # the columns: the parts of mpsph.solver.timers, the interface's four stages together
@@ -88,8 +90,8 @@ def main():
     lines = ["# The parts of a step, by scene", "",
              "Regenerate: `.venv/bin/python benchmarks/parts.py` (a case name or several: those rows only, "
              "and the page is rewritten with them alone).", "",
-             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores (shared: the "
-             f"validation runs went on beside it at nice 19); Python {platform.python_version()}, numpy "
+             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores (load average "
+             f"{LOAD_BEFORE:.2f} before the runs); Python {platform.python_version()}, numpy "
              f"{numpy.__version__}, numba {numba.__version__}; one numba thread, one rank.", "",
              "Each case file at its own resolution (the 3D ones coarser: "
              + ", ".join(f"{k} {v}" for k, v in RESOLUTION.items())
