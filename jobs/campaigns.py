@@ -210,9 +210,10 @@ def pairing_line(summaries):
         return []
     span = ", ".join(f"the {what} runs' {min(v):.3f}–{max(v):.3f} dx" for what, v in
                      (("completed", done), ("unstable", broke)) if v)
-    return [f"The closest pair of particles over each run (its state column): {span}. Particles that "
-            "come that close have paired up, as the quintic kernel at its default h = 4dx/3 pairs them and "
-            "Wendland C2 at its own does not (docs/validation/stability.md, \"Particles that pair up\")."]
+    return [f"The closest pair of particles over each run (its state column): {span}. A lattice's is 1 dx; "
+            "a pair a small fraction of dx apart has paired up, as the quintic kernel at its default "
+            "h = 4dx/3 pairs them and Wendland C2 at its own does not (docs/validation/stability.md, "
+            "\"Particles that pair up\")."]
 
 
 def failed_runs(kept, prefix):
