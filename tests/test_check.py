@@ -153,7 +153,7 @@ def test_ghosts_of_a_split_box_are_a_neighbour_radius_deep():
 @pytest.mark.slow
 def test_owned_and_ghosts_on_real_ranks_are_near_the_estimate(name, ranks):
     """Real ranks: the busiest rank's owned and ghost particles against the bisected-box
-    estimate (measured here: within 7% on 2-4 ranks of cavity2d, tgv2d and laplace3d)."""
+    estimate (measured here: within 9.3% on 2-4 ranks of cavity2d, tgv2d and laplace3d)."""
     import json
 
     from conftest import mpirun
