@@ -155,6 +155,8 @@ METHODS = {
     "quintic-continuity": ("The paper's method: quintic (h = 4dx/3), eq. (1) at the fluid velocity",
                            ("numerics.kernel=quintic", "numerics.density=continuity")),
 }
+# the paper's kernel and density, which a job whose runs used them names where a case file sets others
+PAPER = list(METHODS["quintic-continuity"][1])
 
 
 def closest_pair(s):
@@ -195,6 +197,16 @@ def run_state(s):
         state = "not steady" + (f": {', '.join(d)} drift" if d else "")
     cp = closest_pair(s)
     return state + ("" if cp is None else f"; closest pair {cp:.3f} dx")
+
+
+def unsteady_line(links):
+    """A report's sentence naming the links (label, summary) a convergence study takes that ran to
+    their end without a steady state; [] where every one is steady."""
+    open_ = [label for label, s in links if s is not None and s.get("completed") and not s.get("steady")]
+    if not open_:
+        return []
+    return ["Not steady at their end, and in the studies above all the same: " + ", ".join(open_)
+            + ". A verdict that rests on them is provisional: the quantity may still have been drifting."]
 
 
 def pairing_line(summaries):

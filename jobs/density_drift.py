@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from campaigns import ROOT, main  # noqa: E402
+from campaigns import PAPER, ROOT, main  # noqa: E402
 
 from mpsph.core.particles import FLUID  # noqa: E402
 from mpsph.initial.lattice import build  # noqa: E402
@@ -68,9 +68,6 @@ CAMPAIGN.update({f"cavity_r20_kdk_{tag}": ("cavity2d", ["geometry.resolution=20"
                  for tag, sets in (("no-shift", [NO_SHIFT]), ("shift-density", [FOLLOWS]))})
 # the cavity's and the cube's runs measure eq. (1): the paper's kernel and density, named (the case
 # files' are Wendland's and the summation's), the runs' own settings after them
-PAPER = ["numerics.kernel=quintic", "numerics.density=continuity"]
-
-
 def paper(sets):
     """The paper's kernel and density where the run's settings leave them, before its settings."""
     own = {x.split("=")[0] for x in sets}

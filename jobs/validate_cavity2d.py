@@ -38,6 +38,7 @@ from campaigns import (  # noqa: E402
     provenance,
     run_state,
     unstable,
+    unsteady_line,
     window_mean,
     with_se,
 )
@@ -80,7 +81,8 @@ def newest_checkpoint(folder):
 def link(method, ra, res, threads, start_from=None, variant=None):
     """Run one link (resuming it, or starting it from the coarser link's state, or a variant from
     its own link's); returns the exit code.  Its summary is kept when it completes."""
-    out = RUNS / method / name(ra, res, variant)
+    label = name(ra, res, variant)
+    out = RUNS / method / label
     sets = [*METHODS[method][1], *([VARIANTS[variant][0]] if variant else []),
             f"physics.Ra={ra:g}", f"geometry.resolution={res}",
             f"run.end_time={END_TIME[ra]}", "run.log_every=2000", "output.interval=0",
@@ -94,7 +96,7 @@ def link(method, ra, res, threads, start_from=None, variant=None):
                   else Path(start_from) / name(ra, res) if start_from else None)
         start = newest_checkpoint(source) if source else None
         if source is not None and start is None:
-            print(f"{name(ra, res)}: no checkpoint in {source} to start from", file=sys.stderr)
+            print(f"{label}: no checkpoint in {source} to start from", file=sys.stderr)
             return 2
         extra = ["--set", f'initial.from_checkpoint="{start}"'] if start else []
     cmd = [str(ROOT / ".venv" / "bin" / "mpsph"), "run", str(ROOT / "cases" / "cavity2d.toml"),
@@ -104,10 +106,10 @@ def link(method, ra, res, threads, start_from=None, variant=None):
     with open(str(out) + ".log", "a") as log:
         r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT,
                            env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))
-    print(f"{name(ra, res)}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
+    print(f"{label}: exit {r.returncode} after {time.time() - t0:.0f} s", flush=True)
     if (r.returncode == 0 and completed(out / "summary.json")) or unstable(out / "summary.json"):
         (KEPT / method).mkdir(parents=True, exist_ok=True)
-        (KEPT / method / f"{name(ra, res, variant)}.json").write_text((out / "summary.json").read_text())
+        (KEPT / method / f"{label}.json").write_text((out / "summary.json").read_text())
     return r.returncode
 
 
@@ -333,7 +335,10 @@ def table1(every):
                 study = [order if kind == "monotone" else kind, band, pct(r["extrapolated"], ref), verdict]
             out.append(f"| {ra:.0e} | {ref} | {method} | " + " | ".join(shown + study) +
                        f" | {paper['sph50']} | {paper['sph100']} | {paper['sph200']} |")
-    return out
+    studied = [(f"{method} Ra {ra:.0e} at 1/{res}", every[method].get((ra, res))) for method in METHODS
+               for ra in RAS if study_row(ra, "nu_mean", every[method]) for res in RESOLUTIONS]
+    caveat = unsteady_line(studied)
+    return out + ([""] + caveat if caveat else [])
 
 
 # the targets the page is held to: Nu-bar within 1% at 1/100 and 0.25% at 1/200 with a study that
@@ -625,6 +630,7 @@ def main():
     bad = [ra for ra in a.ra if ra not in RAS]
     if bad:
         ap.error(f"--ra {bad[0]:g}: the table's Rayleigh numbers are {', '.join(f'{r:g}' for r in RAS)}")
+    codes = []
     if a.slab:
         slab_conduction()
     elif a.variant and not a.report_only:
@@ -636,8 +642,8 @@ def main():
         with ThreadPoolExecutor(a.jobs) as pool:
             codes = list(pool.map(lambda ra: chain(a.method, ra, sorted(a.res), a.threads, a.start_from),
                                   a.ra))
-        if any(codes):
-            print("some links failed; see the .log files beside their output folders", file=sys.stderr)
+    if any(codes):
+        print("some links failed; see the .log files beside their output folders", file=sys.stderr)
     report({method: load_all(method) for method in METHODS})
 
 

@@ -28,6 +28,7 @@ from campaigns import (
     provenance,
     run_case,
     run_state,
+    unsteady_line,
     window_mean,
 )
 
@@ -129,7 +130,8 @@ def chain_section(method, runs, ref):
         kind, order, shown, verdict = convergence.cells(st, want, digits=5)
         out.append(f"| {label} | {src} {want} | {kind} | {order} | {shown} | "
                    f"{pct(st['extrapolated'], want)} | {verdict} |")
-    return out
+    caveat = unsteady_line([(f"resolution {r}", s) for r, s in links]) if usable else []
+    return out + ([""] + caveat if caveat else [])
 
 
 def earlier_section(runs, ref):

@@ -26,7 +26,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from campaigns import case_run, keeper, main, run_case, slug  # noqa: E402
+from campaigns import PAPER, case_run, keeper, main, run_case, slug  # noqa: E402
 
 from mpsph.io import summary as summary_io  # noqa: E402
 from mpsph.run.handlers import drift  # noqa: E402
@@ -170,11 +170,11 @@ SCENES = {
         "bars its standard deviation (R/dx = resolution / 2)",
     ),
     # the case's method is Wendland with the summation density (docs/validation/cavity2d.md): the
-    # methods' quintic and continuity rows pinned
+    # methods' quintic and continuity rows pinned (the paper's, as the validation campaigns name it)
     "cavity": dict(
         case="cavity2d",
         sets=[],
-        pin=["numerics.kernel=quintic", "numerics.density=continuity"],
+        pin=list(PAPER),
         own="midpoint, Wendland, summation",
         resolutions=[20, 30, 40, 50],
         error=_cavity_error,
@@ -183,7 +183,7 @@ SCENES = {
     "cavity1e5": dict(
         case="cavity2d",
         sets=["physics.Ra=1e5", "run.end_time=70.0"],
-        pin=["numerics.kernel=quintic", "numerics.density=continuity"],
+        pin=list(PAPER),
         own="midpoint, Wendland, summation",
         resolutions=[30, 40, 50],
         error=_cavity_ra1e5_error,
