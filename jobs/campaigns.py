@@ -99,6 +99,16 @@ def run_case(runs, kept, name, case, sets, threads=1, log_every=2000, keep=None)
     return r.returncode
 
 
+def continued(runs, name, source, sets):
+    """`sets` with initial.from_checkpoint at the newest checkpoint of runs/<source>, the coarser link
+    `name` continues; a one-line exit where that link has left none."""
+    found = listing(runs / source)
+    if not found:
+        raise SystemExit(f"{name}: starts from {source}'s newest checkpoint, and {runs / source} has none: "
+                         f"run `--only {source}` first")
+    return [*sets, f"initial.from_checkpoint={found[0]}"]
+
+
 def summary_at(path):
     """The summary.json at `path`, or {} where there is none (or it is not yet whole)."""
     try:

@@ -22,7 +22,18 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from campaigns import failed_runs, fmt, main, pct, provenance, run_case, run_state, window_mean, with_se
+from campaigns import (
+    continued,
+    failed_runs,
+    fmt,
+    main,
+    pct,
+    provenance,
+    run_case,
+    run_state,
+    window_mean,
+    with_se,
+)
 
 from mpsph.core.particles import FLUID
 from mpsph.io import summary as summary_io
@@ -64,6 +75,15 @@ def seeded(ra, r, mode, *extra):
     window's end, with `extra` settings first."""
     return [*extra, f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
             "run.steady_tol=0", "run.check_every=50", f"initial.T_mode={mode}", "initial.T_perturb=0.03"]
+
+
+BOX_RA = (1e4, 5e4)
+BOX_CHAIN = (12, 16, 20)
+BOX_END = {12: 100.0, 16: 60.0, 20: 40.0}   # free-fall times of each link
+
+
+def box_name(ra, r):
+    return f"box3d_ra{ra:.0e}_r{r}".replace("+0", "")
 
 
 # name -> (group, case, settings)
@@ -187,16 +207,26 @@ CAMPAIGN = {
     # the paper's boxes
     "box2d_ra1e4": ("boxes", "benard2d", ["physics.Ra=1e4"]),
     "box2d_ra1e5": ("boxes", "benard2d", ["physics.Ra=1e5", "geometry.resolution=30", "run.end_time=100.0"]),
-    "box3d_ra1e4": ("boxes", "benard3d", ["physics.Ra=1e4", "geometry.resolution=10", "run.end_time=60.0"]),
-    # at resolution 10 a particle crossed a side wall at t = 14 (kept: box3d_ra5e4_r10.failed.txt)
-    "box3d_ra5e4": ("boxes", "benard3d", ["physics.Ra=5e4", "geometry.resolution=12", "run.end_time=60.0"]),
+    # the 1 x 5 x 1 box up in resolution: each link after the first continues from the coarser link's
+    # newest checkpoint, so that the planform the coarsest one chose carries up; Wendland C2, whose
+    # particles do not pair in the rolls where the quintic's do (docs/validation/stability.md)
+    **{
+        box_name(ra, r): ("box-chain", "benard3d",
+                          [f"physics.Ra={ra:g}", f"geometry.resolution={r}", f"run.end_time={BOX_END[r]}",
+                           "numerics.kernel=wendland", "checkpoint.wall_interval=600"])
+        for ra in BOX_RA
+        for r in BOX_CHAIN
+    },
 }
+BOX_SOURCE = {box_name(ra, b): box_name(ra, a) for ra in BOX_RA for a, b in zip(BOX_CHAIN, BOX_CHAIN[1:])}
 
 
 def one(name, threads=1):
     group, case, sets = CAMPAIGN[name]
+    if name in BOX_SOURCE:
+        sets = continued(RUNS, name, BOX_SOURCE[name], sets)
     code = run_case(RUNS, KEPT, name, case, sets, threads, log_every=5000)
-    if code == 0 and group == "boxes":
+    if code == 0 and group in ("boxes", "box-chain"):
         keep_planes(name, RUNS / name)
     return code
 

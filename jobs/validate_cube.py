@@ -19,6 +19,7 @@ from pathlib import Path
 
 from campaigns import (
     METHODS,
+    continued,
     failed_runs,
     fmt,
     keeper,
@@ -71,12 +72,7 @@ KEEP = keeper(["case", "dim", "mpsph_version", "git_revision", "git_dirty", "par
 def one(name, threads=1):
     _, case, sets = CAMPAIGN[name]
     if name in SOURCE:
-        from mpsph.io.checkpoint import listing
-        found = listing(RUNS / SOURCE[name])
-        if not found:
-            raise SystemExit(f"{name}: starts from {SOURCE[name]}'s newest checkpoint, and "
-                             f"{RUNS / SOURCE[name]} has none: run `--only {SOURCE[name]}` first")
-        sets = sets + [f"initial.from_checkpoint={found[0]}"]
+        sets = continued(RUNS, name, SOURCE[name], sets)
     return run_case(RUNS, KEPT, name, case, sets, threads, log_every=2000, keep=KEEP)
 
 
