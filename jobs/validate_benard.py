@@ -796,7 +796,8 @@ def boxes_section(runs):
            "benard2d (the paper's 1 × 5 box, Fig. 1b) and benard3d (its 5 × 1 × 1 parallelepiped, Fig. 4a), "
            "adiabatic no-slip sides, a random seed of 0.01; the final state's temperature with velocity "
            "arrows (3D: the planes z = 1/2 and y = 1/2).", ""]
-    rows = [(n, s) for n, s in runs.items() if n.startswith("box")]
+    rows = [(n, s) for n, s in runs.items() if n.startswith("box") and n not in BOX_SOURCE.values()
+            and n not in BOX_SOURCE]
     if not rows:
         return out + ["Not run yet: `jobs/validate_benard.py --only boxes`.", ""]
     out += ["| run | Ra | resolution | particles | t | steady | rolls | Nu (volume) | Nu (hot plate) | Nu "
@@ -822,7 +823,8 @@ def boxes_section(runs):
         "thick: their pictures show the flow at a resolution this machine affords (under an hour each), "
         "and their Nusselt numbers are not measurements of the box's.",
     ]
-    failed = failed_runs(KEPT, "box")
+    failed = {n: e for n, e in failed_runs(KEPT, "box").items()
+              if n not in CAMPAIGN or CAMPAIGN[n][0] == "boxes"}
     if failed:
         out += ["", "Runs that did not complete: " + "; "
                                                      "".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
@@ -830,6 +832,80 @@ def boxes_section(runs):
     for n, _ in rows:
         if plot_box(n):
             out += [f"![{n}](benard_{n}.png)", ""]
+    return out
+
+
+BOX_COMPARED = (("nu_mean", "volume"), ("nu_hot_q", "hot plate"), ("nu_cold_q", "cold plate"))
+BOX_GAP_TARGET = 0.02    # the volume's Nu against the plates' mean over the window
+
+
+def box_gap(s):
+    """The volume's Nu over the plates' mean (the scheme's wall heat), less 1, over the last window."""
+    return window_mean(s, "nu_mean") / ((window_mean(s, "nu_hot_q") + window_mean(s, "nu_cold_q")) / 2) - 1
+
+
+def planform(name, r):
+    """The rolls' axis at mid-height, from the kept y = 1/2 plane: the shares of the vertical
+    velocity's variance that its means over strips of width dx along z and along x explain (rolls
+    whose axes lie along z vary with x alone, so the first share is near 1 and the second near 0)."""
+    q = np.load(KEPT / f"{name}_planes.npz")["xz"]
+    vy = q[:, 4] - q[:, 4].mean()
+
+    def share(c):
+        strip = np.floor(c * r).astype(int)
+        strip -= strip.min()
+        means = np.bincount(strip, vy) / np.maximum(np.bincount(strip), 1)
+        return 1.0 - np.var(vy - means[strip]) / np.var(vy)
+
+    return share(q[:, 0]), share(q[:, 2])
+
+
+def box_chain_section(runs):
+    out = ["## The 1 × 5 × 1 box up in resolution", "",
+           "cases/benard3d.toml (the paper's Fig. 4a: 5 along x, height 1 along y, 1 along z; no-slip "
+           "adiabatic sides) with Wendland C2, resolutions " + ", ".join(map(str, BOX_CHAIN)) + ": "
+           f"{BOX_CHAIN[0]} from the case's random seed to its steady stop or t = {BOX_END[BOX_CHAIN[0]]:g}, "
+           "each finer link continued from the coarser one's newest checkpoint (`initial.from_checkpoint`), "
+           "so that the planform the coarsest link chose carries up, to its steady stop or the time "
+           "given (" + ", ".join(f"{BOX_END[r]:g} at {r}" for r in BOX_CHAIN[1:]) + "). Figures are "
+           "window means ± spread over the last 10 checks; the plates' Nu is the heat their particles "
+           "pass to the fluid through the scheme's conduction terms. In a statistically steady state the "
+           f"volume's Nu and the plates' are one number: the target is the volume within "
+           f"{100 * BOX_GAP_TARGET:.0f}% of the plates' mean at the finest link run.", ""]
+    for ra in BOX_RA:
+        links = [(r, runs.get(box_name(ra, r))) for r in BOX_CHAIN]
+        failed = failed_runs(KEPT, box_name(ra, ""))
+        out += [f"Ra {ra:.0e}:".replace("e+0", "e"), "",
+                "| resolution | particles | steps | t | state | rolls | Nu volume | Nu hot plate | Nu cold "
+                "plate | volume − plates | imbalance | wall s |", "|---" * 12 + "|"]
+        for r, s in links:
+            if s is None:
+                said = failed.get(box_name(ra, r))
+                said = (f"failed ({said})" if said
+                        else f"not run yet: `jobs/validate_benard.py --only {box_name(ra, r)}`")
+                out.append(f"| {r} | {said} |  |  |  |  |  |  |  |  |  |  |")
+                continue
+            w = s["steady_window"]
+            nus = " | ".join(f"{w[k]['mean']:.4f} ± {w[k]['spread']:.4f}" for k, _ in BOX_COMPARED)
+            out.append(f"| {r} | {s['particles']:,} | {s['steps']:,} | {s['t_end']:.1f} | {run_state(s)} | "
+                       f"{s['rolls']} | {nus} | {100 * box_gap(s):+.2f}% | "
+                       f"{fmt(window_mean(s, 'heat_imbalance'))} | {s['wall_time_s']:.0f} |")
+        done = [(r, s) for r, s in links if s is not None]
+        if done:
+            r, s = done[-1]
+            gap = box_gap(s)
+            met = "met" if abs(gap) <= BOX_GAP_TARGET else "not met"
+            along_x, along_z = planform(box_name(ra, r), r)
+            out += ["", f"At resolution {r} the volume's Nu is {100 * gap:+.2f}% from the plates' mean "
+                    f"(target ±{100 * BOX_GAP_TARGET:.0f}%: {met}); {s['rolls']} rolls on the mid-height "
+                    "line; "
+                    f"strips along z explain {100 * along_x:.0f}% of the mid-height vertical velocity's "
+                    f"variance and strips along x {100 * along_z:.0f}% (rolls with axes along z: the "
+                    "first near 100%). Its cost: "
+                    f"{sum(q['wall_time_s'] for _, q in done):,.0f} s of one core for the links run."]
+            if plot_box(box_name(ra, r)):
+                out += ["", f"![{box_name(ra, r)}](benard_{box_name(ra, r)}.png)"]
+        out.append("")
     return out
 
 
@@ -932,7 +1008,7 @@ def report(runs, argv):
              "√(gβΔT H), times in H/√(gβΔT H); Pr = 0.71.", ""]
     lines += onset_section(runs) + cube_onset_section(runs) + cube_growth_section(runs)
     lines += square_onset_section(runs) + cube_slip_section(runs)
-    lines += clever_busse_section(runs) + boxes_section(runs)
+    lines += clever_busse_section(runs) + boxes_section(runs) + box_chain_section(runs)
     lines += layer_section()
     return "\n".join(lines) + "\n"
 

@@ -216,3 +216,35 @@ def test_a_campaign_run_that_fails_leaves_no_earlier_summary_in_its_place(tmp_pa
     assert code == 2
     assert not (kept / "r.json").exists()
     assert (kept / "r.failed.txt").read_text().startswith("exit 2: mpsph: error")
+
+
+def test_planform_tells_rolls_along_z_from_rolls_along_x(tmp_path, monkeypatch):
+    """The box report's roll axis from a planted mid-height plane: rolls with axes along z (the
+    vertical velocity a function of x alone) give strips along z all of its variance, and the same
+    rolls turned give it to strips along x."""
+    monkeypatch.syspath_prepend(str(JOBS))
+    import validate_benard
+    monkeypatch.setattr(validate_benard, "KEPT", tmp_path)
+    rng = np.random.default_rng(3)
+    x, z = rng.uniform(0, 5, 4000), rng.uniform(0, 1, 4000)
+    for name, vy, along in (("z", np.sin(np.pi * x), 0), ("x", np.sin(2 * np.pi * z), 1)):
+        q = np.column_stack([x, np.full_like(x, 0.5), z, 0 * x, vy, 0 * x, 0 * x])
+        np.savez(tmp_path / f"{name}_planes.npz", xz=q)
+        shares = validate_benard.planform(name, 20)
+        assert shares[along] > 0.99 and shares[1 - along] < 0.05, (name, shares)
+
+
+def test_a_continued_link_names_its_source_or_refuses_in_one_line(tmp_path, monkeypatch):
+    """A chain's link starts from its coarser link's newest checkpoint; without one it stops with a
+    line naming the link to run first."""
+    monkeypatch.syspath_prepend(str(JOBS))
+    import campaigns
+    with pytest.raises(SystemExit, match="run `--only coarse` first"):
+        campaigns.continued(tmp_path, "fine", "coarse", ["a=1"])
+    from mpsph.io.checkpoint import folder
+    where = Path(folder(tmp_path / "coarse"))
+    where.mkdir(parents=True)
+    for step in (100, 2000, 300):
+        (where / f"ckpt_{step:010d}.h5").touch()
+    assert campaigns.continued(tmp_path, "fine", "coarse", ["a=1"]) == [
+        "a=1", f"initial.from_checkpoint={where / 'ckpt_0000002000.h5'}"]
