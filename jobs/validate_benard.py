@@ -141,12 +141,36 @@ CAMPAIGN = {
         for ra in ONSET_RA
         for r in ONSET_RESOLUTIONS
     },
+    # both again with Wendland C2, whose particles do not pair where the quintic's stop the rolls
+    # (Ra 1e4 and 2e4 at resolution 20)
+    **{
+        f"{prefix}_ra{ra:.0f}_r{r}": (
+            group,
+            "benard2d_periodic",
+            [f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
+             "run.steady_tol=0", "run.check_every=50", "numerics.kernel=wendland", *extra],
+        )
+        for prefix, group, extra in (("onw", "onset-wendland", ()),
+                                     ("onwshake", "onset-wendland-shaken", ("initial.perturb=0.1",)))
+        for ra in ONSET_RA
+        for r in ONSET_RESOLUTIONS
+    },
     # steady rolls, to the steady-state stop (the window means of Nu - 1 within 1e-4) or t = 200
     **{
         f"cb_ra{ra:.0f}_r{r}": (
             "clever-busse",
             "benard2d_periodic",
             [f"physics.Ra={ra}", f"geometry.resolution={r}"],
+        )
+        for ra in CB_RA
+        for r in CB_RESOLUTIONS
+    },
+    # the same with Wendland C2
+    **{
+        f"cbw_ra{ra:.0f}_r{r}": (
+            "clever-busse-wendland",
+            "benard2d_periodic",
+            [f"physics.Ra={ra}", f"geometry.resolution={r}", "numerics.kernel=wendland"],
         )
         for ra in CB_RA
         for r in CB_RESOLUTIONS
