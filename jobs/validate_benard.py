@@ -296,9 +296,11 @@ def ke_dip(s):
     return float(ke[sel][k] / ke[sel][0]), float(t[sel][k])
 
 
-ONSET_DENSITIES = (("on_", "continuity"), ("onsum_", "summation"), ("onshake_", "summation, shaken lattice"))
-# the variants the onset is measured with, one of which the report stands on
-ONSET_VARIANTS = ("summation", "summation, shaken lattice")
+ONSET_DENSITIES = (("on_", "continuity"), ("onsum_", "summation"), ("onshake_", "summation, shaken lattice"),
+                   ("onw_", "Wendland, summation"), ("onwshake_", "Wendland, summation, shaken lattice"))
+# the variants the onset is measured with by kernel, one of each kernel's the report stands on
+ONSET_VARIANTS = {"quintic": ("summation", "summation, shaken lattice"),
+                  "Wendland C2": ("Wendland, summation", "Wendland, summation, shaken lattice")}
 
 
 def fit_residual(s):
@@ -338,7 +340,8 @@ def onset_section(runs):
            "linear solver's σ(Ra, π, 0.71) (mpsph.validation.linear_stability, free-fall units); the fit "
            "residual is the RMS of ln KE about that fit.", ""]
     if not rows:
-        return out + ["Not run yet: `jobs/validate_benard.py --only onset-summation onset-shaken`.", ""]
+        return out + ["Not run yet: `jobs/validate_benard.py --only onset-summation onset-shaken "
+                      "onset-wendland onset-wendland-shaken`.", ""]
     out += ["| Ra | density | resolution | σ, mpsph | σ, linear | difference | fit residual | KE's "
             "smallest / first in the window, at t | mean density at the end | wall s | made by |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -370,19 +373,21 @@ def onset_section(runs):
                    f"{pct(got[0], ra_box)} | {worst:.2e} |")
     out += ["", "The variant the onset verdict stands on is chosen before the comparison, by a criterion "
             "that does not look at the linear rates: the smaller largest fit residual at the finest "
-            f"resolution ({ONSET_RESOLUTIONS[-1]}), the variant whose runs one exponential describes best.",
-            ""]
+            f"resolution ({ONSET_RESOLUTIONS[-1]}), the variant whose runs one exponential describes best, "
+            "for each kernel:", ""]
     top = ONSET_RESOLUTIONS[-1]
-    finest = {v: max(resid[v, top]) for v in ONSET_VARIANTS if (v, top) in resid}
-    if len(finest) == len(ONSET_VARIANTS):
-        chosen = min(finest, key=finest.get)
-        out.append(f"Chosen: {chosen} (largest fit residual at resolution {top}: "
-                   + ", ".join(f"{v} {r:.2e}" for v, r in finest.items()) + ").")
-    else:
-        out.append(f"Not chosen yet: the resolution-{top} runs of every variant are not all kept.")
+    for kernel, variants in ONSET_VARIANTS.items():
+        finest = {v: max(resid[v, top]) for v in variants if (v, top) in resid}
+        if len(finest) == len(variants):
+            chosen = min(finest, key=finest.get)
+            out.append(f"- {kernel}: {chosen} (largest fit residual at resolution {top}: "
+                       + ", ".join(f"{v} {r:.2e}" for v, r in finest.items()) + ").")
+        else:
+            out.append(f"- {kernel}: not chosen yet: the resolution-{top} runs of its variants are not all "
+                       "kept.")
     out += ["", "| density | convergence | p | onset Ra, extrapolated ± U | against the linear | agrees |",
             "|---|---|---|---|---|---|"]
-    for v in ONSET_VARIANTS:
+    for v in (v for variants in ONSET_VARIANTS.values() for v in variants):
         vals = [onsets.get((v, r)) for r in ONSET_RESOLUTIONS]
         if any(x is None for x in vals):
             have = ", ".join(str(r) for r, x in zip(ONSET_RESOLUTIONS, vals) if x is not None) or "none"
@@ -701,21 +706,23 @@ def plot_onset(by_res, ls):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), sharey=True)
     ra = np.linspace(min(ONSET_RA), max(ONSET_RA), 60)
-    ax.plot(
-        ra, [ls.growth_rate(q, math.pi, 0.71) for q in ra], "k-", lw=1, label="linear, k = π, rigid plates"
-    )
-    for (label, res), pts in sorted(by_res.items()):
-        x, y = np.asarray(sorted(pts)).T
-        mark = {"continuity": "o", "summation": "s"}.get(label, "^")
-        ax.plot(x, y, mark + ("--" if res == 20 else "-"), mfc="none", lw=0.6,
-                label=f"mpsph ({label}), resolution {res}")
-    ax.axhline(0.0, color="0.6", lw=0.6)
-    ax.set_xlabel("Ra")
-    ax.set_ylabel("growth rate σ (free-fall units)")
-    ax.set_title("Onset of convection, periodic box of width 2, Pr 0.71")
-    ax.legend(fontsize=7, loc="lower right")
+    for ax, kernel in zip(axes, ("quintic", "Wendland C2")):
+        ax.plot(ra, [ls.growth_rate(q, math.pi, 0.71) for q in ra], "k-", lw=1,
+                label="linear, k = π, rigid plates")
+        for (label, res), pts in sorted(by_res.items()):
+            if label.startswith("Wendland") != (kernel == "Wendland C2"):
+                continue
+            x, y = np.asarray(sorted(pts)).T
+            mark = {"continuity": "o", "summation": "s", "Wendland, summation": "s"}.get(label, "^")
+            ax.plot(x, y, mark + ("--" if res == 20 else "-"), mfc="none", lw=0.6,
+                    label=f"mpsph ({label}), resolution {res}")
+        ax.axhline(0.0, color="0.6", lw=0.6)
+        ax.set_xlabel("Ra")
+        ax.set_title(f"{kernel}: periodic box of width 2, Pr 0.71", fontsize=9)
+        ax.legend(fontsize=6, loc="lower right")
+    axes[0].set_ylabel("growth rate σ (free-fall units)")
     fig.tight_layout()
     fig.savefig(DOC.with_name("benard_onset.png"), dpi=120)
     plt.close(fig)
@@ -726,15 +733,18 @@ CB_COMPARED = (("nu_mean", "Nu (volume)"), ("nu_hot_q", "Nu hot plate (scheme)")
                ("nu_cold_q", "Nu cold plate (scheme)"), ("nu_hot", "Nu hot plate (fit)"))
 
 
-def clever_busse_section(runs):
-    from mpsph.validation import convergence, reference
+CB_METHODS = (("cb_", "The quintic kernel (the case file's)", "clever-busse"),
+              ("cbw_", "Wendland C2", "clever-busse-wendland"))
 
-    rows = {(s["Ra"], round(1 / s["dx"])): (n, s) for n, s in runs.items() if n.startswith("cb_")
-            and round(1 / s["dx"]) in CB_RESOLUTIONS}
+
+def clever_busse_section(runs):
+    from mpsph.validation import reference
+
     out = ["## Nu of steady rolls against Clever & Busse (1974)", "",
            "cases/benard2d_periodic.toml at resolutions " + ", ".join(map(str, CB_RESOLUTIONS))
            + f" (refinement ratio {CB_RESOLUTIONS[1] / CB_RESOLUTIONS[0]:g}), each to its steady-state stop "
-           "(every watched quantity's window means steady: docs/model.md §1) or t = 200. Figures are window "
+           "(every watched quantity's window means steady: docs/model.md §1) or t = 200, with its quintic "
+           "kernel and with Wendland C2. Figures are window "
            "means over the last 10 checks ± the standard error of that mean. Nu (volume) is the volume "
            "average of the vertical heat flux (vT − α∂T/∂y); a plate's Nu (scheme) is the heat its wall "
            "particles pass to the fluid through the scheme's conduction terms, summed exactly, in units of "
@@ -743,9 +753,21 @@ def clever_busse_section(runs):
            f"Reference: {reference.CLEVER_BUSSE_SOURCE}; this box holds k = π, "
            f"{100 * (math.pi / reference.CLEVER_BUSSE_K - 1):.1f}% above their "
            f"{reference.CLEVER_BUSSE_K}.", ""]
-    failed = failed_runs(KEPT, "cb_")
+    for prefix, title, group in CB_METHODS:
+        out += clever_busse_lines(runs, prefix, title, group)
+    return out + continuity_section(runs)
+
+
+def clever_busse_lines(runs, prefix, title, group):
+    """One kernel's Clever-Busse runs (their names start with `prefix`) and convergence studies."""
+    from mpsph.validation import convergence, reference
+
+    rows = {(s["Ra"], round(1 / s["dx"])): (n, s) for n, s in runs.items() if n.startswith(prefix)
+            and round(1 / s["dx"]) in CB_RESOLUTIONS}
+    out = [f"### {title}", ""]
+    failed = failed_runs(KEPT, prefix)
     if not rows and not failed:
-        return out + ["Not run yet: `jobs/validate_benard.py --only clever-busse`.", ""]
+        return out + [f"Not run yet: `jobs/validate_benard.py --only {group}`.", ""]
     out += ["| Ra | resolution | Nu (volume) | err | Nu hot plate (scheme) | err | Nu cold plate (scheme) | "
             "Nu hot plate (fit) | err | imbalance | rolls | mean density | state | t | wall s | made by |",
             "|" + "---|" * 16]
@@ -762,7 +784,7 @@ def clever_busse_section(runs):
     if failed:
         out += ["", "Runs that did not complete: "
                 + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
-    out += ["", "### Convergence studies", "",
+    out += ["", f"Convergence studies, {title[0].lower() + title[1:]}:", "",
             "Per Ra and quantity, over the three resolutions: the observed order p, the "
             "Richardson-extrapolated value and its uncertainty (the fine grid's GCI band, Celik et al. 2008: "
             "`mpsph.validation.convergence`). A row agrees when the reference lies within the extrapolated "
@@ -784,7 +806,9 @@ def clever_busse_section(runs):
             kind, order, shown, verdict = convergence.cells(st, ref)
             out.append(f"| {ra:.0f} | {label} | {ref} | {kind} | {order} | {shown} | "
                        f"{pct(st['extrapolated'], ref)} | {verdict} |")
-    return out + [""] + continuity_section(runs)
+    return out + [""]
+
+
 
 
 def continuity_section(runs):
