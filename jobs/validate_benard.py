@@ -247,8 +247,8 @@ BOX_SOURCE = {box_name(ra, b): box_name(ra, a) for ra in BOX_RA for a, b in zip(
 
 def one(name, threads=1):
     group, case, sets = CAMPAIGN[name]
-    if name in BOX_SOURCE:
-        sets = continued(RUNS, name, BOX_SOURCE[name], sets)
+    if name in BOX_SOURCE:      # the temperature comes from the coarser link: no seed on it
+        sets = continued(RUNS, name, BOX_SOURCE[name], [*sets, "initial.T_perturb=0"])
     code = run_case(RUNS, KEPT, name, case, sets, threads, log_every=5000)
     if code == 0 and group in ("boxes", "box-chain"):
         keep_planes(name, RUNS / name)
