@@ -3,7 +3,8 @@ every case file in cases/, at a resolution that keeps it to seconds a step on on
 STEPS steps after a warm-up in the same process (the kernels compiled or loaded from numba's
 cache), one numba thread, no output.
 
-    .venv/bin/python benchmarks/parts.py        # writes docs/performance/parts.md
+    .venv/bin/python benchmarks/parts.py [CASE ...]   # writes docs/performance/parts.md
+    .venv/bin/python benchmarks/parts.py --report-only
 
 It also writes mpsph/app/step_costs.json, what `mpsph check` scales its time estimate from: per case,
 each part's microseconds per particle-step (per wall particle for the walls stage, per fluid
@@ -61,11 +62,11 @@ def costs_row(case, s, shares):
     counts = lattice.kind_counts(case)
     per_step_us = 1e6 * s["wall_time_s"] / s["steps"]
     basis = {
-        col: (counts["wall"] + counts["mirror"]) if col == "walls" else counts["fluid"] for col in shares
+        col: counts["wall"] if col == "walls" else counts["fluid"] for col in shares
     }
     return {"flow": case.model.physics.flow, "dim": case.dim, "resolution": case.model.geometry.resolution,
             "kernel": case.model.numerics.kernel, "density": case.model.numerics.density,
-            "fluid": counts["fluid"], "walls": counts["wall"] + counts["mirror"],
+            "fluid": counts["fluid"], "walls": counts["wall"],
             "neighbours": check.neighbours_per_particle(case, counts),
             "curvature_passes": case.model.numerics.curvature_passes, "us_per_step": per_step_us,
             "us_per_particle_step": {col: share * per_step_us / basis[col] for col, share in shares.items()
@@ -73,26 +74,28 @@ def costs_row(case, s, shares):
 
 
 def main():
-    names = sys.argv[1:] or sorted(p.stem for p in (ROOT / "cases").glob("*.toml"))
-    rows, costs = [], {}
+    args = sys.argv[1:]
+    report_only = args == ["--report-only"]
+    names = [] if report_only else args or sorted(p.stem for p in (ROOT / "cases").glob("*.toml"))
+    # the named cases measured again, the others' rows kept as they were measured
+    costs = json.loads(COSTS.read_text())["cases"] if args else {}
     for name in names:
         case, s = measure(name)
         shares = {col: sum(s["parts"].get(k, {}).get("share") or 0.0 for k in keys) for col, keys in COLUMNS}
         shares["other"] = max(0.0, 1.0 - sum(shares.values()))
-        costs[name] = costs_row(case, s, shares)
-        ran = {col: any(k in s["parts"] for k in keys) for col, keys in COLUMNS}
-        rows.append(
-            (name, s["particles"], s["fluid_particles"], 1e3 * s["wall_time_s"] / s["steps"], shares, ran)
-        )
-        print(name, f"{rows[-1][3]:.1f} ms/step", {k: round(v, 3) for k, v in shares.items()}, flush=True)
+        costs[name] = {**costs_row(case, s, shares), "load_before": round(LOAD_BEFORE, 2)}
+        print(name, f"{costs[name]['us_per_step'] / 1e3:.1f} ms/step",
+              {k: round(v, 3) for k, v in shares.items()}, flush=True)
     import numba
     import numpy
     lines = ["# The parts of a step, by scene", "",
-             "Regenerate: `.venv/bin/python benchmarks/parts.py` (a case name or several: those rows only, "
-             "and the page is rewritten with them alone).", "",
-             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores (load average "
-             f"{LOAD_BEFORE:.2f} before the runs); Python {platform.python_version()}, numpy "
-             f"{numpy.__version__}, numba {numba.__version__}; one numba thread, one rank.", "",
+             "Regenerate: `.venv/bin/python benchmarks/parts.py` (a case name or several: those rows are "
+             "measured again, the others kept; `--report-only`: the page from mpsph/app/step_costs.json).",
+             "",
+             f"Machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores; Python "
+             f"{platform.python_version()}, numpy {numpy.__version__}, numba {numba.__version__}; one numba "
+             "thread, one rank. The load column is the machine's 1-minute load average as the row's run "
+             "started (what else shared its cores).", "",
              "Each case file at its own resolution (the 3D ones coarser: "
              + ", ".join(f"{k} {v}" for k, v in RESOLUTION.items())
              + f"), {STEPS} steps after a warm-up of 2 in the same process, no output. A share is the part's "
@@ -104,21 +107,33 @@ def main():
              "kick-drift-kick integrator's continuity pass; reductions are the dt limits, the skin test and "
              "the stability check; what is left (other) is the loop's Python between the parts and the "
              "monitor's measures.", "",
-             "| case | particles | fluid | ms per step | " + " | ".join(c for c, _ in COLUMNS) + " | other |",
-             "|---|---|---|---|" + "---|" * (len(COLUMNS) + 1)]
-    for name, n, nf, ms, shares, ran in rows:
-        cells = [f"{100 * shares[c]:.1f}%" if ran[c] else "—" for c, _ in COLUMNS]
-        lines.append(f"| {name} | {n:,} | {nf:,} | {ms:.1f} | "
-                     + " | ".join(cells) + f" | {100 * shares['other']:.1f}% |")
+             "| case | particles | fluid | load | ms per step | " + " | ".join(c for c, _ in COLUMNS)
+             + " | other |",
+             "|---|---|---|---|---|" + "---|" * (len(COLUMNS) + 1)]
+    for name, r in sorted(costs.items()):
+        shares = row_shares(r)
+        cells = [f"{100 * shares[c]:.1f}%" if c in shares else "—" for c, _ in COLUMNS]
+        lines.append(f"| {name} | {r['fluid'] + r['walls']:,} | {r['fluid']:,} | {r['load_before']:.2f} | "
+                     f"{r['us_per_step'] / 1e3:.1f} | " + " | ".join(cells)
+                     + f" | {100 * shares['other']:.1f}% |")
     lines += ["", "`mpsph check` scales its time estimate from these runs (mpsph/app/step_costs.json, "
-              "written with this page): the case of the same name, else the first of the same flow and "
-              "dimension, by the fluid particles of the busiest rank (the walls stage by its wall "
-              "particles), the neighbours of a particle (the pair stages) and the curvature passes (the "
-              "interface)."]
+              "written with this page, which it is made from): the case of the same name, else the first "
+              "of the same flow and dimension, by the fluid particles of the busiest rank (the walls stage "
+              "by its wall particles), the neighbours of a particle (the pair stages) and the curvature "
+              "passes (the interface)."]
     REPORT.write_text("\n".join(lines) + "\n")
     COSTS.write_text(json.dumps({"machine": f"{platform.node()} ({platform.machine()})",
                                  "made_by": "benchmarks/parts.py", "cases": costs}, indent=1) + "\n")
     print(f"wrote {REPORT} and {COSTS}")
+
+
+def row_shares(r):
+    """A kept row's parts as shares of its step (the parts that ran; "other" always)."""
+    basis = {"walls": r["walls"]}
+    shares = {col: us * basis.get(col, r["fluid"]) / r["us_per_step"]
+              for col, us in r["us_per_particle_step"].items()}
+    shares.setdefault("other", 0.0)
+    return shares
 
 
 if __name__ == "__main__":

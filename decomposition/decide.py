@@ -40,10 +40,10 @@ def owner_item(i, x, origin, cell, dims, owner):
 
 
 @njit(cache=True)
-def inside_item(i, x, shift, lo, hi):
-    """Whether particle i moved by `shift` lies in the box [lo, hi)."""
+def inside_item(i, x, sign, shift, lo, hi):
+    """Whether particle i under the map x -> sign x + shift lies in the box [lo, hi)."""
     for a in range(x.shape[1]):
-        y = x[i, a] + shift[a]
+        y = sign[a] * x[i, a] + shift[a]
         if y < lo[a] or y >= hi[a]:
             return False
     return True
@@ -67,12 +67,12 @@ def owners(x, origin, cell, dims, owner, dest):
 
 
 @njit(cache=True)
-def inside(x, shift, lo, hi):
-    """The rows of x (in order) that, moved by `shift`, lie in the box [lo, hi)."""
+def inside(x, sign, shift, lo, hi):
+    """The rows of x (in order) that, under the map x -> sign x + shift, lie in the box [lo, hi)."""
     out = np.empty(x.shape[0], dtype=np.int64)
     k = 0
     for i in range(x.shape[0]):
-        if inside_item(i, x, shift, lo, hi):
+        if inside_item(i, x, sign, shift, lo, hi):
             out[k] = i
             k += 1
     return out[:k]

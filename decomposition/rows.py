@@ -12,7 +12,7 @@ from typing import Protocol
 import numpy as np
 
 from mpsph.core.neighbours import spatial_order
-from mpsph.core.particles import FLUID
+from mpsph.core.particles import FLUID, mapped
 
 from . import decide
 from .halo import owners_of
@@ -33,8 +33,8 @@ class Rows(Protocol):
         """The rows whose destination (`owners`) is rank r, in order."""
 
     def inside(self, boxes):
-        """For each (shift, lo, hi) of `boxes`, the owned rows that, moved by shift, lie in
-        [lo, hi), in order."""
+        """For each (sign, shift, lo, hi) of `boxes`, the owned rows that, under the map
+        x -> sign x + shift, lie in [lo, hi), in order."""
 
     def join(self, parts):
         """The row lists `parts` one after another (an empty list of rows when there are none)."""
@@ -60,16 +60,16 @@ class Rows(Protocol):
         """The positions taken as the skin test's reference (xr)."""
 
     # -- the field updates' copies --
-    def send(self, idx, names, shift):
-        """Rows idx of the named fields as one block for another rank (positions shifted by shift,
-        rows x dim, when given)."""
+    def send(self, idx, names, shift, sign):
+        """Rows idx of the named fields as one block for another rank, under the rows' maps
+        (mpsph.core.particles.mapped: shift and sign rows x dim, or None)."""
 
     def empty(self, shape, dtype):
         """A receive buffer of a block from another rank."""
 
-    def image(self, start, idx, names, shift):
-        """Rows idx of the named fields into rows start.. (positions shifted): this rank's own
-        periodic images, in place."""
+    def image(self, start, idx, names, shift, sign):
+        """Rows idx of the named fields into rows start.. under the rows' maps: this rank's own
+        images, in place."""
 
     def place(self, start, block, names):
         """A received block of the named fields into rows start.."""
@@ -92,7 +92,7 @@ class HostRows:
         return np.flatnonzero(dest == r)
 
     def inside(self, boxes):
-        return [decide.inside(self.p.x[: self.p.n_own], shift, lo, hi) for shift, lo, hi in boxes]
+        return [decide.inside(self.p.x[: self.p.n_own], sign, shift, lo, hi) for sign, shift, lo, hi in boxes]
 
     def join(self, parts):
         return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
@@ -119,17 +119,17 @@ class HostRows:
     def reference(self):
         self.p.xr[:] = self.p.x
 
-    def send(self, idx, names, shift):
-        return self.p.pack(idx, names, shift=shift)
+    def send(self, idx, names, shift, sign):
+        return self.p.pack(idx, names, shift=shift, sign=sign)
 
     def empty(self, shape, dtype):
         return np.empty(shape, dtype)
 
-    def image(self, start, idx, names, shift):
+    def image(self, start, idx, names, shift, sign):
         k = len(idx)
         for name in names:
             a = getattr(self.p, name)
-            a[start:start + k] = a[idx] + shift if name == "x" else a[idx]
+            a[start:start + k] = mapped(name, a[idx], shift, sign)
 
     def place(self, start, block, names):
         k = len(block)

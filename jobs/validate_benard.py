@@ -66,6 +66,10 @@ CUBE_START_TOL = 0.10       # the most a usable rate may move between fits from 
 
 # benard2d as the unit square with the cube's kernel; the cube's z faces free-slip
 SQUARE = ("geometry.size=[1.0,1.0]", "numerics.kernel=wendland")
+SYMMETRY_SIDES = ("geometry.size=[1.0,1.0]", 'boundary.x_lo={type="symmetry"}',
+                  'boundary.x_hi={type="symmetry"}')
+SYMMETRY_RESOLUTIONS = (10, 20, 30)
+SYMMETRY_END = 40.0         # the kept runs with fixed dummies went to t = 40, the rate fitted from t = 20
 SLIP_ENDS = ("boundary.z_lo.type=symmetry", "boundary.z_hi.type=symmetry")
 PERIODIC_ENDS = ("boundary.z_lo.type=periodic", "boundary.z_hi.type=periodic")
 
@@ -216,8 +220,17 @@ CAMPAIGN = {
     # momentum equation instead): how much of either rate the particles' transport makes
     "sqoff_ra2900_r20": ("transport-off", "benard2d",
                          seeded(2900.0, 20, "[1]", *SQUARE, "numerics.transport=false")),
-    "cubeslipoff_ra2900_r20": ("transport-off", "benard_cube",
-                               seeded(2900.0, 20, "[1,0]", *SLIP_ENDS, "numerics.transport=false")),
+    # (kept: cubeslipdummyoff_ra2900_r20, the same cube with the fixed dummies of revision 3238d6f)
+    # the 2D layer's roll cos(pi x) in a box of width 1 with symmetry sides, and the periodic box of width
+    # 2 that holds it twice: the reflections through the faces make the first half the second
+    # (kept beside them: symdummy_*, the same cut box with the fixed dummies that stood behind
+    # symmetry faces before, made by revision b795055)
+    **{
+        f"sym{part}_ra2000_r{r}": ("symmetry", case, [*seeded(2000.0, r, "[1]", "numerics.kernel=wendland",
+                                                             *extra), f"run.end_time={SYMMETRY_END}"])
+        for part, case, extra in (("whole", "benard2d_periodic", ()), ("cut", "benard2d", SYMMETRY_SIDES))
+        for r in SYMMETRY_RESOLUTIONS
+    },
     # the conduction state's floor: the case file's random perturbation below onset
     **{
         f"cubefloor_ra3000_r{r}": (
@@ -607,21 +620,55 @@ def cube_growth_section(runs):
             *growth_onset_lines(runs, "cubeon_", CUBE_GROWTH_RA, CUBE_GROWTH_RESOLUTIONS, CUBE_BELOW_ONSET)]
 
 
+def symmetry_section(runs):
+    """The layer's roll in a box cut by symmetry sides against the periodic box that holds it twice."""
+    out = ["## Symmetry faces", "",
+           "The 2D layer's roll cos(πx) (Ra 2000, Wendland C2, seeded at 0.03) in a box of width 1 with "
+           "symmetry sides (`symcut_*`), and in the periodic box of width 2 that holds it twice "
+           "(`symwhole_*`): the cut box is the whole one's half if its faces act as the mirror planes they "
+           f"stand for. σ is the kinetic energy's rate fitted from t = {ONSET_WINDOW[0]:g} to "
+           f"{SYMMETRY_END:g}. Beside them, `symdummy_*`: the cut box with the fixed dummy particles that "
+           "stood behind a symmetry face before (revision b795055), each taking the kernel-weighted mean of "
+           "the fluid around it (the normal velocity reversed), where the faces now reflect the particles "
+           "in front of them.", "",
+           "| resolution | σ, whole box | σ, cut box (reflections) | difference | σ, cut box (fixed "
+           "dummies) | difference | made by |", "|---|---|---|---|---|---|---|"]
+    have = False
+    for r in SYMMETRY_RESOLUTIONS:
+        whole, cut, dummy = (runs.get(f"sym{k}_ra2000_r{r}") for k in ("whole", "cut", "dummy"))
+        if whole is None:
+            continue
+        have = True
+        w = rate(whole)
+        cells = []
+        for s in (cut, dummy):
+            cells += (["", ""] if s is None else
+                      [f"{rate(s):+.5f}", f"{rate(s) - w:+.1e} ({100 * (rate(s) / w - 1):+.1f}%)"])
+        made = ", ".join(provenance(s) for s in (whole, cut, dummy) if s is not None)
+        out.append(f"| {r} | {w:+.5f} | " + " | ".join(cells) + f" | {made} |")
+    if not have:
+        return out[:-2] + ["Not run yet: `jobs/validate_benard.py --only symmetry`.", ""]
+    return out + ["", "tests/test_symmetry.py holds the cut boxes to their whole ones particle by particle "
+                  "(2D, and a 3D box cut across x and z)."]
+
+
 def cube_slip_section(runs):
     """The cube with free-slip end walls against the square's linear rates: its roll is the square's."""
-    rows = sorted(((round(1 / s["dx"]), s["Ra"], s) for n, s in runs.items() if n.startswith("cubeslip_")),
-                  key=lambda q: q[:2])
+    rows = sorted(((n.startswith("cubeslipdummy_"), round(1 / s["dx"]), s["Ra"], s) for n, s in runs.items()
+                   if n.startswith(("cubeslip_", "cubeslipdummy_"))), key=lambda q: q[:3])
     out = ["### The cube with free-slip or periodic end walls", "",
            "cases/benard_cube.toml with its faces z = 0, 1 free-slip and adiabatic (`boundary.z_lo.type = "
-           "\"symmetry\"`, and z_hi: mirror particles), or periodic, the roll seeded as the cube's: the "
+           "\"symmetry\"`, and z_hi), or periodic, the roll seeded as the cube's: the "
            "square's roll is then an exact mode of the box, so its rate is the square's linear rate, and the "
            "rate mpsph gives it is the 3D scheme's error with those faces, apart from what the cube's "
-           f"no-slip end walls add. σ as above (Landau, from t = {CUBE_GROWTH_START:g}).", ""]
+           f"no-slip end walls add. σ as above (Landau, from t = {CUBE_GROWTH_START:g}). The faces reflect "
+           "the particles in front of them (`cubeslip_*`); the runs `cubeslipdummy_*` were made with the "
+           "fixed dummies that stood behind symmetry faces before (the section below).", ""]
     if not rows:
         return out + ["Not run yet.", ""]
-    out += ["| resolution | Ra | σ | σ from t = 20 | σ, linear (the square) | difference | the square's "
-            "difference at this resolution | wall s | made by |", "|---|---|---|---|---|---|---|---|---|"]
-    for res, ra, s in rows:
+    out += ["| faces | resolution | Ra | σ | σ from t = 20 | σ, linear (the square) | difference | the "
+            "square's difference at this resolution | wall s | made by |", "|---" * 10 + "|"]
+    for dummy, res, ra, s in rows:
         fit, early = landau_fits(s)
         lin = square_rate(ra)
         sq = runs.get(f"sqon_ra{ra:.0f}_r{res}")
@@ -629,7 +676,7 @@ def cube_slip_section(runs):
         cells = ("no fit |  |  |" if fit is None else
                  f"{fit[0]:+.5f} | {'' if early is None else f'{early[0]:+.5f}'} | {lin:+.5f} | "
                  f"{fit[0] - lin:+.5f} ({100 * (fit[0] / lin - 1):+.1f}%) |")
-        out.append(f"| {res} | {ra:.0f} | {cells} "
+        out.append(f"| {'fixed dummies' if dummy else 'reflections'} | {res} | {ra:.0f} | {cells} "
                    f"{'' if sqfit is None else f'{sqfit[0] - lin:+.5f}'} | {s['wall_time_s']:.0f} | "
                    f"{provenance(s)} |")
     per = runs.get("cubeper_ra2900_r20")
@@ -637,13 +684,13 @@ def cube_slip_section(runs):
         fit, lin = landau_fits(per)[0], square_rate(2900.0)
         got = ("no fit" if fit is None else f"{fit[0]:+.5f}, {fit[0] - lin:+.5f} "
                f"({100 * (fit[0] / lin - 1):+.1f}%) against the linear rate")
-        out += ["", "With periodic z faces instead (`boundary.z_lo.type = \"periodic\"`, and z_hi: no mirror "
-                f"particles), at Ra 2900 and resolution 20: {got} (`cubeper_ra2900_r20`)."]
-    off = [(n, runs[n]) for n in ("sqoff_ra2900_r20", "cubeslipoff_ra2900_r20") if n in runs]
+        out += ["", "With periodic z faces instead (`boundary.z_lo.type = \"periodic\"`, and z_hi), at Ra "
+                f"2900 and resolution 20: {got} (`cubeper_ra2900_r20`)."]
+    off = [(n, runs[n]) for n in ("sqoff_ra2900_r20", "cubeslipdummyoff_ra2900_r20") if n in runs]
     if off:
         said = []
         for n, s in off:
-            what = "the square" if n.startswith("sq") else "the cube with free-slip end walls"
+            what = "the square" if n.startswith("sq") else "the cube with free-slip end walls (fixed dummies)"
             t0, t1 = ONSET_WINDOW
             said.append(f"{what} {rate(s):+.5f} by the exponential over t = {t0:g}–{t1:g}, its kinetic "
                         f"energy {_ke_at(s, t0):.2g} at t = {t0:g} and {_ke_at(s, t1):.2g} at {t1:g} (`{n}`)")
@@ -1055,7 +1102,7 @@ def report(runs, argv):
              "summaries kept in docs/validation/data/benard/. Free-fall units: H = ΔT = 1, velocities in "
              "√(gβΔT H), times in H/√(gβΔT H); Pr = 0.71.", ""]
     lines += onset_section(runs) + cube_onset_section(runs) + cube_growth_section(runs)
-    lines += square_onset_section(runs) + cube_slip_section(runs)
+    lines += square_onset_section(runs) + cube_slip_section(runs) + symmetry_section(runs)
     lines += clever_busse_section(runs) + boxes_section(runs) + box_chain_section(runs)
     lines += layer_section()
     return "\n".join(lines) + "\n"

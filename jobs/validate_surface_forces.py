@@ -128,8 +128,8 @@ def report():
              "y walls (no-slip, fixed T) and in 3D the z symmetry faces that it meets. *Cut drops*: the drop "
              "centred on the symmetry face x = 0 (a half; 3D also on z = 0, a quarter), whose exact "
              "integrals are that share of the whole drop's (the normal force along y too; along x it pulls "
-             "the drop onto the face, checked in tests/test_surface_forces.py). The wall and mirror "
-             "particles take the phase of most of the fluid within their kernel (docs/model.md §4).", "",
+             "the drop onto the face). The wall particles take the phase of most of the fluid within their "
+             "kernel (docs/model.md §4); a symmetry face reflects the particles in front of it (§3).", "",
              "The form column is numerics.surface_force: CSF (the default) or the divergence of the surface "
              "stress (docs/model.md §4), whose Marangoni column is the part of its force tangential to the "
              "interface on each particle.", "",
@@ -210,8 +210,9 @@ def report():
         + ", Marangoni "
         + ", ".join(sorted({f"{r['marangoni'][1]:.4f}" for r in walls}))
         + ", no normal force "
-        f"(largest {max(abs(v) for r in walls for v in r['normal']):.1e}). Before the wall and mirror "
-        "particles took the fluid's phase they carried none (revision 483a45c, `python -m "
+        f"(largest {max(abs(v) for r in walls for v in r['normal']):.1e}). Before the wall particles (and "
+        "the fixed dummies that stood behind symmetry faces) took the fluid's phase they carried none "
+        "(revision 483a45c, `python -m "
         "mpsph.app.surface_check cases/droplet2d.toml --shape flat-walls --set "
         "geometry.resolution=N`): colour 0.987, 0.991, 0.996 and Marangoni 0.982, 0.989, 0.995 at "
         "R/dx 10, 15, 30, and a normal force along x of -0.84 of the Marangoni force at every "
@@ -225,9 +226,11 @@ def report():
             for r in cut("droplet2d", 0.5)
             if r["R_over_dx"] in whole
         )
-        + ": the face adds an error that falls with dx (the curvature next to it sees the fluid's "
-        "normals alone). Before (revision 483a45c): -1.172, -1.155, -1.095 at R/dx 10, 15, 30. The 3D "
-        "half and quarter drops at R/dx 8: normal "
+        + ": the face reflects the drop's particles, so the cut drop is the whole one's part to "
+        "rounding. With fixed dummies behind the face, which took the fluid's kernel-weighted mean, it "
+        "added an error of its own: -1.047 and -0.974 at R/dx 15 and 30 (tests/test_surface_forces.py "
+        "up to revision c8197cf), and -1.172, -1.155, -1.095 at R/dx 10, 15, 30 before they took the "
+        "fluid's phase (revision 483a45c). The 3D half and quarter drops at R/dx 8: normal "
         + ", ".join(
             f"{r['normal'][1]:+.3f} (share {r['share']:g})"
             for r in runs
@@ -237,7 +240,7 @@ def report():
         + ", ".join(
             f"{r['normal'][1]:+.3f}" for r in runs if lattice("droplet3d", 0.5)(r) and r["R_over_dx"] == 8
         )
-        + ", the same colour band and Marangoni force to 0.2%.",
+        + ", the same colour band and Marangoni force.",
     ]
     closed = [r for r in stress if r["shape"] == "circle"]
     if closed:

@@ -44,17 +44,17 @@ def _updates(sim):
 
 def _rows(sim):
     """copy_rows between every field's type and itself (a rebuild's moves) and the packed float64
-    blocks (a halo's sends and receipts), gathering and shifting; and the zeros of each type."""
+    blocks (a halo's sends and receipts), gathering, reflecting and shifting; and the zeros of each type."""
     x, out = sim.p.x, {}
-    flags = (int64, int64, int64, int64, numba.boolean, numba.boolean)
+    flags = (int64, int64, int64, int64, numba.boolean, numba.boolean, numba.boolean)
     for dtype in sorted({np.dtype(t).name for t, _ in FIELDS.values()} | {"int64"}):
         a = x.astype(dtype)
         for dst, src in [(a, a)] + ([(x, a), (a, x)] if dtype != "float64" else []):
-            rows = ty(cs.Rows(dst, src, sim.fluid, x))
+            rows = ty(cs.Rows(dst, src, sim.fluid, x, x))
             out[f"rows {dst.dtype} <- {src.dtype}"] = (cs._rows.py_func, (int64, rows, *flags))
         out[f"zeros {dtype}"] = (cs._zero.py_func, (int64, ty(a[:, 0].copy())))
-        images = ty(cs.Images((a, a[:, :1].copy()), sim.fluid, x))
-        out[f"images {dtype}"] = (cs._images.py_func, (int64, int64, int64, images))
+        images = ty(cs.Images((a, a[:, :1].copy()), sim.fluid, x, x, (True, False)))
+        out[f"images {dtype}"] = (cs._images.py_func, (int64, int64, int64, numba.boolean, images))
     return out
 
 
@@ -81,7 +81,8 @@ def _build(sim):
         "owners": (cr._owners.py_func, (i64, numba.float64, ty(cr.Owners(p.x, p.x[0], col, sim.halo.owner,
                                                                                  col, col)))),
         "rebuild: equal": (cr._equal.py_func, (i64, ty(col), i64, ty(col))),
-        "rebuild: inside": (cr._inside.py_func, (i64, ty(cr.Inside(p.x, p.x[0], p.x[0], p.x[0], col)))),
+        "rebuild: inside": (cr._inside.py_func,
+                            (i64, ty(cr.Inside(p.x, p.x[0], p.x[0], p.x[0], p.x[0], col)))),
         "rebuild: kinds": (cr._kinds.py_func, (i64, numba.boolean, ty(cr.Kinds(p.kind, col, col, col)))),
         "rebuild: compact": (cr._compact.py_func, (i64, numba.boolean, ty(cr.Compact(col, col, col)))),
         "rebuild: fill": (cr._fill.py_func, (i64, i64, ty(p.x), ty(p.x[0]))),

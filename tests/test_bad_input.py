@@ -149,6 +149,8 @@ SAMPLE = [  # through `mpsph run`: exit 2, one line, no output folder
     (["--set", "physics.Pr=1e-320"], "it must be positive and finite"),
     (["--set", "boundary.z_lo.type=wall"], "boundary.z_lo: a 2D case has only the faces"),
     (["--set", "numerics.kernel=[]"], "numerics.kernel"),
+    (["--set", "geometry.size=[1.0,0.04]", "--set", 'boundary.y_hi={type="symmetry"}'],
+     "geometry.size[1]: an extent with a symmetry face must be at least the neighbour radius"),
 ]
 
 

@@ -9,7 +9,7 @@ import pytest
 from conftest import CASES, run_cli
 
 from mpsph.app import check
-from mpsph.core.particles import FLUID, MIRROR, WALL
+from mpsph.core.particles import FLUID, WALL
 from mpsph.initial import lattice
 from mpsph.run.runner import run
 from mpsph.setup.case import load
@@ -23,7 +23,7 @@ def test_the_readme_command_prints_every_figure():
     assert r.returncode == 0 and not r.stderr, r.stderr
     out = r.stdout
     for part in ("sound speed c = 3.16228", "h = 0.015", "dt limits", "(binds)", "viscous", "diffusion",
-                 "particles: 1,191,016: fluid 1,000,000, wall 191,016, mirror 0", "on 64 ranks",
+                 "particles: 1,191,016: fluid 1,000,000, wall 191,016", "on 64 ranks",
                  "memory about", "steps to run.end_time = 40: "
                                  "about", "field files", "ms a step on the busiest rank",
                  "scaled from cavity3d at resolution"):
@@ -83,7 +83,7 @@ def test_counts_are_those_of_the_built_lattice(name):
     case = load(CASES / f"{name}.toml")
     p = lattice.build(case)
     counts = lattice.kind_counts(case)
-    kinds = {"fluid": FLUID, "wall": WALL, "mirror": MIRROR}
+    kinds = {"fluid": FLUID, "wall": WALL}
     assert counts == {k: int(np.count_nonzero(p.kind == v)) for k, v in kinds.items()}
     (ambient, drop), exact = lattice.phase_counts(case)
     assert exact

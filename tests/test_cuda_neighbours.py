@@ -1,9 +1,9 @@
 """The neighbour build on the device (mpsph.gpu.neighbours) without a GPU: under numba-cuda's
 simulator its lists are the host's (mpsph.core.neighbours.build), entry for entry, for two-phase 2D
-particles with walls and symmetry mirrors and for 3D ones, with ghosts; its prefix sum is
-numpy's over several levels of chunks; a particle outside the grid is the host's error; a
-rebuild's decisions on the device (mpsph.gpu.rebuild) are the host's; and the kernels of both
-compile to PTX for sm_80 and sm_90.  Whole runs on the device's lists are
+particles with walls and symmetry faces (their reflections as ghosts) and for 3D ones, with
+ghosts; its prefix sum is numpy's over several levels of chunks; a particle outside the grid is
+the host's error; a rebuild's decisions on the device (mpsph.gpu.rebuild) are the host's; and the
+kernels of both compile to PTX for sm_80 and sm_90.  Whole runs on the device's lists are
 tests/test_backends.py's."""
 import json
 import os
@@ -46,15 +46,15 @@ for name, sets in json.loads(sys.argv[1]):
     xo, go, ko = (np.ascontiguousarray(a[:n]) for a in (x, gid, kind))
     order, _ = cr.spatial_order(to_device(xo), to_device(go), to_device(ko), n, sim.grid)
     fluid, other = cr.kinds(to_device(ko), n)
-    halo, k = sim.halo, len(sim.halo.shifts) - 1
+    halo, k = sim.halo, len(sim.halo.maps) - 1
     lo, hi = halo.reach[0]
     dest, _ = cr.owners(to_device(xo), n, sim.pgrid.origin, sim.pgrid.cell, sim.pgrid.dims, halo.owner)
     out[name].update(
         order=bool(np.array_equal(order, neighbours.spatial_order(xo, go, ko, sim.grid))),
         kinds=bool(np.array_equal(fluid, np.flatnonzero(ko == 0))
                    and np.array_equal(other, np.flatnonzero(ko != 0))),
-        inside=bool(np.array_equal(cr.inside(to_device(xo), n, [(halo.shifts[k], lo, hi)])[0],
-                                   decide.inside(xo, halo.shifts[k], lo, hi))),
+        inside=bool(np.array_equal(cr.inside(to_device(xo), n, [(*halo.maps[k], lo, hi)])[0],
+                                   decide.inside(xo, *halo.maps[k], lo, hi))),
         owners=bool(np.array_equal(dest, halo.owner_of(xo))), mixed=bool(np.any(np.diff(order) < 0)))
 rng = np.random.default_rng(7)
 for n in (1, 255, 256, 257, 70000):
@@ -77,7 +77,7 @@ print(json.dumps(out))
 """
 
 SCENES = [
-    (str(CASES / "droplet2d.toml"), ["geometry.resolution=8"]),  # two phases, walls, mirrors
+    (str(CASES / "droplet2d.toml"), ["geometry.resolution=8"]),  # two phases, walls, reflections
     (str(CASES / "cavity3d.toml"), ["geometry.resolution=8"]),  # 3D, walls
     (str(CASES / "tgv2d.toml"), ["geometry.resolution=12"]),
 ]                # periodic images (ghosts)

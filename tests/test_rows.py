@@ -46,6 +46,6 @@ def test_the_halo_and_the_solver_take_the_protocol_alone():
 def test_a_missing_method_or_a_renamed_parameter_fails():
     missing = type("Missing", (), {n: f for n, f in vars(HostRows).items() if n != "place"})
     assert mismatches(missing) == ["missing place"]
-    renamed = type("Renamed", (), dict(vars(HostRows), send=lambda self, rows, names, shift: None))
+    renamed = type("Renamed", (), dict(vars(HostRows), send=lambda self, rows, names, shift, sign: None))
     assert mismatches(renamed) == [
-        "send('self', 'rows', 'names', 'shift') is not send('self', 'idx', 'names', 'shift')"]
+        "send('self', 'rows', 'names', 'shift', 'sign') is not send('self', 'idx', 'names', 'shift', 'sign')"]

@@ -8,11 +8,12 @@ at the start of the drop cases: the lattice, the initial linear temperature T = 
   (pi R sigma_T G, 8/3 pi R^2 sigma_T G); the normal force of a uniform surface tension
   vanishes;
 - where the interface meets a face: the plane through the y walls (and the z symmetry faces in
-  3D), and a drop cut in half (a quarter) by symmetry faces through its centre; the wall and
-  mirror particles take the phase of the fluid before them (mpsph.sph.walls.walls_at), so the colour
+  3D), and a drop cut in half (a quarter) by symmetry faces through its centre; the wall
+  particles take the phase of the fluid before them (mpsph.sph.walls.walls_at), so the colour
   band and the Marangoni force are as in the interior (before that, the plane's band and force
-  fell 1-4% short near the walls with a spurious normal force of 0.84 of the Marangoni force,
-  and the half drop's normal force was 9.5-17% too large);
+  fell 1-4% short near the walls with a spurious normal force of 0.84 of the Marangoni force),
+  and a symmetry face reflects the particles in front of it, so the cut drop's forces are the
+  whole drop's;
 - the totals are the same on 2 ranks as on 1 (exact sums).
 - the split of the Marangoni force between the phases, by their viscosities, in both forms;
 - the surface stress's form (numerics.surface_force = "stress"): no net force on a shaken
@@ -87,28 +88,17 @@ def test_flat_interface_through_the_walls(resolution, rho):
     assert np.all(np.abs(r["normal"]) < 1e-3), r["normal"]
 
 
-@pytest.mark.parametrize("rho", [1.0, 0.5, 0.1])
-def test_half_drop_on_a_symmetry_face_has_half_the_drops_colour_and_marangoni_force(rho):
-    """A drop centred on the symmetry face x = 0 (R/dx 15): its colour band and Marangoni force
-    are those of the whole drop (each against its own exact integral) to 0.1% (measured equal to
-    4 digits)."""
-    half = _check("droplet2d", "circle", ["geometry.drop.center=[0,1]", f"physics.ratios.rho={rho}"])
-    whole = _check("droplet2d", "circle", [f"physics.ratios.rho={rho}"])
-    assert abs(half["colour"] / whole["colour"] - 1.0) < 1e-3, (half["colour"], whole["colour"])
-    assert abs(half["marangoni"][1] / whole["marangoni"][1] - 1.0) < 1e-3, (
-        half["marangoni"],
-        whole["marangoni"],
-    )
-
-
-@pytest.mark.parametrize("resolution,within", [(30, 0.06), (60, 0.03)])   # R/dx 15, 30
-def test_half_drop_normal_force_against_its_integral(resolution, within):
-    """The normal force along y of the half drop (exact: minus its Marangoni force): measured
-    -1.047 and -0.974 at R/dx 15 and 30 with the case's three passes of the curvature average,
-    the face's error falling with dx (the whole drop's -0.982 and -0.947; one pass -1.053 and
-    -0.981 against -0.995 and -0.962; without the mirror's phase -1.155 and -1.095)."""
-    r = _check("droplet2d", "circle", ["geometry.drop.center=[0,1]", f"geometry.resolution={resolution}"])
-    assert abs(-r["normal"][1] - 1.0) < within, r["normal"]
+@pytest.mark.parametrize("resolution,rho", [(30, 1.0), (30, 0.5), (30, 0.1), (60, 0.5)])   # R/dx 15, 30
+def test_half_drop_on_a_symmetry_face_has_the_whole_drops_forces(resolution, rho):
+    """A drop centred on the symmetry face x = 0: the face reflects the particles in front of it
+    (their images are the ghosts behind it), so its colour band, Marangoni force and normal force
+    along y are the whole drop's to rounding (measured within 1e-13)."""
+    sets = [f"geometry.resolution={resolution}", f"physics.ratios.rho={rho}"]
+    half = _check("droplet2d", "circle", ["geometry.drop.center=[0,1]", *sets])
+    whole = _check("droplet2d", "circle", sets)
+    for got, want in ((half["colour"], whole["colour"]), (half["marangoni"][1], whole["marangoni"][1]),
+                      (half["normal"][1], whole["normal"][1])):
+        assert got == pytest.approx(want, rel=1e-11), (half, whole)
 
 
 @pytest.mark.parametrize("resolution", [20, 30, 40])        # R/dx 10, 15, 20

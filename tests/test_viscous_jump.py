@@ -23,7 +23,7 @@ def _total_force(sets, b=0.3):
     sim.state_changed(moved=False)
     sim.evaluate()
     rows = sim.fluid[select]
-    rows = rows[np.abs(p.x[rows, 0] - 1.0) < 0.5]     # away from the x faces, whose mirror the flow crosses
+    rows = rows[np.abs(p.x[rows, 0] - 1.0) < 0.5]     # away from the x faces, which the shear flow crosses
     total = mpi.exact_sum(sim.comm, (p.m[rows, None] * p.dv[rows]))
     mu0, mu1 = case.mu_ph
     return total, b * (mu1 - mu0)          # the window is one unit of interface long

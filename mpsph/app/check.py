@@ -72,16 +72,16 @@ def per_rank(case, ranks):
     """(owned particles, ghosts) of the busiest rank of `ranks`, with particles spread uniformly
     over the box and its wall layers."""
     d, dx = case.dim, case.dx
-    pad = [0.0 if case.periodic[a] else case.n_layers * dx for a in range(d)]
-    extent = [case.size[a] + 2 * pad[a] for a in range(d)]
+    layers = lattice.layers(case)
+    extent = [case.size[a] + layers[a].sum() * dx for a in range(d)]
     radius = case.support + case.model.numerics.skin * dx
     worst = (0.0, 0.0)
     for lo, hi in _boxes(extent, ranks):
         side = hi - lo
         grown = side.copy()
         for a in range(d):
-            for at_edge in (lo[a] <= 0.0, hi[a] >= extent[a] - 1e-12 * extent[a]):
-                if case.periodic[a] or not at_edge:   # neighbours (or periodic images) there
+            for k, at_edge in enumerate((lo[a] <= 0.0, hi[a] >= extent[a] - 1e-12 * extent[a])):
+                if layers[a, k] == 0 or not at_edge:   # neighbours, or images (periodic, reflected) there
                     grown[a] += radius
         own, ghosts = np.prod(side) / dx**d, (np.prod(grown) - np.prod(side)) / dx**d
         if own + ghosts > sum(worst):
@@ -91,7 +91,7 @@ def per_rank(case, ranks):
 
 def neighbours_per_particle(case, counts):
     """Neighbours of an owned particle, fluid and walls averaged by their counts."""
-    wall_share = (counts["wall"] + counts["mirror"]) / sum(counts.values())
+    wall_share = counts["wall"] / sum(counts.values())
     nf, nw = lattice_neighbours(case)
     return (1 - wall_share) * nf + wall_share * nw
 
@@ -161,7 +161,7 @@ def time_estimate(case, ranks, counts, costs=None):
     name, r = ref
     own, _ = per_rank(case, ranks)
     share = own / sum(counts.values())
-    basis = {"walls": share * (counts["wall"] + counts["mirror"])}
+    basis = {"walls": share * counts["wall"]}
     nbr = neighbours_per_particle(case, counts) / r["neighbours"]
     passes = (2 + case.model.numerics.curvature_passes) / (2 + r["curvature_passes"])
     parts = {}
@@ -258,8 +258,7 @@ def _size_lines(case, ranks, counts):
     (ambient, drop), exact = lattice.phase_counts(case)
     phases = (f" (ambient {_n(ambient)}, drop "
               f"{_n(drop)}{'' if exact else ', estimated'})" if case.biphase else "")
-    lines = [f"particles: {_n(total)}: fluid {_n(counts['fluid'])}{phases}, wall {_n(counts['wall'])}, "
-             f"mirror {_n(counts['mirror'])}"]
+    lines = [f"particles: {_n(total)}: fluid {_n(counts['fluid'])}{phases}, wall {_n(counts['wall'])}"]
     parts, own, ghosts = memory(case, ranks, counts)
     lines.append(f"on {ranks} rank{'s' if ranks > 1 else ''}: about {_n(own)} owned and {_n(ghosts)} ghost "
                  f"particles on the busiest rank; memory about {_mb(sum(parts.values()))} per rank ("

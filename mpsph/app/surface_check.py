@@ -118,7 +118,7 @@ def exact(case, shape):
 
 def drop_share(case):
     """The share of the drop inside the box, 1/2 for each face normal to x (or z) that its centre
-    lies on, which must be a symmetry face (the mirror makes the rest), and those faces as (axis,
+    lies on, which must be a symmetry face (its reflection makes the rest), and those faces as (axis,
     +1 on the low side, -1 on the high)."""
     share, cuts = 1.0, []
     centre = case.model.geometry.drop.center

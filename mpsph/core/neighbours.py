@@ -112,8 +112,8 @@ def _fill_run(cand, slot, a, b, xi0, xi1, xi2, r2, d, i, nbr, k):
 
 # What the pair scan reads (pairs_item): the positions, kinds and cell coordinates of the local
 # particles; the local cell grid (its first cell and size per axis); the positions sorted by
-# (cell, gid) as (3, n) rows, their local indices and each cell's first slot, the same of the
-# fluid alone; the squared radius and the dimension (static, mpsph.core.static).
+# (cell, gid, position) as (3, n) rows, their local indices and each cell's first slot, the same
+# of the fluid alone; the squared radius and the dimension (static, mpsph.core.static).
 Cells = namedtuple("Cells", "x kind cc lo ldims xs order cstart xs_f order_f cstart_f r2 dim")
 
 
@@ -122,8 +122,8 @@ def pairs_item(i, fill, C, start, out):
     """Count (fill=False, into out[i + 1]) or list (fill=True, into out from start[i]) the
     neighbours of owned particle i.
 
-    C.xs holds the positions sorted by (cell, gid), C.order maps a sorted slot back to its local
-    index and C.cstart[c] is the first slot of cell c: the three cells of a row along x are one
+    C.xs holds the positions sorted by (cell, gid, position), C.order maps a sorted slot back to
+    its local index and C.cstart[c] is the first slot of cell c: the three cells of a row along x are one
     contiguous run of candidates.  A wall particle lists fluid neighbours only, all its stages
     need, so it scans the same arrays of the fluid alone (xs_f, order_f, cstart_f), which hold
     them in the same order, and skips the other wall particles around it.  A fluid particle
@@ -177,8 +177,9 @@ def build(x, gid, kind, n_own, grid: Grid, radius):
     lo = cc.min(axis=0)
     ldims = cc.max(axis=0) - lo + 1
     local = (cc[:, 0] - lo[0]) + ldims[0] * ((cc[:, 1] - lo[1]) + ldims[1] * (cc[:, 2] - lo[2]))
-    # sort by (cell, gid): the local linear index orders cells as the global one does
-    order = np.lexsort((gid, local)).astype(np.int64)
+    # sort by (cell, gid, position: a particle's reflections share its gid): the local linear index
+    # orders cells as the global one does
+    order = np.lexsort((*x.T[::-1], gid, local)).astype(np.int64)
     cells = np.arange(int(np.prod(ldims)) + 1)
     fluid = kind[order] == FLUID
     order_f = order[fluid]

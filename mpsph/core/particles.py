@@ -9,7 +9,9 @@ import numpy as np
 
 FLUID = 0
 WALL = 1
-MIRROR = 2       # dummy particle of a symmetry face: free slip, adiabatic
+# the kind of the dummies earlier revisions put behind a symmetry face, which the halo's reflections
+# replace: a checkpoint that holds them is refused at a restart
+OLD_MIRROR = 2
 
 # Wall thermal condition codes
 T_NONE = 0       # fluid
@@ -51,12 +53,12 @@ GHOST_FIELDS = tuple(name for name in FIELDS if name not in RATES)
 
 
 class Image:
-    """A ghost block that is this rank's own periodic image: owned rows idx with their positions
-    shifted (rows x dim), copied where the particles are (on the host, or a GPU) instead of
-    through a packed block."""
+    """A ghost block that is this rank's own image: owned rows idx under the maps x -> sign x +
+    shift (rows x dim each; sign None: all +1), copied where the particles are (on the host, or a
+    GPU) instead of through a packed block."""
 
-    def __init__(self, idx, shift):
-        self.idx, self.shift = idx, shift
+    def __init__(self, idx, shift, sign=None):
+        self.idx, self.shift, self.sign = idx, shift, sign
 
     def __len__(self):
         return len(self.idx)
@@ -66,6 +68,17 @@ def checkpoint_fields(integrator):
     """The fields a checkpoint keeps: all, the rates only for an integrator that starts a step
     from them (mpsph.solver.integrator)."""
     return tuple(FIELDS) if integrator.carries_rates else GHOST_FIELDS
+
+
+def mapped(name, a, shift, sign):
+    """Rows `a` of field `name` under the rows' maps x -> sign x + shift (mpsph.decomposition.halo):
+    positions mapped, the other vector fields reflected (sign None: no reflection; shift None: no
+    shift); scalars as they are."""
+    if sign is not None and FIELDS[name][1]:
+        a = sign * a
+    if shift is not None and name == "x":
+        a = a + shift
+    return a
 
 
 def field_bytes(names, dim):
@@ -115,17 +128,14 @@ class Particles:
             c += k
         return out, c
 
-    def pack(self, idx, names=tuple(FIELDS), shift=None):
-        """Rows idx of the named fields as one float64 block (exact: ids < 2**53), positions
-        shifted by `shift` (rows) when given: what travels to another rank or becomes a ghost."""
+    def pack(self, idx, names=tuple(FIELDS), shift=None, sign=None):
+        """Rows idx of the named fields as one float64 block (exact: ids < 2**53), under the rows'
+        maps (`mapped`) when given: what travels to another rank or becomes a ghost."""
         cols, ncol = self.columns(names)
         out = np.empty((len(idx), ncol))
         for name, c, k in cols:
-            a = getattr(self, name)[idx]
+            a = mapped(name, getattr(self, name)[idx], shift, sign)
             out[:, c:c + k] = a.reshape(len(idx), k)
-        if shift is not None and "x" in names:
-            c = dict((n, c0) for n, c0, _ in cols)["x"]
-            out[:, c:c + self.dim] += shift
         return out
 
     def unpack(self, block, names=tuple(FIELDS)):
@@ -159,7 +169,7 @@ class Particles:
         values packing and unpacking them would give)."""
         if not isinstance(b, Image):
             return self.unpack(b, GHOST_FIELDS)
-        return {n: getattr(self, n)[b.idx] + b.shift if n == "x" else getattr(self, n)[b.idx] for n in names}
+        return {n: mapped(n, getattr(self, n)[b.idx], b.shift, b.sign) for n in names}
 
     @classmethod
     def concatenate(cls, dim, blocks):

@@ -255,12 +255,12 @@ class DeviceRows:
         return host[0], fsel, host[1]
 
     # -- a rebuild's moves and the field updates' copies --
-    def send(self, idx, names, shift):
-        """Rows idx of the named fields as a block for another rank (positions shifted): a device
-        buffer where MPI takes them, else a host copy."""
+    def send(self, idx, names, shift, sign):
+        """Rows idx of the named fields as a block for another rank (under the rows' maps): a
+        device buffer where MPI takes them, else a host copy."""
         buf = self._scratch("send", (len(idx), self.p.columns(names)[1]), np.float64, True)
         if len(idx):
-            self._gather(buf, idx, names, shift)
+            self._gather(buf, idx, names, shift, sign)
         if self.be.direct:
             self.cs.synchronize()
             return buf
@@ -291,21 +291,20 @@ class DeviceRows:
         """A receive buffer of a block from another rank (see send)."""
         return self._scratch("receive", tuple(shape), dtype, self.be.direct)
 
-    def _gather(self, buf, idx, names, shift):
-        """Rows idx of the named fields into the device block buf (positions shifted)."""
+    def _gather(self, buf, idx, names, shift, sign):
+        """Rows idx of the named fields into the device block buf (under the rows' maps)."""
         for name, c, w in self.p.columns(names)[0]:
-            self.cs.copy_rows(
-                len(idx), buf, 0, c, self._field(name), 0, w, idx, shift if name == "x" else None
-            )
+            self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, idx, *_map_of(name, shift, sign))
 
-    def image(self, start, idx, names, shift):
-        """This rank's own periodic images of the named fields: one launch for the fields of each type."""
+    def image(self, start, idx, names, shift, sign):
+        """This rank's own images of the named fields: one launch for the fields of each type."""
         by_type = {}
         for name in names:
             by_type.setdefault(FIELDS[name][0], []).append(name)
         for group in by_type.values():
             self.cs.copy_images(len(idx), start, [self._field(f) for f in group], idx, shift,
-                                group.index("x") if "x" in group else -1)
+                                group.index("x") if "x" in group else -1, sign,
+                                [FIELDS[f][1] for f in group])
         self.copies.wrote(Key("P", f) for f in names)
 
     def place(self, start, block, names):
@@ -336,7 +335,7 @@ class DeviceRows:
                 if isinstance(b, Image):
                     if f in GHOST_FIELDS:
                         self.cs.copy_rows(len(b), new, start, 0, src, 0, src.shape[1], b.idx,
-                                          b.shift if f == "x" else None)
+                                          *_map_of(f, b.shift, b.sign))
                     start += len(b)
                     continue
                 blk, cols = b
@@ -370,6 +369,12 @@ class DeviceRows:
         host = np.empty(shape, FIELDS[f][0])
         setattr(self.p, f, host)
         self.copies.put(Key("P", f), host, new.reshape(shape))
+
+
+def _map_of(name, shift, sign):
+    """The (shift, sign) a device copy of field `name` takes under the rows' maps
+    (mpsph.core.particles.mapped): the shift for the positions alone, the sign for vector fields."""
+    return (shift if name == "x" else None), (sign if FIELDS[name][1] else None)
 
 
 def _lists_bytes(p, pairs):

@@ -1,10 +1,12 @@
 """The neighbour build on a GPU: the cell sort in the canonical order (cell, then global
-id) and the pair scan of mpsph.core.neighbours, on device copies of the positions, kinds and global ids.
+id, then position) and the pair scan of mpsph.core.neighbours, on device copies of the positions,
+kinds and global ids.
 
 The lists are those neighbours.build makes on the host, entry for entry.  The pair scan is the
 same item (neighbours.pairs_item) in one thread per owned particle.  The sort is a counting sort,
-since (cell, gid) keys allow one order only: count each cell's particles, place them at their
-cell's slots in any order (atomics), then order each cell's few by gid, one thread per cell.  The
+since (cell, gid, position) keys allow one order only: count each cell's particles, place them at
+their cell's slots in any order (atomics), then order each cell's few by gid and position, one
+thread per cell.  The
 offsets (each cell's first slot, each particle's first neighbour) are prefix sums on the device
 (`scan`); only the grid's bounds, the fluid's count and the number of pairs cross to the host, to
 size arrays.
@@ -72,12 +74,25 @@ def _place(n, S):
 
 
 @cuda.jit(device=True, inline="always")
-def _by_gid(order, a, b, gid):
-    """order[a:b] by increasing gid (insertion sort: a cell holds a few tens of particles)."""
+def _after(i, j, gid, x):
+    """Whether row i sorts after row j: by gid, then (a particle's reflections share its gid) by
+    position, axis by axis."""
+    if gid[i] != gid[j]:
+        return gid[i] > gid[j]
+    for a in range(x.shape[1]):
+        if x[i, a] != x[j, a]:
+            return x[i, a] > x[j, a]
+    return False
+
+
+@cuda.jit(device=True, inline="always")
+def _by_gid(order, a, b, gid, x):
+    """order[a:b] by increasing gid, then position (insertion sort: a cell holds a few tens of
+    particles)."""
     for t in range(a + 1, b):
         j = order[t]
         s = t
-        while s > a and gid[order[s - 1]] > gid[j]:
+        while s > a and _after(order[s - 1], j, gid, x):
             order[s] = order[s - 1]
             s -= 1
         order[s] = j
@@ -86,8 +101,8 @@ def _by_gid(order, a, b, gid):
 @cuda.jit
 def _sort_cells(ncell, S):
     for c in range(cuda.grid(1), ncell, cuda.gridsize(1)):
-        _by_gid(S.order, S.cstart[c], S.cstart[c + 1], S.gid)
-        _by_gid(S.order_f, S.cstart_f[c], S.cstart_f[c + 1], S.gid)
+        _by_gid(S.order, S.cstart[c], S.cstart[c + 1], S.gid, S.x)
+        _by_gid(S.order_f, S.cstart_f[c], S.cstart_f[c + 1], S.gid, S.x)
 
 
 @cuda.jit

@@ -28,7 +28,7 @@ _inside_item = cs.device_function(decide.inside_item)
 Wrap = namedtuple("Wrap", "x lo size periodic")
 # the owners' map of the partition grid's cells, each particle's owner, the first one outside (n: none)
 Owners = namedtuple("Owners", "x origin dims owner dest bad")
-Inside = namedtuple("Inside", "x shift lo hi flags")
+Inside = namedtuple("Inside", "x sign shift lo hi flags")
 # the rows' kinds (through `rows` when `gathered`) and the flags of the fluid's, the others'
 Kinds = namedtuple("Kinds", "kind rows fluid other")
 # prefix-summed flags, the values a selected row gives (its index unless `gathered`), the selection
@@ -59,7 +59,7 @@ def _equal(n, a, value, flags):
 @cuda.jit
 def _inside(n, B):
     for i in range(cuda.grid(1), n, cuda.gridsize(1)):
-        B.flags[i] = 1 if _inside_item(i, B.x, B.shift, B.lo, B.hi) else 0
+        B.flags[i] = 1 if _inside_item(i, B.x, B.sign, B.shift, B.lo, B.hi) else 0
 
 
 @cuda.jit
@@ -145,12 +145,13 @@ def where(a, n, value):
 
 
 def inside(x, n, boxes):
-    """For each (shift, lo, hi) of `boxes`, the rows < n of device positions x that, moved by
-    shift, lie in [lo, hi) (decide.inside_item), their counts read back together."""
+    """For each (sign, shift, lo, hi) of `boxes`, the rows < n of device positions x that, under
+    the map x -> sign x + shift, lie in [lo, hi) (decide.inside_item), their counts read back
+    together."""
     flags = device_empty((len(boxes), max(n, 1)), np.int64)
     if n:
-        for j, (shift, lo, hi) in enumerate(boxes):
-            _inside[launch_grid(n)](n, Inside(x, shift, lo, hi, flags[j]))
+        for j, (sign, shift, lo, hi) in enumerate(boxes):
+            _inside[launch_grid(n)](n, Inside(x, sign, shift, lo, hi, flags[j]))
     return select(flags, n)
 
 

@@ -213,53 +213,62 @@ class Largest:
         return out
 
 
-Rows = namedtuple("Rows", "dst src idx shift")
+Rows = namedtuple("Rows", "dst src idx shift sign")
 
 
 @cuda.jit
-def _rows(n, A, d0, dc, sc, w, gather, shifted):
+def _rows(n, A, d0, dc, sc, w, gather, shifted, signed):
     for j in range(cuda.grid(1), n, cuda.gridsize(1)):
         r = A.idx[j] if gather else j
         for c in range(w):
             v = A.src[r, sc + c]
+            if signed:
+                v = A.sign[j, c] * v
             if shifted:
                 v += A.shift[j, c]
             A.dst[d0 + j, dc + c] = v
 
 
-def copy_rows(n, dst, d0, dc, src, sc, w, idx=None, shift=None):
+def copy_rows(n, dst, d0, dc, src, sc, w, idx=None, shift=None, sign=None):
     """The halo's copies on the device: for j < n, columns dc.. of row d0 + j of `dst` take the
-    w columns sc.. of row idx[j] (or j) of `src`, plus shift[j] (the positions of a periodic
-    image); the arrays are 2D (a field of one column as n x 1), and travel as one bundle (a
-    periodic image's src is its dst, which the simulator would copy twice if passed bare)."""
+    w columns sc.. of row idx[j] (or j) of `src`, times sign[j] (a vector field's reflection) plus
+    shift[j] (the positions of an image: mpsph.core.particles.mapped); the arrays are 2D (a field
+    of one column as n x 1), and travel as one bundle (an image's src is its dst, which the
+    simulator would copy twice if passed bare)."""
     if n:
-        A = Rows(dst, src, idx if idx is not None else _no_rows(), shift if shift is not None else dst)
+        A = Rows(dst, src, idx if idx is not None else _no_rows(), shift if shift is not None else dst,
+                 sign if sign is not None else dst)
         _rows[launch_grid(n)](
-            n, A, d0, dc, sc, w, idx is not None, shift is not None)
+            n, A, d0, dc, sc, w, idx is not None, shift is not None, sign is not None)
 
 
-Images = namedtuple("Images", "fields idx shift")
+Images = namedtuple("Images", "fields idx shift sign vectors")
 
 
 @cuda.jit
-def _images(n, start, shifted, B):
+def _images(n, start, shifted, signed, B):
     for j in range(cuda.grid(1), n, cuda.gridsize(1)):
         r = B.idx[j]
         for f in range(len(B.fields)):
             a = B.fields[f]
             for c in range(a.shape[1]):
                 v = a[r, c]
+                if signed and B.vectors[f]:
+                    v = B.sign[j, c] * v
                 if f == shifted:
                     v += B.shift[j, c]
                 a[start + j, c] = v
 
 
-def copy_images(n, start, fields, idx, shift, shifted):
-    """A periodic image's copies on the device, every field in one launch: for j < n, row start + j
-    of each array of `fields` (rows x columns, of one type) takes its row idx[j], the array at
-    index `shifted` (the positions; -1: none) plus shift[j]."""
+def copy_images(n, start, fields, idx, shift, shifted, sign=None, vectors=()):
+    """This rank's own images on the device, every field in one launch: for j < n, row start + j
+    of each array of `fields` (rows x columns, of one type) takes its row idx[j], times sign[j]
+    where `vectors` marks the array a vector field (with `sign`: a reflection), the array at index
+    `shifted` (the positions; -1: none) plus shift[j] (mpsph.core.particles.mapped)."""
     if n:
-        _images[launch_grid(n)](n, start, shifted, Images(tuple(fields), idx, shift))
+        _images[launch_grid(n)](n, start, shifted, sign is not None,
+                                Images(tuple(fields), idx, shift, shift if sign is None else sign,
+                                       tuple(vectors) if sign is not None else (False,) * len(fields)))
 
 
 @functools.cache

@@ -1,26 +1,29 @@
 """Initial particles of a case: a Cartesian lattice of fluid in the box and
 dummy wall particles, `n_layers` deep, behind every wall face (edges and
-corners included).  Global ids follow the lattice order, fluid first, so they
-do not depend on the rank count; the lattice is generated slab by slab, so each
-rank keeps its own part without ever holding the whole.
+corners included).  Nothing lies behind a periodic or a symmetry face: there the
+halo's images of the particles in front of it stand (mpsph.decomposition.halo).
+Global ids follow the lattice order, fluid first, so they do not depend on the
+rank count; the lattice is generated slab by slab, so each rank keeps its own
+part without ever holding the whole.
 """
 import numpy as np
 
-from mpsph.core.faces import behind
-from mpsph.core.particles import FLUID, MIRROR, T_ADIABATIC, T_DIRICHLET, T_NONE, WALL, Particles
+from mpsph.core.faces import behind, symmetry_faces
+from mpsph.core.particles import FLUID, T_ADIABATIC, T_DIRICHLET, T_NONE, WALL, Particles
 from mpsph.sph.eos import CLAMP
 
 
+def layers(case):
+    """(dim, 2) wall layers behind each face (axis; low, high): n_layers behind a wall, none behind
+    a periodic or a symmetry face."""
+    open_ = symmetry_faces(case) | np.asarray(case.periodic[:case.dim])[:, None]
+    return np.where(open_, 0, case.n_layers)
+
+
 def _axes(case):
-    """Lattice indices per axis, wall layers included (none along periodic axes)."""
+    """Lattice indices per axis, wall layers included."""
     counts = [int(round(L / case.dx)) for L in case.size]
-    return [
-        np.arange(
-            -(0 if case.periodic[a] else case.n_layers),
-            counts[a] + (0 if case.periodic[a] else case.n_layers),
-        )
-        for a in range(case.dim)
-    ]
+    return [np.arange(-lo, counts[a] + hi) for a, (lo, hi) in enumerate(layers(case))]
 
 
 def _slabs(case, rows=8):
@@ -112,8 +115,6 @@ def _particles(case, x, fluid, gid):
         for hi, face_name in ((False, "xyz"[a] + "_lo"), (True, "xyz"[a] + "_hi")):
             sel = wall & (axis == a) & (side_hi == hi)
             face = case.face(face_name)
-            if face.type == "symmetry":
-                kind[sel] = MIRROR
             if face.temperature != "adiabatic":
                 tbc[sel] = T_DIRICHLET
                 Tw[sel] = float(face.temperature)
@@ -187,27 +188,11 @@ def _in_drop(case, x):
 
 
 def kind_counts(case):
-    """Particles of the initial lattice per kind, without building it: {"fluid", "wall",
-    "mirror"}.  Along each axis the lattice indices fall into classes that lie equally far behind
-    a face: each wall layer, and the interior (not behind).  The face of a point depends only on
-    its classes, so one representative per combination of classes, weighted by the points it
-    stands for, is assigned to its face exactly as the set-up assigns it."""
-    d, L = case.dim, case.n_layers
-    n = [int(round(s / case.dx)) for s in case.size]
-    reps, weights = [], []
-    for a in range(d):
-        depth = 0 if case.periodic[a] else L
-        reps.append(np.concatenate((np.arange(-depth, 0), [0], np.arange(n[a], n[a] + depth))))
-        weights.append(np.concatenate((np.ones(depth), [n[a]], np.ones(depth))))
-    idx = np.stack(np.meshgrid(*reps, indexing="ij"), axis=-1).reshape(-1, d)
-    weight = np.prod(np.stack(np.meshgrid(*weights, indexing="ij"), axis=-1).reshape(-1, d), axis=1)
-    x = (idx + 0.5) * case.dx
-    fluid = np.all((x > 0.0) & (x < np.asarray(case.size)), axis=1)
-    _, _, axis, side_hi = behind(case.size, x)
-    mirror = np.array([case.face("xyz"[a] + ("_hi" if hi else "_lo")).type == "symmetry"
-                       for a, hi in zip(axis, side_hi)], dtype=bool) & ~fluid
-    return {"fluid": int(round(weight[fluid].sum())), "wall": int(round(weight[~fluid & ~mirror].sum())),
-            "mirror": int(round(weight[mirror].sum()))}
+    """Particles of the initial lattice per kind, without building it: {"fluid", "wall"} (the
+    lattice is the box's points and its wall layers, `layers`)."""
+    n = np.array([int(round(s / case.dx)) for s in case.size])
+    fluid = int(np.prod(n))
+    return {"fluid": fluid, "wall": int(np.prod(n + layers(case).sum(axis=1))) - fluid}
 
 
 def phase_counts(case, max_points=2e7):

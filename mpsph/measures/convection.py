@@ -24,7 +24,7 @@
 import numpy as np
 from numba import njit, prange
 
-from mpsph.core.faces import face_index
+from mpsph.core.faces import face_index, symmetry_faces
 from mpsph.core.pairs import pairs
 from mpsph.core.particles import FLUID
 from mpsph.decomposition import comm as mpi
@@ -128,7 +128,7 @@ def wall_heat(sim, axis):
     c, p, nl = sim.case, sim.p, sim.nl
     walls = p.kind != FLUID
     face = np.zeros(len(p.kind), dtype=np.int64)
-    face[walls] = face_index(c.size, c.periodic, p.x[walls])
+    face[walls] = face_index(c.size, c.periodic, p.x[walls], symmetry_faces(c))
     sums = wall_heat_sums(p.x, p.T, p.V, p.kind, face, nl.start, nl.nbr, sim.fluid,
                           (c.kernel_id, c.h, c.sigma_grad, sim.r2max), 2 * c.dim)
     area = float(np.prod([c.size[b] for b in range(c.dim) if b != axis]))

@@ -4,8 +4,11 @@ import math
 import os
 import time
 
+import numpy as np
+
 from mpsph import __version__
 from mpsph.core import provenance
+from mpsph.core.particles import OLD_MIRROR
 from mpsph.decomposition import comm as mpi
 from mpsph.io import checkpoint
 from mpsph.io import summary as summary_io
@@ -61,6 +64,14 @@ def find_checkpoint(case, spec, out_dir, comm, warn=print):
             raise checkpoint.CheckpointError(
                 f"checkpoint {path} was written for another case ({bad}); a restart may change only "
                 f"{', '.join(RESTART_MUTABLE)}")
+        old = int(np.count_nonzero(rows.kind == OLD_MIRROR))
+        old = comm.allreduce(old) if comm.Get_size() > 1 else old
+        if old:
+            raise checkpoint.CheckpointError(
+                f"checkpoint {path} holds {old} dummy particles behind its symmetry faces (mpsph "
+                f"{head['version']}, revision {head['git_revision'][:7] or '?'}); this mpsph reflects the "
+                "fluid through those faces instead: restart it with the revision that wrote it, or "
+                "continue from it (initial.from_checkpoint)")
         if head["version"] != __version__ and comm.Get_rank() == 0:
             warn(f"mpsph: warning: checkpoint {path} was written by mpsph {head['version']}, this is "
                  f"{__version__}: the continuation may differ in the last bits from an unbroken run")

@@ -258,6 +258,11 @@ def derive(m: CaseModel, source="<dict>", overrides=None) -> Case:
         if periodic[a] and size[a] < 2.0 * (support + nm.skin * dx):
             raise CaseError(f"geometry.size[{a}]: a periodic extent must be at least two kernel supports "
                             f"({2 * (support + nm.skin * dx):.4g}), got {size[a]}")
+        # a particle's reflections through both faces of a narrower axis would reach each other
+        mirrored = any(getattr(m.boundary, f"{'xyz'[a]}_{s}").type == "symmetry" for s in ("lo", "hi"))
+        if mirrored and size[a] < support + nm.skin * dx:
+            raise CaseError(f"geometry.size[{a}]: an extent with a symmetry face must be at least the "
+                            f"neighbour radius ({support + nm.skin * dx:.4g}), got {size[a]}")
         n = size[a] / dx
         if abs(n - round(n)) > 1e-6:
             raise CaseError(f"geometry.size[{a}]: must be a whole number of dx = 1/resolution, got {size[a]} "

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from mpsph.core import neighbours
+from mpsph.core.faces import symmetry_faces
 from mpsph.decomposition import comm as mpi
 from mpsph.decomposition.balance import WALL_WEIGHT, Balance
 from mpsph.decomposition.halo import Halo
@@ -117,7 +118,8 @@ class Simulation:
         self.box_hi = np.where(case.periodic[:d], np.inf, self.hi)
         self.grid = self.grid_of(case)
         self.pgrid = self.partition_grid_of(case)
-        self.halo = Halo(self.comm, self.pgrid, self.lo, case.size, case.periodic, self.radius)
+        self.halo = Halo(self.comm, self.pgrid, self.lo, case.size, case.periodic, self.radius,
+                         symmetry_faces(case))
         par = case.model.parallel
         self.balance = Balance(self.comm, self.pgrid, par.rebalance_every, par.imbalance)
 

@@ -3,7 +3,7 @@ and temperature extrapolated linearly through the wall surface, from the fluid a
 particle."""
 import math
 
-from mpsph.core.particles import FLUID, MIRROR, T_DIRICHLET
+from mpsph.core.particles import FLUID, T_DIRICHLET
 from mpsph.core.static import njit, value
 from mpsph.sph.eos import eos_inverse
 from mpsph.sph.kernels import w as kw
@@ -20,16 +20,14 @@ def walls_at(i, P, L, M):
     body acceleration of fluid particle f.  Velocity and a Dirichlet temperature are extrapolated
     linearly through the wall surface: phi_w = phi_wall - (d_w / d_f)(phi_f - phi_wall), with
     d_f the kernel-weighted mean distance of the fluid in front of the wall and the ratio
-    capped (Morris et al. 1997); an adiabatic wall copies the fluid temperature.  A mirror
-    (symmetry face) extrapolates only the normal velocity and copies the tangential one.
-    Bi-phase, the dummy takes the phase of most of the fluid around it (kernel-weighted), so that
-    an interface meeting the face goes on through it (the colour gradient sees the whole kernel:
-    a mirror for a symmetry face, a right contact angle at a wall), and its density from that
-    phase's EOS."""
-    v, vw, wn, wd, T, p, kind = P.v, P.vw, P.wn, P.wd, P.T, P.p, P.kind
+    capped (Morris et al. 1997); an adiabatic wall copies the fluid temperature.  (A symmetry face
+    has no dummies: the halo's reflected images of the fluid stand behind it.)  Bi-phase, the
+    dummy takes the phase of most of the fluid around it (kernel-weighted), so that an interface
+    meeting the wall goes on through it (the colour gradient sees the whole kernel: a right
+    contact angle), and its density from that phase's EOS."""
+    v, vw, wd, T, p = P.v, P.vw, P.wd, P.T, P.p
     d = value(M.dim)
     h, T_ref = L.h, M.T_ref
-    n0, n1, n2 = wn[i, 0], wn[i, 1], comp(wn, i, 2, d)
     sw, sp, sT, sdist, sv0, sv1, sv2, sc = wall_sums(i, P, L, M)
     pi, v0, v1, v2, Ti = p[i], v[i, 0], v[i, 1], comp(v, i, 2, d), T[i]
     if sw > 0.0:
@@ -38,17 +36,11 @@ def walls_at(i, P, L, M):
             ratio = M.ratio_cap
         if value(M.flow):
             pi = sp / sw
-            if kind[i] == MIRROR:
-                # the fluid's mean velocity with its normal part reflected, scaled by the ratio
-                m0, m1, m2 = sv0 / sw, sv1 / sw, sv2 / sw
-                vn = (1.0 + ratio) * (m0 * n0 + m1 * n1 + m2 * n2)
-                v0, v1, v2 = m0 - vn * n0, m1 - vn * n1, m2 - vn * n2
-            else:
-                v0 = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
-                v1 = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
-                v2 = comp(vw, i, 2, d) - ratio * (sv2 / sw - comp(vw, i, 2, d))
+            v0 = vw[i, 0] - ratio * (sv0 / sw - vw[i, 0])
+            v1 = vw[i, 1] - ratio * (sv1 / sw - vw[i, 1])
+            v2 = comp(vw, i, 2, d) - ratio * (sv2 / sw - comp(vw, i, 2, d))
         if value(M.energy):
-            if P.tbc[i] == T_DIRICHLET and kind[i] != MIRROR:
+            if P.tbc[i] == T_DIRICHLET:
                 Ti = P.Tw[i] - ratio * (sT / sw - P.Tw[i])
             else:
                 Ti = sT / sw
