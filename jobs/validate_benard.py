@@ -831,7 +831,7 @@ def clever_busse_lines(runs, prefix, title, group):
     if failed:
         out += ["", "Runs that did not complete: "
                 + "; ".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
-    out += ["", f"Convergence studies, {title[0].lower() + title[1:]}:", "",
+    out += ["", f"Convergence studies ({title}):", "",
             "Per Ra and quantity, over the three resolutions: the observed order p, the "
             "Richardson-extrapolated value and its uncertainty (the fine grid's GCI band, Celik et al. 2008: "
             "`mpsph.validation.convergence`). A row agrees when the reference lies within the extrapolated "
@@ -840,6 +840,7 @@ def clever_busse_lines(runs, prefix, title, group):
             "| Ra | quantity | Clever–Busse | convergence | p | extrapolated ± U | err of extrapolated "
             "| agrees |",
             "|---|---|---|---|---|---|---|---|"]
+    away = []
     for ra, ref in reference.CLEVER_BUSSE.items():
         got = [rows.get((ra, res)) for res in CB_RESOLUTIONS]
         for key, label in CB_COMPARED:
@@ -853,6 +854,12 @@ def clever_busse_lines(runs, prefix, title, group):
             kind, order, shown, verdict = convergence.cells(st, ref)
             out.append(f"| {ra:.0f} | {label} | {ref} | {kind} | {order} | {shown} | "
                        f"{pct(st['extrapolated'], ref)} | {verdict} |")
+            if kind == "monotone" and verdict == "no":
+                away.append(f"Ra {ra:.0f} {label} {pct(st['extrapolated'], ref)}")
+    if away:
+        out += ["", "Converging away from the reference (monotone, the reference outside the band): "
+                + "; ".join(away) + f". The box holds k = π where Clever & Busse's rolls have "
+                f"k = {reference.CLEVER_BUSSE_K}; what that difference makes of Nu is not measured here."]
     return out + [""]
 
 
