@@ -69,6 +69,7 @@ SQUARE = ("geometry.size=[1.0,1.0]", "numerics.kernel=wendland")
 SYMMETRY_SIDES = ("geometry.size=[1.0,1.0]", 'boundary.x_lo={type="symmetry"}',
                   'boundary.x_hi={type="symmetry"}')
 SYMMETRY_RESOLUTIONS = (10, 20, 30)
+SYMMETRY_SHAKES = (1e-6, 2e-6, 3e-6)
 SYMMETRY_END = 40.0         # the kept runs with fixed dummies went to t = 40, the rate fitted from t = 20
 SLIP_ENDS = ("boundary.z_lo.type=symmetry", "boundary.z_hi.type=symmetry")
 PERIODIC_ENDS = ("boundary.z_lo.type=periodic", "boundary.z_hi.type=periodic")
@@ -230,6 +231,15 @@ CAMPAIGN = {
                                                              *extra), f"run.end_time={SYMMETRY_END}"])
         for part, case, extra in (("whole", "benard2d_periodic", ()), ("cut", "benard2d", SYMMETRY_SIDES))
         for r in SYMMETRY_RESOLUTIONS
+    },
+    # both at resolution 20 from lattices shaken by a millionth of dx or two or three: how far apart
+    # particle arrangements that differ by that little carry the rate
+    **{
+        f"symnoise{part}_ra2000_r20_p{a:g}": ("symmetry", case, [
+            *seeded(2000.0, 20, "[1]", "numerics.kernel=wendland", *extra), f"run.end_time={SYMMETRY_END}",
+            f"initial.perturb={a:g}"])
+        for part, case, extra in (("whole", "benard2d_periodic", ()), ("cut", "benard2d", SYMMETRY_SIDES))
+        for a in SYMMETRY_SHAKES
     },
     # the conduction state's floor: the case file's random perturbation below onset
     **{
@@ -648,8 +658,25 @@ def symmetry_section(runs):
         out.append(f"| {r} | {w:+.5f} | " + " | ".join(cells) + f" | {made} |")
     if not have:
         return out[:-2] + ["Not run yet: `jobs/validate_benard.py --only symmetry`.", ""]
-    return out + ["", "tests/test_symmetry.py holds the cut boxes to their whole ones particle by particle "
-                  "(2D, and a 3D box cut across x and z)."]
+    out += ["", "tests/test_symmetry.py holds the cut boxes to their whole ones particle by particle "
+            "(2D, and a 3D box cut across x and z) over their first few free-fall times; after that their "
+            "rounding differences grow, as those of any two SPH runs whose sums differ in order, and the "
+            "particles part."]
+    shaken = {part: [rate(runs[n]) for a in SYMMETRY_SHAKES
+                     if (n := f"symnoise{part}_ra2000_r20_p{a:g}") in runs] for part in ("whole", "cut")}
+    if all(len(v) == len(SYMMETRY_SHAKES) for v in shaken.values()):
+        said = "; ".join(f"the {part} box {', '.join(f'{v:+.5f}' for v in vals)} (spread "
+                         f"{100 * (max(vals) - min(vals)) / np.mean(vals):.1f}% of their mean)"
+                         for part, vals in shaken.items())
+        gap = np.mean(shaken["cut"]) / np.mean(shaken["whole"]) - 1
+        out += ["", "How much of a rate the particles' arrangement makes: at resolution 20, from the lattice "
+                "shaken by " + ", ".join(f"{a:g}" for a in SYMMETRY_SHAKES) + " dx (`initial.perturb`, "
+                f"`symnoise*`), σ of {said}. The cut box's mean lies {100 * gap:+.1f}% from the whole box's: "
+                "a difference of the two discretisations, not of the arrangement, which shrinks with "
+                "resolution in the table above. Particles cross the whole box's planes x = 0 and 1 but not "
+                "a symmetry face, which each particle near it faces its own image across; what of that makes "
+                "the difference is not measured here."]
+    return out + [""]
 
 
 def cube_slip_section(runs):
