@@ -109,6 +109,17 @@ def continued(runs, name, source, sets):
     return [*sets, f"initial.from_checkpoint={found[0]}"]
 
 
+@functools.cache
+def made_before(revision, commit):
+    """Whether the kept run made by `revision` predates `commit` (git's ancestry; None where the
+    clone does not know the revision)."""
+    if not revision:
+        return None
+    r = subprocess.run(["git", "-C", str(ROOT), "merge-base", "--is-ancestor", revision, commit],
+                       capture_output=True)
+    return {0: revision != commit and not revision.startswith(commit), 1: False}.get(r.returncode)
+
+
 def summary_at(path):
     """The summary.json at `path`, or {} where there is none (or it is not yet whole)."""
     try:

@@ -25,7 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from campaigns import main, run_case  # noqa: E402
+from campaigns import made_before, main, run_case  # noqa: E402
 
 from mpsph.io import summary as summary_io  # noqa: E402
 from mpsph.validation import convergence  # noqa: E402
@@ -979,6 +979,24 @@ def check_stokes_2d(mu_r=0.5, k_r=0.5):
 
 
 # -- the report ---------------------------------------------------------------------------------
+# the revision whose symmetry faces reflect the particles in front of them (before it: fixed dummies)
+REFLECTIONS = "00c1f56"
+
+
+def symmetry_line(runs):
+    """How many kept runs of the cases with symmetry sides were made with the fixed dummies."""
+    sided = [s for s in runs.values() if s.get("case") in ("droplet2d", "droplet3d")]
+    when = [made_before(s.get("git_revision"), REFLECTIONS) for s in sided]
+    old, unknown = when.count(True), when.count(None)
+    if not old and not unknown:
+        return []
+    return [f"Of the {len(sided)} kept runs of droplet2d and droplet3d (symmetry sides), {old} were made "
+            f"before revision {REFLECTIONS}, with fixed dummy particles behind the symmetry faces, and "
+            f"{unknown} record no revision (made before summaries kept one), where the faces now reflect the "
+            "particles in front of them (docs/model.md §3): their figures are those of the dummies until "
+            "they are run again.", ""]
+
+
 def report(runs, argv):
     lines = ["# Drops: thermocapillary migration, the Laplace pressure and the oscillating drop", "",
              f"Regenerate: `.venv/bin/python jobs/validate_droplet.py{' ' + ' '.join(argv) if argv else ''}` "
@@ -990,6 +1008,7 @@ def report(runs, argv):
              "The code columns give the revision each run was made by; \"with changes\": the tree had "
              "modified tracked files when it started (until 2026-12-17 an edit to the docs or the jobs "
              "counted too; since then only the package's code, `mpsph/`).", ""]
+    lines += symmetry_line(runs)
     mig2 = sorted(
         (s for n, s in runs.items() if n.startswith("m2_") and case_row(n)), key=lambda s: s["R_over_dx"]
     )
