@@ -921,12 +921,11 @@ def drift(s):
 
 
 def boxes_section(runs):
-    out = ["## The paper's boxes", "",
-           "benard2d (the paper's 1 × 5 box, Fig. 1b) and benard3d (its 5 × 1 × 1 parallelepiped, Fig. 4a), "
-           "adiabatic no-slip sides, a random seed of 0.01; the final state's temperature with velocity "
-           "arrows (3D: the planes z = 1/2 and y = 1/2).", ""]
-    rows = [(n, s) for n, s in runs.items() if n.startswith("box") and n not in BOX_SOURCE.values()
-            and n not in BOX_SOURCE]
+    out = ["## The paper's 2D box", "",
+           "benard2d (the paper's 1 × 5 box, Fig. 1b), adiabatic no-slip sides, a random seed of 0.01; the "
+           "final state's temperature with velocity arrows. Its 5 × 1 × 1 parallelepiped (Fig. 4a): the "
+           "next section.", ""]
+    rows = [(n, s) for n, s in runs.items() if n.startswith("box2d")]
     if not rows:
         return out + ["Not run yet: `jobs/validate_benard.py --only boxes`.", ""]
     out += ["| run | Ra | resolution | particles | t | steady | rolls | Nu (volume) | Nu (hot plate) | Nu "
@@ -947,13 +946,9 @@ def boxes_section(runs):
     out += [
         "",
         "In a statistically steady state the volume's Nu and the plates' would be one number. Here the "
-        "volume's is " + ", and ".join(said) + ". The 3D boxes have 10 and 12 particles a height, where "
-        "the plates' thermal boundary layers (about 1/(2 Nu) of the height) are one or two particles "
-        "thick: their pictures show the flow at a resolution this machine affords (under an hour each), "
-        "and their Nusselt numbers are not measurements of the box's.",
+        "volume's is " + ", and ".join(said) + ".",
     ]
-    failed = {n: e for n, e in failed_runs(KEPT, "box").items()
-              if n not in CAMPAIGN or CAMPAIGN[n][0] == "boxes"}
+    failed = failed_runs(KEPT, "box2d")
     if failed:
         out += ["", "Runs that did not complete: " + "; "
                                                      "".join(f"`{n}` ({e})" for n, e in failed.items()) + "."]
