@@ -1,7 +1,8 @@
 """Particles as a struct of arrays, owned particles first, ghosts after.
 
 Layout: indices [0, n_own) are owned by this rank; [n_own, n) are ghosts,
-bitwise copies of particles owned by neighbouring ranks, and periodic images.  Every particle has
+bitwise copies of particles owned by neighbouring ranks, periodic images, and reflections through
+symmetry faces (`mapped`).  Every particle has
 a global id assigned once at set-up (docs/model.md §7).  Wall particles are ordinary
 owned particles of kind WALL whose fields are set by the wall stage.
 """

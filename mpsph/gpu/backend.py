@@ -316,7 +316,7 @@ class DeviceRows:
     def assemble(self, keep, incoming, ghosts):
         """The new layout of Particles.set_owned_and_ghosts, every field on the device: kept rows
         gathered, migrated blocks (all fields) and other ranks' ghost blocks placed, this rank's
-        periodic images (Image) copied, the rates' ghost rows zero."""
+        images (Image: periodic, reflected) copied, the rates' ghost rows zero."""
         p = self.p
         old = {f: self._field(f) for f in FIELDS}
         n_keep = len(range(p.n_own)[keep]) if isinstance(keep, slice) else len(keep)
