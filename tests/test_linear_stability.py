@@ -117,6 +117,7 @@ def test_periodic_case_files_admit_a_wavenumber_at_onset(name, k_expect):
     assert ra == pytest.approx(RA_C, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_the_square_box_onset_is_the_published_one():
     """The unit square heated from below, no-slip all round, adiabatic sides: the finite differences'
     Richardson limit against Ra_c = 2585.02 (Ouertatani et al. 2008), measured to 6e-6."""
