@@ -117,7 +117,7 @@ def made_before(revision, commit):
         return None
     r = subprocess.run(["git", "-C", str(ROOT), "merge-base", "--is-ancestor", revision, commit],
                        capture_output=True)
-    return {0: revision != commit and not revision.startswith(commit), 1: False}.get(r.returncode)
+    return {0: not revision.startswith(commit), 1: False}.get(r.returncode)
 
 
 def summary_at(path):

@@ -71,13 +71,20 @@ def checkpoint_fields(integrator):
     return tuple(FIELDS) if integrator.carries_rates else GHOST_FIELDS
 
 
+def map_of(name, shift, sign):
+    """The (shift, sign) field `name` takes under the rows' maps x -> sign x + shift
+    (mpsph.decomposition.halo): the shift for the positions alone, the sign for every vector field
+    (None where it takes none)."""
+    return (shift if name == "x" else None), (sign if FIELDS[name][1] else None)
+
+
 def mapped(name, a, shift, sign):
-    """Rows `a` of field `name` under the rows' maps x -> sign x + shift (mpsph.decomposition.halo):
-    positions mapped, the other vector fields reflected (sign None: no reflection; shift None: no
-    shift); scalars as they are."""
-    if sign is not None and FIELDS[name][1]:
+    """Rows `a` of field `name` under the rows' maps (`map_of`): positions mapped, the other vector
+    fields reflected (sign None: no reflection; shift None: no shift); scalars as they are."""
+    shift, sign = map_of(name, shift, sign)
+    if sign is not None:
         a = sign * a
-    if shift is not None and name == "x":
+    if shift is not None:
         a = a + shift
     return a
 

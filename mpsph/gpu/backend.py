@@ -18,7 +18,7 @@ copied.
 import numpy as np
 
 from mpsph.core import neighbours
-from mpsph.core.particles import FIELDS, GHOST_FIELDS, Image
+from mpsph.core.particles import FIELDS, GHOST_FIELDS, Image, map_of
 from mpsph.decomposition import comm as mpi
 from mpsph.gpu import devices
 from mpsph.gpu.copies import DeviceCopies, Key, key_of
@@ -294,7 +294,7 @@ class DeviceRows:
     def _gather(self, buf, idx, names, shift, sign):
         """Rows idx of the named fields into the device block buf (under the rows' maps)."""
         for name, c, w in self.p.columns(names)[0]:
-            self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, idx, *_map_of(name, shift, sign))
+            self.cs.copy_rows(len(idx), buf, 0, c, self._field(name), 0, w, idx, *map_of(name, shift, sign))
 
     def image(self, start, idx, names, shift, sign):
         """This rank's own images of the named fields: one launch for the fields of each type."""
@@ -335,7 +335,7 @@ class DeviceRows:
                 if isinstance(b, Image):
                     if f in GHOST_FIELDS:
                         self.cs.copy_rows(len(b), new, start, 0, src, 0, src.shape[1], b.idx,
-                                          *_map_of(f, b.shift, b.sign))
+                                          *map_of(f, b.shift, b.sign))
                     start += len(b)
                     continue
                 blk, cols = b
@@ -369,12 +369,6 @@ class DeviceRows:
         host = np.empty(shape, FIELDS[f][0])
         setattr(self.p, f, host)
         self.copies.put(Key("P", f), host, new.reshape(shape))
-
-
-def _map_of(name, shift, sign):
-    """The (shift, sign) a device copy of field `name` takes under the rows' maps
-    (mpsph.core.particles.mapped): the shift for the positions alone, the sign for vector fields."""
-    return (shift if name == "x" else None), (sign if FIELDS[name][1] else None)
 
 
 def _lists_bytes(p, pairs):
