@@ -18,6 +18,7 @@ import functools
 import glob
 import json
 import math
+import time
 from pathlib import Path
 
 import h5py
@@ -63,6 +64,10 @@ CUBE_SLIP_RA = (2900.0, 3050.0)
 CUBE_SLIP_RESOLUTIONS = (15, 20)
 CUBE_GROWTH_START = 30.0    # the second half of the window: the seed's decaying modes have died down
 CUBE_START_TOL = 0.10       # the most a usable rate may move between fits from t = 20 and from t = 30
+# the cube's linear onset and rates by finite differences (mpsph.validation.box_stability) on three grids,
+# for a convergence study of each: the LU factor takes seconds at 12 and minutes at 24
+CUBE_LINEAR_GRIDS = (12, 16, 24)
+CUBE = (1.0, 1.0, 1.0)
 
 # benard2d as the unit square with the cube's kernel; the cube's z faces free-slip
 SQUARE = ("geometry.size=[1.0,1.0]", "numerics.kernel=wendland")
@@ -85,6 +90,14 @@ def seeded(ra, r, mode, *extra):
 BOX_RA = (1e4, 5e4)
 BOX_CHAIN = (12, 16, 20)
 BOX_END = {12: 100.0, 16: 60.0, 20: 40.0}   # free-fall times of each link
+
+
+def linear_name(ra, n):
+    return f"cubelin_{'onset' if ra is None else f'ra{ra:.0f}'}_n{n}"
+
+
+# the cube's linear onset (Ra None) and rates on each grid: name -> (Ra, n)
+CUBE_LINEAR = {linear_name(ra, n): (ra, n) for ra in (None, *CUBE_GROWTH_RA) for n in CUBE_LINEAR_GRIDS}
 
 
 def box_name(ra, r):
@@ -201,6 +214,8 @@ CAMPAIGN = {
                                if ra >= CUBE_GROWTH_LOWEST.get(r, 0.0)},
                             key=lambda q: (q[1], q[0]))
     },
+    # the cube's linear onset and rates, which are no mpsph runs (one() computes them)
+    **{name: ("cube-linear", None, []) for name in CUBE_LINEAR},
     # the square heated from below by the cube's method, its single roll seeded as the cube's
     **{
         f"sqon_ra{ra:.0f}_r{r}": ("square-onset", "benard2d", seeded(ra, r, "[1]", *SQUARE))
@@ -270,12 +285,40 @@ BOX_SOURCE = {box_name(ra, b): box_name(ra, a) for ra in BOX_RA for a, b in zip(
 
 def one(name, threads=1):
     group, case, sets = CAMPAIGN[name]
+    if group == "cube-linear":
+        return keep_linear(name)
     if name in BOX_SOURCE:      # the temperature comes from the coarser link: no seed on it
         sets = continued(RUNS, name, BOX_SOURCE[name], [*sets, "initial.T_perturb=0"])
     code = run_case(RUNS, KEPT, name, case, sets, threads, log_every=5000)
     if code == 0 and group in ("boxes", "box-chain"):
         keep_planes(name, RUNS / name)
     return code
+
+
+def keep_linear(name):
+    """The cube's linear onset or growth rate (Pr 0.71) on one grid, kept as a summary of its own with
+    the version and revision that computed it."""
+    from mpsph.core.provenance import stamp
+    from mpsph.validation.box_stability import growth_rate_at, onset_at
+    ra, n = CUBE_LINEAR[name]
+    t0 = time.time()
+    value = onset_at(CUBE, n, 3000.0) if ra is None else growth_rate_at(ra, 0.71, CUBE, n)
+    KEPT.mkdir(parents=True, exist_ok=True)
+    (KEPT / f"{name}.json").write_text(json.dumps(
+        {"quantity": "onset" if ra is None else "growth_rate", "Ra": ra, "Pr": 0.71, "n": n, "value": value,
+         "wall_time_s": time.time() - t0, **stamp()}, indent=1) + "\n")
+    print(f"{name}: {value:.6g} after {time.time() - t0:.0f} s", flush=True)
+    return 0
+
+
+def cube_linear(runs, ra=None):
+    """The convergence study (mpsph.validation.convergence) of the cube's kept linear onset (ra None)
+    or rate at Ra over CUBE_LINEAR_GRIDS, with its values; None where a grid's value is not kept."""
+    from mpsph.validation import convergence
+    got = [runs.get(linear_name(ra, n)) for n in CUBE_LINEAR_GRIDS]
+    if None in got:
+        return None
+    return convergence.study([1 / n for n in CUBE_LINEAR_GRIDS], [s["value"] for s in got])
 
 
 def keep_planes(name, out):

@@ -1,5 +1,6 @@
 """Rayleigh-Benard linear stability (mpsph.validation.linear_stability) against the textbook onset and
-analytic free plates, and the 2D box's (mpsph.validation.box_stability) against its published onset."""
+analytic free plates, and the boxes' (mpsph.validation.box_stability: the square and the cube) against
+their published onsets."""
 import itertools
 import math
 from pathlib import Path
@@ -7,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from mpsph.setup.case import load
-from mpsph.validation.box_stability import box_growth_rate, box_onset
+from mpsph.validation import convergence
+from mpsph.validation.box_stability import box_growth_rate, box_onset, onset_at
 from mpsph.validation.linear_stability import (
     admitted_wavenumbers,
     critical_point,
@@ -15,7 +17,7 @@ from mpsph.validation.linear_stability import (
     growth_rate,
     onset_rayleigh,
 )
-from mpsph.validation.reference import SQUARE_BELOW_ONSET
+from mpsph.validation.reference import CUBE_BELOW_ONSET, SQUARE_BELOW_ONSET
 
 RA_C, K_C = (
     1707.762,
@@ -120,8 +122,18 @@ def test_periodic_case_files_admit_a_wavenumber_at_onset(name, k_expect):
 @pytest.mark.slow
 def test_the_square_box_onset_is_the_published_one():
     """The unit square heated from below, no-slip all round, adiabatic sides: the finite differences'
-    Richardson limit against Ra_c = 2585.02 (Ouertatani et al. 2008), measured to 6e-6."""
-    assert box_onset(1.0, n=40) == pytest.approx(SQUARE_BELOW_ONSET, rel=1e-4)
+    Richardson limit against Ra_c = 2585.02 (Ouertatani et al. 2008), measured to 1.1e-5."""
+    assert box_onset((1.0, 1.0), n=40) == pytest.approx(SQUARE_BELOW_ONSET, rel=1e-4)
+
+
+@pytest.mark.slow
+def test_the_cube_box_onset_converges_to_the_published_one():
+    """The cube heated from below by the same finite differences on grids 8, 12, 16 (seconds): a
+    monotone convergence study whose extrapolated onset holds Ra_c = 3389 (Puigjaner et al. 2004)
+    within its uncertainty (measured 3414 +- 164)."""
+    grids = (8, 12, 16)
+    st = convergence.study([1 / n for n in grids], [onset_at((1.0, 1.0, 1.0), n, 3000.0) for n in grids])
+    assert st["kind"] == "monotone" and convergence.agrees(st, CUBE_BELOW_ONSET), st
 
 
 def test_the_square_box_rate_changes_sign_at_its_onset():
@@ -130,5 +142,7 @@ def test_the_square_box_rate_changes_sign_at_its_onset():
 
 
 def test_a_box_off_the_grid_is_refused():
-    with pytest.raises(ValueError, match="width \\* n must be a whole number"):
-        box_onset(1.25, n=10)
+    with pytest.raises(ValueError, match="size \\* n must be whole numbers"):
+        box_onset((1.25, 1.0), n=10)
+    with pytest.raises(ValueError, match="size is"):
+        box_onset((1.0, 2.0), n=10)

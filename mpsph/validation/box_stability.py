@@ -1,69 +1,110 @@
-"""Linear stability of a 2D box heated from below: height 1, the given width, no-slip walls all round,
-conducting plates at the bottom and top (the base state T = 1 - y) and adiabatic side walls, the box of
-cases/benard2d.toml.  Its onset in the unit square, 2585.02 (Ouertatani et al. 2008, in
-mpsph.validation.reference), and its growth rates are what the square's onset in
-docs/validation/benard.md is measured against.
+"""Linear stability of a box heated from below, in 2D or 3D: height 1 along y, the given horizontal
+sizes, no-slip walls all round, conducting plates at the bottom and top (the base state T = 1 - y) and
+adiabatic side walls: the square of cases/benard2d.toml and the cube of cases/benard_cube.toml.  Their
+onsets (2585.02 in the unit square, Ouertatani et al. 2008; 3389 in the cube, Puigjaner et al. 2004:
+mpsph.validation.reference) and their growth rates are what the boxes' onsets in
+docs/validation/benard.md are measured against.
 
-The stream function psi (u = d psi/dy, v = -d psi/dx) and the temperature perturbation theta, in
-units of H and H^2/kappa: sigma lap psi = Pr bih psi - Ra Pr d theta/dx and sigma theta = lap theta
-- d psi/dx, with psi = d psi/dn = 0 on every wall, theta = 0 on the plates and d theta/dn = 0 on the
-sides.  Second-order finite differences on a uniform grid of spacing 1/n (the clamped condition by
-the ghost node that mirrors the first interior one, the adiabatic one by the mirrored ghost of the
-wall node), solved as a sparse generalized eigenproblem by shift-invert; each function returns the
-Richardson limit of grids n and 2n (the error falls fourfold per halving: 2604.95, 2589.87, 2586.22,
-2585.32 for n = 20, 40, 80, 160 in the square)."""
+The velocity u, the pressure p and the temperature perturbation theta, in units of H and H^2/kappa:
+sigma u = -grad p + Pr lap u + Ra Pr theta e_y, div u = 0, sigma theta = lap theta + u_y, with u = 0 on
+every wall, theta = 0 on the plates and d theta/dn = 0 on the sides.  Second-order finite differences
+on a staggered (MAC) grid of spacing 1/n: each velocity component on the faces normal to it, p and
+theta at the cell centres, a wall's condition on a centred field by the ghost cell that mirrors the
+first interior one (negated for u = 0 and theta = 0), the pressure's constant fixed by setting it to
+zero in the first cell; one continuity row is redundant, and is the one replaced.  Solved as a sparse
+generalized eigenproblem by shift-invert (one LU factorisation).  In the square the onset falls at
+second order: 2423.53, 2540.62, 2573.61, 2582.15 for n = 10, 20, 40, 80, whose Richardson limit from
+40 and 80 is 2584.99; in the cube 3031.99, 3209.45, 3282.70, 3339.65 for n = 8, 12, 16, 24 (the factor
+of n = 24 takes minutes), three grids whose convergence study (mpsph.validation.convergence) is what
+the report quotes."""
 import math
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import eigs
+from scipy.sparse.linalg import LinearOperator, eigs, splu
+
+UP = 1   # the vertical axis
 
 
-def _operators(width, n):
-    """(lap psi, bih psi, lap theta, d/dx theta -> psi's nodes, d/dx psi -> theta's nodes) on the grid
-    of spacing 1/n: psi at the interior nodes, theta at the interior rows and every column (the side
-    walls' nodes included); unknowns ordered x-major (kron(x, y))."""
-    nx = round(width * n)
-    if abs(nx - width * n) > 1e-9 or n < 4:
-        raise ValueError(f"box stability: width * n must be a whole number of at least 4, got {width} * {n}")
-    h = 1.0 / n
+def _cells(size, n):
+    """Cells per axis, height 1 along UP: a size off the grid (size * n not whole) is refused."""
+    size = tuple(float(s) for s in size)
+    if len(size) not in (2, 3) or size[UP] != 1.0:
+        raise ValueError(f"box stability: size is (width, 1) or (width, 1, depth), got {size}")
+    cells = [round(s * n) for s in size]
+    if n < 4 or any(abs(c - s * n) > 1e-9 or c < 4 for c, s in zip(cells, size)):
+        raise ValueError(f"box stability: size * n must be whole numbers of at least 4, got {size} * {n}")
+    return cells
 
-    def dirichlet(m):
+
+def _system(size, n, Ra, Pr):
+    """(A, M) of sigma M q = A q, q = (each velocity component, p, theta) flattened in C order per field;
+    M is the identity on the velocities and theta, zero on p."""
+    cells = _cells(size, n)
+    d, h = len(cells), 1.0 / n
+
+    def second(m, end):
+        # the second difference of m points, `end` added at both ends: 0 where the wall's value is a
+        # node of the field (zero there), -1 for a mirrored ghost of opposite sign, +1 of equal sign
         e = np.ones(m)
-        return sp.diags([e[:-1], -2 * e, e[:-1]], [-1, 0, 1]) / h**2
+        return sp.diags([e[:-1], -2 * e + np.r_[end, np.zeros(m - 2), end], e[:-1]], [-1, 0, 1]) / h**2
 
-    def clamped_fourth(m):
-        e = np.ones(m)
-        d4 = sp.diags([e[:-2], -4 * e[:-1], 6 * e, -4 * e[:-1], e[:-2]], [-2, -1, 0, 1, 2]).tolil()
-        d4[0, 0] = d4[m - 1, m - 1] = 7.0      # the ghost equal to the first interior node, the wall's zero
-        return d4.tocsr() / h**4
+    def along(axis, op, shape):
+        out = sp.identity(1)
+        for b in range(d):
+            out = sp.kron(out, op if b == axis else sp.identity(shape[b]))
+        return out.tocsr()
 
-    mx, my = nx - 1, n - 1
-    neumann = sp.diags([np.ones(nx), -2 * np.ones(nx + 1), np.ones(nx)], [-1, 0, 1]).tolil()
-    neumann[0, 1] = neumann[nx, nx - 1] = 2.0
-    neumann = neumann.tocsr() / h**2
-    # centred d/dx: theta's columns 0..nx to psi's 1..nx-1, and psi's (zero on the walls) to theta's,
-    # zero on the walls themselves, where d psi/dx vanishes (no slip)
-    theta_to_psi = sp.diags([-np.ones(mx), np.ones(mx)], [0, 2], shape=(mx, nx + 1)) / (2 * h)
-    inner = sp.diags([np.ones(mx - 1), -np.ones(mx - 1)], [1, -1], shape=(mx, mx))
-    psi_to_theta = sp.vstack([sp.csr_matrix((1, mx)), inner, sp.csr_matrix((1, mx))]) / (2 * h)
-    Lx, Ly = dirichlet(mx), dirichlet(my)
-    Ix, Iy, It = sp.identity(mx), sp.identity(my), sp.identity(nx + 1)
-    lap_psi = sp.kron(Lx, Iy) + sp.kron(Ix, Ly)
-    bih = sp.kron(clamped_fourth(mx), Iy) + 2 * sp.kron(Lx, Ly) + sp.kron(Ix, clamped_fourth(my))
-    lap_theta = sp.kron(neumann, Iy) + sp.kron(It, Ly)
-    return lap_psi, bih, lap_theta, sp.kron(theta_to_psi, Iy), sp.kron(psi_to_theta, Iy)
+    diff = [sp.diags([-np.ones(m - 1), np.ones(m - 1)], [0, 1], shape=(m - 1, m)) / h for m in cells]
+    faces = [[m - (b == c) for b, m in enumerate(cells)] for c in range(d)]
+    lap_u = [sum(along(a, second(faces[c][a], 0.0 if a == c else -1.0), faces[c]) for a in range(d))
+             for c in range(d)]
+    grad = [along(c, diff[c], cells) for c in range(d)]
+    lap_t = sum(along(a, second(cells[a], -1.0 if a == UP else 1.0), cells) for a in range(d))
+    # theta at the centres to u_y's faces (the mean of the two cells), and back as its transpose
+    to_face = along(UP, abs(diff[UP]) * (0.5 * h), cells)
+    sizes = [m.shape[0] for m in lap_u] + [lap_t.shape[0]] * 2
+    blocks = [[None] * (d + 2) for _ in range(d + 2)]
+    for c in range(d):
+        blocks[c][c] = Pr * lap_u[c]
+        blocks[c][d] = -grad[c]
+        blocks[d][c] = -grad[c].T
+    blocks[UP][d + 1] = Ra * Pr * to_face
+    blocks[d + 1][UP] = to_face.T
+    blocks[d + 1][d + 1] = lap_t
+    blocks[d][d] = sp.csr_matrix((sizes[d], sizes[d]))
+    a = sp.bmat(blocks).tolil()
+    first_p = sum(sizes[:d])
+    a[first_p, :] = 0.0
+    a[first_p, first_p] = 1.0
+    mass = np.ones(sum(sizes))
+    mass[first_p:first_p + sizes[d]] = 0.0
+    return a.tocsc(), sp.diags(mass).tocsc()
 
 
-def _onset(width, n, guess):
-    _, bih, lap_t, dx_t, dx_p = _operators(width, n)
-    npsi, nt = bih.shape[0], lap_t.shape[0]
-    # stationary: bih psi = Ra d theta/dx, lap theta = d psi/dx; an eigenproblem in Ra
-    a = sp.bmat([[bih, None], [-dx_p, lap_t]]).tocsc()
-    b = sp.bmat([[sp.csr_matrix((npsi, npsi)), dx_t], [sp.csr_matrix((nt, npsi)), sp.csr_matrix((nt, nt))]])
-    vals = eigs(a, k=4, M=b.tocsc(), sigma=guess, return_eigenvectors=False)
+def _spectrum(a, m, shift, k):
+    """The k eigenvalues lam of lam m q = a q nearest `shift` (shift-invert on one LU of a - shift m)."""
+    lu = splu((a - shift * m).tocsc())
+    op = LinearOperator(a.shape, matvec=lambda x: lu.solve(m @ x), dtype=float)
+    return shift + 1.0 / eigs(op, k=k, return_eigenvectors=False)
+
+
+def onset_at(size, n, guess):
+    """The lowest stationary onset Ra on the grid of spacing 1/n, searched near `guess`: with sigma = 0
+    and Pr = 1 (the onset is Pr's alike), A(Ra) = A(0) + Ra B is an eigenproblem in Ra."""
+    a0, _ = _system(size, n, 0.0, 1.0)
+    a1, _ = _system(size, n, 1.0, 1.0)
+    vals = _spectrum(a0, a0 - a1, guess, 4)
     real = vals[(np.abs(vals.imag) <= 1e-8 * np.abs(vals)) & (vals.real > 0)].real
     return float(real.min())
+
+
+def growth_rate_at(Ra, Pr, size, n):
+    """The largest real part of the growth rate on the grid of spacing 1/n, in free-fall units (time
+    H / sqrt(g beta dT H)), searched near 0.05 of them (the gravest mode near its onset)."""
+    a, m = _system(size, n, Ra, Pr)
+    free_fall = math.sqrt(Ra * Pr)
+    return float(_spectrum(a, m, 0.05 * free_fall, 6).real.max()) / free_fall
 
 
 def _richardson(solve, n):
@@ -72,22 +113,12 @@ def _richardson(solve, n):
     return fine + (fine - coarse) / 3.0
 
 
-def box_onset(width=1.0, n=80, guess=2500.0):
+def box_onset(size=(1.0, 1.0), n=40, guess=2500.0):
     """The onset Rayleigh number of the box (the lowest stationary mode: a single roll in the square),
     the Richardson limit of grids n and 2n."""
-    return _richardson(lambda m: _onset(width, m, guess), n)
+    return _richardson(lambda m: onset_at(size, m, guess), n)
 
 
-def _rate(Ra, Pr, width, n):
-    lap_p, bih, lap_t, dx_t, dx_p = _operators(width, n)
-    a = sp.bmat([[-Pr * bih, Ra * Pr * dx_t], [-dx_p, lap_t]]).tocsc()
-    m = sp.bmat([[-lap_p, None], [None, sp.identity(lap_t.shape[0])]]).tocsc()
-    # the shift near the gravest mode's rate at the Ra the box is run at (free-fall 0.01-0.1)
-    vals = eigs(a, k=6, M=m, sigma=0.05 * math.sqrt(Ra * Pr), return_eigenvectors=False)
-    return float(vals.real.max()) / math.sqrt(Ra * Pr)
-
-
-def box_growth_rate(Ra, Pr, width=1.0, n=40):
-    """The largest real part of the growth rate in free-fall units (time H / sqrt(g beta dT H)), the
-    Richardson limit of grids n and 2n."""
-    return _richardson(lambda m: _rate(Ra, Pr, width, m), n)
+def box_growth_rate(Ra, Pr, size=(1.0, 1.0), n=40):
+    """The growth rate of growth_rate_at, the Richardson limit of grids n and 2n."""
+    return _richardson(lambda m: growth_rate_at(Ra, Pr, size, m), n)
