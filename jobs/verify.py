@@ -28,7 +28,7 @@ from mpsph.run.runner import run  # noqa: E402
 from mpsph.setup.case import load  # noqa: E402
 from mpsph.solver.simulation import Simulation  # noqa: E402
 from mpsph.validation import convergence  # noqa: E402
-from mpsph.validation.analytic import poiseuille, slab_conduction  # noqa: E402
+from mpsph.validation.analytic import duct, poiseuille, slab_conduction  # noqa: E402
 
 DOC = ROOT / "docs" / "validation" / "verification.md"
 KEPT = ROOT / "docs" / "validation" / "data" / "verification"
@@ -42,6 +42,14 @@ def conduction(c, sim, summary):
 def channel(c, sim, summary):
     f = sim.fluid
     return float(np.abs(sim.p.v[f, 0] - poiseuille(sim.p.x[f, 1], c.size[1])).max())
+
+
+def square_duct(c, sim, summary):
+    """The largest error against the duct's series, in units of its centre speed."""
+    f = sim.fluid
+    H, W = c.size[1], c.size[2]
+    exact = duct(sim.p.x[f, 1], sim.p.x[f, 2], H, W, 8.0 / H**2)
+    return float(np.abs(sim.p.v[f, 0] - exact).max() / duct(H / 2, W / 2, H, W, 8.0 / H**2))
 
 
 def hydrostatic(c, sim, summary):
@@ -78,6 +86,13 @@ SCENES = {
     # periodic in x, where the flow does not vary: 0.6 wide, two kernel supports at 1/15
     "channel": ("channel2d", ("geometry.size=[0.6,1.0]",), (15, 30, 60), "body-force channel flow, steady",
                 "max abs(u - Poiseuille) / u_max", 0.0, 0.02, channel),
+    # the channel in 3D between walls in y and z, by the cube's method (Wendland, the summation density):
+    # its slowest mode decays as exp(-2 pi^2 nu t), so t = 0.5 leaves 5e-5 of the start-up
+    "duct": ("channel2d", ("case.dim=3", "geometry.size=[0.7,1.0,1.0]", 'boundary.z_lo={type="wall"}',
+                           'boundary.z_hi={type="wall"}', "numerics.kernel=wendland",
+                           "numerics.density=summation", "run.end_time=0.5"), (10, 20, 40),
+             "body-force square-duct flow, steady, 3D, Wendland and the summation density",
+             "max abs(u - duct series) / u_max", 0.0, 0.02, square_duct),
     "hydrostatic": ("hydrostatic2d", (), (20, 40, 80), "closed hydrostatic box, t = 5",
                     "max abs(p - rho g h) / (rho g H)", 0.0, 0.01, hydrostatic),
     "taylor_green": ("tgv2d", ("run.check_every=20",), (25, 50, 100),
