@@ -56,14 +56,16 @@ CUBE_ONSET_RESOLUTIONS = (10, 15, 20)
 CUBE_GROWTH_RA = (3600.0, 3800.0, 4000.0, 4200.0)
 CUBE_GROWTH_RESOLUTIONS = (10, 15, 20, 25)
 # resolution -> the lowest Ra it runs: at 3600 the rate hangs on the fit's start at 15 and 20, and is not used
-CUBE_GROWTH_LOWEST = {25: 3800.0}
+# Ra -> the end of its runs where not t = 60: at 3600 the rate hangs on the fit's start by t = 60
+CUBE_GROWTH_END = {3600.0: 120.0}
 # the 2D square heated from below (onset 2585.02) at the cube's ratios to its onset
 SQUARE_RA = (2900.0, 3050.0, 3200.0)
 SQUARE_RESOLUTIONS = (15, 20, 25, 30, 45)
 CUBE_SLIP_RA = (2900.0, 3050.0)
 CUBE_SLIP_RESOLUTIONS = (15, 20)
-CUBE_GROWTH_START = 30.0    # the second half of the window: the seed's decaying modes have died down
-CUBE_START_TOL = 0.10       # the most a usable rate may move between fits from t = 20 and from t = 30
+CUBE_GROWTH_SPAN = 30.0     # Landau's fit over a run's last 30 free-fall times (t = 30-60): the seed's
+CUBE_GROWTH_EARLY = 40.0    # decaying modes have died down; and over the last 40, to see what the start moves
+CUBE_START_TOL = 0.10       # the most a usable rate may move between the two fits
 # the cube's linear onset and rates by finite differences (mpsph.validation.box_stability) on three grids,
 # for a convergence study of each: the LU factor takes seconds at 12 and minutes at 24
 CUBE_LINEAR_GRIDS = (12, 16, 24)
@@ -80,10 +82,10 @@ SLIP_ENDS = ("boundary.z_lo.type=symmetry", "boundary.z_hi.type=symmetry")
 PERIODIC_ENDS = ("boundary.z_lo.type=periodic", "boundary.z_hi.type=periodic")
 
 
-def seeded(ra, r, mode, *extra):
-    """The settings of a run of the seeded roll (`mode`: initial.T_mode) at amplitude 0.03 to the onset
-    window's end, with `extra` settings first."""
-    return [*extra, f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={ONSET_WINDOW[1]}",
+def seeded(ra, r, mode, *extra, end=ONSET_WINDOW[1]):
+    """The settings of a run of the seeded roll (`mode`: initial.T_mode) at amplitude 0.03 to `end` (the
+    onset window's end), with `extra` settings first."""
+    return [*extra, f"physics.Ra={ra}", f"geometry.resolution={r}", f"run.end_time={end}",
             "run.steady_tol=0", "run.check_every=50", f"initial.T_mode={mode}", "initial.T_perturb=0.03"]
 
 
@@ -208,10 +210,10 @@ CAMPAIGN = {
     # kinetic energy is no larger, so it is seeded at 0.03: linear by t = 60 at the bracket's rates, nearing
     # its saturation by then at the growth runs' higher Ra (whence Landau's fit)
     **{
-        f"cubeon_ra{ra:.0f}_r{r}": ("cube-onset", "benard_cube", seeded(ra, r, "[1,0]"))
+        f"cubeon_ra{ra:.0f}_r{r}": ("cube-onset", "benard_cube",
+                                    seeded(ra, r, "[1,0]", end=CUBE_GROWTH_END.get(ra, ONSET_WINDOW[1])))
         for ra, r in sorted({(ra, r) for ra in CUBE_ONSET_RA for r in CUBE_ONSET_RESOLUTIONS}
-                            | {(ra, r) for ra in CUBE_GROWTH_RA for r in CUBE_GROWTH_RESOLUTIONS
-                               if ra >= CUBE_GROWTH_LOWEST.get(r, 0.0)},
+                            | {(ra, r) for ra in CUBE_GROWTH_RA for r in CUBE_GROWTH_RESOLUTIONS},
                             key=lambda q: (q[1], q[0]))
     },
     # the cube's linear onset and rates, which are no mpsph runs (one() computes them)
@@ -554,16 +556,6 @@ def onset_fit_error(pts, errs):
     return math.sqrt(total)
 
 
-def parabola_error_2d(ras, onset):
-    """The parabola's own error where the rates are known: the 2D layer's linear rates (k = pi,
-    Pr 0.71) at the same ratios to its onset as `ras` to `onset`, the relative offset of the
-    parabola's zero from that onset."""
-    from mpsph.validation import linear_stability as ls
-    ra2d = ls.critical_rayleigh(math.pi)
-    probe = [(ra2d * ra / onset, ls.growth_rate(ra2d * ra / onset, math.pi, 0.71)) for ra in ras]
-    return quadratic_onset(probe) / ra2d - 1.0
-
-
 @functools.lru_cache(maxsize=None)
 def square_rate(ra):
     """The unit square's linear growth rate at Ra, Pr 0.71 (an eigensolve of seconds), once per Ra."""
@@ -572,42 +564,57 @@ def square_rate(ra):
 
 
 def landau_fits(s):
-    """Landau's fit of a run's kinetic energy from t = CUBE_GROWTH_START, and from the onset window's
-    start (landau_growth_rate's tuples, or None)."""
+    """Landau's fit of a run's kinetic energy over its last CUBE_GROWTH_SPAN free-fall times, and over
+    its last CUBE_GROWTH_EARLY (landau_growth_rate's tuples, or None)."""
     from mpsph.scenes.benard import landau_growth_rate
-    return tuple(landau_growth_rate(s["history"], start=t0) for t0 in (CUBE_GROWTH_START, ONSET_WINDOW[0]))
+    end = s["t_end"]
+    return tuple(landau_growth_rate(s["history"], start=end - span) for span in (CUBE_GROWTH_SPAN,
+                                                                                CUBE_GROWTH_EARLY))
 
 
 GROWTH_INTRO = (
-    "σ is fitted from t = {start:g} to {end:g} to Landau's amplitude equation, dKE/dt = 2σ KE − 2g "
-    "KE²/KE(t0) (`mpsph.scenes.benard.landau_growth_rate`), whose cubic term takes up the slowing as the "
-    "roll nears its saturated energy. The decaying modes the seed also excites add to the energy early on, "
-    "so σ grows with the fit's start; σ from t = 20 is shown beside it, and a rate that moves by more than "
-    "{tol:g}% between the two starts is not used (the roll's energy has not yet risen clear of those modes "
-    "within the run). Per resolution the onset is where the parabola through the three lowest usable rates "
-    "crosses σ = 0, its ± the rates' standard errors carried through; the same parabola through the rates "
-    "from t = 20 shows what the fit's start moves it by. The parabola's own error is measured where the "
-    "rates are known: through the 2D layer's linear rates (k = π, Pr 0.71) at the same ratios to its onset.")
+    "σ is fitted over a run's last {span:g} free-fall times (t = {start:g}–{end:g}) to Landau's "
+    "amplitude equation, dKE/dt = 2σ KE − 2g KE²/KE(t0) (`mpsph.scenes.benard.landau_growth_rate`), whose "
+    "cubic term takes up the slowing as the roll nears its saturated energy. The decaying modes the seed "
+    "also excites add to the energy early on, so σ grows with the fit's start; σ over the last {early:g} "
+    "is shown beside it, and a rate that moves by more than {tol:g}% between the two starts is not used "
+    "(the roll's energy has not yet risen clear of those modes within the run). Per resolution the onset "
+    "is where the parabola through the three lowest usable rates crosses σ = 0, its ± the rates' standard "
+    "errors carried through; the same parabola through the rates over the last {early:g} shows what the "
+    "fit's start moves it by. The parabola's own error is measured where the rates are known: the zero of "
+    "the parabola through the box's linear rates at the same Ra, against the box's linear onset.")
+
+
+def own_error(ras, lin, linear):
+    """The parabola's own error through the linear rates `lin` at `ras`, against the linear onset (a
+    blank cell where the box has no linear rates)."""
+    if not linear:
+        return ""
+    got = quadratic_onset([(ra, lin[ra]) for ra in ras])
+    return "" if got is None else f"{100 * (got / linear[1] - 1.0):+.2f}%"
 
 
 def growth_intro():
-    return GROWTH_INTRO.format(start=CUBE_GROWTH_START, end=ONSET_WINDOW[1], tol=100 * CUBE_START_TOL)
+    return GROWTH_INTRO.format(span=CUBE_GROWTH_SPAN, start=ONSET_WINDOW[1] - CUBE_GROWTH_SPAN,
+                               end=ONSET_WINDOW[1], early=CUBE_GROWTH_EARLY, tol=100 * CUBE_START_TOL)
 
 
 def growth_onset_lines(runs, prefix, ras, resolutions, reference, linear=None):
     """The onset extrapolated from the growth rates above it, of the runs named `prefix`...: Landau's
-    sigma of each run (beside `linear(Ra)`, the linear rate, where one is known), the parabola through
-    the three lowest rates per resolution that do not hang on the fit's start, and the convergence
-    study of its zero over the three finest, against `reference`."""
+    sigma of each run (beside the linear rate where `linear`, (the rate as a function of Ra, the linear
+    onset), is given, and the parabola's own error through those rates), the parabola through the three
+    lowest rates per resolution that do not hang on the fit's start, and the convergence study of its
+    zero over the three finest, against `reference`."""
     from mpsph.validation import convergence
     rows = sorted(((round(1 / s["dx"]), s["Ra"], s) for n, s in runs.items()
                    if n.startswith(prefix) and s["Ra"] in ras), key=lambda q: q[:2])
     if not rows:
         return ["Not run yet.", ""]
-    lin = {ra: linear(ra) for ra in ras} if linear else {}
+    lin = {ra: linear[0](ra) for ra in ras} if linear else {}
     extra = " σ, linear | difference |" if linear else ""
-    out = [f"| resolution | Ra | σ from t = {CUBE_GROWTH_START:g} | ± | g | fit residual | σ from t = 20 | "
-           f"used |{extra} KE at t = 60 | wall s | made by |", "|" + "---|" * (11 + 2 * bool(linear))]
+    out = [f"| resolution | Ra | σ, last {CUBE_GROWTH_SPAN:g} | ± | g | fit residual | "
+           f"σ, last {CUBE_GROWTH_EARLY:g} | used |{extra} KE at the end | wall s | made by |",
+           "|" + "---|" * (11 + 2 * bool(linear))]
     by_res = {}
     for res, ra, s in rows:
         fit, early = landau_fits(s)
@@ -623,10 +630,11 @@ def growth_onset_lines(runs, prefix, ras, resolutions, reference, linear=None):
             by_res.setdefault(res, []).append((ra, fit[0], fit[1], early[0]))
         out.append(f"| {res} | {ra:.0f} | {fit[0]:+.5f} | {fit[1]:.1e} | {fit[2]:+.4f} | {fit[3]:.1e} | "
                    f"{early[0]:+.5f} | {'yes' if used else f'no ({100 * moved:.0f}%)'} | " + tail)
-    if linear:
-        low, two = min(ras), sorted({r for r, ra, _ in rows if ra == min(ras)})[-2:]
-        rel = [(r, by_res.get(r, [])) for r in two]
-        got = [(r, p[1] - lin[low]) for r, pts in rel for p in pts if p[0] == low]
+    two = sorted(by_res)[-2:]
+    if linear and two:
+        # the least saturated rate that the two finest resolutions both use
+        low = min(set.intersection(*({p[0] for p in by_res[r]} for r in two)), default=None)
+        got = [(r, p[1] - lin[low]) for r in two for p in by_res[r] if p[0] == low]
         if got:
             said = ", ".join(f"{d:+.5f} ({100 * d / lin[low]:+.1f}%) at resolution {r}" for r, d in got)
             out += ["", f"Against the linear rates at Ra {low:.0f}, the least saturated: {said}."]
@@ -645,7 +653,7 @@ def growth_onset_lines(runs, prefix, ras, resolutions, reference, linear=None):
         early = quadratic_onset([(p[0], p[3]) for p in pts])
         out.append(f"| {res} | {', '.join(f'{p[0]:.0f}' for p in pts)} | {got:.1f} | {err:.1f} | "
                    f"{'' if early is None else f'{early:.1f}'} | {pct(got, reference)} | "
-                   f"{100 * parabola_error_2d([p[0] for p in pts], reference):+.2f}% |")
+                   f"{own_error([p[0] for p in pts], lin, linear)} |")
     finest = sorted(onsets)[-3:]
     if len(finest) < 3:
         return out + ["", "No convergence study: the onset at fewer than three resolutions.", ""]
@@ -662,15 +670,52 @@ def growth_onset_lines(runs, prefix, ras, resolutions, reference, linear=None):
                   f"{mean:.0f} ({pct(mean, reference)} against the reference).", ""]
 
 
-def cube_growth_section(runs):
-    """The cube's onset extrapolated from the growth rates above it (growth_onset_lines)."""
+def cube_linear_lines(runs):
+    """The cube's linear onset and rates (kept by the cube-linear group), each a convergence study over
+    CUBE_LINEAR_GRIDS: the section's table, and (rate as a function of Ra, onset) for
+    growth_onset_lines, the extrapolated values (the finest grid's where a study gives none); None in
+    place of the pair where a grid's value is not kept."""
+    from mpsph.validation import convergence
     from mpsph.validation.reference import CUBE_BELOW_ONSET
-    lowest = ", ".join(f"{ra:.0f} at {r}" for r, ra in CUBE_GROWTH_LOWEST.items())
+    studies = {ra: cube_linear(runs, ra) for ra in (None, *CUBE_GROWTH_RA)}
+    head = ["The cube's own linear onset and growth rates (Pr 0.71, free-fall units) by the square's finite "
+            "differences in 3D (`mpsph.validation.box_stability`, `--only cube-linear`), on grids "
+            + ", ".join(map(str, CUBE_LINEAR_GRIDS)) + ", each a convergence study:", ""]
+    if None in studies.values():
+        return head + ["Not computed yet.", ""], None
+    grids = " | ".join(f"n = {n}" for n in CUBE_LINEAR_GRIDS)
+    out = head + [f"| quantity | {grids} | convergence | p | extrapolated ± U | made by |",
+                  "|---|" + "---|" * (len(CUBE_LINEAR_GRIDS) + 4)]
+    best = {}
+    for ra, st in studies.items():
+        kept = [runs[linear_name(ra, n)] for n in CUBE_LINEAR_GRIDS]
+        best[ra] = st["extrapolated"] if st["extrapolated"] is not None else kept[-1]["value"]
+        digits = 1 if ra is None else 5
+        kind, order, shown, _ = convergence.cells(st, best[ra], digits=4 if ra is None else 3)
+        out.append(f"| {'onset Ra' if ra is None else f'σ at Ra {ra:.0f}'} | "
+                   + " | ".join(f"{s['value']:.{digits}f}" for s in kept)
+                   + f" | {kind} | {order} | {shown} | {provenance(kept[-1])} |")
+    onset = studies[None]
+    band = f"{onset['extrapolated']:.0f} ± {onset['uncertainty']:.0f}" if onset["extrapolated"] else "—"
+    out += ["", f"The linear onset, {band}, against the reference {CUBE_BELOW_ONSET:.0f}: "
+            f"{pct(best[None], CUBE_BELOW_ONSET)}"
+            + (" (the reference within the band)." if convergence.agrees(onset, CUBE_BELOW_ONSET)
+               else " (the reference outside the band)."), ""]
+    return out, (lambda ra: best[ra], best[None])
+
+
+def cube_growth_section(runs):
+    """The cube's onset extrapolated from the growth rates above it (growth_onset_lines), beside its
+    linear rates."""
+    from mpsph.validation.reference import CUBE_BELOW_ONSET
+    longer = ", ".join(f"t = {end:g} at Ra {ra:.0f}" for ra, end in CUBE_GROWTH_END.items())
+    table, linear = cube_linear_lines(runs)
     return ["### Onset from the growth rates above it", "",
             "The same seeded runs at Ra " + ", ".join(f"{ra:.0f}" for ra in CUBE_GROWTH_RA)
-            + f" (from {lowest}) and resolutions " + ", ".join(str(r) for r in CUBE_GROWTH_RESOLUTIONS)
-            + ": every rate is positive. " + growth_intro(), "",
-            *growth_onset_lines(runs, "cubeon_", CUBE_GROWTH_RA, CUBE_GROWTH_RESOLUTIONS, CUBE_BELOW_ONSET)]
+            + " and resolutions " + ", ".join(str(r) for r in CUBE_GROWTH_RESOLUTIONS)
+            + f" (to {longer}): every rate is positive. " + growth_intro(), "", *table,
+            *growth_onset_lines(runs, "cubeon_", CUBE_GROWTH_RA, CUBE_GROWTH_RESOLUTIONS, CUBE_BELOW_ONSET,
+                                linear=linear)]
 
 
 def symmetry_section(runs):
@@ -731,13 +776,14 @@ def cube_slip_section(runs):
            "\"symmetry\"`, and z_hi), or periodic, the roll seeded as the cube's: the "
            "square's roll is then an exact mode of the box, so its rate is the square's linear rate, and the "
            "rate mpsph gives it is the 3D scheme's error with those faces, apart from what the cube's "
-           f"no-slip end walls add. σ as above (Landau, from t = {CUBE_GROWTH_START:g}). The faces reflect "
+           "no-slip end walls add. σ as above (Landau, over the last "
+           f"{CUBE_GROWTH_SPAN:g}). The faces reflect "
            "the particles in front of them (`cubeslip_*`); the runs `cubeslipdummy_*` were made with the "
            "fixed dummies that stood behind symmetry faces before (the section below).", ""]
     if not rows:
         return out + ["Not run yet.", ""]
-    out += ["| faces | resolution | Ra | σ | σ from t = 20 | σ, linear (the square) | difference | the "
-            "square's difference at this resolution | wall s | made by |", "|---" * 10 + "|"]
+    out += [f"| faces | resolution | Ra | σ | σ, last {CUBE_GROWTH_EARLY:g} | σ, linear (the square) | "
+            "difference | the square's difference at this resolution | wall s | made by |", "|---" * 10 + "|"]
     for dummy, res, ra, s in rows:
         fit, early = landau_fits(s)
         lin = square_rate(ra)
@@ -775,6 +821,7 @@ def square_onset_section(runs):
     by the cube's method (growth_onset_lines) against the published one."""
     from mpsph.validation.box_stability import box_onset
     from mpsph.validation.reference import SQUARE_BELOW_ONSET, SQUARE_BELOW_ONSET_SOURCE
+    onset = box_onset()
     return ["## Onset in a square heated from below", "",
             "cases/benard2d.toml in a unit square (`geometry.size = [1, 1]`: conducting bottom and top, "
             "adiabatic no-slip sides, Pr 0.71) by the cube's method (Wendland C2, the density by summation), "
@@ -785,9 +832,9 @@ def square_onset_section(runs):
             "tells whether the side walls move the cube's onset. "
             f"Reference: Ra_c = {SQUARE_BELOW_ONSET:g} ({SQUARE_BELOW_ONSET_SOURCE}). " + growth_intro(), "",
             "The linear rates are the box's own (`mpsph.validation.box_stability`: finite differences, "
-            f"whose onset in the square is {box_onset():.2f}).", "",
+            f"whose onset in the square is {onset:.2f}).", "",
             *growth_onset_lines(runs, "sqon_", SQUARE_RA, SQUARE_RESOLUTIONS, SQUARE_BELOW_ONSET,
-                                linear=square_rate)]
+                                linear=(square_rate, onset))]
 
 
 def onset_density_section(runs):
