@@ -627,7 +627,7 @@ def growth_onset_lines(runs, prefix, ras, resolutions, reference, linear=None):
         moved = abs(fit[0] - early[0]) / abs(fit[0])
         used = moved <= CUBE_START_TOL
         if used:
-            by_res.setdefault(res, []).append((ra, fit[0], fit[1], early[0]))
+            by_res.setdefault(res, []).append((ra, fit[0], fit[1], early[0], fit[2]))
         out.append(f"| {res} | {ra:.0f} | {fit[0]:+.5f} | {fit[1]:.1e} | {fit[2]:+.4f} | {fit[3]:.1e} | "
                    f"{early[0]:+.5f} | {'yes' if used else f'no ({100 * moved:.0f}%)'} | " + tail)
     two = sorted(by_res)[-2:]
@@ -638,6 +638,11 @@ def growth_onset_lines(runs, prefix, ras, resolutions, reference, linear=None):
         if got:
             said = ", ".join(f"{d:+.5f} ({100 * d / lin[low]:+.1f}%) at resolution {r}" for r, d in got)
             out += ["", f"Against the linear rates at Ra {low:.0f}, the least saturated: {said}."]
+        finest = two[-1]
+        steps = ", ".join(f"{100 * (p[1] / lin[p[0]] - 1):+.1f}% at Ra {p[0]:.0f} (g {p[4]:.4f})"
+                          for p in by_res[finest])
+        out += ["", f"At resolution {finest} the used rates against the linear ones, with Landau's "
+                f"coefficient g (the roll's saturation): {steps}."]
     out += ["", "| resolution | rates at Ra | onset Ra | ± (the rates' errors) | from the rates from "
             "t = 20 | against the reference | the parabola's own error |", "|---|---|---|---|---|---|---|"]
     onsets = {}
@@ -1053,6 +1058,11 @@ BOX_COMPARED = (("nu_mean", "volume"), ("nu_hot_q", "hot plate"), ("nu_cold_q", 
 BOX_GAP_TARGET = 0.02    # the volume's Nu against the plates' mean over the window
 
 
+def box_cost(s):
+    """A link's wall time over all the jobs it took (restarts included), in seconds of one core."""
+    return s.get("wall_time_total_s", s["wall_time_s"])
+
+
 def box_gap(s):
     """The volume's Nu over the plates' mean (the scheme's wall heat), less 1, over the last window."""
     return window_mean(s, "nu_mean") / ((window_mean(s, "nu_hot_q") + window_mean(s, "nu_cold_q")) / 2) - 1
@@ -1091,7 +1101,7 @@ def box_chain_section(runs):
         failed = failed_runs(KEPT, box_name(ra, ""))
         out += [f"Ra {ra:.0e}:".replace("e+0", "e"), "",
                 "| resolution | particles | steps | t | state | rolls | Nu volume | Nu hot plate | Nu cold "
-                "plate | volume − plates | imbalance | wall s |", "|---" * 12 + "|"]
+                "plate | volume − plates | imbalance | wall s, all its jobs |", "|---" * 12 + "|"]
         for r, s in links:
             if s is None:
                 said = failed.get(box_name(ra, r))
@@ -1103,7 +1113,7 @@ def box_chain_section(runs):
             nus = " | ".join(f"{w[k]['mean']:.4f} ± {w[k]['spread']:.4f}" for k, _ in BOX_COMPARED)
             out.append(f"| {r} | {s['particles']:,} | {s['steps']:,} | {s['t_end']:.1f} | {run_state(s)} | "
                        f"{s['rolls']} | {nus} | {100 * box_gap(s):+.2f}% | "
-                       f"{fmt(window_mean(s, 'heat_imbalance'))} | {s['wall_time_s']:.0f} |")
+                       f"{fmt(window_mean(s, 'heat_imbalance'))} | {box_cost(s):.0f} |")
         done = [(r, s) for r, s in links if s is not None]
         if done:
             r, s = done[-1]
@@ -1116,7 +1126,11 @@ def box_chain_section(runs):
                     f"strips along z explain {100 * along_x:.0f}% of the mid-height vertical velocity's "
                     f"variance and strips along x {100 * along_z:.0f}% (rolls with axes along z: the "
                     "first near 100%). Its cost: "
-                    f"{sum(q['wall_time_s'] for _, q in done):,.0f} s of one core for the links run."]
+                    f"{sum(box_cost(q) for _, q in done):,.0f} s of one core for the links run; a next "
+                    f"link at resolution {r + 5}, {BOX_END[r]:g} free-fall times, about "
+                    f"{box_cost(s) / s['t_end'] * BOX_END[r] * ((r + 5) / r) ** 4 / 3600:.1f} core-hours "
+                    "(this link's cost per free-fall time scaled as resolution⁴: particles as its cube, "
+                    "steps as the resolution)."]
             if plot_box(box_name(ra, r)):
                 out += ["", f"![{box_name(ra, r)}](benard_{box_name(ra, r)}.png)"]
         out.append("")
