@@ -71,6 +71,29 @@ def stokes_settings(k, ratio):
     ]
 
 
+def stokes3d_settings(k, resolution):
+    """The 3D drop at Re = Ma = 0.01 in a quarter of the cube of side k R (R = 0.5): symmetry faces
+    x = 0 and z = 0 through its centre (the case's other sides are symmetry faces too, at k R / 2),
+    the walls y = 0 and k R at T = 0 and k R (U_R stays 1); the Stokes limit's ratios, mu_r = kappa_r =
+    0.5, with rho_r = cp_r = 1, which it does not contain (as the 2D 18R run: the drop's thermal
+    diffusivity does not halve the step); CSF, the case's surface force (the stress form refuses a drop
+    on a symmetry face); to 0.004 L^2 (the 2D boxes' U* settles by 0.002 L^2)."""
+    L = k / 2
+    return [
+        f"geometry.resolution={resolution}",
+        "physics.Re=0.01",
+        "physics.Ma=0.01",
+        f"geometry.size=[{L / 2},{L},{L / 2}]",
+        f"geometry.drop.center=[0.0,{L / 2},0.0]",
+        f"boundary.y_hi.temperature={L}",
+        f"physics.T_ref={L / 2}",
+        f"run.end_time={0.004 * L * L:.6g}",
+        "run.check_every=20",
+        ONE_PASS,
+        *(f"physics.ratios.{q}={v}" for q, v in (("mu", 0.5), ("kappa", 0.5), ("rho", 1.0), ("cp", 1.0))),
+    ]
+
+
 # the migrating drop at R/dx = 15: what might make it faster than the reference, one setting at a time
 CANDIDATES = {
     "paper": (["numerics.viscosity=paper"], "eq. (3)'s viscous form (a central pair force) instead of Hu & "
@@ -209,6 +232,14 @@ CAMPAIGN = {
         ["geometry.resolution=12", "run.end_time=1.5", "numerics.curvature_passes=3"],
     ),
     "d3_r16": ("migration3d", "droplet3d", ["geometry.resolution=16", "run.end_time=1.0"]),
+    # the 3D Stokes limit: quarter cubes of side 4R, 6R, 8R at R/dx 5, and 4R at R/dx 10 for the
+    # resolution's effect
+    **{f"s3_L{k}_r10": ("stokes3d", "droplet3d", stokes3d_settings(k, 10)) for k in (4, 6, 8)},
+    # the case's drop at R/dx 10 in the quarter of its box that the symmetry faces through its centre cut
+    "d3q_r20": ("migration3d", "droplet3d", ["geometry.resolution=20", "run.end_time=2.0",
+                                             "geometry.size=[1.0,2.0,1.0]",
+                                             "geometry.drop.center=[0.0,1.0,0.0]"]),
+    "s3_L4_r20": ("stokes3d", "droplet3d", stokes3d_settings(4, 20)),
     **{
         f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"])
         for r in (15, 20, 30, 40, 60)
