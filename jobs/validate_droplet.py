@@ -236,9 +236,9 @@ CAMPAIGN = {
     # resolution's effect
     **{f"s3_L{k}_r10": ("stokes3d", "droplet3d", stokes3d_settings(k, 10)) for k in (4, 6, 8)},
     # the case's drop at R/dx 10 in the quarter of its box that the symmetry faces through its centre cut
-    "d3q_r20": ("migration3d", "droplet3d", ["geometry.resolution=20", "run.end_time=2.0",
-                                             "geometry.size=[1.0,2.0,1.0]",
-                                             "geometry.drop.center=[0.0,1.0,0.0]"]),
+    "d3_r20_quarter": ("migration3d", "droplet3d", ["geometry.resolution=20", "run.end_time=2.0",
+                                                    "geometry.size=[1.0,2.0,1.0]",
+                                                    "geometry.drop.center=[0.0,1.0,0.0]"]),
     "s3_L4_r20": ("stokes3d", "droplet3d", stokes3d_settings(4, 20)),
     **{
         f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"])
@@ -584,6 +584,76 @@ def laplace_convergence(lap):
                        "σ/R", lambda v: f"{100 * (v - 1):+.2f}%")
 
 
+STOKES3D = ((4, 10), (6, 10), (8, 10), (4, 20))   # (box side / R, resolution) of the s3_ runs
+MIGRATION3D_TARGET = 0.05
+
+
+def stokes3d_lines(runs, mig3):
+    """The 3D Stokes limit from the quarter boxes: U* against the box, its limit in box size by the
+    walls' decay as (R/L)^3 (a force-free drop's far field is a dipole), against Young, Goldstein &
+    Block; the confinement of the 4R box it gives, and the 3D migration at R/dx 10 against the
+    unbounded limit so confined."""
+    ygb = stokes_3d(0.5, 0.5)
+    got = {(k, r): runs.get(f"s3_L{k}_r{r}") for k, r in STOKES3D}
+    if not any(got.values()):
+        return []
+    out = ["", "### The 3D Stokes limit, measured", "",
+           "cases/droplet3d.toml at Re = Ma = 0.01 in a cube of side L = 4R, 6R, 8R (R/dx 5) and 4R (R/dx "
+           "10), of which the runs hold the quarter that symmetry faces through the drop's centre cut "
+           "(x = 0, z = 0): walls y = 0 and L at T = 0 and L (U_R = 1), μ_r = κ_r = 0.5 (ρ_r = c_p,r = 1, "
+           "which the limit does not contain), CSF (the stress form refuses a drop on a symmetry face), one "
+           "curvature pass, to t = 0.004 L². U* is the mean over the run's second half. Reference: Young, "
+           f"Goldstein & Block (1959), {ygb:.4f} unbounded.", "",
+           "| box side / R | R/dx | particles | steps | U* | drift, last quarter against the third | "
+           "U* / YGB | code | wall s |", "|---|---|---|---|---|---|---|---|---|"]
+    for (k, r), s in got.items():
+        if s is None:
+            out.append(f"| {k} | {r / 2:g} | not run yet: `jobs/validate_droplet.py --only s3_L{k}_r{r}` "
+                       "|  |  |  |  |  |  |")
+            continue
+        u, drift = stokes_u(s)
+        out.append(f"| {k} | {s['R_over_dx']:g} | {s['particles']} | {s['steps']} | {u:.4f} | "
+                   f"{100 * drift:+.1f}% | {u / ygb:.3f} | {revision(s)} | {s['wall_time_s']:.0f} |")
+    coarse = [(k, stokes_u(s)[0]) for (k, r), s in got.items() if r == 10 and s is not None]
+    if len(coarse) < 3:
+        return out
+    x = np.array([k ** -3.0 for k, _ in coarse])
+    y = np.array([u for _, u in coarse])
+    (limit, c), *_ = np.linalg.lstsq(np.column_stack([np.ones(3), -x]), y, rcond=None)
+    two = y[2] + (y[2] - y[1]) * x[2] / (x[1] - x[2])     # through 6R and 8R alone
+    confined = y[0] / limit
+    out += ["", f"In box size at R/dx 5, U* = U∞ − C (R/L)³ through the three boxes gives U∞ = {limit:.4f} "
+            f"(C = {c:.3f}; through 6R and 8R alone {two:.4f}), {100 * (limit / ygb - 1):+.1f}% from Young, "
+            f"Goldstein & Block; the 4R box keeps {confined:.3f} of U∞ (its confinement)."]
+    fine = got.get((4, 20))
+    if fine is not None:
+        step = stokes_u(fine)[0] / y[0]
+        out[-1] += (f" In the 4R box R/dx 10 gives {step:.3f} times R/dx 5's U*, so U∞ at R/dx 10, taking "
+                    f"the confinement as R/dx 5's, is about {limit * step:.4f} "
+                    f"({100 * (limit * step / ygb - 1):+.1f}% from Young, Goldstein & Block).")
+    top = next((s for s in mig3 if s["R_over_dx"] >= 10), None)
+    if top is not None:
+        ref = ygb * confined
+        err = plateau(top)[1] / ref - 1
+        met = "met" if abs(err) <= MIGRATION3D_TARGET else "not met"
+        out += ["", f"The 3D migration at R/dx {top['R_over_dx']:g} (Re = Ma = 0.72) against Young, "
+                f"Goldstein & Block confined as the 4R Stokes boxes measure ({ygb:.4f} × {confined:.3f} = "
+                f"{ref:.4f}; the confinement from mpsph's own runs, no published correction): its plateau "
+                f"{plateau(top)[1]:.4f}, {100 * err:+.1f}% (target {100 * MIGRATION3D_TARGET:.0f}%: {met}). "
+                "Nothing corrects for its Re and Ma, which are not the Stokes limit's."]
+    return out
+
+
+def quarter(s):
+    """Whether a 3D run holds the quarter of its box that symmetry faces through the drop's centre cut."""
+    g = s["case_resolved"]["geometry"]
+    return s["dim"] == 3 and g["drop"]["center"][0] == 0.0
+
+
+def scene_label(s):
+    return s["case"] + (", a quarter of the box" if quarter(s) else "")
+
+
 def stokes_u(s):
     """The Stokes run's mean U* over its second half, and the drift of its last quarter against
     its third (the diffusion of the walls' effect from the drop is slow in 2D)."""
@@ -832,7 +902,7 @@ def stokes_runs(runs):
                        f"is the chain: mpsph is {pct('s2_L8_stress')} from the second method in the 8R box, "
                        f"closer the larger the box, and the second method is {100 * walls(0.5, 32):.1f}% "
                        "from 0.2222 in its 32R box.")
-    if mk is not None:
+    if mk is not None and not any(n.startswith("s3_") for n in runs):
         # 3D: an 8R cube at R/dx 10, the steps as (L/dx)^2 from the 18R run, the particles a cube of
         # 80 plus 4 wall layers on the two plates, at production.md's 3D rate of one thread
         steps = mk["steps"] * (80 / 180) ** 2
@@ -1061,7 +1131,7 @@ def report(runs, argv):
     for s, lim in [(s, s2) for s in mig2] + [(s, s3) for s in mig3]:
         end, mean = plateau(s)
         vs = f"{mean / ref:.3f}" if s in mig2 else ""
-        lines.append(f"| {s['case']} | {s['R_over_dx']:g} | {s['particles']} | {s['steps']} | "
+        lines.append(f"| {scene_label(s)} | {s['R_over_dx']:g} | {s['particles']} | {s['steps']} | "
                      f"{s['t_end'] / s['radius']:.2f} | {end:.4f} | {mean:.4f} | {mean / lim:.3f} | {vs} | "
                      f"{revision(s)} | {s['wall_time_s']:.0f} |")
     if len(mig2) >= 2:
@@ -1089,10 +1159,11 @@ def report(runs, argv):
         top = mig3[-1]
         cost = top["wall_time_s"] * (10 / top["R_over_dx"]) ** 5 * (2.0 * top["radius"] / top["t_end"])
         lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:g} and {top['R_over_dx']:g} "
-                  f"differ by {100 * abs(a - b) / b:.1f}%. R/dx = 10 in the 4R cube would take about "
-                  f"{cost / 3600:.1f} hours of one core here to t U_R/R = 2 "
-                  "(particles as (R/dx)³, steps as (R/dx)², from the finest run's wall time): not run; the "
-                  "CUDA path is for it."]
+                  f"differ by {100 * abs(a - b) / b:.1f}%."]
+        if top["R_over_dx"] < 10:
+            lines[-1] += (f" R/dx = 10 in the 4R cube would take about {cost / 3600:.1f} hours of one core "
+                          "here to t U_R/R = 2 (particles as (R/dx)³, steps as (R/dx)², from the finest "
+                          "run's wall time): not run.")
         p3 = runs.get("d3_r12_pass3")
         if p3 is not None:
             one3 = next(s for s in mig3 if s["R_over_dx"] == p3["R_over_dx"])
@@ -1100,6 +1171,7 @@ def report(runs, argv):
                       f"{p3['R_over_dx']:g} is {plateau(p3)[1]:.4f}, "
                       f"{100 * (plateau(p3)[1] / plateau(one3)[1] - 1):+.1f}% against one pass (the 3D case "
                       "keeps one)."]
+    lines += stokes3d_lines(runs, mig3)
     near = [s for s in mig2 if abs(plateau(s)[1] / ref - 1) < 0.03]
 
     def resolutions(sel):
