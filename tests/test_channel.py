@@ -38,10 +38,10 @@ def test_the_duct_series_is_the_plane_profile_far_from_its_side_walls_and_known_
 
 
 @pytest.mark.slow
-def test_the_3d_duct_flow_is_the_series_within_4_percent(case_path):
+def test_the_3d_duct_flow_is_the_series_within_its_limit(case_path):
     """The channel in 3D between walls in y and z, by the cube's method (jobs/verify.py's duct scene),
-    at resolution 10: the steady profile against the duct's series (measured 2.8% of the centre speed;
-    0.8% at 20)."""
+    at resolution 10: the steady profile against the duct's series, within the scene's limit, 4% (measured
+    2.8% of the centre speed; 0.8% at 20)."""
     import sys
     sys.path.insert(0, str(Path(case_path("channel2d")).parents[1] / "jobs"))
     from verify import SCENES
@@ -49,6 +49,6 @@ def test_the_3d_duct_flow_is_the_series_within_4_percent(case_path):
     sim = Simulation(case)
     run(case, None, progress=False, sim=sim)
     f = sim.fluid
-    err = SCENES["duct"][-1](case, sim, None)
-    assert err < 0.04, f"max error {err:.4f} of the centre speed"
+    err, limit = SCENES["duct"][-1](case, sim, None), SCENES["duct"][6]
+    assert err < limit, f"max error {err:.4f} of the centre speed, over {limit}"
     assert np.abs(sim.p.v[f, 1:]).max() < 0.01
