@@ -643,8 +643,9 @@ def growth_onset_lines(runs, prefix, ras, resolutions, reference, linear=None):
                           for p in by_res[finest])
         out += ["", f"At resolution {finest} the used rates against the linear ones, with Landau's "
                 f"coefficient g (the roll's saturation): {steps}."]
-    out += ["", "| resolution | rates at Ra | onset Ra | ± (the rates' errors) | from the rates from "
-            "t = 20 | against the reference | the parabola's own error |", "|---|---|---|---|---|---|---|"]
+    out += ["", "| resolution | rates at Ra | onset Ra | ± (the rates' errors) | from the rates over the "
+            f"last {CUBE_GROWTH_EARLY:g} | against the reference | the parabola's own error |",
+            "|---|---|---|---|---|---|---|"]
     onsets = {}
     for res in resolutions:
         pts = by_res.get(res, [])[:3]
