@@ -12,16 +12,16 @@ from mpsph.setup.case import load
 from mpsph.solver.simulation import Simulation
 
 
-def _fluid_by_start(sim):
-    """The owned fluid's rows keyed by their starting positions (rounded)."""
+def _fluid_by_start(sim, offset=0.0):
+    """The owned fluid's rows keyed by their starting positions less `offset` (rounded)."""
     f = np.flatnonzero(sim.p.kind[: sim.p.n_own] == 0)
-    return {tuple(np.round(sim.p.x[i], 9)): int(sim.p.gid[i]) for i in f}
+    return {tuple(np.round(sim.p.x[i] - offset, 9)): int(sim.p.gid[i]) for i in f}
 
 
-def _largest_gap(cut, whole, steps):
+def _largest_gap(cut, whole, steps, offset=0.0):
     """Run both `steps` steps; the largest difference in x, v and T between each particle of the
-    cut box and the particle of the whole box that started where it did."""
-    start = _fluid_by_start(whole)
+    cut box and the particle of the whole box that started where it did (at its place + `offset`)."""
+    start = _fluid_by_start(whole, offset)
     pairs = [(start[x], g) for x, g in _fluid_by_start(cut).items()]
     for _ in range(steps):
         whole.step()
@@ -31,7 +31,8 @@ def _largest_gap(cut, whole, steps):
     row_c = {int(g): i for i, g in enumerate(cut.p.gid[: cut.p.n_own])}
     a = np.array([row_w[w] for w, _ in pairs])
     b = np.array([row_c[c] for _, c in pairs])
-    return {k: float(np.abs(getattr(whole.p, k)[a] - getattr(cut.p, k)[b]).max()) for k in ("x", "v", "T")}
+    shift = {"x": offset, "v": 0.0, "T": 0.0}
+    return {k: float(np.abs(getattr(whole.p, k)[a] - shift[k] - getattr(cut.p, k)[b]).max()) for k in shift}
 
 
 SEEDED = ["physics.Ra=2000", "initial.T_perturb=0.03", "numerics.kernel=wendland"]
@@ -61,6 +62,21 @@ def test_the_3d_box_with_two_symmetry_axes_is_a_quarter_of_the_periodic_one(case
     cut = Simulation(load(case_path("benard_cube"), sets + symmetric))
     gap = _largest_gap(cut, whole, 40)
     assert all(v < 1e-12 for v in gap.values()), gap
+
+
+@pytest.mark.slow
+def test_the_3d_drop_cut_through_its_centre_is_a_quarter_of_the_whole(case_path):
+    """The migrating drop (droplet3d at resolution 8, 20 steps) in the quarter of its box that
+    symmetry faces through its centre cut (the validation's quarter boxes) against the particles of
+    the whole box in that quarter: its colour, curvature and Marangoni forces follow to rounding
+    (measured 6e-15)."""
+    sets = ["geometry.resolution=8"]
+    whole = Simulation(load(case_path("droplet3d"), sets))
+    cut = Simulation(load(case_path("droplet3d"), sets + ["geometry.size=[1.0,2.0,1.0]",
+                                                         "geometry.drop.center=[0.0,1.0,0.0]"]))
+    gap = _largest_gap(cut, whole, 20, offset=np.array([1.0, 0.0, 1.0]))
+    assert all(v < 1e-10 for v in gap.values()), gap
+    assert np.abs(whole.p.v[: whole.p.n_own]).max() > 1e-3      # the drop moves
 
 
 @pytest.mark.slow
