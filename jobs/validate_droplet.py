@@ -586,6 +586,7 @@ def laplace_convergence(lap):
 
 STOKES3D = ((4, 10), (6, 10), (8, 10), (4, 20))   # (box side / R, resolution) of the s3_ runs
 MIGRATION3D_TARGET = 0.05
+STOKES3D_DRIFT = 0.02     # the most U* may move between the last quarter of a Stokes run and its third
 
 
 def stokes3d_lines(runs, mig3):
@@ -624,7 +625,23 @@ def stokes3d_lines(runs, mig3):
     confined = y[0] / limit
     out += ["", f"In box size at R/dx 5, U* = U∞ − C (R/L)³ through the three boxes gives U∞ = {limit:.4f} "
             f"(C = {c:.3f}; through 6R and 8R alone {two:.4f}), {100 * (limit / ygb - 1):+.1f}% from Young, "
-            f"Goldstein & Block; the 4R box keeps {confined:.3f} of U∞ (its confinement)."]
+            f"Goldstein & Block; the 4R box keeps {confined:.3f} of U∞."]
+    # walls only slow a force-free drop, and a mean over a drifting U* is no steady speed: a box run
+    # faster than the unbounded limit, or drifting, leaves the walls' effect unmeasured
+    fast = [k for k, u in coarse if u > ygb]
+    drifting = [k for (k, r), s in got.items() if r == 10 and s is not None
+                and abs(stokes_u(s)[1]) > STOKES3D_DRIFT]
+    measured = not fast and not drifting
+    def boxes(ks):
+        return " and ".join(f"{k}R" for k in ks) + (" boxes" if len(ks) > 1 else " box")
+    if not measured:
+        out[-1] += (" That is no measure of the walls: "
+                    + "; ".join(([f"the {boxes(fast)} ran faster than the unbounded limit, which walls "
+                                  "cannot allow (CSF's excess, as in 2D's larger boxes)"] if fast else [])
+                                + ([f"U* moves by more than {100 * STOKES3D_DRIFT:.0f}% between the third "
+                                    f"and the last quarter of the run in the {boxes(drifting)}"]
+                                   if drifting else []))
+                    + ". The confinement of the 4R box is not measured.")
     fine = got.get((4, 20))
     if fine is not None:
         step = stokes_u(fine)[0] / y[0]
@@ -632,7 +649,12 @@ def stokes3d_lines(runs, mig3):
                     f"the confinement as R/dx 5's, is about {limit * step:.4f} "
                     f"({100 * (limit * step / ygb - 1):+.1f}% from Young, Goldstein & Block).")
     top = next((s for s in mig3 if s["R_over_dx"] >= 10), None)
-    if top is not None:
+    if top is not None and not measured:
+        out += ["", f"The 3D migration at R/dx {top['R_over_dx']:g} (Re = Ma = 0.72): its plateau "
+                f"{plateau(top)[1]:.4f} is {plateau(top)[1] / ygb:.3f} of the unbounded Young, Goldstein & "
+                "Block speed; with the 4R box's confinement unmeasured it has no reference to meet the "
+                f"{100 * MIGRATION3D_TARGET:.0f}% target against."]
+    elif top is not None:
         ref = ygb * confined
         err = plateau(top)[1] / ref - 1
         met = "met" if abs(err) <= MIGRATION3D_TARGET else "not met"
