@@ -236,9 +236,12 @@ CAMPAIGN = {
     # resolution's effect
     **{f"s3_L{k}_r10": ("stokes3d", "droplet3d", stokes3d_settings(k, 10)) for k in (4, 6, 8)},
     # the case's drop at R/dx 10 in the quarter of its box that the symmetry faces through its centre cut
-    "d3_r20_quarter": ("migration3d", "droplet3d", ["geometry.resolution=20", "run.end_time=2.0",
-                                                    "geometry.size=[1.0,2.0,1.0]",
-                                                    "geometry.drop.center=[0.0,1.0,0.0]"]),
+    **{
+        f"d3_r{r}_quarter": ("migration3d", "droplet3d", [f"geometry.resolution={r}", f"run.end_time={end}",
+                                                          "geometry.size=[1.0,2.0,1.0]",
+                                                          "geometry.drop.center=[0.0,1.0,0.0]"])
+        for r, end in ((12, 1.0), (16, 1.0), (20, 2.0))
+    },
     "s3_L4_r20": ("stokes3d", "droplet3d", stokes3d_settings(4, 20)),
     **{
         f"l2_r{r}": ("laplace", "laplace2d", [f"geometry.resolution={r}", "run.end_time=3.0"])
