@@ -669,6 +669,32 @@ def stokes3d_lines(runs, mig3):
     return out
 
 
+QUARTER_STUDY = (12, 16, 20)    # the 3D migration's quarter boxes: R/dx 6, 8, 10
+
+
+def quarter_study_lines(runs):
+    """The convergence study of the 3D plateau over the quarter boxes' resolutions (ratios 1.33 and
+    1.25: Celik et al.'s iteration for the order); no reference beside it, the box's confinement
+    being what the Stokes boxes below would measure."""
+    got = [runs.get(f"d3_r{r}_quarter") for r in QUARTER_STUDY]
+    where = ", ".join(f"{r / 2:g}" for r in QUARTER_STUDY)
+    if any(g is None for g in got):
+        missing = ", ".join(f"{r / 2:g}" for r, g in zip(QUARTER_STUDY, got) if g is None)
+        return ["", f"Convergence study of the 3D plateau over R/dx {where} (quarter boxes): not run at "
+                f"R/dx {missing}."]
+    values = [plateau(g)[1] for g in got]
+    st = convergence.study([1 / r for r in QUARTER_STUDY], values)
+    shown = ("—" if st["extrapolated"] is None
+             else f"{st['extrapolated']:.4f} ± {st['uncertainty']:.2g}")
+    order = "—" if st["order"] is None else f"{st['order']:.2f}"
+    return ["", f"Convergence study of the 3D plateau over R/dx {where}, the quarter boxes (Celik et al. "
+            "2008, `mpsph.validation.convergence`):", "",
+            "| R/dx " + " | ".join(where.split(", ")) + " | convergence | p | extrapolated ± U | made by |",
+            "|---|---|---|---|---|---|---|",
+            "| " + " | ".join(f"{v:.4f}" for v in values) + f" | {st['kind']} | {order} | {shown} | "
+            + ", ".join(sorted({revision(g) for g in got})) + " |"]
+
+
 def quarter(s):
     """Whether a 3D run holds the quarter of its box that symmetry faces through the drop's centre cut."""
     g = s["case_resolved"]["geometry"]
@@ -1183,8 +1209,9 @@ def report(runs, argv):
         a, b = plateau(mig3[-2])[1], plateau(mig3[-1])[1]
         top = mig3[-1]
         cost = top["wall_time_s"] * (10 / top["R_over_dx"]) ** 5 * (2.0 * top["radius"] / top["t_end"])
-        lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:g} and {top['R_over_dx']:g} "
-                  f"differ by {100 * abs(a - b) / b:.1f}%."]
+        if not all(runs.get(f"d3_r{r}_quarter") for r in QUARTER_STUDY):
+            lines += ["", f"Convergence, 3D: R/dx = {mig3[-2]['R_over_dx']:g} and {top['R_over_dx']:g} "
+                      f"differ by {100 * abs(a - b) / b:.1f}%."]
         if top["R_over_dx"] < 10:
             lines[-1] += (f" R/dx = 10 in the 4R cube would take about {cost / 3600:.1f} hours of one core "
                           "here to t U_R/R = 2 (particles as (R/dx)³, steps as (R/dx)², from the finest "
@@ -1196,6 +1223,7 @@ def report(runs, argv):
                       f"{p3['R_over_dx']:g} is {plateau(p3)[1]:.4f}, "
                       f"{100 * (plateau(p3)[1] / plateau(one3)[1] - 1):+.1f}% against one pass (the 3D case "
                       "keeps one)."]
+    lines += quarter_study_lines(runs)
     lines += stokes3d_lines(runs, mig3)
     near = [s for s in mig2 if abs(plateau(s)[1] / ref - 1) < 0.03]
 
