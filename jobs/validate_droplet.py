@@ -648,9 +648,10 @@ def stokes3d_lines(runs, mig3):
     fine = got.get((4, 20))
     if fine is not None:
         step = stokes_u(fine)[0] / y[0]
-        out[-1] += (f" In the 4R box R/dx 10 gives {step:.3f} times R/dx 5's U*, so U∞ at R/dx 10, taking "
-                    f"the confinement as R/dx 5's, is about {limit * step:.4f} "
-                    f"({100 * (limit * step / ygb - 1):+.1f}% from Young, Goldstein & Block).")
+        out[-1] += f" In the 4R box R/dx 10 gives {step:.3f} times R/dx 5's U*"
+        out[-1] += (f", so U∞ at R/dx 10, taking the confinement as R/dx 5's, is about {limit * step:.4f} "
+                    f"({100 * (limit * step / ygb - 1):+.1f}% from Young, Goldstein & Block)." if measured
+                    else f": R/dx 5's U* lies {100 * (1 / step - 1):+.0f}% from R/dx 10's there.")
     top = next((s for s in mig3 if s["R_over_dx"] >= 10), None)
     if top is not None and not measured:
         out += ["", f"The 3D migration at R/dx {top['R_over_dx']:g} (Re = Ma = 0.72): its plateau "
