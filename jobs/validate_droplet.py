@@ -5,8 +5,8 @@ drop against Lamb's (resolution, box, and one setting at a time).
 
     .venv/bin/python jobs/validate_droplet.py                  # run what is missing, 2 at a time
     .venv/bin/python jobs/validate_droplet.py --only laplace   # a group (migration2d, migration3d, laplace,
-                                                               # ratios, oscillation, stokes, stokes3d, stress,
-                                                               # candidates) or a run by its name
+                                                               # ratios, oscillation, stokes, stokes3d,
+                                                               # stress, candidates) or a run by its name
     .venv/bin/python jobs/validate_droplet.py --report-only    # rebuild the report from the kept summaries
 
 Each run is `mpsph run cases/<case>.toml` with its settings on the command line, one numba
