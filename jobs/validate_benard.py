@@ -406,7 +406,10 @@ def onset_section(runs):
            "on one shaken by 0.1 dx (`initial.perturb = 0.1`); σ is the rate of the kinetic energy's "
            f"amplitude, d ln(KE)/dt / 2, fitted over t = {ONSET_WINDOW[0]:g}–{ONSET_WINDOW[1]:g}, beside the "
            "linear solver's σ(Ra, π, 0.71) (mpsph.validation.linear_stability, free-fall units); the fit "
-           "residual is the RMS of ln KE about that fit.", ""]
+           "residual is the RMS of ln KE about that fit. The continuity rows are kept from revisions before "
+           "mpsph refused the continuity density with the transport velocity in a Bénard run (its particles "
+           "cross a plate late in the run, docs/validation/pareto.md): they cannot be run again as they "
+           "were.", ""]
     if not rows:
         return out + ["Not run yet: `jobs/validate_benard.py --only onset-summation onset-shaken "
                       "onset-wendland onset-wendland-shaken`.", ""]
