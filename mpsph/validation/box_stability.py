@@ -37,9 +37,10 @@ def _cells(size, n):
     return cells
 
 
-def _system(size, n, Ra, Pr):
-    """(A, M) of sigma M q = A q, q = (each velocity component, p, theta) flattened in C order per field;
-    M is the identity on the velocities and theta, zero on p."""
+def _system(size, n, Pr):
+    """(A, B, M) of sigma M q = (A + Ra B) q, q = (each velocity component, p, theta) flattened in C
+    order per field: B the buoyancy, Pr theta in the vertical momentum; M the identity on the velocities
+    and theta, zero on p."""
     cells = _cells(size, n)
     d, h = len(cells), 1.0 / n
 
@@ -69,7 +70,6 @@ def _system(size, n, Ra, Pr):
         blocks[c][c] = Pr * lap_u[c]
         blocks[c][d] = -grad[c]
         blocks[d][c] = -grad[c].T
-    blocks[UP][d + 1] = Ra * Pr * to_face
     blocks[d + 1][UP] = to_face.T
     blocks[d + 1][d + 1] = lap_t
     blocks[d][d] = sp.csr_matrix((sizes[d], sizes[d]))
@@ -77,9 +77,12 @@ def _system(size, n, Ra, Pr):
     first_p = sum(sizes[:d])
     a[first_p, :] = 0.0
     a[first_p, first_p] = 1.0
+    start = [sum(sizes[:i]) for i in range(d + 2)]
+    b = sp.coo_matrix(Pr * to_face)
+    buoyancy = sp.csc_matrix((b.data, (b.row + start[UP], b.col + start[d + 1])), shape=a.shape)
     mass = np.ones(sum(sizes))
     mass[first_p:first_p + sizes[d]] = 0.0
-    return a.tocsc(), sp.diags(mass).tocsc()
+    return a.tocsc(), buoyancy, sp.diags(mass).tocsc()
 
 
 def _spectrum(a, m, shift, k):
@@ -92,9 +95,8 @@ def _spectrum(a, m, shift, k):
 def onset_at(size, n, guess):
     """The lowest stationary onset Ra on the grid of spacing 1/n, searched near `guess`: with sigma = 0
     and Pr = 1 (the onset is Pr's alike), A(Ra) = A(0) + Ra B is an eigenproblem in Ra."""
-    a0, _ = _system(size, n, 0.0, 1.0)
-    a1, _ = _system(size, n, 1.0, 1.0)
-    vals = _spectrum(a0, a0 - a1, guess, 4)
+    a, buoyancy, _ = _system(size, n, 1.0)
+    vals = _spectrum(a, -buoyancy, guess, 4)
     real = vals[(np.abs(vals.imag) <= 1e-8 * np.abs(vals)) & (vals.real > 0)].real
     return float(real.min())
 
@@ -102,9 +104,9 @@ def onset_at(size, n, guess):
 def growth_rate_at(Ra, Pr, size, n):
     """The largest real part of the growth rate on the grid of spacing 1/n, in free-fall units (time
     H / sqrt(g beta dT H)), searched near 0.05 of them (the gravest mode near its onset)."""
-    a, m = _system(size, n, Ra, Pr)
+    a, buoyancy, m = _system(size, n, Pr)
     free_fall = math.sqrt(Ra * Pr)
-    return float(_spectrum(a, m, 0.05 * free_fall, 6).real.max()) / free_fall
+    return float(_spectrum(a + Ra * buoyancy, m, 0.05 * free_fall, 6).real.max()) / free_fall
 
 
 def _richardson(solve, n):
