@@ -55,7 +55,6 @@ CUBE_ONSET_RA = (3000.0, 3800.0)
 CUBE_ONSET_RESOLUTIONS = (10, 15, 20)
 CUBE_GROWTH_RA = (3600.0, 3800.0, 4000.0, 4200.0)
 CUBE_GROWTH_RESOLUTIONS = (10, 15, 20, 25)
-# resolution -> the lowest Ra it runs: at 3600 the rate hangs on the fit's start at 15 and 20, and is not used
 # Ra -> the end of its runs where not t = 60: at 3600 the rate hangs on the fit's start by t = 60
 CUBE_GROWTH_END = {3600.0: 120.0}
 # the 2D square heated from below (onset 2585.02) at the cube's ratios to its onset
@@ -305,11 +304,12 @@ def keep_linear(name):
     ra, n = CUBE_LINEAR[name]
     t0 = time.time()
     value = onset_at(CUBE, n, 3000.0) if ra is None else growth_rate_at(ra, 0.71, CUBE, n)
+    wall = time.time() - t0
     KEPT.mkdir(parents=True, exist_ok=True)
     (KEPT / f"{name}.json").write_text(json.dumps(
         {"quantity": "onset" if ra is None else "growth_rate", "Ra": ra, "Pr": 0.71, "n": n, "value": value,
-         "wall_time_s": time.time() - t0, **stamp()}, indent=1) + "\n")
-    print(f"{name}: {value:.6g} after {time.time() - t0:.0f} s", flush=True)
+         "wall_time_s": wall, **stamp()}, indent=1) + "\n")
+    print(f"{name}: {value:.6g} after {wall:.0f} s", flush=True)
     return 0
 
 
@@ -1122,7 +1122,10 @@ def box_chain_section(runs):
         if done:
             r, s = done[-1]
             gap = box_gap(s)
-            met = "met" if abs(gap) <= BOX_GAP_TARGET else "not met"
+            # the target holds over a statistically steady window: a link the checks find drifting
+            # decides nothing, whatever its gap
+            met = ("not met" if abs(gap) > BOX_GAP_TARGET else "met" if s.get("steady")
+                   else "not decided: the link is not steady by the checks")
             along_x, along_z = planform(box_name(ra, r), r)
             out += ["", f"At resolution {r} the volume's Nu is {100 * gap:+.2f}% from the plates' mean "
                     f"(target ±{100 * BOX_GAP_TARGET:.0f}%: {met}); {s['rolls']} rolls on the mid-height "
