@@ -593,11 +593,11 @@ MIGRATION3D_TARGET = 0.05
 STOKES3D_DRIFT = 0.02     # the most U* may move between the last quarter of a Stokes run and its third
 
 
-def stokes3d_lines(runs, mig3):
+def stokes3d_lines(runs):
     """The 3D Stokes limit from the quarter boxes: U* against the box, its limit in box size by the
     walls' decay as (R/L)^3 (a force-free drop's far field is a dipole), against Young, Goldstein &
-    Block; the confinement of the 4R box it gives, and the 3D migration at R/dx 10 against the
-    unbounded limit so confined."""
+    Block; the confinement of the 4R box it gives, and the 3D migration's plateau extrapolated over
+    the quarter boxes (quarter_study) against the unbounded limit so confined."""
     ygb = stokes_3d(0.5, 0.5)
     got = {(k, r): runs.get(f"s3_L{k}_r{r}") for k, r in STOKES3D}
     if not any(got.values()):
@@ -619,11 +619,11 @@ def stokes3d_lines(runs, mig3):
         u, drift = stokes_u(s)
         out.append(f"| {k} | {s['R_over_dx']:g} | {s['particles']} | {s['steps']} | {u:.4f} | "
                    f"{100 * drift:+.1f}% | {u / ygb:.3f} | {revision(s)} | {s['wall_time_s']:.0f} |")
-    coarse = [(k, stokes_u(s)[0]) for (k, r), s in got.items() if r == 10 and s is not None]
+    coarse = [(k, *stokes_u(s)) for (k, r), s in got.items() if r == 10 and s is not None]
     if len(coarse) < 3:
         return out
-    x = np.array([k ** -3.0 for k, _ in coarse])
-    y = np.array([u for _, u in coarse])
+    x = np.array([k ** -3.0 for k, _, _ in coarse])
+    y = np.array([u for _, u, _ in coarse])
     (limit, c), *_ = np.linalg.lstsq(np.column_stack([np.ones(3), -x]), y, rcond=None)
     two = y[2] + (y[2] - y[1]) * x[2] / (x[1] - x[2])     # through 6R and 8R alone
     confined = y[0] / limit
@@ -632,9 +632,8 @@ def stokes3d_lines(runs, mig3):
             f"Goldstein & Block; the 4R box keeps {confined:.3f} of U∞."]
     # walls only slow a force-free drop, and a mean over a drifting U* is no steady speed: a box run
     # faster than the unbounded limit, or drifting, leaves the walls' effect unmeasured
-    fast = [k for k, u in coarse if u > ygb]
-    drifting = [k for (k, r), s in got.items() if r == 10 and s is not None
-                and abs(stokes_u(s)[1]) > STOKES3D_DRIFT]
+    fast = [k for k, u, _ in coarse if u > ygb]
+    drifting = [k for k, _, drift in coarse if abs(drift) > STOKES3D_DRIFT]
     measured = not fast and not drifting
     def boxes(ks):
         return " and ".join(f"{k}R" for k in ks) + (" boxes" if len(ks) > 1 else " box")
@@ -653,39 +652,50 @@ def stokes3d_lines(runs, mig3):
         out[-1] += (f", so U∞ at R/dx 10, taking the confinement as R/dx 5's, is about {limit * step:.4f} "
                     f"({100 * (limit * step / ygb - 1):+.1f}% from Young, Goldstein & Block)." if measured
                     else f": R/dx 5's U* lies {100 * (1 / step - 1):+.0f}% from R/dx 10's there.")
-    top = next((s for s in mig3 if s["R_over_dx"] >= 10), None)
-    if top is not None and not measured:
-        out += ["", f"The 3D migration at R/dx {top['R_over_dx']:g} (Re = Ma = 0.72): its plateau "
-                f"{plateau(top)[1]:.4f} is {plateau(top)[1] / ygb:.3f} of the unbounded Young, Goldstein & "
-                "Block speed; with the 4R box's confinement unmeasured it has no reference to meet the "
+    st = quarter_study(runs)
+    if st is None or st["extrapolated"] is None:
+        return out
+    plat, band = st["extrapolated"], st["uncertainty"]
+    if not measured:
+        out += ["", f"The 3D migration (Re = Ma = 0.72), its plateau extrapolated over the quarter boxes: "
+                f"{plat:.4f} ± {band:.2g}, {plat / ygb:.3f} of the unbounded Young, Goldstein & Block speed; "
+                "with the 4R box's confinement unmeasured it has no reference to meet the "
                 f"{100 * MIGRATION3D_TARGET:.0f}% target against."]
-    elif top is not None:
-        ref = ygb * confined
-        err = plateau(top)[1] / ref - 1
-        met = "met" if abs(err) <= MIGRATION3D_TARGET else "not met"
-        out += ["", f"The 3D migration at R/dx {top['R_over_dx']:g} (Re = Ma = 0.72) against Young, "
-                f"Goldstein & Block confined as the 4R Stokes boxes measure ({ygb:.4f} × {confined:.3f} = "
-                f"{ref:.4f}; the confinement from mpsph's own runs, no published correction): its plateau "
-                f"{plateau(top)[1]:.4f}, {100 * err:+.1f}% (target {100 * MIGRATION3D_TARGET:.0f}%: {met}). "
-                "Nothing corrects for its Re and Ma, which are not the Stokes limit's."]
-    return out
+        return out
+    ref = ygb * confined
+    err = plat / ref - 1
+    met = "met" if abs(err) + band / ref <= MIGRATION3D_TARGET else "not met"
+    return out + ["", "The 3D migration (Re = Ma = 0.72), its plateau extrapolated over the quarter boxes, "
+                  f"against Young, Goldstein & Block confined as the 4R Stokes boxes measure ({ygb:.4f} × "
+                  f"{confined:.3f} = {ref:.4f}; the confinement from mpsph's own runs, no published "
+                  f"correction): {plat:.4f} ± {band:.2g}, {100 * err:+.1f}% (target "
+                  f"{100 * MIGRATION3D_TARGET:.0f}%, its uncertainty included: {met}). Nothing corrects for "
+                  "its Re and Ma, which are not the Stokes limit's."]
 
 
 QUARTER_STUDY = (12, 16, 20)    # the 3D migration's quarter boxes: R/dx 6, 8, 10
 
 
-def quarter_study_lines(runs):
+def quarter_study(runs):
     """The convergence study of the 3D plateau over the quarter boxes' resolutions (ratios 1.33 and
-    1.25: Celik et al.'s iteration for the order); no reference beside it, the box's confinement
-    being what the Stokes boxes below would measure."""
+    1.25: Celik et al.'s iteration for the order), or None where one is not kept."""
+    got = [runs.get(f"d3_r{r}_quarter") for r in QUARTER_STUDY]
+    if any(g is None for g in got):
+        return None
+    return convergence.study([1 / r for r in QUARTER_STUDY], [plateau(g)[1] for g in got])
+
+
+def quarter_study_lines(runs):
+    """The quarter boxes' study (quarter_study); no reference beside it, the box's confinement being
+    what the Stokes boxes below would measure."""
     got = [runs.get(f"d3_r{r}_quarter") for r in QUARTER_STUDY]
     where = ", ".join(f"{r / 2:g}" for r in QUARTER_STUDY)
-    if any(g is None for g in got):
+    st = quarter_study(runs)
+    if st is None:
         missing = ", ".join(f"{r / 2:g}" for r, g in zip(QUARTER_STUDY, got) if g is None)
         return ["", f"Convergence study of the 3D plateau over R/dx {where} (quarter boxes): not run at "
                 f"R/dx {missing}."]
     values = [plateau(g)[1] for g in got]
-    st = convergence.study([1 / r for r in QUARTER_STUDY], values)
     shown = ("—" if st["extrapolated"] is None
              else f"{st['extrapolated']:.4f} ± {st['uncertainty']:.2g}")
     order = "—" if st["order"] is None else f"{st['order']:.2f}"
@@ -1226,7 +1236,7 @@ def report(runs, argv):
                       f"{100 * (plateau(p3)[1] / plateau(one3)[1] - 1):+.1f}% against one pass (the 3D case "
                       "keeps one)."]
     lines += quarter_study_lines(runs)
-    lines += stokes3d_lines(runs, mig3)
+    lines += stokes3d_lines(runs)
     near = [s for s in mig2 if abs(plateau(s)[1] / ref - 1) < 0.03]
 
     def resolutions(sel):
